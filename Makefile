@@ -1,0 +1,47 @@
+# The pipeline, stage by stage: parameters -> strategies -> models -> engines -> results -> report.
+# `make verify` and `make test` each create the pinned venv on their own.
+PYTHON ?= python3
+VENV   := .venv
+BIN    := $(VENV)/bin
+HRC    := $(BIN)/hrc
+STAMP  := $(VENV)/.installed
+
+.DEFAULT_GOAL := help
+.PHONY: help setup test verify models check-models sweep tables figures bench beyond clean
+
+help:  ## list the targets
+	@grep -E '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | awk -F':.*## ' '{printf "  make %-13s %s\n", $$1, $$2}'
+
+$(STAMP): pyproject.toml requirements.lock
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/pip install --quiet -c requirements.lock -e '.[test]'
+	touch $(STAMP)
+
+setup: $(STAMP)  ## create .venv with the pinned dependencies and the hrc command
+
+test: $(STAMP)  ## run the test suite (pytest)
+	$(BIN)/pytest -q
+
+models: $(STAMP)  ## render templates/ into models/ (hrc render)
+	$(HRC) render
+
+check-models: $(STAMP)  ## fail if committed models/ differ from a fresh render
+	$(HRC) render --check
+
+sweep: $(STAMP)  ## run the default paper sweep into results/
+	$(HRC) sweep
+
+tables: $(STAMP)  ## collate results/records into results/tables
+	$(HRC) tables
+
+figures: $(STAMP)  ## draw results/figures
+	$(HRC) figures
+
+verify: $(STAMP)  ## CI gate: render check, sweep, requirements, goldens, report
+	$(HRC) verify
+
+bench: $(STAMP)  ## print speed and memory figures (no asserts), write results/bench/
+	$(HRC) bench
+
+clean:  ## remove the venv and caches (not committed results)
+	rm -rf $(VENV) results/cache .pytest_cache

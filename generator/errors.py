@@ -1,0 +1,35 @@
+"""Typed exceptions. Library code raises these; only the CLI turns them into exit codes."""
+
+from __future__ import annotations
+
+
+class HrcError(Exception):
+    """Base class: every message is one line naming the file/parameter and what was expected."""
+
+
+class ParameterError(HrcError):
+    """A parameter file has a missing, unknown or out-of-range value."""
+
+
+class ModelError(HrcError):
+    """A rendered model is malformed (probabilities, ranges) or its tables are inconsistent."""
+
+
+class PropertyFileError(HrcError):
+    """A property file could not be read or parsed."""
+
+
+class EngineError(HrcError):
+    """A model-checking engine failed or is unavailable."""
+
+
+class EngineUnavailable(EngineError):
+    """The engine is not installed here; the message says how to get it."""
+
+
+class CrossCheckMismatch(EngineError):
+    """Two engines disagree beyond the stated tolerance."""
+
+
+class SweepError(HrcError):
+    """A sweep file is malformed."""
