@@ -127,8 +127,6 @@ def parse_constant_ranges(spec: str) -> list[ConstantRange]:
             raise _error(spec, f"constant {rng.name!r} is defined twice")
         seen.add(rng.name)
         ranges.append(rng)
-    if spec.strip() and not ranges:
-        raise _error(spec, "no constants")
     return ranges
 
 

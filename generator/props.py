@@ -314,6 +314,7 @@ def storm_message_location(message: str, text: str) -> tuple[int | None, str]:
 def _validate_with_storm(prop: NamedProperty, program: Any, path: Path) -> None:
     import stormpy  # local: the reader works without Storm when no program is given
 
+    stormpy.developer.set_log_level(stormpy.developer.LogLevel.OFF)  # errors are raised; keep stdout clean
     text = _placeholder_text(prop)
     try:
         parsed = stormpy.parse_properties(text, program)
@@ -366,7 +367,7 @@ def read_property_file(*, path: Path | str, program: Any | None = None) -> Prope
             continue
         if re.match(r"^const\b", body):
             m = _CONST_DECL.match(body)
-            if not m:
+            if not m or m.group("name") in ("int", "double", "bool"):
                 raise PropertyFileError(f"{path}:{lineno}: bad constant declaration {body!r}: expected const [int|double|bool] NAME [= VALUE];")
             declarations.append(
                 Declaration(kind="const", name=m.group("name"), line=lineno, raw=body.rstrip(";") + ";",

@@ -150,6 +150,12 @@ def context(tables: GameTables, form: str, design_mix: float | None) -> dict[str
             expr = f"{fmt(b)} - {fmt(b * coef_unit)}*fa" if works and coef_unit else fmt(b)
             lines.append(f"ph=3 & task={ti} & ah={ah} : {expr};")
     ctx["time_rewards"] = lines
+    acc = p.accuracy_rewards
+    ctx["accuracy_rewards"] = [
+        f"{guard} : {fmt(Fraction(repr(float(credit))))}/N;"
+        for guard, credit in (("ph=3 & ah=1", acc.exec_check), ("ph=3 & ah=3", acc.quit_rexec),
+                              ("ph=3 & ah=2 & out=1", acc.exec_quit_success),
+                              ("ph=3 & ah=2 & out=2", acc.exec_quit_failure)) if credit]
     if form == "dtmc":
         assert design_mix is not None
         ctx["pe"] = {"nt": _strategy_expr(no_trust(tables)),

@@ -137,7 +137,7 @@ def simulate(tables: GameTables, table: StrategyTable, *, task_mix: float, paths
                 base = tables.time_reward(t, name, 0)
                 pen = base * f.lam * Fval[s2] if human_works(name) else 0.0
                 tot["efficiency"][s2] += base - pen
-            tot["accuracy"][sel] += tables.accuracy_reward(name) / n_rounds
+            tot["accuracy"][sel] += tables.accuracy_reward(name)   # divided by N at the end
         tot["fatigue_mean"] += (lvl if fatigue == "levels" else F / unit) / n_rounds
         tot["checks"] += chk
         tot["rexec"] += ~ex
@@ -180,6 +180,7 @@ def simulate(tables: GameTables, table: StrategyTable, *, task_mix: float, paths
             lvl = np.clip(np.rint(F / unit), 0, f.levels).astype(int)
         task = (rng.random(M) >= task_mix).astype(int)
     fatigue_end = lvl.astype(float) if fatigue == "levels" else F / unit
+    tot["accuracy"] /= n_rounds
     samples = dict(tot)
     samples["trust_end"] = (h + 1).astype(float)
     samples["fatigue_end"] = fatigue_end

@@ -218,7 +218,9 @@ endrewards
 
 // Accuracy (Table 2): 1/N per correct round, so R{"c_rate"}=?[F "end"] is the correct-round rate.
 rewards "c_rate"
-  ph=3 & (ah=1 | ah=3 | out=1) : 1/N;
+  ph=3 & ah=1 : 1/N;
+  ph=3 & ah=3 : 1/N;
+  ph=3 & ah=2 & out=1 : 1/N;
 endrewards
 
 // Mean trust over the run (trust after each round's update) and mean fatigue level.

@@ -1,0 +1,330 @@
+"""Sweeps: a grid over robots, design mixes, strategies, task mixes and any core-model
+parameter, each point checked by an engine and written as one self-describing JSON record.
+
+* A point that fails becomes an error record; the others go on.
+* Records are written atomically (temp file + rename) as soon as a point finishes, so an
+  interrupted sweep keeps what it finished.
+* A record is reused when its key -- the SHA-256 of model text, property texts, engine and
+  version, constants -- is unchanged and its own checksum verifies; a corrupted record is
+  detected and recomputed. ``--force`` recomputes everything.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import dataclasses
+import re
+import hashlib
+import itertools
+import json
+import os
+import platform
+import time
+import tomllib
+from dataclasses import dataclass
+from datetime import datetime, timezone
+from pathlib import Path
+from typing import Any, Sequence
+
+from tqdm import tqdm
+
+from . import __version__
+from .errors import HrcError, SweepError
+from .params import DEFAULT_PARAMS, Params, load_params
+from .render import MODELS, ROOT, model_filename, render_model
+from .game import build_tables
+
+DEFAULT_SWEEP = Path(__file__).parent / "config" / "sweep_paper.toml"
+PROPERTIES = ROOT / "properties"
+RESULTS = ROOT / "results"
+STRATEGY_NAMES = {0: "no-trust", 1: "single-round", 2: "multi-round"}
+
+
+@dataclass(frozen=True)
+class SweepSpec:
+    name: str
+    source: Path
+    engine: str
+    params_file: Path
+    property_files: tuple[Path, ...]
+    robots: tuple[str, ...]
+    design_mixes: tuple[float, ...]
+    xs: tuple[int, ...]
+    ps: tuple[float, ...] | None            # None: p = design mix
+    overrides: tuple[tuple[str, tuple[Any, ...]], ...]
+
+
+@dataclass(frozen=True)
+class Point:
+    robot: str
+    design_mix: float
+    x: int
+    p: float
+    overrides: tuple[tuple[str, Any], ...]
+
+    def label(self) -> str:
+        extra = "".join(f",{k}={v}" for k, v in self.overrides)
+        return f"robot={self.robot},design={self.design_mix:g},x={self.x},p={self.p:g}{extra}"
+
+
+def load_sweep(path: Path | None = None) -> SweepSpec:
+    src = Path(path) if path else DEFAULT_SWEEP
+    try:
+        raw = tomllib.loads(src.read_text())
+    except OSError as exc:
+        raise SweepError(f"{src}: cannot read sweep file ({exc.strerror})") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise SweepError(f"{src}: TOML syntax error: {exc}") from None
+
+    def need(table: dict, key: str, where: str) -> Any:
+        if key not in table:
+            raise SweepError(f"{src}: missing key '{where}.{key}'")
+        return table[key]
+
+    for top in raw:
+        if top not in ("sweep", "grid"):
+            raise SweepError(f"{src}: unknown table '{top}'; expected [sweep] and [grid]")
+    sw, grid = need(raw, "sweep", "<file>"), need(raw, "grid", "<file>")
+    allowed = {"sweep": {"name", "engine", "params", "properties"},
+               "grid": {"robot", "design_mix", "x", "p", "params"}}
+    for tname, table in (("sweep", sw), ("grid", grid)):
+        for k in table:
+            if k not in allowed[tname]:
+                raise SweepError(f"{src}: unknown key '{tname}.{k}'; expected {sorted(allowed[tname])}")
+    engine = sw.get("engine", "storm")
+    if engine not in ("storm", "prism", "both"):
+        raise SweepError(f"{src}: key 'sweep.engine': expected storm, prism or both, got {engine!r}")
+    params_file = (src.parent / sw.get("params", str(DEFAULT_PARAMS))).resolve()
+    props = tuple((PROPERTIES / f) for f in need(sw, "properties", "sweep"))
+    for f in props:
+        if not f.exists():
+            raise SweepError(f"{src}: key 'sweep.properties': no file {f}")
+    xs = tuple(int(v) for v in need(grid, "x", "grid"))
+    if any(v not in STRATEGY_NAMES for v in xs):
+        raise SweepError(f"{src}: key 'grid.x': expected values in 0, 1, 2, got {xs}")
+    p_raw = grid.get("p", "design_mix")
+    if p_raw == "design_mix":
+        ps = None
+    elif isinstance(p_raw, list) and all(isinstance(v, (int, float)) and 0 <= v <= 1 for v in p_raw):
+        ps = tuple(float(v) for v in p_raw)
+    else:
+        raise SweepError(f"{src}: key 'grid.p': expected \"design_mix\" or a list of probabilities")
+    over = grid.get("params", {})
+    overrides = tuple((k, tuple(v if isinstance(v, list) else [v])) for k, v in sorted(over.items()))
+    return SweepSpec(str(sw.get("name", src.stem)), src, engine, params_file, props,
+                     tuple(need(grid, "robot", "grid")),
+                     tuple(float(v) for v in need(grid, "design_mix", "grid")), xs, ps, overrides)
+
+
+def points(spec: SweepSpec) -> list[Point]:
+    out = []
+    keys = [k for k, _ in spec.overrides]
+    combos = list(itertools.product(*[vals for _, vals in spec.overrides])) or [()]
+    for combo in combos:
+        ov = tuple(zip(keys, combo))
+        for robot in spec.robots:
+            for dm in spec.design_mixes:
+                for x in spec.xs:
+                    for p in (spec.ps if spec.ps is not None else (dm,)):
+                        out.append(Point(robot, dm, x, p, ov))
+    return out
+
+
+def _params_for(spec: SweepSpec, point: Point) -> Params:
+    params = load_params(spec.params_file)
+    for k, v in point.overrides:
+        params = params.replace(k, v)
+    return params
+
+
+def model_text_for(spec: SweepSpec, point: Point) -> tuple[Path, str]:
+    """The DTMC file of a point: the committed one, or a render with the overrides."""
+    params = _params_for(spec, point)
+    if not point.overrides and spec.params_file == DEFAULT_PARAMS.resolve():
+        path = MODELS / model_filename("dtmc", point.robot, point.design_mix)
+        if path.exists():
+            return path, path.read_text()
+    rendered = render_model(build_tables(params, point.robot), "dtmc", point.design_mix)
+    digest = hashlib.sha256(rendered.text.encode()).hexdigest()[:16]
+    path = RESULTS / "cache" / "models" / f"{rendered.path.stem}_{digest}.pm"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    if not path.exists():
+        _atomic_write(path, rendered.text)
+    return path, rendered.text
+
+
+def _atomic_write(path: Path, text: str) -> None:
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    tmp.write_text(text)
+    os.replace(tmp, path)
+
+
+def _checksum(record: dict[str, Any]) -> str:
+    body = {k: v for k, v in record.items() if k != "checksum"}
+    return hashlib.sha256(json.dumps(body, sort_keys=True).encode()).hexdigest()
+
+
+def _engines(name: str) -> list[Any]:
+    from .engines.storm import StormEngine
+
+    if name == "storm":
+        return [StormEngine()]
+    from .engines.prism import PrismEngine
+
+    prism = PrismEngine()
+    if not prism.available():
+        from .errors import EngineUnavailable
+        raise EngineUnavailable(prism.unavailable_reason())
+    return [prism] if name == "prism" else [StormEngine(), prism]
+
+
+_BOUND = re.compile(r"^(\s*(?:P|R(?:\{[^}]*\})?))\s*(>=|<=|>|<)\s*([0-9.eE+-]+)\s*\[")
+
+
+def bound_of(text: str) -> tuple[str, float, str] | None:
+    """(operator, bound, "=?" text) of a bounded P/R property, or None."""
+    m = _BOUND.match(text)
+    if not m:
+        return None
+    return m.group(2), float(m.group(3)), _BOUND.sub(lambda g: f"{g.group(1)}=? [", text, count=1)
+
+
+def value_properties(props: Sequence[Any]) -> list[Any]:
+    """For each bounded property, the same formula with =? (named <name>__value)."""
+    out = []
+    for p in props:
+        b = bound_of(p.text)
+        if b:
+            out.append(dataclasses.replace(p, name=f"{p.name}__value", text=b[2], results=()))
+    return out
+
+
+def run_point(spec: SweepSpec, point: Point, out_dir: Path, force: bool = False) -> dict[str, Any]:
+    """Check one point (or reuse its cached record) and write its record."""
+    from .props import read_properties
+
+    t0 = time.perf_counter()
+    base: dict[str, Any] = {"sweep": spec.name, "point": {
+        "robot": point.robot, "design_mix": point.design_mix, "x": point.x,
+        "strategy": STRATEGY_NAMES[point.x], "p": point.p,
+        "overrides": {k: v for k, v in point.overrides}}, "toolkit_version": __version__}
+    try:
+        params = _params_for(spec, point)
+        path, text = model_text_for(spec, point)
+        props = [p for f in spec.property_files for p in read_properties(path=f)]
+        props += value_properties(props)
+        engines = _engines(spec.engine)
+        constants = {"x": point.x, "p": point.p}
+        key_src = json.dumps({"model": hashlib.sha256(text.encode()).hexdigest(),
+                              "props": [p.text for p in props], "names": [p.name for p in props],
+                              "engines": [(e.name, e.version()) for e in engines],
+                              "constants": constants}, sort_keys=True)
+        key = hashlib.sha256(key_src.encode()).hexdigest()
+        rec_path = out_dir / f"{key[:24]}.json"
+        if not force and rec_path.exists():
+            try:
+                old = json.loads(rec_path.read_text())
+                if old.get("key") == key and old.get("checksum") == _checksum(old) \
+                        and old.get("status") == "ok":
+                    old["cached"] = True
+                    return old
+            except (json.JSONDecodeError, OSError):
+                pass  # corrupted: recompute
+        runs = []
+        for eng in engines:
+            runs.append(eng.check(model=path, properties=props, constants=constants))
+        if len(runs) == 2:
+            from .engines.crosscheck import compare_runs  # type: ignore[attr-defined]
+            compare_runs(runs[0], runs[1])
+        from .engines.base import run_to_json
+        record = {**base, "key": key, "status": "ok", "error": None,
+                  "params_digest": params.digest(), "params_file": str(spec.params_file.name),
+                  "model": {"path": str(path.relative_to(ROOT)) if path.is_relative_to(ROOT)
+                            else str(path), "sha256": hashlib.sha256(text.encode()).hexdigest()},
+                  "runs": [run_to_json(r) for r in runs],
+                  "properties": {p.name: p.text for p in props},
+                  "seconds": time.perf_counter() - t0,
+                  "machine": platform.node(), "created": datetime.now(timezone.utc).isoformat()}
+    except HrcError as exc:
+        record = {**base, "key": None, "status": "error", "error": str(exc),
+                  "seconds": time.perf_counter() - t0}
+        key = hashlib.sha256(json.dumps(base, sort_keys=True).encode()).hexdigest()
+        rec_path = out_dir / f"error_{key[:24]}.json"
+    except Exception as exc:  # a crash in one point must not lose the others
+        record = {**base, "key": None, "status": "error", "error": f"{type(exc).__name__}: {exc}",
+                  "seconds": time.perf_counter() - t0}
+        key = hashlib.sha256(json.dumps(base, sort_keys=True).encode()).hexdigest()
+        rec_path = out_dir / f"error_{key[:24]}.json"
+    record["checksum"] = _checksum(record)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    _atomic_write(rec_path, json.dumps(record, indent=1, sort_keys=True))
+    if record["status"] == "ok":  # a stale error record of this point is obsolete now
+        stale_err = out_dir / ("error_" + hashlib.sha256(
+            json.dumps(base, sort_keys=True).encode()).hexdigest()[:24] + ".json")
+        stale_err.unlink(missing_ok=True)
+    return record
+
+
+def run_sweep(spec: SweepSpec, *, results: Path = RESULTS, jobs: int = 1, force: bool = False,
+              progress: bool = True) -> list[dict[str, Any]]:
+    out_dir = results / "records" / spec.name
+    out_dir.mkdir(parents=True, exist_ok=True)
+    pts = points(spec)
+    records: list[dict[str, Any]] = []
+    bar = tqdm(total=len(pts), desc=f"sweep {spec.name}", unit="pt", disable=not progress)
+    if jobs <= 1:
+        for pt in pts:
+            records.append(run_point(spec, pt, out_dir, force))
+            bar.update()
+    else:
+        with cf.ProcessPoolExecutor(max_workers=jobs) as pool:
+            futs = {pool.submit(run_point, spec, pt, out_dir, force): pt for pt in pts}
+            for fut in cf.as_completed(futs):
+                try:
+                    records.append(fut.result())
+                except Exception as exc:  # worker died: record it, keep the rest
+                    pt = futs[fut]
+                    records.append({"point": {"robot": pt.robot, "design_mix": pt.design_mix,
+                                              "x": pt.x, "p": pt.p}, "status": "error",
+                                    "error": f"worker failed: {type(exc).__name__}: {exc}"})
+                bar.update()
+    bar.close()
+    order = {pt.label(): i for i, pt in enumerate(pts)}
+    records.sort(key=lambda r: order.get(_label(r), 1 << 30))
+    return records
+
+
+def _label(rec: dict[str, Any]) -> str:
+    pt = rec["point"]
+    ov = tuple(sorted(pt.get("overrides", {}).items()))
+    return Point(pt["robot"], pt["design_mix"], pt["x"], pt["p"], ov).label()
+
+
+def load_records(results: Path, name: str) -> list[dict[str, Any]]:
+    out = []
+    for f in sorted((results / "records" / name).glob("*.json")):
+        try:
+            out.append(json.loads(f.read_text()))
+        except json.JSONDecodeError:
+            continue
+    return out
+
+
+def run_sweep_cli(args: Any) -> int:
+    spec = load_sweep(args.sweep_file)
+    if args.engine != "storm":
+        spec = SweepSpec(**{**spec.__dict__, "engine": args.engine})
+    results = args.results or RESULTS
+    t0 = time.perf_counter()
+    records = run_sweep(spec, results=results, jobs=args.jobs, force=args.force)
+    wall = time.perf_counter() - t0
+    errors = [r for r in records if r["status"] != "ok"]
+    cached = sum(1 for r in records if r.get("cached"))
+    print(f"sweep {spec.name}: {len(records)} points ({cached} cached, {len(errors)} failed) "
+          f"in {wall:.1f} s; records in {results / 'records' / spec.name}")
+    for r in errors:
+        print(f"  FAILED {_label(r)}: {r['error']}")
+    from .collate import write_tables
+    paths = write_tables(records, results)
+    print(f"tables: {results / 'tables'} ({len(paths)} files)")
+    return 1 if errors else 0

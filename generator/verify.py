@@ -1,0 +1,150 @@
+"""`hrc verify` / `make verify`: the CI gate.
+
+Render check -> default sweep -> tables -> requirements -> RESULT goldens -> belief
+approximation error -> figures -> certification report. Exits non-zero when models/ is
+stale, a sweep point fails, a requirement fails (unless marked XFAIL) or a golden fails.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import json
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from .render import MODELS, ROOT, render_all, stale
+from .sweep import PROPERTIES, RESULTS, load_sweep, run_sweep
+
+
+@dataclass(frozen=True)
+class GoldenRun:
+    props: str
+    model: str
+    passed: int
+    failed: int
+    unsupported: int
+    lines: tuple[str, ...]
+
+
+def run_goldens(models: list[Path], prop_files: list[Path]) -> list[GoldenRun]:
+    """`hrc check MODEL PROPS --test` for each pair; parses its summary line."""
+    from .cli import main
+
+    out = []
+    for model in models:
+        for props in prop_files:
+            buf, err = io.StringIO(), io.StringIO()
+            with contextlib.redirect_stdout(buf), contextlib.redirect_stderr(err):
+                code = main(["check", str(model), str(props), "--test"])
+            lines = tuple(l for l in buf.getvalue().splitlines() if l.strip())
+            passed = failed = unsupported = 0
+            for line in lines:
+                if line.endswith("unsupported") and "passed" in line:
+                    parts = line.replace(",", "").split()
+                    passed, failed, unsupported = int(parts[0]), int(parts[2]), int(parts[4])
+            if code != 0 and failed == 0:
+                failed = 1
+                lines += tuple(err.getvalue().splitlines())
+            out.append(GoldenRun(props.name, model.name, passed, failed, unsupported, lines))
+    return out
+
+
+def belief_error(records: list[dict[str, Any]], paths: int = 4000, seed: int = 7
+                 ) -> list[dict[str, Any]]:
+    """DTMC (finite estimator, fatigue levels) vs the exact-belief, continuous-fatigue
+    simulation of the same strategy: the approximation error of the finite model."""
+    from .game import build_tables
+    from .params import load_params
+    from .simulate import simulate
+    from .strategies import strategy
+
+    params = load_params()
+    rows = []
+    for rec in records:
+        if rec.get("status") != "ok" or rec["point"]["robot"] != "high":
+            continue
+        pt = rec["point"]
+        tables = build_tables(params, pt["robot"])
+        table = strategy(tables, pt["strategy"], pt["design_mix"])
+        vals = {r["name"]: r["value"] for r in rec["runs"][0]["results"]}
+        sim = simulate(tables, table, task_mix=pt["p"], paths=paths, seed=seed,
+                       belief="exact", fatigue="continuous")
+        for metric, prop in (("efficiency", "efficiency"), ("accuracy", "accuracy"),
+                             ("trust_end", "trust_end"), ("fatigue_end", "fatigue_end")):
+            e = sim.estimates[metric]
+            v = vals.get(prop)
+            if not isinstance(v, (int, float)):
+                continue
+            rows.append({"robot": pt["robot"], "strategy": pt["strategy"], "p": pt["p"],
+                         "metric": metric, "dtmc": v, "exact_sim": e.mean,
+                         "ci95": e.half_width, "diff": v - e.mean,
+                         "within_ci": abs(v - e.mean) <= e.half_width})
+    return rows
+
+
+def verify(*, results: Path = RESULTS, jobs: int = 2, force: bool = False) -> int:
+    import pandas as pd
+
+    from .collate import paper_comparison, records_frame, sign_agreement, write_tables
+    from .figures import model_figures, result_figures
+    from .params import load_params
+    from .report import write_report
+    from .requirements import evaluate, read_requirements
+
+    t0 = time.perf_counter()
+    params = load_params()
+    problems = stale(render_all(params))
+    for p in problems:
+        print(f"STALE {p}")
+    spec = load_sweep(None)
+    records = run_sweep(spec, results=results, jobs=jobs, force=force)
+    errors = [r for r in records if r.get("status") != "ok"]
+    write_tables(records, results)
+    df = records_frame(records)
+    verdicts = evaluate(read_requirements(), records)
+    golden_models = sorted(MODELS.glob("hrc_*_p0.5.pm"))
+    goldens = run_goldens(golden_models, sorted(PROPERTIES.glob("*.props")))
+    berr = pd.DataFrame(belief_error(records))
+    if not berr.empty:
+        berr.to_csv(results / "tables" / "belief_error.csv", index=False, float_format="%.10g")
+        (results / "tables" / "belief_error.md").write_text(
+            berr.to_markdown(index=False, floatfmt=".6g") + "\n")
+    figs = model_figures(params, results / "figures")
+    if not df.empty:
+        figs += result_figures(df, results / "figures", params.accuracy_requirement)
+    cmp = paper_comparison(df) if not df.empty else pd.DataFrame()
+    agree = sign_agreement(cmp) if not cmp.empty else (0, 0)
+    wall = time.perf_counter() - t0
+    report = write_report(results=results, params=params, records=records, df=df,
+                          verdicts=verdicts, goldens=goldens, comparison=cmp, agreement=agree,
+                          belief=berr, figures=figs, stale=problems, wall_seconds=wall)
+    counts: dict[str, int] = {}
+    for v in verdicts:
+        counts[v.status] = counts.get(v.status, 0) + 1
+    gp = sum(g.passed for g in goldens)
+    gf = sum(g.failed for g in goldens)
+    gu = sum(g.unsupported for g in goldens)
+    engines = sorted({f"{r['runs'][0]['engine']} {r['runs'][0]['engine_version']}"
+                      for r in records if r.get("status") == "ok"})
+    print(f"requirements: {counts.get('PASS', 0)} passed, {counts.get('FAIL', 0)} failed, "
+          f"{counts.get('XFAIL', 0)} expected failures, {counts.get('XPASS', 0)} unexpected "
+          f"passes, {counts.get('ERROR', 0)} errors")
+    for v in verdicts:
+        if v.status in ("FAIL", "ERROR", "XPASS"):
+            print(f"  {v.status} {v.requirement.name} robot={v.point['robot']} "
+                  f"x={v.point['x']} p={v.point['p']:g}: value={v.value} "
+                  f"bound {v.requirement.op} {v.requirement.bound} {v.error or ''}")
+    print(f"goldens: {gp} passed, {gf} failed, {gu} unsupported "
+          f"({len(goldens)} property-file x model runs)")
+    print(f"paper Tables 3-5 sign agreement: {agree[0]}/{agree[1]} cells")
+    print(f"sweep: {len(records)} points, {len(errors)} failed; engines: {', '.join(engines)}")
+    print(f"report: {report['html']} and {report['md']} ({wall:.0f} s)")
+    failed = bool(problems or errors or counts.get("FAIL") or counts.get("ERROR") or gf)
+    return 1 if failed else 0
+
+
+def verify_cli(args: Any) -> int:
+    return verify(results=args.results or RESULTS, jobs=args.jobs, force=args.force)
