@@ -275,11 +275,13 @@ def _constant_bindings(args: argparse.Namespace, program: Any, properties: Seque
         for d in p.undefined_constants():
             prop_consts.setdefault(d.name, d.type or "int")
     known = {c.name: c.type for c in undefined_model} | prop_consts
-    all_prop_decl = {d.name for p in properties for d in p.declarations if d.kind == "const"}
+    decls = {d.name: d for p in properties for d in p.declarations if d.kind == "const"}
     for r in ranges:
         if r.name in defined_model:
             raise HrcError(f"--const {r.text}: constant {r.name} is already defined in {args.model}; only undefined constants can be set")
-        if r.name not in known and r.name not in all_prop_decl:
+        if r.name in decls and decls[r.name].value is not None:
+            raise HrcError(f"--const {r.text}: constant {r.name} is already defined in {args.props}:{decls[r.name].line}; only undefined constants can be set")
+        if r.name not in known and r.name not in decls:
             listing = ", ".join(f"{n} ({t})" for n, t in known.items()) or "none"
             raise HrcError(f"--const {r.text}: unknown constant {r.name!r}; the undefined constants are: {listing}")
     given = {r.name for r in ranges}

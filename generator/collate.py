@@ -95,7 +95,7 @@ def paper_comparison(df: pd.DataFrame, robot: str = "high") -> pd.DataFrame:
         for mix, o, pv in zip(PAPER_MIXES, ours, paper_vals):
             rows.append({"metric": metric, "vs": other, "task_mix": f"{mix:g}/{1 - mix:.1g}",
                          "ours_%": o, "paper_%": pv,
-                         "sign_agrees": bool(o == o and (o > 0) == (pv > 0))})
+                         "sign_agrees": (bool((o > 0) == (pv > 0)) if o == o else None)})
         rows.append({"metric": metric, "vs": other, "task_mix": "row mean",
                      "ours_%": sum(ours) / len(ours), "paper_%": sum(paper_vals) / len(paper_vals),
                      "sign_agrees": None})

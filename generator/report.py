@@ -107,10 +107,12 @@ def write_report(*, results: Path, params: Params, records: Sequence[dict[str, A
         "information bounds, never POMDP values.")
     sections: list[tuple[str, str, Any]] = [
         ("What was verified", "text",
-         f"Models: DTMC form (strategy switch x: 0 no-trust, 1 single-round, 2 multi-round ISTSG) "
-         f"for robots {', '.join(sorted(params.robots))} at design task mixes "
-         f"{', '.join(f'{m:g}' for m in params.design_task_mixes)} (P(nrm)), each evaluated at its "
-         f"own mix; {params.rounds} rounds; {len(records)} sweep points, model sizes "
+         f"Models: DTMC form (strategy switch x: 0 no-trust, 1 single-round, 2 multi-round "
+         f"ISTSG); strategies {', '.join(sorted({r['point']['strategy'] for r in records}))}; "
+         f"robots {', '.join(sorted({r['point']['robot'] for r in records}))}; design task mixes "
+         f"P(nrm) {', '.join(f'{m:g}' for m in sorted({r['point']['design_mix'] for r in records}, reverse=True))}, "
+         f"each evaluated at p = its design mix; {len(records)} sweep points "
+         f"({sum(1 for r in records if r.get('status') != 'ok')} failed); model sizes "
          f"{', '.join(str(s) for s in states)} states. Result kinds: {', '.join(kinds)}. "
          + ("Committed models/ match a fresh render." if not stale else
             "STALE MODELS: " + "; ".join(stale))),

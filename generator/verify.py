@@ -8,6 +8,7 @@ stale, a sweep point fails, a requirement fails (unless marked XFAIL) or a golde
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import io
 import json
 import time
@@ -29,6 +30,13 @@ class GoldenRun:
     lines: tuple[str, ...]
 
 
+GOLDEN_CONSTANTS = "x=0,p=0:1:1"   # the RESULT lines of properties/ are for x=0, p in {0, 1}
+
+
+def _golden_files() -> list[Path]:
+    return [f for f in sorted(PROPERTIES.glob("*.props")) if "// RESULT" in f.read_text()]
+
+
 def run_goldens(models: list[Path], prop_files: list[Path]) -> list[GoldenRun]:
     """`hrc check MODEL PROPS --test` for each pair; parses its summary line."""
     from .cli import main
@@ -38,7 +46,8 @@ def run_goldens(models: list[Path], prop_files: list[Path]) -> list[GoldenRun]:
         for props in prop_files:
             buf, err = io.StringIO(), io.StringIO()
             with contextlib.redirect_stdout(buf), contextlib.redirect_stderr(err):
-                code = main(["check", str(model), str(props), "--test"])
+                code = main(["check", str(model), str(props), "--test",
+                             "--const", GOLDEN_CONSTANTS])
             lines = tuple(l for l in buf.getvalue().splitlines() if l.strip())
             passed = failed = unsupported = 0
             for line in lines:
@@ -52,21 +61,22 @@ def run_goldens(models: list[Path], prop_files: list[Path]) -> list[GoldenRun]:
     return out
 
 
-def belief_error(records: list[dict[str, Any]], paths: int = 4000, seed: int = 7
+def belief_error(records: list[dict[str, Any]], spec: Any, paths: int = 4000, seed: int = 7
                  ) -> list[dict[str, Any]]:
     """DTMC (finite estimator, fatigue levels) vs the exact-belief, continuous-fatigue
     simulation of the same strategy: the approximation error of the finite model."""
     from .game import build_tables
-    from .params import load_params
     from .simulate import simulate
     from .strategies import strategy
+    from .sweep import Point, _params_for
 
-    params = load_params()
     rows = []
     for rec in records:
         if rec.get("status") != "ok" or rec["point"]["robot"] != "high":
             continue
         pt = rec["point"]
+        params = _params_for(spec, Point(pt["robot"], pt["design_mix"], pt["x"], pt["p"],
+                                         tuple(sorted(pt.get("overrides", {}).items()))))
         tables = build_tables(params, pt["robot"])
         table = strategy(tables, pt["strategy"], pt["design_mix"])
         vals = {r["name"]: r["value"] for r in rec["runs"][0]["results"]}
@@ -81,11 +91,21 @@ def belief_error(records: list[dict[str, Any]], paths: int = 4000, seed: int = 7
             rows.append({"robot": pt["robot"], "strategy": pt["strategy"], "p": pt["p"],
                          "metric": metric, "dtmc": v, "exact_sim": e.mean,
                          "ci95": e.half_width, "diff": v - e.mean,
-                         "within_ci": abs(v - e.mean) <= e.half_width})
+                         "within_ci": abs(v - e.mean) <= e.half_width + 1e-9})
     return rows
 
 
-def verify(*, results: Path = RESULTS, jobs: int = 2, force: bool = False) -> int:
+def exit_code(*, stale_models: list[str], sweep_errors: list[Any], verdicts: list[Any],
+              goldens: list[GoldenRun]) -> int:
+    """Non-zero when models are stale, a point failed, a requirement failed (not XFAIL),
+    a requirement could not be evaluated, or a golden failed."""
+    bad = [v for v in verdicts if v.status in ("FAIL", "ERROR")]
+    return 1 if (stale_models or sweep_errors or bad or any(g.failed for g in goldens)) else 0
+
+
+def verify(*, results: Path = RESULTS, jobs: int = 2, force: bool = False,
+           sweep_file: Path | None = None, requirements_file: Path | None = None,
+           goldens: bool = True, belief: bool = True, progress: bool = True) -> int:
     import pandas as pd
 
     from .collate import paper_comparison, records_frame, sign_agreement, write_tables
@@ -99,15 +119,19 @@ def verify(*, results: Path = RESULTS, jobs: int = 2, force: bool = False) -> in
     problems = stale(render_all(params))
     for p in problems:
         print(f"STALE {p}")
-    spec = load_sweep(None)
-    records = run_sweep(spec, results=results, jobs=jobs, force=force)
+    spec = load_sweep(sweep_file)
+    from .requirements import REQUIREMENTS_FILE
+    req_file = (requirements_file or REQUIREMENTS_FILE).resolve()
+    if req_file not in [f.resolve() for f in spec.property_files]:
+        # the requirements are always checked, whatever the sweep file lists
+        spec = dataclasses.replace(spec, property_files=spec.property_files + (req_file,))
+    records = run_sweep(spec, results=results, jobs=jobs, force=force, progress=progress)
     errors = [r for r in records if r.get("status") != "ok"]
     write_tables(records, results)
     df = records_frame(records)
-    verdicts = evaluate(read_requirements(), records)
-    golden_models = sorted(MODELS.glob("hrc_*_p0.5.pm"))
-    goldens = run_goldens(golden_models, sorted(PROPERTIES.glob("*.props")))
-    berr = pd.DataFrame(belief_error(records))
+    verdicts = evaluate(read_requirements(req_file), records)
+    gold_runs = run_goldens(sorted(MODELS.glob("hrc_*_p0.5.pm")), _golden_files()) if goldens else []
+    berr = pd.DataFrame(belief_error(records, spec) if belief else [])
     if not berr.empty:
         berr.to_csv(results / "tables" / "belief_error.csv", index=False, float_format="%.10g")
         (results / "tables" / "belief_error.md").write_text(
@@ -119,14 +143,14 @@ def verify(*, results: Path = RESULTS, jobs: int = 2, force: bool = False) -> in
     agree = sign_agreement(cmp) if not cmp.empty else (0, 0)
     wall = time.perf_counter() - t0
     report = write_report(results=results, params=params, records=records, df=df,
-                          verdicts=verdicts, goldens=goldens, comparison=cmp, agreement=agree,
+                          verdicts=verdicts, goldens=gold_runs, comparison=cmp, agreement=agree,
                           belief=berr, figures=figs, stale=problems, wall_seconds=wall)
     counts: dict[str, int] = {}
     for v in verdicts:
         counts[v.status] = counts.get(v.status, 0) + 1
-    gp = sum(g.passed for g in goldens)
-    gf = sum(g.failed for g in goldens)
-    gu = sum(g.unsupported for g in goldens)
+    gp = sum(g.passed for g in gold_runs)
+    gf = sum(g.failed for g in gold_runs)
+    gu = sum(g.unsupported for g in gold_runs)
     engines = sorted({f"{r['runs'][0]['engine']} {r['runs'][0]['engine_version']}"
                       for r in records if r.get("status") == "ok"})
     print(f"requirements: {counts.get('PASS', 0)} passed, {counts.get('FAIL', 0)} failed, "
@@ -138,12 +162,12 @@ def verify(*, results: Path = RESULTS, jobs: int = 2, force: bool = False) -> in
                   f"x={v.point['x']} p={v.point['p']:g}: value={v.value} "
                   f"bound {v.requirement.op} {v.requirement.bound} {v.error or ''}")
     print(f"goldens: {gp} passed, {gf} failed, {gu} unsupported "
-          f"({len(goldens)} property-file x model runs)")
+          f"({len(gold_runs)} property-file x model runs)")
     print(f"paper Tables 3-5 sign agreement: {agree[0]}/{agree[1]} cells")
     print(f"sweep: {len(records)} points, {len(errors)} failed; engines: {', '.join(engines)}")
     print(f"report: {report['html']} and {report['md']} ({wall:.0f} s)")
-    failed = bool(problems or errors or counts.get("FAIL") or counts.get("ERROR") or gf)
-    return 1 if failed else 0
+    return exit_code(stale_models=problems, sweep_errors=errors, verdicts=verdicts,
+                     goldens=gold_runs)
 
 
 def verify_cli(args: Any) -> int:

@@ -17,7 +17,7 @@ import pytest
 from generator.check import add_check_arguments, evaluate_annotation, results_csv, run_check, summary_line
 from generator.constants import format_binding, format_constant_value, parse_constant_spec, parse_value
 from generator.engines.base import PropertyResult
-from generator.engines.prism import PRISM_HINT, PrismEngine, parse_results_csv
+from generator.engines.prism import PRISM_HINT, parse_results_csv
 from generator.engines.storm import load_program
 from generator.errors import HrcError, PropertyFileError
 from generator.props import expand_property_text, parse_result_value, read_property_file, read_properties, select_properties
@@ -198,7 +198,8 @@ def test_export_single_property_has_no_property_line(tmp_path: Path) -> None:
     (["chain3.pm", "chain3_decl.props", "--const", "p=0.5"], ["chain3_decl.props: undefined constant T (int)", "--const T="]),
     (["chain3.pm", "chain3.props", "--const", "p=0.5:"], ["bad constant spec 'p=0.5:'", "NAME=LO:HI"]),
     (["chain3.pm", "chain3.props", "--const", "p=0.5,M=3"], ["unknown constant 'M'", "p (double)"]),
-    (["doors.pomdp", "doors.props", "--const", "acc=0.9"], ["constant acc is already defined"]),
+    (["doors.pomdp", "doors.props", "--const", "acc=0.9"], ["constant acc is already defined in", "doors.pomdp"]),
+    (["chain3.pm", "chain3_decl.props", "--const", "p=0.5,T=2,half=0.3"], ["constant half is already defined in", "chain3_decl.props:3"]),
     (["chain3.pm", "chain3.props", "--const", "p=0.5", "--prop", "nope"], ["no property named 'nope'", "reach, steps"]),
 ])
 def test_bad_input_is_one_line_and_exit_2(hrc, argv: list[str], fragments: list[str]) -> None:
@@ -216,14 +217,6 @@ def test_prism_engine_choice_without_prism_is_a_one_line_hint(hrc, monkeypatch: 
     for choice in ("prism", "both"):
         rc, out, err = hrc(c("chain3.pm"), c("chain3.props"), "--const", "p=0.5", "--engine", choice)
         assert rc == 2 and out == "" and err == f"hrc check: error: --engine {choice}: {PRISM_HINT}\n"
-
-
-def test_both_engines_when_prism_is_installed(hrc) -> None:
-    if not PrismEngine().available():
-        pytest.skip(PrismEngine().unavailable_reason())
-    rc, out, err = hrc(c("chain3.pm"), c("chain3.props"), "--const", "p=0.5", "--engine", "both", "--test")
-    last = out.strip().splitlines()[-1]
-    assert rc == 0 and err == "" and SUMMARY.match(last) and " 0 failed," in last, out
 
 
 # --- evaluate_annotation rules ----------------------------------------------------------------------------
@@ -409,3 +402,44 @@ def test_constant_formatting() -> None:
         "0.1", "1/3", "3", "true", "0.0025", "-2.5"]
     assert format_binding({"N": 3, "p": Fraction(1, 10)}) == "N=3,p=0.1"
     assert parse_value("4/2") == 2 and isinstance(parse_value("4/2"), int)
+
+
+# --- --engine both against recorded PRISM output (a stand-in `prism` replays a sample) ----------------
+
+
+def _replay_prism(tmp_path: Path, stdout_name: str, csv_text: str) -> Path:
+    import sys
+    import textwrap
+
+    csv_file = tmp_path / "replay.csv"
+    csv_file.write_text(csv_text)
+    script = tmp_path / "prism"
+    script.write_text(textwrap.dedent(f"""\
+        #!{sys.executable}
+        import shutil, sys
+        args = sys.argv[1:]
+        if args == ["-version"]:
+            print("PRISM version 4.10.2-dev"); sys.exit(0)
+        shutil.copy({str(csv_file)!r}, args[args.index("-exportresults") + 1].rsplit(":", 1)[0])
+        sys.stdout.write(open({str(SAMPLES / stdout_name)!r}).read())
+        """))
+    script.chmod(0o755)
+    return script
+
+
+@needs_samples
+def test_both_engines_agree_with_recorded_prism(hrc, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    csv_text = (SAMPLES / "02_sweep.csv").read_text()
+    monkeypatch.setenv("PRISM", str(_replay_prism(tmp_path, "02_sweep_csv.stdout.txt", csv_text)))
+    model, pctl = SAMPLES / "models" / "chain.pm", SAMPLES / "models" / "chain.pctl"
+    rc, out, err = hrc(model, pctl, "--const", "N=1:1:5", "--engine", "both")
+    assert rc == 0 and err == "", err
+    assert "prism: PRISM 4.10.2-dev; DTMC with 3 states, 4 transitions (first of 5 constant settings)" in out
+    assert re.search(r"^prop2 +3 +2\.44 +2\.44$", out, re.M)
+    # a PRISM value off by 0.4 % is caught and named
+    tampered = csv_text.replace("\n3,2.44\n", "\n3,2.45\n")
+    assert tampered != csv_text
+    monkeypatch.setenv("PRISM", str(_replay_prism(tmp_path, "02_sweep_csv.stdout.txt", tampered)))
+    rc, out, err = hrc(model, pctl, "--const", "N=1:1:5", "--engine", "both")
+    assert rc == 1
+    assert err.startswith("hrc check: error: ") and "engines disagree on prop2 at N=3: storm=2.44, prism=2.45" in err

@@ -440,3 +440,15 @@ def test_prism_property_file_keeps_only_used_declarations(tmp_path: Path) -> Non
     assert out.read_text() == 'const double half = 1/2;\nlabel "start" = s=0;\nP>=half [ X !"start" ]\n'
     write_property_file(out, [bounded])
     assert out.read_text().splitlines()[0] == "const int T;"
+
+
+def test_storm_joint_build_failure_is_isolated_to_the_culprit(monkeypatch: pytest.MonkeyPatch) -> None:
+    import generator.engines.storm as storm_mod
+
+    monkeypatch.setattr(storm_mod, "_reference_problem", lambda text, program: None)  # let the builder see it
+    base = props("chain3.props")[1]
+    ps = [base, replace(base, name="bad", text='R{"nope"}=? [ F "goal" ]')]
+    run = STORM.check(model=CORPUS / "chain3.pm", properties=ps, constants={"p": 0.5})
+    r = by_name(run)
+    assert value(r["steps"]) == pytest.approx(6.0, rel=1e-8)
+    assert "unknown reward model 'nope'" in r["bad"].error and run.notes == ("rebuilt without bad",)

@@ -368,6 +368,7 @@ class StormEngine:
             except Exception as exc:
                 _, msg = storm_message_location(str(exc), p.text)
                 errors[p.prop.name] = f"parse error: {msg}"
+                parsed.pop(p.prop.name, None)
 
         t0 = time.perf_counter()
         build = stormpy.build_model[stormpy.Rational] if exact else stormpy.build_model
