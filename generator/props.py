@@ -274,8 +274,9 @@ def expand_property_text(prop: NamedProperty, *, constants: Mapping[str, object]
 
 
 def _placeholder_text(prop: NamedProperty) -> str:
+    """The text with undefined property constants set to a value of their type (syntax check only)."""
     fill = {d.name: _PLACEHOLDER.get(d.type or "int", "1") for d in prop.declarations if d.kind == "const" and d.value is None}
-    return expand_property_text(prop, constants={k: v for k, v in fill.items()}) if prop.declarations else prop.text
+    return expand_property_text(prop, constants=fill)
 
 
 # --- Storm messages ---------------------------------------------------------------------

@@ -234,8 +234,8 @@ def run_point(spec: SweepSpec, point: Point, out_dir: Path, force: bool = False)
         for eng in engines:
             runs.append(eng.check(model=path, properties=props, constants=constants))
         if len(runs) == 2:
-            from .engines.crosscheck import compare_runs  # type: ignore[attr-defined]
-            compare_runs(runs[0], runs[1])
+            from .engines.crosscheck import assert_runs_agree
+            assert_runs_agree(runs[0], runs[1], model=path)
         from .engines.base import run_to_json
         record = {**base, "key": key, "status": "ok", "error": None,
                   "params_digest": params.digest(), "params_file": str(spec.params_file.name),

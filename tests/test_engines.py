@@ -452,3 +452,15 @@ def test_storm_joint_build_failure_is_isolated_to_the_culprit(monkeypatch: pytes
     r = by_name(run)
     assert value(r["steps"]) == pytest.approx(6.0, rel=1e-8)
     assert "unknown reward model 'nope'" in r["bad"].error and run.notes == ("rebuilt without bad",)
+
+
+def test_assert_runs_agree_pairwise() -> None:
+    from generator.engines.crosscheck import assert_runs_agree
+
+    ps = props("chain3.props")[:2]
+    [a] = STORM.check_sweep(model=CORPUS / "chain3.pm", properties=ps, bindings=[{"p": Fraction(1, 2)}])
+    [b] = _Shifted(1e-9).check_sweep(model=CORPUS / "chain3.pm", properties=ps, bindings=[{"p": Fraction(1, 2)}])
+    assert {c.status for c in assert_runs_agree(a, b)} == {"agree"}
+    [bad] = _Shifted(1e-2).check_sweep(model=CORPUS / "chain3.pm", properties=ps, bindings=[{"p": Fraction(1, 2)}])
+    with pytest.raises(CrossCheckMismatch, match="steps at p=0.5"):
+        assert_runs_agree(a, replace(bad, results=(a.results[0], bad.results[1])))

@@ -89,6 +89,31 @@ def compare_runs(
     return out
 
 
+def _raise_mismatch(model: Path | str, comparisons: Sequence[Comparison], runs: Mapping[str, Sequence[CheckRun]]) -> None:
+    bad = [c for c in comparisons if c.status == "mismatch"]
+    if not bad:
+        return
+    first = bad[0]
+    vals = ", ".join(f"{e}={v}" for e, v in first.values)
+    where = format_binding(first.constants) or "no constants"
+    more = f" (and {len(bad) - 1} more)" if len(bad) > 1 else ""
+    exc = CrossCheckMismatch(f"{model}: engines disagree on {first.property} at {where}: {vals}; {first.reason}{more}")
+    exc.mismatches = bad  # type: ignore[attr-defined]
+    exc.runs = dict(runs)  # type: ignore[attr-defined]
+    exc.comparisons = list(comparisons)  # type: ignore[attr-defined]
+    raise exc
+
+
+def assert_runs_agree(
+    a: CheckRun, b: CheckRun, *, model: Path | str = "model", rel_tol: float = 1e-6, abs_tol: float = 1e-9
+) -> list[Comparison]:
+    """Compare two runs of the same binding (different engines); raise CrossCheckMismatch on a difference."""
+    runs = {a.engine: [a], b.engine if b.engine != a.engine else f"{b.engine}#2": [b]}
+    comparisons = compare_runs(runs, rel_tol=rel_tol, abs_tol=abs_tol)
+    _raise_mismatch(model, comparisons, runs)
+    return comparisons
+
+
 def cross_check(
     *,
     engines: Sequence[Engine],
@@ -103,17 +128,5 @@ def cross_check(
     ``.mismatches`` and ``.runs``) naming property, constants and both values when any differ."""
     runs = {e.name: e.check_sweep(model=model, properties=properties, bindings=bindings, exact=exact) for e in engines}
     comparisons = compare_runs(runs, rel_tol=rel_tol, abs_tol=abs_tol)
-    bad = [c for c in comparisons if c.status == "mismatch"]
-    if bad:
-        first = bad[0]
-        vals = ", ".join(f"{e}={v}" for e, v in first.values)
-        where = format_binding(first.constants) or "no constants"
-        more = f" (and {len(bad) - 1} more)" if len(bad) > 1 else ""
-        exc = CrossCheckMismatch(
-            f"{model}: engines disagree on {first.property} at {where}: {vals}; {first.reason}{more}"
-        )
-        exc.mismatches = bad  # type: ignore[attr-defined]
-        exc.runs = runs  # type: ignore[attr-defined]
-        exc.comparisons = comparisons  # type: ignore[attr-defined]
-        raise exc
+    _raise_mismatch(model, comparisons, runs)
     return runs

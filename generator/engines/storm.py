@@ -290,9 +290,9 @@ class StormEngine:
     """stormpy engine. POMDP limits are keyword fields (belief-exploration budgets)."""
 
     name: str = "storm"
-    pomdp_max_beliefs: int = 100_000  # belief unfolding: max explored beliefs
-    pomdp_max_seconds: int = 120  # belief unfolding: exploration time budget
-    pomdp_resolution: int = 12  # belief discretisation resolution
+    pomdp_max_beliefs: int = 20_000  # belief unfolding: max explored beliefs
+    pomdp_max_seconds: int = 60  # belief unfolding: exploration time budget (s)
+    pomdp_resolution: int = 2  # belief discretisation resolution (cost grows fast: res 4 is ~5x res 2)
     pomdp_coincide_rel_tol: float = 1e-9  # bounds this close count as one value
     precision: float | None = 1e-10  # sound solver precision for float builds (None: Storm's 1e-6)
 
