@@ -196,6 +196,13 @@ def build_parser() -> argparse.ArgumentParser:
         s.add_argument("--jobs", type=int, default=2)
         s.add_argument("--force", action="store_true", help="recompute cached points")
         s.add_argument("--results", type=Path, default=None, help="results directory")
+        s.add_argument("--executor", choices=["local", "dask"], default="local",
+                       help="where points run: local processes (--jobs of them, default) or "
+                            "a dask.distributed cluster (needs the [cluster] extra)")
+        s.add_argument("--scheduler", metavar="ADDRESS", default=None,
+                       help="with --executor dask: address of a running Dask scheduler, e.g. "
+                            "tcp://HOST:8786 (workers must see --results at the same path); "
+                            "default: a LocalCluster of --jobs worker processes")
         s.set_defaults(func=func)
     s = sub.add_parser("tables", help="collate results/records into results/tables")
     s.add_argument("--results", type=Path, default=None)

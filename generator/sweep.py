@@ -7,11 +7,16 @@ parameter, each point checked by an engine and written as one self-describing JS
 * A record is reused when its key -- the SHA-256 of model text, property texts, engine and
   version, constants -- is unchanged and its own checksum verifies; a corrupted record is
   detected and recomputed. ``--force`` recomputes everything.
+* Points run in local processes (``--jobs``) or on a Dask cluster (``--executor dask``,
+  :mod:`generator.executors`); the records are the same. A point whose task never finished
+  (its worker died and was not retried successfully) is reported by label as missing.
+* ``[grid] design``: ``"cartesian"`` (default) sweeps the full product of ``[grid.params]``;
+  ``"one-at-a-time"`` varies one parameter at a time, the others at the parameter file's
+  values (keys with a single value, e.g. ``"game.rounds" = [20]``, apply to every point).
 """
 
 from __future__ import annotations
 
-import concurrent.futures as cf
 import dataclasses
 import re
 import hashlib
@@ -19,6 +24,7 @@ import itertools
 import json
 import os
 import platform
+import sys
 import time
 import tomllib
 from dataclasses import dataclass
@@ -52,6 +58,10 @@ class SweepSpec:
     xs: tuple[int, ...]
     ps: tuple[float, ...] | None            # None: p = design mix
     overrides: tuple[tuple[str, tuple[Any, ...]], ...]
+    design: str = "cartesian"               # or "one-at-a-time" (see points())
+
+
+DESIGNS = ("cartesian", "one-at-a-time")
 
 
 @dataclass(frozen=True)
@@ -86,7 +96,7 @@ def load_sweep(path: Path | None = None) -> SweepSpec:
             raise SweepError(f"{src}: unknown table '{top}'; expected [sweep] and [grid]")
     sw, grid = need(raw, "sweep", "<file>"), need(raw, "grid", "<file>")
     allowed = {"sweep": {"name", "engine", "params", "properties"},
-               "grid": {"robot", "design_mix", "x", "p", "params"}}
+               "grid": {"robot", "design_mix", "x", "p", "params", "design"}}
     for tname, table in (("sweep", sw), ("grid", grid)):
         for k in table:
             if k not in allowed[tname]:
@@ -111,23 +121,68 @@ def load_sweep(path: Path | None = None) -> SweepSpec:
         raise SweepError(f"{src}: key 'grid.p': expected \"design_mix\" or a list of probabilities")
     over = grid.get("params", {})
     overrides = tuple((k, tuple(v if isinstance(v, list) else [v])) for k, v in sorted(over.items()))
+    design = grid.get("design", "cartesian")
+    if design not in DESIGNS:
+        raise SweepError(f"{src}: key 'grid.design': expected \"cartesian\" or "
+                         f"\"one-at-a-time\", got {design!r}")
     return SweepSpec(str(sw.get("name", src.stem)), src, engine, params_file, props,
                      tuple(need(grid, "robot", "grid")),
-                     tuple(float(v) for v in need(grid, "design_mix", "grid")), xs, ps, overrides)
+                     tuple(float(v) for v in need(grid, "design_mix", "grid")), xs, ps, overrides,
+                     design)
 
 
 def points(spec: SweepSpec) -> list[Point]:
     out = []
-    keys = [k for k, _ in spec.overrides]
-    combos = list(itertools.product(*[vals for _, vals in spec.overrides])) or [()]
-    for combo in combos:
-        ov = tuple(zip(keys, combo))
+    if spec.design == "one-at-a-time":
+        combos = _one_at_a_time(spec)
+    else:
+        keys = [k for k, _ in spec.overrides]
+        combos = [tuple(zip(keys, c)) for c in
+                  itertools.product(*[vals for _, vals in spec.overrides])] or [()]
+    for ov in combos:
         for robot in spec.robots:
             for dm in spec.design_mixes:
                 for x in spec.xs:
                     for p in (spec.ps if spec.ps is not None else (dm,)):
                         out.append(Point(robot, dm, x, p, ov))
     return out
+
+
+_NO_DEFAULT = object()
+
+
+def _file_value(params_file: Path, dotted: str) -> Any:
+    """The value of a dotted key in the parameter file (``_NO_DEFAULT`` if it has none)."""
+    try:
+        node: Any = tomllib.loads(params_file.read_text())
+    except (OSError, tomllib.TOMLDecodeError):
+        return _NO_DEFAULT
+    for part in dotted.split("."):
+        if not isinstance(node, dict) or part not in node:
+            return _NO_DEFAULT
+        node = node[part]
+    return node
+
+
+def _one_at_a_time(spec: SweepSpec) -> list[tuple[tuple[str, Any], ...]]:
+    """Override sets of a one-at-a-time design, baseline first.
+
+    Keys with one value are fixed (in every set). The baseline has only the fixed keys; then,
+    for each key with several values in file order, one set per value with that key changed
+    and every other varied key at the parameter file's value. A listed value equal to the
+    file's value is the baseline itself and is not repeated.
+    """
+    fixed = [(k, vals[0]) for k, vals in spec.overrides if len(vals) == 1]
+    out = [tuple(fixed)]
+    for k, vals in spec.overrides:
+        if len(vals) == 1:
+            continue
+        default = _file_value(spec.params_file, k)
+        for v in vals:
+            if v == default:
+                continue
+            out.append(tuple(sorted(fixed + [(k, v)])))
+    return list(dict.fromkeys(out))
 
 
 def _params_for(spec: SweepSpec, point: Point) -> Params:
@@ -266,32 +321,57 @@ def run_point(spec: SweepSpec, point: Point, out_dir: Path, force: bool = False)
 
 
 def run_sweep(spec: SweepSpec, *, results: Path = RESULTS, jobs: int = 1, force: bool = False,
-              progress: bool = True) -> list[dict[str, Any]]:
+              progress: bool = True, executor: str = "local", scheduler: str | None = None,
+              retries: int | None = None, point_fn: Any = None) -> list[dict[str, Any]]:
+    """Run every point of ``spec``; return its records in grid order.
+
+    ``executor`` "local" (``jobs`` processes) or "dask" (a LocalCluster of ``jobs`` workers,
+    or the cluster at ``scheduler``), see :mod:`generator.executors`. Points whose task never
+    finished come back as error records with ``"missing": True`` (not written to disk; their
+    labels are printed to stderr); every finished record is returned and on disk.
+    ``point_fn`` replaces :func:`run_point` (same signature; tests).
+    """
+    from .executors import DEFAULT_RETRIES, execute
+
     out_dir = results / "records" / spec.name
     out_dir.mkdir(parents=True, exist_ok=True)
     pts = points(spec)
+    fn = point_fn or run_point
     records: list[dict[str, Any]] = []
     bar = tqdm(total=len(pts), desc=f"sweep {spec.name}", unit="pt", disable=not progress)
-    if jobs <= 1:
-        for pt in pts:
-            records.append(run_point(spec, pt, out_dir, force))
+    try:
+        for out in execute(executor, fn, spec, pts, out_dir, force, jobs=jobs,
+                           scheduler=scheduler,
+                           retries=DEFAULT_RETRIES if retries is None else retries):
+            records.append(out.record if out.record is not None
+                           else _missing_record(spec, out.point, out.failure or "unknown"))
             bar.update()
-    else:
-        with cf.ProcessPoolExecutor(max_workers=jobs) as pool:
-            futs = {pool.submit(run_point, spec, pt, out_dir, force): pt for pt in pts}
-            for fut in cf.as_completed(futs):
-                try:
-                    records.append(fut.result())
-                except Exception as exc:  # worker died: record it, keep the rest
-                    pt = futs[fut]
-                    records.append({"point": {"robot": pt.robot, "design_mix": pt.design_mix,
-                                              "x": pt.x, "p": pt.p}, "status": "error",
-                                    "error": f"worker failed: {type(exc).__name__}: {exc}"})
-                bar.update()
-    bar.close()
+    finally:
+        bar.close()
     order = {pt.label(): i for i, pt in enumerate(pts)}
     records.sort(key=lambda r: order.get(_label(r), 1 << 30))
+    missing = missing_labels(records)
+    if missing:
+        print(f"sweep {spec.name}: {len(missing)} of {len(pts)} point(s) missing (their task "
+              f"failed permanently; the {len(records) - len(missing)} finished records are "
+              f"kept in {out_dir}):", file=sys.stderr)
+        for r in records:
+            if r.get("missing"):
+                print(f"  MISSING {_label(r)}: {r['error']}", file=sys.stderr)
     return records
+
+
+def _missing_record(spec: SweepSpec, pt: Point, reason: str) -> dict[str, Any]:
+    return {"sweep": spec.name, "point": {
+        "robot": pt.robot, "design_mix": pt.design_mix, "x": pt.x,
+        "strategy": STRATEGY_NAMES.get(pt.x, str(pt.x)), "p": pt.p,
+        "overrides": {k: v for k, v in pt.overrides}}, "toolkit_version": __version__,
+        "key": None, "status": "error", "missing": True, "error": f"missing: {reason}"}
+
+
+def missing_labels(records: Sequence[dict[str, Any]]) -> list[str]:
+    """Labels of the points whose task never finished (no record was written)."""
+    return [_label(r) for r in records if r.get("missing")]
 
 
 def _label(rec: dict[str, Any]) -> str:
@@ -315,15 +395,23 @@ def run_sweep_cli(args: Any) -> int:
     if args.engine != "storm":
         spec = SweepSpec(**{**spec.__dict__, "engine": args.engine})
     results = args.results or RESULTS
+    executor = getattr(args, "executor", None) or "local"
+    scheduler = getattr(args, "scheduler", None)
     t0 = time.perf_counter()
-    records = run_sweep(spec, results=results, jobs=args.jobs, force=args.force)
+    records = run_sweep(spec, results=results, jobs=args.jobs, force=args.force,
+                        executor=executor, scheduler=scheduler)
     wall = time.perf_counter() - t0
     errors = [r for r in records if r["status"] != "ok"]
+    missing = [r for r in errors if r.get("missing")]
     cached = sum(1 for r in records if r.get("cached"))
-    print(f"sweep {spec.name}: {len(records)} points ({cached} cached, {len(errors)} failed) "
-          f"in {wall:.1f} s; records in {results / 'records' / spec.name}")
+    where = "" if executor == "local" else \
+        f" on dask ({scheduler or f'LocalCluster of {args.jobs} workers'})"
+    print(f"sweep {spec.name}: {len(records)} points ({cached} cached, {len(errors)} failed"
+          + (f", {len(missing)} of them missing, listed above" if missing else "")
+          + f") in {wall:.1f} s{where}; records in {results / 'records' / spec.name}")
     for r in errors:
-        print(f"  FAILED {_label(r)}: {r['error']}")
+        if not r.get("missing"):
+            print(f"  FAILED {_label(r)}: {r['error']}")
     from .collate import write_tables
     paths = write_tables(records, results)
     print(f"tables: {results / 'tables'} ({len(paths)} files)")

@@ -443,3 +443,32 @@ def test_both_engines_agree_with_recorded_prism(hrc, tmp_path: Path, monkeypatch
     rc, out, err = hrc(model, pctl, "--const", "N=1:1:5", "--engine", "both")
     assert rc == 1
     assert err.startswith("hrc check: error: ") and "engines disagree on prop2 at N=3: storm=2.44, prism=2.45" in err
+
+
+# --- the project's own property library against the committed models -------------------
+
+_ROOT = Path(__file__).resolve().parent.parent
+
+
+_GOLDEN_FILES = sorted(p.name for p in (_ROOT / "properties").glob("*.props")
+                       if "// RESULT" in p.read_text())
+
+
+def test_property_files_with_goldens_exist():
+    assert {"accuracy.props", "efficiency.props"} <= set(_GOLDEN_FILES)
+
+
+@pytest.mark.parametrize("props", _GOLDEN_FILES)
+def test_check_test_passes_on_every_property_file(props, capsys):
+    """`hrc check MODEL PROPS --test` on each file of properties/ with RESULT lines, against
+    a committed model, at the constants those lines name (x=0, p in {0, 1}: hand-derivable
+    values). Files without RESULT lines are parsed against every model in test_models."""
+    from generator.cli import main
+
+    code = main(["check", str(_ROOT / "models" / "hrc_high_p0.5.pm"),
+                 str(_ROOT / "properties" / props), "--test", "--const", "x=0,p=0:1:1"])
+    out = capsys.readouterr().out
+    summary = [l for l in out.splitlines() if l.endswith("unsupported") and "passed" in l]
+    assert code == 0, out[-2000:]
+    assert summary, out[-2000:]
+    assert " 0 failed" in summary[-1]
