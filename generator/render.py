@@ -31,11 +31,19 @@ from .strategies import StrategyTable, multi_round, no_trust, single_round
 ROOT = Path(__file__).resolve().parent.parent
 TEMPLATES = ROOT / "templates"
 MODELS = ROOT / "models"
-FORMS = ("dtmc", "mdp", "pomdp")
-_EXT = {"dtmc": "pm", "mdp": "nm", "pomdp": "pomdp"}
+FORMS = ("dtmc", "mdp", "pomdp")          # committed in models/
+COMPACT = "dtmc_compact"                   # rendered on demand by the sweep runner
+_EXT = {"dtmc": "pm", "mdp": "nm", "pomdp": "pomdp", COMPACT: "compact.pm"}
+STEPS_PER_ROUND = 3                        # ph=1 act, ph=2 trust, ph=3 update
+
+
+def horizon_steps(rounds: int) -> int:
+    """The step at which the full DTMC reaches "end": the start step + 3 per round."""
+    return 1 + STEPS_PER_ROUND * rounds
 _TITLE = {"dtmc": "DTMC with the three robot strategies embedded (x selects)",
           "mdp": "MDP: robot choice nondeterministic, trust observed (full-information upper bound)",
-          "pomdp": "POMDP: robot choice nondeterministic, trust hidden (observation-based robot)"}
+          "pomdp": "POMDP: robot choice nondeterministic, trust hidden (observation-based robot)",
+          COMPACT: "compact DTMC without round counter (the runner's fast form of the DTMC)"}
 _SCEN_GUARD = {"unchecked": "ah=2", "check_success": "ah=1 & out=1",
                "check_failure": "ah=1 & out=2", "quit": "ah=3"}
 
@@ -54,7 +62,7 @@ class RenderedModel:
 
 
 def model_filename(form: str, robot: str, design_mix: float | None = None) -> str:
-    if form == "dtmc":
+    if form in ("dtmc", COMPACT):
         return f"hrc_{robot}_p{design_mix:g}.{_EXT[form]}"
     return f"hrc_{robot}.{_EXT[form]}"
 
@@ -104,8 +112,11 @@ def context(tables: GameTables, form: str, design_mix: float | None) -> dict[str
     p: Params = tables.params
     f = p.fatigue
     fat_unit = Fraction(repr(f.F_max)) / f.levels
+    dtmc = form in ("dtmc", COMPACT)
     ctx: dict[str, Any] = {
-        "form": form, "form_title": _TITLE[form], "params_source": Path(p.source).name,
+        "form": form, "form_title": _TITLE[form], "dtmc": dtmc, "compact": form == COMPACT,
+        "model_type": "dtmc" if dtmc else form, "rguard": "" if form == COMPACT else " & r<N",
+        "horizon": horizon_steps(p.rounds), "params_source": Path(p.source).name,
         "params_digest": p.digest(), "robot": tables.robot, "design_mix": design_mix,
         "rounds": p.rounds, "n_fat": tables.n_fat, "n_est": tables.n_est,
         "fat_unit": fmt(fat_unit),
@@ -156,8 +167,9 @@ def context(tables: GameTables, form: str, design_mix: float | None) -> dict[str
         for guard, credit in (("ph=3 & ah=1", acc.exec_check), ("ph=3 & ah=3", acc.quit_rexec),
                               ("ph=3 & ah=2 & out=1", acc.exec_quit_success),
                               ("ph=3 & ah=2 & out=2", acc.exec_quit_failure)) if credit]
-    if form == "dtmc":
-        assert design_mix is not None
+    if dtmc:
+        if design_mix is None:
+            raise ModelError(f"{form} form needs the design task mix of its ISTSG table")
         ctx["pe"] = {"nt": _strategy_expr(no_trust(tables)),
                      "sr": _strategy_expr(single_round(tables)),
                      "mr": _strategy_expr(multi_round(tables, design_mix))}
@@ -195,13 +207,13 @@ def _cond_levels(var: str, values: Sequence[str], levels: Sequence[int]) -> str:
 
 def render_model(tables: GameTables, form: str, design_mix: float | None = None,
                  out_dir: Path = MODELS) -> RenderedModel:
-    if form not in FORMS:
-        raise ModelError(f"unknown model form '{form}'; expected one of {FORMS}")
+    if form not in FORMS + (COMPACT,):
+        raise ModelError(f"unknown model form '{form}'; expected one of {FORMS + (COMPACT,)}")
     text = _env().get_template("hrc.prism.j2").render(**context(tables, form, design_mix))
     if "{{" in text or "{%" in text:
         raise ModelError("template left Jinja syntax in the output")
     path = out_dir / model_filename(form, tables.robot.name, design_mix)
-    return RenderedModel(form, tables.robot.name, design_mix if form == "dtmc" else None,
+    return RenderedModel(form, tables.robot.name, design_mix if form in ("dtmc", COMPACT) else None,
                          path, text)
 
 

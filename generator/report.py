@@ -95,9 +95,13 @@ def write_report(*, results: Path, params: Params, records: Sequence[dict[str, A
     summary = df[["robot", "strategy", "p", *metrics]] if not df.empty else df
 
     exactness = (
-        "All DTMC values are computed by Storm's sparse engine in floating point with its sound "
-        "default environment (kind `sound-bounds`: guaranteed lower/upper bounds around each "
-        "value); requirement verdicts are exact model-checking answers on the finite model. "
+        "All DTMC values are computed by Storm's sparse engine in floating point (precision "
+        "1e-10). The runner checks the paper's `F \"end\"` properties on the compact form of each "
+        "DTMC (no round counter; step-bounded C<=K, I=K, F[K,K] with K = 1+3N), which gives the "
+        "same numbers exactly (generator/compact.py; tested property by property in exact "
+        "arithmetic), so the model sizes above are those of the compact form; properties that "
+        "cannot be translated run on the full DTMC of models/. Requirement verdicts are Storm's "
+        "answers on the finite model. "
         "The finite model approximates the paper's game in two documented places: the robot's "
         "trust estimate (canonical belief per estimate, mean-preserving randomised rounding) and "
         "the fatigue level chain (equivalent-time work step, mean-preserving split). The "

@@ -196,7 +196,7 @@ def _draw_tornado(rows: Sequence[Swing], metrics: Sequence[str]) -> Figure:
     panels = sorted({(s.robot, s.design_mix, s.strategy, s.p) for s in rows},
                     key=lambda g: (g[0], g[1], g[3], g[2]))
     with _style():
-        fig = Figure(figsize=(4.6 * len(metrics), 0.6 + 2.4 * len(panels)),
+        fig = Figure(figsize=(5.6 * len(metrics), 0.6 + 2.4 * len(panels)),
                      layout="constrained")
         axes = fig.subplots(len(panels), len(metrics), squeeze=False)
         for i, g in enumerate(panels):
@@ -223,11 +223,11 @@ def _draw_tornado(rows: Sequence[Swing], metrics: Sequence[str]) -> Figure:
                 ax.set_yticks(range(len(order)))
                 ax.set_yticklabels([f"{k}\n[{_fmt(cell[k].low_value)} .. "
                                     f"{_fmt(cell[k].high_value)}]" for k in order], fontsize=7)
-                ax.set_xlabel(f"% change of {metric} from the baseline {base:.4g}")
+                ax.set_xlabel(f"% change from the baseline ({base:.4g})")
                 ax.grid(axis="x", lw=0.3, alpha=0.6)
                 robot, dm, strat, p = g
                 ax.set_title(f"{METRIC_TITLES.get(metric, metric)}\n{strat}, {robot} robot, "
-                             f"design mix {dm:g}, P(nrm)={p:g}", fontsize=8)
+                             f"design {dm:g}, P(nrm)={p:g}", fontsize=8)
         fig.legend(handles=[
             Line2D([], [], marker="v", color=LOW_COLOUR, ls="",
                                     label="parameter at its lowest value"),

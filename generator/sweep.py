@@ -37,8 +37,9 @@ from tqdm import tqdm
 from . import __version__
 from .errors import HrcError, SweepError
 from .params import DEFAULT_PARAMS, Params, load_params
-from .render import MODELS, ROOT, model_filename, render_model
+from .render import COMPACT, MODELS, ROOT, horizon_steps, model_filename, render_model
 from .game import build_tables
+from .compact import check_with_compact
 
 DEFAULT_SWEEP = Path(__file__).parent / "config" / "sweep_paper.toml"
 PROPERTIES = ROOT / "properties"
@@ -208,6 +209,18 @@ def model_text_for(spec: SweepSpec, point: Point) -> tuple[Path, str]:
     return path, rendered.text
 
 
+def compact_model_for(spec: SweepSpec, point: Point, params: Params
+                      ) -> tuple[Path, str, int] | None:
+    """The compact form of a point's DTMC (generator/compact.py), rendered into the cache."""
+    rendered = render_model(build_tables(params, point.robot), COMPACT, point.design_mix)
+    digest = hashlib.sha256(rendered.text.encode()).hexdigest()[:16]
+    path = RESULTS / "cache" / "models" / f"{rendered.path.name[:-len('.compact.pm')]}_{digest}.compact.pm"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    if not path.exists():
+        _atomic_write(path, rendered.text)
+    return path, rendered.text, horizon_steps(params.rounds)
+
+
 def _atomic_write(path: Path, text: str) -> None:
     tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
     tmp.write_text(text)
@@ -270,7 +283,9 @@ def run_point(spec: SweepSpec, point: Point, out_dir: Path, force: bool = False)
         props += value_properties(props)
         engines = _engines(spec.engine)
         constants = {"x": point.x, "p": point.p}
+        compact = compact_model_for(spec, point, params)
         key_src = json.dumps({"model": hashlib.sha256(text.encode()).hexdigest(),
+                              "compact": compact and hashlib.sha256(compact[1].encode()).hexdigest(),
                               "props": [p.text for p in props], "names": [p.name for p in props],
                               "engines": [(e.name, e.version()) for e in engines],
                               "constants": constants}, sort_keys=True)
@@ -287,7 +302,12 @@ def run_point(spec: SweepSpec, point: Point, out_dir: Path, force: bool = False)
                 pass  # corrupted: recompute
         runs = []
         for eng in engines:
-            runs.append(eng.check(model=path, properties=props, constants=constants))
+            if eng.name == "storm" and compact is not None:
+                runs.append(check_with_compact(eng, full_path=path, full_text=text,
+                                               compact_path=compact[0], horizon=compact[2],
+                                               properties=props, constants=constants))
+            else:  # other engines check the full model: an independent cross-check
+                runs.append(eng.check(model=path, properties=props, constants=constants))
         if len(runs) == 2:
             from .engines.crosscheck import assert_runs_agree
             assert_runs_agree(runs[0], runs[1], model=path)
