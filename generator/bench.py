@@ -35,8 +35,10 @@ def _bare_point(model: str, props_text: list[str], consts: str) -> dict[str, flo
     t1 = time.perf_counter()
     m = stormpy.build_model(prog, props)
     t2 = time.perf_counter()
+    init = m.initial_states[0]
     for p in props:
-        stormpy.model_checking(m, p, only_initial_states=True).get_value(m.initial_states[0])
+        res = stormpy.model_checking(m, p, only_initial_states=True)
+        _ = res[init]                       # read the value (bool or number) like the runner
     t3 = time.perf_counter()
     return {"parse": t1 - t0, "build": t2 - t1, "check": t3 - t2, "states": m.nr_states,
             "transitions": m.nr_transitions,
@@ -49,19 +51,28 @@ def _in_fresh_process(fn: Any, *args: Any) -> Any:
         return pool.apply(fn, args)
 
 
-def _scaling_point(rounds: int) -> dict[str, float]:
+def _scaling_point(form: str, rounds: int, resolution: int) -> dict[str, float]:
+    from .compact import translate
     from .game import build_tables
     from .params import load_params
-    from .render import render_model
+    from .render import COMPACT, horizon_steps, render_model
 
-    params = load_params().replace("game.rounds", rounds)
-    rm = render_model(build_tables(params, "high"), "dtmc", 0.5)
+    params = load_params().replace("game.rounds", rounds).replace("estimator.resolution",
+                                                                  resolution)
+    tables = build_tables(params, "high")
+    full = render_model(tables, "dtmc", 0.5)
+    texts = ['R{"time"}=? [ F "end" ]', 'R{"c_rate"}=? [ F "end" ]', 'P=? [ F "end" & trust=7 ]']
     with tempfile.TemporaryDirectory() as d:
+        if form == "compact":
+            rm = render_model(tables, COMPACT, 0.5)
+            k = horizon_steps(rounds)
+            texts = [translate(t, k, full.text) or t for t in texts]
+        else:
+            rm = full
         path = Path(d) / "m.pm"
         path.write_text(rm.text)
-        out = _bare_point(str(path), ['R{"time"}=? [ F "end" ]', 'R{"c_rate"}=? [ F "end" ]',
-                                      'P=? [ F "end" & trust=7 ]'], "x=2,p=0.5")
-    out["rounds"] = rounds
+        out = _bare_point(str(path), texts, "x=2,p=0.5")
+    out.update({"form": form, "rounds": rounds, "resolution": resolution})
     return out
 
 
@@ -96,16 +107,25 @@ def bench(*, quick: bool = False, out_dir: Path = RESULTS / "bench") -> dict[str
                                 "design_mixes": spec.design_mixes[:1], "xs": spec.xs[:2]})
         run_sweep(spec, results=Path(d), jobs=1, force=True, progress=False)
         runner = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        run_sweep(spec, results=Path(d) / "j2", jobs=2, force=True, progress=False)
+        runner_j2 = time.perf_counter() - t0
+    from .compact import translate
+    from .render import horizon_steps
+    from .sweep import compact_model_for, _params_for
     t0 = time.perf_counter()
     bare_rows = []
     for pt in points(spec):
-        path, _ = model_text_for(spec, pt)
-        r = _bare_point(str(path), texts, f"x={pt.x},p={pt.p}")
+        params_pt = _params_for(spec, pt)
+        path, full_text = model_text_for(spec, pt)
+        cpath, _, k = compact_model_for(spec, pt, params_pt)
+        ctexts = [translate(t, k, full_text) for t in texts]
+        r = _bare_point(str(cpath), [c for c in ctexts if c], f"x={pt.x},p={pt.p}")
         bare_rows.append({**r, "point": pt.label()})
     bare = time.perf_counter() - t0
     frames["overhead"] = pd.DataFrame([{
-        "points": len(points(spec)), "runner_s": runner, "bare_stormpy_s": bare,
-        "ratio": runner / bare, "jobs": 1}])
+        "points": len(points(spec)), "runner_s": runner, "runner_2jobs_s": runner_j2,
+        "bare_stormpy_s": bare, "ratio": runner / bare}])
     frames["bare_points"] = pd.DataFrame(bare_rows)
 
     # 2. PRISM
@@ -113,13 +133,20 @@ def bench(*, quick: bool = False, out_dir: Path = RESULTS / "bench") -> dict[str
     frames["prism"] = pd.DataFrame([{"available": prism.available(),
                                      "note": "" if prism.available() else prism.unavailable_reason()}])
 
-    # 3. scaling with N
-    rounds = [25, 50, 100] if quick else [25, 50, 100, 200, 400]
-    rows = [_in_fresh_process(_scaling_point, n) for n in rounds]
+    # 3. scaling with N (compact form: what the runner builds; full form: the committed
+    #    models) and with the estimator resolution
+    plan = ([("compact", n, 1) for n in (50, 100, 200)] + [("full", n, 1) for n in (25, 50)]
+            if quick else
+            [("compact", n, 1) for n in (50, 100, 200, 400, 800)]
+            + [("full", n, 1) for n in (25, 50, 100, 200)]
+            + [("compact", 100, r) for r in (2, 4)])
+    rows = [_in_fresh_process(_scaling_point, *args) for args in plan]
     sc = pd.DataFrame(rows)
-    sc["exponent_build"] = _fit_exponent(sc["rounds"], sc["build"])
-    sc["exponent_check"] = _fit_exponent(sc["rounds"], sc["check"])
-    sc["exponent_states"] = _fit_exponent(sc["rounds"], sc["states"])
+    for form in ("compact", "full"):
+        sub = sc[(sc["form"] == form) & (sc["resolution"] == 1)]
+        for col in ("build", "check", "states"):
+            sc.loc[sc["form"] == form, f"exponent_{col}"] = _fit_exponent(
+                list(sub["rounds"]), list(sub[col])) if len(sub) > 1 else float("nan")
     frames["scaling"] = sc
 
     # 4. ISTSG
@@ -150,11 +177,13 @@ def _figure(frames: dict[str, pd.DataFrame], out_dir: Path) -> None:
     fig = Figure(figsize=(10, 4))
     ax1, ax2 = fig.subplots(1, 2)
     sc = frames["scaling"]
-    ax1.loglog(sc["rounds"], sc["build"], "o-", label="build")
-    ax1.loglog(sc["rounds"], sc["check"], "s-", label="check (3 properties)")
+    for form, mark in (("compact", "o"), ("full", "s")):
+        sub = sc[(sc["form"] == form) & (sc["resolution"] == 1)]
+        ax1.loglog(sub["rounds"], sub["build"] + sub["check"], f"{mark}-",
+                   label=f"{form}: build + check (3 properties)")
     ax1.set_xlabel("rounds N")
     ax1.set_ylabel("seconds")
-    ax1.set_title(f"scaling (build exponent {sc['exponent_build'].iloc[0]:.2f})")
+    ax1.set_title("scaling with the horizon")
     ax1.legend()
     ist = frames["istsg"]
     for step, g in ist.groupby("grid_step"):
@@ -170,17 +199,22 @@ def _figure(frames: dict[str, pd.DataFrame], out_dir: Path) -> None:
 def bench_cli(args: Any) -> int:
     frames = bench(quick=args.quick)
     o = frames["overhead"].iloc[0]
-    print(f"1. sweep of {int(o['points'])} points: runner {o['runner_s']:.1f} s, bare stormpy "
-          f"{o['bare_stormpy_s']:.1f} s, ratio {o['ratio']:.2f} (1 job each)")
+    print(f"1. default sweep, {int(o['points'])} points: runner {o['runner_s']:.1f} s (1 job), "
+          f"{o['runner_2jobs_s']:.1f} s (2 jobs); bare stormpy (same compact models and "
+          f"properties, 1 process) {o['bare_stormpy_s']:.1f} s; overhead ratio {o['ratio']:.2f}")
     pr = frames["prism"].iloc[0]
     print(f"2. PRISM CLI: {'available' if pr['available'] else 'skipped: ' + pr['note']}")
     sc = frames["scaling"]
-    print("3. scaling with rounds N (high robot, p=0.5, x=2):")
+    print("3. scaling (high robot, p=0.5, x=2, 3 properties):")
     for _, r in sc.iterrows():
-        print(f"   N={int(r['rounds']):4d}: {int(r['states']):8d} states, build {r['build']:.2f} s, "
-              f"check {r['check']:.2f} s, peak RSS {r['peak_rss_mb']:.0f} MB")
-    print(f"   fitted exponents: states {sc['exponent_states'].iloc[0]:.2f}, build "
-          f"{sc['exponent_build'].iloc[0]:.2f}, check {sc['exponent_check'].iloc[0]:.2f}")
+        print(f"   {r['form']:7s} N={int(r['rounds']):4d} resolution={int(r['resolution'])}: "
+              f"{int(r['states']):8d} states, {int(r['transitions']):9d} transitions, build "
+              f"{r['build']:.2f} s, check {r['check']:.2f} s, peak RSS {r['peak_rss_mb']:.0f} MB")
+    for form in ("compact", "full"):
+        sub = sc[sc["form"] == form]
+        if len(sub):
+            print(f"   fitted exponents in N ({form}): states {sub['exponent_states'].iloc[0]:.2f}, "
+                  f"build {sub['exponent_build'].iloc[0]:.2f}, check {sub['exponent_check'].iloc[0]:.2f}")
     print("4. ISTSG solve time (whole table):")
     for _, r in frames["istsg"].iterrows():
         print(f"   grid step {r['grid_step']:<5g} depth {int(r['depth']):2d}: {r['seconds'] * 1000:.1f} ms")

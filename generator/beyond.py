@@ -42,10 +42,12 @@ computation runs in a child process with a wall-clock timeout.
 from __future__ import annotations
 
 import ast
+import dataclasses
 import hashlib
 import json
 import math
-import multiprocessing
+import subprocess
+import sys
 import tempfile
 import time
 from dataclasses import dataclass
@@ -260,42 +262,42 @@ def pomdp_bound(path: Path | str, constants: Mapping[str, Any] | None, prop_text
             "seconds": time.perf_counter() - t0, "setting": setting, "error": None}
 
 
-def _pomdp_child(queue: Any, args: tuple, kwargs: dict) -> None:  # pragma: no cover - child process
-    try:
-        queue.put(pomdp_bound(*args, **kwargs))
-    except BaseException as exc:  # noqa: BLE001 - reported to the parent
-        queue.put({"error": f"{type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''}"})
-
-
 def pomdp_bound_isolated(path: Path | str, constants: Mapping[str, Any] | None, prop_text: str, method: str, *,
                          limits: PomdpLimits = PomdpLimits()) -> dict[str, Any]:
-    """:func:`pomdp_bound` in a child process, killed (by its pid) after ``limits.timeout``."""
-    ctx = multiprocessing.get_context("spawn")
-    queue = ctx.Queue()
-    proc = ctx.Process(target=_pomdp_child, args=(queue, (str(path), dict(constants or {}), prop_text, method),
-                                                  {"limits": limits}), daemon=True)
-    t0 = time.perf_counter()
-    proc.start()
-    result: dict[str, Any] | None = None
-    deadline = t0 + limits.timeout
-    while result is None and time.perf_counter() < deadline:
+    """:func:`pomdp_bound` in a child process (``python -m generator.beyond``), killed after
+    ``limits.timeout`` seconds (belief discretisation has no exploration limit)."""
+    with tempfile.TemporaryDirectory(prefix="hrc-beyond-pomdp-") as tmpd:
+        job, res = Path(tmpd) / "job.json", Path(tmpd) / "result.json"
+        job.write_text(json.dumps({
+            "path": str(path), "constants": {k: str(_exact(v)) for k, v in (constants or {}).items()},
+            "prop": prop_text, "method": method, "limits": dataclasses.asdict(limits)}))
+        t0 = time.perf_counter()
         try:
-            result = queue.get(timeout=1.0)
-        except Exception:  # queue.Empty
-            if not proc.is_alive():   # died without a result (e.g. killed for memory)
-                try:
-                    result = queue.get(timeout=1.0)
-                except Exception:
-                    result = {"error": f"child process died (exit code {proc.exitcode})"}
-    proc.join(timeout=10)
-    if proc.is_alive():
-        proc.terminate()
-        proc.join(timeout=10)
-    if result is None:
-        result = {"error": f"timeout after {limits.timeout:g} s (child killed)"}
-    result.setdefault("method", method)
-    result["wall_seconds"] = time.perf_counter() - t0
-    return result
+            proc = subprocess.run([sys.executable, "-m", "generator.beyond", "pomdp-child", str(job), str(res)],
+                                  cwd=str(ROOT), stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+                                  timeout=limits.timeout)
+            if res.exists():
+                result = json.loads(res.read_text())
+            else:
+                tail = (proc.stderr or "").strip().splitlines()[-1:] or [""]
+                result = {"error": f"child exited with code {proc.returncode}: {tail[0]}"}
+        except subprocess.TimeoutExpired:
+            result = {"error": f"timeout after {limits.timeout:g} s (child killed)"}
+        result.setdefault("method", method)
+        result["wall_seconds"] = time.perf_counter() - t0
+        return result
+
+
+def _pomdp_child_main(job_path: str, result_path: str) -> int:  # pragma: no cover - child process
+    job = json.loads(Path(job_path).read_text())
+    try:
+        consts = {k: Fraction(v) for k, v in job["constants"].items()}
+        out = pomdp_bound(job["path"], consts, job["prop"], job["method"], limits=PomdpLimits(**job["limits"]))
+    except Exception as exc:  # noqa: BLE001 - reported to the parent
+        text = str(exc).strip().splitlines()
+        out = {"error": f"{type(exc).__name__}: {text[0] if text else ''}"}
+    Path(result_path).write_text(json.dumps(out))
+    return 0
 
 
 # --------------------------------------------------------------------------- models
@@ -657,8 +659,10 @@ def parametric_functions(path: Path | str, x: int, properties: Mapping[str, str]
 
 def _storm_eval(rf: Any, p: Fraction) -> float:
     sp = _stormpy()
-    var = next(iter(rf.gather_variables()))
-    return float(rf.evaluate({var: sp.RationalFunctionCoefficient(f"{p.numerator}/{p.denominator}")}))
+    variables = list(rf.gather_variables())
+    if not variables:                     # constant in p
+        return float(rf.evaluate({}))
+    return float(rf.evaluate({variables[0]: sp.RationalFunctionCoefficient(f"{p.numerator}/{p.denominator}")}))
 
 
 def _strategy_lines(text: str) -> list[str]:
@@ -977,3 +981,9 @@ def beyond_cli(args: Any) -> int:
     errors = gap[[c for c in gap.columns if c.endswith("_error")]].notna().to_numpy().sum()
     print(f"{len(paths)} files written to {results / 'beyond'}" + (f"; {errors} POMDP errors" if errors else ""))
     return 0 if errors == 0 else 1
+
+
+if __name__ == "__main__":  # pragma: no cover - used by pomdp_bound_isolated
+    if len(sys.argv) == 4 and sys.argv[1] == "pomdp-child":
+        raise SystemExit(_pomdp_child_main(sys.argv[2], sys.argv[3]))
+    raise SystemExit("usage: python -m generator.beyond pomdp-child JOB.json RESULT.json (internal)")

@@ -326,7 +326,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = ap.parse_args(argv)
     spec = load_sweep(args.sweep_file)
     wanted = {pt.label() for pt in points(spec)}
-    recs = [r for r in load_records(args.results, spec.name) if _label(r) in wanted]
+    latest: dict[str, dict[str, Any]] = {}   # one record per point: the newest ok one
+    for r in load_records(args.results, spec.name):
+        lab = _label(r)
+        if lab in wanted and r.get("status") == "ok" and \
+                str(r.get("created", "")) >= str(latest.get(lab, {}).get("created", "")):
+            latest[lab] = r
+    recs = list(latest.values())
     defaults = {k: _file_value(spec.params_file, k) for k, vals in spec.overrides
                 if len(vals) > 1}
     defaults = {k: v for k, v in defaults.items() if v is not _NO_DEFAULT}
