@@ -105,7 +105,9 @@ def exit_code(*, stale_models: list[str], sweep_errors: list[Any], verdicts: lis
 
 def verify(*, results: Path = RESULTS, jobs: int = 2, force: bool = False,
            sweep_file: Path | None = None, requirements_file: Path | None = None,
-           goldens: bool = True, belief: bool = True, progress: bool = True) -> int:
+           goldens: bool = True, belief: bool = True, progress: bool = True,
+           executor: str = "local", scheduler: str | None = None, engine: str | None = None
+           ) -> int:
     import pandas as pd
 
     from .collate import paper_comparison, records_frame, sign_agreement, write_tables
@@ -125,7 +127,10 @@ def verify(*, results: Path = RESULTS, jobs: int = 2, force: bool = False,
     if req_file not in [f.resolve() for f in spec.property_files]:
         # the requirements are always checked, whatever the sweep file lists
         spec = dataclasses.replace(spec, property_files=spec.property_files + (req_file,))
-    records = run_sweep(spec, results=results, jobs=jobs, force=force, progress=progress)
+    if engine and engine != spec.engine:
+        spec = dataclasses.replace(spec, engine=engine)
+    records = run_sweep(spec, results=results, jobs=jobs, force=force, progress=progress,
+                        executor=executor, scheduler=scheduler)
     errors = [r for r in records if r.get("status") != "ok"]
     write_tables(records, results)
     df = records_frame(records)
@@ -171,4 +176,6 @@ def verify(*, results: Path = RESULTS, jobs: int = 2, force: bool = False,
 
 
 def verify_cli(args: Any) -> int:
-    return verify(results=args.results or RESULTS, jobs=args.jobs, force=args.force)
+    return verify(results=args.results or RESULTS, jobs=args.jobs, force=args.force,
+                  sweep_file=args.sweep_file, executor=args.executor, scheduler=args.scheduler,
+                  engine=args.engine)
