@@ -157,7 +157,7 @@ def tables_cli(args: Any) -> int:
 
     spec = load_sweep(None)
     results = args.results or RESULTS
-    records = load_records(results, spec.name)
+    records = load_records(results, spec.name, spec)
     paths = write_tables(records, results)
     print(f"{len(paths)} tables written to {results / 'tables'}")
     return 0 if paths else 1
@@ -172,7 +172,8 @@ def figures_cli(args: Any) -> int:
     results = args.results or RESULTS
     out = results / "figures"
     paths = list(model_figures(params, out))
-    df = records_frame(load_records(results, load_sweep(None).name))
+    spec = load_sweep(None)
+    df = records_frame(load_records(results, spec.name, spec))
     if not df.empty:
         paths += result_figures(df, out, params.accuracy_requirement)
     print(f"{len(paths)} figure files written to {out}")

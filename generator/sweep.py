@@ -400,14 +400,24 @@ def _label(rec: dict[str, Any]) -> str:
     return Point(pt["robot"], pt["design_mix"], pt["x"], pt["p"], ov).label()
 
 
-def load_records(results: Path, name: str) -> list[dict[str, Any]]:
-    out = []
-    for f in sorted((results / "records" / name).glob("*.json")):
+def load_records(results: Path, name: str, spec: SweepSpec | None = None
+                 ) -> list[dict[str, Any]]:
+    """The records on disk of sweep ``name``: for each point the newest record (the cache
+    also keeps records of earlier model versions), restricted to the points of ``spec``
+    when given, in grid order."""
+    newest: dict[str, tuple[float, dict[str, Any]]] = {}
+    for f in (results / "records" / name).glob("*.json"):
         try:
-            out.append(json.loads(f.read_text()))
-        except json.JSONDecodeError:
+            rec = json.loads(f.read_text())
+            label = _label(rec)
+        except (json.JSONDecodeError, KeyError, TypeError, OSError):
             continue
-    return out
+        mtime = f.stat().st_mtime
+        if label not in newest or mtime > newest[label][0]:
+            newest[label] = (mtime, rec)
+    if spec is None:
+        return [rec for _, (_, rec) in sorted(newest.items())]
+    return [newest[pt.label()][1] for pt in points(spec) if pt.label() in newest]
 
 
 def run_sweep_cli(args: Any) -> int:
