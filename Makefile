@@ -40,6 +40,9 @@ figures: $(STAMP)  ## draw results/figures
 verify: $(STAMP)  ## CI gate: render check, sweep, requirements, goldens, report
 	$(HRC) verify
 
+beyond: $(STAMP)  ## optimality gap and task-mix robustness into results/beyond/ (~10 min)
+	$(HRC) beyond
+
 bench: $(STAMP)  ## print speed and memory figures (no asserts), write results/bench/
 	$(HRC) bench
 

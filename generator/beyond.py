@@ -361,6 +361,41 @@ def _pct(a: float | None, b: float | None) -> float | None:
     return 100.0 * a / b
 
 
+def _num(v: Any) -> float | None:
+    return None if v is None or (isinstance(v, float) and math.isnan(v)) else float(v)
+
+
+def derived_gap_columns(row: Mapping[str, Any], threshold: float) -> dict[str, Any]:
+    """Columns computed from one optimality-gap row's values (no model checking).
+
+    * ``pomdp_lower_best``: max of Storm's unfolding bound and the DTMC strategy values (each
+      DTMC robot is an observation-based controller of the same POMDP);
+    * ``pomdp_optimum``: the unfolding value when its exploration completed (then it is exact);
+    * ``obs_constrained_upper`` = min(MDP constrained optimum, POMDP optimum or upper bound): an upper bound
+      for any observation-based robot that meets the accuracy requirement (its value is at most
+      the unconstrained POMDP optimum and at most the full-information constrained optimum);
+    * ``istsg_pct_*``: ISTSG efficiency as a percentage of each benchmark.
+    """
+    out: dict[str, Any] = {}
+    cands = [(_num(row.get("pomdp_lower")), "Storm unfolding")]
+    cands += [(_num(row.get(f"{s}_eff")), f"{STRATEGY_NAMES[x]} policy") for x, s in ((0, "nt"), (1, "sr"), (2, "istsg"))]
+    cands = [c for c in cands if c[0] is not None]
+    out["pomdp_lower_best"], out["pomdp_lower_best_source"] = max(cands, key=lambda c: c[0])
+    done = row.get("pomdp_lower_completed")
+    exact = _num(row.get("pomdp_lower")) if isinstance(done, (bool, int)) and bool(done) else None
+    out["pomdp_optimum"] = exact     # the unfolding completed: its value is the POMDP optimum
+    pomdp_up = exact if exact is not None else _num(row.get("pomdp_upper"))
+    ups = [v for v in (_num(row.get("mdp_constrained")), pomdp_up) if v is not None]
+    out["obs_constrained_upper"] = min(ups) if ups else None
+    ist = _num(row.get("istsg_eff"))
+    for key, col in (("pomdp_upper", "pomdp_upper"), ("pomdp_lower", "pomdp_lower"),
+                     ("mdp_constrained", "mdp_constrained"), ("mdp_unconstrained", "mdp_unconstrained")):
+        out[f"istsg_pct_{key}"] = _pct(ist, _num(row.get(col)))
+    out["istsg_pct_obs_constrained_upper"] = _pct(ist, out["obs_constrained_upper"])
+    out["istsg_meets_accuracy"] = bool(ist is not None and float(row["istsg_acc"]) >= threshold)
+    return out
+
+
 def optimality_gap(params: Params | None = None, *, robot: str = "high",
                    mixes: Sequence[float] = GAP_MIXES, rounds: int | None = None,
                    limits: PomdpLimits = PomdpLimits(), results_dir: Path = RESULTS,
@@ -410,16 +445,7 @@ def optimality_gap(params: Params | None = None, *, robot: str = "high",
             say(f"N={n} p={p:g}: POMDP [{lo.get('value')}, {up.get('value')}] "
                 f"(unfolding completed={lo.get('completed')} {lo.get('wall_seconds', 0):.1f} s, "
                 f"discretisation {up.get('wall_seconds', 0):.1f} s) {lo.get('error') or ''}{up.get('error') or ''}")
-            cands = [(row["pomdp_lower"], "Storm unfolding")] if row["pomdp_lower"] is not None else []
-            cands += [(row[f"{s}_eff"], f"{STRATEGY_NAMES[x]} policy") for x, s in ((0, "nt"), (1, "sr"), (2, "istsg"))]
-            best = max(cands, key=lambda c: c[0])
-            row["pomdp_lower_best"], row["pomdp_lower_best_source"] = best
-            ist = row["istsg_eff"]
-            row["istsg_pct_pomdp_upper"] = _pct(ist, row["pomdp_upper"])
-            row["istsg_pct_pomdp_lower"] = _pct(ist, row["pomdp_lower"])
-            row["istsg_pct_mdp_constrained"] = _pct(ist, row["mdp_constrained"])
-            row["istsg_pct_mdp_unconstrained"] = _pct(ist, row["mdp_unconstrained"])
-            row["istsg_meets_accuracy"] = row["istsg_acc"] >= thr
+            row.update(derived_gap_columns(row, thr))
             row.update({
                 "dtmc_model": dtmc_where, "dtmc_sha256": dtmc_sha, "mdp_model": mdp_where, "mdp_sha256": mdp_sha,
                 "pomdp_model": pomdp_where, "pomdp_sha256": pomdp_sha, "engine": version,
@@ -452,11 +478,21 @@ def robustness(params: Params | None = None, *, robot: str = "high", design_mix:
     rows = []
     with tempfile.TemporaryDirectory(prefix="hrc-beyond-") as tmpd:
         path, sha, where = _model(params, robot, "dtmc", design_mix, n, Path(tmpd))
+        matched: dict[float, dict[str, Any]] = {}
+        if 2 in xs:     # ISTSG designed for the true p, where such a file exists (design mixes)
+            for p in ps:
+                if any(math.isclose(p, m) for m in params.design_task_mixes):
+                    mp, msha, _ = _model(params, robot, "dtmc", p, n, Path(tmpd))
+                    matched[p] = _strategy_values(mp, msha, 2, p, index)
         for x in xs:
             for p in ps:
                 t0 = time.perf_counter()
                 v = _strategy_values(path, sha, x, p, index)
+                mv = matched.get(p) if x == 2 else None
                 rows.append({
+                    "matched_design_efficiency": mv["efficiency"] if mv else None,
+                    "matched_design_accuracy": mv["accuracy"] if mv else None,
+                    "efficiency_pct_of_matched": _pct(v["efficiency"], mv["efficiency"]) if mv else None,
                     "robot": robot, "design_mix": design_mix, "x": x, "strategy": STRATEGY_NAMES[x], "p": p,
                     "efficiency": v["efficiency"], "efficiency_lower": v.get("efficiency_lower"),
                     "efficiency_upper": v.get("efficiency_upper"), "accuracy": v["accuracy"],
@@ -795,6 +831,13 @@ def robustness_figure(df: pd.DataFrame, par: Mapping[str, Any] | None, out_dir: 
         for name, g in df.sort_values("p").groupby("strategy", sort=False):
             axes[0].plot(g["p"], g["efficiency"], "o-", color=_COLOURS[name], label=name, ms=3)
             axes[1].plot(g["p"], g["accuracy"], "o-", color=_COLOURS[name], label=name, ms=3)
+        if "matched_design_efficiency" in df.columns:
+            mt = df[df["matched_design_efficiency"].notna()]
+            if not mt.empty:
+                axes[0].plot(mt["p"], mt["matched_design_efficiency"], "D", mfc="none", color="tab:green",
+                             label="ISTSG designed for p")
+                axes[1].plot(mt["p"], mt["matched_design_accuracy"], "D", mfc="none", color="tab:green",
+                             label="ISTSG designed for p")
         for ax in axes:
             ax.axvline(p0, color="k", lw=0.6, ls=":")
             ax.set_xlabel("true task mix P(nrm)")
@@ -814,7 +857,7 @@ def robustness_figure(df: pd.DataFrame, par: Mapping[str, Any] | None, out_dir: 
                 ax.plot([c["p"] for c in pts], [c["float_check"] for c in pts], "x", color="k", ms=5)
             ax.axhline(threshold, color="tab:red", lw=0.8, ls="--")
             ax.set_ylabel("accuracy")
-            ax.set_title(f"exact rational functions, {par['rounds']} rounds (x: float checks)")
+            ax.set_title(f"exact in p, {par['rounds']} rounds (x = float checks)")
             ax.legend(fontsize=7)
     return _save(fig, out_dir, "robustness")
 
@@ -822,8 +865,16 @@ def robustness_figure(df: pd.DataFrame, par: Mapping[str, Any] | None, out_dir: 
 # --------------------------------------------------------------------------- writing
 
 
-def _md_table(df: pd.DataFrame, floatfmt: str = ".6g") -> str:
-    return df.to_markdown(index=False, floatfmt=floatfmt)
+def _md_table(df: pd.DataFrame, floatfmt: str = ".6g", formats: Mapping[str, str] | None = None) -> str:
+    """Markdown table; ``formats`` maps column names to format specs (others: ``floatfmt``)."""
+    if not formats:
+        return df.to_markdown(index=False, floatfmt=floatfmt)
+    df = df.copy()
+    for col in df.columns:
+        spec = formats.get(col, floatfmt)
+        df[col] = [("" if v is None or (isinstance(v, float) and math.isnan(v))
+                    else format(v, spec) if isinstance(v, float) else str(v)) for v in df[col]]
+    return df.to_markdown(index=False, disable_numparse=True, colalign=["right"] * len(df.columns))
 
 
 def _gap_markdown(df: pd.DataFrame) -> str:
@@ -840,14 +891,16 @@ def _gap_markdown(df: pd.DataFrame) -> str:
                       "pomdp_lower_best": "POMDP lower (best)", "pomdp_upper": "POMDP upper (discr.)",
                       "mdp_constrained": f"MDP acc>={thr:g}", "mdp_unconstrained": "MDP unconstr.",
                       "mdp_unconstrained_acc": "its acc"})
-        lines += [_md_table(vals, ".2f"), ""]
+        lines += [_md_table(vals, ".2f", {"p": ".1f", "ISTSG acc": ".4f", "its acc": ".4f"}), ""]
         pct = g[["p", "istsg_pct_pomdp_lower", "istsg_pct_pomdp_upper", "istsg_pct_mdp_constrained",
-                 "istsg_pct_mdp_unconstrained", "mdp_multi_s", "pomdp_lower_s", "pomdp_upper_s"]].rename(columns={
+                 "istsg_pct_mdp_unconstrained", "obs_constrained_upper", "istsg_pct_obs_constrained_upper",
+                 "mdp_multi_s", "pomdp_lower_s", "pomdp_upper_s"]].rename(columns={
+                     "obs_constrained_upper": "obs.+acc. upper", "istsg_pct_obs_constrained_upper": "% of obs.+acc. upper",
                      "istsg_pct_pomdp_lower": "% of POMDP lower", "istsg_pct_pomdp_upper": "% of POMDP upper",
                      "istsg_pct_mdp_constrained": "% of MDP constr.", "istsg_pct_mdp_unconstrained": "% of MDP unconstr.",
                      "mdp_multi_s": "multi-obj. s", "pomdp_lower_s": "unfolding s", "pomdp_upper_s": "discr. s"})
         lines += ["ISTSG efficiency as a percentage of each benchmark (and run times):", "",
-                  _md_table(pct, ".2f"), ""]
+                  _md_table(pct, ".2f", {"p": ".1f"}), ""]
     r0 = df.iloc[0]
     lines += ["## Reading the table", "",
               f"* Bound types: {r0['bound_types']}.",
@@ -855,6 +908,9 @@ def _gap_markdown(df: pd.DataFrame) -> str:
               "* `POMDP lower (best)` is the larger of Storm's unfolding bound and the best DTMC strategy value: the "
               "DTMC robot is an observation-based (randomised, finite-memory) controller of the same POMDP, so its value "
               "is achievable by an observation-based robot. The POMDP optimum lies in [POMDP lower (best), POMDP upper].",
+              "* `obs.+acc. upper` = min(MDP acc>=req., POMDP optimum if the unfolding completed, else POMDP upper): no observation-based robot that meets the "
+              "accuracy requirement can be more efficient (Storm computes neither a constrained POMDP optimum nor a "
+              "scheduler for the multi-objective query).",
               "* The POMDP values are for the unconstrained objective (Storm has no multi-objective POMDP analysis); "
               "the MDP values are for a robot that sees the hidden trust, an upper bound for any real robot.",
               "* No MDP value is ever presented as a POMDP value.", "",
@@ -885,7 +941,19 @@ def _robust_markdown(df: pd.DataFrame, ranges: pd.DataFrame, par: Mapping[str, A
         tab[f"eff {s}"] = eff[s].values
     for s in order:
         tab[f"acc {s}"] = acc[s].values
-    lines += [_md_table(tab, ".4f"), "", "Where accuracy meets the requirement (grid points; crossings linearly "
+    lines += [_md_table(tab, ".4f", {c: ".2f" for c in tab.columns if c.startswith("eff")} | {"p": ".1f"}), ""]
+    mt = df[(df["x"] == 2) & df["matched_design_efficiency"].notna()]
+    if not mt.empty:
+        lines += [f"ISTSG with the p0 = {p0:g} tables against ISTSG designed for the true p (files "
+                  "`hrc_<robot>_p<p>.pm`, where they exist):", "",
+                  _md_table(mt[["p", "efficiency", "matched_design_efficiency", "efficiency_pct_of_matched",
+                                "accuracy", "matched_design_accuracy"]].rename(columns={
+                                    "efficiency": f"eff (p0={p0:g} tables)", "matched_design_efficiency": "eff (tables for p)",
+                                    "efficiency_pct_of_matched": "% of matched", "accuracy": f"acc (p0={p0:g})",
+                                    "matched_design_accuracy": "acc (matched)"}), ".4f",
+                            {"p": ".1f", f"eff (p0={p0:g} tables)": ".2f", "eff (tables for p)": ".2f",
+                             "% of matched": ".2f"}), ""]
+    lines += ["Where accuracy meets the requirement (grid points; crossings linearly "
               "interpolated between grid points):", "", _md_table(ranges, ".4f"), ""]
     if par:
         thr = par["accuracy_requirement"]
@@ -936,18 +1004,31 @@ def write_beyond(results_dir: Path | str = RESULTS, *, params: Params | None = N
     t0 = time.perf_counter()
     par = parametric_robustness(params, rounds=4 if quick else PARAMETRIC_ROUNDS, progress=say)
     timings["parametric_robustness"] = time.perf_counter() - t0
-    ranges = accuracy_ranges(rob, params.accuracy_requirement)
-    paths: list[Path] = []
     gap.to_csv(out / "optimality_gap.csv", index=False)
-    (out / "optimality_gap.md").write_text(_gap_markdown(gap))
     rob.to_csv(out / "robustness.csv", index=False)
-    (out / "robustness.md").write_text(_robust_markdown(rob, ranges, par))
     (out / "parametric_robustness.json").write_text(json.dumps({**par, "timings_seconds": timings}, indent=1) + "\n")
-    paths += [out / f for f in ("optimality_gap.csv", "optimality_gap.md", "robustness.csv", "robustness.md",
-                                "parametric_robustness.json")]
+    say("timings: " + ", ".join(f"{k} {v:.0f} s" for k, v in timings.items()))
+    return [out / "optimality_gap.csv", out / "robustness.csv", out / "parametric_robustness.json"] + \
+        render_beyond(results_dir, threshold=params.accuracy_requirement)
+
+
+def render_beyond(results_dir: Path | str = RESULTS, *, threshold: float | None = None) -> list[Path]:
+    """(Re)write the Markdown tables and the figures of results/beyond/ from its CSV and JSON
+    files (no model checking)."""
+    out = Path(results_dir) / "beyond"
+    gap = pd.read_csv(out / "optimality_gap.csv")
+    rob = pd.read_csv(out / "robustness.csv")
+    par = json.loads((out / "parametric_robustness.json").read_text())
+    thr = float(gap["accuracy_requirement"].iloc[0]) if threshold is None else threshold
+    derived = pd.DataFrame([derived_gap_columns(r, thr) for r in gap.to_dict("records")])
+    gap = pd.concat([gap.drop(columns=[c for c in derived.columns if c in gap.columns]), derived], axis=1)
+    gap.to_csv(out / "optimality_gap.csv", index=False)
+    ranges = accuracy_ranges(rob, thr)
+    (out / "optimality_gap.md").write_text(_gap_markdown(gap))
+    (out / "robustness.md").write_text(_robust_markdown(rob, ranges, par))
+    paths = [out / "optimality_gap.md", out / "robustness.md"]
     paths += gap_figure(gap, out)
-    paths += robustness_figure(rob, par, out, params.accuracy_requirement)
-    say(f"timings: " + ", ".join(f"{k} {v:.0f} s" for k, v in timings.items()))
+    paths += robustness_figure(rob, par, out, thr)
     return paths
 
 
@@ -955,6 +1036,8 @@ def add_beyond_arguments(parser: Any) -> None:
     """Arguments of ``hrc beyond`` (for cli.py)."""
     parser.add_argument("--results", type=Path, default=None, help="results directory (default results/)")
     parser.add_argument("--quick", action="store_true", help="smoke test: p=0.5 only, tiny parametric horizon")
+    parser.add_argument("--render-only", action="store_true",
+                        help="rewrite the tables and figures from results/beyond/*.csv, *.json (no model checking)")
 
 
 def beyond_cli(args: Any) -> int:
@@ -963,13 +1046,29 @@ def beyond_cli(args: Any) -> int:
     params_path = getattr(args, "params", None)
     params = load_params(params_path) if params_path else load_params()
     quiet = getattr(args, "quiet", False)
-    paths = write_beyond(results, params=params, quick=bool(getattr(args, "quick", False)),
-                         progress=None if quiet else print)
+    if getattr(args, "render_only", False):
+        paths = render_beyond(results, threshold=params.accuracy_requirement)
+    else:
+        paths = write_beyond(results, params=params, quick=bool(getattr(args, "quick", False)),
+                             progress=None if quiet else print)
+        from .approximation import write_estimator_study
+        paths += write_estimator_study(results, params=params,
+                                       resolutions=(1, 2) if getattr(args, "quick", False)
+                                       else (1, 2, 4))
+    est_file = results / "beyond" / "estimator.csv"
+    if est_file.exists():
+        est = pd.read_csv(est_file)
+        print("estimator error |E[final trust]: DTMC - exact filter| by resolution:")
+        for (res, model), g in est[est["metric"] == "trust_end"].groupby(["resolution", "strategy"]):
+            print(f"  r={res} {model:12s} {g['states'].iloc[0]:6d} states: "
+                  f"{g['abs_error'].iloc[0]:.4f} (CI +/- {g['ci95'].iloc[0]:.4f})")
     gap = pd.read_csv(results / "beyond" / "optimality_gap.csv")
-    print("ISTSG efficiency as % of: POMDP upper bound | MDP constrained | MDP unconstrained")
+    print("ISTSG efficiency as % of: POMDP upper bound | MDP constrained | MDP unconstrained | "
+          "obs.-based + accuracy upper bound")
     for _, r in gap.iterrows():
         print(f"  N={int(r['rounds']):3d} p={r['p']:.1f}: {r['istsg_pct_pomdp_upper']:6.2f} % | "
-              f"{r['istsg_pct_mdp_constrained']:6.2f} % | {r['istsg_pct_mdp_unconstrained']:6.2f} %")
+              f"{r['istsg_pct_mdp_constrained']:6.2f} % | {r['istsg_pct_mdp_unconstrained']:6.2f} % | "
+              f"{r['istsg_pct_obs_constrained_upper']:6.2f} %")
     rob = pd.read_csv(results / "beyond" / "robustness.csv")
     ranges = accuracy_ranges(rob, params.accuracy_requirement)
     print(f"accuracy >= {params.accuracy_requirement:g} with the p0=0.5 tables ({int(rob['rounds'].iloc[0])} rounds):")

@@ -138,10 +138,21 @@ def _cmd_verify(args: argparse.Namespace) -> int:
     return verify_cli(args)
 
 
+def _cmd_beyond(args: argparse.Namespace) -> int:
+    from .beyond import beyond_cli
+
+    return beyond_cli(args)
+
+
 def _cmd_bench(args: argparse.Namespace) -> int:
     from .bench import bench_cli
 
     return bench_cli(args)
+
+
+def _params_arg_if_missing(p: argparse.ArgumentParser) -> None:
+    if not any("--params" in a.option_strings for a in p._actions):
+        _params_arg(p)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -211,6 +222,12 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--results", type=Path, default=None)
     _params_arg(s)
     s.set_defaults(func=_cmd_figures)
+    s = sub.add_parser("beyond", help="optimality gap (MDP, POMDP bounds) and robustness to the "
+                                      "task mix (writes results/beyond; ~10 min)")
+    from .beyond import add_beyond_arguments
+    add_beyond_arguments(s)
+    _params_arg_if_missing(s)
+    s.set_defaults(func=_cmd_beyond)
     s = sub.add_parser("bench", help="speed and memory figures (prints, writes results/bench)")
     s.add_argument("--quick", action="store_true")
     s.set_defaults(func=_cmd_bench)

@@ -155,9 +155,25 @@ def write_report(*, results: Path, params: Params, records: Sequence[dict[str, A
                 md += [content.to_markdown(index=False, floatfmt=".6g"), ""]
                 body.append(content.to_html(index=False, float_format=lambda v: f"{v:.6g}",
                                             border=0, classes="t", na_rep=""))
+    beyond = results / "beyond"
+    extra_figs: list[Path] = []
+    if (beyond / "optimality_gap.md").exists():
+        intro = ("Computed by `make beyond` (hrc beyond, about 10 minutes), not re-run by `make "
+                 "verify`; each table row carries its own provenance (model sha256, engine, "
+                 "rounds, bound type).")
+        md += ["## Beyond the paper: optimality gap and robustness", "", intro, ""]
+        body.append("<h2>Beyond the paper: optimality gap and robustness</h2>"
+                    f"<p>{html.escape(intro)}</p>")
+        for name in ("optimality_gap", "robustness", "estimator"):
+            f = beyond / f"{name}.md"
+            if f.exists():
+                text = f.read_text()
+                md += [text, ""]
+                body.append(f"<pre>{html.escape(text)}</pre>")
+        extra_figs = sorted(beyond.glob("*.png"))
     md += ["## Figures", ""]
     body.append("<h2>Figures</h2>")
-    for fig in figures:
+    for fig in [*figures, *extra_figs]:
         if fig.suffix != ".png":
             continue
         rel = Path("..") / fig.relative_to(results)

@@ -162,3 +162,15 @@ def test_figures_from_small_frames(tmp_path):
     assert sorted(p.name for p in paths) == ["optimality_gap.png", "optimality_gap.svg",
                                              "robustness.png", "robustness.svg"]
     assert all(p.stat().st_size > 1000 for p in paths)
+
+
+def test_derived_gap_columns():
+    row = {"nt_eff": 10.0, "sr_eff": 11.0, "istsg_eff": 12.0, "istsg_acc": 0.95, "pomdp_lower": 11.5,
+           "pomdp_lower_completed": False, "pomdp_upper": 15.0, "mdp_constrained": 14.0, "mdp_unconstrained": 16.0}
+    d = beyond.derived_gap_columns(row, 0.9)
+    assert (d["pomdp_lower_best"], d["pomdp_lower_best_source"]) == (12.0, "multi-round policy")
+    assert d["pomdp_optimum"] is None and d["obs_constrained_upper"] == 14.0
+    assert d["istsg_pct_mdp_unconstrained"] == pytest.approx(75.0) and d["istsg_meets_accuracy"]
+    d = beyond.derived_gap_columns({**row, "pomdp_lower": 13.0, "pomdp_lower_completed": True}, 0.9)
+    assert d["pomdp_optimum"] == 13.0 and d["obs_constrained_upper"] == 13.0     # exact POMDP value is tighter
+    assert d["pomdp_lower_best_source"] == "Storm unfolding"
