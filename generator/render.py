@@ -84,14 +84,15 @@ def _dist(var: str, row: dict[int, Fraction] | Sequence[Fraction], offset: int =
     return " + ".join(f"{fmt(v)} : ({var}'={k})" for k, v in parts)
 
 
-def _cond(var: str, values: Sequence[str]) -> str:
-    """Nested conditional var=0 ? v0 : (var=1 ? v1 : ...), merging runs of equal values."""
-    runs: list[tuple[int, str]] = []       # (last index of run, value)
-    for i, v in enumerate(values):
+def _cond(var: str, values: Sequence[str], levels: Sequence[int] | None = None) -> str:
+    """Nested conditional (var<=l0 ? v0 : (var<=l1 ? v1 : ...)) over the levels of `var`
+    (0, 1, 2, ... unless given), merging runs of equal values."""
+    runs: list[tuple[int, str]] = []       # (last level of run, value)
+    for lv, v in zip(levels if levels is not None else range(len(values)), values):
         if runs and runs[-1][1] == v:
-            runs[-1] = (i, v)
+            runs[-1] = (lv, v)
         else:
-            runs.append((i, v))
+            runs.append((lv, v))
     expr = runs[-1][1]
     for last, v in reversed(runs[:-1]):
         expr = f"({var}<={last} ? {v} : {expr})"
@@ -128,7 +129,7 @@ def context(tables: GameTables, form: str, design_mix: float | None) -> dict[str
                                 for e, m in enumerate(tables.grid)),
     }
     # trust values are 1..7, so conditionals compare with the levels themselves
-    ctx["qc"] = {t: _cond_levels("trust", [fmt(v) for v in tables.check_true[t]], TRUST_LEVELS)
+    ctx["qc"] = {t: _cond("trust", [fmt(v) for v in tables.check_true[t]], TRUST_LEVELS)
                  for t in TASKS}
     scen = []
     for ti, task in enumerate(TASKS):
@@ -136,7 +137,7 @@ def context(tables: GameTables, form: str, design_mix: float | None) -> dict[str
             name = f"{task}_{kind}"
             s = p.trust.scenarios[name]
             matrix = tables.trust[name]
-            branches = [f"{_cond_levels('trust', [fmt(row[k]) for row in matrix], TRUST_LEVELS)}"
+            branches = [f"{_cond('trust', [fmt(row[k]) for row in matrix], TRUST_LEVELS)}"
                         f" : (trust'={k + 1})"
                         for k in range(len(TRUST_LEVELS)) if any(row[k] for row in matrix)]
             scen.append({"name": name, "alpha": s.alpha, "beta": s.beta, "sigma": s.sigma,
@@ -190,19 +191,6 @@ def _split_exprs(var: str, rows: Sequence[dict[int, Fraction]]) -> dict[str, str
         hi.append(str(keys[1]))
         w.append(fmt(row[keys[1]]) if keys[1] != keys[0] else "0")
     return {"lo": _cond(var, lo), "hi": _cond(var, hi), "w": _cond(var, w)}
-
-
-def _cond_levels(var: str, values: Sequence[str], levels: Sequence[int]) -> str:
-    runs: list[tuple[int, str]] = []
-    for lv, v in zip(levels, values):
-        if runs and runs[-1][1] == v:
-            runs[-1] = (lv, v)
-        else:
-            runs.append((lv, v))
-    expr = runs[-1][1]
-    for last, v in reversed(runs[:-1]):
-        expr = f"({var}<={last} ? {v} : {expr})"
-    return expr
 
 
 def render_model(tables: GameTables, form: str, design_mix: float | None = None,

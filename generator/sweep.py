@@ -442,7 +442,17 @@ def run_sweep_cli(args: Any) -> int:
     for r in errors:
         if not r.get("missing"):
             print(f"  FAILED {_label(r)}: {r['error']}")
-    from .collate import write_tables
+    from .collate import records_frame, write_tables
     paths = write_tables(records, results)
     print(f"tables: {results / 'tables'} ({len(paths)} files)")
+    df = records_frame(records)
+    if not df.empty and {"trust_end", "efficiency", "fatigue_end", "accuracy"} <= set(df.columns):
+        from .figures import model_figures, result_figures
+        params = load_params(spec.params_file)
+        try:
+            figs = model_figures(params, results / "figures") + result_figures(
+                df, results / "figures", params.accuracy_requirement)
+            print(f"figures: {results / 'figures'} ({len(figs)} files)")
+        except ValueError as exc:   # e.g. several design mixes per (robot, strategy, p)
+            print(f"figures: not drawn for this sweep ({exc})")
     return 1 if errors else 0
