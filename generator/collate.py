@@ -54,8 +54,8 @@ def records_frame(records: Sequence[dict[str, Any]]) -> pd.DataFrame:
             "engine": run["engine"], "engine_version": run["engine_version"],
             "model": rec["model"]["path"], "model_sha256": rec["model"]["sha256"],
             "params_digest": rec["params_digest"], "states": run["states"],
-            "transitions": run["transitions"], "build_s": run["build_seconds"],
-        }
+            "transitions": run["transitions"],
+        }   # times stay in the records: tables are byte-reproducible
         for res in run["results"]:
             v = res["value"]
             row[res["name"]] = (float(v) if isinstance(v, (int, float)) and not isinstance(v, bool)
