@@ -104,3 +104,64 @@ def write_estimator_study(results: Path, **kw: Any) -> list[Path]:
     fig.savefig(paths[0], dpi=110, metadata={"Software": None})
     fig.savefig(paths[1], metadata={"Date": None})
     return [out / "estimator.csv", out / "estimator.md", *paths]
+
+
+def statistical_check(params: Params | None = None, *, robot: str = "high", mix: float = 0.5,
+                      x: int = 2, rounds: Sequence[int] = (100, 1000), paths: int = 10000,
+                      seed: int = 13) -> pd.DataFrame:
+    """The statistical engine (engines/sim.py) beside exact model checking of the compact
+    DTMC, at the paper's horizon and at one whose full DTMC (about 7 million states at
+    1,000 rounds) is too large to build comfortably here."""
+    from .engines.sim import simulate_properties
+    from .engines.storm import StormEngine
+    from .compact import translate
+    from .props import NamedProperty
+
+    base = params or load_params()
+    queries = [("efficiency", 'R{"time"}=? [ F "end" ]'), ("accuracy", 'R{"c_rate"}=? [ F "end" ]'),
+               ("trust_end", 'R{"trust_end"}=? [ F "end" ]'),
+               ("fatigue_mean", 'R{"fatigue"}=? [ F "end" ]'),
+               ("trust_end_7", 'P=? [ F "end" & trust=7 ]')]
+    model = {0: "no-trust", 1: "single-round", 2: "multi-round"}[x]
+    rows = []
+    for n in rounds:
+        p = base.replace("game.rounds", n)
+        tables = build_tables(p, robot)
+        table = strategy(tables, model, mix)
+        props = [NamedProperty(name=a, text=t, line=i + 1) for i, (a, t) in enumerate(queries)]
+        est = {r.name: r for r in simulate_properties(tables, table, task_mix=mix,
+                                                        properties=props, paths=paths, seed=seed)}
+        full = render_model(tables, "dtmc", mix)
+        k = horizon_steps(n)
+        with tempfile.TemporaryDirectory() as d:
+            comp = render_model(tables, COMPACT, mix, Path(d))
+            comp.path.write_text(comp.text)
+            cprops = [NamedProperty(name=a, text=translate(t, k, full.text) or t, line=i + 1)
+                      for i, (a, t) in enumerate(queries)]
+            run = StormEngine().check(model=comp.path, properties=cprops,
+                                      constants={"x": x, "p": mix})
+        for a, _ in queries:
+            e, v = est[a], run.result(a).value
+            rows.append({"rounds": n, "strategy": model, "p": mix, "query": a, "exact": v,
+                         "estimate": e.value, "ci95_lower": e.lower, "ci95_upper": e.upper,
+                         "exact_in_ci": e.lower - 1e-9 <= v <= e.upper + 1e-9,
+                         "paths": paths, "seed": seed, "compact_states": run.states,
+                         "engine": run.engine_version})
+    return pd.DataFrame(rows)
+
+
+def write_statistical_check(results: Path, **kw: Any) -> list[Path]:
+    df = statistical_check(**kw)
+    out = results / "beyond"
+    out.mkdir(parents=True, exist_ok=True)
+    df.to_csv(out / "statistical.csv", index=False, float_format="%.10g")
+    head = ("# Statistical checking (engine `sim`) beside exact model checking\n\n"
+            "Seeded simulation of the game (estimates with 95 % confidence intervals) and the "
+            "exact value from the compact DTMC, at 100 rounds and at 1,000 rounds (where the "
+            "full DTMC would have about 7 million states). `hrc sweep --engine sim` runs any "
+            "sweep this way.\n\n")
+    cols = ["rounds", "strategy", "p", "query", "exact", "estimate", "ci95_lower", "ci95_upper",
+            "exact_in_ci", "paths", "seed"]
+    (out / "statistical.md").write_text(head + df[cols].to_markdown(index=False, floatfmt=".6g")
+                                        + "\n")
+    return [out / "statistical.csv", out / "statistical.md"]

@@ -1051,10 +1051,12 @@ def beyond_cli(args: Any) -> int:
     else:
         paths = write_beyond(results, params=params, quick=bool(getattr(args, "quick", False)),
                              progress=None if quiet else print)
-        from .approximation import write_estimator_study
+        from .approximation import write_estimator_study, write_statistical_check
+        quick = bool(getattr(args, "quick", False))
         paths += write_estimator_study(results, params=params,
-                                       resolutions=(1, 2) if getattr(args, "quick", False)
-                                       else (1, 2, 4))
+                                       resolutions=(1, 2) if quick else (1, 2, 4))
+        paths += write_statistical_check(results, params=params,
+                                         rounds=(100,) if quick else (100, 1000))
     est_file = results / "beyond" / "estimator.csv"
     if est_file.exists():
         est = pd.read_csv(est_file)

@@ -203,7 +203,8 @@ def build_parser() -> argparse.ArgumentParser:
                                   _cmd_verify)):
         s = sub.add_parser(name, help=helptext)
         s.add_argument("sweep_file", nargs="?", type=Path, default=None)
-        s.add_argument("--engine", choices=["storm", "prism", "both"], default="storm")
+        s.add_argument("--engine", choices=["storm", "prism", "both", "sim"], default="storm",
+                       help="storm (exact numerics, default), prism (CLI), both (cross-check), sim (statistical estimates)")
         s.add_argument("--jobs", type=int, default=2)
         s.add_argument("--force", action="store_true", help="recompute cached points")
         s.add_argument("--results", type=Path, default=None, help="results directory")

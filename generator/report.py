@@ -164,7 +164,7 @@ def write_report(*, results: Path, params: Params, records: Sequence[dict[str, A
         md += ["## Beyond the paper: optimality gap and robustness", "", intro, ""]
         body.append("<h2>Beyond the paper: optimality gap and robustness</h2>"
                     f"<p>{html.escape(intro)}</p>")
-        for name in ("optimality_gap", "robustness", "estimator"):
+        for name in ("optimality_gap", "robustness", "estimator", "statistical"):
             f = beyond / f"{name}.md"
             if f.exists():
                 text = f.read_text()

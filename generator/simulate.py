@@ -61,6 +61,9 @@ class SimulationResult:
     task_mix: float
     estimates: dict[str, Estimate]
     trust_end_distribution: tuple[float, ...] = field(default=())
+    # P(final trust = n) and P(final fatigue level = n) as estimates, keys "trust_end_<n>",
+    # "fatigue_end_<n>" (continuous fatigue: the nearest level)
+    distribution: dict[str, Estimate] = field(default_factory=dict)
 
     def to_json(self) -> dict:
         return {"paths": self.paths, "seed": self.seed, "belief": self.belief,
@@ -188,5 +191,10 @@ def simulate(tables: GameTables, table: StrategyTable, *, task_mix: float, paths
     est_out = {k: Estimate(float(v.mean()), float(z * v.std(ddof=1) / np.sqrt(M)), confidence)
                for k, v in samples.items()}
     dist = tuple(float((h == i).mean()) for i in range(7))
+    final_level = lvl if fatigue == "levels" else np.clip(np.rint(F / unit), 0, f.levels)
+    indicators = {f"trust_end_{n}": (h + 1 == n) for n in range(1, 8)}
+    indicators.update({f"fatigue_end_{n}": (final_level == n) for n in range(f.levels + 1)})
+    dist_est = {k: Estimate(float(v.mean()), float(z * v.std(ddof=1) / np.sqrt(M)), confidence)
+                for k, v in indicators.items()}
     return SimulationResult(M, seed, belief, fatigue, task_mix,
-                            {k: est_out[k] for k in METRICS}, dist)
+                            {k: est_out[k] for k in METRICS}, dist, dist_est)

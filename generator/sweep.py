@@ -60,6 +60,8 @@ class SweepSpec:
     ps: tuple[float, ...] | None            # None: p = design mix
     overrides: tuple[tuple[str, tuple[Any, ...]], ...]
     design: str = "cartesian"               # or "one-at-a-time" (see points())
+    sim_paths: int = 10000                  # engine "sim": paths per point
+    sim_seed: int = 1                       # engine "sim": seed
 
 
 DESIGNS = ("cartesian", "one-at-a-time")
@@ -96,15 +98,21 @@ def load_sweep(path: Path | None = None) -> SweepSpec:
         if top not in ("sweep", "grid"):
             raise SweepError(f"{src}: unknown table '{top}'; expected [sweep] and [grid]")
     sw, grid = need(raw, "sweep", "<file>"), need(raw, "grid", "<file>")
-    allowed = {"sweep": {"name", "engine", "params", "properties"},
+    allowed = {"sweep": {"name", "engine", "params", "properties", "paths", "seed"},
                "grid": {"robot", "design_mix", "x", "p", "params", "design"}}
     for tname, table in (("sweep", sw), ("grid", grid)):
         for k in table:
             if k not in allowed[tname]:
                 raise SweepError(f"{src}: unknown key '{tname}.{k}'; expected {sorted(allowed[tname])}")
     engine = sw.get("engine", "storm")
-    if engine not in ("storm", "prism", "both"):
-        raise SweepError(f"{src}: key 'sweep.engine': expected storm, prism or both, got {engine!r}")
+    if engine not in ("storm", "prism", "both", "sim"):
+        raise SweepError(f"{src}: key 'sweep.engine': expected storm, prism, both or sim, "
+                         f"got {engine!r}")
+    sim_paths, sim_seed = sw.get("paths", 10000), sw.get("seed", 1)
+    if not isinstance(sim_paths, int) or isinstance(sim_paths, bool) or sim_paths < 2:
+        raise SweepError(f"{src}: key 'sweep.paths': expected an integer >= 2, got {sim_paths!r}")
+    if not isinstance(sim_seed, int) or isinstance(sim_seed, bool):
+        raise SweepError(f"{src}: key 'sweep.seed': expected an integer, got {sim_seed!r}")
     params_file = (src.parent / sw.get("params", str(DEFAULT_PARAMS))).resolve()
     props = tuple((PROPERTIES / f) for f in need(sw, "properties", "sweep"))
     for f in props:
@@ -129,7 +137,7 @@ def load_sweep(path: Path | None = None) -> SweepSpec:
     return SweepSpec(str(sw.get("name", src.stem)), src, engine, params_file, props,
                      tuple(need(grid, "robot", "grid")),
                      tuple(float(v) for v in need(grid, "design_mix", "grid")), xs, ps, overrides,
-                     design)
+                     design, sim_paths, sim_seed)
 
 
 def points(spec: SweepSpec) -> list[Point]:
@@ -209,6 +217,24 @@ def model_text_for(spec: SweepSpec, point: Point) -> tuple[Path, str]:
     return path, rendered.text
 
 
+def _simulated_run(spec: SweepSpec, point: Point, params: Params, props: Sequence[Any],
+                   constants: dict[str, Any], eng: Any) -> Any:
+    from .engines.base import CheckRun
+    from .engines.sim import simulate_properties
+    from .strategies import strategy
+
+    tables = build_tables(params, point.robot)
+    table = strategy(tables, STRATEGY_NAMES[point.x], point.design_mix)
+    t0 = time.perf_counter()
+    results = simulate_properties(tables, table, task_mix=point.p, properties=props,
+                                  paths=spec.sim_paths, seed=spec.sim_seed)
+    return CheckRun(engine="sim", engine_version=eng.version(), constants=constants,
+                    states=None, transitions=None, choices=None, observations=None,
+                    build_seconds=0.0, results=tuple(results), model_type="DTMC (simulated)",
+                    notes=(f"statistical: {spec.sim_paths} paths, seed {spec.sim_seed}, "
+                           f"{time.perf_counter() - t0:.2f} s",))
+
+
 def compact_model_for(spec: SweepSpec, point: Point, params: Params
                       ) -> tuple[Path, str, int] | None:
     """The compact form of a point's DTMC (generator/compact.py), rendered into the cache."""
@@ -232,11 +258,26 @@ def _checksum(record: dict[str, Any]) -> str:
     return hashlib.sha256(json.dumps(body, sort_keys=True).encode()).hexdigest()
 
 
+@dataclass(frozen=True)
+class SimulationEngineRef:
+    """Marker for the statistical engine (generator/engines/sim.py): it simulates the game
+    from the point's tables and strategy instead of reading the model file."""
+
+    name: str = "sim"
+
+    def version(self) -> str:
+        import numpy
+
+        return f"hrc-sim {__version__} (numpy {numpy.__version__})"
+
+
 def _engines(name: str) -> list[Any]:
     from .engines.storm import StormEngine
 
     if name == "storm":
         return [StormEngine()]
+    if name == "sim":
+        return [SimulationEngineRef()]
     from .engines.prism import PrismEngine
 
     prism = PrismEngine()
@@ -284,7 +325,8 @@ def run_point(spec: SweepSpec, point: Point, out_dir: Path, force: bool = False)
         engines = _engines(spec.engine)
         constants = {"x": point.x, "p": point.p}
         compact = compact_model_for(spec, point, params)
-        key_src = json.dumps({"model": hashlib.sha256(text.encode()).hexdigest(),
+        key_src = json.dumps({"sim": [spec.sim_paths, spec.sim_seed] if spec.engine == "sim" else None,
+                              "model": hashlib.sha256(text.encode()).hexdigest(),
                               "compact": compact and hashlib.sha256(compact[1].encode()).hexdigest(),
                               "props": [p.text for p in props], "names": [p.name for p in props],
                               "engines": [(e.name, e.version()) for e in engines],
@@ -302,7 +344,9 @@ def run_point(spec: SweepSpec, point: Point, out_dir: Path, force: bool = False)
                 pass  # corrupted: recompute
         runs = []
         for eng in engines:
-            if eng.name == "storm" and compact is not None:
+            if eng.name == "sim":
+                runs.append(_simulated_run(spec, point, params, props, constants, eng))
+            elif eng.name == "storm" and compact is not None:
                 runs.append(check_with_compact(eng, full_path=path, full_text=text,
                                                compact_path=compact[0], horizon=compact[2],
                                                properties=props, constants=constants))

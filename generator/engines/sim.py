@@ -1,0 +1,68 @@
+"""Statistical checking: the paper's queries estimated by seeded simulation of the game
+(generator/simulate.py), for configurations too large to build (long horizons, fine
+estimator grids: the simulator needs no state space at all).
+
+Results have kind "estimate": value = the sample mean, lower/upper = its confidence
+interval (normal approximation, default 95 %), note = paths, seed and confidence. Only the
+queries of the property library's shapes are understood -- `R{r}=? [ F "end" ]` for the
+model's reward structures and `P=? [ F "end" & trust=n ]` / `& fa=n` -- anything else is
+UNSUPPORTED, never guessed.
+"""
+
+from __future__ import annotations
+
+import re
+import time
+from typing import Sequence
+
+from ..game import GameTables
+from ..simulate import simulate
+from ..strategies import StrategyTable
+from .base import UNSUPPORTED, PropertyResult
+
+# reward structure -> simulator metric (their definitions match templates/hrc.prism.j2)
+REWARD_METRIC = {"time": "efficiency", "c_rate": "accuracy", "trust": "trust_mean",
+                 "fatigue": "fatigue_mean", "checks": "checks", "rexec": "rexec",
+                 "errors": "errors", "trust_end": "trust_end", "fatigue_end": "fatigue_end"}
+_R = re.compile(r'^\s*R\{"([^"]+)"\}\s*=\?\s*\[\s*F\s+"end"\s*\]\s*$')
+_P = re.compile(r'^\s*P\s*=\?\s*\[\s*F\s+"end"\s*&\s*(trust|fa)\s*=\s*(\d+)\s*\]\s*$')
+_TERM = re.compile(r'^\s*P\s*=\?\s*\[\s*F\s+"end"\s*\]\s*$')
+
+
+def simulate_properties(tables: GameTables, table: StrategyTable, *, task_mix: float,
+                        properties: Sequence[object], paths: int = 10000, seed: int = 1,
+                        confidence: float = 0.95, belief: str = "finite",
+                        fatigue: str = "levels") -> list[PropertyResult]:
+    t0 = time.perf_counter()
+    sim = simulate(tables, table, task_mix=task_mix, paths=paths, seed=seed, belief=belief,
+                   fatigue=fatigue, confidence=confidence)
+    secs = time.perf_counter() - t0
+    note = (f"estimate: {paths} paths, seed {seed}, {confidence:.0%} CI, belief={belief}, "
+            f"fatigue={fatigue}")
+    out = []
+    for prop in properties:
+        name, text = prop.name, prop.text   # type: ignore[attr-defined]
+        est = None
+        m = _R.match(text)
+        if m and m.group(1) in REWARD_METRIC:
+            est = sim.estimates[REWARD_METRIC[m.group(1)]]
+        m = _P.match(text)
+        if m:
+            key = f"{'trust' if m.group(1) == 'trust' else 'fatigue'}_end_{m.group(2)}"
+            est = sim.distribution.get(key)
+        if _TERM.match(text):
+            out.append(PropertyResult(name=name, text=text, value=1.0, exact=None, lower=1.0,
+                                      upper=1.0, kind="estimate", error=None, seconds=0.0,
+                                      note=note + "; every simulated path plays N rounds"))
+            continue
+        if est is None:
+            out.append(PropertyResult(name=name, text=text, value=None, exact=None, lower=None,
+                                      upper=None, kind="estimate", seconds=0.0, note=None,
+                                      error=f"{UNSUPPORTED}the simulation engine answers only "
+                                            f"R{{r}}=? [ F \"end\" ] and P=? [ F \"end\" & "
+                                            f"trust=n | fa=n ] of the library's rewards"))
+            continue
+        out.append(PropertyResult(name=name, text=text, value=est.mean, exact=None,
+                                  lower=est.lower, upper=est.upper, kind="estimate", error=None,
+                                  seconds=secs / max(1, len(properties)), note=note))
+    return out
