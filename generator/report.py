@@ -107,8 +107,9 @@ def write_report(*, results: Path, params: Params, records: Sequence[dict[str, A
         "the fatigue level chain (equivalent-time work step, mean-preserving split). The "
         "belief-approximation table compares the DTMC with a seeded Monte Carlo simulation of "
         "the exact Bayes filter and the continuous fatigue curve; those are *estimates* with 95 % "
-        "confidence intervals. No POMDP value is reported here; MDP values would be full-"
-        "information bounds, never POMDP values.")
+        "confidence intervals. POMDP results (beyond-the-paper section) are lower and upper "
+        "bounds labelled with their method; MDP values are full-information optima, an upper "
+        "bound for any robot that does not see trust, never presented as POMDP values.")
     sections: list[tuple[str, str, Any]] = [
         ("What was verified", "text",
          f"Models: DTMC form (strategy switch x: 0 no-trust, 1 single-round, 2 multi-round "
@@ -134,7 +135,7 @@ def write_report(*, results: Path, params: Params, records: Sequence[dict[str, A
          f"'Mean' column is neither)."),
         ("Paper comparison table", "table", comparison),
         ("RESULT goldens (hrc check --test)", "table", gold),
-        ("Belief-approximation error (high robot)", "table", belief),
+        ("Approximation error of the finite model (DTMC vs exact Bayes filter and continuous fatigue, simulated; high robot)", "table", belief),
         ("Parameters and their sources", "table", ptab),
         ("Provenance", "table", prov),
         ("Model files", "table", hashes),
