@@ -114,7 +114,6 @@ def simulate(tables: GameTables, table: StrategyTable, *, task_mix: float, paths
 
     tot = {k: np.zeros(M) for k in ("efficiency", "accuracy", "trust_mean", "fatigue_mean",
                                      "checks", "rexec", "errors")}
-    ws_names = np.array(PLAYED)
     for _ in range(n_rounds):
         if belief == "exact":
             h_pre = bel @ LEVELS
@@ -154,9 +153,7 @@ def simulate(tables: GameTables, table: StrategyTable, *, task_mix: float, paths
                 sel = (task == ti) & (ws == wi)
                 if not sel.any():
                     continue
-                kind = scenario_kind(name)
-                if name == "unchecked_failure":
-                    pass  # same scenario as unchecked_success, handled per selection
+                kind = scenario_kind(name)      # unchecked success/failure share a scenario
                 key = f"{t}_{kind}"
                 new_h[sel] = _sample_rows(rng, trust_cum[key][h[sel]])
                 if belief == "exact":

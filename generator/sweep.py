@@ -402,7 +402,9 @@ def run_sweep(spec: SweepSpec, *, results: Path = RESULTS, jobs: int = 1, force:
     pts = points(spec)
     fn = point_fn or run_point
     records: list[dict[str, Any]] = []
-    bar = tqdm(total=len(pts), desc=f"sweep {spec.name}", unit="pt", disable=not progress)
+    # in a log (no terminal) a few updates are enough
+    bar = tqdm(total=len(pts), desc=f"sweep {spec.name}", unit="pt", disable=not progress,
+               mininterval=0.1 if sys.stderr.isatty() else 15.0)
     try:
         for out in execute(executor, fn, spec, pts, out_dir, force, jobs=jobs,
                            scheduler=scheduler,
