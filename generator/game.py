@@ -101,14 +101,7 @@ class GameTables:
 
     @cached_property
     def estimator_np(self) -> dict[tuple[str, str], np.ndarray]:
-        out = {}
-        for key, rows in self.estimator.items():
-            m = np.zeros((self.n_est, self.n_est))
-            for e, row in enumerate(rows):
-                for e2, pr in row.items():
-                    m[e, e2] = float(pr)
-            out[key] = m
-        return out
+        return {key: _dense(rows, self.n_est) for key, rows in self.estimator.items()}
 
     @cached_property
     def fatigue(self) -> dict[str, tuple[dict[int, Fraction], ...]]:
@@ -116,14 +109,7 @@ class GameTables:
 
     @cached_property
     def fatigue_np(self) -> dict[str, np.ndarray]:
-        out = {}
-        for mode, rows in self.fatigue.items():
-            m = np.zeros((self.n_fat, self.n_fat))
-            for l, row in enumerate(rows):
-                for l2, pr in row.items():
-                    m[l, l2] = float(pr)
-            out[mode] = m
-        return out
+        return {mode: _dense(rows, self.n_fat) for mode, rows in self.fatigue.items()}
 
     @cached_property
     def b0(self) -> tuple[Fraction, ...]:
@@ -161,6 +147,15 @@ class GameTables:
         return {"check_success": x * q * ps, "check_failure": x * q * (1 - ps),
                 "unchecked_success": x * (1 - q) * ps,
                 "unchecked_failure": x * (1 - q) * (1 - ps), "quit": 1 - x}
+
+
+def _dense(rows: tuple[dict[int, Fraction], ...], n: int) -> np.ndarray:
+    """Sparse rows {column: probability} as an n x n float matrix."""
+    m = np.zeros((n, n))
+    for i, row in enumerate(rows):
+        for j, pr in row.items():
+            m[i, j] = float(pr)
+    return m
 
 
 def build_tables(params: Params, robot: str) -> GameTables:
