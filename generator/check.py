@@ -54,6 +54,9 @@ def add_check_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--export", type=Path, metavar="results.csv", help="write results in PRISM's CSV layout")
     parser.add_argument("--test", action="store_true", help="check the // RESULT annotations, like prism -test")
     parser.add_argument("--tol", type=float, default=1e-5, help="relative tolerance for --test and cross-checks (default 1e-5)")
+    parser.add_argument("--parametric", metavar="NAMES", default=None,
+                        help="leave these double constants open (comma-separated, e.g. p) and print "
+                             "exact rational functions of them (stormpy's parametric engine; small models)")
 
 
 # --- RESULT tests --------------------------------------------------------------------------
@@ -284,7 +287,7 @@ def _constant_bindings(args: argparse.Namespace, program: Any, properties: Seque
         if r.name not in known and r.name not in decls:
             listing = ", ".join(f"{n} ({t})" for n, t in known.items()) or "none"
             raise HrcError(f"--const {r.text}: unknown constant {r.name!r}; the undefined constants are: {listing}")
-    given = {r.name for r in ranges}
+    given = {r.name for r in ranges} | set(_parametric_names(args))
     missing = [(n, t) for n, t in known.items() if n not in given]
     if missing:
         n, t = missing[0]
@@ -292,8 +295,13 @@ def _constant_bindings(args: argparse.Namespace, program: Any, properties: Seque
         others = f" (also undefined: {', '.join(m for m, _ in missing[1:])})" if len(missing) > 1 else ""
         example = "true" if t == "bool" else ("0.5" if t == "double" else "3")
         raise HrcError(f"{where}: undefined constant {n} ({t}) needs a value: --const {n}={example}{others}; {SYNTAX_HINT}")
-    order = [c.name for c in undefined_model] + list(prop_consts)
+    order = [c.name for c in undefined_model if c.name not in _parametric_names(args)] + list(prop_consts)
     return parse_constant_spec(spec, order=order)
+
+
+def _parametric_names(args: argparse.Namespace) -> list[str]:
+    raw = getattr(args, "parametric", None) or ""
+    return [n.strip() for n in raw.split(",") if n.strip()]
 
 
 def _engines(choice: str) -> list[Engine]:
@@ -320,6 +328,23 @@ def _execute(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
         prop, msg = problems[0]
         raise HrcError(f"{args.props}:{prop.line}: property {prop.name}: {msg}")
     bindings = _constant_bindings(args, program, properties)
+    if _parametric_names(args):
+        if args.engine != "storm" or args.test:
+            raise HrcError("--parametric: only with --engine storm and without --test")
+        from .engines.storm import StormEngine
+
+        eng = StormEngine()
+        runs = [eng.check_parametric(model=model, properties=properties, constants=b,
+                                     parameters=_parametric_names(args)) for b in bindings]
+        runs_by_engine = {eng.name: runs}
+        if args.json:
+            out.write(json.dumps({"model": str(model), "properties_file": str(args.props),
+                                  "runs": {eng.name: [run_to_json(r) for r in runs]}}, indent=2) + "\n")
+        else:
+            for line in _run_header(runs_by_engine):
+                out.write(line + "\n")
+            out.write(_table(properties, runs_by_engine, True) + "\n")
+        return 1 if any(r.error and not r.unsupported for run in runs for r in run.results) else 0
     engines = _engines(args.engine)
 
     mismatch: CrossCheckMismatch | None = None

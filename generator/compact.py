@@ -69,15 +69,17 @@ def _strip_comments(text: str) -> str:
 
 
 def check_with_compact(engine: Any, *, full_path: Path, full_text: str, compact_path: Path,
-                       horizon: int, properties: Sequence[Any], constants: Mapping[str, Any]
-                       ) -> CheckRun:
+                       horizon: int, properties: Sequence[Any], constants: Mapping[str, Any],
+                       exact: bool = False) -> CheckRun:
     """Check every property, translated ones on the compact model and the rest on the full
     one, and merge the answers in the original order under their original texts."""
     plan = [(p, translate(p.text, horizon, full_text)) for p in properties]
     cprops = [dataclasses.replace(p, text=t) for p, t in plan if t]
     fprops = [p for p, t in plan if t is None]
-    run_c = engine.check(model=compact_path, properties=cprops, constants=constants) if cprops else None
-    run_f = engine.check(model=full_path, properties=fprops, constants=constants) if fprops else None
+    run_c = (engine.check(model=compact_path, properties=cprops, constants=constants, exact=exact)
+             if cprops else None)
+    run_f = (engine.check(model=full_path, properties=fprops, constants=constants, exact=exact)
+             if fprops else None)
     results = []
     for p, t in plan:
         if t:

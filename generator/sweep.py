@@ -62,6 +62,7 @@ class SweepSpec:
     design: str = "cartesian"               # or "one-at-a-time" (see points())
     sim_paths: int = 10000                  # engine "sim": paths per point
     sim_seed: int = 1                       # engine "sim": seed
+    exact: bool = False                     # exact rational arithmetic (storm, prism -exact)
 
 
 DESIGNS = ("cartesian", "one-at-a-time")
@@ -98,7 +99,7 @@ def load_sweep(path: Path | None = None) -> SweepSpec:
         if top not in ("sweep", "grid"):
             raise SweepError(f"{src}: unknown table '{top}'; expected [sweep] and [grid]")
     sw, grid = need(raw, "sweep", "<file>"), need(raw, "grid", "<file>")
-    allowed = {"sweep": {"name", "engine", "params", "properties", "paths", "seed"},
+    allowed = {"sweep": {"name", "engine", "params", "properties", "paths", "seed", "exact"},
                "grid": {"robot", "design_mix", "x", "p", "params", "design"}}
     for tname, table in (("sweep", sw), ("grid", grid)):
         for k in table:
@@ -113,6 +114,9 @@ def load_sweep(path: Path | None = None) -> SweepSpec:
         raise SweepError(f"{src}: key 'sweep.paths': expected an integer >= 2, got {sim_paths!r}")
     if not isinstance(sim_seed, int) or isinstance(sim_seed, bool):
         raise SweepError(f"{src}: key 'sweep.seed': expected an integer, got {sim_seed!r}")
+    exact = sw.get("exact", False)
+    if not isinstance(exact, bool):
+        raise SweepError(f"{src}: key 'sweep.exact': expected true or false, got {exact!r}")
     params_file = (src.parent / sw.get("params", str(DEFAULT_PARAMS))).resolve()
     props = tuple((PROPERTIES / f) for f in need(sw, "properties", "sweep"))
     for f in props:
@@ -137,7 +141,7 @@ def load_sweep(path: Path | None = None) -> SweepSpec:
     return SweepSpec(str(sw.get("name", src.stem)), src, engine, params_file, props,
                      tuple(need(grid, "robot", "grid")),
                      tuple(float(v) for v in need(grid, "design_mix", "grid")), xs, ps, overrides,
-                     design, sim_paths, sim_seed)
+                     design, sim_paths, sim_seed, exact)
 
 
 def points(spec: SweepSpec) -> list[Point]:
@@ -326,6 +330,7 @@ def run_point(spec: SweepSpec, point: Point, out_dir: Path, force: bool = False)
         constants = {"x": point.x, "p": point.p}
         compact = compact_model_for(spec, point, params)
         key_src = json.dumps({"sim": [spec.sim_paths, spec.sim_seed] if spec.engine == "sim" else None,
+                              "exact": spec.exact,
                               "model": hashlib.sha256(text.encode()).hexdigest(),
                               "compact": compact and hashlib.sha256(compact[1].encode()).hexdigest(),
                               "props": [p.text for p in props], "names": [p.name for p in props],
@@ -349,9 +354,11 @@ def run_point(spec: SweepSpec, point: Point, out_dir: Path, force: bool = False)
             elif eng.name == "storm" and compact is not None:
                 runs.append(check_with_compact(eng, full_path=path, full_text=text,
                                                compact_path=compact[0], horizon=compact[2],
-                                               properties=props, constants=constants))
+                                               properties=props, constants=constants,
+                                               exact=spec.exact))
             else:  # other engines check the full model: an independent cross-check
-                runs.append(eng.check(model=path, properties=props, constants=constants))
+                runs.append(eng.check(model=path, properties=props, constants=constants,
+                                      exact=spec.exact))
         if len(runs) == 2:
             from .engines.crosscheck import assert_runs_agree
             assert_runs_agree(runs[0], runs[1], model=path)

@@ -472,3 +472,25 @@ def test_check_test_passes_on_every_property_file(props, capsys):
     assert code == 0, out[-2000:]
     assert summary, out[-2000:]
     assert " 0 failed" in summary[-1]
+
+
+def test_parametric_closed_form(tmp_path, capsys):
+    """Two independent steps that each succeed with p: P(win) = p^2 (by hand); --parametric
+    leaves p open and prints the rational function."""
+    from generator.cli import main
+
+    model = tmp_path / "two.pm"
+    model.write_text("dtmc\nconst double p;\nmodule m\n  s : [0..3] init 0;\n"
+                     "  [] s=0 -> p : (s'=1) + (1-p) : (s'=3);\n"
+                     "  [] s=1 -> p : (s'=2) + (1-p) : (s'=3);\n  [] s>=2 -> true;\nendmodule\n")
+    props = tmp_path / "two.props"
+    props.write_text('"win": P=? [ F s=2 ];\n')
+    code = main(["check", str(model), str(props), "--parametric", "p", "--json"])
+    out = json.loads(capsys.readouterr().out)
+    assert code == 0
+    res = out["runs"]["storm"][0]["results"][0]
+    assert res["kind"] == "parametric"
+    # evaluate the printed function at a few p (only + - * / ^ and p appear)
+    expr = res["exact"].replace("^", "**")
+    for p in (0.1, 0.5, 0.9):
+        assert eval(expr, {"__builtins__": {}}, {"p": p}) == pytest.approx(p * p, abs=1e-12)

@@ -160,3 +160,15 @@ def test_paper_comparison_by_hand():
     # they agree exactly where the paper is negative: 9 fatigue cells, 8 accuracy cells
     assert total == 30
     assert agree == 9 + 9 + 8
+
+
+def test_exact_sweep_gives_fractions_equal_to_the_float_values(tmp_path):
+    f = tmp_path / "ex.toml"
+    f.write_text(SWEEP.format(name="ex", params=DEFAULT_PARAMS, props='["accuracy.props"]',
+                              robots='["high"]', xs="[0]", p="[0.0]").replace(
+        'engine = "storm"', 'engine = "storm"\nexact = true'))
+    rec = run_sweep(load_sweep(f), results=tmp_path / "r", jobs=1, progress=False)[0]
+    res = {r["name"]: r for r in rec["runs"][0]["results"]}
+    # no-trust at p=0 quits every round: accuracy exactly 1 and no unchecked error (by hand)
+    assert res["accuracy"]["kind"] == "exact" and res["accuracy"]["exact"] == "1"
+    assert res["errors"]["exact"] == "0"
