@@ -116,9 +116,9 @@ def bench(*, quick: bool = False, out_dir: Path = RESULTS / "bench") -> dict[str
     t0 = time.perf_counter()
     bare_rows = []
     for pt in points(spec):
-        params_pt = _params_for(spec, pt)
-        path, full_text = model_text_for(spec, pt)
-        cpath, _, k = compact_model_for(spec, pt, params_pt)
+        tables_pt = build_tables(_params_for(spec, pt), pt.robot)
+        path, full_text = model_text_for(spec, pt, tables_pt)
+        cpath, _, k = compact_model_for(pt, tables_pt)
         ctexts = [translate(t, k, full_text) for t in texts]
         r = _bare_point(str(cpath), [c for c in ctexts if c], f"x={pt.x},p={pt.p}")
         bare_rows.append({**r, "point": pt.label()})

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Sequence
 
-from .sweep import PROPERTIES, STRATEGY_NAMES, bound_of
+from .sweep import PROPERTIES, bound_of
 
 REQUIREMENTS_FILE = PROPERTIES / "requirements.props"
 _XFAIL = re.compile(r"XFAIL\s*\(([^)]*)\)\s*:\s*(.*)")
@@ -120,7 +120,3 @@ def evaluate(requirements: Sequence[Requirement], records: Sequence[dict[str, An
             verdicts.append(Verdict(req, pt, bool(r["value"]), value, margin,
                                     req.expected_failure(pt), None))
     return verdicts
-
-
-def strategy_name(x: int) -> str:
-    return STRATEGY_NAMES[x]

@@ -38,7 +38,7 @@ from . import __version__
 from .errors import HrcError, SweepError
 from .params import DEFAULT_PARAMS, Params, load_params
 from .render import COMPACT, MODELS, ROOT, horizon_steps, model_filename, render_model
-from .game import build_tables
+from .game import GameTables, build_tables
 from .compact import check_with_compact
 
 DEFAULT_SWEEP = Path(__file__).parent / "config" / "sweep_paper.toml"
@@ -205,29 +205,33 @@ def _params_for(spec: SweepSpec, point: Point) -> Params:
     return params
 
 
-def model_text_for(spec: SweepSpec, point: Point) -> tuple[Path, str]:
-    """The DTMC file of a point: the committed one, or a render with the overrides."""
-    params = _params_for(spec, point)
-    if not point.overrides and spec.params_file == DEFAULT_PARAMS.resolve():
-        path = MODELS / model_filename("dtmc", point.robot, point.design_mix)
-        if path.exists():
-            return path, path.read_text()
-    rendered = render_model(build_tables(params, point.robot), "dtmc", point.design_mix)
+def _cached_render(tables: GameTables, form: str, design_mix: float) -> tuple[Path, str]:
+    """Render a model into results/cache/models/<name>_<sha16>.<ext> (written once)."""
+    rendered = render_model(tables, form, design_mix)
+    ext = ".compact.pm" if form == COMPACT else ".pm"
     digest = hashlib.sha256(rendered.text.encode()).hexdigest()[:16]
-    path = RESULTS / "cache" / "models" / f"{rendered.path.stem}_{digest}.pm"
+    path = RESULTS / "cache" / "models" / f"{rendered.path.name[:-len(ext)]}_{digest}{ext}"
     path.parent.mkdir(parents=True, exist_ok=True)
     if not path.exists():
         _atomic_write(path, rendered.text)
     return path, rendered.text
 
 
-def _simulated_run(spec: SweepSpec, point: Point, params: Params, props: Sequence[Any],
+def model_text_for(spec: SweepSpec, point: Point, tables: GameTables) -> tuple[Path, str]:
+    """The DTMC file of a point: the committed one, or a render with the overrides."""
+    if not point.overrides and spec.params_file == DEFAULT_PARAMS.resolve():
+        path = MODELS / model_filename("dtmc", point.robot, point.design_mix)
+        if path.exists():
+            return path, path.read_text()
+    return _cached_render(tables, "dtmc", point.design_mix)
+
+
+def _simulated_run(spec: SweepSpec, point: Point, tables: GameTables, props: Sequence[Any],
                    constants: dict[str, Any], eng: Any) -> Any:
     from .engines.base import CheckRun
     from .engines.sim import simulate_properties
     from .strategies import strategy
 
-    tables = build_tables(params, point.robot)
     table = strategy(tables, STRATEGY_NAMES[point.x], point.design_mix)
     t0 = time.perf_counter()
     results = simulate_properties(tables, table, task_mix=point.p, properties=props,
@@ -239,16 +243,10 @@ def _simulated_run(spec: SweepSpec, point: Point, params: Params, props: Sequenc
                            f"{time.perf_counter() - t0:.2f} s",))
 
 
-def compact_model_for(spec: SweepSpec, point: Point, params: Params
-                      ) -> tuple[Path, str, int] | None:
+def compact_model_for(point: Point, tables: GameTables) -> tuple[Path, str, int]:
     """The compact form of a point's DTMC (generator/compact.py), rendered into the cache."""
-    rendered = render_model(build_tables(params, point.robot), COMPACT, point.design_mix)
-    digest = hashlib.sha256(rendered.text.encode()).hexdigest()[:16]
-    path = RESULTS / "cache" / "models" / f"{rendered.path.name[:-len('.compact.pm')]}_{digest}.compact.pm"
-    path.parent.mkdir(parents=True, exist_ok=True)
-    if not path.exists():
-        _atomic_write(path, rendered.text)
-    return path, rendered.text, horizon_steps(params.rounds)
+    path, text = _cached_render(tables, COMPACT, point.design_mix)
+    return path, text, horizon_steps(tables.params.rounds)
 
 
 def _atomic_write(path: Path, text: str) -> None:
@@ -323,12 +321,14 @@ def run_point(spec: SweepSpec, point: Point, out_dir: Path, force: bool = False)
         "overrides": {k: v for k, v in point.overrides}}, "toolkit_version": __version__}
     try:
         params = _params_for(spec, point)
-        path, text = model_text_for(spec, point)
+        tables = build_tables(params, point.robot)
+        path, text = model_text_for(spec, point, tables)
         props = [p for f in spec.property_files for p in read_properties(path=f)]
         props += value_properties(props)
         engines = _engines(spec.engine)
         constants = {"x": point.x, "p": point.p}
-        compact = compact_model_for(spec, point, params)
+        compact = (compact_model_for(point, tables)
+                   if any(e.name == "storm" for e in engines) else None)
         key_src = json.dumps({"sim": [spec.sim_paths, spec.sim_seed] if spec.engine == "sim" else None,
                               "exact": spec.exact,
                               "model": hashlib.sha256(text.encode()).hexdigest(),
@@ -350,7 +350,7 @@ def run_point(spec: SweepSpec, point: Point, out_dir: Path, force: bool = False)
         runs = []
         for eng in engines:
             if eng.name == "sim":
-                runs.append(_simulated_run(spec, point, params, props, constants, eng))
+                runs.append(_simulated_run(spec, point, tables, props, constants, eng))
             elif eng.name == "storm" and compact is not None:
                 runs.append(check_with_compact(eng, full_path=path, full_text=text,
                                                compact_path=compact[0], horizon=compact[2],
