@@ -112,11 +112,11 @@ def bench(*, quick: bool = False, out_dir: Path = RESULTS / "bench") -> dict[str
         runner_j2 = time.perf_counter() - t0
     from .compact import translate
     from .render import horizon_steps
-    from .sweep import compact_model_for, _params_for
+    from .sweep import compact_model_for, params_for
     t0 = time.perf_counter()
     bare_rows = []
     for pt in points(spec):
-        tables_pt = build_tables(_params_for(spec, pt), pt.robot)
+        tables_pt = build_tables(params_for(spec, pt), pt.robot)
         path, full_text = model_text_for(spec, pt, tables_pt)
         cpath, _, k = compact_model_for(pt, tables_pt)
         ctexts = [translate(t, k, full_text) for t in texts]

@@ -198,7 +198,8 @@ def _one_at_a_time(spec: SweepSpec) -> list[tuple[tuple[str, Any], ...]]:
     return list(dict.fromkeys(out))
 
 
-def _params_for(spec: SweepSpec, point: Point) -> Params:
+def params_for(spec: SweepSpec, point: Point) -> Params:
+    """The parameters of one point: the sweep's file with the point's overrides applied."""
     params = load_params(spec.params_file)
     for k, v in point.overrides:
         params = params.replace(k, v)
@@ -320,7 +321,7 @@ def run_point(spec: SweepSpec, point: Point, out_dir: Path, force: bool = False)
         "strategy": STRATEGY_NAMES[point.x], "p": point.p,
         "overrides": {k: v for k, v in point.overrides}}, "toolkit_version": __version__}
     try:
-        params = _params_for(spec, point)
+        params = params_for(spec, point)
         tables = build_tables(params, point.robot)
         path, text = model_text_for(spec, point, tables)
         props = [p for f in spec.property_files for p in read_properties(path=f)]

@@ -68,14 +68,14 @@ def belief_error(records: list[dict[str, Any]], spec: Any, paths: int = 4000, se
     from .game import build_tables
     from .simulate import simulate
     from .strategies import strategy
-    from .sweep import Point, _params_for
+    from .sweep import Point, params_for
 
     rows = []
     for rec in records:
         if rec.get("status") != "ok" or rec["point"]["robot"] != "high":
             continue
         pt = rec["point"]
-        params = _params_for(spec, Point(pt["robot"], pt["design_mix"], pt["x"], pt["p"],
+        params = params_for(spec, Point(pt["robot"], pt["design_mix"], pt["x"], pt["p"],
                                          tuple(sorted(pt.get("overrides", {}).items()))))
         tables = build_tables(params, pt["robot"])
         table = strategy(tables, pt["strategy"], pt["design_mix"])
