@@ -16,8 +16,8 @@ from typing import Any, Callable
 
 import pytest
 
-from generator.game import GameTables, build_tables
-from generator.params import Params, load_params
+from generator.model.game import GameTables, build_tables
+from generator.model.params import Params, load_params
 
 TASK_NAMES = ("nrm", "cpx")
 # (work state, trust/estimator scenario kind, human works?, table 1 column, table 2 column)

@@ -2,9 +2,9 @@
 
 from __future__ import annotations
 
-from .base import UNSUPPORTED, CheckRun, Engine, PropertyResult
-from .prism import PrismEngine
-from .storm import StormEngine
+from generator.engines.base import UNSUPPORTED, CheckRun, Engine, PropertyResult
+from generator.engines.prism import PrismEngine
+from generator.engines.storm import StormEngine
 
 __all__ = ["UNSUPPORTED", "CheckRun", "Engine", "PropertyResult", "PrismEngine", "StormEngine", "get_engine"]
 

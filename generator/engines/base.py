@@ -16,8 +16,8 @@ from fractions import Fraction
 from pathlib import Path
 from typing import Any, Protocol, runtime_checkable
 
-from ..constants import format_binding, format_constant_value
-from ..props import NamedProperty
+from generator.props.constants import format_binding, format_constant_value
+from generator.props.files import NamedProperty
 
 UNSUPPORTED = "UNSUPPORTED: "
 

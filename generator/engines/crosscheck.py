@@ -14,10 +14,10 @@ from dataclasses import dataclass
 from fractions import Fraction
 from pathlib import Path
 
-from ..constants import format_binding
-from ..errors import CrossCheckMismatch
-from ..props import NamedProperty
-from .base import CheckRun, Engine, PropertyResult, format_result
+from generator.props.constants import format_binding
+from generator.errors import CrossCheckMismatch
+from generator.props.files import NamedProperty
+from generator.engines.base import CheckRun, Engine, PropertyResult, format_result
 
 
 @dataclass(frozen=True)

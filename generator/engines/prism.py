@@ -28,10 +28,10 @@ from dataclasses import dataclass, field
 from fractions import Fraction
 from pathlib import Path
 
-from ..constants import format_constant_value, parse_value
-from ..errors import EngineError, EngineUnavailable
-from ..props import Declaration, NamedProperty, _identifiers
-from .base import CheckRun, PropertyResult
+from generator.props.constants import format_constant_value, parse_value
+from generator.errors import EngineError, EngineUnavailable
+from generator.props.files import Declaration, NamedProperty, _identifiers
+from generator.engines.base import CheckRun, PropertyResult
 
 PRISM_HINT = "PRISM CLI not found: install PRISM and put `prism` on PATH or set PRISM=/path/to/bin/prism"
 

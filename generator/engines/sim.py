@@ -15,10 +15,10 @@ import re
 import time
 from typing import Sequence
 
-from ..game import GameTables
-from ..simulate import simulate
-from ..strategies import StrategyTable
-from .base import UNSUPPORTED, PropertyResult
+from generator.model.game import GameTables
+from generator.model.simulate import simulate
+from generator.model.strategies import StrategyTable
+from generator.engines.base import UNSUPPORTED, PropertyResult
 
 # reward structure -> simulator metric (their definitions match templates/hrc.prism.j2)
 REWARD_METRIC = {"time": "efficiency", "c_rate": "accuracy", "trust": "trust_mean",

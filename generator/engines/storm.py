@@ -27,10 +27,10 @@ from fractions import Fraction
 from pathlib import Path
 from typing import Any
 
-from ..constants import format_binding
-from ..errors import EngineError, EngineUnavailable
-from ..props import NamedProperty, _split_top_level, expand_property_text, storm_message_location
-from .base import UNSUPPORTED, CheckRun, PropertyResult, error_result
+from generator.props.constants import format_binding
+from generator.errors import EngineError, EngineUnavailable
+from generator.props.files import NamedProperty, _split_top_level, expand_property_text, storm_message_location
+from generator.engines.base import UNSUPPORTED, CheckRun, PropertyResult, error_result
 
 FILTER_OPS_SUPPORTED = ("min", "max", "sum", "avg", "count", "forall", "exists", "first", "state")
 FILTER_OPS_ALL = FILTER_OPS_SUPPORTED + ("argmin", "argmax", "range", "print", "printall")

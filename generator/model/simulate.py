@@ -1,0 +1,197 @@
+"""Seeded Monte Carlo simulation of the full game, independent of PRISM and Storm.
+
+Two switches say how close to the paper's continuous model a run is:
+
+* belief = "finite": the robot carries the finite estimate of the PRISM models (same
+  table); belief = "exact": the robot runs the exact Bayes filter (belief.py) and looks
+  up its strategy at the grid estimate nearest to the posterior mean h_pre.
+* fatigue = "levels": the fatigue level chain of the PRISM models; fatigue =
+  "continuous": the paper's curves with the anchor t0 at every work/rest switch, the
+  efficiency penalty using the continuous value (strategy looked up at the nearest level).
+
+("finite", "levels") simulates exactly the DTMC, so its confidence intervals must cover
+the model checker's values; ("exact", "continuous") is the paper's game, and the
+difference between the two is the approximation error of the finite model.
+Estimates carry normal-approximation confidence intervals (default 95 %).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from statistics import NormalDist
+
+import numpy as np
+
+from generator.model import fatigue as fat
+from generator.model.belief import bayes_update
+from generator.errors import ParameterError
+from generator.model.game import PLAYED, GameTables, human_works, scenario_kind
+from generator.model.params import TASKS
+from generator.model.strategies import StrategyTable
+from generator.model.trust import LEVELS
+
+METRICS = ("efficiency", "accuracy", "trust_end", "trust_mean", "fatigue_end", "fatigue_mean",
+           "checks", "rexec", "errors")
+
+
+@dataclass(frozen=True)
+class Estimate:
+    mean: float
+    half_width: float
+    confidence: float
+
+    @property
+    def lower(self) -> float:
+        return self.mean - self.half_width
+
+    @property
+    def upper(self) -> float:
+        return self.mean + self.half_width
+
+    def covers(self, value: float, slack: float = 0.0) -> bool:
+        return self.lower - slack <= value <= self.upper + slack
+
+
+@dataclass(frozen=True)
+class SimulationResult:
+    paths: int
+    seed: int
+    belief: str
+    fatigue: str
+    task_mix: float
+    estimates: dict[str, Estimate]
+    trust_end_distribution: tuple[float, ...] = field(default=())
+    # P(final trust = n) and P(final fatigue level = n) as estimates, keys "trust_end_<n>",
+    # "fatigue_end_<n>" (continuous fatigue: the nearest level)
+    distribution: dict[str, Estimate] = field(default_factory=dict)
+
+    def to_json(self) -> dict:
+        return {"paths": self.paths, "seed": self.seed, "belief": self.belief,
+                "fatigue": self.fatigue, "task_mix": self.task_mix,
+                "estimates": {k: {"mean": e.mean, "half_width": e.half_width,
+                                  "confidence": e.confidence} for k, e in self.estimates.items()},
+                "trust_end_distribution": list(self.trust_end_distribution)}
+
+
+def _sample_rows(rng: np.random.Generator, cum: np.ndarray) -> np.ndarray:
+    """Sample one column index per row of a cumulative-probability matrix."""
+    u = rng.random(cum.shape[0])[:, None]
+    return np.minimum((u >= cum).sum(axis=1), cum.shape[1] - 1)
+
+
+def simulate(tables: GameTables, table: StrategyTable, *, task_mix: float, paths: int = 10000,
+             seed: int = 1, belief: str = "finite", fatigue: str = "levels",
+             confidence: float = 0.95, rounds: int | None = None) -> SimulationResult:
+    if belief not in ("finite", "exact"):
+        raise ParameterError(f"simulate: belief must be 'finite' or 'exact', got {belief!r}")
+    if fatigue not in ("levels", "continuous"):
+        raise ParameterError(f"simulate: fatigue must be 'levels' or 'continuous', got {fatigue!r}")
+    if not 0 <= task_mix <= 1:
+        raise ParameterError(f"simulate: task mix P(nrm) must be in [0, 1], got {task_mix}")
+    if paths < 2:
+        raise ParameterError(f"simulate: paths must be >= 2, got {paths}")
+    p = tables.params
+    n_rounds = rounds or p.rounds
+    rng = np.random.default_rng(seed)
+    M = paths
+    f = p.fatigue
+    unit = f.F_max / f.levels
+    strat = table.as_float()
+    check_true = np.array([tables.check_true[t] for t in TASKS], dtype=float)   # (2, 7)
+    ps = np.array([float(tables.p_success[t]) for t in TASKS])
+    trust_cum = {k: np.cumsum(v, axis=1) for k, v in tables.trust_np.items()}
+    est_cum = {k: np.cumsum(v, axis=1) for k, v in tables.estimator_np.items()}
+    fat_cum = {k: np.cumsum(v, axis=1) for k, v in tables.fatigue_np.items()}
+    b0 = np.array(tables.b0, dtype=float)
+
+    task = (rng.random(M) >= task_mix).astype(int)                 # 0 nrm, 1 cpx
+    h = _sample_rows(rng, np.tile(np.cumsum(b0), (M, 1)))          # trust index 0..6
+    est = np.full(M, tables.initial_estimate)
+    bel = np.tile(b0, (M, 1))
+    lvl = np.full(M, f.initial_level)
+    F = lvl * unit
+    anchor, since, mode = F.copy(), np.zeros(M), np.full(M, -1)
+
+    tot = {k: np.zeros(M) for k in ("efficiency", "accuracy", "trust_mean", "fatigue_mean",
+                                     "checks", "rexec", "errors")}
+    for _ in range(n_rounds):
+        if belief == "exact":
+            h_pre = bel @ LEVELS
+            e_idx = np.abs(tables.grid[None, :] - h_pre[:, None]).argmin(axis=1)
+        else:
+            e_idx = est
+        lvl_now = lvl if fatigue == "levels" else np.clip(np.rint(F / unit), 0, f.levels).astype(int)
+        pe = strat[task, e_idx, lvl_now]
+        ex = rng.random(M) < pe
+        chk = ex & (rng.random(M) < check_true[task, h])
+        ok = rng.random(M) < ps[task]
+        ws = np.where(~ex, 4, np.where(chk, np.where(ok, 0, 1), np.where(ok, 2, 3)))
+        # rewards for this round
+        Fval = lvl * unit if fatigue == "levels" else F
+        for wi, name in enumerate(PLAYED):
+            sel = ws == wi
+            if not sel.any():
+                continue
+            for ti, t in enumerate(TASKS):
+                s2 = sel & (task == ti)
+                if not s2.any():
+                    continue
+                base = tables.time_reward(t, name, 0)
+                pen = base * f.lam * Fval[s2] if human_works(name) else 0.0
+                tot["efficiency"][s2] += base - pen
+            tot["accuracy"][sel] += tables.accuracy_reward(name)   # divided by N at the end
+        tot["fatigue_mean"] += (lvl if fatigue == "levels" else F / unit) / n_rounds
+        tot["checks"] += chk
+        tot["rexec"] += ~ex
+        tot["errors"] += ex & ~chk & ~ok
+        # trust, estimate / belief, fatigue updates, grouped by scenario
+        works = (ws == 0) | (ws == 1) | (ws == 4)
+        new_h = h.copy()
+        new_est = est.copy()
+        for ti, t in enumerate(TASKS):
+            for wi, name in enumerate(PLAYED):
+                sel = (task == ti) & (ws == wi)
+                if not sel.any():
+                    continue
+                kind = scenario_kind(name)      # unchecked success/failure share a scenario
+                key = f"{t}_{kind}"
+                new_h[sel] = _sample_rows(rng, trust_cum[key][h[sel]])
+                if belief == "exact":
+                    bel[sel] = bayes_update(bel[sel], check_true[ti], kind, tables.trust_np[key])
+                else:
+                    new_est[sel] = _sample_rows(rng, est_cum[(t, kind)][est[sel]])
+        h, est = new_h, new_est
+        tot["trust_mean"] += (h + 1) / n_rounds
+        if fatigue == "levels":
+            nl = lvl.copy()
+            for m_name, sel in (("work", works), ("rest", ~works)):
+                if sel.any():
+                    nl[sel] = _sample_rows(rng, fat_cum[m_name][lvl[sel]])
+            lvl = nl
+        else:
+            m_now = works.astype(int)
+            switch = m_now != mode
+            anchor = np.where(switch, F, anchor)
+            since = np.where(switch, 0, since) + 1
+            mode = m_now
+            Fw = np.array([fat.work_curve(f, a, u) for a, u in zip(anchor, since)])
+            Fr = anchor * np.exp(-f.k_rest * since)
+            F = np.where(works, Fw, Fr)
+            lvl = np.clip(np.rint(F / unit), 0, f.levels).astype(int)
+        task = (rng.random(M) >= task_mix).astype(int)
+    fatigue_end = lvl.astype(float) if fatigue == "levels" else F / unit
+    tot["accuracy"] /= n_rounds
+    samples = dict(tot)
+    samples["trust_end"] = (h + 1).astype(float)
+    samples["fatigue_end"] = fatigue_end
+    z = NormalDist().inv_cdf(0.5 + confidence / 2)
+    est_out = {k: Estimate(float(v.mean()), float(z * v.std(ddof=1) / np.sqrt(M)), confidence)
+               for k, v in samples.items()}
+    dist = tuple(float((h == i).mean()) for i in range(7))
+    final_level = lvl if fatigue == "levels" else np.clip(np.rint(F / unit), 0, f.levels)
+    indicators = {f"trust_end_{n}": (h + 1 == n) for n in range(1, 8)}
+    indicators.update({f"fatigue_end_{n}": (final_level == n) for n in range(f.levels + 1)})
+    dist_est = {k: Estimate(float(v.mean()), float(z * v.std(ddof=1) / np.sqrt(M)), confidence)
+                for k, v in indicators.items()}
+    return SimulationResult(M, seed, belief, fatigue, task_mix,
+                            {k: est_out[k] for k in METRICS}, dist, dist_est)

@@ -1,0 +1,180 @@
+"""Collation: sweep records -> pandas tables (CSV + Markdown) in results/tables/.
+
+* metrics.csv: one row per point (robot, strategy, p) with every property value and its
+  provenance (model sha256, engine and version, params digest, result kind).
+* efficiency / accuracy / fatigue / trust tables: task mix x strategy, per robot.
+* paper_tables.csv/.md: the paper's Tables 3-5, relative differences of multi-round vs
+  no-trust and vs single-round per task mix, our numbers beside the paper's, and a sign
+  agreement count. The paper's "Mean" column is not the mean of its row; we report both
+  the row mean and the ratio of means (relative difference of the mean values).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any, Sequence
+
+import pandas as pd
+
+from generator.pipeline.sweep import RESULTS
+
+# Paper Tables 3-5 (relative difference of multi-round vs the other model, percent)
+PAPER_MIXES = (0.9, 0.7, 0.5, 0.3, 0.1)
+PAPER = {
+    ("efficiency", "no-trust"): (-1.96, 1.93, 21.85, 50.48, 72.71),
+    ("efficiency", "single-round"): (0.64, 1.17, 1.26, 1.67, 0.50),
+    ("fatigue", "no-trust"): (78.64, -40.29, -73.28, -68.39, -52.12),
+    ("fatigue", "single-round"): (-48.30, -47.62, -39.46, -28.06, -8.38),
+    ("accuracy", "no-trust"): (0.23, -1.52, -3.04, -4.36, -5.18),
+    ("accuracy", "single-round"): (-0.09, -0.12, -0.10, -0.11, 0.09),
+}
+PAPER_MEAN = {("efficiency", "no-trust"): 20.24, ("fatigue", "no-trust"): -59.40,
+              ("accuracy", "no-trust"): -2.77, ("efficiency", "single-round"): 1.05,
+              ("fatigue", "single-round"): -29.10, ("accuracy", "single-round"): -0.06}
+# which property carries each paper metric: fatigue = expected final fatigue level
+# (the paper's sum_n n * P(F end & fa=n)), efficiency = R{"time"}, accuracy = R{"c_rate"}
+METRIC_PROPERTY = {"efficiency": "efficiency", "fatigue": "fatigue_end", "accuracy": "accuracy"}
+METRIC_TABLES = {"efficiency": ["efficiency"], "accuracy": ["accuracy", "errors"],
+                 "fatigue": ["fatigue_end", "fatigue_mean"],
+                 "trust": ["trust_end", "trust_mean"] + [f"trust_end_{n}" for n in range(1, 8)]}
+
+
+def records_frame(records: Sequence[dict[str, Any]]) -> pd.DataFrame:
+    """One row per ok point, a column per property value plus provenance columns."""
+    rows = []
+    for rec in records:
+        if rec.get("status") != "ok":
+            continue
+        pt = rec["point"]
+        run = rec["runs"][0]
+        row: dict[str, Any] = {
+            "robot": pt["robot"], "strategy": pt["strategy"], "x": pt["x"], "p": pt["p"],
+            "design_mix": pt["design_mix"],
+            **{f"param:{k}": v for k, v in pt.get("overrides", {}).items()},
+            "engine": run["engine"], "engine_version": run["engine_version"],
+            "model": rec["model"]["path"], "model_sha256": rec["model"]["sha256"],
+            "params_digest": rec["params_digest"], "states": run["states"],
+            "transitions": run["transitions"],
+        }   # times stay in the records: tables are byte-reproducible
+        for res in run["results"]:
+            v = res["value"]
+            row[res["name"]] = (float(v) if isinstance(v, (int, float)) and not isinstance(v, bool)
+                                else v) if res["error"] is None else None
+            row[f"kind:{res['name']}"] = res["kind"]
+            if res.get("exact"):
+                row[f"exact:{res['name']}"] = res["exact"]
+        rows.append(row)
+    df = pd.DataFrame(rows)
+    if not df.empty:
+        df = df.sort_values(["robot", "x", "p"], ascending=[True, True, False]).reset_index(drop=True)
+    return df
+
+
+def _rel(a: float, b: float) -> float:
+    return (a - b) / b * 100.0 if b else float("nan")
+
+
+def paper_comparison(df: pd.DataFrame, robot: str = "high") -> pd.DataFrame:
+    """Tables 3-5: multi-round vs no-trust / single-round, ours beside the paper's."""
+    sub = df[df["robot"] == robot]
+    rows = []
+    for (metric, other), paper_vals in PAPER.items():
+        prop = METRIC_PROPERTY[metric]
+        ours = []
+        for mix in PAPER_MIXES:
+            mr = sub[(sub["strategy"] == "multi-round") & (sub["p"].round(6) == mix)]
+            ot = sub[(sub["strategy"] == other) & (sub["p"].round(6) == mix)]
+            if mr.empty or ot.empty or prop not in sub:
+                ours.append(float("nan"))
+            else:
+                ours.append(_rel(float(mr[prop].iloc[0]), float(ot[prop].iloc[0])))
+        mr_all = sub[sub["strategy"] == "multi-round"].set_index("p")[prop] if prop in sub else None
+        ot_all = sub[sub["strategy"] == other].set_index("p")[prop] if prop in sub else None
+        ratio = (_rel(float(mr_all.mean()), float(ot_all.mean()))
+                 if mr_all is not None and len(mr_all) and len(ot_all) else float("nan"))
+        for mix, o, pv in zip(PAPER_MIXES, ours, paper_vals):
+            rows.append({"metric": metric, "vs": other, "task_mix": f"{mix:g}/{1 - mix:.1g}",
+                         "ours_%": o, "paper_%": pv,
+                         "sign_agrees": (bool((o > 0) == (pv > 0)) if o == o else None)})
+        rows.append({"metric": metric, "vs": other, "task_mix": "row mean",
+                     "ours_%": sum(ours) / len(ours), "paper_%": sum(paper_vals) / len(paper_vals),
+                     "sign_agrees": None})
+        rows.append({"metric": metric, "vs": other, "task_mix": "ratio of means",
+                     "ours_%": ratio, "paper_%": PAPER_MEAN[(metric, other)],
+                     "sign_agrees": None})
+    return pd.DataFrame(rows)
+
+
+def sign_agreement(cmp: pd.DataFrame) -> tuple[int, int]:
+    cells = cmp[cmp["sign_agrees"].notna()]
+    return int(cells["sign_agrees"].sum()), len(cells)
+
+
+def _write(df: pd.DataFrame, base: Path, floatfmt: str = ".6g") -> list[Path]:
+    base.parent.mkdir(parents=True, exist_ok=True)
+    csv = base.with_suffix(".csv")
+    md = base.with_suffix(".md")
+    df.to_csv(csv, index=False, float_format="%.10g")
+    md.write_text(df.to_markdown(index=False, floatfmt=floatfmt) + "\n")
+    return [csv, md]
+
+
+def metric_table(df: pd.DataFrame, metric: str) -> pd.DataFrame:
+    """Rows (robot, p), columns strategy, for one property."""
+    if metric not in df:
+        return pd.DataFrame()
+    t = df.pivot_table(index=["robot", "p"], columns="strategy", values=metric, aggfunc="first")
+    cols = [c for c in ("no-trust", "single-round", "multi-round") if c in t.columns]
+    t = t[cols].reset_index().sort_values(["robot", "p"], ascending=[True, False])
+    t.columns.name = None
+    return t
+
+
+def write_tables(records: Sequence[dict[str, Any]], results: Path = RESULTS) -> list[Path]:
+    df = records_frame(records)
+    out_dir = results / "tables"
+    paths: list[Path] = []
+    if df.empty:
+        return paths
+    paths += _write(df, out_dir / "metrics")
+    for group, props in METRIC_TABLES.items():
+        frames = []
+        for prop in props:
+            t = metric_table(df, prop)
+            if not t.empty:
+                t.insert(0, "property", prop)
+                frames.append(t)
+        if frames:
+            paths += _write(pd.concat(frames, ignore_index=True), out_dir / group)
+    if {"multi-round", "no-trust", "single-round"} <= set(df["strategy"]):
+        cmp = paper_comparison(df)
+        paths += _write(cmp, out_dir / "paper_tables", floatfmt=".2f")
+    return paths
+
+
+def tables_cli(args: Any) -> int:
+    from generator.pipeline.sweep import load_records, load_sweep
+
+    spec = load_sweep(None)
+    results = args.results or RESULTS
+    records = load_records(results, spec.name, spec)
+    paths = write_tables(records, results)
+    print(f"{len(paths)} tables written to {results / 'tables'}")
+    return 0 if paths else 1
+
+
+def figures_cli(args: Any) -> int:
+    from generator.pipeline.figures import model_figures, result_figures
+    from generator.model.params import load_params
+    from generator.pipeline.sweep import load_records, load_sweep
+
+    params = load_params(args.params)
+    results = args.results or RESULTS
+    out = results / "figures"
+    paths = list(model_figures(params, out))
+    spec = load_sweep(None)
+    df = records_frame(load_records(results, spec.name, spec))
+    if not df.empty:
+        paths += result_figures(df, out, params.accuracy_requirement)
+    print(f"{len(paths)} figure files written to {out}")
+    return 0

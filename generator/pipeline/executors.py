@@ -1,0 +1,137 @@
+"""Where sweep points run: local processes (default) or a Dask cluster (issue 9).
+
+Both executors run the same point function (:func:`generator.pipeline.sweep.run_point`) on the same
+arguments, so records are identical whichever runs them: the worker checks the point,
+writes its record atomically into the records directory as soon as it finishes and
+returns it. A point whose check raises becomes an error record inside ``run_point``; what
+reaches an executor as a failure is a *task* that could not finish -- a worker process that
+died (``os._exit``, out of memory, a lost machine) and was not retried successfully. Such a
+point yields an :class:`Outcome` with ``record=None`` and the reason, and the sweep reports
+it as missing; every finished record is kept.
+
+``local``: ``jobs`` processes of a :class:`concurrent.futures.ProcessPoolExecutor` (or the
+calling process when ``jobs <= 1``). A worker that dies breaks the pool: the points that had
+not finished are reported missing, the finished ones are kept.
+
+``dask``: :mod:`dask.distributed`. Without a scheduler address a :class:`LocalCluster` of
+``jobs`` worker processes (one thread each, under nannies that restart a dead worker) is
+started for the sweep and closed after it. With ``scheduler="tcp://host:8786"`` the sweep
+connects to a running cluster; its workers must import this package (same version) and see
+the records directory at the same absolute path (a shared file system). Every point is one
+task (``client.submit(run_point, spec, point, out_dir, force, pure=False)``), collected
+with ``as_completed``. A task whose worker dies is rescheduled on another worker by the
+scheduler up to ``distributed.scheduler.allowed-failures`` times (set to ``retries`` for the
+local cluster; a remote scheduler uses its own setting, 3 by default), and a task that
+raises is retried ``retries`` times (``submit(..., retries=)``).
+"""
+
+from __future__ import annotations
+
+import asyncio
+import concurrent.futures as cf
+import contextlib
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Callable, Iterator, Sequence
+
+from generator.errors import SweepError
+
+EXECUTORS = ("local", "dask")
+DEFAULT_RETRIES = 2
+PointFn = Callable[..., dict[str, Any]]
+
+
+@dataclass(frozen=True)
+class Outcome:
+    """One point's result: its record, or (record None) why its task never finished."""
+
+    point: Any
+    record: dict[str, Any] | None
+    failure: str | None = None
+
+
+def execute(executor: str, fn: PointFn, spec: Any, pts: Sequence[Any], out_dir: Path,
+            force: bool, *, jobs: int = 1, scheduler: str | None = None,
+            retries: int = DEFAULT_RETRIES) -> Iterator[Outcome]:
+    """Run ``fn(spec, point, out_dir, force)`` for every point; yield outcomes as they finish."""
+    if executor == "local":
+        if scheduler:
+            raise SweepError(f"--scheduler {scheduler}: only with --executor dask")
+        return run_local(fn, spec, pts, out_dir, force, jobs=jobs)
+    if executor == "dask":
+        return run_dask(fn, spec, pts, out_dir, force, jobs=jobs, scheduler=scheduler,
+                        retries=retries)
+    raise SweepError(f"executor {executor!r}: expected one of {', '.join(EXECUTORS)}")
+
+
+def run_local(fn: PointFn, spec: Any, pts: Sequence[Any], out_dir: Path, force: bool, *,
+              jobs: int = 1) -> Iterator[Outcome]:
+    if jobs <= 1:
+        for pt in pts:
+            yield Outcome(pt, fn(spec, pt, out_dir, force))
+        return
+    with cf.ProcessPoolExecutor(max_workers=jobs) as pool:
+        futs = {pool.submit(fn, spec, pt, out_dir, force): pt for pt in pts}
+        for fut in cf.as_completed(futs):
+            try:
+                outcome = Outcome(futs[fut], fut.result())
+            except Exception as exc:  # the worker died (BrokenProcessPool): keep the rest
+                outcome = Outcome(futs[fut], None, f"worker failed: {type(exc).__name__}: {exc}")
+            yield outcome
+
+
+def _import_dask() -> tuple[Any, Any, Any, Any]:
+    try:
+        import dask
+        from distributed import Client, LocalCluster, as_completed
+    except ImportError as exc:
+        raise SweepError(f"--executor dask needs dask and distributed ({exc}); install them "
+                         "with: pip install -c requirements.lock -e '.[cluster]'") from None
+    return dask, Client, LocalCluster, as_completed
+
+
+@contextlib.contextmanager
+def dask_client(*, jobs: int = 1, scheduler: str | None = None,
+                retries: int = DEFAULT_RETRIES, timeout: float = 30.0) -> Iterator[Any]:
+    """A connected :class:`distributed.Client`: to ``scheduler``, or to a new LocalCluster."""
+    dask, Client, LocalCluster, _ = _import_dask()
+    with contextlib.ExitStack() as stack:
+        if scheduler:
+            try:
+                client = stack.enter_context(Client(scheduler, timeout=timeout))
+            except (OSError, TimeoutError) as exc:
+                raise SweepError(f"--scheduler {scheduler}: cannot reach the Dask scheduler "
+                                 f"({type(exc).__name__}: {exc})") from None
+        else:
+            # read by the scheduler when it starts (in this process): a task whose worker
+            # dies is rescheduled `retries` times; one task per worker at a time, so a dying
+            # worker takes no queued innocent point with it
+            with dask.config.set({"distributed.scheduler.allowed-failures": int(retries),
+                                  "distributed.scheduler.worker-saturation": 1.0}):
+                cluster = stack.enter_context(LocalCluster(
+                    n_workers=max(1, int(jobs)), threads_per_worker=1, processes=True,
+                    dashboard_address=None))
+                client = stack.enter_context(Client(cluster))
+        yield client
+
+
+def run_dask(fn: PointFn, spec: Any, pts: Sequence[Any], out_dir: Path, force: bool, *,
+             jobs: int = 1, scheduler: str | None = None,
+             retries: int = DEFAULT_RETRIES) -> Iterator[Outcome]:
+    _, _, _, as_completed = _import_dask()
+    out_dir = Path(out_dir).absolute()        # workers may run elsewhere (shared FS)
+    with dask_client(jobs=jobs, scheduler=scheduler, retries=retries) as client:
+        futs = {client.submit(fn, spec, pt, out_dir, force, pure=False, retries=retries): pt
+                for pt in pts}
+        try:
+            for fut in as_completed(futs):
+                pt = futs.pop(fut)
+                try:
+                    outcome = Outcome(pt, fut.result())
+                except (Exception, asyncio.CancelledError) as exc:  # KilledWorker, lost cluster
+                    outcome = Outcome(pt, None, f"task failed: {type(exc).__name__}: {exc}")
+                fut.release()
+                yield outcome
+        finally:
+            if futs:                          # interrupted: do not leave work on the cluster
+                client.cancel(list(futs))

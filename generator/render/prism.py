@@ -1,0 +1,246 @@
+"""Render the PRISM models (DTMC, MDP, POMDP) from templates/hrc.prism.j2.
+
+File parameters (rendered into the text, so changing them means re-rendering): the
+rounds N, every probability table (trust, human, estimator, fatigue), the strategy
+tables and the robot. Open parameters (PRISM `const` left undefined, bound at check
+time): the task mix `p` (only used in probabilities, so one file serves a whole sweep
+and stormpy's parametric engine can treat it as a symbol) and, in the DTMC, the
+strategy switch `x` (0 no-trust, 1 single-round, 2 multi-round, as in the paper).
+The multi-round table depends on the task mix it was optimised for, so each DTMC file
+is rendered for one *design* mix (its name says which); evaluating it at another p is
+the robustness question.
+"""
+
+from __future__ import annotations
+
+import difflib
+import hashlib
+from dataclasses import dataclass
+from fractions import Fraction
+from pathlib import Path
+from typing import Any, Sequence
+
+import jinja2
+
+from generator.errors import ModelError
+from generator.model.game import GameTables, build_tables
+from generator.model.params import SCENARIO_KINDS, TASKS, TRUST_LEVELS, Params
+from generator.model.quantise import fmt
+from generator.model.strategies import StrategyTable, multi_round, no_trust, single_round
+
+from generator.paths import MODELS, ROOT, TEMPLATES  # noqa: E402  (re-exported)
+FORMS = ("dtmc", "mdp", "pomdp")          # committed in models/
+COMPACT = "dtmc_compact"                   # rendered on demand by the sweep runner
+_EXT = {"dtmc": "pm", "mdp": "nm", "pomdp": "pomdp", COMPACT: "compact.pm"}
+STEPS_PER_ROUND = 3                        # ph=1 act, ph=2 trust, ph=3 update
+
+
+def horizon_steps(rounds: int) -> int:
+    """The step at which the full DTMC reaches "end": the start step + 3 per round."""
+    return 1 + STEPS_PER_ROUND * rounds
+_TITLE = {"dtmc": "DTMC with the three robot strategies embedded (x selects)",
+          "mdp": "MDP: robot choice nondeterministic, trust observed (full-information upper bound)",
+          "pomdp": "POMDP: robot choice nondeterministic, trust hidden (observation-based robot)",
+          COMPACT: "compact DTMC without round counter (the runner's fast form of the DTMC)"}
+_SCEN_GUARD = {"unchecked": "ah=2", "check_success": "ah=1 & out=1",
+               "check_failure": "ah=1 & out=2", "quit": "ah=3"}
+
+
+@dataclass(frozen=True)
+class RenderedModel:
+    form: str
+    robot: str
+    design_mix: float | None
+    path: Path
+    text: str
+
+    @property
+    def sha256(self) -> str:
+        return hashlib.sha256(self.text.encode()).hexdigest()
+
+
+def model_filename(form: str, robot: str, design_mix: float | None = None) -> str:
+    if form in ("dtmc", COMPACT):
+        return f"hrc_{robot}_p{design_mix:g}.{_EXT[form]}"
+    return f"hrc_{robot}.{_EXT[form]}"
+
+
+def _env() -> jinja2.Environment:
+    return jinja2.Environment(loader=jinja2.FileSystemLoader(str(TEMPLATES)),
+                              undefined=jinja2.StrictUndefined, trim_blocks=True,
+                              lstrip_blocks=True, keep_trailing_newline=True,
+                              autoescape=False)
+
+
+def _dist(var: str, row: dict[int, Fraction] | Sequence[Fraction], offset: int = 0) -> str:
+    items = row.items() if isinstance(row, dict) else enumerate(row)
+    parts = [(k + offset, v) for k, v in items if v != 0]
+    if sum(v for _, v in parts) != 1:
+        raise ModelError(f"row for {var} does not sum to 1: {parts}")
+    if len(parts) == 1:
+        return f"({var}'={parts[0][0]})"
+    return " + ".join(f"{fmt(v)} : ({var}'={k})" for k, v in parts)
+
+
+def _cond(var: str, values: Sequence[str], levels: Sequence[int] | None = None) -> str:
+    """Nested conditional (var<=l0 ? v0 : (var<=l1 ? v1 : ...)) over the levels of `var`
+    (0, 1, 2, ... unless given), merging runs of equal values."""
+    runs: list[tuple[int, str]] = []       # (last level of run, value)
+    for lv, v in zip(levels if levels is not None else range(len(values)), values):
+        if runs and runs[-1][1] == v:
+            runs[-1] = (lv, v)
+        else:
+            runs.append((lv, v))
+    expr = runs[-1][1]
+    for last, v in reversed(runs[:-1]):
+        expr = f"({var}<={last} ? {v} : {expr})"
+    return expr
+
+
+def _strategy_expr(table: StrategyTable) -> str:
+    per_task = []
+    for ti in range(len(TASKS)):
+        per_est = [_cond("fa", [fmt(Fraction(int(k), table.denominator))
+                                for k in table.numerators[ti, e]])
+                   for e in range(table.numerators.shape[1])]
+        per_task.append(_cond("est", per_est))
+    return _cond("task", per_task)
+
+
+def context(tables: GameTables, form: str, design_mix: float | None) -> dict[str, Any]:
+    p: Params = tables.params
+    f = p.fatigue
+    fat_unit = Fraction(repr(f.F_max)) / f.levels
+    dtmc = form in ("dtmc", COMPACT)
+    ctx: dict[str, Any] = {
+        "form": form, "form_title": _TITLE[form], "dtmc": dtmc, "compact": form == COMPACT,
+        "model_type": "dtmc" if dtmc else form, "rguard": "" if form == COMPACT else " & r<N",
+        "horizon": horizon_steps(p.rounds), "params_source": Path(p.source).name,
+        "params_digest": p.digest(), "robot": tables.robot, "design_mix": design_mix,
+        "rounds": p.rounds, "n_fat": tables.n_fat, "n_est": tables.n_est,
+        "fat_unit": fmt(fat_unit),
+        "ps": {t: fmt(v) for t, v in tables.p_success.items()},
+        "trust_init": 1, "est_init": tables.initial_estimate, "fa_init": f.initial_level,
+        "b0": _dist("trust", tables.b0, offset=1),
+        "grid_step": fmt(Fraction(1, round(1 / p.strategy.grid_step))),
+        "est_values": ", ".join(f"{e}->{fmt(Fraction(repr(float(m))))}"
+                                for e, m in enumerate(tables.grid)),
+    }
+    # trust values are 1..7, so conditionals compare with the levels themselves
+    ctx["qc"] = {t: _cond("trust", [fmt(v) for v in tables.check_true[t]], TRUST_LEVELS)
+                 for t in TASKS}
+    scen = []
+    for ti, task in enumerate(TASKS):
+        for kind in SCENARIO_KINDS:
+            name = f"{task}_{kind}"
+            s = p.trust.scenarios[name]
+            matrix = tables.trust[name]
+            branches = [f"{_cond('trust', [fmt(row[k]) for row in matrix], TRUST_LEVELS)}"
+                        f" : (trust'={k + 1})"
+                        for k in range(len(TRUST_LEVELS)) if any(row[k] for row in matrix)]
+            scen.append({"name": name, "alpha": s.alpha, "beta": s.beta, "sigma": s.sigma,
+                         "source": s.source, "guard": f"task={ti} & {_SCEN_GUARD[kind]}",
+                         "branches": branches})
+    ctx["scenarios"] = scen
+    ctx["estimator"] = [
+        {"name": f"{task}_{kind}", "guard": f"task={ti} & {_SCEN_GUARD[kind]}",
+         **_split_exprs("est", tables.estimator[(task, kind)])}
+        for ti, task in enumerate(TASKS) for kind in SCENARIO_KINDS]
+    ctx["fatigue"] = [
+        {"name": mode, "guard": "works" if mode == "work" else "!works",
+         **_split_exprs("fa", tables.fatigue[mode])}
+        for mode in ("work", "rest")]
+    coef_unit = Fraction(repr(f.lam)) * fat_unit
+    lines = []
+    for ti, task in enumerate(TASKS):
+        r0 = p.time_rewards[task]
+        for ah, base, works in ((1, r0.exec_check, True), (2, r0.exec_quit, False),
+                                (3, r0.quit_rexec, True)):
+            b = Fraction(repr(float(base)))
+            expr = f"{fmt(b)} - {fmt(b * coef_unit)}*fa" if works and coef_unit else fmt(b)
+            lines.append(f"ph=3 & task={ti} & ah={ah} : {expr};")
+    ctx["time_rewards"] = lines
+    acc = p.accuracy_rewards
+    ctx["accuracy_rewards"] = [
+        f"{guard} : {fmt(Fraction(repr(float(credit))))}/N;"
+        for guard, credit in (("ph=3 & ah=1", acc.exec_check), ("ph=3 & ah=3", acc.quit_rexec),
+                              ("ph=3 & ah=2 & out=1", acc.exec_quit_success),
+                              ("ph=3 & ah=2 & out=2", acc.exec_quit_failure)) if credit]
+    if dtmc:
+        if design_mix is None:
+            raise ModelError(f"{form} form needs the design task mix of its ISTSG table")
+        ctx["pe"] = {"nt": _strategy_expr(no_trust(tables)),
+                     "sr": _strategy_expr(single_round(tables)),
+                     "mr": _strategy_expr(multi_round(tables, design_mix))}
+    return ctx
+
+
+def _split_exprs(var: str, rows: Sequence[dict[int, Fraction]]) -> dict[str, str]:
+    """A table of two-point rows as three conditionals over `var`: lower target, upper
+    target and the weight of the upper one (so one command replaces one per row)."""
+    lo, hi, w = [], [], []
+    for i, row in enumerate(rows):
+        keys = sorted(k for k, v in row.items() if v)
+        if len(keys) == 1:
+            keys = keys * 2
+        if len(keys) != 2 or sum(row.values()) != 1:
+            raise ModelError(f"{var} table row {i} is not a two-point distribution: {row}")
+        lo.append(str(keys[0]))
+        hi.append(str(keys[1]))
+        w.append(fmt(row[keys[1]]) if keys[1] != keys[0] else "0")
+    return {"lo": _cond(var, lo), "hi": _cond(var, hi), "w": _cond(var, w)}
+
+
+def render_model(tables: GameTables, form: str, design_mix: float | None = None,
+                 out_dir: Path = MODELS) -> RenderedModel:
+    if form not in FORMS + (COMPACT,):
+        raise ModelError(f"unknown model form '{form}'; expected one of {FORMS + (COMPACT,)}")
+    text = _env().get_template("hrc.prism.j2").render(**context(tables, form, design_mix))
+    if "{{" in text or "{%" in text:
+        raise ModelError("template left Jinja syntax in the output")
+    path = out_dir / model_filename(form, tables.robot.name, design_mix)
+    return RenderedModel(form, tables.robot.name, design_mix if form in ("dtmc", COMPACT) else None,
+                         path, text)
+
+
+def render_all(params: Params, out_dir: Path = MODELS, robots: Sequence[str] | None = None,
+               mixes: Sequence[float] | None = None) -> list[RenderedModel]:
+    out = []
+    for robot in robots or list(params.robots):
+        tables = build_tables(params, robot)
+        for mix in mixes or params.design_task_mixes:
+            out.append(render_model(tables, "dtmc", mix, out_dir))
+        out.append(render_model(tables, "mdp", None, out_dir))
+        out.append(render_model(tables, "pomdp", None, out_dir))
+    return out
+
+
+def write(models: Sequence[RenderedModel]) -> list[Path]:
+    written = []
+    for m in models:
+        m.path.parent.mkdir(parents=True, exist_ok=True)
+        if not m.path.exists() or m.path.read_text() != m.text:
+            m.path.write_text(m.text)
+        written.append(m.path)
+    return written
+
+
+def stale(models: Sequence[RenderedModel]) -> list[str]:
+    """Descriptions of committed files that differ from a fresh render (empty = fresh)."""
+    problems = []
+    for m in models:
+        if not m.path.exists():
+            problems.append(f"{m.path}: missing (run `make models`)")
+            continue
+        old = m.path.read_text()
+        if old != m.text:
+            diff = next((l for l in difflib.unified_diff(old.splitlines(), m.text.splitlines(),
+                                                         lineterm="", n=0)
+                         if l.startswith(("-", "+")) and not l.startswith(("---", "+++"))), "")
+            problems.append(f"{m.path}: differs from a fresh render (first change: {diff[:120]})")
+    expected = {m.path.name for m in models}
+    out_dir = models[0].path.parent if models else MODELS
+    for extra in sorted(out_dir.glob("hrc_*")):
+        if extra.name not in expected:
+            problems.append(f"{extra}: not produced by the templates (remove it)")
+    return problems

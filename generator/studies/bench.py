@@ -1,0 +1,222 @@
+"""`make bench`: speed and memory figures, printed and written to results/bench/.
+Measurements only -- nothing here asserts a time.
+
+1. the default sweep through the runner (fresh, --force) vs bare stormpy calls (parse,
+   build, check the same properties on the same models), i.e. the runner's overhead;
+2. the PRISM CLI on the same sweep, when it is installed (else the reason it is skipped);
+3. scaling of build and check time and peak memory with the rounds N, with the fitted
+   growth exponent (log-log least squares);
+4. ISTSG solve time (the whole strategy table) vs look-ahead depth and grid step.
+"""
+
+from __future__ import annotations
+
+import multiprocessing as mp
+import resource
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from generator.pipeline.sweep import RESULTS
+
+
+def _bare_point(model: str, props_text: list[str], consts: str) -> dict[str, float]:
+    import stormpy
+
+    stormpy.developer.set_log_level(stormpy.developer.LogLevel.OFF)
+    t0 = time.perf_counter()
+    prog = stormpy.parse_prism_program(model)
+    prog, _ = stormpy.instantiate_constants(prog, consts)
+    props = stormpy.parse_properties(";\n".join(props_text), prog)
+    t1 = time.perf_counter()
+    m = stormpy.build_model(prog, props)
+    t2 = time.perf_counter()
+    init = m.initial_states[0]
+    for p in props:
+        res = stormpy.model_checking(m, p, only_initial_states=True)
+        _ = res[init]                       # read the value (bool or number) like the runner
+    t3 = time.perf_counter()
+    return {"parse": t1 - t0, "build": t2 - t1, "check": t3 - t2, "states": m.nr_states,
+            "transitions": m.nr_transitions,
+            "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}
+
+
+def _in_fresh_process(fn: Any, *args: Any) -> Any:
+    ctx = mp.get_context("spawn")
+    with ctx.Pool(1) as pool:
+        return pool.apply(fn, args)
+
+
+def _scaling_point(form: str, rounds: int, resolution: int) -> dict[str, float]:
+    from generator.engines.compact import translate
+    from generator.model.game import build_tables
+    from generator.model.params import load_params
+    from generator.render.prism import COMPACT, horizon_steps, render_model
+
+    params = load_params().replace("game.rounds", rounds).replace("estimator.resolution",
+                                                                  resolution)
+    tables = build_tables(params, "high")
+    full = render_model(tables, "dtmc", 0.5)
+    texts = ['R{"time"}=? [ F "end" ]', 'R{"c_rate"}=? [ F "end" ]', 'P=? [ F "end" & trust=7 ]']
+    with tempfile.TemporaryDirectory() as d:
+        if form == "compact":
+            rm = render_model(tables, COMPACT, 0.5)
+            k = horizon_steps(rounds)
+            texts = [translate(t, k, full.text) or t for t in texts]
+        else:
+            rm = full
+        path = Path(d) / "m.pm"
+        path.write_text(rm.text)
+        out = _bare_point(str(path), texts, "x=2,p=0.5")
+    out.update({"form": form, "rounds": rounds, "resolution": resolution})
+    return out
+
+
+def _fit_exponent(x: list[float], y: list[float]) -> float:
+    return float(np.polyfit(np.log(x), np.log(y), 1)[0])
+
+
+def bench(*, quick: bool = False, out_dir: Path = RESULTS / "bench") -> dict[str, pd.DataFrame]:
+    from generator.engines.prism import PrismEngine
+    from generator.props.files import read_properties
+    from generator.model.strategies import istsg
+    from generator.model.game import build_tables
+    from generator.model.params import load_params
+    from generator.pipeline.sweep import load_sweep, model_text_for, points, run_sweep, value_properties
+
+    out_dir.mkdir(parents=True, exist_ok=True)
+    frames: dict[str, pd.DataFrame] = {}
+
+    # 1. runner vs bare stormpy
+    spec = load_sweep(None)
+    pts = points(spec)
+    if quick:
+        pts = pts[:2]
+    props = [p for f in spec.property_files for p in read_properties(path=f)]
+    props += value_properties(props)
+    texts = [p.text for p in props]
+    with tempfile.TemporaryDirectory() as d:
+        t0 = time.perf_counter()
+        if quick:
+            from generator.pipeline.sweep import SweepSpec
+            spec = SweepSpec(**{**spec.__dict__, "robots": spec.robots[:1],
+                                "design_mixes": spec.design_mixes[:1], "xs": spec.xs[:2]})
+        run_sweep(spec, results=Path(d), jobs=1, force=True, progress=False)
+        runner = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        run_sweep(spec, results=Path(d) / "j2", jobs=2, force=True, progress=False)
+        runner_j2 = time.perf_counter() - t0
+    from generator.engines.compact import translate
+    from generator.render.prism import horizon_steps
+    from generator.pipeline.sweep import compact_model_for, params_for
+    t0 = time.perf_counter()
+    bare_rows = []
+    for pt in points(spec):
+        tables_pt = build_tables(params_for(spec, pt), pt.robot)
+        path, full_text = model_text_for(spec, pt, tables_pt)
+        cpath, _, k = compact_model_for(pt, tables_pt)
+        ctexts = [translate(t, k, full_text) for t in texts]
+        r = _bare_point(str(cpath), [c for c in ctexts if c], f"x={pt.x},p={pt.p}")
+        bare_rows.append({**r, "point": pt.label()})
+    bare = time.perf_counter() - t0
+    frames["overhead"] = pd.DataFrame([{
+        "points": len(points(spec)), "runner_s": runner, "runner_2jobs_s": runner_j2,
+        "bare_stormpy_s": bare, "ratio": runner / bare}])
+    frames["bare_points"] = pd.DataFrame(bare_rows)
+
+    # 2. PRISM
+    prism = PrismEngine()
+    frames["prism"] = pd.DataFrame([{"available": prism.available(),
+                                     "note": "" if prism.available() else prism.unavailable_reason()}])
+
+    # 3. scaling with N (compact form: what the runner builds; full form: the committed
+    #    models) and with the estimator resolution
+    plan = ([("compact", n, 1) for n in (50, 100, 200)] + [("full", n, 1) for n in (25, 50)]
+            if quick else
+            [("compact", n, 1) for n in (50, 100, 200, 400, 800)]
+            + [("full", n, 1) for n in (25, 50, 100, 200)]
+            + [("compact", 100, r) for r in (2, 4)])
+    rows = [_in_fresh_process(_scaling_point, *args) for args in plan]
+    sc = pd.DataFrame(rows)
+    for form in ("compact", "full"):
+        sub = sc[(sc["form"] == form) & (sc["resolution"] == 1)]
+        for col in ("build", "check", "states"):
+            sc.loc[sc["form"] == form, f"exponent_{col}"] = _fit_exponent(
+                list(sub["rounds"]), list(sub[col])) if len(sub) > 1 else float("nan")
+    frames["scaling"] = sc
+
+    # 4. ISTSG
+    params = load_params()
+    rows = []
+    for step in (0.1, 0.05, 0.01):
+        p2 = params.replace("strategy.grid_step", step)
+        for depth in (0, 1, 3, 5, 10):
+            tables = build_tables(p2, "high")
+            tables.estimator_np, tables.fatigue_np  # noqa: B018 - table construction not timed
+            t0 = time.perf_counter()
+            istsg(tables, depth=depth, task_mix=0.5)
+            rows.append({"grid_step": step, "depth": depth, "seconds": time.perf_counter() - t0})
+    frames["istsg"] = pd.DataFrame(rows)
+
+    for name, df in frames.items():
+        df.to_csv(out_dir / f"{name}.csv", index=False, float_format="%.6g")
+    _figure(frames, out_dir)
+    return frames
+
+
+def _figure(frames: dict[str, pd.DataFrame], out_dir: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(10, 4))
+    ax1, ax2 = fig.subplots(1, 2)
+    sc = frames["scaling"]
+    for form, mark in (("compact", "o"), ("full", "s")):
+        sub = sc[(sc["form"] == form) & (sc["resolution"] == 1)]
+        ax1.loglog(sub["rounds"], sub["build"] + sub["check"], f"{mark}-",
+                   label=f"{form}: build + check (3 properties)")
+    ax1.set_xlabel("rounds N")
+    ax1.set_ylabel("seconds")
+    ax1.set_title("scaling with the horizon")
+    ax1.legend()
+    ist = frames["istsg"]
+    for step, g in ist.groupby("grid_step"):
+        ax2.plot(g["depth"], g["seconds"], "o-", label=f"grid step {step:g}")
+    ax2.set_xlabel("look-ahead depth")
+    ax2.set_ylabel("seconds (whole table)")
+    ax2.set_title("ISTSG solve time")
+    ax2.legend()
+    fig.tight_layout()
+    fig.savefig(out_dir / "bench.png", dpi=110, metadata={"Software": None})
+
+
+def bench_cli(args: Any) -> int:
+    frames = bench(quick=args.quick)
+    o = frames["overhead"].iloc[0]
+    print(f"1. default sweep, {int(o['points'])} points: runner {o['runner_s']:.1f} s (1 job), "
+          f"{o['runner_2jobs_s']:.1f} s (2 jobs); bare stormpy (same compact models and "
+          f"properties, 1 process) {o['bare_stormpy_s']:.1f} s; overhead ratio {o['ratio']:.2f}")
+    pr = frames["prism"].iloc[0]
+    print(f"2. PRISM CLI: {'available' if pr['available'] else 'skipped: ' + pr['note']}")
+    sc = frames["scaling"]
+    print("3. scaling (high robot, p=0.5, x=2, 3 properties):")
+    for _, r in sc.iterrows():
+        print(f"   {r['form']:7s} N={int(r['rounds']):4d} resolution={int(r['resolution'])}: "
+              f"{int(r['states']):8d} states, {int(r['transitions']):9d} transitions, build "
+              f"{r['build']:.2f} s, check {r['check']:.2f} s, peak RSS {r['peak_rss_mb']:.0f} MB")
+    for form in ("compact", "full"):
+        sub = sc[sc["form"] == form]
+        if len(sub):
+            print(f"   fitted exponents in N ({form}): states {sub['exponent_states'].iloc[0]:.2f}, "
+                  f"build {sub['exponent_build'].iloc[0]:.2f}, check {sub['exponent_check'].iloc[0]:.2f}")
+    print("4. ISTSG solve time (whole table):")
+    for _, r in frames["istsg"].iterrows():
+        print(f"   grid step {r['grid_step']:<5g} depth {int(r['depth']):2d}: {r['seconds'] * 1000:.1f} ms")
+    print(f"written to {RESULTS / 'bench'}")
+    return 0

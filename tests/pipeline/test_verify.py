@@ -1,0 +1,142 @@
+"""`hrc verify` end to end on a tiny sweep (2 rounds, one robot, one mix, three
+strategies): exit codes for passing and failing requirements, the report shows a failure
+with its value, the report's numbers are those of results/tables, and the HTML report
+opens in a headless browser with its figures loaded (skipped without chromium)."""
+
+from __future__ import annotations
+
+import re
+import shutil
+import subprocess
+import tempfile
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+from generator.model.params import DEFAULT_PARAMS
+from generator.pipeline.verify import verify
+
+ROOT = Path(__file__).resolve().parents[2]
+
+SWEEP = f"""
+[sweep]
+name = "tiny"
+engine = "storm"
+params = "{DEFAULT_PARAMS}"
+properties = ["efficiency.props", "accuracy.props", "fatigue.props", "trust.props"]
+[grid]
+robot = ["high"]
+design_mix = [0.5]
+x = [0, 1, 2]
+p = "design_mix"
+[grid.params]
+"game.rounds" = [2]
+"""
+
+REQ = """// RATIONALE: accuracy requirement of the test
+// SCOPE: x=0,1,2 robot=high
+"req_acc": R{{"c_rate"}}>={bound} [ F "end" ];
+"""
+
+
+def _run(tmp: Path, bound: float) -> tuple[int, Path]:
+    sweep = tmp / "sweep.toml"
+    sweep.write_text(SWEEP)
+    req = tmp / f"req_{bound}.props"
+    req.write_text(REQ.format(bound=bound))
+    results = tmp / f"results_{bound}"
+    code = verify(results=results, jobs=1, sweep_file=sweep, requirements_file=req,
+                  goldens=False, belief=False, progress=False)
+    return code, results
+
+
+@pytest.fixture(scope="module")
+def passing(tmp_path_factory):
+    return _run(tmp_path_factory.mktemp("verify"), 0.9)
+
+
+def _verdicts(results: Path) -> pd.DataFrame:
+    md = (results / "report" / "report.md").read_text()
+    block = md.split("## Requirement verdicts", 1)[1].split("\n## ", 1)[0]
+    rows = [l for l in block.splitlines() if l.startswith("|")]
+    header = [c.strip() for c in rows[0].strip("|").split("|")]
+    data = [[c.strip() for c in r.strip("|").split("|")] for r in rows[2:]]
+    return pd.DataFrame(data, columns=header)
+
+
+def test_requirements_that_hold_exit_zero(passing):
+    code, results = passing
+    assert code == 0
+    v = _verdicts(results)
+    assert list(v["verdict"]) == ["PASS", "PASS", "PASS"]
+
+
+def test_a_tightened_bound_fails_and_the_report_shows_the_value(tmp_path, passing):
+    # accuracy of the three strategies at rounds=2 (values in the passing run's tables);
+    # a bound between the smallest and the largest makes some points fail
+    metrics = pd.read_csv(passing[1] / "tables" / "metrics.csv")
+    acc = dict(zip(metrics["strategy"], metrics["accuracy"]))
+    bound = round((min(acc.values()) + max(acc.values())) / 2, 6)
+    code, results = _run(tmp_path, bound)
+    assert code != 0
+    v = _verdicts(results)
+    failing = v[v["verdict"] == "FAIL"]
+    assert len(failing) >= 1
+    for _, row in failing.iterrows():
+        value = acc[row["strategy"]]
+        assert value < bound
+        assert float(row["value"]) == pytest.approx(value, rel=1e-5)
+        assert float(row["margin"]) == pytest.approx(value - bound, rel=1e-4, abs=1e-9)
+
+
+def test_report_numbers_equal_the_tables(passing):
+    _, results = passing
+    metrics = pd.read_csv(results / "tables" / "metrics.csv")
+    md = (results / "report" / "report.md").read_text()
+    block = md.split("## Results per point", 1)[1].split("\n## ", 1)[0]
+    rows = [l for l in block.splitlines() if l.startswith("|")]
+    header = [c.strip() for c in rows[0].strip("|").split("|")]
+    assert len(rows) - 2 == len(metrics)
+    for line in rows[2:]:
+        cells = dict(zip(header, (c.strip() for c in line.strip("|").split("|"))))
+        row = metrics[(metrics["strategy"] == cells["strategy"]) & (metrics["robot"] == cells["robot"])]
+        assert len(row) == 1
+        for col in ("efficiency", "accuracy", "fatigue_end", "trust_end", "checks"):
+            # the report prints 6 significant digits of the very same number
+            assert float(cells[col]) == pytest.approx(float(row[col].iloc[0]), rel=5e-6), col
+
+
+def test_report_is_self_contained(passing):
+    _, results = passing
+    page = (results / "report" / "report.html").read_text()
+    assert page.count("data:image/png;base64,") >= 7      # Figs 6, 7, 8, 11-14
+    assert not re.search(r"(src|href)=[\"']https?://", page)   # nothing fetched from outside
+
+
+CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
+FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+         "--disable-background-networking", "--disable-component-update", "--disable-sync"]
+
+
+@pytest.mark.skipif(CHROMIUM is None, reason="chromium not installed (apt-get install chromium)")
+def test_report_opens_in_a_headless_browser_with_figures(passing, tmp_path):
+    _, results = passing
+    page = (results / "report" / "report.html").read_text()
+    probe = ("<script>window.addEventListener('load',()=>{document.body.setAttribute("
+             "'data-images',[...document.images].filter(i=>i.complete&&i.naturalWidth>100)"
+             ".length)});</script></body>")
+    probe_file = tmp_path / "probe.html"
+    probe_file.write_text(page.replace("</body>", probe))
+    with tempfile.TemporaryDirectory() as profile:
+        dom = subprocess.run([CHROMIUM, *FLAGS, f"--user-data-dir={profile}", "--dump-dom",
+                              probe_file.as_uri()], capture_output=True, text=True, timeout=120)
+    m = re.search(r'data-images="(\d+)"', dom.stdout)
+    assert m, dom.stderr[-500:]
+    assert int(m.group(1)) == page.count("data:image/png;base64,")
+    shot = tmp_path / "report.png"
+    with tempfile.TemporaryDirectory() as profile:
+        subprocess.run([CHROMIUM, *FLAGS, f"--user-data-dir={profile}", "--window-size=1200,1600",
+                        f"--screenshot={shot}", (results / "report" / "report.html").as_uri()],
+                       capture_output=True, timeout=120)
+    assert shot.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
