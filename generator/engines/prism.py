@@ -30,6 +30,7 @@ from pathlib import Path
 
 from generator.props.constants import format_constant_value, parse_value
 from generator.errors import EngineError, EngineUnavailable
+from generator.props import pctl
 from generator.props.files import Declaration, NamedProperty, _identifiers
 from generator.engines.base import CheckRun, PropertyResult
 
@@ -284,11 +285,7 @@ class PrismStdout:
 
 
 def _norm(text: str) -> str:
-    t = text.strip()
-    m = re.match(r'^"[^"]+"\s*:\s*(.*)$', t)
-    if m:
-        t = m.group(1)
-    return re.sub(r"\s+", "", t)
+    return re.sub(r"\s+", "", pctl.split_name(text.strip())[1])
 
 
 def _pairs(text: str) -> tuple[tuple[str, str], ...]:

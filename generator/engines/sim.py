@@ -18,15 +18,23 @@ from typing import Sequence
 from generator.model.game import GameTables
 from generator.model.simulate import simulate
 from generator.model.strategies import StrategyTable
+from generator.props.pctl import Query, classify
 from generator.engines.base import UNSUPPORTED, PropertyResult
 
 # reward structure -> simulator metric (their definitions match templates/hrc.prism.j2)
 REWARD_METRIC = {"time": "efficiency", "c_rate": "accuracy", "trust": "trust_mean",
                  "fatigue": "fatigue_mean", "checks": "checks", "rexec": "rexec",
                  "errors": "errors", "trust_end": "trust_end", "fatigue_end": "fatigue_end"}
-_R = re.compile(r'^\s*R\{"([^"]+)"\}\s*=\?\s*\[\s*F\s+"end"\s*\]\s*$')
-_P = re.compile(r'^\s*P\s*=\?\s*\[\s*F\s+"end"\s*&\s*(trust|fa)\s*=\s*(\d+)\s*\]\s*$')
-_TERM = re.compile(r'^\s*P\s*=\?\s*\[\s*F\s+"end"\s*\]\s*$')
+_LEVEL = re.compile(r"^(trust|fa)\s*=\s*(\d+)$")  # a conjunct `trust=n` / `fa=n` (state formula)
+
+
+def _end_query(q: Query, operator: str) -> tuple[str, ...] | None:
+    """The target's conjuncts after "end" of `<op>=? [ F "end" & ... ]` (None: other shapes)."""
+    if (q.kind != operator or q.direction or not q.is_value_query or q.path is None
+            or q.path.kind != "F" or q.path.bound is not None):
+        return None
+    parts = q.target_conjuncts()
+    return parts[1:] if parts and parts[0] == '"end"' else None
 
 
 def simulate_properties(tables: GameTables, table: StrategyTable, *, task_mix: float,
@@ -43,14 +51,15 @@ def simulate_properties(tables: GameTables, table: StrategyTable, *, task_mix: f
     for prop in properties:
         name, text = prop.name, prop.text   # type: ignore[attr-defined]
         est = None
-        m = _R.match(text)
-        if m and m.group(1) in REWARD_METRIC:
-            est = sim.estimates[REWARD_METRIC[m.group(1)]]
-        m = _P.match(text)
+        q = classify(text)
+        if _end_query(q, "R") == () and q.reward in REWARD_METRIC:
+            est = sim.estimates[REWARD_METRIC[q.reward]]
+        rest = _end_query(q, "P")
+        m = _LEVEL.match(rest[0]) if rest and len(rest) == 1 else None
         if m:
             key = f"{'trust' if m.group(1) == 'trust' else 'fatigue'}_end_{m.group(2)}"
             est = sim.distribution.get(key)
-        if _TERM.match(text):
+        if rest == ():
             out.append(PropertyResult(name=name, text=text, value=1.0, exact=None, lower=1.0,
                                       upper=1.0, kind="estimate", error=None, seconds=0.0,
                                       note=note + "; every simulated path plays N rounds"))

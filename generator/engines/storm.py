@@ -29,7 +29,8 @@ from typing import Any
 
 from generator.props.constants import format_binding
 from generator.errors import EngineError, EngineUnavailable
-from generator.props.files import NamedProperty, _split_top_level, expand_property_text, storm_message_location
+from generator.props import pctl
+from generator.props.files import NamedProperty, expand_property_text, storm_message_location
 from generator.engines.base import UNSUPPORTED, CheckRun, PropertyResult, error_result
 
 FILTER_OPS_SUPPORTED = ("min", "max", "sum", "avg", "count", "forall", "exists", "first", "state")
@@ -187,14 +188,11 @@ class _Prepared:
     error: str | None = None
 
 
-_UNNAMED_R = re.compile(r"(?<![A-Za-z0-9_])R(?=(?:min|max)?\s*(?:=|<|>|\[))")
-
-
 def _default_reward(text: str, program: Any) -> str:
     names = [r.name for r in program.reward_models]
-    if len(names) <= 1 or not _UNNAMED_R.search(text):
+    if len(names) <= 1 or not pctl.has_unnamed_reward(text):
         return text
-    return _UNNAMED_R.sub(f'R{{"{names[0]}"}}', text)
+    return pctl.with_default_reward(text, names[0])
 
 
 def _split_filter(text: str) -> tuple[str, str, str] | None | str:
@@ -202,17 +200,10 @@ def _split_filter(text: str) -> tuple[str, str, str] | None | str:
     s = text.strip()
     if not s.startswith("filter"):
         return None
-    rest = s[len("filter"):].lstrip()
-    if not rest.startswith("(") or not rest.endswith(")"):
+    q = pctl.classify(s)
+    if q.kind != "filter":
         return "UNSUPPORTED: filter(...) must be the whole property"
-    inner = rest[1:-1]
-    depth = 0
-    for ch in inner:  # the closing paren must be the one that matches
-        depth += ch == "("
-        depth -= ch == ")"
-        if depth < 0:
-            return "UNSUPPORTED: filter(...) must be the whole property"
-    args = [a.strip() for _, a in _split_top_level(inner, ",")]
+    args = list(q.arguments_text)
     if len(args) not in (2, 3) or not all(args):
         return "filter takes (op, property) or (op, property, states)"
     op = args[0]
@@ -225,17 +216,13 @@ def _split_filter(text: str) -> tuple[str, str, str] | None | str:
 
 def _reference_problem(text: str, program: Any) -> str | None:
     """Unknown reward structure or label named in ``text`` (cheap, before building)."""
-    for m in re.finditer(r'\{\s*"([^"]+)"\s*\}', text):
-        if not program.has_reward_model(m.group(1)):
+    for reward in pctl.reward_names(text):
+        if not program.has_reward_model(reward):
             known = ", ".join(f'"{r.name}"' for r in program.reward_models) or "none"
-            return f'unknown reward structure "{m.group(1)}" (the model has {known})'
-    if re.search(r"(?<![A-Za-z0-9_])R(?:min|max)?\s*(?:=|<|>|\[)", text) and not list(program.reward_models):
+            return f'unknown reward structure "{reward}" (the model has {known})'
+    if pctl.has_unnamed_reward(text) and not list(program.reward_models):
         return "R operator, but the model has no reward structure"
-    for m in re.finditer(r'"([^"]+)"', text):
-        before = text[: m.start()].rstrip()
-        if before.endswith("{"):
-            continue
-        name = m.group(1)
+    for name in pctl.labels(text):
         if name not in _BUILTIN_LABELS and not program.has_label(name):
             known = ", ".join(f'"{lab.name}"' for lab in program.labels) or "none"
             return f'unknown label "{name}" (the model has {known}, plus "init" and "deadlock")'

@@ -18,7 +18,6 @@ parameter, each point checked by an engine and written as one self-describing JS
 from __future__ import annotations
 
 import dataclasses
-import re
 import hashlib
 import itertools
 import json
@@ -40,6 +39,7 @@ from generator.model.params import DEFAULT_PARAMS, Params, load_params
 from generator.render.prism import COMPACT, MODELS, ROOT, horizon_steps, model_filename, render_model
 from generator.model.game import GameTables, build_tables
 from generator.engines.compact import check_with_compact
+from generator.props.pctl import classify
 
 from generator.paths import DEFAULT_SWEEP, PROPERTIES, RESULTS  # noqa: E402
 STRATEGY_NAMES = {0: "no-trust", 1: "single-round", 2: "multi-round"}
@@ -288,15 +288,13 @@ def _engines(name: str) -> list[Any]:
     return [prism] if name == "prism" else [StormEngine(), prism]
 
 
-_BOUND = re.compile(r"^(\s*(?:P|R(?:\{[^}]*\})?))\s*(>=|<=|>|<)\s*([0-9.eE+-]+)\s*\[")
-
-
 def bound_of(text: str) -> tuple[str, float, str] | None:
-    """(operator, bound, "=?" text) of a bounded P/R property, or None."""
-    m = _BOUND.match(text)
-    if not m:
+    """(operator, bound, "=?" text) of a P/R property with a numeric threshold, or None."""
+    q = classify(text)
+    value_text, bound = q.value_text(), q.threshold_value
+    if value_text is None or bound is None or q.comparison is None:
         return None
-    return m.group(2), float(m.group(3)), _BOUND.sub(lambda g: f"{g.group(1)}=? [", text, count=1)
+    return q.comparison, bound, value_text
 
 
 def value_properties(props: Sequence[Any]) -> list[Any]:

@@ -30,12 +30,12 @@ from pathlib import Path
 from typing import Any
 
 from generator.props.constants import binding_matches, format_constant_value, parse_value
+from generator.props.pctl import split_name
 from generator.errors import PropertyFileError
 
 RESULT_KINDS = ("number", "bool", "infinity", "unknown", "interval", "error")
 
 _RESULT_LINE = re.compile(r"^//\s*RESULT\s*(?:\((?P<consts>[^)]*)\))?\s*:\s*(?P<value>.*?)\s*$")
-_NAME_PREFIX = re.compile(r'^"(?P<name>[^"]+)"\s*:\s*(?P<rest>.*)$')
 _CONST_DECL = re.compile(
     r"^const\s+(?:(?P<type>int|double|bool)\s+)?(?P<name>[A-Za-z_][A-Za-z0-9_]*)\s*(?:=\s*(?P<value>[^;]+?))?\s*;?\s*$"
 )
@@ -396,11 +396,10 @@ def read_property_file(*, path: Path | str, program: Any | None = None) -> Prope
             piece_text = piece.strip()
             col = indent + offset + lead + 1
             name: str | None = None
-            m = _NAME_PREFIX.match(piece_text)
-            if m:
-                name = m.group("name")
-                col += piece_text.index(m.group("rest")) if m.group("rest") else len(piece_text)
-                piece_text = m.group("rest").strip()
+            name, rest, rest_at = split_name(piece_text)
+            if name is not None:
+                col += rest_at
+                piece_text = rest.strip()
                 if not piece_text:
                     raise PropertyFileError(f"{path}:{lineno}: property {name!r} has no formula")
             raw_props.append(
