@@ -16,7 +16,7 @@ from typing import Any, Sequence
 
 import pandas as pd
 
-from generator.pipeline.sweep import RESULTS
+from generator.paths import RESULTS
 
 # Paper Tables 3-5 (relative difference of multi-round vs the other model, percent)
 PAPER_MIXES = (0.9, 0.7, 0.5, 0.3, 0.1)
@@ -150,31 +150,3 @@ def write_tables(records: Sequence[dict[str, Any]], results: Path = RESULTS) -> 
         cmp = paper_comparison(df)
         paths += _write(cmp, out_dir / "paper_tables", floatfmt=".2f")
     return paths
-
-
-def tables_cli(args: Any) -> int:
-    from generator.pipeline.sweep import load_records, load_sweep
-
-    spec = load_sweep(None)
-    results = args.results or RESULTS
-    records = load_records(results, spec.name, spec)
-    paths = write_tables(records, results)
-    print(f"{len(paths)} tables written to {results / 'tables'}")
-    return 0 if paths else 1
-
-
-def figures_cli(args: Any) -> int:
-    from generator.pipeline.figures import model_figures, result_figures
-    from generator.model.params import load_params
-    from generator.pipeline.sweep import load_records, load_sweep
-
-    params = load_params(args.params)
-    results = args.results or RESULTS
-    out = results / "figures"
-    paths = list(model_figures(params, out))
-    spec = load_sweep(None)
-    df = records_frame(load_records(results, spec.name, spec))
-    if not df.empty:
-        paths += result_figures(df, out, params.accuracy_requirement)
-    print(f"{len(paths)} figure files written to {out}")
-    return 0

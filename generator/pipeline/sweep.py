@@ -64,6 +64,7 @@ class SweepSpec:
 
 
 DESIGNS = ("cartesian", "one-at-a-time")
+ENGINES = ("storm", "prism", "both", "sim")   # "both": storm and prism, cross-checked
 
 
 @dataclass(frozen=True)
@@ -104,7 +105,7 @@ def load_sweep(path: Path | None = None) -> SweepSpec:
             if k not in allowed[tname]:
                 raise SweepError(f"{src}: unknown key '{tname}.{k}'; expected {sorted(allowed[tname])}")
     engine = sw.get("engine", "storm")
-    if engine not in ("storm", "prism", "both", "sim"):
+    if engine not in ENGINES:
         raise SweepError(f"{src}: key 'sweep.engine': expected storm, prism, both or sim, "
                          f"got {engine!r}")
     sim_paths, sim_seed = sw.get("paths", 10000), sw.get("seed", 1)
@@ -194,6 +195,13 @@ def _one_at_a_time(spec: SweepSpec) -> list[tuple[tuple[str, Any], ...]]:
                 continue
             out.append(tuple(sorted(fixed + [(k, v)])))
     return list(dict.fromkeys(out))
+
+
+def parameter_defaults(spec: SweepSpec) -> dict[str, Any]:
+    """The parameter file's value of each key the sweep varies (keys with several values
+    and a value in the file)."""
+    out = {k: _file_value(spec.params_file, k) for k, vals in spec.overrides if len(vals) > 1}
+    return {k: v for k, v in out.items() if v is not _NO_DEFAULT}
 
 
 def params_for(spec: SweepSpec, point: Point) -> Params:
@@ -395,8 +403,8 @@ def run_sweep(spec: SweepSpec, *, results: Path = RESULTS, jobs: int = 1, force:
 
     ``executor`` "local" (``jobs`` processes) or "dask" (a LocalCluster of ``jobs`` workers,
     or the cluster at ``scheduler``), see :mod:`generator.pipeline.executors`. Points whose task never
-    finished come back as error records with ``"missing": True`` (not written to disk; their
-    labels are printed to stderr); every finished record is returned and on disk.
+    finished come back as error records with ``"missing": True`` (not written to disk; see
+    :func:`missing_labels`); every finished record is returned and on disk.
     ``point_fn`` replaces :func:`run_point` (same signature; tests).
     """
     from generator.pipeline.executors import DEFAULT_RETRIES, execute
@@ -419,15 +427,7 @@ def run_sweep(spec: SweepSpec, *, results: Path = RESULTS, jobs: int = 1, force:
     finally:
         bar.close()
     order = {pt.label(): i for i, pt in enumerate(pts)}
-    records.sort(key=lambda r: order.get(_label(r), 1 << 30))
-    missing = missing_labels(records)
-    if missing:
-        print(f"sweep {spec.name}: {len(missing)} of {len(pts)} point(s) missing (their task "
-              f"failed permanently; the {len(records) - len(missing)} finished records are "
-              f"kept in {out_dir}):", file=sys.stderr)
-        for r in records:
-            if r.get("missing"):
-                print(f"  MISSING {_label(r)}: {r['error']}", file=sys.stderr)
+    records.sort(key=lambda r: order.get(record_label(r), 1 << 30))
     return records
 
 
@@ -441,10 +441,11 @@ def _missing_record(spec: SweepSpec, pt: Point, reason: str) -> dict[str, Any]:
 
 def missing_labels(records: Sequence[dict[str, Any]]) -> list[str]:
     """Labels of the points whose task never finished (no record was written)."""
-    return [_label(r) for r in records if r.get("missing")]
+    return [record_label(r) for r in records if r.get("missing")]
 
 
-def _label(rec: dict[str, Any]) -> str:
+def record_label(rec: dict[str, Any]) -> str:
+    """The label of a record's point (:meth:`Point.label`)."""
     pt = rec["point"]
     ov = tuple(sorted(pt.get("overrides", {}).items()))
     return Point(pt["robot"], pt["design_mix"], pt["x"], pt["p"], ov).label()
@@ -459,7 +460,7 @@ def load_records(results: Path, name: str, spec: SweepSpec | None = None
     for f in (results / "records" / name).glob("*.json"):
         try:
             rec = json.loads(f.read_text())
-            label = _label(rec)
+            label = record_label(rec)
         except (json.JSONDecodeError, KeyError, TypeError, OSError):
             continue
         mtime = f.stat().st_mtime
@@ -468,41 +469,3 @@ def load_records(results: Path, name: str, spec: SweepSpec | None = None
     if spec is None:
         return [rec for _, (_, rec) in sorted(newest.items())]
     return [newest[pt.label()][1] for pt in points(spec) if pt.label() in newest]
-
-
-def run_sweep_cli(args: Any) -> int:
-    spec = load_sweep(args.sweep_file)
-    if args.engine != "storm":
-        spec = SweepSpec(**{**spec.__dict__, "engine": args.engine})
-    results = args.results or RESULTS
-    executor = getattr(args, "executor", None) or "local"
-    scheduler = getattr(args, "scheduler", None)
-    t0 = time.perf_counter()
-    records = run_sweep(spec, results=results, jobs=args.jobs, force=args.force,
-                        executor=executor, scheduler=scheduler)
-    wall = time.perf_counter() - t0
-    errors = [r for r in records if r["status"] != "ok"]
-    missing = [r for r in errors if r.get("missing")]
-    cached = sum(1 for r in records if r.get("cached"))
-    where = "" if executor == "local" else \
-        f" on dask ({scheduler or f'LocalCluster of {args.jobs} workers'})"
-    print(f"sweep {spec.name}: {len(records)} points ({cached} cached, {len(errors)} failed"
-          + (f", {len(missing)} of them missing, listed above" if missing else "")
-          + f") in {wall:.1f} s{where}; records in {results / 'records' / spec.name}")
-    for r in errors:
-        if not r.get("missing"):
-            print(f"  FAILED {_label(r)}: {r['error']}")
-    from generator.pipeline.collate import records_frame, write_tables
-    paths = write_tables(records, results)
-    print(f"tables: {results / 'tables'} ({len(paths)} files)")
-    df = records_frame(records)
-    if not df.empty and {"trust_end", "efficiency", "fatigue_end", "accuracy"} <= set(df.columns):
-        from generator.pipeline.figures import model_figures, result_figures
-        params = load_params(spec.params_file)
-        try:
-            figs = model_figures(params, results / "figures") + result_figures(
-                df, results / "figures", params.accuracy_requirement)
-            print(f"figures: {results / 'figures'} ({len(figs)} files)")
-        except ValueError as exc:   # e.g. several design mixes per (robot, strategy, p)
-            print(f"figures: not drawn for this sweep ({exc})")
-    return 1 if errors else 0

@@ -1,75 +1,100 @@
 """`hrc verify` / `make verify`: the CI gate.
 
 Render check -> default sweep -> tables -> requirements -> RESULT goldens -> belief
-approximation error -> figures -> certification report. Exits non-zero when models/ is
+approximation error -> figures -> certification report. :func:`verify` returns a
+:class:`VerifyResult` (it never prints); its ``exit_code`` is non-zero when models/ is
 stale, a sweep point fails, a requirement fails (unless marked XFAIL) or a golden fails.
 """
 
 from __future__ import annotations
 
-import contextlib
 import dataclasses
-import io
-import json
 import time
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from generator.render.prism import MODELS, ROOT, render_all, stale
-from generator.pipeline.sweep import PROPERTIES, RESULTS, load_sweep, run_sweep
+import pandas as pd
+
+from generator.engines.storm import StormEngine, load_program, program_constants, reference_problems
+from generator.errors import HrcError
+from generator.model.game import build_tables
+from generator.model.params import load_params
+from generator.model.simulate import simulate
+from generator.model.strategies import strategy
+from generator.paths import MODELS, PROPERTIES, REQUIREMENTS_FILE, RESULTS
+from generator.pipeline.check import FAIL, PASS, UNSUPPORTED_STATUS, run_tests
+from generator.pipeline.collate import paper_comparison, records_frame, sign_agreement, write_tables
+from generator.pipeline.figures import model_figures, result_figures
+from generator.pipeline.report import write_report
+from generator.pipeline.sweep import Point, load_sweep, params_for, run_sweep
+from generator.props.constants import parse_constant_spec
+from generator.props.files import read_property_file
+from generator.props.requirements import Verdict, evaluate, read_requirements
+from generator.render.prism import render_all, stale
 
 
 @dataclass(frozen=True)
 class GoldenRun:
+    """The ``// RESULT`` annotations of one property file checked on one model (what
+    ``hrc check MODEL PROPS --test`` counts)."""
+
     props: str
     model: str
     passed: int
     failed: int
     unsupported: int
-    lines: tuple[str, ...]
+    lines: tuple[str, ...]      # why a run failed: FAIL outcomes, engine errors, bad input
 
 
 GOLDEN_CONSTANTS = "x=0,p=0:1:1"   # the RESULT lines of properties/ are for x=0, p in {0, 1}
+GOLDEN_REL_TOL = 1e-5              # relative, as `prism -test` and `hrc check --test`
 
 
 def _golden_files() -> list[Path]:
     return [f for f in sorted(PROPERTIES.glob("*.props")) if "// RESULT" in f.read_text()]
 
 
-def run_goldens(models: list[Path], prop_files: list[Path]) -> list[GoldenRun]:
-    """`hrc check MODEL PROPS --test` for each pair; parses its summary line."""
-    from generator.cli.main import main
+def golden_run(model: Path, props: Path, *, constants: str = GOLDEN_CONSTANTS,
+               tol: float = GOLDEN_REL_TOL) -> GoldenRun:
+    """Check the RESULT annotations of ``props`` on ``model`` with stormpy at ``constants``
+    (the library side of ``hrc check MODEL PROPS --test --const CONSTANTS``). An engine
+    error on a property without an annotation, or a file that cannot be read, counts as a
+    failure."""
+    try:
+        program = load_program(model)
+        properties = read_property_file(path=props, program=program).properties
+        problems = reference_problems(program, properties)
+        if problems:
+            prop, msg = problems[0]
+            raise HrcError(f"{props}:{prop.line}: property {prop.name}: {msg}")
+        order = [c.name for c in program_constants(program) if not c.defined]
+        bindings = parse_constant_spec(constants, order=order)
+        runs = StormEngine().check_sweep(model=model, properties=properties, bindings=bindings,
+                                         exact=False)
+    except HrcError as exc:
+        return GoldenRun(props.name, model.name, 0, 1, 0, (str(exc),))
+    outcomes = run_tests(properties=properties, runs_by_engine={"storm": runs}, tol=tol,
+                         exact=False)
+    tested = {o.property for o in outcomes if o.status != "SKIP"}
+    errors = [f"{r.name}: {r.error}" for run in runs for r in run.results
+              if r.error is not None and not r.unsupported and r.name not in tested]
+    n = {s: sum(1 for o in outcomes if o.status == s) for s in (PASS, FAIL, UNSUPPORTED_STATUS)}
+    failed = n[FAIL] or (1 if errors else 0)
+    lines = tuple(f"FAIL {o.property}:{o.line}: got {o.got}, expected {o.expected}"
+                  for o in outcomes if o.status == FAIL) + tuple(errors)
+    return GoldenRun(props.name, model.name, n[PASS], failed, n[UNSUPPORTED_STATUS], lines)
 
-    out = []
-    for model in models:
-        for props in prop_files:
-            buf, err = io.StringIO(), io.StringIO()
-            with contextlib.redirect_stdout(buf), contextlib.redirect_stderr(err):
-                code = main(["check", str(model), str(props), "--test",
-                             "--const", GOLDEN_CONSTANTS])
-            lines = tuple(l for l in buf.getvalue().splitlines() if l.strip())
-            passed = failed = unsupported = 0
-            for line in lines:
-                if line.endswith("unsupported") and "passed" in line:
-                    parts = line.replace(",", "").split()
-                    passed, failed, unsupported = int(parts[0]), int(parts[2]), int(parts[4])
-            if code != 0 and failed == 0:
-                failed = 1
-                lines += tuple(err.getvalue().splitlines())
-            out.append(GoldenRun(props.name, model.name, passed, failed, unsupported, lines))
-    return out
+
+def run_goldens(models: list[Path], prop_files: list[Path]) -> list[GoldenRun]:
+    """:func:`golden_run` for each model and property file."""
+    return [golden_run(m, p) for m in models for p in prop_files]
 
 
 def belief_error(records: list[dict[str, Any]], spec: Any, paths: int = 4000, seed: int = 7
                  ) -> list[dict[str, Any]]:
     """DTMC (finite estimator, fatigue levels) vs the exact-belief, continuous-fatigue
     simulation of the same strategy: the approximation error of the finite model."""
-    from generator.model.game import build_tables
-    from generator.model.simulate import simulate
-    from generator.model.strategies import strategy
-    from generator.pipeline.sweep import Point, params_for
-
     rows = []
     for rec in records:
         if rec.get("status") != "ok" or rec["point"]["robot"] != "high":
@@ -95,34 +120,53 @@ def belief_error(records: list[dict[str, Any]], spec: Any, paths: int = 4000, se
     return rows
 
 
-def exit_code(*, stale_models: list[str], sweep_errors: list[Any], verdicts: list[Any],
-              goldens: list[GoldenRun]) -> int:
-    """Non-zero when models are stale, a point failed, a requirement failed (not XFAIL),
-    a requirement could not be evaluated, or a golden failed."""
-    bad = [v for v in verdicts if v.status in ("FAIL", "ERROR")]
-    return 1 if (stale_models or sweep_errors or bad or any(g.failed for g in goldens)) else 0
+@dataclass(frozen=True)
+class VerifyResult:
+    """Everything ``hrc verify`` found; :attr:`exit_code` is the gate."""
+
+    stale: tuple[str, ...]                 # models/ files that differ from a fresh render
+    records: tuple[dict[str, Any], ...]    # the sweep's records, grid order
+    verdicts: tuple[Verdict, ...]
+    goldens: tuple[GoldenRun, ...]
+    agreement: tuple[int, int]             # paper Tables 3-5: cells whose sign agrees, cells
+    report: dict[str, Path]                # "html", "md"
+    wall_seconds: float
+
+    @property
+    def sweep_errors(self) -> list[dict[str, Any]]:
+        return [r for r in self.records if r.get("status") != "ok"]
+
+    @property
+    def engines(self) -> list[str]:
+        """"name version" of every engine run in the ok records."""
+        return sorted({f"{run['engine']} {run['engine_version']}"
+                       for r in self.records if r.get("status") == "ok" for run in r["runs"]})
+
+    def counts(self) -> dict[str, int]:
+        """Requirement verdicts by status (PASS, FAIL, XFAIL, XPASS, ERROR)."""
+        out: dict[str, int] = {}
+        for v in self.verdicts:
+            out[v.status] = out.get(v.status, 0) + 1
+        return out
+
+    @property
+    def exit_code(self) -> int:
+        """Non-zero when models are stale, a point failed, a requirement failed (not XFAIL),
+        a requirement could not be evaluated, or a golden failed."""
+        bad = [v for v in self.verdicts if v.status in ("FAIL", "ERROR")]
+        return 1 if (self.stale or self.sweep_errors or bad
+                     or any(g.failed for g in self.goldens)) else 0
 
 
 def verify(*, results: Path = RESULTS, jobs: int = 2, force: bool = False,
            sweep_file: Path | None = None, requirements_file: Path | None = None,
            goldens: bool = True, belief: bool = True, progress: bool = True,
            executor: str = "local", scheduler: str | None = None, engine: str | None = None
-           ) -> int:
-    import pandas as pd
-
-    from generator.pipeline.collate import paper_comparison, records_frame, sign_agreement, write_tables
-    from generator.pipeline.figures import model_figures, result_figures
-    from generator.model.params import load_params
-    from generator.pipeline.report import write_report
-    from generator.props.requirements import evaluate, read_requirements
-
+           ) -> VerifyResult:
     t0 = time.perf_counter()
     params = load_params()
     problems = stale(render_all(params))
-    for p in problems:
-        print(f"STALE {p}")
     spec = load_sweep(sweep_file)
-    from generator.props.requirements import REQUIREMENTS_FILE
     req_file = (requirements_file or REQUIREMENTS_FILE).resolve()
     if req_file not in [f.resolve() for f in spec.property_files]:
         # the requirements are always checked, whatever the sweep file lists
@@ -131,7 +175,6 @@ def verify(*, results: Path = RESULTS, jobs: int = 2, force: bool = False,
         spec = dataclasses.replace(spec, engine=engine)
     records = run_sweep(spec, results=results, jobs=jobs, force=force, progress=progress,
                         executor=executor, scheduler=scheduler)
-    errors = [r for r in records if r.get("status") != "ok"]
     write_tables(records, results)
     df = records_frame(records)
     verdicts = evaluate(read_requirements(req_file), records)
@@ -150,32 +193,5 @@ def verify(*, results: Path = RESULTS, jobs: int = 2, force: bool = False,
     report = write_report(results=results, params=params, records=records, df=df,
                           verdicts=verdicts, goldens=gold_runs, comparison=cmp, agreement=agree,
                           belief=berr, figures=figs, stale=problems, wall_seconds=wall)
-    counts: dict[str, int] = {}
-    for v in verdicts:
-        counts[v.status] = counts.get(v.status, 0) + 1
-    gp = sum(g.passed for g in gold_runs)
-    gf = sum(g.failed for g in gold_runs)
-    gu = sum(g.unsupported for g in gold_runs)
-    engines = sorted({f"{r['runs'][0]['engine']} {r['runs'][0]['engine_version']}"
-                      for r in records if r.get("status") == "ok"})
-    print(f"requirements: {counts.get('PASS', 0)} passed, {counts.get('FAIL', 0)} failed, "
-          f"{counts.get('XFAIL', 0)} expected failures, {counts.get('XPASS', 0)} unexpected "
-          f"passes, {counts.get('ERROR', 0)} errors")
-    for v in verdicts:
-        if v.status in ("FAIL", "ERROR", "XPASS"):
-            print(f"  {v.status} {v.requirement.name} robot={v.point['robot']} "
-                  f"x={v.point['x']} p={v.point['p']:g}: value={v.value} "
-                  f"bound {v.requirement.op} {v.requirement.bound} {v.error or ''}")
-    print(f"goldens: {gp} passed, {gf} failed, {gu} unsupported "
-          f"({len(gold_runs)} property-file x model runs)")
-    print(f"paper Tables 3-5 sign agreement: {agree[0]}/{agree[1]} cells")
-    print(f"sweep: {len(records)} points, {len(errors)} failed; engines: {', '.join(engines)}")
-    print(f"report: {report['html']} and {report['md']} ({wall:.0f} s)")
-    return exit_code(stale_models=problems, sweep_errors=errors, verdicts=verdicts,
-                     goldens=gold_runs)
-
-
-def verify_cli(args: Any) -> int:
-    return verify(results=args.results or RESULTS, jobs=args.jobs, force=args.force,
-                  sweep_file=args.sweep_file, executor=args.executor, scheduler=args.scheduler,
-                  engine=args.engine)
+    return VerifyResult(tuple(problems), tuple(records), tuple(verdicts), tuple(gold_runs),
+                        agree, report, wall)

@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from generator.pipeline.sweep import RESULTS
+from generator.paths import RESULTS
 
 
 def _bare_point(model: str, props_text: list[str], consts: str) -> dict[str, float]:
@@ -194,29 +194,3 @@ def _figure(frames: dict[str, pd.DataFrame], out_dir: Path) -> None:
     ax2.legend()
     fig.tight_layout()
     fig.savefig(out_dir / "bench.png", dpi=110, metadata={"Software": None})
-
-
-def bench_cli(args: Any) -> int:
-    frames = bench(quick=args.quick)
-    o = frames["overhead"].iloc[0]
-    print(f"1. default sweep, {int(o['points'])} points: runner {o['runner_s']:.1f} s (1 job), "
-          f"{o['runner_2jobs_s']:.1f} s (2 jobs); bare stormpy (same compact models and "
-          f"properties, 1 process) {o['bare_stormpy_s']:.1f} s; overhead ratio {o['ratio']:.2f}")
-    pr = frames["prism"].iloc[0]
-    print(f"2. PRISM CLI: {'available' if pr['available'] else 'skipped: ' + pr['note']}")
-    sc = frames["scaling"]
-    print("3. scaling (high robot, p=0.5, x=2, 3 properties):")
-    for _, r in sc.iterrows():
-        print(f"   {r['form']:7s} N={int(r['rounds']):4d} resolution={int(r['resolution'])}: "
-              f"{int(r['states']):8d} states, {int(r['transitions']):9d} transitions, build "
-              f"{r['build']:.2f} s, check {r['check']:.2f} s, peak RSS {r['peak_rss_mb']:.0f} MB")
-    for form in ("compact", "full"):
-        sub = sc[sc["form"] == form]
-        if len(sub):
-            print(f"   fitted exponents in N ({form}): states {sub['exponent_states'].iloc[0]:.2f}, "
-                  f"build {sub['exponent_build'].iloc[0]:.2f}, check {sub['exponent_check'].iloc[0]:.2f}")
-    print("4. ISTSG solve time (whole table):")
-    for _, r in frames["istsg"].iterrows():
-        print(f"   grid step {r['grid_step']:<5g} depth {int(r['depth']):2d}: {r['seconds'] * 1000:.1f} ms")
-    print(f"written to {RESULTS / 'bench'}")
-    return 0

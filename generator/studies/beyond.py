@@ -26,7 +26,7 @@
    rational functions are cross-checked against float point checks).
 
 :func:`write_beyond` writes ``results/beyond/{optimality_gap,robustness}.{csv,md,png,svg}``
-and ``parametric_robustness.json``; :func:`beyond_cli` is the ``hrc beyond`` entry point.
+and ``parametric_robustness.json``; ``hrc beyond`` (generator/cli/beyond.py) runs them.
 Every row carries provenance: model sha256, engine version, rounds used and the bound type.
 
 Measured on the 2-core machine (high robot, 100 rounds, p=0.5): MDP build 1.4 s, Rmax 0.2 s,
@@ -980,7 +980,7 @@ def _robust_markdown(df: pd.DataFrame, ranges: pd.DataFrame, par: Mapping[str, A
 
 
 def write_beyond(results_dir: Path | str = RESULTS, *, params: Params | None = None, quick: bool = False,
-                 progress: Callable[[str], None] | None = print) -> list[Path]:
+                 progress: Callable[[str], None] | None = None) -> list[Path]:
     """Run the three studies and write results/beyond/ (CSV, Markdown, JSON, PNG + SVG).
 
     ``quick`` (smoke test): p=0.5 only, robustness at p in {0, 0.5, 1}, parametric on 4 rounds,
@@ -1030,58 +1030,6 @@ def render_beyond(results_dir: Path | str = RESULTS, *, threshold: float | None 
     paths += gap_figure(gap, out)
     paths += robustness_figure(rob, par, out, thr)
     return paths
-
-
-def add_beyond_arguments(parser: Any) -> None:
-    """Arguments of ``hrc beyond`` (for cli.py)."""
-    parser.add_argument("--results", type=Path, default=None, help="results directory (default results/)")
-    parser.add_argument("--quick", action="store_true", help="smoke test: p=0.5 only, tiny parametric horizon")
-    parser.add_argument("--render-only", action="store_true",
-                        help="rewrite the tables and figures from results/beyond/*.csv, *.json (no model checking)")
-
-
-def beyond_cli(args: Any) -> int:
-    """``hrc beyond``: run the studies, write results/beyond/, print a short summary."""
-    results = Path(getattr(args, "results", None) or RESULTS)
-    params_path = getattr(args, "params", None)
-    params = load_params(params_path) if params_path else load_params()
-    quiet = getattr(args, "quiet", False)
-    if getattr(args, "render_only", False):
-        paths = render_beyond(results, threshold=params.accuracy_requirement)
-    else:
-        paths = write_beyond(results, params=params, quick=bool(getattr(args, "quick", False)),
-                             progress=None if quiet else print)
-        from generator.studies.approximation import write_estimator_study, write_statistical_check
-        quick = bool(getattr(args, "quick", False))
-        paths += write_estimator_study(results, params=params,
-                                       resolutions=(1, 2) if quick else (1, 2, 4))
-        paths += write_statistical_check(results, params=params,
-                                         rounds=(100,) if quick else (100, 1000))
-    est_file = results / "beyond" / "estimator.csv"
-    if est_file.exists():
-        est = pd.read_csv(est_file)
-        print("estimator error |E[final trust]: DTMC - exact filter| by resolution:")
-        for (res, model), g in est[est["metric"] == "trust_end"].groupby(["resolution", "strategy"]):
-            print(f"  r={res} {model:12s} {g['states'].iloc[0]:6d} states: "
-                  f"{g['abs_error'].iloc[0]:.4f} (CI +/- {g['ci95'].iloc[0]:.4f})")
-    gap = pd.read_csv(results / "beyond" / "optimality_gap.csv")
-    print("ISTSG efficiency as % of: POMDP upper bound | MDP constrained | MDP unconstrained | "
-          "obs.-based + accuracy upper bound")
-    for _, r in gap.iterrows():
-        print(f"  N={int(r['rounds']):3d} p={r['p']:.1f}: {r['istsg_pct_pomdp_upper']:6.2f} % | "
-              f"{r['istsg_pct_mdp_constrained']:6.2f} % | {r['istsg_pct_mdp_unconstrained']:6.2f} % | "
-              f"{r['istsg_pct_obs_constrained_upper']:6.2f} %")
-    rob = pd.read_csv(results / "beyond" / "robustness.csv")
-    ranges = accuracy_ranges(rob, params.accuracy_requirement)
-    print(f"accuracy >= {params.accuracy_requirement:g} with the p0=0.5 tables ({int(rob['rounds'].iloc[0])} rounds):")
-    for _, r in ranges.iterrows():
-        print(f"  {r['strategy']:12s} {r['range_interpolated']}")
-    par = json.loads((results / "beyond" / "parametric_robustness.json").read_text())
-    worst = max(e["max_abs_diff"] for e in par["strategies"].values())
-    print(f"parametric ({par['rounds']} rounds): max |exact - float| = {worst:.2e}")
-    errors = gap[[c for c in gap.columns if c.endswith("_error")]].notna().to_numpy().sum()
-    print(f"{len(paths)} files written to {results / 'beyond'}" + (f"; {errors} POMDP errors" if errors else ""))
-    return 0 if errors == 0 else 1
 
 
 if __name__ == "__main__":  # pragma: no cover - used by pomdp_bound_isolated

@@ -19,13 +19,12 @@ fixed setting; the others are the varied parameters. The baseline of a group (ro
 design mix, strategy, task mix) is its record without any varied key; for a full
 cartesian grid (every record has every key) the baseline is the middle value of each key.
 
-Run ``python -m generator.studies.sensitivity`` after ``hrc sweep generator/config/sweep_sensitivity.toml
---results results/sensitivity``.
+Run ``hrc sensitivity`` (:func:`sensitivity_from_sweep`) after ``hrc sweep
+generator/config/sweep_sensitivity.toml --results results/sensitivity``.
 """
 
 from __future__ import annotations
 
-import argparse
 import csv
 import math
 import sys
@@ -34,7 +33,8 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any, Iterator, Mapping, Sequence
 
-from generator.paths import SENSITIVITY_SWEEP
+from generator.paths import RESULTS, SENSITIVITY_SWEEP
+from generator.pipeline.sweep import load_records, load_sweep, parameter_defaults, points, record_label
 import matplotlib
 
 if "matplotlib.pyplot" not in sys.modules:   # headless; never switch under a live pyplot
@@ -312,37 +312,31 @@ def tornado(records: Sequence[Mapping[str, Any]], out_dir: str | Path, *,
     return paths
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    from generator.pipeline.sweep import _NO_DEFAULT, RESULTS, _file_value, _label, load_records, load_sweep, points
+@dataclass(frozen=True)
+class SensitivityRun:
+    """What :func:`sensitivity_from_sweep` found and wrote."""
 
-    ap = argparse.ArgumentParser(prog="python -m generator.studies.sensitivity", description=__doc__,
-                                 formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("sweep_file", nargs="?", type=Path,
-                    default=SENSITIVITY_SWEEP)
-    ap.add_argument("--results", type=Path, default=RESULTS / "sensitivity",
-                    help="the results directory the sweep wrote (default results/sensitivity)")
-    ap.add_argument("--out", type=Path, default=None, help="default: --results")
-    ap.add_argument("--metric", action="append", default=None,
-                    help=f"metric (property name), repeatable; default {' '.join(METRICS)}")
-    args = ap.parse_args(argv)
-    spec = load_sweep(args.sweep_file)
+    sweep: str
+    points_found: int        # points of the sweep with an ok record
+    points_wanted: int       # points of the sweep
+    paths: tuple[Path, ...]  # the written figures and tables
+
+
+def sensitivity_from_sweep(sweep_file: Path = SENSITIVITY_SWEEP, *,
+                           results: Path = RESULTS / "sensitivity", out: Path | None = None,
+                           metrics: Sequence[str] | None = None) -> SensitivityRun:
+    """Tornado figures and tables (into ``out``, default ``results``) of the records the
+    one-at-a-time sweep ``sweep_file`` wrote into ``results``; ``metrics`` default
+    :data:`METRICS`."""
+    spec = load_sweep(sweep_file)
     wanted = {pt.label() for pt in points(spec)}
     latest: dict[str, dict[str, Any]] = {}   # one record per point: the newest ok one
-    for r in load_records(args.results, spec.name):
-        lab = _label(r)
+    for r in load_records(results, spec.name):
+        lab = record_label(r)
         if lab in wanted and r.get("status") == "ok" and \
                 str(r.get("created", "")) >= str(latest.get(lab, {}).get("created", "")):
             latest[lab] = r
     recs = list(latest.values())
-    defaults = {k: _file_value(spec.params_file, k) for k, vals in spec.overrides
-                if len(vals) > 1}
-    defaults = {k: v for k, v in defaults.items() if v is not _NO_DEFAULT}
-    paths = tornado(recs, args.out or args.results, metrics=args.metric or METRICS,
-                    defaults=defaults)
-    print(f"sensitivity: {len(recs)} of {len(wanted)} points; wrote "
-          + ", ".join(str(p) for p in paths))
-    return 0
-
-
-if __name__ == "__main__":  # pragma: no cover
-    raise SystemExit(main())
+    paths = tornado(recs, out or results, metrics=metrics or METRICS,
+                    defaults=parameter_defaults(spec))
+    return SensitivityRun(spec.name, len(recs), len(wanted), tuple(paths))

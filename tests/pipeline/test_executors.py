@@ -15,6 +15,7 @@ from pathlib import Path
 import pytest
 
 from generator.errors import SweepError
+from generator.cli.common import report_missing
 from generator.model.params import DEFAULT_PARAMS
 from generator.pipeline.sweep import load_sweep, missing_labels, points, run_point, run_sweep
 
@@ -140,6 +141,7 @@ def test_a_point_that_keeps_killing_its_worker_is_reported_missing(spec, local, 
     assert _values(ok) == {k: v for k, v in _values(ref).items()
                            if k != (points(spec)[2].x, points(spec)[2].p)}
     assert len(_files(tmp_path / "res")) == 5                        # and they are on disk
+    report_missing(spec.name, recs, tmp_path / "res" / "records" / spec.name)   # hrc's lines
     err = capsys.readouterr().err
     assert f"MISSING {victim}" in err and "1 of 6 point(s) missing" in err
 

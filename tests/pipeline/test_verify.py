@@ -46,9 +46,9 @@ def _run(tmp: Path, bound: float) -> tuple[int, Path]:
     req = tmp / f"req_{bound}.props"
     req.write_text(REQ.format(bound=bound))
     results = tmp / f"results_{bound}"
-    code = verify(results=results, jobs=1, sweep_file=sweep, requirements_file=req,
-                  goldens=False, belief=False, progress=False)
-    return code, results
+    res = verify(results=results, jobs=1, sweep_file=sweep, requirements_file=req,
+                 goldens=False, belief=False, progress=False)
+    return res.exit_code, results
 
 
 @pytest.fixture(scope="module")
@@ -140,3 +140,27 @@ def test_report_opens_in_a_headless_browser_with_figures(passing, tmp_path):
                         f"--screenshot={shot}", (results / "report" / "report.html").as_uri()],
                        capture_output=True, timeout=120)
     assert shot.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+# --------------------------------------------------------------------------- goldens
+
+CORPUS = ROOT / "tests" / "corpus"
+
+
+def test_golden_run_counts_the_result_annotations(tmp_path):
+    """golden_run is the library side of `hrc check --test`: at p=1/2 chain3.props has 13
+    annotations with a value (derived by hand in chain3.pm) and one `RESULT: ?`."""
+    from generator.pipeline.verify import golden_run
+
+    g = golden_run(CORPUS / "chain3.pm", CORPUS / "chain3.props", constants="p=0.5")
+    assert (g.passed, g.failed, g.unsupported) == (13, 0, 1)
+    # a wrong expected value (E0 = 6 at p=1/2, not 7) is one failure, named in its lines
+    bad = tmp_path / "chain3_bad.props"
+    bad.write_text((CORPUS / "chain3.props").read_text().replace(
+        "// RESULT (p=0.5): 6\n// RESULT (p=0.2): 30", "// RESULT (p=0.5): 7\n// RESULT (p=0.2): 30"))
+    g = golden_run(CORPUS / "chain3.pm", bad, constants="p=0.5")
+    assert (g.passed, g.failed, g.unsupported) == (12, 1, 1)
+    assert any("steps" in line and "expected 7" in line for line in g.lines)
+    # a file that cannot be read is a failure with its reason, not an exception
+    g = golden_run(CORPUS / "chain3.pm", CORPUS / "bad_syntax.props", constants="p=0.5")
+    assert g.failed == 1 and g.lines

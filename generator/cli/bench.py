@@ -1,0 +1,43 @@
+"""``hrc bench``: speed and memory figures (printed, written to results/bench; no asserts)."""
+
+from __future__ import annotations
+
+import argparse
+from typing import Any
+
+from generator.paths import RESULTS
+
+
+def register(sub: Any) -> None:
+    s = sub.add_parser("bench", help="speed and memory figures (prints, writes results/bench)")
+    s.add_argument("--quick", action="store_true")
+    s.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from generator.studies.bench import bench  # pandas, stormpy: only for this subcommand
+
+    out_dir = RESULTS / "bench"
+    frames = bench(quick=args.quick, out_dir=out_dir)
+    o = frames["overhead"].iloc[0]
+    print(f"1. default sweep, {int(o['points'])} points: runner {o['runner_s']:.1f} s (1 job), "
+          f"{o['runner_2jobs_s']:.1f} s (2 jobs); bare stormpy (same compact models and "
+          f"properties, 1 process) {o['bare_stormpy_s']:.1f} s; overhead ratio {o['ratio']:.2f}")
+    pr = frames["prism"].iloc[0]
+    print(f"2. PRISM CLI: {'available' if pr['available'] else 'skipped: ' + pr['note']}")
+    sc = frames["scaling"]
+    print("3. scaling (high robot, p=0.5, x=2, 3 properties):")
+    for _, r in sc.iterrows():
+        print(f"   {r['form']:7s} N={int(r['rounds']):4d} resolution={int(r['resolution'])}: "
+              f"{int(r['states']):8d} states, {int(r['transitions']):9d} transitions, build "
+              f"{r['build']:.2f} s, check {r['check']:.2f} s, peak RSS {r['peak_rss_mb']:.0f} MB")
+    for form in ("compact", "full"):
+        sub = sc[sc["form"] == form]
+        if len(sub):
+            print(f"   fitted exponents in N ({form}): states {sub['exponent_states'].iloc[0]:.2f}, "
+                  f"build {sub['exponent_build'].iloc[0]:.2f}, check {sub['exponent_check'].iloc[0]:.2f}")
+    print("4. ISTSG solve time (whole table):")
+    for _, r in frames["istsg"].iterrows():
+        print(f"   grid step {r['grid_step']:<5g} depth {int(r['depth']):2d}: {r['seconds'] * 1000:.1f} ms")
+    print(f"written to {out_dir}")
+    return 0

@@ -1,0 +1,78 @@
+"""``hrc sweep``: run a sweep (default: the paper's), then write its tables and figures."""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import time
+from pathlib import Path
+from typing import Any
+
+from generator.cli.common import report_missing
+from generator.model.params import load_params
+from generator.paths import RESULTS
+from generator.pipeline.executors import EXECUTORS
+from generator.pipeline.sweep import ENGINES, load_sweep, record_label, run_sweep
+
+
+def add_sweep_arguments(s: argparse.ArgumentParser) -> None:
+    """The arguments ``hrc sweep`` and ``hrc verify`` share."""
+    s.add_argument("sweep_file", nargs="?", type=Path, default=None)
+    s.add_argument("--engine", choices=list(ENGINES), default="storm",
+                   help="storm (exact numerics, default), prism (CLI), both (cross-check), sim (statistical estimates)")
+    s.add_argument("--jobs", type=int, default=2)
+    s.add_argument("--force", action="store_true", help="recompute cached points")
+    s.add_argument("--results", type=Path, default=None, help="results directory")
+    s.add_argument("--executor", choices=list(EXECUTORS), default="local",
+                   help="where points run: local processes (--jobs of them, default) or "
+                        "a dask.distributed cluster (needs the [cluster] extra)")
+    s.add_argument("--scheduler", metavar="ADDRESS", default=None,
+                   help="with --executor dask: address of a running Dask scheduler, e.g. "
+                        "tcp://HOST:8786 (workers must see --results at the same path); "
+                        "default: a LocalCluster of --jobs worker processes")
+
+
+def register(sub: Any) -> None:
+    s = sub.add_parser("sweep", help="run a sweep (default: the paper's)")
+    add_sweep_arguments(s)
+    s.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    # pandas and matplotlib load only when a sweep has records to collate and draw
+    from generator.pipeline.collate import records_frame, write_tables
+    from generator.pipeline.figures import model_figures, result_figures
+
+    spec = load_sweep(args.sweep_file)
+    if args.engine != "storm":
+        spec = dataclasses.replace(spec, engine=args.engine)
+    results = args.results or RESULTS
+    t0 = time.perf_counter()
+    records = run_sweep(spec, results=results, jobs=args.jobs, force=args.force,
+                        executor=args.executor, scheduler=args.scheduler)
+    wall = time.perf_counter() - t0
+    out_dir = results / "records" / spec.name
+    report_missing(spec.name, records, out_dir)
+    errors = [r for r in records if r["status"] != "ok"]
+    missing = [r for r in errors if r.get("missing")]
+    cached = sum(1 for r in records if r.get("cached"))
+    where = "" if args.executor == "local" else \
+        f" on dask ({args.scheduler or f'LocalCluster of {args.jobs} workers'})"
+    print(f"sweep {spec.name}: {len(records)} points ({cached} cached, {len(errors)} failed"
+          + (f", {len(missing)} of them missing, listed above" if missing else "")
+          + f") in {wall:.1f} s{where}; records in {out_dir}")
+    for r in errors:
+        if not r.get("missing"):
+            print(f"  FAILED {record_label(r)}: {r['error']}")
+    paths = write_tables(records, results)
+    print(f"tables: {results / 'tables'} ({len(paths)} files)")
+    df = records_frame(records)
+    if not df.empty and {"trust_end", "efficiency", "fatigue_end", "accuracy"} <= set(df.columns):
+        params = load_params(spec.params_file)
+        try:
+            figs = model_figures(params, results / "figures") + result_figures(
+                df, results / "figures", params.accuracy_requirement)
+            print(f"figures: {results / 'figures'} ({len(figs)} files)")
+        except ValueError as exc:   # e.g. several design mixes per (robot, strategy, p)
+            print(f"figures: not drawn for this sweep ({exc})")
+    return 1 if errors else 0

@@ -1,0 +1,52 @@
+"""``hrc verify``: the CI gate (render check, sweep, requirements, goldens, report)."""
+
+from __future__ import annotations
+
+import argparse
+from typing import Any
+
+from generator.cli.common import report_missing
+from generator.cli.sweep import add_sweep_arguments
+from generator.paths import RESULTS
+
+
+def register(sub: Any) -> None:
+    s = sub.add_parser("verify", help="CI gate: render check, sweep, requirements, report")
+    add_sweep_arguments(s)
+    s.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    # pandas, matplotlib and stormpy: only for this subcommand
+    from generator.pipeline.verify import verify
+
+    results = args.results or RESULTS
+    res = verify(results=results, jobs=args.jobs, force=args.force, sweep_file=args.sweep_file,
+                 executor=args.executor, scheduler=args.scheduler, engine=args.engine)
+    for p in res.stale:
+        print(f"STALE {p}")
+    if res.records:
+        report_missing(res.records[0]["sweep"], res.records,
+                       results / "records" / res.records[0]["sweep"])
+    counts = res.counts()
+    print(f"requirements: {counts.get('PASS', 0)} passed, {counts.get('FAIL', 0)} failed, "
+          f"{counts.get('XFAIL', 0)} expected failures, {counts.get('XPASS', 0)} unexpected "
+          f"passes, {counts.get('ERROR', 0)} errors")
+    for v in res.verdicts:
+        if v.status in ("FAIL", "ERROR", "XPASS"):
+            print(f"  {v.status} {v.requirement.name} robot={v.point['robot']} "
+                  f"x={v.point['x']} p={v.point['p']:g}: value={v.value} "
+                  f"bound {v.requirement.op} {v.requirement.bound} {v.error or ''}")
+    gp = sum(g.passed for g in res.goldens)
+    gf = sum(g.failed for g in res.goldens)
+    gu = sum(g.unsupported for g in res.goldens)
+    print(f"goldens: {gp} passed, {gf} failed, {gu} unsupported "
+          f"({len(res.goldens)} property-file x model runs)")
+    for g in res.goldens:
+        for line in (g.lines if g.failed else ()):
+            print(f"  {g.props} on {g.model}: {line}")
+    print(f"paper Tables 3-5 sign agreement: {res.agreement[0]}/{res.agreement[1]} cells")
+    print(f"sweep: {len(res.records)} points, {len(res.sweep_errors)} failed; engines: "
+          f"{', '.join(res.engines)}")
+    print(f"report: {res.report['html']} and {res.report['md']} ({res.wall_seconds:.0f} s)")
+    return res.exit_code
