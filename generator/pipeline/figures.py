@@ -19,31 +19,20 @@ paper's order (0.9 -> 0.1).
 from __future__ import annotations
 
 import math
-import sys
-from contextlib import contextmanager
 from pathlib import Path
-from typing import Iterator, Sequence
+from typing import Sequence
 
-import matplotlib
+import numpy as np
+from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
 
-# Headless. The figures below never touch pyplot, so they work under any backend; switching
-# after pyplot is loaded would close other people's figures, so only set it before.
-if "matplotlib.pyplot" not in sys.modules:
-    matplotlib.use("Agg")
+from generator.model import fatigue as fat
+from generator.model.game import build_tables
+from generator.model.human import check_probability
+from generator.model.params import SCENARIO_KINDS, TASKS, TRUST_LEVELS, Params
+from generator.model.strategies import MODELS
+from generator.pipeline.plotting import save, style
 
-import matplotlib.style  # noqa: E402
-import numpy as np  # noqa: E402
-from matplotlib.figure import Figure  # noqa: E402
-from matplotlib.lines import Line2D  # noqa: E402
-
-from generator.model import fatigue as fat  # noqa: E402
-from generator.model.game import build_tables  # noqa: E402
-from generator.model.human import check_probability  # noqa: E402
-from generator.model.params import SCENARIO_KINDS, TASKS, TRUST_LEVELS, Params  # noqa: E402
-from generator.model.strategies import MODELS  # noqa: E402
-
-DPI = 120
-SVG_HASHSALT = "hrc-trust-verify-figures"
 DEFAULT_FATIGUE_PATTERN: tuple[tuple[bool, int], ...] = ((True, 40), (False, 30), (True, 30))
 TASK_COLOURS = {"nrm": "tab:blue", "cpx": "tab:red"}
 TASK_NAMES = {"nrm": "normal (nrm)", "cpx": "complex (cpx)"}
@@ -57,23 +46,7 @@ _KIND_TITLES = {"unchecked": "executed, unchecked", "check_success": "checked, s
 
 # --------------------------------------------------------------------------- saving
 
-@contextmanager
-def _style() -> Iterator[None]:
-    """matplotlib's default style (ignores any user matplotlibrc) plus fixed SVG ids."""
-    with matplotlib.style.context("default"), matplotlib.rc_context(
-            {"svg.hashsalt": SVG_HASHSALT, "svg.fonttype": "path", "font.size": 9}):
-        yield
-
-
-def _save(fig: Figure, out_dir: str | Path, stem: str) -> list[Path]:
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    png, svg = out / f"{stem}.png", out / f"{stem}.svg"
-    with _style():
-        fig.savefig(png, dpi=DPI, format="png", metadata={"Software": None})
-        fig.savefig(svg, format="svg", metadata={"Date": None, "Creator": None})
-    fig.clear()
-    return [png, svg]
+_style, _save = style, save  # the one style/save helper (pipeline/plotting.py)
 
 
 def _new_figure(**kwargs) -> Figure:

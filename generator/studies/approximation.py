@@ -14,13 +14,18 @@ from pathlib import Path
 from typing import Any, Sequence
 
 import pandas as pd
+from matplotlib.figure import Figure
 
 from generator.model.game import build_tables
 from generator.model.params import Params, load_params
 from generator.render.prism import COMPACT, horizon_steps, render_model
 from generator.model.simulate import simulate
 from generator.model.strategies import strategy
+from generator.pipeline.plotting import markdown_table, save, style
+from generator.pipeline.sweep import STRATEGY_NAMES
+from generator.studies.fastpath import check_compact_only
 
+STRATEGY_CODE = {name: x for x, name in STRATEGY_NAMES.items()}
 METRICS = (("efficiency", 'R{"time"}=? [ C<={k} ]'), ("accuracy", 'R{"c_rate"}=? [ C<={k} ]'),
            ("trust_end", 'R{"trust_end"}=? [ I={k} ]'))
 
@@ -45,7 +50,7 @@ def estimator_tradeoff(params: Params | None = None, *, robot: str = "high", mix
             props = [NamedProperty(name=n, text=t.replace("{k}", str(k)), line=i + 1)
                      for i, (n, t) in enumerate(METRICS)]
             for model in models:
-                x = {"no-trust": 0, "single-round": 1, "multi-round": 2}[model]
+                x = STRATEGY_CODE[model]
                 run = engine.check(model=m.path, properties=props, constants={"x": x, "p": mix})
                 table = strategy(tables, model, mix)
                 sim = simulate(tables, table, task_mix=mix, paths=paths, seed=seed,
@@ -65,11 +70,6 @@ def estimator_tradeoff(params: Params | None = None, *, robot: str = "high", mix
 
 
 def write_estimator_study(results: Path, **kw: Any) -> list[Path]:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    from matplotlib.figure import Figure
-
     df = estimator_tradeoff(**kw)
     out = results / "beyond"
     out.mkdir(parents=True, exist_ok=True)
@@ -80,8 +80,13 @@ def write_estimator_study(results: Path, **kw: Any) -> list[Path]:
             "by estimator resolution.\n\n")
     cols = ["resolution", "estimates", "states", "strategy", "metric", "dtmc",
             "exact_filter_sim", "ci95", "abs_error", "rel_error_%", "within_ci"]
-    (out / "estimator.md").write_text(head + df[cols].to_markdown(index=False, floatfmt=".6g")
-                                      + "\n")
+    (out / "estimator.md").write_text(head + markdown_table(df[cols], ".6g") + "\n")
+    with style():
+        fig = _estimator_figure(df)
+    return [out / "estimator.csv", out / "estimator.md", *save(fig, out, "estimator")]
+
+
+def _estimator_figure(df: pd.DataFrame) -> Figure:
     fig = Figure(figsize=(9, 4))
     ax1, ax2 = fig.subplots(1, 2)
     for model, g in df[df["metric"] == "trust_end"].groupby("strategy"):
@@ -100,10 +105,7 @@ def write_estimator_study(results: Path, **kw: Any) -> list[Path]:
     ax2.set_title("efficiency error vs resolution")
     ax2.legend()
     fig.tight_layout()
-    paths = [out / "estimator.png", out / "estimator.svg"]
-    fig.savefig(paths[0], dpi=110, metadata={"Software": None})
-    fig.savefig(paths[1], metadata={"Date": None})
-    return [out / "estimator.csv", out / "estimator.md", *paths]
+    return fig
 
 
 def statistical_check(params: Params | None = None, *, robot: str = "high", mix: float = 0.5,
@@ -114,7 +116,6 @@ def statistical_check(params: Params | None = None, *, robot: str = "high", mix:
     1,000 rounds) is too large to build comfortably here."""
     from generator.engines.sim import simulate_properties
     from generator.engines.storm import StormEngine
-    from generator.engines.compact import translate
     from generator.props.files import NamedProperty
 
     base = params or load_params()
@@ -122,7 +123,7 @@ def statistical_check(params: Params | None = None, *, robot: str = "high", mix:
                ("trust_end", 'R{"trust_end"}=? [ F "end" ]'),
                ("fatigue_mean", 'R{"fatigue"}=? [ F "end" ]'),
                ("trust_end_7", 'P=? [ F "end" & trust=7 ]')]
-    model = {0: "no-trust", 1: "single-round", 2: "multi-round"}[x]
+    model = STRATEGY_NAMES[x]
     rows = []
     for n in rounds:
         p = base.replace("game.rounds", n)
@@ -136,15 +137,15 @@ def statistical_check(params: Params | None = None, *, robot: str = "high", mix:
         with tempfile.TemporaryDirectory() as d:
             comp = render_model(tables, COMPACT, mix, Path(d))
             comp.path.write_text(comp.text)
-            cprops = [NamedProperty(name=a, text=translate(t, k, full.text) or t, line=i + 1)
-                      for i, (a, t) in enumerate(queries)]
-            run = StormEngine().check(model=comp.path, properties=cprops,
-                                      constants={"x": x, "p": mix})
+            run = check_compact_only(StormEngine(), full=full, compact_path=comp.path, horizon=k,
+                                     properties=props, constants={"x": x, "p": mix})
         for a, _ in queries:
-            e, v = est[a], run.result(a).value
+            e, r = est[a], run.result(a)
+            v = r.value
             rows.append({"rounds": n, "strategy": model, "p": mix, "query": a, "exact": v,
                          "estimate": e.value, "ci95_lower": e.lower, "ci95_upper": e.upper,
-                         "exact_in_ci": e.lower - 1e-9 <= v <= e.upper + 1e-9,
+                         "exact_in_ci": v is not None and e.value is not None and e.lower - 1e-9 <= v <= e.upper + 1e-9,
+                         "error": r.error or e.error,
                          "paths": paths, "seed": seed, "compact_states": run.states,
                          "engine": run.engine_version})
     return pd.DataFrame(rows)
@@ -162,6 +163,5 @@ def write_statistical_check(results: Path, **kw: Any) -> list[Path]:
             "sweep this way.\n\n")
     cols = ["rounds", "strategy", "p", "query", "exact", "estimate", "ci95_lower", "ci95_upper",
             "exact_in_ci", "paths", "seed"]
-    (out / "statistical.md").write_text(head + df[cols].to_markdown(index=False, floatfmt=".6g")
-                                        + "\n")
+    (out / "statistical.md").write_text(head + markdown_table(df[cols], ".6g") + "\n")
     return [out / "statistical.csv", out / "statistical.md"]

@@ -20,8 +20,11 @@ from typing import Any
 
 import numpy as np
 import pandas as pd
+from matplotlib.figure import Figure
 
 from generator.paths import RESULTS
+from generator.pipeline.plotting import save, style
+from generator.studies.fastpath import compact_text
 
 
 def _bare_point(model: str, props_text: list[str], consts: str) -> dict[str, float]:
@@ -52,7 +55,6 @@ def _in_fresh_process(fn: Any, *args: Any) -> Any:
 
 
 def _scaling_point(form: str, rounds: int, resolution: int) -> dict[str, float]:
-    from generator.engines.compact import translate
     from generator.model.game import build_tables
     from generator.model.params import load_params
     from generator.render.prism import COMPACT, horizon_steps, render_model
@@ -66,7 +68,7 @@ def _scaling_point(form: str, rounds: int, resolution: int) -> dict[str, float]:
         if form == "compact":
             rm = render_model(tables, COMPACT, 0.5)
             k = horizon_steps(rounds)
-            texts = [translate(t, k, full.text) or t for t in texts]
+            texts = [compact_text(t, k, full.text) for t in texts]  # untranslatable: an error
         else:
             rm = full
         path = Path(d) / "m.pm"
@@ -110,8 +112,6 @@ def bench(*, quick: bool = False, out_dir: Path = RESULTS / "bench") -> dict[str
         t0 = time.perf_counter()
         run_sweep(spec, results=Path(d) / "j2", jobs=2, force=True, progress=False)
         runner_j2 = time.perf_counter() - t0
-    from generator.engines.compact import translate
-    from generator.render.prism import horizon_steps
     from generator.pipeline.sweep import compact_model_for, params_for
     t0 = time.perf_counter()
     bare_rows = []
@@ -119,8 +119,8 @@ def bench(*, quick: bool = False, out_dir: Path = RESULTS / "bench") -> dict[str
         tables_pt = build_tables(params_for(spec, pt), pt.robot)
         path, full_text = model_text_for(spec, pt, tables_pt)
         cpath, _, k = compact_model_for(pt, tables_pt)
-        ctexts = [translate(t, k, full_text) for t in texts]
-        r = _bare_point(str(cpath), [c for c in ctexts if c], f"x={pt.x},p={pt.p}")
+        # bare stormpy on the compact form: every property must translate (no wrong-model fallback)
+        r = _bare_point(str(cpath), [compact_text(t, k, full_text) for t in texts], f"x={pt.x},p={pt.p}")
         bare_rows.append({**r, "point": pt.label()})
     bare = time.perf_counter() - t0
     frames["overhead"] = pd.DataFrame([{
@@ -169,11 +169,12 @@ def bench(*, quick: bool = False, out_dir: Path = RESULTS / "bench") -> dict[str
 
 
 def _figure(frames: dict[str, pd.DataFrame], out_dir: Path) -> None:
-    import matplotlib
+    with style():
+        fig = _draw(frames)
+    save(fig, out_dir, "bench", svg=False)
 
-    matplotlib.use("Agg")
-    from matplotlib.figure import Figure
 
+def _draw(frames: dict[str, pd.DataFrame]) -> Figure:
     fig = Figure(figsize=(10, 4))
     ax1, ax2 = fig.subplots(1, 2)
     sc = frames["scaling"]
@@ -193,4 +194,4 @@ def _figure(frames: dict[str, pd.DataFrame], out_dir: Path) -> None:
     ax2.set_title("ISTSG solve time")
     ax2.legend()
     fig.tight_layout()
-    fig.savefig(out_dir / "bench.png", dpi=110, metadata={"Software": None})
+    return fig

@@ -27,30 +27,24 @@ from __future__ import annotations
 
 import csv
 import math
-import sys
-from contextlib import contextmanager
 from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Any, Iterator, Mapping, Sequence
+from typing import Any, Mapping, Sequence
+
+import pandas as pd
+from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
+from matplotlib.patches import Patch
 
 from generator.paths import RESULTS, SENSITIVITY_SWEEP
+from generator.pipeline.plotting import markdown_table, save, style
 from generator.pipeline.sweep import load_records, load_sweep, parameter_defaults, points, record_label
-import matplotlib
-
-if "matplotlib.pyplot" not in sys.modules:   # headless; never switch under a live pyplot
-    matplotlib.use("Agg")
-
-import matplotlib.style  # noqa: E402
-from matplotlib.figure import Figure  # noqa: E402
-from matplotlib.lines import Line2D  # noqa: E402
-from matplotlib.patches import Patch  # noqa: E402
 
 METRICS: tuple[str, ...] = ("efficiency", "fatigue_mean")
 METRIC_TITLES = {"efficiency": "efficiency (expected total reward)",
                  "fatigue_mean": "mean fatigue level", "fatigue_end": "final fatigue level",
                  "accuracy": "accuracy", "trust_end": "final trust"}
-DPI = 120
-SVG_HASHSALT = "hrc-trust-verify-sensitivity"
+FONT_SIZE = 8
 LOW_COLOUR, HIGH_COLOUR, BAR_COLOUR = "tab:blue", "tab:red", "0.80"
 
 
@@ -164,22 +158,6 @@ def swings(records: Sequence[Mapping[str, Any]], metrics: Sequence[str] = METRIC
 
 # --------------------------------------------------------------------------- drawing
 
-@contextmanager
-def _style() -> Iterator[None]:
-    with matplotlib.style.context("default"), matplotlib.rc_context(
-            {"svg.hashsalt": SVG_HASHSALT, "svg.fonttype": "path", "font.size": 8}):
-        yield
-
-
-def _save(fig: Figure, out: Path, stem: str) -> list[Path]:
-    png, svg = out / f"{stem}.png", out / f"{stem}.svg"
-    with _style():
-        fig.savefig(png, dpi=DPI, format="png", metadata={"Software": None})
-        fig.savefig(svg, format="svg", metadata={"Date": None, "Creator": None})
-    fig.clear()
-    return [png, svg]
-
-
 def _fmt(v: Any) -> str:
     return "default" if v is None else (f"{v:g}" if isinstance(v, float) else str(v))
 
@@ -196,7 +174,7 @@ def _param_order(rows: Sequence[Swing]) -> list[str]:
 def _draw_tornado(rows: Sequence[Swing], metrics: Sequence[str]) -> Figure:
     panels = sorted({(s.robot, s.design_mix, s.strategy, s.p) for s in rows},
                     key=lambda g: (g[0], g[1], g[3], g[2]))
-    with _style():
+    with style(font_size=FONT_SIZE):
         fig = Figure(figsize=(5.6 * len(metrics), 0.6 + 2.4 * len(panels)),
                      layout="constrained")
         axes = fig.subplots(len(panels), len(metrics), squeeze=False)
@@ -250,7 +228,7 @@ def _draw_heatmap(rows: Sequence[Swing], metrics: Sequence[str]) -> Figure:
         grid[params.index(s.parameter)][c] = s.swing_pct
     finite = [v for row in grid for v in row if math.isfinite(v)]
     vmax = max(finite) if finite else 1.0
-    with _style():
+    with style(font_size=FONT_SIZE):
         fig = Figure(figsize=(1.4 + 1.25 * len(cols), 1.2 + 0.45 * len(params)),
                      layout="constrained")
         ax = fig.subplots()
@@ -281,13 +259,14 @@ def _write_table(rows: Sequence[Swing], out: Path) -> list[Path]:
         for s in rows:
             d = asdict(s) | {"swing": s.swing, "swing_pct": s.swing_pct}
             w.writerow([d[f] for f in fields])
+    table = pd.DataFrame([{
+        "robot": s.robot, "strategy": s.strategy, "P(nrm)": f"{s.p:g}", "metric": s.metric,
+        "parameter": s.parameter, "values": f"{_fmt(s.low_value)} .. {_fmt(s.high_value)}",
+        "baseline": float(s.baseline), "min": float(s.min), "max": float(s.max),
+        "swing % of baseline": float(s.swing_pct)}
+        for s in sorted(rows, key=lambda s: (s.robot, s.strategy, s.p, s.metric, -s.swing_pct))])
     lines = ["# Sensitivity (one parameter at a time, the others at their defaults)", "",
-             "| robot | strategy | P(nrm) | metric | parameter | values | baseline | min | max "
-             "| swing % of baseline |", "|---|---|---|---|---|---|---|---|---|---|"]
-    for s in sorted(rows, key=lambda s: (s.robot, s.strategy, s.p, s.metric, -s.swing_pct)):
-        lines.append(f"| {s.robot} | {s.strategy} | {s.p:g} | {s.metric} | {s.parameter} | "
-                     f"{_fmt(s.low_value)} .. {_fmt(s.high_value)} | {s.baseline:.6g} | "
-                     f"{s.min:.6g} | {s.max:.6g} | {s.swing_pct:.2f} |")
+             markdown_table(table, ".6g", {"swing % of baseline": ".2f"})]
     md_path.write_text("\n".join(lines) + "\n")
     return [csv_path, md_path]
 
@@ -306,8 +285,8 @@ def tornado(records: Sequence[Mapping[str, Any]], out_dir: str | Path, *,
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     present = [m for m in metrics if any(s.metric == m for s in rows)]
-    paths = _save(_draw_tornado(rows, present), out, "sensitivity_tornado")
-    paths += _save(_draw_heatmap(rows, present), out, "sensitivity_heatmap")
+    paths = save(_draw_tornado(rows, present), out, "sensitivity_tornado", font_size=FONT_SIZE)
+    paths += save(_draw_heatmap(rows, present), out, "sensitivity_heatmap", font_size=FONT_SIZE)
     paths += _write_table(rows, out)
     return paths
 

@@ -1,4 +1,4 @@
-"""generator/beyond.py (issue 7): multi-objective optimum, POMDP belief bounds, parametric
+"""generator/studies/beyond/ (issue 7): multi-objective optimum, POMDP belief bounds, parametric
 robustness -- each against a value derived independently of Storm (by hand, by an LP, or by
 the forward propagation in conftest.py). Fast: toy models and a 2-round horizon only."""
 
@@ -13,7 +13,9 @@ import pytest
 pytest.importorskip("stormpy")
 from scipy.optimize import linprog  # noqa: E402
 
+from generator.engines.storm import StormEngine  # noqa: E402
 from generator.studies import beyond  # noqa: E402
+from generator.studies.beyond import writers  # noqa: E402
 from generator.model.game import build_tables  # noqa: E402
 from generator.render.prism import render_model  # noqa: E402
 from generator.model.strategies import multi_round, no_trust, single_round  # noqa: E402
@@ -66,30 +68,30 @@ def test_multi_objective_needs_randomisation():
 def test_pomdp_bounds_bracket_tiger_optimum():
     lo = beyond.pomdp_bound(TOY_POMDP, None, TIGER_PROP, "unfolding")
     up = beyond.pomdp_bound(TOY_POMDP, None, TIGER_PROP, "discretization",
-                            limits=beyond.PomdpLimits(resolution=2))
+                            engine=StormEngine(pomdp_resolution=2))
     assert (lo["bound"], up["bound"]) == ("lower", "upper")
     assert lo["completed"]                        # small belief space: unfolding is exact
     assert lo["value"] == pytest.approx(TIGER_OPT, abs=1e-9)
     assert lo["value"] - 1e-9 <= TIGER_OPT <= up["value"] + 1e-9
     assert up["value"] < 10                        # better than the door-visible value here
     finer = beyond.pomdp_bound(TOY_POMDP, None, TIGER_PROP, "discretization",
-                               limits=beyond.PomdpLimits(resolution=6))
+                               engine=StormEngine(pomdp_resolution=6))
     assert TIGER_OPT - 1e-9 <= finer["value"] <= up["value"] + 1e-9
 
 
 def test_pomdp_truncated_unfolding_is_still_a_lower_bound():
     lo = beyond.pomdp_bound(TOY_POMDP, None, TIGER_PROP, "unfolding",
-                            limits=beyond.PomdpLimits(max_beliefs=3))
+                            engine=StormEngine(pomdp_max_beliefs=3))
     assert not lo["completed"]
     assert lo["value"] <= TIGER_OPT + 1e-9
 
 
 def test_pomdp_bound_in_child_process_matches():
     r = beyond.pomdp_bound_isolated(TOY_POMDP, None, TIGER_PROP, "unfolding",
-                                    limits=beyond.PomdpLimits(timeout=60))
+                                    timeout=60)
     assert r["error"] is None and r["value"] == pytest.approx(TIGER_OPT, abs=1e-9)
     bad = beyond.pomdp_bound_isolated(TOY_POMDP, None, 'R{"nope"}max=? [ F "done" ]', "unfolding",
-                                      limits=beyond.PomdpLimits(timeout=60))
+                                      timeout=60)
     assert bad.get("value") is None and bad["error"]
 
 
@@ -108,8 +110,7 @@ def tiny(tmp_path_factory, params):
 def test_parametric_function_equals_point_checks(tiny, forward, x):
     tables, path = tiny
     table = {0: no_trust, 1: single_round, 2: lambda t: multi_round(t, 0.5)}[x](tables)
-    fns, info = beyond.parametric_functions(path, x)
-    exact = {k: beyond.ExactFunction.from_storm(v) for k, v in fns.items()}
+    exact, info = beyond.parametric_functions(path, x)
     for p in ("0", "0.1", "0.35", "0.5", "0.9", "1"):
         ref = forward(tables, table, p)                    # independent exact propagation
         assert exact["efficiency"](p) == ref["time"]
@@ -118,7 +119,6 @@ def test_parametric_function_equals_point_checks(tiny, forward, x):
             fl = beyond.dtmc_point(path, {"x": x, "p": float(p)})
             assert abs(float(exact["efficiency"](p)) - fl["efficiency"]) < 1e-9
             assert abs(float(exact["accuracy"](p)) - fl["accuracy"]) < 1e-9
-            assert beyond._storm_eval(fns["accuracy"], Fraction(p)) == pytest.approx(fl["accuracy"], abs=1e-9)
 
 
 def test_parametric_robustness_report(params):
@@ -130,14 +130,17 @@ def test_parametric_robustness_report(params):
     assert len(e["curve"]["p"]) == 11
 
 
-def test_polynomial_text_and_level_set():
-    f = beyond.poly_from_text("(-1 * (4*p^2+(-4)*p+(-3)))")       # 3 + 4p - 4p^2, max 4 at p=1/2
-    assert f(Fraction(1, 2)) == 4 and f(Fraction(0)) == 3
-    ef = beyond.ExactFunction("t", f, beyond.poly_from_text("4"))  # (3 + 4p - 4p^2)/4
+def test_rational_function_text_and_level_set():
+    f = beyond.RationalFunction("(-1 * (4*p^2+(-4)*p+(-3)))")      # 3 + 4p - 4p^2, max 4 at p=1/2
+    assert f(Fraction(1, 2)) == 4 and f(Fraction(0)) == 3 and f("1/3") == Fraction(35, 9)
+    ef = beyond.RationalFunction("(-1 * (4*p^2+(-4)*p+(-3)))/(4)")  # (3 + 4p - 4p^2)/4
+    assert ef.degree == (2, 0) and beyond.RationalFunction("(p^3+1)/(2*p+(-1)*p^2)").degree == (3, 2)
     # >= 15/16  <=>  4p^2 - 4p + 3/4 <= 0  <=>  p in [1/4, 3/4]
     (a, b), = ef.level_set(Fraction(15, 16), grid=10)
     assert a == pytest.approx(0.25, abs=1e-9) and b == pytest.approx(0.75, abs=1e-9)
     assert ef.level_set(2) == [] and ef.level_set(0) == [(0.0, 1.0)]
+    with pytest.raises(ValueError):
+        beyond.RationalFunction("p**q")
 
 
 def test_accuracy_ranges_interpolates():
@@ -155,10 +158,10 @@ def test_figures_from_small_frames(tmp_path):
                         "pomdp_upper": [1.3, 2.3], "pomdp_lower": [1.0, 2.0], "pomdp_lower_best": [1.2, 2.2],
                         "istsg_pct_pomdp_upper": [92.3, 95.6], "istsg_pct_mdp_constrained": [85.7, 91.7],
                         "istsg_pct_mdp_unconstrained": [80.0, 88.0]})
-    paths = beyond.gap_figure(gap, tmp_path)
+    paths = writers.gap_figure(gap, tmp_path)
     rob = pd.DataFrame({"rounds": 5, "design_mix": 0.5, "strategy": ["no-trust", "no-trust"], "p": [0, 1],
                         "efficiency": [1, 2], "accuracy": [0.95, 0.85]})
-    paths += beyond.robustness_figure(rob, None, tmp_path, 0.9)
+    paths += writers.robustness_figure(rob, None, tmp_path, 0.9)
     assert sorted(p.name for p in paths) == ["optimality_gap.png", "optimality_gap.svg",
                                              "robustness.png", "robustness.svg"]
     assert all(p.stat().st_size > 1000 for p in paths)

@@ -1,0 +1,54 @@
+"""The studies' compact fast path: translated properties are answered on the compact form
+(values checked against the independent forward propagation of conftest.py), and an
+untranslatable property is an error in its own result -- never a value from the wrong model."""
+
+from __future__ import annotations
+
+import pytest
+
+pytest.importorskip("stormpy")
+
+from generator.engines.storm import StormEngine  # noqa: E402
+from generator.errors import EngineError  # noqa: E402
+from generator.model.game import build_tables  # noqa: E402
+from generator.model.strategies import multi_round  # noqa: E402
+from generator.props.files import NamedProperty  # noqa: E402
+from generator.render.prism import COMPACT, horizon_steps, render_model  # noqa: E402
+from generator.studies.fastpath import NO_TRANSLATION, check_compact_only, compact_text  # noqa: E402
+
+
+@pytest.fixture(scope="module")
+def two_rounds(params, tmp_path_factory):
+    d = tmp_path_factory.mktemp("fastpath")
+    tables = build_tables(params.replace("game.rounds", 2), "high")
+    full = render_model(tables, "dtmc", 0.5, d)       # rendered, never written: it must not be built
+    comp = render_model(tables, COMPACT, 0.5, d)
+    comp.path.write_text(comp.text)
+    return tables, full, comp, horizon_steps(2)
+
+
+def test_untranslatable_is_an_error_not_a_compact_value(two_rounds, forward):
+    tables, full, comp, k = two_rounds
+    props = [NamedProperty(name="eff", text='R{"time"}=? [ F "end" ]', line=1),
+             NamedProperty(name="cum", text=f'R{{"time"}}=? [ C<={k - 1} ]', line=2),  # not an F "end" query
+             NamedProperty(name="acc", text='R{"c_rate"}=? [ F "end" ]', line=3)]
+    run = check_compact_only(StormEngine(), full=full, compact_path=comp.path, horizon=k, properties=props,
+                             constants={"x": 2, "p": 0.5})
+    assert [r.name for r in run.results] == ["eff", "cum", "acc"]
+    assert not full.path.exists()
+    ref = forward(tables, multi_round(tables, 0.5), "0.5")
+    assert run.result("eff").value == pytest.approx(float(ref["time"]), abs=1e-9)
+    assert run.result("acc").value == pytest.approx(float(ref["c_rate"]), abs=1e-9)
+    cum = run.result("cum")
+    assert cum.value is None and cum.error == NO_TRANSLATION
+
+
+def test_nothing_translatable_and_compact_text(two_rounds):
+    _, full, comp, k = two_rounds
+    with pytest.raises(EngineError, match="no exact compact-form translation"):
+        check_compact_only(StormEngine(), full=full, compact_path=comp.path, horizon=k,
+                           properties=[NamedProperty(name="g", text='P=? [ G "end" ]', line=1)],
+                           constants={"x": 2, "p": 0.5})
+    assert compact_text('R{"time"}=? [ F "end" ]', k, full.text) == f'R{{"time"}}=? [ C<={k} ]'
+    with pytest.raises(EngineError):
+        compact_text('P=? [ G "end" ]', k, full.text)
