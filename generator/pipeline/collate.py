@@ -17,6 +17,7 @@ from typing import Any, Sequence
 import pandas as pd
 
 from generator.paths import RESULTS
+from generator.pipeline.markdown import markdown_table
 
 # Paper Tables 3-5 (relative difference of multi-round vs the other model, percent)
 PAPER_MIXES = (0.9, 0.7, 0.5, 0.3, 0.1)
@@ -115,7 +116,7 @@ def _write(df: pd.DataFrame, base: Path, floatfmt: str = ".6g") -> list[Path]:
     csv = base.with_suffix(".csv")
     md = base.with_suffix(".md")
     df.to_csv(csv, index=False, float_format="%.10g")
-    md.write_text(df.to_markdown(index=False, floatfmt=floatfmt) + "\n")
+    md.write_text(markdown_table(df, floatfmt=floatfmt) + "\n")   # <= 12 columns per table
     return [csv, md]
 
 

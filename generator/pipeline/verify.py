@@ -26,7 +26,7 @@ from generator.paths import MODELS, PROPERTIES, REQUIREMENTS_FILE, RESULTS
 from generator.pipeline.check import FAIL, PASS, UNSUPPORTED_STATUS, run_tests
 from generator.pipeline.collate import paper_comparison, records_frame, sign_agreement, write_tables
 from generator.pipeline.figures import model_figures, result_figures
-from generator.pipeline.report import write_report
+from generator.pipeline.report import ReportFiles, ReportInputs, write_report
 from generator.pipeline.sweep import Point, load_sweep, params_for, run_sweep
 from generator.props.constants import parse_constant_spec
 from generator.props.files import read_property_file
@@ -129,7 +129,7 @@ class VerifyResult:
     verdicts: tuple[Verdict, ...]
     goldens: tuple[GoldenRun, ...]
     agreement: tuple[int, int]             # paper Tables 3-5: cells whose sign agrees, cells
-    report: dict[str, Path]                # "html", "md"
+    report: ReportFiles                    # html, md, pdf (or why not), report id, verdict
     wall_seconds: float
 
     @property
@@ -161,8 +161,8 @@ class VerifyResult:
 def verify(*, results: Path = RESULTS, jobs: int = 2, force: bool = False,
            sweep_file: Path | None = None, requirements_file: Path | None = None,
            goldens: bool = True, belief: bool = True, progress: bool = True,
-           executor: str = "local", scheduler: str | None = None, engine: str | None = None
-           ) -> VerifyResult:
+           executor: str = "local", scheduler: str | None = None, engine: str | None = None,
+           pdf: bool = True) -> VerifyResult:
     t0 = time.perf_counter()
     params = load_params()
     problems = stale(render_all(params))
@@ -177,7 +177,8 @@ def verify(*, results: Path = RESULTS, jobs: int = 2, force: bool = False,
                         executor=executor, scheduler=scheduler)
     write_tables(records, results)
     df = records_frame(records)
-    verdicts = evaluate(read_requirements(req_file), records)
+    requirements = read_requirements(req_file)
+    verdicts = evaluate(requirements, records)
     gold_runs = run_goldens(sorted(MODELS.glob("hrc_*_p0.5.pm")), _golden_files()) if goldens else []
     berr = pd.DataFrame(belief_error(records, spec) if belief else [])
     if not berr.empty:
@@ -190,8 +191,9 @@ def verify(*, results: Path = RESULTS, jobs: int = 2, force: bool = False,
     cmp = paper_comparison(df) if not df.empty else pd.DataFrame()
     agree = sign_agreement(cmp) if not cmp.empty else (0, 0)
     wall = time.perf_counter() - t0
-    report = write_report(results=results, params=params, records=records, df=df,
-                          verdicts=verdicts, goldens=gold_runs, comparison=cmp, agreement=agree,
-                          belief=berr, figures=figs, stale=problems, wall_seconds=wall)
+    report = write_report(ReportInputs(
+        results=results, params=params, records=records, verdicts=verdicts,
+        requirements=requirements, requirements_file=req_file, goldens=gold_runs, belief=berr,
+        figures=figs, stale=problems, wall_seconds=wall, sweep_file=spec.source, pdf=pdf))
     return VerifyResult(tuple(problems), tuple(records), tuple(verdicts), tuple(gold_runs),
                         agree, report, wall)

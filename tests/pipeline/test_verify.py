@@ -1,14 +1,11 @@
 """`hrc verify` end to end on a tiny sweep (2 rounds, one robot, one mix, three
 strategies): exit codes for passing and failing requirements, the report shows a failure
-with its value, the report's numbers are those of results/tables, and the HTML report
-opens in a headless browser with its figures loaded (skipped without chromium)."""
+with its value, the report's numbers are those of results/tables, and the HTML report is
+self-contained. The report in a browser: tests/pipeline/test_report.py."""
 
 from __future__ import annotations
 
 import re
-import shutil
-import subprocess
-import tempfile
 from pathlib import Path
 
 import pandas as pd
@@ -47,7 +44,7 @@ def _run(tmp: Path, bound: float) -> tuple[int, Path]:
     req.write_text(REQ.format(bound=bound))
     results = tmp / f"results_{bound}"
     res = verify(results=results, jobs=1, sweep_file=sweep, requirements_file=req,
-                 goldens=False, belief=False, progress=False)
+                 goldens=False, belief=False, progress=False, pdf=False)
     return res.exit_code, results
 
 
@@ -113,36 +110,6 @@ def test_report_is_self_contained(passing):
     assert page.count("data:image/png;base64,") >= 7      # Figs 6, 7, 8, 11-14
     assert not re.search(r"(src|href)=[\"']https?://", page)   # nothing fetched from outside
 
-
-CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
-FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-         "--disable-background-networking", "--disable-component-update", "--disable-sync"]
-
-
-@pytest.mark.skipif(CHROMIUM is None, reason="chromium not installed (apt-get install chromium)")
-def test_report_opens_in_a_headless_browser_with_figures(passing, tmp_path):
-    _, results = passing
-    page = (results / "report" / "report.html").read_text()
-    probe = ("<script>window.addEventListener('load',()=>{document.body.setAttribute("
-             "'data-images',[...document.images].filter(i=>i.complete&&i.naturalWidth>100)"
-             ".length)});</script></body>")
-    probe_file = tmp_path / "probe.html"
-    probe_file.write_text(page.replace("</body>", probe))
-    with tempfile.TemporaryDirectory() as profile:
-        dom = subprocess.run([CHROMIUM, *FLAGS, f"--user-data-dir={profile}", "--dump-dom",
-                              probe_file.as_uri()], capture_output=True, text=True, timeout=120)
-    m = re.search(r'data-images="(\d+)"', dom.stdout)
-    assert m, dom.stderr[-500:]
-    assert int(m.group(1)) == page.count("data:image/png;base64,")
-    shot = tmp_path / "report.png"
-    with tempfile.TemporaryDirectory() as profile:
-        subprocess.run([CHROMIUM, *FLAGS, f"--user-data-dir={profile}", "--window-size=1200,1600",
-                        f"--screenshot={shot}", (results / "report" / "report.html").as_uri()],
-                       capture_output=True, timeout=120)
-    assert shot.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-
-
-# --------------------------------------------------------------------------- goldens
 
 CORPUS = ROOT / "tests" / "corpus"
 

@@ -1,0 +1,248 @@
+"""Certification report: results/report/report.{html,md,pdf}.
+
+Built from templates/report/ (Jinja) with a screen and a print stylesheet. Everything the
+report states is computed from the run it describes: the sweep records (engines, versions,
+arithmetic, precision, cross-check, evidence), the verdicts, the goldens, the measured
+approximation error and the parameter file; the report id is a hash of those inputs.
+
+Sections: summary verdict, document control, requirements traceability matrix, assurance
+case (GSN), evidence per requirement, deviations, assumptions and approximations, tool
+confidence, paper comparison with the figures beside their tables, results per point,
+parameters with sources, beyond-the-paper tables (other runs, with their file hashes),
+reproduction.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from datetime import datetime, timezone
+from pathlib import Path
+from typing import Any, Sequence
+
+import pandas as pd
+
+from generator import __version__
+from generator.model.params import Params
+from generator.paths import ROOT
+from generator.pipeline.report import provenance as pv
+from generator.pipeline.report import render as rd
+from generator.pipeline.report import tables as tb
+from generator.pipeline.report.gsn import assurance_case
+from generator.pipeline.report.requirements_view import count, matrix, requirement_views
+
+TITLE = "Certification report: trust-aware robot strategies for warehouse picking"
+# figure beside the table it illustrates: group -> (figure stem, properties of its table)
+GROUPS = (("efficiency", "Table 3 and Fig. 12: efficiency", "fig12_efficiency", ("efficiency",)),
+          ("fatigue", "Table 4 and Fig. 13: fatigue", "fig13_fatigue",
+           ("fatigue_end", "fatigue_mean")),
+          ("accuracy", "Table 5 and Fig. 14: accuracy", "fig14_accuracy", ("accuracy", "errors")),
+          ("trust", "Fig. 11: trust", "fig11_trust", ("trust_end", "trust_mean")))
+MODEL_FIGURES = ("fig6_fatigue", "fig7_trust_matrices", "fig8_intervention")
+RESULT_COLUMNS = ("efficiency", "accuracy", "fatigue_end", "fatigue_mean", "trust_end",
+                  "trust_mean", "checks", "rexec", "errors")
+
+
+@dataclass(frozen=True)
+class ReportInputs:
+    results: Path
+    params: Params
+    records: Sequence[dict[str, Any]]
+    verdicts: Sequence[Any]
+    requirements: Sequence[Any] = ()
+    requirements_file: Path | None = None
+    goldens: Sequence[Any] = ()
+    belief: pd.DataFrame = field(default_factory=pd.DataFrame)
+    figures: Sequence[Path] = ()
+    stale: Sequence[str] = ()
+    wall_seconds: float = 0.0
+    sweep_file: Path | None = None
+    command: str | None = None       # None: this process's command line
+    pdf: bool = True
+
+
+@dataclass(frozen=True)
+class ReportFiles:
+    md: Path
+    html: Path
+    pdf: Path | None
+    pdf_message: str
+    report_id: str
+    verdict: str               # PASS | FAIL
+
+
+@dataclass(frozen=True)
+class Banner:
+    verdict: str
+    reasons: tuple[str, ...]
+    counts: Any
+    engines: str
+    arithmetic: str
+    crosscheck: str
+    approximation: str
+    goldens: str
+
+
+def _rel(path: Path | None) -> str:
+    if path is None:
+        return ""
+    p = Path(path).resolve()
+    return str(p.relative_to(ROOT)) if p.is_relative_to(ROOT) else str(p)
+
+
+def _requirements(inp: ReportInputs) -> list[Any]:
+    if inp.requirements:
+        return list(inp.requirements)
+    seen: dict[str, Any] = {}
+    for v in inp.verdicts:
+        seen.setdefault(v.requirement.name, v.requirement)
+    return list(seen.values())
+
+
+def _banner(inp: ReportInputs, prov: pv.Provenance, approx: str) -> Banner:
+    c = count(inp.verdicts)
+    bad_points = [r for r in inp.records if r.get("status") != "ok"]
+    g_failed = sum(g.failed for g in inp.goldens)
+    reasons = tuple(r for r in (
+        f"{c.failed} requirement verdicts FAIL" if c.failed else "",
+        f"{c.errors} requirement verdicts could not be evaluated" if c.errors else "",
+        f"{len(bad_points)} sweep points failed" if bad_points else "",
+        f"{len(inp.stale)} committed models differ from a fresh render" if inp.stale else "",
+        f"{g_failed} RESULT goldens failed" if g_failed else "") if r)
+    gp = sum(g.passed for g in inp.goldens)
+    goldens = (f"{gp} passed, {g_failed} failed, {sum(g.unsupported for g in inp.goldens)} "
+               f"unsupported ({len(inp.goldens)} runs)" if inp.goldens
+               else "not run in this run")
+    engines = ", ".join(f"{e.engine} ({e.version})" for e in prov.engines) or "none"
+    return Banner("FAIL" if reasons else "PASS", reasons, c, engines, prov.arithmetic,
+                  prov.crosscheck.statement, approx, goldens)
+
+
+def _figure(inp: ReportInputs, stem: str) -> dict[str, str] | None:
+    png = next((f for f in inp.figures if f.stem == stem and f.suffix == ".png"), None)
+    if png is None or not png.exists():
+        return None
+    return {"stem": stem, "uri": rd.data_uri(png), "rel": Path("..", png.relative_to(
+        inp.results)).as_posix() if png.is_relative_to(inp.results) else str(png)}
+
+
+def _paper_groups(inp: ReportInputs, df: pd.DataFrame, signs: tb.SignMatrix) -> list[dict]:
+    from generator.pipeline.collate import metric_table
+
+    out = []
+    for key, title, stem, props in GROUPS:
+        frames = []
+        for prop in props:
+            t = metric_table(df, prop) if not df.empty else pd.DataFrame()
+            if not t.empty:
+                t.insert(0, "property", prop)
+                frames.append(t)
+        values = tb.table(pd.concat(frames, ignore_index=True) if frames else None)
+        rows = [r for r in signs.rows if r.metric == key]
+        if values.empty and not rows:
+            continue
+        out.append({"key": key, "title": title, "signs": rows, "table": values,
+                    "figure": _figure(inp, stem)})
+    return out
+
+
+def _beyond(results: Path) -> list[dict[str, Any]]:
+    out = []
+    for md in sorted((results / "beyond").glob("*.md")):
+        out.append({"name": md.name, "rel": f"../beyond/{md.name}", "sha256": pv.file_sha256(md),
+                    "blocks": tb.markdown_blocks(md.read_text())})
+    return out
+
+
+def context(inp: ReportInputs) -> dict[str, Any]:
+    from generator.pipeline.collate import paper_comparison, records_frame
+
+    records = list(inp.records)
+    prov = pv.provenance(records)
+    df = records_frame(records)
+    reqs = _requirements(inp)
+    views = requirement_views(reqs, inp.verdicts, records, inp.requirements_file, ROOT)
+    approx_rows = tb.approximation_summary(inp.belief)
+    approx = tb.approximation_sentence(approx_rows)
+    banner = _banner(inp, prov, approx)
+    cmp = (paper_comparison(df) if not df.empty
+           and {"multi-round", "no-trust", "single-round"} <= set(df["strategy"])
+           else pd.DataFrame())
+    signs = tb.sign_matrix(cmp)
+    params_src = Path(inp.params.source)
+    beyond = _beyond(inp.results)
+    inputs = [("params", inp.params.digest())]
+    if inp.requirements_file is not None and inp.requirements_file.exists():
+        inputs.append(("requirements", pv.file_sha256(inp.requirements_file)))
+    inputs += [(f"golden:{g.props}:{g.model}", f"{g.passed}/{g.failed}/{g.unsupported}")
+               for g in inp.goldens]
+    if not inp.belief.empty:
+        inputs.append(("belief", pd.util.hash_pandas_object(inp.belief, index=False)
+                       .astype(str).str.cat()))
+    inputs += [(f"beyond:{b['name']}", b["sha256"]) for b in beyond]
+    commit, tree = pv.git_state()
+    sweeps = sorted({str(r.get("sweep")) for r in records})
+    doc = pv.DocumentControl(
+        report_id=pv.report_id(records, inputs), toolkit=f"hrc-trust-verify {__version__}",
+        commit=commit, tree=tree,
+        date=datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M:%S"),
+        command=inp.command or pv.invoked_command(), params_file=_rel(params_src),
+        params_sha256=pv.file_sha256(params_src), sweep=", ".join(sweeps) or "(none)",
+        records=len(records))
+    evidence = [e for v in views for e in v.evidence]
+    ok = [r for r in records if r.get("status") == "ok"]
+    scope = (f"{len(records)} points: robots {', '.join(sorted({r['point']['robot'] for r in records}))}; "
+             f"strategies {', '.join(sorted({r['point']['strategy'] for r in records}))}; task "
+             f"mixes {', '.join(f'{p:g}' for p in sorted({r['point']['p'] for r in records}, reverse=True))}")
+    diagram = assurance_case(views, scope=scope, parameters=f"{doc.params_file} sha256 "
+                             f"{doc.params_sha256[:12]}",
+                             approximation=tb.approximation_claim(approx_rows),
+                             overall=banner.verdict)
+    models = sorted({(r["model"]["path"], r["model"]["sha256"]) for r in ok})
+    metrics = [c for c in RESULT_COLUMNS if c in df]
+    per_point = df[["robot", "strategy", "p", *metrics]] if not df.empty else df
+    ptab = tb.parameter_frame(params_src)
+    sweep_rel = _rel(inp.sweep_file) if inp.sweep_file else ""
+    return {
+        "title": TITLE, "doc": doc, "banner": banner, "prov": prov, "views": views,
+        "matrix": matrix(views), "gsn": diagram, "evidence": evidence,
+        "deviations": [e for e in evidence if e.status in ("XFAIL", "XPASS", "FAIL", "ERROR")],
+        "approx_rows": approx_rows, "approx_sentence": approx,
+        "belief": tb.table(inp.belief),
+        "assumptions": tb.table(ptab[ptab["parameter"].str.match(r"^(estimator|fatigue|numerics)\.")]),
+        "goldens": tb.table(pd.DataFrame([{"properties": g.props, "model": g.model,
+                                           "passed": g.passed, "failed": g.failed,
+                                           "unsupported": g.unsupported} for g in inp.goldens])),
+        "stale": list(inp.stale), "signs": signs, "paper_groups": _paper_groups(inp, df, signs),
+        "per_point": tb.table(per_point), "parameters": tb.table(ptab),
+        "model_figures": [f for f in (_figure(inp, s) for s in MODEL_FIGURES) if f],
+        "models": tb.table(pd.DataFrame(models, columns=["model", "sha256"])),
+        "beyond": beyond, "sweep_file": sweep_rel, "wall_seconds": inp.wall_seconds,
+        "failed_points": [r for r in records if r.get("status") != "ok"],
+        "evidence_table": _evidence_table(evidence),
+        "deviation_table": _evidence_table([e for e in evidence if e.status != "PASS"]),
+        "css": rd.css(),
+    }
+
+
+def _evidence_table(evidence: Sequence[Any]) -> tb.Table:
+    rows = [{"requirement": e.requirement, "robot": e.robot, "strategy": e.strategy, "p": e.p,
+             "verdict": e.status, "value": e.value, "kind": e.kind, "margin": e.margin,
+             "model": e.model.split("/")[-1], "sha256": e.model_sha256[:12], "engine": e.engine,
+             "note": e.note} for e in evidence]
+    return tb.table(pd.DataFrame(rows))
+
+
+def write_report(inp: ReportInputs) -> ReportFiles:
+    out = inp.results / "report"
+    out.mkdir(parents=True, exist_ok=True)
+    ctx = context(inp)
+    md_path, html_path, pdf_path = out / "report.md", out / "report.html", out / "report.pdf"
+    md_path.write_text(rd.render("report.md.j2", ctx))
+    html_path.write_text(rd.render("report.html.j2", ctx))
+    if inp.pdf:
+        outcome = rd.print_pdf(html_path, pdf_path)
+    else:   # an older PDF beside this HTML would describe another run
+        pdf_path.unlink(missing_ok=True)
+        outcome = rd.PdfOutcome(None, "PDF skipped: not requested")
+    return ReportFiles(md_path, html_path, outcome.path, outcome.message,
+                       ctx["doc"].report_id, ctx["banner"].verdict)

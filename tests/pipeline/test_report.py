@@ -1,0 +1,262 @@
+"""The certification report on small fixture sweeps (2 rounds, high robot, one task mix, three
+strategies; not the paper sweep): what a browser shows (verdict banner on the first screen,
+no sideways scrolling at 1280 px, every figure decoded, every internal link resolving, a PDF
+of at least 3 pages), that a failing requirement turns the banner FAIL and its matrix cell
+red, that the provenance lines follow the engine and the arithmetic of the run, and that
+no Markdown table is wider than 12 columns while the CSVs keep every column."""
+
+from __future__ import annotations
+
+import html
+import json
+import re
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+from generator.model.params import DEFAULT_PARAMS
+from generator.pipeline.markdown import MAX_COLUMNS, markdown_table, widest_table
+from generator.pipeline.verify import verify
+
+from report_browser import CHROMIUM, pdf_pages, probe
+
+needs_browser = pytest.mark.skipif(CHROMIUM is None,
+                                   reason="chromium not installed (apt-get install chromium)")
+
+SWEEP = """
+[sweep]
+name = "{name}"
+engine = "{engine}"
+params = "{params}"
+properties = [{props}]
+{extra}
+[grid]
+robot = ["high"]
+design_mix = [0.5]
+x = [{xs}]
+p = "design_mix"
+[grid.params]
+"game.rounds" = [{rounds}]
+"""
+
+REQ = """// RATIONALE: accuracy requirement of the test
+// SCOPE: x=0,1,2 robot=high
+"req_acc": R{{"c_rate"}}>={bound} [ F "end" ];
+
+// RATIONALE: fatigue stays low (test)
+// SCOPE: x=0,1,2 robot=high
+// XFAIL (x=0,p=0.1): a documented expected failure at a point this sweep does not hold
+"req_fat": R{{"fatigue"}}<=5 [ F "end" ];
+"""
+
+PROPS = '"efficiency.props", "accuracy.props", "fatigue.props", "trust.props"'
+
+
+def _run(tmp: Path, *, bound: float = 0.9, name: str = "tiny", engine: str = "storm",
+         extra: str = "", props: str = PROPS, xs: str = "0, 1, 2", rounds: int = 2,
+         pdf: bool = False, belief: bool = False) -> tuple[int, Path]:
+    sweep = tmp / f"{name}.toml"
+    sweep.write_text(SWEEP.format(name=name, engine=engine, params=DEFAULT_PARAMS, props=props,
+                                  extra=extra, xs=xs, rounds=rounds))
+    req = tmp / f"req_{name}.props"
+    req.write_text(REQ.format(bound=bound))
+    results = tmp / f"results_{name}"
+    res = verify(results=results, jobs=1, sweep_file=sweep, requirements_file=req,
+                 goldens=False, belief=belief, progress=False, pdf=pdf)
+    return res.exit_code, results
+
+
+@pytest.fixture(scope="module")
+def passing(tmp_path_factory):
+    return _run(tmp_path_factory.mktemp("report"), pdf=True, belief=True)
+
+
+@pytest.fixture(scope="module")
+def failing(tmp_path_factory, passing):
+    # a bound between the smallest and the largest accuracy of the three strategies (values
+    # from the passing run's CSV) makes the strategies below it fail
+    acc = _accuracy(passing[1])
+    bound = round((min(acc.values()) + max(acc.values())) / 2, 6)
+    code, results = _run(tmp_path_factory.mktemp("report_fail"), bound=bound, name="tight")
+    return code, results, bound, acc
+
+
+def _accuracy(results: Path) -> dict[str, float]:
+    metrics = pd.read_csv(results / "tables" / "metrics.csv")
+    return dict(zip(metrics["strategy"], metrics["accuracy"]))
+
+
+def _summary(results: Path) -> dict[str, str]:
+    """The report.md summary lines (item -> statement)."""
+    md = (results / "report" / "report.md").read_text()
+    block = md.split("## Document control", 1)[0]
+    return {m.group(1).strip(): m.group(2).strip()
+            for m in re.finditer(r"^\| ([^|]+) \| (.*) \|$", block, re.M)}
+
+
+def _provenance(results: Path) -> dict[str, str]:
+    md = (results / "report" / "report.md").read_text()
+    block = md.split("## Tool confidence", 1)[1].split("\n## ", 1)[0]
+    return {m.group(1).strip(): m.group(2).strip()
+            for m in re.finditer(r"^\| ([^|]+) \| (.*) \|$", block, re.M)}
+
+
+# ---- in the browser -----------------------------------------------------------------------
+
+@needs_browser
+def test_the_report_reads_in_a_browser_at_1280_px(passing):
+    code, results = passing
+    assert code == 0
+    page = results / "report" / "report.html"
+    r = probe(page, width=1280, height=800)
+    assert r["bannerText"] == "PASS" and "pass" in r["bannerClass"].split()
+    assert r["bannerBottom"] <= 800, r            # the verdict is on the first screen
+    assert r["innerWidth"] == 1280
+    assert r["scrollWidth"] <= r["innerWidth"], r  # no sideways scrolling
+    embedded = page.read_text().count('src="data:image/png;base64,')
+    assert embedded >= 7                           # Figs 6, 7, 8, 11-14
+    assert len(r["images"]) == embedded
+    assert all(w > 0 for _, w in r["images"]), r["images"]
+    assert r["internal"] >= 20 and r["broken"] == [], r["broken"]
+    for href in r["other"]:                        # relative links point at files of the run
+        assert (page.parent / href.split("#")[0]).exists(), href
+
+
+@needs_browser
+def test_a_pdf_of_at_least_three_pages_is_printed_beside_the_html(passing):
+    pdf = passing[1] / "report" / "report.pdf"
+    assert pdf.read_bytes()[:5] == b"%PDF-"
+    assert pdf_pages(pdf) >= 3
+
+
+@needs_browser
+def test_a_failing_requirement_turns_the_banner_fail_and_its_cell_red(failing):
+    code, results, bound, acc = failing
+    assert code != 0
+    r = probe(results / "report" / "report.html")
+    assert r["bannerText"] == "FAIL" and "fail" in r["bannerClass"].split()
+    assert r["bannerBottom"] <= 800
+    order = ["no-trust", "single-round", "multi-round"]       # the matrix's row order
+    acc_cells = r["cells"][:3]                                 # req_acc comes first
+    for strategy, (cls, colour, text) in zip(order, acc_cells):
+        rgb = tuple(int(v) for v in re.findall(r"\d+", colour)[:3])
+        margin = acc[strategy] - bound
+        assert text == f"{margin:+.3g}"
+        if acc[strategy] < bound:
+            assert "fail" in cls.split()
+            assert rgb[0] >= 200 and rgb[1] <= 90 and rgb[2] <= 90, colour   # red
+        else:
+            assert "pass" in cls.split() and rgb[1] > rgb[0], colour        # green
+
+
+# ---- without a browser --------------------------------------------------------------------
+
+def test_the_failing_run_names_the_failure_in_banner_and_matrix(failing):
+    _, results, bound, acc = failing
+    page = (results / "report" / "report.html").read_text()
+    assert '<section id="summary" class="banner fail"' in page
+    below = sum(1 for v in acc.values() if v < bound)
+    assert below >= 1
+    assert len(re.findall(r'<td class="cell fail"', page)) == below
+    assert f"{below} requirement verdicts FAIL" in page
+    md = (results / "report" / "report.md").read_text()
+    assert md.startswith("# ") and f"**FAIL**: {3 - below + 3} passed, {below} failed" in md
+
+
+def test_provenance_follows_the_engine_and_the_arithmetic(tmp_path, passing):
+    import stormpy
+
+    _, floating = passing
+    # one point of one round each: exact arithmetic is slow
+    _, exact = _run(tmp_path, name="exact", extra="exact = true", xs="2", rounds=1)
+    _, sim = _run(tmp_path, name="sim", engine="sim", extra="paths = 300\nseed = 5", xs="2",
+                  rounds=1)
+    f, e, s = _provenance(floating), _provenance(exact), _provenance(sim)
+    assert f"stormpy {stormpy.__version__}" in f["engines"]
+    assert "sound" in f["arithmetic"] and "exact" not in f["arithmetic"]
+    assert "widest guaranteed interval" in f["precision"]
+    assert e["arithmetic"].startswith("exact rational arithmetic")
+    assert "sound" not in e["arithmetic"] and "exact (no rounding error)" in e["precision"]
+    assert s["engines"].startswith("sim (hrc-sim") and "storm" not in s["engines"]
+    assert s["arithmetic"].startswith("statistical estimates")
+    assert "confidence interval" in s["precision"]
+    for p in (f, e, s):
+        assert p["PRISM"].startswith("not used")
+        assert p["cross-check"].startswith("not run")
+    assert _summary(exact)["arithmetic"] == e["arithmetic"]    # the banner says the same
+    html_sim = (sim / "report" / "report.html").read_text()
+    assert "300 paths, seed 5" in html.unescape(html_sim)
+
+
+def test_markdown_tables_are_at_most_12_columns_and_csvs_keep_every_column(passing):
+    _, results = passing
+    mds = sorted((results / "tables").glob("*.md")) + [results / "report" / "report.md"]
+    for md in mds:
+        assert widest_table(md.read_text()) <= MAX_COLUMNS, md.name
+    csv = pd.read_csv(results / "tables" / "metrics.csv")
+    assert len(csv.columns) > MAX_COLUMNS          # the CSV was not cut
+    text = (results / "tables" / "metrics.md").read_text()
+    for col in csv.columns:
+        if col not in ("x",):
+            assert f" {col} " in text, col            # every column is somewhere in the MD
+
+
+def test_markdown_split_repeats_the_keys_and_keeps_every_value():
+    df = pd.DataFrame({"robot": ["high", "low"], "strategy": ["a", "b"],
+                       **{f"v{i}": [i, i + 0.5] for i in range(25)}, "engine": ["s", "s"]})
+    text = markdown_table(df)
+    tables = [t for t in text.split("\n\n") if t.startswith("|")]
+    assert all(widest_table(t) <= MAX_COLUMNS for t in tables)
+    varying = [t for t in tables if "| robot" in t.splitlines()[0]]
+    assert len(varying) == 3                       # 25 values / (12 - 2 keys) columns
+    for i in range(25):
+        assert sum(f" v{i} " in t.splitlines()[0] for t in varying) == 1
+    assert "| engine" in text and "value (same in every row)" in text
+    assert markdown_table(df.iloc[:, :5]).count("\n") == 3    # narrow: one plain table
+
+
+def test_the_report_id_is_a_hash_of_the_inputs(passing, failing):
+    md_p = (passing[1] / "report" / "report.md").read_text()
+    md_f = (failing[1] / "report" / "report.md").read_text()
+    ids = [re.search(r"\| report id \| ([0-9a-f]{16}) \|", t).group(1) for t in (md_p, md_f)]
+    assert ids[0] != ids[1]                       # another requirement bound, another id
+    from generator.pipeline.report import provenance as pv
+
+    records = [json.loads(f.read_text()) for f in (passing[1] / "records" / "tiny").glob("*.json")]
+    assert pv.report_id(records, [("x", "1")]) == pv.report_id(list(reversed(records)),
+                                                               [("x", "1")])
+    assert pv.report_id(records, [("x", "1")]) != pv.report_id(records, [("x", "2")])
+
+
+def _rec(runs: list[dict], status: str = "ok", error: str | None = None) -> dict:
+    return {"point": {"robot": "high", "design_mix": 0.5, "x": 2, "strategy": "multi-round",
+                      "p": 0.5, "overrides": {}}, "status": status, "error": error,
+            "checksum": "c" * 64, "runs": runs, "model": {"path": "m.pm", "sha256": "0" * 64}}
+
+
+def _engine_run(engine: str, version: str, value: float, kind: str, lo: float, hi: float) -> dict:
+    return {"engine": engine, "engine_version": version, "notes": [], "results": [
+        {"name": "acc", "value": value, "lower": lo, "upper": hi, "kind": kind, "error": None,
+         "exact": None, "seconds": 0.1},
+        {"name": "req", "value": True, "lower": None, "upper": None, "kind": "numeric",
+         "error": None, "exact": None, "seconds": 0.1}]}
+
+
+def test_prism_and_the_cross_check_are_read_from_the_records():
+    from generator.pipeline.report.provenance import provenance
+
+    storm = _engine_run("storm", "stormpy 9.9 (Storm 9.9)", 0.5, "sound-bounds", 0.4999, 0.5001)
+    prism = _engine_run("prism", "PRISM 4.10", 0.5, "numeric", None, None)
+    both = provenance([_rec([storm, prism]), _rec([storm, prism])])
+    assert both.prism == "PRISM 4.10, 2 points"
+    assert both.crosscheck.statement.startswith("prism and storm agree on all 2 points")
+    assert both.crosscheck.values_compared == 2          # one numeric property per point
+    # widest interval by hand: 0.5001 - 0.4999 = 2e-4, relative to 0.5001
+    assert "widest guaranteed interval 0.0002 (relative 0.0004)" in both.precision
+    assert "4 true/false answers" in both.arithmetic
+    one = provenance([_rec([storm])])
+    assert one.prism.startswith("not used") and one.crosscheck.statement.startswith("not run")
+    bad = provenance([_rec([storm]), _rec([], status="error", error=(
+        "m.pm: engines disagree on acc at x=2: storm=0.5, prism=0.6; differ by 0.1"))])
+    assert bad.crosscheck.disagreements == 1 and "DISAGREE" in bad.crosscheck.statement
