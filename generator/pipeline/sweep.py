@@ -39,7 +39,7 @@ from generator.model.params import DEFAULT_PARAMS, Params, load_params
 from generator.render.prism import COMPACT, MODELS, ROOT, horizon_steps, model_filename, render_model
 from generator.model.game import GameTables, build_tables
 from generator.engines.compact import check_with_compact
-from generator.props.pctl import classify
+from generator.props.pctl import bound_of
 
 from generator.paths import DEFAULT_SWEEP, PROPERTIES, RESULTS  # noqa: E402
 STRATEGY_NAMES = {0: "no-trust", 1: "single-round", 2: "multi-round"}
@@ -294,15 +294,6 @@ def _engines(name: str) -> list[Any]:
         from generator.errors import EngineUnavailable
         raise EngineUnavailable(prism.unavailable_reason())
     return [prism] if name == "prism" else [StormEngine(), prism]
-
-
-def bound_of(text: str) -> tuple[str, float, str] | None:
-    """(operator, bound, "=?" text) of a P/R property with a numeric threshold, or None."""
-    q = classify(text)
-    value_text, bound = q.value_text(), q.threshold_value
-    if value_text is None or bound is None or q.comparison is None:
-        return None
-    return q.comparison, bound, value_text
 
 
 def value_properties(props: Sequence[Any]) -> list[Any]:

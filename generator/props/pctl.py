@@ -235,6 +235,15 @@ def has_unnamed_reward(text: str) -> bool:
     return bool(_unnamed_reward_heads(_tokens(text)))
 
 
+def bound_of(text: str) -> tuple[str, float, str] | None:
+    """(comparison, threshold, "=?" text) of a P/R query with a numeric threshold, or None."""
+    q = classify(text)
+    value_text, bound = q.value_text(), q.threshold_value
+    if value_text is None or bound is None or q.comparison is None:
+        return None
+    return q.comparison, bound, value_text
+
+
 # --- the classifier --------------------------------------------------------------------
 
 

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Sequence
 
-from generator.pipeline.sweep import PROPERTIES, bound_of
+from generator.props.pctl import bound_of
 
 from generator.paths import REQUIREMENTS_FILE  # noqa: E402
 _XFAIL = re.compile(r"XFAIL\s*\(([^)]*)\)\s*:\s*(.*)")

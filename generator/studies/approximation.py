@@ -16,6 +16,8 @@ from typing import Any, Sequence
 import pandas as pd
 from matplotlib.figure import Figure
 
+from generator.engines.sim import simulate_properties
+from generator.engines.storm import StormEngine
 from generator.model.game import build_tables
 from generator.model.params import Params, load_params
 from generator.render.prism import COMPACT, horizon_steps, render_model
@@ -23,6 +25,7 @@ from generator.model.simulate import simulate
 from generator.model.strategies import strategy
 from generator.pipeline.plotting import markdown_table, save, style
 from generator.pipeline.sweep import STRATEGY_NAMES
+from generator.props.files import NamedProperty
 from generator.studies.fastpath import check_compact_only
 
 STRATEGY_CODE = {name: x for x, name in STRATEGY_NAMES.items()}
@@ -34,9 +37,6 @@ def estimator_tradeoff(params: Params | None = None, *, robot: str = "high", mix
                        resolutions: Sequence[int] = (1, 2, 4), models: Sequence[str] = (
                            "single-round", "multi-round"), paths: int = 10000, seed: int = 11
                        ) -> pd.DataFrame:
-    from generator.engines.storm import StormEngine
-    from generator.props.files import NamedProperty
-
     base = params or load_params()
     engine = StormEngine()
     rows: list[dict[str, Any]] = []
@@ -114,10 +114,6 @@ def statistical_check(params: Params | None = None, *, robot: str = "high", mix:
     """The statistical engine (engines/sim.py) beside exact model checking of the compact
     DTMC, at the paper's horizon and at one whose full DTMC (about 7 million states at
     1,000 rounds) is too large to build comfortably here."""
-    from generator.engines.sim import simulate_properties
-    from generator.engines.storm import StormEngine
-    from generator.props.files import NamedProperty
-
     base = params or load_params()
     queries = [("efficiency", 'R{"time"}=? [ F "end" ]'), ("accuracy", 'R{"c_rate"}=? [ F "end" ]'),
                ("trust_end", 'R{"trust_end"}=? [ F "end" ]'),

@@ -20,16 +20,23 @@ from typing import Any
 
 import numpy as np
 import pandas as pd
+import stormpy
 from matplotlib.figure import Figure
 
+from generator.engines.prism import PrismEngine
+from generator.model.game import build_tables
+from generator.model.params import load_params
+from generator.model.strategies import istsg
 from generator.paths import RESULTS
 from generator.pipeline.plotting import save, style
+from generator.pipeline.sweep import (SweepSpec, compact_model_for, load_sweep, model_text_for, params_for, points,
+                                      run_sweep, value_properties)
+from generator.props.files import read_properties
+from generator.render.prism import COMPACT, horizon_steps, render_model
 from generator.studies.fastpath import compact_text
 
 
 def _bare_point(model: str, props_text: list[str], consts: str) -> dict[str, float]:
-    import stormpy
-
     stormpy.developer.set_log_level(stormpy.developer.LogLevel.OFF)
     t0 = time.perf_counter()
     prog = stormpy.parse_prism_program(model)
@@ -55,9 +62,6 @@ def _in_fresh_process(fn: Any, *args: Any) -> Any:
 
 
 def _scaling_point(form: str, rounds: int, resolution: int) -> dict[str, float]:
-    from generator.model.game import build_tables
-    from generator.model.params import load_params
-    from generator.render.prism import COMPACT, horizon_steps, render_model
 
     params = load_params().replace("game.rounds", rounds).replace("estimator.resolution",
                                                                   resolution)
@@ -83,12 +87,6 @@ def _fit_exponent(x: list[float], y: list[float]) -> float:
 
 
 def bench(*, quick: bool = False, out_dir: Path = RESULTS / "bench") -> dict[str, pd.DataFrame]:
-    from generator.engines.prism import PrismEngine
-    from generator.props.files import read_properties
-    from generator.model.strategies import istsg
-    from generator.model.game import build_tables
-    from generator.model.params import load_params
-    from generator.pipeline.sweep import load_sweep, model_text_for, points, run_sweep, value_properties
 
     out_dir.mkdir(parents=True, exist_ok=True)
     frames: dict[str, pd.DataFrame] = {}
@@ -104,7 +102,6 @@ def bench(*, quick: bool = False, out_dir: Path = RESULTS / "bench") -> dict[str
     with tempfile.TemporaryDirectory() as d:
         t0 = time.perf_counter()
         if quick:
-            from generator.pipeline.sweep import SweepSpec
             spec = SweepSpec(**{**spec.__dict__, "robots": spec.robots[:1],
                                 "design_mixes": spec.design_mixes[:1], "xs": spec.xs[:2]})
         run_sweep(spec, results=Path(d), jobs=1, force=True, progress=False)
@@ -112,7 +109,6 @@ def bench(*, quick: bool = False, out_dir: Path = RESULTS / "bench") -> dict[str
         t0 = time.perf_counter()
         run_sweep(spec, results=Path(d) / "j2", jobs=2, force=True, progress=False)
         runner_j2 = time.perf_counter() - t0
-    from generator.pipeline.sweep import compact_model_for, params_for
     t0 = time.perf_counter()
     bare_rows = []
     for pt in points(spec):

@@ -59,6 +59,12 @@ def test_operator_heads(text, kind, reward, direction, comparison, threshold):
     assert (q.kind, q.reward, q.direction, q.comparison, q.threshold) == (kind, reward, direction, comparison, threshold)
 
 
+def test_bound_of():
+    assert pctl.bound_of('R{"c_rate"}>=0.9 [ F "end" ]') == (">=", 0.9, 'R{"c_rate"}=? [ F "end" ]')
+    assert pctl.bound_of('P<0.25 [ F "end" & trust=1 ]') == ("<", 0.25, 'P=? [ F "end" & trust=1 ]')
+    assert pctl.bound_of('R{"time"}=? [ F "end" ]') is None and pctl.bound_of('P>=p [ F "a" ]') is None
+
+
 def test_thresholds_that_are_not_numbers_have_no_value_text():
     assert classify('P>=p [ F "a" ]').value_text() is None  # a constant: not a number literal
     assert classify('P>1/2 [ F "a" ]').value_text() is None
