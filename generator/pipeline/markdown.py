@@ -11,7 +11,8 @@ CSV files keep every column; only the Markdown view is split.
 
 from __future__ import annotations
 
-from typing import Sequence
+import math
+from typing import Mapping, Sequence
 
 import pandas as pd
 
@@ -19,13 +20,28 @@ MAX_COLUMNS = 12
 KEY_COLUMNS = ("property", "metric", "robot", "strategy", "p", "task_mix", "vs")
 
 
-def markdown_table(df: pd.DataFrame, *, floatfmt: str = ".6g",
+def _table(df: pd.DataFrame, floatfmt: str, formats: Mapping[str, str] | None) -> str:
+    """One Markdown table; ``formats`` maps column names to format specs (the other float
+    columns use ``floatfmt``; missing values are empty cells; text left, numbers right)."""
+    if not formats:
+        return df.to_markdown(index=False, floatfmt=floatfmt)
+    align = ["right" if pd.api.types.is_numeric_dtype(df[c]) else "left" for c in df.columns]
+    df = df.copy()
+    for col in df.columns:
+        spec = formats.get(col, floatfmt)
+        df[col] = [("" if v is None or (isinstance(v, float) and math.isnan(v))
+                    else format(v, spec) if isinstance(v, float) else str(v)) for v in df[col]]
+    return df.to_markdown(index=False, disable_numparse=True, colalign=align)
+
+
+def markdown_table(df: pd.DataFrame, *, floatfmt: str = ".6g", formats: Mapping[str, str] | None = None,
                    keys: Sequence[str] | None = None, max_columns: int = MAX_COLUMNS) -> str:
-    """``df`` as Markdown, split as described in the module docstring when it is too wide."""
+    """``df`` as Markdown, split as described in the module docstring when it is too wide;
+    ``formats``: per-column format specs (see :func:`_table`)."""
     if df.empty:
         return "(no rows)"
     if len(df.columns) <= max_columns:
-        return df.to_markdown(index=False, floatfmt=floatfmt)
+        return _table(df, floatfmt, formats)
     key_cols = list(keys) if keys is not None else (
         [c for c in KEY_COLUMNS if c in df.columns]
         + [c for c in df.columns if str(c).startswith("param:")])
@@ -40,7 +56,7 @@ def markdown_table(df: pd.DataFrame, *, floatfmt: str = ".6g",
     for n, chunk in enumerate(chunks, 1):
         if len(chunks) > 1:
             parts.append(f"Columns, part {n} of {len(chunks)}:")
-        parts.append(df[key_cols + chunk].to_markdown(index=False, floatfmt=floatfmt))
+        parts.append(_table(df[key_cols + chunk], floatfmt, formats))
     if constant:
         const = pd.DataFrame({"column": constant,
                               "value (same in every row)": [df[c].iloc[0] for c in constant]})

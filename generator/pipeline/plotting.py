@@ -1,4 +1,4 @@
-"""One style and one save for every figure, and one Markdown-table writer.
+"""One style and one save for every figure (Markdown tables: pipeline/markdown.py).
 
 Figures are drawn on stand-alone :class:`matplotlib.figure.Figure` objects (no pyplot
 state) inside :func:`style` -- matplotlib's default style, whatever the user's matplotlibrc
@@ -8,9 +8,8 @@ dates or software stamps, so the same data give byte-identical files.
 
 from __future__ import annotations
 
-import math
 import sys
-from collections.abc import Iterator, Mapping
+from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
@@ -22,7 +21,6 @@ if "matplotlib.pyplot" not in sys.modules:
     matplotlib.use("Agg")
 
 import matplotlib.style  # noqa: E402
-import pandas as pd  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 
 DPI = 120
@@ -51,18 +49,3 @@ def save(fig: Figure, out_dir: str | Path, stem: str, *, svg: bool = True,
             fig.savefig(paths[1], format="svg", metadata={"Date": None, "Creator": None})
     fig.clear()
     return paths
-
-
-def markdown_table(df: pd.DataFrame, floatfmt: str = ".6g", formats: Mapping[str, str] | None = None) -> str:
-    """``df`` as a Markdown table; ``formats`` maps column names to format specs (the other
-    float columns use ``floatfmt``); missing values are empty cells; text columns are
-    left-aligned, numbers right-aligned."""
-    if not formats:
-        return df.to_markdown(index=False, floatfmt=floatfmt)
-    align = ["right" if pd.api.types.is_numeric_dtype(df[c]) else "left" for c in df.columns]
-    df = df.copy()
-    for col in df.columns:
-        spec = formats.get(col, floatfmt)
-        df[col] = [("" if v is None or (isinstance(v, float) and math.isnan(v))
-                    else format(v, spec) if isinstance(v, float) else str(v)) for v in df[col]]
-    return df.to_markdown(index=False, disable_numparse=True, colalign=align)

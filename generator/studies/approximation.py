@@ -23,7 +23,8 @@ from generator.model.params import Params, load_params
 from generator.render.prism import COMPACT, horizon_steps, render_model
 from generator.model.simulate import simulate
 from generator.model.strategies import strategy
-from generator.pipeline.plotting import markdown_table, save, style
+from generator.pipeline.markdown import markdown_table
+from generator.pipeline.plotting import save, style
 from generator.pipeline.sweep import STRATEGY_NAMES
 from generator.props.files import NamedProperty
 from generator.studies.fastpath import check_compact_only
@@ -80,7 +81,7 @@ def write_estimator_study(results: Path, **kw: Any) -> list[Path]:
             "by estimator resolution.\n\n")
     cols = ["resolution", "estimates", "states", "strategy", "metric", "dtmc",
             "exact_filter_sim", "ci95", "abs_error", "rel_error_%", "within_ci"]
-    (out / "estimator.md").write_text(head + markdown_table(df[cols], ".6g") + "\n")
+    (out / "estimator.md").write_text(head + markdown_table(df[cols], floatfmt=".6g") + "\n")
     with style():
         fig = _estimator_figure(df)
     return [out / "estimator.csv", out / "estimator.md", *save(fig, out, "estimator")]
@@ -159,5 +160,5 @@ def write_statistical_check(results: Path, **kw: Any) -> list[Path]:
             "sweep this way.\n\n")
     cols = ["rounds", "strategy", "p", "query", "exact", "estimate", "ci95_lower", "ci95_upper",
             "exact_in_ci", "paths", "seed"]
-    (out / "statistical.md").write_text(head + markdown_table(df[cols], ".6g") + "\n")
+    (out / "statistical.md").write_text(head + markdown_table(df[cols], floatfmt=".6g") + "\n")
     return [out / "statistical.csv", out / "statistical.md"]

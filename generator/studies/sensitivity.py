@@ -37,7 +37,8 @@ from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
 
 from generator.paths import RESULTS, SENSITIVITY_SWEEP
-from generator.pipeline.plotting import markdown_table, save, style
+from generator.pipeline.markdown import markdown_table
+from generator.pipeline.plotting import save, style
 from generator.pipeline.sweep import load_records, load_sweep, parameter_defaults, points, record_label
 
 METRICS: tuple[str, ...] = ("efficiency", "fatigue_mean")
@@ -266,7 +267,7 @@ def _write_table(rows: Sequence[Swing], out: Path) -> list[Path]:
         "swing % of baseline": float(s.swing_pct)}
         for s in sorted(rows, key=lambda s: (s.robot, s.strategy, s.p, s.metric, -s.swing_pct))])
     lines = ["# Sensitivity (one parameter at a time, the others at their defaults)", "",
-             markdown_table(table, ".6g", {"swing % of baseline": ".2f"})]
+             markdown_table(table, floatfmt=".6g", formats={"swing % of baseline": ".2f"})]
     md_path.write_text("\n".join(lines) + "\n")
     return [csv_path, md_path]
 

@@ -17,7 +17,8 @@ from matplotlib.figure import Figure
 
 from generator.model.params import Params, load_params
 from generator.paths import RESULTS
-from generator.pipeline.plotting import markdown_table, save, style
+from generator.pipeline.markdown import markdown_table
+from generator.pipeline.plotting import save, style
 from generator.pipeline.figures import STRATEGY_COLOURS
 from generator.studies.beyond.common import STRATEGY_COLUMNS, STRATEGY_NAMES
 from generator.studies.beyond.gap import GAP_MIXES, SMALL_HORIZON, derived_gap_columns, optimality_gap
@@ -116,7 +117,8 @@ def _gap_markdown(df: pd.DataFrame) -> str:
                       "pomdp_lower_best": "POMDP lower (best)", "pomdp_upper": "POMDP upper (discr.)",
                       "mdp_constrained": f"MDP acc>={thr:g}", "mdp_unconstrained": "MDP unconstr.",
                       "mdp_unconstrained_acc": "its acc"})
-        lines += [markdown_table(vals, ".2f", {"p": ".1f", "ISTSG acc": ".4f", "its acc": ".4f"}), ""]
+        lines += [markdown_table(vals, floatfmt=".2f", formats={"p": ".1f", "ISTSG acc": ".4f", "its acc": ".4f"}),
+                  ""]
         pct = g[["p", "istsg_pct_pomdp_lower", "istsg_pct_pomdp_upper", "istsg_pct_mdp_constrained",
                  "istsg_pct_mdp_unconstrained", "obs_constrained_upper", "istsg_pct_obs_constrained_upper",
                  "mdp_multi_s", "pomdp_lower_s", "pomdp_upper_s"]].rename(columns={
@@ -125,7 +127,7 @@ def _gap_markdown(df: pd.DataFrame) -> str:
                      "istsg_pct_mdp_constrained": "% of MDP constr.", "istsg_pct_mdp_unconstrained": "% of MDP unconstr.",
                      "mdp_multi_s": "multi-obj. s", "pomdp_lower_s": "unfolding s", "pomdp_upper_s": "discr. s"})
         lines += ["ISTSG efficiency as a percentage of each benchmark (and run times):", "",
-                  markdown_table(pct, ".2f", {"p": ".1f"}), ""]
+                  markdown_table(pct, floatfmt=".2f", formats={"p": ".1f"}), ""]
     r0 = df.iloc[0]
     lines += ["## Reading the table", "",
               f"* Bound types: {r0['bound_types']}.",
@@ -166,7 +168,8 @@ def _robust_markdown(df: pd.DataFrame, ranges: pd.DataFrame, par: Mapping[str, A
         tab[f"eff {s}"] = eff[s].values
     for s in order:
         tab[f"acc {s}"] = acc[s].values
-    lines += [markdown_table(tab, ".4f", {c: ".2f" for c in tab.columns if c.startswith("eff")} | {"p": ".1f"}), ""]
+    eff_formats = {c: ".2f" for c in tab.columns if c.startswith("eff")}
+    lines += [markdown_table(tab, floatfmt=".4f", formats=eff_formats | {"p": ".1f"}), ""]
     mt = df[(df["x"] == 2) & df["matched_design_efficiency"].notna()]
     if not mt.empty:
         lines += [f"ISTSG with the p0 = {p0:g} tables against ISTSG designed for the true p (files "
@@ -175,11 +178,11 @@ def _robust_markdown(df: pd.DataFrame, ranges: pd.DataFrame, par: Mapping[str, A
                                 "accuracy", "matched_design_accuracy"]].rename(columns={
                                     "efficiency": f"eff (p0={p0:g} tables)", "matched_design_efficiency": "eff (tables for p)",
                                     "efficiency_pct_of_matched": "% of matched", "accuracy": f"acc (p0={p0:g})",
-                                    "matched_design_accuracy": "acc (matched)"}), ".4f",
-                            {"p": ".1f", f"eff (p0={p0:g} tables)": ".2f", "eff (tables for p)": ".2f",
+                                    "matched_design_accuracy": "acc (matched)"}), floatfmt=".4f",
+                            formats={"p": ".1f", f"eff (p0={p0:g} tables)": ".2f", "eff (tables for p)": ".2f",
                              "% of matched": ".2f"}), ""]
     lines += ["Where accuracy meets the requirement (grid points; crossings linearly "
-              "interpolated between grid points):", "", markdown_table(ranges, ".4f"), ""]
+              "interpolated between grid points):", "", markdown_table(ranges, floatfmt=".4f"), ""]
     if par:
         thr = par["accuracy_requirement"]
         lines += [f"## Exact (parametric engine), {par['rounds']} rounds", "",
@@ -193,10 +196,11 @@ def _robust_markdown(df: pd.DataFrame, ranges: pd.DataFrame, par: Mapping[str, A
                          "degree acc (num, den)": str(tuple(e["functions"]["accuracy"]["degree_num_den"])),
                          "max |exact - float|": e["max_abs_diff"],
                          f"p with accuracy >= {thr:g} (exact)": fmt_intervals(e["accuracy_ge_requirement"], 4)})
-        lines += [markdown_table(pd.DataFrame(rows), ".3g"), "", "Point checks (exact rational function vs float build):", ""]
+        lines += [markdown_table(pd.DataFrame(rows), floatfmt=".3g"), "",
+                  "Point checks (exact rational function vs float build):", ""]
         pc = [{"strategy": e["strategy"], **{k: c[k] for k in ("p", "property", "exact_float", "float_check", "abs_diff")}}
               for e in par["strategies"].values() for c in e["point_checks"]]
-        lines += [markdown_table(pd.DataFrame(pc), ".10g"), "",
+        lines += [markdown_table(pd.DataFrame(pc), floatfmt=".10g"), "",
                   "The full rational functions are in `parametric_robustness.json`. Accuracy is a per-round rate, so "
                   f"its p-range on {par['rounds']} rounds is indicative for, not equal to, the {n}-round range.", ""]
     lines += ["## Provenance", "",
