@@ -7,6 +7,7 @@ knew, the classifier gives the same answers.
 
 from __future__ import annotations
 
+import doctest
 import re
 
 import pytest
@@ -160,3 +161,8 @@ def test_same_answers_as_the_regexes_it_replaced(text):
         re.match(r"^(trust|fa)\s*=\s*(\d+)$", q.target_conjuncts()[1])
     assert bool(new_p) == bool(old_p)
     assert pctl.with_default_reward(text, "t") == _OLD_UNNAMED_R.sub('R{"t"}', text)
+
+
+def test_module_examples_run():
+    result = doctest.testmod(pctl)
+    assert result.attempted >= 3 and result.failed == 0
