@@ -33,3 +33,12 @@ class CrossCheckMismatch(EngineError):
 
 class SweepError(HrcError):
     """A sweep file is malformed."""
+
+
+class UnknownEngine(EngineError, ValueError):
+    """An engine name that is not in the registry (generator/engines/registry.py)."""
+
+
+class RecordError(HrcError):
+    """A sweep record on disk cannot be read: not JSON, missing fields, or its checksum
+    does not match its content."""

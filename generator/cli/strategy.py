@@ -11,6 +11,7 @@ from generator.errors import HrcError
 from generator.model.game import build_tables
 from generator.model.params import TASKS, load_params
 from generator.model.strategies import MODELS, strategy
+from generator.tolerances import same_float
 
 
 def register(sub: Any) -> None:
@@ -40,10 +41,10 @@ def run(args: argparse.Namespace) -> int:
         entries = [e for e in entries if e["task"] == args.task]
     if args.trust is not None:
         idx = int(abs(tables.grid - args.trust).argmin())
-        if abs(tables.grid[idx] - args.trust) > 1e-9:
+        if not same_float(float(tables.grid[idx]), args.trust):
             raise HrcError(f"--trust {args.trust}: not an estimate of the grid "
                            f"{[float(g) for g in tables.grid]}")
-        entries = [e for e in entries if abs(e["trust_estimate"] - args.trust) < 1e-9]
+        entries = [e for e in entries if same_float(e["trust_estimate"], args.trust)]
     if args.fatigue is not None:
         if not 0 <= args.fatigue < tables.n_fat:
             raise HrcError(f"--fatigue {args.fatigue}: expected a level in 0..{tables.n_fat - 1}")

@@ -12,7 +12,7 @@ from generator.cli.common import report_missing
 from generator.model.params import load_params
 from generator.paths import RESULTS
 from generator.pipeline.executors import EXECUTORS
-from generator.pipeline.sweep import ENGINES, load_sweep, record_label, run_sweep
+from generator.pipeline.sweep import ENGINES, load_sweep, run_sweep
 
 
 def add_sweep_arguments(s: argparse.ArgumentParser) -> None:
@@ -53,17 +53,17 @@ def run(args: argparse.Namespace) -> int:
     wall = time.perf_counter() - t0
     out_dir = results / "records" / spec.name
     report_missing(spec.name, records, out_dir)
-    errors = [r for r in records if r["status"] != "ok"]
-    missing = [r for r in errors if r.get("missing")]
-    cached = sum(1 for r in records if r.get("cached"))
+    errors = [r for r in records if not r.ok]
+    missing = [r for r in errors if r.missing]
+    cached = sum(1 for r in records if r.cached)
     where = "" if args.executor == "local" else \
         f" on dask ({args.scheduler or f'LocalCluster of {args.jobs} workers'})"
     print(f"sweep {spec.name}: {len(records)} points ({cached} cached, {len(errors)} failed"
           + (f", {len(missing)} of them missing, listed above" if missing else "")
           + f") in {wall:.1f} s{where}; records in {out_dir}")
     for r in errors:
-        if not r.get("missing"):
-            print(f"  FAILED {record_label(r)}: {r['error']}")
+        if not r.missing:
+            print(f"  FAILED {r.label}: {r.error}")
     paths = write_tables(records, results)
     print(f"tables: {results / 'tables'} ({len(paths)} files)")
     df = records_frame(records)

@@ -26,16 +26,16 @@ def run(args: argparse.Namespace) -> int:
     for p in res.stale:
         print(f"STALE {p}")
     if res.records:
-        report_missing(res.records[0]["sweep"], res.records,
-                       results / "records" / res.records[0]["sweep"])
+        name = res.records[0].sweep
+        report_missing(name, res.records, results / "records" / name)
     counts = res.counts()
     print(f"requirements: {counts.get('PASS', 0)} passed, {counts.get('FAIL', 0)} failed, "
           f"{counts.get('XFAIL', 0)} expected failures, {counts.get('XPASS', 0)} unexpected "
           f"passes, {counts.get('ERROR', 0)} errors")
     for v in res.verdicts:
         if v.status in ("FAIL", "ERROR", "XPASS"):
-            print(f"  {v.status} {v.requirement.name} robot={v.point['robot']} "
-                  f"x={v.point['x']} p={v.point['p']:g}: value={v.value} "
+            print(f"  {v.status} {v.requirement.name} robot={v.point.robot} "
+                  f"x={v.point.x} p={v.point.p:g}: value={v.value} "
                   f"bound {v.requirement.op} {v.requirement.bound} {v.error or ''}")
     gp = sum(g.passed for g in res.goldens)
     gf = sum(g.failed for g in res.goldens)

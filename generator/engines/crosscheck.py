@@ -14,6 +14,7 @@ from dataclasses import dataclass
 from fractions import Fraction
 from pathlib import Path
 
+from generator.tolerances import CROSS_CHECK_ABS, CROSS_CHECK_REL
 from generator.props.constants import format_binding
 from generator.errors import CrossCheckMismatch
 from generator.props.files import NamedProperty
@@ -105,7 +106,7 @@ def _raise_mismatch(model: Path | str, comparisons: Sequence[Comparison], runs: 
 
 
 def assert_runs_agree(
-    a: CheckRun, b: CheckRun, *, model: Path | str = "model", rel_tol: float = 1e-6, abs_tol: float = 1e-9
+    a: CheckRun, b: CheckRun, *, model: Path | str = "model", rel_tol: float = CROSS_CHECK_REL, abs_tol: float = CROSS_CHECK_ABS
 ) -> list[Comparison]:
     """Compare two runs of the same binding (different engines); raise CrossCheckMismatch on a difference."""
     runs = {a.engine: [a], b.engine if b.engine != a.engine else f"{b.engine}#2": [b]}
@@ -121,8 +122,8 @@ def cross_check(
     properties: Sequence[NamedProperty],
     bindings: Sequence[Mapping[str, object]],
     exact: bool = False,
-    rel_tol: float = 1e-6,
-    abs_tol: float = 1e-9,
+    rel_tol: float = CROSS_CHECK_REL,
+    abs_tol: float = CROSS_CHECK_ABS,
 ) -> dict[str, list[CheckRun]]:
     """Run every engine on every binding; raise :class:`CrossCheckMismatch` (with
     ``.mismatches`` and ``.runs``) naming property, constants and both values when any differ."""

@@ -28,6 +28,7 @@ from dataclasses import dataclass, field
 from fractions import Fraction
 from pathlib import Path
 
+from generator.tolerances import SOLVER_PRECISION, same_float
 from generator.props.constants import format_constant_value, parse_value
 from generator.errors import EngineError, EngineUnavailable
 from generator.props import pctl
@@ -460,7 +461,7 @@ def _close(a: object, b: object) -> bool:
     if isinstance(va, bool) or isinstance(vb, bool):
         return va is vb or (isinstance(va, bool) and isinstance(vb, bool) and va == vb)
     fa, fb = float(va), float(vb)  # type: ignore[arg-type]
-    return abs(fa - fb) <= 1e-9 * max(1.0, abs(fa), abs(fb))
+    return same_float(fa, fb)
 
 
 def _matches(pairs: Sequence[tuple[str, str]], binding: Mapping[str, object]) -> bool:
@@ -669,7 +670,7 @@ class PrismEngine:
     name: str = "prism"
     executable: str | None = None  # default: $PRISM, then `prism` on PATH
     timeout_seconds: float = 1800.0
-    epsilon: float = 1e-10
+    epsilon: float = SOLVER_PRECISION
     max_iters: int = 1_000_000
     simulate: bool = False  # statistical model checking (kind "estimate")
     sim_samples: int = 10_000

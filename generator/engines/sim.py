@@ -13,13 +13,17 @@ from __future__ import annotations
 
 import re
 import time
-from typing import Sequence
+from dataclasses import dataclass
+from typing import Any, Sequence
 
+import numpy
+
+from generator import __version__
+from generator.engines.base import UNSUPPORTED, CheckRun, PropertyResult
 from generator.model.game import GameTables
 from generator.model.simulate import simulate
-from generator.model.strategies import StrategyTable
+from generator.model.strategies import StrategyTable, strategy
 from generator.props.pctl import Query, classify
-from generator.engines.base import UNSUPPORTED, PropertyResult
 
 # reward structure -> simulator metric (their definitions match templates/hrc.prism.j2)
 REWARD_METRIC = {"time": "efficiency", "c_rate": "accuracy", "trust": "trust_mean",
@@ -75,3 +79,36 @@ def simulate_properties(tables: GameTables, table: StrategyTable, *, task_mix: f
                                   lower=est.lower, upper=est.upper, kind="estimate", error=None,
                                   seconds=secs / max(1, len(properties)), note=note))
     return out
+
+
+@dataclass(frozen=True)
+class SimulationEngine:
+    """The statistical engine behind the registry's interface: it simulates the game from a
+    sweep point's tables and strategy (:class:`generator.engines.registry.PointModel`)
+    instead of reading the model file, ``paths`` paths with seed ``seed`` per point."""
+
+    name: str = "sim"
+    uses_compact = False      # it needs no PRISM text at all
+    statistical = True        # its answers depend on the sweep's paths and seed
+
+    def available(self) -> bool:
+        return True
+
+    def unavailable_reason(self) -> str:
+        return ""
+
+    def version(self) -> str:
+        return f"hrc-sim {__version__} (numpy {numpy.__version__})"
+
+    def check_point(self, point: Any) -> CheckRun:
+        table = strategy(point.tables, point.strategy, point.design_mix)
+        t0 = time.perf_counter()
+        results = simulate_properties(point.tables, table, task_mix=point.task_mix,
+                                      properties=point.properties, paths=point.sim_paths,
+                                      seed=point.sim_seed)
+        return CheckRun(engine=self.name, engine_version=self.version(),
+                        constants=dict(point.constants), states=None, transitions=None,
+                        choices=None, observations=None, build_seconds=0.0,
+                        results=tuple(results), model_type="DTMC (simulated)",
+                        notes=(f"statistical: {point.sim_paths} paths, seed {point.sim_seed}, "
+                               f"{time.perf_counter() - t0:.2f} s",))

@@ -27,6 +27,7 @@ from fractions import Fraction
 from pathlib import Path
 from typing import Any
 
+from generator.tolerances import POMDP_COINCIDE_REL, ROUNDING_GUARD, SOLVER_PRECISION
 from generator.props.constants import format_binding
 from generator.errors import EngineError, EngineUnavailable
 from generator.props import pctl
@@ -280,8 +281,8 @@ class StormEngine:
     pomdp_max_beliefs: int = 20_000  # belief unfolding: max explored beliefs
     pomdp_max_seconds: int = 60  # belief unfolding: exploration time budget (s)
     pomdp_resolution: int = 2  # belief discretisation resolution (cost grows fast: res 4 is ~5x res 2)
-    pomdp_coincide_rel_tol: float = 1e-9  # bounds this close count as one value
-    precision: float | None = 1e-10  # sound solver precision for float builds (None: Storm's 1e-6)
+    pomdp_coincide_rel_tol: float = POMDP_COINCIDE_REL  # bounds this close count as one value
+    precision: float | None = SOLVER_PRECISION  # sound solver precision for float builds (None: Storm's 1e-6)
     multi_precision: float | None = None  # multi-objective (Pareto) absolute precision (None: Storm's 1e-4)
 
     def available(self) -> bool:
@@ -668,7 +669,7 @@ class StormEngine:
             value: float | None = None
             if exact and str(lower_raw) == str(upper_raw):
                 exact_txt, value = str(lower_raw), lower
-            elif math.isclose(lower, upper, rel_tol=self.pomdp_coincide_rel_tol, abs_tol=1e-12) or lower == upper:
+            elif math.isclose(lower, upper, rel_tol=self.pomdp_coincide_rel_tol, abs_tol=ROUNDING_GUARD) or lower == upper:
                 value = (lower + upper) / 2 if math.isfinite(lower) else lower
         else:
             kind = "pomdp-lower" if lower is not None else "pomdp-upper"

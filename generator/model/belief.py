@@ -28,6 +28,7 @@ from functools import lru_cache
 import numpy as np
 from scipy.optimize import brentq
 
+from generator.tolerances import ROUNDING_GUARD
 from generator.model.params import SCENARIO_KINDS, TASKS, Params
 from generator.model.quantise import split_between
 from generator.model.trust import LEVELS, gaussian_row
@@ -41,9 +42,9 @@ def estimate_grid(params: Params) -> np.ndarray:
 @lru_cache(maxsize=4096)
 def canonical_belief(mean: float, sd: float) -> tuple[float, ...]:
     """The discretised N(mu, sd^2) on 1..7 whose mean is exactly `mean`."""
-    if mean <= 1.0 + 1e-12:
+    if mean <= 1.0 + ROUNDING_GUARD:
         return (1.0, 0, 0, 0, 0, 0, 0)
-    if mean >= 7.0 - 1e-12:
+    if mean >= 7.0 - ROUNDING_GUARD:
         return (0, 0, 0, 0, 0, 0, 1.0)
 
     def gap(mu: float) -> float:
@@ -94,7 +95,7 @@ def estimator_table(params: Params, check_true: dict[str, np.ndarray],
 def project(mu: float, grid: np.ndarray, den: int) -> dict[int, Fraction]:
     """Mean-preserving split of mu between its two neighbouring grid points."""
     mu = min(max(mu, float(grid[0])), float(grid[-1]))
-    hi = int(np.searchsorted(grid, mu - 1e-12))
+    hi = int(np.searchsorted(grid, mu - ROUNDING_GUARD))
     if hi == 0:
         return {0: Fraction(1)}
     lo = hi - 1

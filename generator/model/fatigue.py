@@ -24,6 +24,7 @@ from fractions import Fraction
 
 import numpy as np
 
+from generator.tolerances import ROUNDING_GUARD
 from generator.model.params import Fatigue, Params
 from generator.model.quantise import split_between
 
@@ -78,7 +79,7 @@ def level_value(f: Fatigue, level: int) -> float:
 
 def _split(f: Fatigue, value: float, den: int) -> dict[int, Fraction]:
     pos = value * f.levels / f.F_max
-    lo = min(int(math.floor(pos + 1e-12)), f.levels)
+    lo = min(int(math.floor(pos + ROUNDING_GUARD)), f.levels)
     hi = min(lo + 1, f.levels)
     w = split_between(pos, lo, hi, den) if hi > lo else Fraction(0)
     out = {lo: 1 - w}

@@ -27,9 +27,7 @@ from generator.model.params import TASKS, TRUST_LEVELS, Params, Robot
 from generator.model.quantise import quantise_prob
 from generator.model.trust import LEVELS, all_matrices
 
-# Index 0 is "no round played yet"; PRISM variable `ws` uses these codes.
-WORK_STATES: tuple[str, ...] = ("none", "check_success", "check_failure", "unchecked_success",
-                                "unchecked_failure", "quit")
+from generator.model.vocabulary import WORK_STATES  # noqa: E402  (index = PRISM's `ws`)
 WS_CODE = {w: i for i, w in enumerate(WORK_STATES)}
 PLAYED = WORK_STATES[1:]
 

@@ -16,12 +16,10 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Mapping
 
+from generator.tolerances import SAME_FLOAT
 from generator.errors import ParameterError
 
-TASKS: tuple[str, ...] = ("nrm", "cpx")
-TRUST_LEVELS: tuple[int, ...] = (1, 2, 3, 4, 5, 6, 7)
-# Joint work state + observed outcome of a round, as the robot sees it.
-SCENARIO_KINDS: tuple[str, ...] = ("unchecked", "check_success", "check_failure", "quit")
+from generator.model.vocabulary import SCENARIO_KINDS, TASKS, TRUST_LEVELS  # noqa: E402,F401  (re-exported)
 from generator.paths import DEFAULT_PARAMS  # noqa: E402  (re-exported)
 
 
@@ -289,7 +287,7 @@ def parse_params(raw: Mapping[str, Any], *, source: str = "<params>") -> Params:
             or any(isinstance(v, bool) or not isinstance(v, (int, float)) or not 0 <= v <= 1
                    for v in b0)):
         raise tru.fail("initial_belief", "a list of 7 probabilities (trust 1..7)", b0)
-    if abs(sum(b0) - 1.0) > 1e-9:
+    if abs(sum(b0) - 1.0) > SAME_FLOAT:
         raise tru.fail("initial_belief", f"probabilities summing to 1 (they sum to {sum(b0)!r})")
     sc = tru.sub("scenarios")
     scenarios: dict[str, TrustScenario] = {}
@@ -320,7 +318,7 @@ def parse_params(raw: Mapping[str, Any], *, source: str = "<params>") -> Params:
 
     st = top.sub("strategy")
     step = st.number("grid_step", 0, 1, lo_open=True, what="a step in (0, 1] dividing 1")
-    if abs(round(1 / step) * step - 1) > 1e-9:
+    if abs(round(1 / step) * step - 1) > SAME_FLOAT:
         raise st.fail("grid_step", "a step in (0, 1] that divides 1 (e.g. 0.01, 0.05, 0.1)", step)
     strategy = Strategy(step, st.integer("depth", 0, 50), st.prob("lambda_R"), st.prob("lambda_P"))
     st.done()

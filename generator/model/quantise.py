@@ -9,6 +9,7 @@ so the PRISM model and the Python strategies see identical numbers.
 
 from __future__ import annotations
 
+from generator.tolerances import QUANTISE_GUARD, ROUNDING_GUARD
 from decimal import Decimal, localcontext
 from fractions import Fraction
 from typing import Sequence
@@ -24,19 +25,19 @@ def quantise_row(row: Sequence[float], denominator: int) -> tuple[Fraction, ...]
     entry is below 1/denominator.
     """
     arr = np.asarray(row, dtype=float)
-    if arr.ndim != 1 or arr.size == 0 or np.any(arr < -1e-12) or not np.isfinite(arr).all():
+    if arr.ndim != 1 or arr.size == 0 or np.any(arr < -ROUNDING_GUARD) or not np.isfinite(arr).all():
         raise ValueError(f"not a probability vector: {row!r}")
     total = arr.sum()
     if total <= 0:
         raise ValueError(f"probability vector sums to {total}")
     scaled = arr / total * denominator
-    base = np.floor(scaled + 1e-9).astype(np.int64)
+    base = np.floor(scaled + QUANTISE_GUARD).astype(np.int64)
     missing = denominator - int(base.sum())
     rema = scaled - base
     order = sorted(range(arr.size), key=lambda i: (-rema[i], i))
     for i in order[:missing]:
         base[i] += 1
-    if missing < 0:  # only through the +1e-9 guard; take units back from the smallest remainders
+    if missing < 0:  # only through the QUANTISE_GUARD; take units back from the smallest remainders
         for i in sorted(range(arr.size), key=lambda i: (rema[i], i))[: -missing]:
             base[i] -= 1
     return tuple(Fraction(int(b), denominator) for b in base)

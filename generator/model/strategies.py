@@ -16,7 +16,7 @@ P(exec | task, trust estimate, fatigue level) with values on the strategy grid.
   Depth 0 is exactly the single-round strategy. Every grid point is evaluated at every
   state (exhaustive, vectorised), but the future is a DP, not an enumeration of paths.
 
-Ties in the objective (within 1e-9) go to the smaller execution probability; a state
+Ties in the objective (within tolerances.STRATEGY_TIE) go to the smaller execution probability; a state
 where no grid point meets the requirement takes the most accurate point (this never
 happens for the single-round model, where x = 0 has accuracy 1).
 """
@@ -29,14 +29,16 @@ from typing import Any
 
 import numpy as np
 
+from generator.tolerances import STRATEGY_FEASIBLE, STRATEGY_TIE
 from generator.errors import ParameterError
 from generator.model.game import PLAYED, GameTables, human_works, scenario_kind
 from generator.model.params import TASKS
+from generator.model.vocabulary import STRATEGIES, STRATEGY_CODE
 
-MODELS: tuple[str, ...] = ("no-trust", "single-round", "multi-round")
-MODEL_CODE = {m: i for i, m in enumerate(MODELS)}  # the paper's `const int x`
-_TIE = 1e-9
-_FEAS = 1e-12
+MODELS = STRATEGIES                 # the strategy models (re-exported; x = index)
+MODEL_CODE = STRATEGY_CODE          # the paper's `const int x`
+_TIE = STRATEGY_TIE
+_FEAS = STRATEGY_FEASIBLE
 
 
 @dataclass(frozen=True)

@@ -16,8 +16,12 @@ from typing import Any, Sequence
 
 import pandas as pd
 
+from generator.engines.base import PropertyResult
+
+from generator.model.vocabulary import STRATEGIES
 from generator.paths import RESULTS
 from generator.pipeline.markdown import markdown_table
+from generator.pipeline.records import Record
 
 # Paper Tables 3-5 (relative difference of multi-round vs the other model, percent)
 PAPER_MIXES = (0.9, 0.7, 0.5, 0.3, 0.1)
@@ -40,30 +44,46 @@ METRIC_TABLES = {"efficiency": ["efficiency"], "accuracy": ["accuracy", "errors"
                  "trust": ["trust_end", "trust_mean"] + [f"trust_end_{n}" for n in range(1, 8)]}
 
 
-def records_frame(records: Sequence[dict[str, Any]]) -> pd.DataFrame:
-    """One row per ok point, a column per property value plus provenance columns."""
+def _value(res: PropertyResult) -> Any:
+    if res.error is not None:
+        return None
+    v = res.value
+    return float(v) if isinstance(v, (int, float)) and not isinstance(v, bool) else v
+
+
+def records_frame(records: Sequence[Record]) -> pd.DataFrame:
+    """One row per ok point, a column per property value plus provenance columns.
+
+    The primary engine's values are the plain columns; every further engine of the record
+    (``--engine both``) adds ``<engine>:<property>`` columns and its version, and the
+    cross-check's verdict per property is ``check:<property>`` (agree, mismatch,
+    incomparable)."""
     rows = []
     for rec in records:
-        if rec.get("status") != "ok":
+        if not rec.ok:
             continue
-        pt = rec["point"]
-        run = rec["runs"][0]
+        pt, run = rec.point, rec.run
+        assert rec.model is not None
         row: dict[str, Any] = {
-            "robot": pt["robot"], "strategy": pt["strategy"], "x": pt["x"], "p": pt["p"],
-            "design_mix": pt["design_mix"],
-            **{f"param:{k}": v for k, v in pt.get("overrides", {}).items()},
-            "engine": run["engine"], "engine_version": run["engine_version"],
-            "model": rec["model"]["path"], "model_sha256": rec["model"]["sha256"],
-            "params_digest": rec["params_digest"], "states": run["states"],
-            "transitions": run["transitions"],
+            "robot": pt.robot, "strategy": pt.strategy, "x": pt.x, "p": pt.p,
+            "design_mix": pt.design_mix,
+            **{f"param:{k}": v for k, v in pt.overrides},
+            "engine": run.engine, "engine_version": run.engine_version,
+            "model": rec.model.path, "model_sha256": rec.model.sha256,
+            "params_digest": rec.params_digest, "states": run.states,
+            "transitions": run.transitions,
         }   # times stay in the records: tables are byte-reproducible
-        for res in run["results"]:
-            v = res["value"]
-            row[res["name"]] = (float(v) if isinstance(v, (int, float)) and not isinstance(v, bool)
-                                else v) if res["error"] is None else None
-            row[f"kind:{res['name']}"] = res["kind"]
-            if res.get("exact"):
-                row[f"exact:{res['name']}"] = res["exact"]
+        for res in run.results:
+            row[res.name] = _value(res)
+            row[f"kind:{res.name}"] = res.kind
+            if res.exact:
+                row[f"exact:{res.name}"] = res.exact
+        for other in rec.runs[1:]:
+            row[f"{other.engine}:engine_version"] = other.engine_version
+            for res in other.results:
+                row[f"{other.engine}:{res.name}"] = _value(res)
+        for c in rec.cross_check:
+            row[f"check:{c.property}"] = c.status
         rows.append(row)
     df = pd.DataFrame(rows)
     if not df.empty:
@@ -125,13 +145,13 @@ def metric_table(df: pd.DataFrame, metric: str) -> pd.DataFrame:
     if metric not in df:
         return pd.DataFrame()
     t = df.pivot_table(index=["robot", "p"], columns="strategy", values=metric, aggfunc="first")
-    cols = [c for c in ("no-trust", "single-round", "multi-round") if c in t.columns]
+    cols = [c for c in STRATEGIES if c in t.columns]
     t = t[cols].reset_index().sort_values(["robot", "p"], ascending=[True, False])
     t.columns.name = None
     return t
 
 
-def write_tables(records: Sequence[dict[str, Any]], results: Path = RESULTS) -> list[Path]:
+def write_tables(records: Sequence[Record], results: Path = RESULTS) -> list[Path]:
     df = records_frame(records)
     out_dir = results / "tables"
     paths: list[Path] = []

@@ -35,10 +35,11 @@ from pathlib import Path
 from typing import Any, Callable, Iterator, Sequence
 
 from generator.errors import SweepError
+from generator.pipeline.records import Record
 
 EXECUTORS = ("local", "dask")
 DEFAULT_RETRIES = 2
-PointFn = Callable[..., dict[str, Any]]
+PointFn = Callable[..., Record]
 
 
 @dataclass(frozen=True)
@@ -46,7 +47,7 @@ class Outcome:
     """One point's result: its record, or (record None) why its task never finished."""
 
     point: Any
-    record: dict[str, Any] | None
+    record: Record | None
     failure: str | None = None
 
 

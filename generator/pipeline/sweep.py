@@ -21,28 +21,31 @@ import dataclasses
 import hashlib
 import itertools
 import json
-import os
 import platform
 import sys
 import time
 import tomllib
 from dataclasses import dataclass
-from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any, Sequence
 
 from tqdm import tqdm
 
 from generator import __version__
+from generator.engines.crosscheck import assert_runs_agree
+from generator.engines.registry import CHOICES, CompactForm, PointModel, point_checkers
 from generator.errors import HrcError, SweepError
-from generator.model.params import DEFAULT_PARAMS, Params, load_params
-from generator.render.prism import COMPACT, MODELS, ROOT, horizon_steps, model_filename, render_model
 from generator.model.game import GameTables, build_tables
-from generator.engines.compact import check_with_compact
+from generator.model.params import Params, load_params
+from generator.model.vocabulary import STRATEGIES
+from generator.paths import DEFAULT_PARAMS, DEFAULT_SWEEP, MODELS, PROPERTIES, RESULTS, ROOT
+from generator.pipeline.executors import DEFAULT_RETRIES, execute
+from generator.pipeline.records import (ERROR, OK, ModelRef, Point, Record, atomic_write_text,
+                                        load_records as _load_records, now, read_record, write_record)
+from generator.props.files import read_properties
 from generator.props.pctl import bound_of
+from generator.render.prism import COMPACT, horizon_steps, model_filename, render_model
 
-from generator.paths import DEFAULT_SWEEP, PROPERTIES, RESULTS  # noqa: E402
-STRATEGY_NAMES = {0: "no-trust", 1: "single-round", 2: "multi-round"}
 
 
 @dataclass(frozen=True)
@@ -64,20 +67,7 @@ class SweepSpec:
 
 
 DESIGNS = ("cartesian", "one-at-a-time")
-ENGINES = ("storm", "prism", "both", "sim")   # "both": storm and prism, cross-checked
-
-
-@dataclass(frozen=True)
-class Point:
-    robot: str
-    design_mix: float
-    x: int
-    p: float
-    overrides: tuple[tuple[str, Any], ...]
-
-    def label(self) -> str:
-        extra = "".join(f",{k}={v}" for k, v in self.overrides)
-        return f"robot={self.robot},design={self.design_mix:g},x={self.x},p={self.p:g}{extra}"
+ENGINES = tuple(CHOICES)    # storm, prism, both (cross-checked), sim (generator/engines/registry.py)
 
 
 def load_sweep(path: Path | None = None) -> SweepSpec:
@@ -122,7 +112,7 @@ def load_sweep(path: Path | None = None) -> SweepSpec:
         if not f.exists():
             raise SweepError(f"{src}: key 'sweep.properties': no file {f}")
     xs = tuple(int(v) for v in need(grid, "x", "grid"))
-    if any(v not in STRATEGY_NAMES for v in xs):
+    if any(v not in range(len(STRATEGIES)) for v in xs):
         raise SweepError(f"{src}: key 'grid.x': expected values in 0, 1, 2, got {xs}")
     p_raw = grid.get("p", "design_mix")
     if p_raw == "design_mix":
@@ -220,7 +210,7 @@ def _cached_render(tables: GameTables, form: str, design_mix: float) -> tuple[Pa
     path = RESULTS / "cache" / "models" / f"{rendered.path.name[:-len(ext)]}_{digest}{ext}"
     path.parent.mkdir(parents=True, exist_ok=True)
     if not path.exists():
-        _atomic_write(path, rendered.text)
+        atomic_write_text(path, rendered.text)
     return path, rendered.text
 
 
@@ -233,67 +223,20 @@ def model_text_for(spec: SweepSpec, point: Point, tables: GameTables) -> tuple[P
     return _cached_render(tables, "dtmc", point.design_mix)
 
 
-def _simulated_run(spec: SweepSpec, point: Point, tables: GameTables, props: Sequence[Any],
-                   constants: dict[str, Any], eng: Any) -> Any:
-    from generator.engines.base import CheckRun
-    from generator.engines.sim import simulate_properties
-    from generator.model.strategies import strategy
-
-    table = strategy(tables, STRATEGY_NAMES[point.x], point.design_mix)
-    t0 = time.perf_counter()
-    results = simulate_properties(tables, table, task_mix=point.p, properties=props,
-                                  paths=spec.sim_paths, seed=spec.sim_seed)
-    return CheckRun(engine="sim", engine_version=eng.version(), constants=constants,
-                    states=None, transitions=None, choices=None, observations=None,
-                    build_seconds=0.0, results=tuple(results), model_type="DTMC (simulated)",
-                    notes=(f"statistical: {spec.sim_paths} paths, seed {spec.sim_seed}, "
-                           f"{time.perf_counter() - t0:.2f} s",))
-
-
-def compact_model_for(point: Point, tables: GameTables) -> tuple[Path, str, int]:
-    """The compact form of a point's DTMC (generator/compact.py), rendered into the cache."""
+def compact_model_for(point: Point, tables: GameTables) -> CompactForm:
+    """The compact form of a point's DTMC (generator/engines/compact.py), rendered into the cache."""
     path, text = _cached_render(tables, COMPACT, point.design_mix)
-    return path, text, horizon_steps(tables.params.rounds)
+    return CompactForm(path, text, horizon_steps(tables.params.rounds))
 
 
-def _atomic_write(path: Path, text: str) -> None:
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    tmp.write_text(text)
-    os.replace(tmp, path)
+def _sha(text: str) -> str:
+    return hashlib.sha256(text.encode()).hexdigest()
 
 
-def _checksum(record: dict[str, Any]) -> str:
-    body = {k: v for k, v in record.items() if k != "checksum"}
-    return hashlib.sha256(json.dumps(body, sort_keys=True).encode()).hexdigest()
-
-
-@dataclass(frozen=True)
-class SimulationEngineRef:
-    """Marker for the statistical engine (generator/engines/sim.py): it simulates the game
-    from the point's tables and strategy instead of reading the model file."""
-
-    name: str = "sim"
-
-    def version(self) -> str:
-        import numpy
-
-        return f"hrc-sim {__version__} (numpy {numpy.__version__})"
-
-
-def _engines(name: str) -> list[Any]:
-    from generator.engines.storm import StormEngine
-
-    if name == "storm":
-        return [StormEngine()]
-    if name == "sim":
-        return [SimulationEngineRef()]
-    from generator.engines.prism import PrismEngine
-
-    prism = PrismEngine()
-    if not prism.available():
-        from generator.errors import EngineUnavailable
-        raise EngineUnavailable(prism.unavailable_reason())
-    return [prism] if name == "prism" else [StormEngine(), prism]
+def _error_path(out_dir: Path, spec: SweepSpec, point: Point) -> Path:
+    """Where a point's error record goes (one per point, whatever the model version)."""
+    base = {"sweep": spec.name, "point": point.to_json(), "toolkit_version": __version__}
+    return out_dir / f"error_{_sha(json.dumps(base, sort_keys=True))[:24]}.json"
 
 
 def value_properties(props: Sequence[Any]) -> list[Any]:
@@ -306,105 +249,78 @@ def value_properties(props: Sequence[Any]) -> list[Any]:
     return out
 
 
-def run_point(spec: SweepSpec, point: Point, out_dir: Path, force: bool = False) -> dict[str, Any]:
+def run_point(spec: SweepSpec, point: Point, out_dir: Path, force: bool = False) -> Record:
     """Check one point (or reuse its cached record) and write its record."""
-    from generator.props.files import read_properties
-
     t0 = time.perf_counter()
-    base: dict[str, Any] = {"sweep": spec.name, "point": {
-        "robot": point.robot, "design_mix": point.design_mix, "x": point.x,
-        "strategy": STRATEGY_NAMES[point.x], "p": point.p,
-        "overrides": {k: v for k, v in point.overrides}}, "toolkit_version": __version__}
     try:
         params = params_for(spec, point)
         tables = build_tables(params, point.robot)
         path, text = model_text_for(spec, point, tables)
         props = [p for f in spec.property_files for p in read_properties(path=f)]
         props += value_properties(props)
-        engines = _engines(spec.engine)
+        checkers = point_checkers(spec.engine)
         constants = {"x": point.x, "p": point.p}
         compact = (compact_model_for(point, tables)
-                   if any(e.name == "storm" for e in engines) else None)
-        key_src = json.dumps({"sim": [spec.sim_paths, spec.sim_seed] if spec.engine == "sim" else None,
-                              "exact": spec.exact,
-                              "model": hashlib.sha256(text.encode()).hexdigest(),
-                              "compact": compact and hashlib.sha256(compact[1].encode()).hexdigest(),
+                   if any(c.uses_compact for c in checkers) else None)
+        key_src = json.dumps({"sim": [spec.sim_paths, spec.sim_seed]
+                              if any(c.statistical for c in checkers) else None,
+                              "exact": spec.exact, "model": _sha(text),
+                              "compact": compact and _sha(compact.text),
                               "props": [p.text for p in props], "names": [p.name for p in props],
-                              "engines": [(e.name, e.version()) for e in engines],
+                              "engines": [(c.name, c.version()) for c in checkers],
                               "constants": constants}, sort_keys=True)
-        key = hashlib.sha256(key_src.encode()).hexdigest()
+        key = _sha(key_src)
         rec_path = out_dir / f"{key[:24]}.json"
         if not force and rec_path.exists():
             try:
-                old = json.loads(rec_path.read_text())
-                if old.get("key") == key and old.get("checksum") == _checksum(old) \
-                        and old.get("status") == "ok":
-                    old["cached"] = True
-                    return old
-            except (json.JSONDecodeError, OSError):
+                old = read_record(rec_path)
+                if old.key == key and old.ok:
+                    return dataclasses.replace(old, cached=True)
+            except HrcError:
                 pass  # corrupted: recompute
-        runs = []
-        for eng in engines:
-            if eng.name == "sim":
-                runs.append(_simulated_run(spec, point, tables, props, constants, eng))
-            elif eng.name == "storm" and compact is not None:
-                runs.append(check_with_compact(eng, full_path=path, full_text=text,
-                                               compact_path=compact[0], horizon=compact[2],
-                                               properties=props, constants=constants,
-                                               exact=spec.exact))
-            else:  # other engines check the full model: an independent cross-check
-                runs.append(eng.check(model=path, properties=props, constants=constants,
-                                      exact=spec.exact))
-        if len(runs) == 2:
-            from generator.engines.crosscheck import assert_runs_agree
-            assert_runs_agree(runs[0], runs[1], model=path)
-        from generator.engines.base import run_to_json
-        record = {**base, "key": key, "status": "ok", "error": None,
-                  "params_digest": params.digest(), "params_file": str(spec.params_file.name),
-                  "model": {"path": str(path.relative_to(ROOT)) if path.is_relative_to(ROOT)
-                            else str(path), "sha256": hashlib.sha256(text.encode()).hexdigest()},
-                  "runs": [run_to_json(r) for r in runs],
-                  "properties": {p.name: p.text for p in props},
-                  "seconds": time.perf_counter() - t0,
-                  "machine": platform.node(), "created": datetime.now(timezone.utc).isoformat()}
-    except HrcError as exc:
-        record = {**base, "key": None, "status": "error", "error": str(exc),
-                  "seconds": time.perf_counter() - t0}
-        key = hashlib.sha256(json.dumps(base, sort_keys=True).encode()).hexdigest()
-        rec_path = out_dir / f"error_{key[:24]}.json"
+        task = PointModel(model=path, model_text=text, properties=tuple(props),
+                          constants=constants, exact=spec.exact, tables=tables,
+                          strategy=point.strategy, design_mix=point.design_mix, task_mix=point.p,
+                          compact=compact, sim_paths=spec.sim_paths, sim_seed=spec.sim_seed)
+        runs = tuple(c.check_point(task) for c in checkers)
+        # every other engine against the primary; CrossCheckMismatch makes an error record
+        comparisons = tuple(c for other in runs[1:]
+                            for c in assert_runs_agree(runs[0], other, model=path))
+        record = Record(
+            sweep=spec.name, point=point, status=OK, toolkit_version=__version__, key=key,
+            runs=runs, cross_check=comparisons,
+            model=ModelRef(str(path.relative_to(ROOT)) if path.is_relative_to(ROOT) else str(path),
+                           _sha(text)),
+            params_digest=params.digest(), params_file=str(spec.params_file.name),
+            properties={p.name: p.text for p in props}, seconds=time.perf_counter() - t0,
+            machine=platform.node(), created=now())
     except Exception as exc:  # a crash in one point must not lose the others
-        record = {**base, "key": None, "status": "error", "error": f"{type(exc).__name__}: {exc}",
-                  "seconds": time.perf_counter() - t0}
-        key = hashlib.sha256(json.dumps(base, sort_keys=True).encode()).hexdigest()
-        rec_path = out_dir / f"error_{key[:24]}.json"
-    record["checksum"] = _checksum(record)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    _atomic_write(rec_path, json.dumps(record, indent=1, sort_keys=True))
-    if record["status"] == "ok":  # a stale error record of this point is obsolete now
-        stale_err = out_dir / ("error_" + hashlib.sha256(
-            json.dumps(base, sort_keys=True).encode()).hexdigest()[:24] + ".json")
-        stale_err.unlink(missing_ok=True)
+        message = str(exc) if isinstance(exc, HrcError) else f"{type(exc).__name__}: {exc}"
+        record = Record(sweep=spec.name, point=point, status=ERROR, toolkit_version=__version__,
+                        error=message, seconds=time.perf_counter() - t0, created=now())
+        rec_path = _error_path(out_dir, spec, point)
+    record = write_record(rec_path, record)
+    if record.ok:  # a stale error record of this point is obsolete now
+        _error_path(out_dir, spec, point).unlink(missing_ok=True)
     return record
 
 
 def run_sweep(spec: SweepSpec, *, results: Path = RESULTS, jobs: int = 1, force: bool = False,
               progress: bool = True, executor: str = "local", scheduler: str | None = None,
-              retries: int | None = None, point_fn: Any = None) -> list[dict[str, Any]]:
+              retries: int | None = None, point_fn: Any = None) -> list[Record]:
     """Run every point of ``spec``; return its records in grid order.
 
     ``executor`` "local" (``jobs`` processes) or "dask" (a LocalCluster of ``jobs`` workers,
-    or the cluster at ``scheduler``), see :mod:`generator.pipeline.executors`. Points whose task never
-    finished come back as error records with ``"missing": True`` (not written to disk; see
-    :func:`missing_labels`); every finished record is returned and on disk.
+    or the cluster at ``scheduler``), see :mod:`generator.pipeline.executors`. Points whose
+    task never finished come back as error records with ``missing`` set (not written to
+    disk; see :func:`missing_labels`); every finished record is returned and on disk.
     ``point_fn`` replaces :func:`run_point` (same signature; tests).
     """
-    from generator.pipeline.executors import DEFAULT_RETRIES, execute
-
     out_dir = results / "records" / spec.name
     out_dir.mkdir(parents=True, exist_ok=True)
     pts = points(spec)
     fn = point_fn or run_point
-    records: list[dict[str, Any]] = []
+    records: list[Record] = []
     # in a log (no terminal) a few updates are enough
     bar = tqdm(total=len(pts), desc=f"sweep {spec.name}", unit="pt", disable=not progress,
                mininterval=0.1 if sys.stderr.isatty() else 15.0)
@@ -418,45 +334,22 @@ def run_sweep(spec: SweepSpec, *, results: Path = RESULTS, jobs: int = 1, force:
     finally:
         bar.close()
     order = {pt.label(): i for i, pt in enumerate(pts)}
-    records.sort(key=lambda r: order.get(record_label(r), 1 << 30))
+    records.sort(key=lambda r: order.get(r.label, 1 << 30))
     return records
 
 
-def _missing_record(spec: SweepSpec, pt: Point, reason: str) -> dict[str, Any]:
-    return {"sweep": spec.name, "point": {
-        "robot": pt.robot, "design_mix": pt.design_mix, "x": pt.x,
-        "strategy": STRATEGY_NAMES.get(pt.x, str(pt.x)), "p": pt.p,
-        "overrides": {k: v for k, v in pt.overrides}}, "toolkit_version": __version__,
-        "key": None, "status": "error", "missing": True, "error": f"missing: {reason}"}
+def _missing_record(spec: SweepSpec, pt: Point, reason: str) -> Record:
+    return Record(sweep=spec.name, point=pt, status=ERROR, toolkit_version=__version__,
+                  error=f"missing: {reason}", missing=True)
 
 
-def missing_labels(records: Sequence[dict[str, Any]]) -> list[str]:
+def missing_labels(records: Sequence[Record]) -> list[str]:
     """Labels of the points whose task never finished (no record was written)."""
-    return [record_label(r) for r in records if r.get("missing")]
+    return [r.label for r in records if r.missing]
 
 
-def record_label(rec: dict[str, Any]) -> str:
-    """The label of a record's point (:meth:`Point.label`)."""
-    pt = rec["point"]
-    ov = tuple(sorted(pt.get("overrides", {}).items()))
-    return Point(pt["robot"], pt["design_mix"], pt["x"], pt["p"], ov).label()
-
-
-def load_records(results: Path, name: str, spec: SweepSpec | None = None
-                 ) -> list[dict[str, Any]]:
-    """The records on disk of sweep ``name``: for each point the newest record (the cache
-    also keeps records of earlier model versions), restricted to the points of ``spec``
-    when given, in grid order."""
-    newest: dict[str, tuple[float, dict[str, Any]]] = {}
-    for f in (results / "records" / name).glob("*.json"):
-        try:
-            rec = json.loads(f.read_text())
-            label = record_label(rec)
-        except (json.JSONDecodeError, KeyError, TypeError, OSError):
-            continue
-        mtime = f.stat().st_mtime
-        if label not in newest or mtime > newest[label][0]:
-            newest[label] = (mtime, rec)
-    if spec is None:
-        return [rec for _, (_, rec) in sorted(newest.items())]
-    return [newest[pt.label()][1] for pt in points(spec) if pt.label() in newest]
+def load_records(results: Path, name: str, spec: SweepSpec | None = None) -> list[Record]:
+    """The records on disk of sweep ``name``: for each point the newest record (by its
+    ``created`` time; the cache also keeps records of earlier model versions), restricted
+    to the points of ``spec`` when given, in grid order."""
+    return _load_records(results / "records" / name, points(spec) if spec else None)

@@ -12,10 +12,11 @@ import dataclasses
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Sequence
 
 import pandas as pd
 
+from generator.tolerances import CI_SLACK, RESULT_REL_TOL
 from generator.engines.storm import StormEngine, load_program, program_constants, reference_problems
 from generator.errors import HrcError
 from generator.model.game import build_tables
@@ -27,7 +28,8 @@ from generator.pipeline.check import FAIL, PASS, UNSUPPORTED_STATUS, run_tests
 from generator.pipeline.collate import paper_comparison, records_frame, sign_agreement, write_tables
 from generator.pipeline.figures import model_figures, result_figures
 from generator.pipeline.report import ReportFiles, ReportInputs, write_report
-from generator.pipeline.sweep import Point, load_sweep, params_for, run_sweep
+from generator.pipeline.records import Record
+from generator.pipeline.sweep import SweepSpec, load_sweep, params_for, run_sweep
 from generator.props.constants import parse_constant_spec
 from generator.props.files import read_property_file
 from generator.props.requirements import Verdict, evaluate, read_requirements
@@ -48,7 +50,6 @@ class GoldenRun:
 
 
 GOLDEN_CONSTANTS = "x=0,p=0:1:1"   # the RESULT lines of properties/ are for x=0, p in {0, 1}
-GOLDEN_REL_TOL = 1e-5              # relative, as `prism -test` and `hrc check --test`
 
 
 def _golden_files() -> list[Path]:
@@ -56,7 +57,7 @@ def _golden_files() -> list[Path]:
 
 
 def golden_run(model: Path, props: Path, *, constants: str = GOLDEN_CONSTANTS,
-               tol: float = GOLDEN_REL_TOL) -> GoldenRun:
+               tol: float = RESULT_REL_TOL) -> GoldenRun:
     """Check the RESULT annotations of ``props`` on ``model`` with stormpy at ``constants``
     (the library side of ``hrc check MODEL PROPS --test --const CONSTANTS``). An engine
     error on a property without an annotation, or a file that cannot be read, counts as a
@@ -91,32 +92,30 @@ def run_goldens(models: list[Path], prop_files: list[Path]) -> list[GoldenRun]:
     return [golden_run(m, p) for m in models for p in prop_files]
 
 
-def belief_error(records: list[dict[str, Any]], spec: Any, paths: int = 4000, seed: int = 7
+def belief_error(records: Sequence[Record], spec: SweepSpec, paths: int = 4000, seed: int = 7
                  ) -> list[dict[str, Any]]:
     """DTMC (finite estimator, fatigue levels) vs the exact-belief, continuous-fatigue
     simulation of the same strategy: the approximation error of the finite model."""
     rows = []
     for rec in records:
-        if rec.get("status") != "ok" or rec["point"]["robot"] != "high":
+        pt = rec.point
+        if not rec.ok or pt.robot != "high":
             continue
-        pt = rec["point"]
-        params = params_for(spec, Point(pt["robot"], pt["design_mix"], pt["x"], pt["p"],
-                                         tuple(sorted(pt.get("overrides", {}).items()))))
-        tables = build_tables(params, pt["robot"])
-        table = strategy(tables, pt["strategy"], pt["design_mix"])
-        vals = {r["name"]: r["value"] for r in rec["runs"][0]["results"]}
-        sim = simulate(tables, table, task_mix=pt["p"], paths=paths, seed=seed,
+        tables = build_tables(params_for(spec, pt), pt.robot)
+        table = strategy(tables, pt.strategy, pt.design_mix)
+        vals = {r.name: r.value for r in rec.run.results}
+        sim = simulate(tables, table, task_mix=pt.p, paths=paths, seed=seed,
                        belief="exact", fatigue="continuous")
         for metric, prop in (("efficiency", "efficiency"), ("accuracy", "accuracy"),
                              ("trust_end", "trust_end"), ("fatigue_end", "fatigue_end")):
             e = sim.estimates[metric]
             v = vals.get(prop)
-            if not isinstance(v, (int, float)):
+            if not isinstance(v, (int, float)) or isinstance(v, bool):
                 continue
-            rows.append({"robot": pt["robot"], "strategy": pt["strategy"], "p": pt["p"],
+            rows.append({"robot": pt.robot, "strategy": pt.strategy, "p": pt.p,
                          "metric": metric, "dtmc": v, "exact_sim": e.mean,
                          "ci95": e.half_width, "diff": v - e.mean,
-                         "within_ci": abs(v - e.mean) <= e.half_width + 1e-9})
+                         "within_ci": abs(v - e.mean) <= e.half_width + CI_SLACK})
     return rows
 
 
@@ -125,7 +124,7 @@ class VerifyResult:
     """Everything ``hrc verify`` found; :attr:`exit_code` is the gate."""
 
     stale: tuple[str, ...]                 # models/ files that differ from a fresh render
-    records: tuple[dict[str, Any], ...]    # the sweep's records, grid order
+    records: tuple[Record, ...]            # the sweep's records, grid order
     verdicts: tuple[Verdict, ...]
     goldens: tuple[GoldenRun, ...]
     agreement: tuple[int, int]             # paper Tables 3-5: cells whose sign agrees, cells
@@ -133,14 +132,14 @@ class VerifyResult:
     wall_seconds: float
 
     @property
-    def sweep_errors(self) -> list[dict[str, Any]]:
-        return [r for r in self.records if r.get("status") != "ok"]
+    def sweep_errors(self) -> list[Record]:
+        return [r for r in self.records if not r.ok]
 
     @property
     def engines(self) -> list[str]:
         """"name version" of every engine run in the ok records."""
-        return sorted({f"{run['engine']} {run['engine_version']}"
-                       for r in self.records if r.get("status") == "ok" for run in r["runs"]})
+        return sorted({f"{run.engine} {run.engine_version}"
+                       for r in self.records if r.ok for run in r.runs})
 
     def counts(self) -> dict[str, int]:
         """Requirement verdicts by status (PASS, FAIL, XFAIL, XPASS, ERROR)."""

@@ -24,6 +24,7 @@ from dataclasses import dataclass
 from fractions import Fraction
 from itertools import product
 
+from generator.tolerances import same_float
 from generator.errors import HrcError
 
 ConstantValue = int | float | bool | Fraction
@@ -197,7 +198,7 @@ def values_equal(a: object, b: object) -> bool:
     try:
         if isinstance(a, float) or isinstance(b, float):
             fa, fb = float(a), float(b)  # type: ignore[arg-type]
-            return abs(fa - fb) <= 1e-9 * max(1.0, abs(fa), abs(fb))
+            return same_float(fa, fb)
         return Fraction(a) == Fraction(b)  # type: ignore[arg-type]
     except (TypeError, ValueError):
         return False

@@ -12,11 +12,15 @@ from __future__ import annotations
 import re
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Sequence
+from typing import TYPE_CHECKING, Any, Sequence
 
+from generator.paths import REQUIREMENTS_FILE
+from generator.props.files import read_properties
 from generator.props.pctl import bound_of
+from generator.tolerances import same_float
 
-from generator.paths import REQUIREMENTS_FILE  # noqa: E402
+if TYPE_CHECKING:   # annotations only: records are the pipeline's (a layer above)
+    from generator.pipeline.records import Point, Record
 _XFAIL = re.compile(r"XFAIL\s*\(([^)]*)\)\s*:\s*(.*)")
 
 
@@ -30,21 +34,28 @@ class Requirement:
     op: str
     bound: float
 
-    def in_scope(self, point: dict[str, Any]) -> bool:
-        return all(any(_matches(point.get(k), a) for a in allowed)
+    def in_scope(self, point: Point) -> bool:
+        return all(any(_matches(_field(point, k), a) for a in allowed)
                    for k, allowed in self.scope.items())
 
-    def expected_failure(self, point: dict[str, Any]) -> str | None:
+    def expected_failure(self, point: Point) -> str | None:
         for cond, reason in self.xfail:
-            if all(_matches(point.get(k), v) for k, v in cond.items()):
+            if all(_matches(_field(point, k), v) for k, v in cond.items()):
                 return reason
+        return None
+
+
+def _field(point: Point, name: str) -> Any:
+    try:
+        return point.field(name)
+    except KeyError:
         return None
 
 
 def _matches(value: Any, wanted: str) -> bool:
     if isinstance(value, float):
         try:
-            return abs(value - float(wanted)) < 1e-9
+            return same_float(value, float(wanted))
         except ValueError:
             return False
     return str(value) == wanted
@@ -53,7 +64,7 @@ def _matches(value: Any, wanted: str) -> bool:
 @dataclass(frozen=True)
 class Verdict:
     requirement: Requirement
-    point: dict[str, Any]
+    point: Point
     holds: bool | None
     value: float | None
     margin: float | None
@@ -70,8 +81,6 @@ class Verdict:
 
 
 def read_requirements(path: Path = REQUIREMENTS_FILE) -> list[Requirement]:
-    from generator.props.files import read_properties
-
     out = []
     for prop in read_properties(path=path):
         b = bound_of(prop.text)
@@ -95,28 +104,27 @@ def read_requirements(path: Path = REQUIREMENTS_FILE) -> list[Requirement]:
     return out
 
 
-def evaluate(requirements: Sequence[Requirement], records: Sequence[dict[str, Any]]
-             ) -> list[Verdict]:
+def evaluate(requirements: Sequence[Requirement], records: Sequence[Record]) -> list[Verdict]:
+    """One verdict per (record, requirement in scope), from the primary engine's results."""
     verdicts = []
     for rec in records:
-        pt = rec["point"]
+        pt = rec.point
         for req in requirements:
             if not req.in_scope(pt):
                 continue
-            if rec.get("status") != "ok":
-                verdicts.append(Verdict(req, pt, None, None, None, None, rec.get("error")))
+            if not rec.ok:
+                verdicts.append(Verdict(req, pt, None, None, None, None, rec.error))
                 continue
-            results = {r["name"]: r for r in rec["runs"][0]["results"]}
-            r, rv = results.get(req.name), results.get(f"{req.name}__value")
-            err = (r or {}).get("error") or (rv or {}).get("error")
+            r, rv = rec.result(req.name), rec.result(f"{req.name}__value")
+            err = (r.error if r else None) or (rv.error if rv else None)
             if r is None or err:
                 verdicts.append(Verdict(req, pt, None, None, None, None,
                                         err or f"{req.name} not checked"))
                 continue
-            value = rv["value"] if rv else None
+            value = rv.value if rv else None
             margin = None
-            if isinstance(value, (int, float)):
+            if isinstance(value, (int, float)) and not isinstance(value, bool):
                 margin = value - req.bound if req.op in (">=", ">") else req.bound - value
-            verdicts.append(Verdict(req, pt, bool(r["value"]), value, margin,
+            verdicts.append(Verdict(req, pt, bool(r.value), value, margin,
                                     req.expected_failure(pt), None))
     return verdicts

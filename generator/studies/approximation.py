@@ -18,18 +18,18 @@ from matplotlib.figure import Figure
 
 from generator.engines.sim import simulate_properties
 from generator.engines.storm import StormEngine
+from generator.tolerances import CI_SLACK
 from generator.model.game import build_tables
 from generator.model.params import Params, load_params
 from generator.render.prism import COMPACT, horizon_steps, render_model
 from generator.model.simulate import simulate
 from generator.model.strategies import strategy
+from generator.model.vocabulary import STRATEGY_CODE, strategy_name
 from generator.pipeline.markdown import markdown_table
 from generator.pipeline.plotting import save, style
-from generator.pipeline.sweep import STRATEGY_NAMES
 from generator.props.files import NamedProperty
 from generator.studies.fastpath import check_compact_only
 
-STRATEGY_CODE = {name: x for x, name in STRATEGY_NAMES.items()}
 METRICS = (("efficiency", 'R{"time"}=? [ C<={k} ]'), ("accuracy", 'R{"c_rate"}=? [ C<={k} ]'),
            ("trust_end", 'R{"trust_end"}=? [ I={k} ]'))
 
@@ -64,7 +64,7 @@ def estimator_tradeoff(params: Params | None = None, *, robot: str = "high", mix
                                  "dtmc": v, "exact_filter_sim": e.mean, "ci95": e.half_width,
                                  "abs_error": abs(v - e.mean),
                                  "rel_error_%": abs(v - e.mean) / abs(e.mean) * 100,
-                                 "within_ci": abs(v - e.mean) <= e.half_width + 1e-9,
+                                 "within_ci": abs(v - e.mean) <= e.half_width + CI_SLACK,
                                  "model_sha256": m.sha256, "engine": run.engine_version,
                                  "paths": paths, "seed": seed})
     return pd.DataFrame(rows)
@@ -120,7 +120,7 @@ def statistical_check(params: Params | None = None, *, robot: str = "high", mix:
                ("trust_end", 'R{"trust_end"}=? [ F "end" ]'),
                ("fatigue_mean", 'R{"fatigue"}=? [ F "end" ]'),
                ("trust_end_7", 'P=? [ F "end" & trust=7 ]')]
-    model = STRATEGY_NAMES[x]
+    model = strategy_name(x)
     rows = []
     for n in rounds:
         p = base.replace("game.rounds", n)
@@ -141,7 +141,7 @@ def statistical_check(params: Params | None = None, *, robot: str = "high", mix:
             v = r.value
             rows.append({"rounds": n, "strategy": model, "p": mix, "query": a, "exact": v,
                          "estimate": e.value, "ci95_lower": e.lower, "ci95_upper": e.upper,
-                         "exact_in_ci": v is not None and e.value is not None and e.lower - 1e-9 <= v <= e.upper + 1e-9,
+                         "exact_in_ci": v is not None and e.value is not None and e.lower - CI_SLACK <= v <= e.upper + CI_SLACK,
                          "error": r.error or e.error,
                          "paths": paths, "seed": seed, "compact_states": run.states,
                          "engine": run.engine_version})

@@ -13,8 +13,8 @@ included). It writes
   (rows) for every metric and strategy (columns);
 * ``sensitivity.csv`` and ``sensitivity.md``: the numbers of both.
 
-Records are the sweep's own (``record["point"]["overrides"]``, ``record["runs"][0]
-["results"]``). A key that is in every record with the same value (``game.rounds``) is a
+Records are the sweep's own (:class:`generator.pipeline.records.Record`: the point's
+overrides, the primary engine's values). A key that is in every record with the same value (``game.rounds``) is a
 fixed setting; the others are the varied parameters. The baseline of a group (robot,
 design mix, strategy, task mix) is its record without any varied key; for a full
 cartesian grid (every record has every key) the baseline is the middle value of each key.
@@ -39,7 +39,8 @@ from matplotlib.patches import Patch
 from generator.paths import RESULTS, SENSITIVITY_SWEEP
 from generator.pipeline.markdown import markdown_table
 from generator.pipeline.plotting import save, style
-from generator.pipeline.sweep import load_records, load_sweep, parameter_defaults, points, record_label
+from generator.pipeline.records import Record
+from generator.pipeline.sweep import load_records, load_sweep, parameter_defaults, points
 
 METRICS: tuple[str, ...] = ("efficiency", "fatigue_mean")
 METRIC_TITLES = {"efficiency": "efficiency (expected total reward)",
@@ -78,37 +79,32 @@ class Swing:
         return 100.0 * self.swing / abs(self.baseline) if self.baseline else math.nan
 
 
-def _values(rec: Mapping[str, Any]) -> dict[str, float]:
-    out = {}
-    for r in rec["runs"][0]["results"]:
-        v = r.get("value")
-        if r.get("error") is None and isinstance(v, (int, float)) and not isinstance(v, bool):
-            out[r["name"]] = float(v)
-    return out
+def _values(rec: Record) -> dict[str, float]:
+    return {k: float(v) for k, v in rec.values().items()
+            if isinstance(v, (int, float)) and not isinstance(v, bool)}
 
 
-def _group(rec: Mapping[str, Any]) -> tuple[str, float, str, float]:
-    pt = rec["point"]
-    return (pt["robot"], float(pt["design_mix"]), pt.get("strategy", str(pt["x"])),
-            float(pt["p"]))
+def _group(rec: Record) -> tuple[str, float, str, float]:
+    pt = rec.point
+    return (pt.robot, float(pt.design_mix), pt.strategy, float(pt.p))
 
 
 def _sort_key(v: Any) -> tuple[int, Any]:
     return (0, v) if isinstance(v, (int, float)) and not isinstance(v, bool) else (1, str(v))
 
 
-def swings(records: Sequence[Mapping[str, Any]], metrics: Sequence[str] = METRICS,
+def swings(records: Sequence[Record], metrics: Sequence[str] = METRICS,
            defaults: Mapping[str, Any] | None = None) -> list[Swing]:
     """One :class:`Swing` per (group, metric, varied parameter); see the module text."""
-    ok = [r for r in records if r.get("status") == "ok"]
-    groups: dict[tuple, list[Mapping[str, Any]]] = {}
+    ok = [r for r in records if r.ok]
+    groups: dict[tuple, list[Record]] = {}
     for r in ok:
         groups.setdefault(_group(r), []).append(r)
     defaults = dict(defaults or {})
     out: list[Swing] = []
     for g, recs in sorted(groups.items(), key=lambda kv: (kv[0][0], kv[0][1], kv[0][2],
                                                             kv[0][3])):
-        ovs = [dict(r["point"].get("overrides", {})) for r in recs]
+        ovs = [dict(r.point.overrides) for r in recs]
         keys = sorted({k for o in ovs for k in o})
         varied = [k for k in keys
                   if not all(k in o for o in ovs) or len({repr(o[k]) for o in ovs}) > 1]
@@ -272,7 +268,7 @@ def _write_table(rows: Sequence[Swing], out: Path) -> list[Path]:
     return [csv_path, md_path]
 
 
-def tornado(records: Sequence[Mapping[str, Any]], out_dir: str | Path, *,
+def tornado(records: Sequence[Record], out_dir: str | Path, *,
             metrics: Sequence[str] = METRICS,
             defaults: Mapping[str, Any] | None = None) -> list[Path]:
     """Tornado and heat-map figures (PNG+SVG) and tables of a one-at-a-time sweep's records.
@@ -309,14 +305,8 @@ def sensitivity_from_sweep(sweep_file: Path = SENSITIVITY_SWEEP, *,
     one-at-a-time sweep ``sweep_file`` wrote into ``results``; ``metrics`` default
     :data:`METRICS`."""
     spec = load_sweep(sweep_file)
-    wanted = {pt.label() for pt in points(spec)}
-    latest: dict[str, dict[str, Any]] = {}   # one record per point: the newest ok one
-    for r in load_records(results, spec.name):
-        lab = record_label(r)
-        if lab in wanted and r.get("status") == "ok" and \
-                str(r.get("created", "")) >= str(latest.get(lab, {}).get("created", "")):
-            latest[lab] = r
-    recs = list(latest.values())
+    wanted = points(spec)
+    recs = [r for r in load_records(results, spec.name, spec) if r.ok]   # newest per point
     paths = tornado(recs, out or results, metrics=metrics or METRICS,
                     defaults=parameter_defaults(spec))
     return SensitivityRun(spec.name, len(recs), len(wanted), tuple(paths))

@@ -16,6 +16,8 @@ import pytest
 
 from generator.errors import SweepError
 from generator.cli.common import report_missing
+from generator.engines.base import CheckRun, PropertyResult
+from generator.pipeline.records import Point, Record
 from generator.model.params import DEFAULT_PARAMS
 from generator.pipeline.sweep import load_sweep, missing_labels, points, run_point, run_sweep
 
@@ -64,6 +66,7 @@ def by_value():
 
 def _stable(rec):
     """A record without its timing/host fields, and without the timings inside its runs."""
+    rec = rec if isinstance(rec, dict) else rec.to_json()
     out = {k: v for k, v in rec.items() if k not in VOLATILE}
     out["runs"] = [{k: v for k, v in run.items() if not k.endswith("seconds")}
                    for run in rec.get("runs", [])]
@@ -74,9 +77,8 @@ def _stable(rec):
 
 
 def _values(records):
-    return {(r["point"]["x"], r["point"]["p"]): {x["name"]: x["value"]
-                                               for x in r["runs"][0]["results"]}
-            for r in records if r["status"] == "ok"}
+    return {(r.point.x, r.point.p): {x.name: x.value for x in r.run.results}
+            for r in records if r.ok}
 
 
 def _files(res: Path) -> set[str]:
@@ -98,18 +100,18 @@ def test_dask_local_cluster_gives_the_local_records(spec, local, tmp_path):
     ref_dir, ref = local
     recs = run_sweep(spec, results=tmp_path, jobs=2, progress=False, executor="dask")
     assert len(recs) == len(points(spec)) == 6
-    assert all(r["status"] == "ok" for r in recs)
-    assert [r["key"] for r in recs] == [r["key"] for r in ref]          # same order, hashes
+    assert all(r.ok for r in recs)
+    assert [r.key for r in recs] == [r.key for r in ref]          # same order, hashes
     assert _values(recs) == _values(ref)
     assert [_stable(r) for r in recs] == [_stable(r) for r in ref]      # same keys and values
-    assert [sorted(r) for r in recs] == [sorted(r) for r in ref]
+    assert [sorted(r.to_json()) for r in recs] == [sorted(r.to_json()) for r in ref]
     assert _files(tmp_path) == _files(ref_dir)                          # written by the workers
     for f in (tmp_path / "records" / "t").glob("*.json"):
         assert _stable(json.loads(f.read_text())) == _stable(
             json.loads((ref_dir / "records" / "t" / f.name).read_text()))
     # a second run on the cluster reuses every record (the cache works the same there)
     again = run_sweep(spec, results=tmp_path, jobs=2, progress=False, executor="dask")
-    assert all(r.get("cached") for r in again)
+    assert all(r.cached for r in again)
 
 
 def test_killed_worker_is_retried_and_nothing_is_lost(spec, local, tmp_path, by_value):
@@ -120,9 +122,9 @@ def test_killed_worker_is_retried_and_nothing_is_lost(spec, local, tmp_path, by_
                      point_fn=fn)
     assert list(tmp_path.glob("killed-*")), "the victim's worker was never killed"
     assert missing_labels(recs) == []
-    assert all(r["status"] == "ok" for r in recs)
+    assert all(r.ok for r in recs)
     assert _values(recs) == _values(ref)
-    assert [r["key"] for r in recs] == [r["key"] for r in ref]
+    assert [r.key for r in recs] == [r.key for r in ref]
     assert len(_files(tmp_path / "res")) == 6
 
 
@@ -134,9 +136,9 @@ def test_a_point_that_keeps_killing_its_worker_is_reported_missing(spec, local, 
     recs = run_sweep(spec, results=tmp_path / "res", jobs=2, progress=False, executor="dask",
                      point_fn=fn, retries=0)
     assert missing_labels(recs) == [victim]                          # exactly that point
-    miss = next(r for r in recs if r.get("missing"))
-    assert miss["status"] == "error" and "KilledWorker" in miss["error"]
-    ok = [r for r in recs if r["status"] == "ok"]
+    miss = next(r for r in recs if r.missing)
+    assert not miss.ok and "KilledWorker" in miss.error
+    ok = [r for r in recs if r.ok]
     assert len(ok) == 5                                              # the finished records
     assert _values(ok) == {k: v for k, v in _values(ref).items()
                            if k != (points(spec)[2].x, points(spec)[2].p)}
@@ -156,7 +158,7 @@ def test_local_pool_keeps_finished_records_when_a_worker_dies(spec, local, tmp_p
     recs = run_sweep(spec, results=tmp_path / "res", jobs=2, progress=False, point_fn=fn)
     missing = missing_labels(recs)
     assert victim in missing
-    ok = [r for r in recs if r["status"] == "ok"]
+    ok = [r for r in recs if r.ok]
     assert len(ok) + len(missing) == len(pts)
     assert len(_files(tmp_path / "res")) == len(ok)
     assert all(_values(ref)[k] == v for k, v in _values(ok).items())
@@ -236,11 +238,15 @@ def test_the_sensitivity_sweep_file():
 # --------------------------------------------------------------------------- tornado
 
 def _rec(x, overrides, eff, fat):
-    return {"status": "ok", "point": {"robot": "high", "design_mix": 0.5, "x": x,
-                                      "strategy": {1: "single-round", 2: "multi-round"}[x],
-                                      "p": 0.5, "overrides": overrides},
-            "runs": [{"results": [{"name": "efficiency", "value": eff, "error": None},
-                                  {"name": "fatigue_mean", "value": fat, "error": None}]}]}
+    def res(name, value):
+        return PropertyResult(name=name, text="", value=value, exact=None, lower=None,
+                              upper=None, kind="numeric", error=None, seconds=0.0)
+
+    run = CheckRun(engine="storm", engine_version="", constants={}, states=None,
+                   transitions=None, choices=None, observations=None, build_seconds=0.0,
+                   results=(res("efficiency", eff), res("fatigue_mean", fat)))
+    return Record(sweep="oat", point=Point("high", 0.5, x, 0.5, tuple(sorted(overrides.items()))),
+                  status="ok", toolkit_version="", runs=(run,))
 
 
 def test_tornado_by_hand(tmp_path):
@@ -252,7 +258,8 @@ def test_tornado_by_hand(tmp_path):
         recs += [_rec(x, r, 100 * k, 2.0),                          # baseline
                  _rec(x, r | {"a": 0.5}, 90 * k, 2.0), _rec(x, r | {"a": 1.5}, 120 * k, 2.0),
                  _rec(x, r | {"b": 1}, 101 * k, 1.0), _rec(x, r | {"b": 3}, 98 * k, 4.0)]
-    recs.append({"status": "error", "point": {"robot": "high", "x": 1}})  # ignored
+    recs.append(Record(sweep="oat", point=Point("high", 0.5, 1, 0.5), status="error",
+                       toolkit_version="", error="failed"))  # ignored
     rows = {(s.strategy, s.metric, s.parameter): s for s in swings(recs, defaults={"a": 1.0})}
     a = rows[("single-round", "efficiency", "a")]
     assert (a.min, a.max, a.baseline, a.swing_pct) == (90, 120, 100, pytest.approx(30.0))

@@ -8,7 +8,6 @@ no Markdown table is wider than 12 columns while the CSVs keep every column."""
 from __future__ import annotations
 
 import html
-import json
 import re
 from pathlib import Path
 
@@ -18,6 +17,7 @@ import pytest
 from generator.model.params import DEFAULT_PARAMS
 from generator.pipeline.markdown import MAX_COLUMNS, markdown_table, widest_table
 from generator.pipeline.verify import verify
+from generator.pipeline.records import Record, read_records
 
 from report_browser import CHROMIUM, pdf_pages, probe
 
@@ -223,24 +223,26 @@ def test_the_report_id_is_a_hash_of_the_inputs(passing, failing):
     assert ids[0] != ids[1]                       # another requirement bound, another id
     from generator.pipeline.report import provenance as pv
 
-    records = [json.loads(f.read_text()) for f in (passing[1] / "records" / "tiny").glob("*.json")]
+    records = read_records(passing[1] / "records" / "tiny")
     assert pv.report_id(records, [("x", "1")]) == pv.report_id(list(reversed(records)),
                                                                [("x", "1")])
     assert pv.report_id(records, [("x", "1")]) != pv.report_id(records, [("x", "2")])
 
 
-def _rec(runs: list[dict], status: str = "ok", error: str | None = None) -> dict:
-    return {"point": {"robot": "high", "design_mix": 0.5, "x": 2, "strategy": "multi-round",
-                      "p": 0.5, "overrides": {}}, "status": status, "error": error,
-            "checksum": "c" * 64, "runs": runs, "model": {"path": "m.pm", "sha256": "0" * 64}}
+def _rec(runs: list[dict], status: str = "ok", error: str | None = None) -> Record:
+    return Record.from_json({
+        "sweep": "t", "point": {"robot": "high", "design_mix": 0.5, "x": 2,
+                                "strategy": "multi-round", "p": 0.5, "overrides": {}},
+        "status": status, "error": error, "checksum": "c" * 64, "runs": runs,
+        "model": {"path": "m.pm", "sha256": "0" * 64}})
 
 
 def _engine_run(engine: str, version: str, value: float, kind: str, lo: float, hi: float) -> dict:
     return {"engine": engine, "engine_version": version, "notes": [], "results": [
-        {"name": "acc", "value": value, "lower": lo, "upper": hi, "kind": kind, "error": None,
-         "exact": None, "seconds": 0.1},
-        {"name": "req", "value": True, "lower": None, "upper": None, "kind": "numeric",
-         "error": None, "exact": None, "seconds": 0.1}]}
+        {"name": "acc", "text": "", "value": value, "lower": lo, "upper": hi, "kind": kind,
+         "error": None, "exact": None, "seconds": 0.1},
+        {"name": "req", "text": "", "value": True, "lower": None, "upper": None,
+         "kind": "numeric", "error": None, "exact": None, "seconds": 0.1}]}
 
 
 def test_prism_and_the_cross_check_are_read_from_the_records():

@@ -40,9 +40,8 @@ def _spec(tmp: Path, *, name="t", props=None, robots='["high"]', xs="[0, 1]", p=
 
 
 def _values(records):
-    return {(r["point"]["x"], r["point"]["p"]): {x["name"]: x["value"]
-                                               for x in r["runs"][0]["results"]}
-            for r in records if r["status"] == "ok"}
+    return {(r.point.x, r.point.p): {x.name: x.value for x in r.run.results}
+            for r in records if r.ok}
 
 
 def test_a_new_property_file_is_checked_without_code_change(tmp_path):
@@ -60,10 +59,10 @@ def test_a_new_property_file_is_checked_without_code_change(tmp_path):
 def test_failing_point_is_recorded_and_the_others_finish(tmp_path):
     spec = _spec(tmp_path, robots='["high", "nosuchrobot"]', xs="[0]", p="[0.5]")
     recs = run_sweep(spec, results=tmp_path / "res", jobs=1, progress=False)
-    status = {r["point"]["robot"]: r["status"] for r in recs}
+    status = {r.point.robot: r.status for r in recs}
     assert status == {"high": "ok", "nosuchrobot": "error"}
-    err = next(r for r in recs if r["status"] == "error")
-    assert "nosuchrobot" in err["error"]
+    err = next(r for r in recs if not r.ok)
+    assert "nosuchrobot" in err.error
     files = list((tmp_path / "res" / "records" / "t").glob("*.json"))
     assert len(files) == 2          # the finished point's record and the error record
 
@@ -72,9 +71,9 @@ def test_cache_reuses_and_detects_corruption(tmp_path):
     spec = _spec(tmp_path)
     res = tmp_path / "res"
     first = run_sweep(spec, results=res, jobs=1, progress=False)
-    assert not any(r.get("cached") for r in first)
+    assert not any(r.cached for r in first)
     second = run_sweep(spec, results=res, jobs=1, progress=False)
-    assert all(r.get("cached") for r in second)
+    assert all(r.cached for r in second)
     assert _values(first) == _values(second)
     # corrupt one record: change a value without fixing its checksum
     victim = sorted((res / "records" / "t").glob("*.json"))[0]
@@ -82,12 +81,12 @@ def test_cache_reuses_and_detects_corruption(tmp_path):
     data["runs"][0]["results"][0]["value"] = 12345.0
     victim.write_text(json.dumps(data))
     third = run_sweep(spec, results=res, jobs=1, progress=False)
-    assert sum(1 for r in third if not r.get("cached")) == 1
+    assert sum(1 for r in third if not r.cached) == 1
     assert _values(third) == _values(first)
     # a truncated file is recomputed too
     victim.write_text(victim.read_text()[:50])
     fourth = run_sweep(spec, results=res, jobs=1, progress=False)
-    assert sum(1 for r in fourth if not r.get("cached")) == 1
+    assert sum(1 for r in fourth if not r.cached) == 1
     assert _values(fourth) == _values(first)
 
 
@@ -96,12 +95,16 @@ def test_parallel_workers_give_identical_records(tmp_path):
     a = run_sweep(spec, results=tmp_path / "a", jobs=1, progress=False)
     b = run_sweep(spec, results=tmp_path / "b", jobs=2, progress=False)
     assert _values(a) == _values(b)
-    assert [r["key"] for r in a] == [r["key"] for r in b]
+    assert [r.key for r in a] == [r.key for r in b]
 
 
 def test_records_are_self_describing(tmp_path):
     spec = _spec(tmp_path, xs="[2]", p="[0.5]")
-    rec = run_sweep(spec, results=tmp_path / "res", jobs=1, progress=False)[0]
+    typed = run_sweep(spec, results=tmp_path / "res", jobs=1, progress=False)[0]
+    # the file on disk is the record's JSON
+    (path,) = (tmp_path / "res" / "records" / "t").glob("*.json")
+    rec = json.loads(path.read_text())
+    assert rec == {**typed.to_json(), "checksum": typed.checksum}
     assert rec["status"] == "ok"
     assert rec["point"] == {"robot": "high", "design_mix": 0.5, "x": 2, "strategy": "multi-round",
                             "p": 0.5, "overrides": {"game.rounds": 2}}
@@ -168,7 +171,6 @@ def test_exact_sweep_gives_fractions_equal_to_the_float_values(tmp_path):
                               robots='["high"]', xs="[0]", p="[0.0]").replace(
         'engine = "storm"', 'engine = "storm"\nexact = true'))
     rec = run_sweep(load_sweep(f), results=tmp_path / "r", jobs=1, progress=False)[0]
-    res = {r["name"]: r for r in rec["runs"][0]["results"]}
     # no-trust at p=0 quits every round: accuracy exactly 1 and no unchecked error (by hand)
-    assert res["accuracy"]["kind"] == "exact" and res["accuracy"]["exact"] == "1"
-    assert res["errors"]["exact"] == "0"
+    assert rec.result("accuracy").kind == "exact" and rec.result("accuracy").exact == "1"
+    assert rec.result("errors").exact == "0"

@@ -24,6 +24,7 @@ import pandas as pd
 from generator import __version__
 from generator.model.params import Params
 from generator.paths import ROOT
+from generator.pipeline.records import Record
 from generator.pipeline.report import provenance as pv
 from generator.pipeline.report import render as rd
 from generator.pipeline.report import tables as tb
@@ -46,7 +47,7 @@ RESULT_COLUMNS = ("efficiency", "accuracy", "fatigue_end", "fatigue_mean", "trus
 class ReportInputs:
     results: Path
     params: Params
-    records: Sequence[dict[str, Any]]
+    records: Sequence[Record]
     verdicts: Sequence[Any]
     requirements: Sequence[Any] = ()
     requirements_file: Path | None = None
@@ -100,7 +101,7 @@ def _requirements(inp: ReportInputs) -> list[Any]:
 
 def _banner(inp: ReportInputs, prov: pv.Provenance, approx: str) -> Banner:
     c = count(inp.verdicts)
-    bad_points = [r for r in inp.records if r.get("status") != "ok"]
+    bad_points = [r for r in inp.records if not r.ok]
     g_failed = sum(g.failed for g in inp.goldens)
     reasons = tuple(r for r in (
         f"{c.failed} requirement verdicts FAIL" if c.failed else "",
@@ -180,7 +181,7 @@ def context(inp: ReportInputs) -> dict[str, Any]:
                        .astype(str).str.cat()))
     inputs += [(f"beyond:{b['name']}", b["sha256"]) for b in beyond]
     commit, tree = pv.git_state()
-    sweeps = sorted({str(r.get("sweep")) for r in records})
+    sweeps = sorted({r.sweep for r in records})
     doc = pv.DocumentControl(
         report_id=pv.report_id(records, inputs), toolkit=f"hrc-trust-verify {__version__}",
         commit=commit, tree=tree,
@@ -189,15 +190,15 @@ def context(inp: ReportInputs) -> dict[str, Any]:
         params_sha256=pv.file_sha256(params_src), sweep=", ".join(sweeps) or "(none)",
         records=len(records))
     evidence = [e for v in views for e in v.evidence]
-    ok = [r for r in records if r.get("status") == "ok"]
-    scope = (f"{len(records)} points: robots {', '.join(sorted({r['point']['robot'] for r in records}))}; "
-             f"strategies {', '.join(sorted({r['point']['strategy'] for r in records}))}; task "
-             f"mixes {', '.join(f'{p:g}' for p in sorted({r['point']['p'] for r in records}, reverse=True))}")
+    ok = [r for r in records if r.ok]
+    scope = (f"{len(records)} points: robots {', '.join(sorted({r.point.robot for r in records}))}; "
+             f"strategies {', '.join(sorted({r.point.strategy for r in records}))}; task "
+             f"mixes {', '.join(f'{p:g}' for p in sorted({r.point.p for r in records}, reverse=True))}")
     diagram = assurance_case(views, scope=scope, parameters=f"{doc.params_file} sha256 "
                              f"{doc.params_sha256[:12]}",
                              approximation=tb.approximation_claim(approx_rows),
                              overall=banner.verdict)
-    models = sorted({(r["model"]["path"], r["model"]["sha256"]) for r in ok})
+    models = sorted({(r.model.path, r.model.sha256) for r in ok if r.model is not None})
     metrics = [c for c in RESULT_COLUMNS if c in df]
     per_point = df[["robot", "strategy", "p", *metrics]] if not df.empty else df
     ptab = tb.parameter_frame(params_src)
@@ -217,7 +218,7 @@ def context(inp: ReportInputs) -> dict[str, Any]:
         "model_figures": [f for f in (_figure(inp, s) for s in MODEL_FIGURES) if f],
         "models": tb.table(pd.DataFrame(models, columns=["model", "sha256"])),
         "beyond": beyond, "sweep_file": sweep_rel, "wall_seconds": inp.wall_seconds,
-        "failed_points": [r for r in records if r.get("status") != "ok"],
+        "failed_points": [r for r in records if not r.ok],
         "evidence_table": _evidence_table(evidence),
         "deviation_table": _evidence_table([e for e in evidence if e.status != "PASS"]),
         "css": rd.css(),

@@ -20,7 +20,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Iterable, Sequence
 
+from generator.engines.base import PropertyResult
 from generator.paths import ROOT
+from generator.pipeline.records import Record
 
 KIND_WORDS = {
     "exact": "exact rational arithmetic",
@@ -85,19 +87,19 @@ class Provenance:
         )
 
 
-def _ok(records: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
-    return [r for r in records if r.get("status") == "ok"]
+def _ok(records: Sequence[Record]) -> list[Record]:
+    return [r for r in records if r.ok]
 
 
-def _numbers(results: Iterable[dict[str, Any]]) -> Iterable[dict[str, Any]]:
+def _numbers(results: Iterable[PropertyResult]) -> Iterable[PropertyResult]:
     for res in results:
-        if res.get("error") is None and isinstance(res.get("value"), (int, float)) \
-                and not isinstance(res.get("value"), bool):
+        if res.error is None and isinstance(res.value, (int, float)) \
+                and not isinstance(res.value, bool):
             yield res
 
 
-def _width(res: dict[str, Any]) -> tuple[float, float] | None:
-    lo, hi = res.get("lower"), res.get("upper")
+def _width(res: PropertyResult) -> tuple[float, float] | None:
+    lo, hi = res.lower, res.upper
     if not isinstance(lo, (int, float)) or not isinstance(hi, (int, float)):
         return None
     w = float(hi) - float(lo)
@@ -107,7 +109,7 @@ def _width(res: dict[str, Any]) -> tuple[float, float] | None:
     return w, (w / scale if scale else 0.0)
 
 
-def provenance(records: Sequence[dict[str, Any]]) -> Provenance:
+def provenance(records: Sequence[Record]) -> Provenance:
     ok = _ok(records)
     engines: dict[tuple[str, str], list[int]] = {}
     kinds: dict[str, int] = {}
@@ -116,31 +118,31 @@ def provenance(records: Sequence[dict[str, Any]]) -> Provenance:
     compact = full = booleans = 0
     sim_notes: list[str] = []
     for rec in ok:
-        runs = rec["runs"]
-        notes = [n for run in runs for n in run.get("notes", [])]
+        runs = rec.runs
+        notes = [n for run in runs for n in run.notes]
         if any(n.startswith("compact form") for n in notes):
             compact += 1
         else:
             full += 1
         for run in runs:
-            key = (run["engine"], run["engine_version"])
+            key = (run.engine, run.engine_version)
             slot = engines.setdefault(key, [0, 0])
             slot[0] += 1
-            for res in run["results"]:
-                if res.get("error") is None:
+            for res in run.results:
+                if res.error is None:
                     slot[1] += 1
-                    if isinstance(res.get("value"), bool):
+                    if isinstance(res.value, bool):
                         booleans += 1
-            for res in _numbers(run["results"]):
-                kinds[res["kind"]] = kinds.get(res["kind"], 0) + 1
-                if res["kind"] in widest:
+            for res in _numbers(run.results):
+                kinds[res.kind] = kinds.get(res.kind, 0) + 1
+                if res.kind in widest:
                     w = _width(res)
                     if w is not None:
-                        seen_width[res["kind"]] = True
-                        widest[res["kind"]] = (max(widest[res["kind"]][0], w[0]),
-                                               max(widest[res["kind"]][1], w[1]))
-            if run["engine"] == "sim":   # without the per-point timing
-                sim_notes += [re.sub(r", [0-9.]+ s$", "", n) for n in run.get("notes", [])
+                        seen_width[res.kind] = True
+                        widest[res.kind] = (max(widest[res.kind][0], w[0]),
+                                            max(widest[res.kind][1], w[1]))
+            if run.engine == "sim":   # without the per-point timing
+                sim_notes += [re.sub(r", [0-9.]+ s$", "", n) for n in run.notes
                               if n.startswith("statistical")]
     kind_uses = tuple(KindUse(k, KIND_WORDS.get(k, k), n)
                       for k, n in sorted(kinds.items(), key=lambda kv: -kv[1]))
@@ -176,17 +178,16 @@ def _precision_statement(kinds: dict[str, int], widest: dict[str, tuple[float, f
     return "; ".join(parts) or "no numeric values"
 
 
-def _crosscheck(records: Sequence[dict[str, Any]]) -> CrossCheck:
-    both = [r for r in _ok(records) if len({run["engine"] for run in r["runs"]}) >= 2]
-    mismatched = [r for r in records if r.get("status") != "ok"
-                  and "disagree" in str(r.get("error", "")).lower()]
-    names = tuple(sorted({run["engine"] for r in both for run in r["runs"]}))
+def _crosscheck(records: Sequence[Record]) -> CrossCheck:
+    both = [r for r in _ok(records) if len(set(r.engines)) >= 2]
+    mismatched = [r for r in records if not r.ok and "disagree" in str(r.error or "").lower()]
+    names = tuple(sorted({e for r in both for e in r.engines}))
     compared = 0
     for r in both:
-        first, *others = r["runs"]
-        names_first = {res["name"] for res in _numbers(first["results"])}
+        first, *others = r.runs
+        names_first = {res.name for res in _numbers(first.results)}
         for o in others:
-            compared += len(names_first & {res["name"] for res in _numbers(o["results"])})
+            compared += len(names_first & {res.name for res in _numbers(o.results)})
     if not both and not mismatched:
         statement = "not run (one engine per point)"
     elif mismatched:
@@ -246,13 +247,13 @@ def invoked_command(argv: Sequence[str] | None = None) -> str:
     return shlex.join([head, *args[1:]])
 
 
-def report_id(records: Sequence[dict[str, Any]], inputs: Sequence[tuple[str, str]]) -> str:
+def report_id(records: Sequence[Record], inputs: Sequence[tuple[str, str]]) -> str:
     """SHA-256 (first 16 hex digits) of everything the report is computed from: each record's
     checksum (or its error text) and the named input digests (parameters, requirements,
     goldens, tables of other runs that are included)."""
     h = hashlib.sha256()
-    for rec in sorted(records, key=lambda r: json.dumps(r.get("point"), sort_keys=True)):
-        h.update(json.dumps([rec.get("point"), rec.get("checksum") or rec.get("error")],
+    for rec in sorted(records, key=lambda r: json.dumps(r.point.to_json(), sort_keys=True)):
+        h.update(json.dumps([rec.point.to_json(), rec.checksum or rec.error],
                             sort_keys=True).encode())
     for name, digest in inputs:
         h.update(f"{name}={digest}".encode())

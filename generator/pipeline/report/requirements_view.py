@@ -9,6 +9,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Sequence
 
+from generator.pipeline.records import Point, Record
+
 STATUSES = ("PASS", "FAIL", "XFAIL", "XPASS", "ERROR")
 
 
@@ -122,42 +124,38 @@ class Matrix:
     rows: tuple[MatrixRow, ...]
 
 
-def _overrides(point: dict[str, Any]) -> str:
-    return ", ".join(f"{k}={v}" for k, v in sorted(point.get("overrides", {}).items()))
+def _overrides(point: Point) -> str:
+    return ", ".join(f"{k}={v}" for k, v in sorted(point.overrides))
 
 
-def point_key(point: dict[str, Any]) -> tuple:
-    return (point["robot"], point["design_mix"], point["x"], point["p"], _overrides(point))
+def _record_index(records: Sequence[Record]) -> dict[str, Record]:
+    return {r.label: r for r in records}
 
 
-def _record_index(records: Sequence[dict[str, Any]]) -> dict[tuple, dict[str, Any]]:
-    return {point_key(r["point"]): r for r in records}
-
-
-def _evidence(v: Any, rec: dict[str, Any] | None, idx: int) -> Evidence:
+def _evidence(v: Any, rec: Record | None, idx: int) -> Evidence:
     pt, req = v.point, v.requirement
     res, run = None, None
-    if rec is not None and rec.get("status") == "ok":
-        for run in rec["runs"]:
-            res = next((r for r in run["results"] if r["name"] == f"{req.name}__value"), None)
+    if rec is not None and rec.ok:
+        for run in rec.runs:
+            res = next((r for r in run.results if r.name == f"{req.name}__value"), None)
             if res is not None:
                 break
     bounds = ""
-    if res is not None and isinstance(res.get("lower"), (int, float)) \
-            and isinstance(res.get("upper"), (int, float)) and res["lower"] != res["upper"]:
-        bounds = f"[{fmt(res['lower'], 10)}, {fmt(res['upper'], 10)}]"
+    if res is not None and isinstance(res.lower, (int, float)) \
+            and isinstance(res.upper, (int, float)) and res.lower != res.upper:
+        bounds = f"[{fmt(res.lower, 10)}, {fmt(res.upper, 10)}]"
     value = fmt(v.value, 6)
-    if res is not None and res.get("exact"):
-        value = f"{value} (= {res['exact']})" if len(res["exact"]) <= 40 else value
-    ok = rec is not None and rec.get("status") == "ok"
+    if res is not None and res.exact:
+        value = f"{value} (= {res.exact})" if len(res.exact) <= 40 else value
+    model = rec.model if rec is not None and rec.ok else None
     return Evidence(
-        requirement=req.name, anchor=f"ev-{anchor(req.name)[4:]}-{idx}", robot=pt["robot"],
-        strategy=pt["strategy"], p=pt["p"], design_mix=pt["design_mix"], overrides=_overrides(pt),
-        status=v.status, value=value, bounds=bounds, kind=res["kind"] if res else "",
-        margin=v.margin, model=rec["model"]["path"] if ok else "",
-        model_sha256=rec["model"]["sha256"] if ok else "",
-        engine=run["engine"] if run else "", engine_version=run["engine_version"] if run else "",
-        seconds=res.get("seconds") if res else None,
+        requirement=req.name, anchor=f"ev-{anchor(req.name)[4:]}-{idx}", robot=pt.robot,
+        strategy=pt.strategy, p=pt.p, design_mix=pt.design_mix, overrides=_overrides(pt),
+        status=v.status, value=value, bounds=bounds, kind=res.kind if res else "",
+        margin=v.margin, model=model.path if model else "",
+        model_sha256=model.sha256 if model else "",
+        engine=run.engine if run else "", engine_version=run.engine_version if run else "",
+        seconds=res.seconds if res else None,
         note=v.expected_failure or v.error or "")
 
 
@@ -169,7 +167,7 @@ def _worst(statuses: Sequence[str]) -> str:
 
 
 def requirement_views(requirements: Sequence[Any], verdicts: Sequence[Any],
-                      records: Sequence[dict[str, Any]], requirements_file: Path | None,
+                      records: Sequence[Record], requirements_file: Path | None,
                       root: Path) -> list[RequirementView]:
     lines: dict[str, int] = {}
     if requirements_file is not None and requirements_file.exists():
@@ -187,7 +185,7 @@ def requirement_views(requirements: Sequence[Any], verdicts: Sequence[Any],
         mine = [v for v in verdicts if v.requirement.name == req.name]
         ev = []
         for v in mine:
-            ev.append(_evidence(v, index.get(point_key(v.point)), k))
+            ev.append(_evidence(v, index.get(v.point.label()), k))
             k += 1
         margins = [v.margin for v in mine if v.margin is not None and v.status == "PASS"]
         failing = [v.margin for v in mine if v.margin is not None and v.status == "FAIL"]

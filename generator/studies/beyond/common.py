@@ -13,12 +13,14 @@ from generator.engines.storm import StormEngine
 from generator.errors import EngineError
 from generator.model.game import build_tables
 from generator.model.params import Params
-from generator.pipeline.sweep import STRATEGY_NAMES
+from generator.model.vocabulary import STRATEGIES
+from generator.pipeline.records import read_records
 from generator.props.files import NamedProperty
 from generator.render.prism import MODELS, ROOT, RenderedModel, render_model
 
 __all__ = ["ACCURACY", "EFFICIENCY", "ENGINE", "STRATEGY_COLUMNS", "STRATEGY_NAMES", "dtmc_point", "exact", "named"]
 
+STRATEGY_NAMES = dict(enumerate(STRATEGIES))           # x -> strategy name (model/vocabulary)
 STRATEGY_COLUMNS = ((0, "nt"), (1, "sr"), (2, "istsg"))  # x and its column prefix in the gap table
 EFFICIENCY = 'R{"time"}=? [ F "end" ]'
 ACCURACY = 'R{"c_rate"}=? [ F "end" ]'
@@ -76,24 +78,15 @@ def study_model(params: Params, robot: str, form: str, design_mix: float | None,
 def record_index(results_dir: Path) -> dict[tuple[str, int, Fraction], dict[str, Any]]:
     """(model sha256, x, p) -> values of the paper sweep's records (ok records only)."""
     index: dict[tuple[str, int, Fraction], dict[str, Any]] = {}
-    for f in sorted((Path(results_dir) / "records" / "paper").glob("*.json")):
-        try:
-            rec = json.loads(f.read_text())
-            if rec.get("error") or rec.get("status", "ok") != "ok":
-                continue
-            pt = rec["point"]
-            vals = {r["name"]: r for r in rec["runs"][0]["results"] if r.get("error") is None}
-            if "efficiency" not in vals or "accuracy" not in vals:
-                continue
-            key = (rec["model"]["sha256"], int(pt["x"]), exact(pt["p"]))
-            index[key] = {"efficiency": vals["efficiency"]["value"], "accuracy": vals["accuracy"]["value"],
-                          "efficiency_lower": vals["efficiency"].get("lower"),
-                          "efficiency_upper": vals["efficiency"].get("upper"),
-                          "accuracy_lower": vals["accuracy"].get("lower"),
-                          "accuracy_upper": vals["accuracy"].get("upper"),
-                          "source": f"record {rec.get('key', f.stem)[:16]}"}
-        except (KeyError, IndexError, TypeError, ValueError, json.JSONDecodeError):
+    for rec in read_records(Path(results_dir) / "records" / "paper"):
+        eff, acc = rec.result("efficiency"), rec.result("accuracy")
+        if not rec.ok or rec.model is None or eff is None or acc is None or eff.error or acc.error:
             continue
+        key = (rec.model.sha256, rec.point.x, exact(rec.point.p))
+        index[key] = {"efficiency": eff.value, "accuracy": acc.value,
+                      "efficiency_lower": eff.lower, "efficiency_upper": eff.upper,
+                      "accuracy_lower": acc.lower, "accuracy_upper": acc.upper,
+                      "source": f"record {(rec.key or '')[:16]}"}
     return index
 
 

@@ -1,0 +1,182 @@
+"""The one engine registry: engine names, the engines behind them, and how a sweep point is
+checked by each.
+
+* :func:`get_engine` -- ``"storm"`` / ``"prism"`` with default settings (any model file);
+* :func:`engines_for` -- the engines of a ``--engine`` choice (``both``: storm and prism,
+  cross-checked), each available here, else :class:`EngineUnavailable` saying why
+  (``hrc check``);
+* :func:`point_checkers` -- the same choice for a sweep point (:class:`PointModel`): storm
+  checks the compact form where a property translates exactly (the fast path,
+  :mod:`generator.engines.compact`), prism checks the full model (an independent
+  cross-check), sim simulates the game. The sweep only calls ``check_point``; it never
+  dispatches on an engine's name.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Callable, Mapping, Protocol, Sequence
+
+from generator.engines.base import CheckRun, Engine
+from generator.engines.compact import check_with_compact
+from generator.engines.prism import PrismEngine
+from generator.engines.sim import SimulationEngine
+from generator.engines.storm import StormEngine
+from generator.errors import EngineUnavailable, UnknownEngine
+from generator.model.game import GameTables
+from generator.props.files import NamedProperty
+
+ENGINES: dict[str, Callable[[], Engine]] = {"storm": StormEngine, "prism": PrismEngine}
+"""Engines that check any PRISM model file."""
+
+CHOICES: dict[str, tuple[str, ...]] = {
+    "storm": ("storm",),            # stormpy: exact numerics or sound bounds (default)
+    "prism": ("prism",),            # the PRISM CLI
+    "both": ("storm", "prism"),     # both, cross-checked
+    "sim": ("sim",),                # statistical estimates (sweeps only)
+}
+"""``--engine`` / ``[sweep] engine`` values and the engines each runs, first = primary."""
+
+
+@dataclass(frozen=True)
+class CompactForm:
+    """A point's DTMC without the round counter (:mod:`generator.engines.compact`)."""
+
+    path: Path
+    text: str
+    horizon: int              # steps until "end"
+
+
+@dataclass(frozen=True)
+class PointModel:
+    """Everything an engine may need to check one sweep point."""
+
+    model: Path                          # the full DTMC
+    model_text: str
+    properties: tuple[NamedProperty, ...]
+    constants: Mapping[str, Any]         # x, p
+    exact: bool
+    tables: GameTables                   # the point's game (the simulator needs no model)
+    strategy: str                        # strategy model name
+    design_mix: float
+    task_mix: float
+    compact: CompactForm | None = None   # rendered when a checker uses_compact
+    sim_paths: int = 10000
+    sim_seed: int = 1
+
+
+class PointChecker(Protocol):
+    name: str
+    uses_compact: bool        # the sweep renders the compact form for it
+    statistical: bool         # its answers depend on the sweep's paths and seed (record key)
+
+    def available(self) -> bool: ...
+
+    def unavailable_reason(self) -> str: ...
+
+    def version(self) -> str: ...
+
+    def check_point(self, point: PointModel) -> CheckRun: ...
+
+
+@dataclass(frozen=True)
+class FastPathChecker:
+    """An engine on the compact form where a property translates exactly, on the full model
+    otherwise (same numbers, far fewer states)."""
+
+    engine: Engine
+    uses_compact = True
+    statistical = False
+
+    @property
+    def name(self) -> str:
+        return self.engine.name
+
+    def available(self) -> bool:
+        return self.engine.available()
+
+    def unavailable_reason(self) -> str:
+        return self.engine.unavailable_reason()
+
+    def version(self) -> str:
+        return self.engine.version()
+
+    def check_point(self, point: PointModel) -> CheckRun:
+        if point.compact is None:
+            return self.engine.check(model=point.model, properties=point.properties,
+                                     constants=point.constants, exact=point.exact)
+        return check_with_compact(self.engine, full_path=point.model, full_text=point.model_text,
+                                  compact_path=point.compact.path, horizon=point.compact.horizon,
+                                  properties=point.properties, constants=point.constants,
+                                  exact=point.exact)
+
+
+@dataclass(frozen=True)
+class FullModelChecker:
+    """An engine on the full model: an independent check of the fast path."""
+
+    engine: Engine
+    uses_compact = False
+    statistical = False
+
+    @property
+    def name(self) -> str:
+        return self.engine.name
+
+    def available(self) -> bool:
+        return self.engine.available()
+
+    def unavailable_reason(self) -> str:
+        return self.engine.unavailable_reason()
+
+    def version(self) -> str:
+        return self.engine.version()
+
+    def check_point(self, point: PointModel) -> CheckRun:
+        return self.engine.check(model=point.model, properties=point.properties,
+                                 constants=point.constants, exact=point.exact)
+
+
+_POINT_CHECKERS: dict[str, Callable[[], PointChecker]] = {
+    "storm": lambda: FastPathChecker(StormEngine()),
+    "prism": lambda: FullModelChecker(PrismEngine()),
+    "sim": SimulationEngine,
+}
+
+
+def _names(choice: str) -> tuple[str, ...]:
+    if choice not in CHOICES:
+        raise UnknownEngine(f"unknown engine {choice!r}; expected one of {', '.join(CHOICES)}")
+    return CHOICES[choice]
+
+
+def get_engine(name: str) -> Engine:
+    """``"storm"`` or ``"prism"`` with default settings."""
+    if name not in ENGINES:
+        raise UnknownEngine(f"unknown engine {name!r} ({', '.join(ENGINES)})")
+    return ENGINES[name]()
+
+
+def _available(engines: Sequence[Engine | PointChecker], choice: str) -> None:
+    for e in engines:
+        if not e.available():
+            raise EngineUnavailable(f"--engine {choice}: {e.unavailable_reason()}")
+
+
+def engines_for(choice: str) -> list[Engine]:
+    """The model-file engines of ``choice`` (storm, prism, both), each available here."""
+    names = _names(choice)
+    if any(n not in ENGINES for n in names):
+        raise UnknownEngine(f"--engine {choice}: checks a sweep point's game, not a model file; "
+                            f"expected one of {', '.join(ENGINES)} or both")
+    engines = [get_engine(n) for n in names]
+    _available(engines, choice)
+    return engines
+
+
+def point_checkers(choice: str) -> list[PointChecker]:
+    """The checkers of a sweep's ``engine`` choice, first = primary, each available here."""
+    checkers = [_POINT_CHECKERS[n]() for n in _names(choice)]
+    _available(checkers, choice)
+    return checkers

@@ -1,0 +1,59 @@
+"""Every numerical tolerance of the toolkit, once, with what it means.
+
+Lowest layer (imports nothing of the package): model, engines, props, pipeline and studies
+all take their tolerances from here, so a reader sees in one place which comparisons are
+exact, which are up to float rounding and which are statistical or solver tolerances.
+"""
+
+from __future__ import annotations
+
+# --- float rounding: the same number written or computed two ways -----------------------
+SAME_FLOAT = 1e-9
+"""Two floats that stand for the same decimal (a parameter written in a file and its value
+after arithmetic, a constant given as 0.1 and as 1/10, a grid value typed on the command
+line): equal when they differ by at most this, relative to max(1, |a|, |b|)."""
+
+ROUNDING_GUARD = 1e-12
+"""Slack against float rounding when a computed value is floored to an integer, located on a
+grid or compared with an end of a closed range: a value this close to the boundary counts
+as on it."""
+
+QUANTISE_GUARD = 1e-9
+"""Quantising probabilities to multiples of 1/denominator: a scaled value within this of the
+next integer is that integer (so 0.3 * 10 floors to 3, not 2)."""
+
+# --- the strategy solver ------------------------------------------------------------------
+STRATEGY_TIE = 1e-9
+"""Two candidate execution probabilities whose objectives differ by at most this are tied;
+the tie goes to the smaller execution probability (model/strategies.py)."""
+
+STRATEGY_FEASIBLE = 1e-12
+"""A constraint (accuracy requirement) holds when it is violated by at most this."""
+
+# --- model checking -------------------------------------------------------------------------
+SOLVER_PRECISION = 1e-10
+"""Precision asked of the engines' iterative solvers (Storm's sound value iteration,
+PRISM's -epsilon): the guaranteed width of Storm's bounds, PRISM's convergence criterion."""
+
+POMDP_COINCIDE_REL = 1e-9
+"""A POMDP's lower and upper bound this close (relative) are reported as one value."""
+
+RESULT_REL_TOL = 1e-5
+"""A ``// RESULT`` golden passes when the value is within this, relative (as ``prism -test``);
+an expected 0 needs an absolute difference within it."""
+
+CROSS_CHECK_REL = 1e-6
+CROSS_CHECK_ABS = 1e-9
+"""Two engines agree on a value when |a - b| <= max(CROSS_CHECK_REL * max(|a|, |b|),
+CROSS_CHECK_ABS): Storm's sound bounds and PRISM's convergence criterion are both far
+inside this."""
+
+# --- statistics -------------------------------------------------------------------------------
+CI_SLACK = 1e-9
+"""A value inside a confidence interval up to float rounding: lower - CI_SLACK <= v <=
+upper + CI_SLACK (the interval's ends are themselves floats)."""
+
+
+def same_float(a: float, b: float) -> bool:
+    """``a`` and ``b`` are the same decimal up to float rounding (:data:`SAME_FLOAT`)."""
+    return abs(a - b) <= SAME_FLOAT * max(1.0, abs(a), abs(b))
