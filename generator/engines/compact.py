@@ -1,91 +1,101 @@
-"""The compact DTMC: the sweep runner's fast form, and the exact property translation.
+"""The compact DTMC: the sweep runner's fast form (an engine wrapper).
 
 The full DTMC counts rounds (`r`), so its state space is N times that of one round. Every
 path of it reaches "end" at exactly step K = 1 + 3N (one start step, three steps per
 round) and stays there, and r is a function of the step count. Forgetting r gives the
-compact model: the same chain for steps 0..K, with about N times fewer states. On it
-
-    P~b [ F "end" & phi ]     ==  P~b [ F[K,K] phi ]        (phi not mentioning r or labels)
-    R{s}~b [ F "end" ]        ==  R{s}~b [ C<=K ]           (reward s not mentioning r)
-    R{s}~b [ F "end" ]        ==  R{s}~b [ I=K ]            (s in INSTANT_REWARDS: the
-                                                             compact form renders them as
-                                                             the state value at step K)
-
-hold exactly (same numbers, not an approximation): the first K steps of the two chains
-are isomorphic once r is dropped, the F-reward stops accumulating at step K because
-"end" is first reached there, and at step K the full model is in the end state that
-corresponds to the compact one. Any other property is checked on the full model. The
-equivalence is tested property by property on small horizons (exact arithmetic) and at
-N = 100 (tests/test_compact.py).
+compact model: the same chain for steps 0..K, with about N times fewer states. A property
+of the full model is translated into an exactly equal one of the compact model
+(:mod:`generator.engines.compact_translate`: conditions on r become step windows, unbounded
+operators are bounded by K, G becomes 1 - F, rewards become C<=k / I=k); every property
+outside the translated fragment is checked on the full model, which is then built once for
+all of them. The translation is tested property by property against the full model in
+exact arithmetic (tests/engines/test_compact.py).
 """
 
 from __future__ import annotations
 
 import dataclasses
-import re
+from fractions import Fraction
 from pathlib import Path
 from typing import Any, Mapping, Sequence
 
-from generator.engines.base import CheckRun
+from generator.engines.base import CheckRun, PropertyResult
+from generator.engines.compact_translate import (INSTANT_REWARDS, Translation, Untranslatable,
+                                                 model_facts, reward_blocks,
+                                                 translate_property)
+from generator.props.files import expand_property_text
 
-INSTANT_REWARDS = frozenset({"trust_end", "fatigue_end"})
-
-_OP = r"(=\?|(?:<=|>=|<|>)\s*[0-9.eE+-]+)"
-_P_END = re.compile(rf'^\s*(P(?:min|max)?)\s*{_OP}\s*\[\s*F\s+"end"\s*(?:&\s*(.+?))?\s*\]\s*$')
-_R_END = re.compile(rf'^\s*(R\{{"([^"]+)"\}}(?:min|max)?)\s*{_OP}\s*\[\s*F\s+"end"\s*\]\s*$')
-_MENTIONS_R = re.compile(r"(?<![\w'])r(?![\w'])")
-
-
-def reward_blocks(model_text: str) -> dict[str, str]:
-    """Reward structure name -> its body, from a rendered PRISM model."""
-    return {m.group(1): m.group(2) for m in
-            re.finditer(r'rewards\s+"([^"]+)"(.*?)endrewards', model_text, re.S)}
+__all__ = ["INSTANT_REWARDS", "Translation", "check_with_compact", "plan", "reward_blocks",
+           "translate"]
 
 
-def translate(text: str, horizon: int, full_model_text: str) -> str | None:
-    """The compact-form text of a property, or None when it must run on the full model."""
-    m = _P_END.match(text)
-    if m:
-        phi = (m.group(3) or "true").strip()
-        if _MENTIONS_R.search(phi) or '"' in phi or "[" in phi:
-            return None
-        return f"{m.group(1)}{m.group(2)} [ F[{horizon},{horizon}] {phi} ]"
-    m = _R_END.match(text)
-    if m:
-        name = m.group(2)
-        body = reward_blocks(full_model_text).get(name)
-        if body is None:
-            return None               # unknown reward: let the full model report the error
-        if name in INSTANT_REWARDS:
-            return f"{m.group(1)}{m.group(3)} [ I={horizon} ]"
-        if _MENTIONS_R.search(_strip_comments(body)):
-            return None
-        return f"{m.group(1)}{m.group(3)} [ C<={horizon} ]"
-    return None
+def translate(text: str, horizon: int, full_model_text: str,
+              compact_model_text: str | None = None) -> str | None:
+    """The compact-form text of a property whose value is the same number, or None (a
+    property that needs the full model, or whose compact value is a complement: see
+    :func:`plan`)."""
+    t = plan(text, full_model_text, compact_model_text, horizon=horizon)
+    return t.text if t is not None and not t.complement else None
 
 
-def _strip_comments(text: str) -> str:
-    return re.sub(r"//[^\n]*", "", text)
+def plan(text: str, full_model_text: str, compact_model_text: str | None = None, *,
+         horizon: int | None = None) -> Translation | None:
+    """How a property of the full model is checked on the compact one (None: full model)."""
+    try:
+        facts = model_facts(full_model_text, compact_model_text)
+    except Untranslatable:
+        return None
+    if horizon is not None and horizon != facts.horizon:
+        return None
+    return translate_property(text, facts)
+
+
+def _complement(r: PropertyResult) -> PropertyResult:
+    """The result of 1 - (the compact value): G phi from F !phi."""
+    if r.error is not None or isinstance(r.value, bool) or r.value is None:
+        return r
+    exact = r.exact
+    if exact is not None and r.kind == "exact":
+        exact = str(1 - Fraction(exact))
+    return dataclasses.replace(r, value=1 - r.value, exact=exact,
+                               lower=None if r.upper is None else 1 - r.upper,
+                               upper=None if r.lower is None else 1 - r.lower)
 
 
 def check_with_compact(engine: Any, *, full_path: Path, full_text: str, compact_path: Path,
                        horizon: int, properties: Sequence[Any], constants: Mapping[str, Any],
-                       exact: bool = False) -> CheckRun:
+                       exact: bool = False, compact_text: str | None = None) -> CheckRun:
     """Check every property, translated ones on the compact model and the rest on the full
-    one, and merge the answers in the original order under their original texts."""
-    plan = [(p, translate(p.text, horizon, full_text)) for p in properties]
-    cprops = [dataclasses.replace(p, text=t) for p, t in plan if t]
-    fprops = [p for p, t in plan if t is None]
+    one (one build for all of them), and merge the answers in the original order under
+    their original texts."""
+    ctext = compact_text if compact_text is not None else Path(compact_path).read_text()
+    try:
+        facts = model_facts(full_text, ctext)
+        if facts.horizon != horizon:
+            facts = None
+    except Untranslatable:
+        facts = None
+    plans = []
+    for p in properties:
+        t = None
+        if facts is not None:
+            t = translate_property(expand_property_text(p, constants=constants), facts)
+        plans.append((p, t))
+    cprops = [dataclasses.replace(p, text=t.text, declarations=()) for p, t in plans if t]
+    fprops = [p for p, t in plans if t is None]
     run_c = (engine.check(model=compact_path, properties=cprops, constants=constants, exact=exact)
              if cprops else None)
     run_f = (engine.check(model=full_path, properties=fprops, constants=constants, exact=exact)
              if fprops else None)
     results = []
-    for p, t in plan:
+    for p, t in plans:
         if t:
             assert run_c is not None
             r = run_c.result(p.name)
-            note = f"checked on the compact form as {t}"
+            if t.complement:
+                r = _complement(r)
+            note = (f"checked on the compact form as {'1 - ' if t.complement else ''}{t.text} "
+                    f"({t.rule})")
             results.append(dataclasses.replace(r, text=p.text,
                                                note=f"{r.note}; {note}" if r.note else note))
         else:
