@@ -34,7 +34,9 @@ from __future__ import annotations
 import re
 from dataclasses import dataclass
 from decimal import Decimal, InvalidOperation
-from typing import Union
+from typing import Any, Union
+
+from generator.props.pctl import Query, classify
 
 INSTANT_REWARDS = frozenset({"trust_end", "fatigue_end"})
 ROUND_VAR = "r"
@@ -323,113 +325,94 @@ class Parser:
         except (SyntaxError, TypeError, ValueError):
             return None
 
-    # -- operators and path formulas
+    # -- operators: their shape comes from the one classifier (props/pctl.py)
     def operator(self) -> Operator:
-        head_tok = self.next()
-        kind = head_tok.text[0]
-        reward = None
-        head = head_tok.text
-        if kind == "R" and self.at("{"):
-            self.next()
-            t = self.next()
-            if t.kind != "str":
-                raise Untranslatable("reward structure index")
-            reward = t.text[1:-1]
-            self.expect("}")
-            head += "{" + t.text + "}"
-            if self.peek() and self.peek().text in ("min", "max") and head_tok.text == "R":
-                head += self.next().text
-        elif head_tok.text == "R":
-            raise Untranslatable("unnamed reward structure")
-        t = self.next()
-        if t.text == "=":
-            self.expect("?")
-            cmp, bound = "=?", None
-        elif t.text in _CMP:
-            cmp = t.text
-            b = self.next()
-            if b.kind != "num":
-                raise Untranslatable("threshold is not a number")
-            bound = b.text
+        """The P/R operator starting here: its extent is the head up to the matching ``]``."""
+        j = self.i
+        while j < len(self.toks) and self.toks[j].text != "[":
+            j += 1
+        depth = 0
+        for k in range(j, len(self.toks)):
+            depth += {"[": 1, "]": -1}.get(self.toks[k].text, 0)
+            if depth == 0:
+                break
         else:
-            raise Untranslatable(f"unexpected {t.text!r} after {head}")
-        self.expect("[")
-        path = self.reward_path() if kind == "R" else self.prob_path()
-        self.expect("]")
-        return Operator(head, kind, reward, cmp, bound, path)
+            raise Untranslatable("unbalanced brackets")
+        span = self.text[self.toks[self.i].start:self.toks[k].end]
+        self.i = k + 1
+        return operator_from(classify(span), self.consts)
 
-    def bound(self) -> tuple[int, int | None]:
-        t = self.peek()
-        if t is None:
-            raise Untranslatable("unexpected end")
-        if t.text == "[":
-            self.next()
-            lo = self._bound_value(",")
-            hi = self._bound_value("]")
-            return lo, hi
-        if t.text in _CMP:
-            self.next()
-            v = self._bound_value(None)
-            return {"<=": (0, v), "<": (0, v - 1), ">=": (v, None), ">": (v + 1, None)}[t.text]
-        return 0, None
-
-    def _bound_value(self, closer: str | None) -> int:
-        toks = []
-        if closer is None:      # a single literal or constant (F<=k phi: phi follows)
-            toks = [self.next()]
-        else:
-            while not self.at(closer):
-                toks.append(self.next())
-            self.next()
-        v = self._const(toks)
+    def const_value(self, text: str | None) -> int:
+        v = self._const(tokenize(text)) if text is not None else None
         if v is None or v < 0:
             raise Untranslatable("time bound is not a constant integer")
         return v
 
-    def prob_path(self) -> PathF:
-        t = self.peek()
-        if t is not None and t.text == "F":
-            self.next()
-            lo, hi = self.bound()
-            return Until(Bool(True), self.state(), lo, hi)
-        if t is not None and t.text == "G":
-            self.next()
-            lo, hi = self.bound()
-            return Globally(self.state(), lo, hi)
-        if t is not None and t.text == "X":
-            self.next()
-            return Until(Bool(True), self.state(), 1, 1)
-        left = self.state()
-        if not self.at("U"):
-            raise Untranslatable("path formula is not F, G, X or U")
-        self.next()
-        lo, hi = self.bound()
-        return Until(left, self.state(), lo, hi)
 
-    def reward_path(self) -> PathF:
-        t = self.next()
-        if t.text == "C":
-            self.expect("<=")
-            return Cumulative(self._bound_value(None))
-        if t.text == "I":
-            self.expect("=")
-            return Instant(self._bound_value(None))
-        if t.text == "F":
-            if self.at("<", "<=", ">", ">=", "["):
-                raise Untranslatable("time-bounded reachability reward")
-            return Until(Bool(True), self.state())
-        raise Untranslatable(f"reward path {t.text!r}")
+def _state_of(text: str | None, consts: dict[str, int]) -> State:
+    if text is None:
+        raise Untranslatable("missing state formula")
+    p = Parser(text, consts)
+    f = p.state()
+    if p.peek() is not None:
+        raise Untranslatable(f"unexpected {p.peek().text!r}")
+    return f
+
+
+def _window(path: Any, p: Parser) -> tuple[int, int | None]:
+    """(lo, hi) steps of a path bound (``<=k``, ``<k``, ``>=k``, ``>k``, ``[a,b]``)."""
+    b = path.bound
+    if b is None:
+        return 0, None
+    if b.startswith("["):
+        return p.const_value(path.lower), p.const_value(path.upper)
+    if b.startswith("<="):
+        return 0, p.const_value(path.upper)
+    if b.startswith("<"):
+        return 0, p.const_value(path.upper) - 1
+    if b.startswith(">="):
+        return p.const_value(path.lower), None
+    if b.startswith(">"):
+        return p.const_value(path.lower) + 1, None
+    raise Untranslatable(f"bound {b!r}")
+
+
+def operator_from(q: Query, consts: dict[str, int]) -> Operator:
+    """The AST of a classified P/R query (Untranslatable outside the fragment)."""
+    if not q.is_operator or q.path is None:
+        raise Untranslatable("not a P or R operator")
+    if q.kind == "R" and q.reward is None:
+        raise Untranslatable("unnamed reward structure")
+    if q.comparison != "=?" and (q.threshold is None or q.threshold_value is None):
+        raise Untranslatable("threshold is not a number")
+    head = ("P" if q.kind == "P" else f'R{{"{q.reward}"}}') + (q.direction or "")
+    path, p = q.path, Parser("", consts)
+    new: PathF
+    if q.kind == "P" and path.kind == "F":
+        lo, hi = _window(path, p)
+        new = Until(Bool(True), _state_of(path.target, consts), lo, hi)
+    elif q.kind == "P" and path.kind == "G":
+        lo, hi = _window(path, p)
+        new = Globally(_state_of(path.target, consts), lo, hi)
+    elif q.kind == "P" and path.kind == "X":
+        new = Until(Bool(True), _state_of(path.target, consts), 1, 1)
+    elif q.kind == "P" and path.kind == "U":
+        lo, hi = _window(path, p)
+        new = Until(_state_of(path.left, consts), _state_of(path.target, consts), lo, hi)
+    elif q.kind == "R" and path.kind == "C" and path.bound and path.bound.startswith("<="):
+        new = Cumulative(p.const_value(path.upper))
+    elif q.kind == "R" and path.kind == "I":
+        new = Instant(p.const_value(path.lower))
+    elif q.kind == "R" and path.kind == "F" and path.bound is None:
+        new = Until(Bool(True), _state_of(path.target, consts))
+    else:
+        raise Untranslatable(f"path formula {path.kind} {path.bound or ''}")
+    return Operator(head, q.kind, q.reward, q.comparison or "=?", q.threshold, new)
 
 
 def parse(text: str, constants: dict[str, int] | None = None) -> Operator:
     """The top-level P or R operator of a property (Untranslatable otherwise)."""
-    p = Parser(text, constants or {})
-    if not p._operator_start():
-        raise Untranslatable("not a P or R operator at the top")
-    op = p.operator()
-    if p.peek() is not None and p.peek().text != ";":
-        raise Untranslatable("boolean combination at the top")
-    return op
+    return operator_from(classify(text), constants or {})
 
 
 # ---------------------------------------------------------------------------- printing

@@ -9,9 +9,14 @@ died (``os._exit``, out of memory, a lost machine) and was not retried successfu
 point yields an :class:`Outcome` with ``record=None`` and the reason, and the sweep reports
 it as missing; every finished record is kept.
 
-``local``: ``jobs`` processes of a :class:`concurrent.futures.ProcessPoolExecutor` (or the
-calling process when ``jobs <= 1``). A worker that dies breaks the pool: the points that had
-not finished are reported missing, the finished ones are kept.
+``local``: ``max(1, jobs)`` processes of a :class:`concurrent.futures.ProcessPoolExecutor`
+(worker processes even for one job, so that Ctrl-C can stop a long stormpy call). A worker
+that dies breaks the pool: the points that had not finished are reported missing, the
+finished ones are kept.
+
+Ctrl-C (SIGINT, KeyboardInterrupt in the calling process): the workers ignore SIGINT and the
+caller terminates them at once (local), or cancels the tasks and closes the cluster (dask);
+the records finished before are on disk and a rerun reuses them.
 
 ``dask``: :mod:`dask.distributed`. Without a scheduler address a :class:`LocalCluster` of
 ``jobs`` worker processes (one thread each, under nannies that restart a dead worker) is
@@ -30,6 +35,7 @@ from __future__ import annotations
 import asyncio
 import concurrent.futures as cf
 import contextlib
+import signal
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable, Iterator, Sequence
@@ -65,13 +71,19 @@ def execute(executor: str, fn: PointFn, spec: Any, pts: Sequence[Any], out_dir: 
     raise SweepError(f"executor {executor!r}: expected one of {', '.join(EXECUTORS)}")
 
 
+def _ignore_sigint() -> None:
+    """Worker initializer: Ctrl-C is the parent's to handle (it terminates the workers)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
 def run_local(fn: PointFn, spec: Any, pts: Sequence[Any], out_dir: Path, force: bool, *,
               jobs: int = 1) -> Iterator[Outcome]:
-    if jobs <= 1:
-        for pt in pts:
-            yield Outcome(pt, fn(spec, pt, out_dir, force))
-        return
-    with cf.ProcessPoolExecutor(max_workers=jobs) as pool:
+    """Points in ``max(1, jobs)`` worker processes, also for one job: a long stormpy call
+    cannot be interrupted inside the calling process, a worker process can be terminated
+    (Ctrl-C: the workers are terminated at once, the finished records stay on disk)."""
+    pool = cf.ProcessPoolExecutor(max_workers=max(1, int(jobs)), initializer=_ignore_sigint)
+    interrupted = True
+    try:
         futs = {pool.submit(fn, spec, pt, out_dir, force): pt for pt in pts}
         for fut in cf.as_completed(futs):
             try:
@@ -79,6 +91,27 @@ def run_local(fn: PointFn, spec: Any, pts: Sequence[Any], out_dir: Path, force: 
             except Exception as exc:  # the worker died (BrokenProcessPool): keep the rest
                 outcome = Outcome(futs[fut], None, f"worker failed: {type(exc).__name__}: {exc}")
             yield outcome
+        interrupted = False
+    finally:
+        if interrupted:       # KeyboardInterrupt, or the consumer stopped early
+            _terminate(pool)
+        else:
+            pool.shutdown(wait=True)
+
+
+def _terminate(pool: cf.ProcessPoolExecutor) -> None:
+    """Stop a process pool now: cancel queued points and kill the running workers."""
+    # the executor has no public way to kill its workers before Python 3.14
+    # (terminate_workers); its process table is the only handle on them
+    procs = list(getattr(pool, "_processes", {}).values())
+    pool.shutdown(wait=False, cancel_futures=True)
+    for proc in procs:
+        if proc.is_alive():
+            proc.terminate()
+    for proc in procs:
+        proc.join(timeout=2)
+        if proc.is_alive():
+            proc.kill()
 
 
 def _import_dask() -> tuple[Any, Any, Any, Any]:
@@ -96,6 +129,7 @@ def dask_client(*, jobs: int = 1, scheduler: str | None = None,
                 retries: int = DEFAULT_RETRIES, timeout: float = 30.0) -> Iterator[Any]:
     """A connected :class:`distributed.Client`: to ``scheduler``, or to a new LocalCluster."""
     dask, Client, LocalCluster, _ = _import_dask()
+    cluster: Any = None
     with contextlib.ExitStack() as stack:
         if scheduler:
             try:
@@ -113,7 +147,30 @@ def dask_client(*, jobs: int = 1, scheduler: str | None = None,
                     n_workers=max(1, int(jobs)), threads_per_worker=1, processes=True,
                     dashboard_address=None))
                 client = stack.enter_context(Client(cluster))
-        yield client
+        try:
+            yield client
+        except BaseException:
+            if not scheduler:    # interrupted: the local workers stop now, not after their point
+                from distributed.core import Status  # dask is optional (see _import_dask)
+
+                for nanny in cluster.workers.values():
+                    # a nanny restarts a worker that dies while it is "running"
+                    nanny.status = Status.closing_gracefully
+                _kill_children()
+            raise
+
+
+def _kill_children() -> None:
+    """Terminate this process's multiprocessing children (a LocalCluster's workers)."""
+    import multiprocessing
+
+    procs = multiprocessing.active_children()
+    for proc in procs:
+        proc.terminate()
+    for proc in procs:
+        proc.join(timeout=2)
+        if proc.is_alive():
+            proc.kill()
 
 
 def run_dask(fn: PointFn, spec: Any, pts: Sequence[Any], out_dir: Path, force: bool, *,
