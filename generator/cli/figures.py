@@ -1,4 +1,5 @@
-"""``hrc figures``: the model figures and, from the paper sweep's records, the result figures."""
+"""``hrc figures [SWEEP]``: the model figures and, from a sweep's records (default: the
+paper's), the result figures, into its figures folder."""
 
 from __future__ import annotations
 
@@ -8,13 +9,16 @@ from typing import Any
 
 from generator.cli.common import params_arg
 from generator.model.params import load_params
-from generator.paths import RESULTS
+from generator.paths import sweep_results
 from generator.pipeline.sweep import load_records, load_sweep
 
 
 def register(sub: Any) -> None:
     s = sub.add_parser("figures", help="draw results/figures")
-    s.add_argument("--results", type=Path, default=None)
+    s.add_argument("sweep_file", nargs="?", type=Path, default=None,
+                   help="the sweep whose records to read (default: the paper's)")
+    s.add_argument("--results", type=Path, default=None,
+                   help="default: the sweep's folder (results/, results/<sweep name>/)")
     params_arg(s)
     s.set_defaults(func=run)
 
@@ -25,10 +29,10 @@ def run(args: argparse.Namespace) -> int:
     from generator.pipeline.figures import model_figures, result_figures
 
     params = load_params(args.params)
-    results = args.results or RESULTS
+    spec = load_sweep(args.sweep_file)
+    results = sweep_results(spec.name, spec.source, args.results)
     out = results / "figures"
     paths = list(model_figures(params, out))
-    spec = load_sweep(None)
     df = records_frame(load_records(results, spec.name, spec))
     if not df.empty:
         paths += result_figures(df, out, params.accuracy_requirement)

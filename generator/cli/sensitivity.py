@@ -1,5 +1,5 @@
 """``hrc sensitivity``: tornado figures and tables of a one-at-a-time sweep's records
-(run ``hrc sweep generator/config/sweep_sensitivity.toml --results results/sensitivity``
+(run ``hrc sweep generator/config/sweep_sensitivity.toml``, which writes results/sensitivity/,
 first)."""
 
 from __future__ import annotations

@@ -10,7 +10,7 @@ from typing import Any
 
 from generator.cli.common import report_missing
 from generator.model.params import load_params
-from generator.paths import RESULTS
+from generator.paths import sweep_results
 from generator.pipeline.executors import EXECUTORS
 from generator.pipeline.sweep import ENGINES, load_sweep, run_sweep
 
@@ -22,7 +22,9 @@ def add_sweep_arguments(s: argparse.ArgumentParser) -> None:
                    help="storm (exact numerics, default), prism (CLI), both (cross-check), sim (statistical estimates)")
     s.add_argument("--jobs", type=int, default=2)
     s.add_argument("--force", action="store_true", help="recompute cached points")
-    s.add_argument("--results", type=Path, default=None, help="results directory")
+    s.add_argument("--results", type=Path, default=None,
+                   help="results directory (default: results/ for the paper sweep, "
+                        "results/<sweep name>/ for any other)")
     s.add_argument("--executor", choices=list(EXECUTORS), default="local",
                    help="where points run: local processes (--jobs of them, default) or "
                         "a dask.distributed cluster (needs the [cluster] extra)")
@@ -46,7 +48,7 @@ def run(args: argparse.Namespace) -> int:
     spec = load_sweep(args.sweep_file)
     if args.engine != "storm":
         spec = dataclasses.replace(spec, engine=args.engine)
-    results = args.results or RESULTS
+    results = sweep_results(spec.name, spec.source, args.results)
     t0 = time.perf_counter()
     records = run_sweep(spec, results=results, jobs=args.jobs, force=args.force,
                         executor=args.executor, scheduler=args.scheduler)

@@ -7,7 +7,8 @@ from typing import Any
 
 from generator.cli.common import report_missing
 from generator.cli.sweep import add_sweep_arguments
-from generator.paths import RESULTS
+from generator.paths import sweep_results
+from generator.pipeline.sweep import load_sweep
 
 
 def register(sub: Any) -> None:
@@ -20,7 +21,8 @@ def run(args: argparse.Namespace) -> int:
     # pandas, matplotlib and stormpy: only for this subcommand
     from generator.pipeline.verify import verify
 
-    results = args.results or RESULTS
+    spec = load_sweep(args.sweep_file)
+    results = sweep_results(spec.name, spec.source, args.results)
     res = verify(results=results, jobs=args.jobs, force=args.force, sweep_file=args.sweep_file,
                  executor=args.executor, scheduler=args.scheduler, engine=args.engine)
     for p in res.stale:
