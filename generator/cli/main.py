@@ -8,7 +8,7 @@ import argparse
 import sys
 from typing import Any, Callable, Sequence
 
-from generator.cli import beyond, bench, figures, render, sensitivity, simulate, strategy, sweep, tables, verify
+from generator.cli import ask, beyond, bench, figures, render, sensitivity, simulate, strategy, sweep, tables, verify
 from generator.errors import HrcError
 
 
@@ -31,6 +31,7 @@ COMMANDS: tuple[Callable[[Any], None], ...] = (
     simulate.register,
     render.register,
     _register_check,
+    ask.register,
     sweep.register,
     verify.register,
     tables.register,

@@ -1,0 +1,149 @@
+"""One question on the paper's models, no file to edit (the library side of ``hrc ask``).
+
+The question is checked for every robot x strategy x design mix of the paper sweep (or the
+ones asked for), each model file at its own design mix p, exactly as the sweep checks its
+properties: on the compact model when the question translates
+(:mod:`generator.engines.compact`), else on the full model. Answers are cached in
+``results/cache/ask/`` under the SHA-256 of the model texts, the question, the engine
+version and the constants, so asking again is instant and a changed model is recomputed.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import os
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Sequence
+
+from generator.engines.base import PropertyResult, format_result
+from generator.engines.compact import check_with_compact, plan
+from generator.errors import SweepError
+from generator.model.game import build_tables
+from generator.model.params import load_params
+from generator.paths import CACHE, DEFAULT_SWEEP
+from generator.pipeline.sweep import (STRATEGY_NAMES, Point, compact_model_for, load_sweep,
+                                      model_text_for)
+from generator.props.files import NamedProperty
+from generator.props.pctl import classify
+
+STRATEGY_X = {name: x for x, name in STRATEGY_NAMES.items()}
+
+
+@dataclass(frozen=True)
+class Answer:
+    robot: str
+    strategy: str
+    x: int
+    design_mix: float
+    p: float
+    result: PropertyResult
+    form: str            # "compact" or "full": where it was checked
+    cached: bool
+
+    @property
+    def shown(self) -> str:
+        return format_result(self.result)
+
+
+@dataclass(frozen=True)
+class AskResult:
+    question: str
+    rounds: int
+    answers: tuple[Answer, ...]
+    seconds: float
+
+    def to_json(self) -> dict[str, object]:
+        from generator.engines.base import result_to_json
+
+        return {"question": self.question, "rounds": self.rounds, "seconds": self.seconds,
+                "answers": [{"robot": a.robot, "strategy": a.strategy, "x": a.x,
+                             "design_mix": a.design_mix, "p": a.p, "form": a.form,
+                             "cached": a.cached, **result_to_json(a.result)}
+                            for a in self.answers]}
+
+
+def strategy_x(name: str) -> int:
+    """0/1/2 from a strategy name or number (SweepError naming the choices otherwise)."""
+    if name in STRATEGY_X:
+        return STRATEGY_X[name]
+    if name.isdigit() and int(name) in STRATEGY_NAMES:
+        return int(name)
+    raise SweepError(f"strategy {name!r}: expected one of {', '.join(STRATEGY_X)} (or 0, 1, 2)")
+
+
+def ask(question: str, *, robots: Sequence[str] = (), strategies: Sequence[str] = (),
+        mixes: Sequence[float] = (), rounds: int | None = None,
+        sweep_file: Path | None = None, cache: Path | None = None) -> AskResult:
+    """Check ``question`` at every selected point of the paper sweep's grid."""
+    t0 = time.perf_counter()
+    q = classify(question)
+    if not q.is_operator:
+        raise SweepError(f"question {question!r}: expected a P or R operator, e.g. "
+                         "'P=? [ F (r<10 & ah=2 & out=2) ]'")
+    spec = load_sweep(sweep_file or DEFAULT_SWEEP)
+    params = load_params(spec.params_file)
+    for r in robots:
+        if r not in params.robots:
+            raise SweepError(f"robot {r!r}: expected one of {', '.join(params.robots)}")
+    if rounds is not None and (rounds < 1 or isinstance(rounds, bool)):
+        raise SweepError(f"--rounds {rounds}: expected a positive number of rounds")
+    overrides = (("game.rounds", rounds),) if rounds is not None else ()
+    if overrides:
+        params = params.replace("game.rounds", rounds)
+    xs = [strategy_x(s) for s in strategies] or list(spec.xs)
+    prop = NamedProperty(name="question", text=q.text, line=1)
+    engine = _storm()
+    cache_dir = (cache or CACHE) / "ask"
+    answers = []
+    for robot in robots or spec.robots:
+        tables = build_tables(params, robot)
+        for mix in mixes or spec.design_mixes:
+            for x in xs:
+                pt = Point(robot, float(mix), x, float(mix), overrides)
+                full_path, full_text = model_text_for(spec, pt, tables)
+                comp_path, comp_text, horizon = compact_model_for(pt, tables)
+                constants = {"x": x, "p": float(mix)}
+                form = "compact" if plan(q.text, full_text, comp_text) is not None else "full"
+                key = hashlib.sha256(json.dumps(
+                    {"full": hashlib.sha256(full_text.encode()).hexdigest(),
+                     "compact": hashlib.sha256(comp_text.encode()).hexdigest(),
+                     "question": q.text, "engine": engine.version(), "constants": constants},
+                    sort_keys=True).encode()).hexdigest()
+                result, cached = _cached(cache_dir / f"{key[:24]}.json"), True
+                if result is None:
+                    cached = False
+                    run = check_with_compact(engine, full_path=full_path, full_text=full_text,
+                                             compact_path=comp_path, compact_text=comp_text,
+                                             horizon=horizon, properties=[prop],
+                                             constants=constants)
+                    result = run.result("question")
+                    if result.error is None:
+                        _store(cache_dir / f"{key[:24]}.json", result)
+                answers.append(Answer(robot, STRATEGY_NAMES[x], x, float(mix), float(mix),
+                                      result, form, cached))
+    return AskResult(q.text, params.rounds, tuple(answers), time.perf_counter() - t0)
+
+
+def _storm():
+    from generator.engines.storm import StormEngine  # stormpy: loaded when a question is asked
+
+    return StormEngine()
+
+
+def _cached(path: Path) -> PropertyResult | None:
+    try:
+        data = json.loads(path.read_text())
+        return PropertyResult(**data)
+    except (OSError, json.JSONDecodeError, TypeError):
+        return None
+
+
+def _store(path: Path, result: PropertyResult) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    tmp.write_text(json.dumps(dataclasses.asdict(result), sort_keys=True))
+    os.replace(tmp, path)
