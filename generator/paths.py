@@ -7,6 +7,7 @@ writes in ``results/``. Parameter and sweep files ship in ``generator/config/``.
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 from generator.errors import SweepError
@@ -16,7 +17,10 @@ ROOT = PACKAGE.parent
 CONFIG = PACKAGE / "config"
 MODELS = ROOT / "models"
 TEMPLATES = ROOT / "templates"
-PROPERTIES = ROOT / "properties"
+# the property library; HRC_PROPERTIES points every default reader at another folder (a
+# user's own library, or a test's copy)
+PROPERTIES = Path(os.environ["HRC_PROPERTIES"]) if os.environ.get("HRC_PROPERTIES") \
+    else ROOT / "properties"
 RESULTS = ROOT / "results"
 CACHE = RESULTS / "cache"
 

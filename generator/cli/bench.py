@@ -23,6 +23,12 @@ def run(args: argparse.Namespace) -> int:
     print(f"1. default sweep, {int(o['points'])} points: runner {o['runner_s']:.1f} s (1 job), "
           f"{o['runner_2jobs_s']:.1f} s (2 jobs); bare stormpy (same compact models and "
           f"properties, 1 process) {o['bare_stormpy_s']:.1f} s; overhead ratio {o['ratio']:.2f}")
+    qs = frames["questions"]
+    print("1b. the paper sweep alone and with properties/questions.props (1 job, same run):")
+    for _, r in qs.iterrows():
+        print(f"   {r['sweep']:18s} {int(r['points'])} points x {int(r['properties'])} "
+              f"properties: {r['seconds']:.1f} s, full-model builds {int(r['full_model_builds'])}, "
+              f"ratio {r['ratio']:.2f}")
     pr = frames["prism"].iloc[0]
     print(f"2. PRISM CLI: {'available' if pr['available'] else 'skipped: ' + pr['note']}")
     sc = frames["scaling"]

@@ -11,6 +11,7 @@ Measurements only -- nothing here asserts a time.
 
 from __future__ import annotations
 
+import dataclasses
 import multiprocessing as mp
 import resource
 import tempfile
@@ -27,7 +28,7 @@ from generator.engines.prism import PrismEngine
 from generator.model.game import build_tables
 from generator.model.params import load_params
 from generator.model.strategies import istsg
-from generator.paths import RESULTS
+from generator.paths import PROPERTIES, RESULTS
 from generator.pipeline.plotting import save, style
 from generator.pipeline.sweep import (SweepSpec, compact_model_for, load_sweep, model_text_for, params_for, points,
                                       run_sweep, value_properties)
@@ -86,6 +87,38 @@ def _fit_exponent(x: list[float], y: list[float]) -> float:
     return float(np.polyfit(np.log(x), np.log(y), 1)[0])
 
 
+QUESTIONS = "questions.props"
+
+
+def questions_cost(*, quick: bool = False) -> pd.DataFrame:
+    """The paper sweep alone and with properties/questions.props (issue 15), 1 job each,
+    one after the other in this run, every point recomputed: the cost of a user's questions.
+    ``quick``: the first robot and design mix only."""
+    spec = load_sweep(None)
+    if quick:
+        spec = dataclasses.replace(spec, robots=spec.robots[:1],
+                                   design_mixes=spec.design_mixes[:1])
+    alone = dataclasses.replace(spec, property_files=tuple(
+        f for f in spec.property_files if f.name != QUESTIONS))
+    with_q = dataclasses.replace(alone, property_files=alone.property_files
+                                 + (PROPERTIES / QUESTIONS,))
+    rows = []
+    for label, s in (("paper", alone), ("paper + questions", with_q)):
+        with tempfile.TemporaryDirectory() as d:
+            t0 = time.perf_counter()
+            recs = run_sweep(s, results=Path(d), jobs=1, force=True, progress=False)
+            seconds = time.perf_counter() - t0
+        runs = [r["runs"][0] for r in recs if r.get("status") == "ok"]
+        rows.append({"sweep": label, "points": len(recs),
+                     "properties": sum(len(r["results"]) for r in runs) // max(1, len(runs)),
+                     "seconds": seconds, "errors": sum(r.get("status") != "ok" for r in recs),
+                     "full_model_builds": sum(any("full form" in n and "not built" not in n
+                                                  for n in r["notes"]) for r in runs)})
+    df = pd.DataFrame(rows)
+    df["ratio"] = df["seconds"] / df["seconds"].iloc[0]
+    return df
+
+
 def bench(*, quick: bool = False, out_dir: Path = RESULTS / "bench") -> dict[str, pd.DataFrame]:
 
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -123,6 +156,9 @@ def bench(*, quick: bool = False, out_dir: Path = RESULTS / "bench") -> dict[str
         "points": len(points(spec)), "runner_s": runner, "runner_2jobs_s": runner_j2,
         "bare_stormpy_s": bare, "ratio": runner / bare}])
     frames["bare_points"] = pd.DataFrame(bare_rows)
+
+    # 1b. the cost of the user questions (issue 15)
+    frames["questions"] = questions_cost(quick=quick)
 
     # 2. PRISM
     prism = PrismEngine()

@@ -12,7 +12,7 @@ from generator.cli.main import COMMANDS, build_parser, main
 from generator.model.params import DEFAULT_PARAMS
 
 SUBCOMMANDS = {"strategy", "simulate", "render", "check", "sweep", "verify", "tables",
-               "figures", "beyond", "bench", "sensitivity"}
+               "figures", "beyond", "bench", "sensitivity", "ask"}
 
 OAT = f"""
 [sweep]

@@ -450,7 +450,11 @@ def test_both_engines_agree_with_recorded_prism(hrc, tmp_path: Path, monkeypatch
 _ROOT = Path(__file__).resolve().parents[2]
 
 
-_GOLDEN_FILES = sorted(p.name for p in (_ROOT / "properties").glob("*.props")
+# the property library (HRC_PROPERTIES may point at a copy with a user's files: any file
+# with RESULT lines is a golden, whatever its shape)
+from generator.paths import PROPERTIES as _PROPERTIES  # noqa: E402
+
+_GOLDEN_FILES = sorted(p.name for p in _PROPERTIES.glob("*.props")
                        if "// RESULT" in p.read_text())
 
 
@@ -466,7 +470,7 @@ def test_check_test_passes_on_every_property_file(props, capsys):
     from generator.cli.main import main
 
     code = main(["check", str(_ROOT / "models" / "hrc_high_p0.5.pm"),
-                 str(_ROOT / "properties" / props), "--test", "--const", "x=0,p=0:1:1"])
+                 str(_PROPERTIES / props), "--test", "--const", "x=0,p=0:1:1"])
     out = capsys.readouterr().out
     summary = [l for l in out.splitlines() if l.endswith("unsupported") and "passed" in l]
     assert code == 0, out[-2000:]
