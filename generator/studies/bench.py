@@ -3,6 +3,8 @@ Measurements only -- nothing here asserts a time.
 
 1. the default sweep through the runner (fresh, --force) vs bare stormpy calls (parse,
    build, check the same properties on the same models), i.e. the runner's overhead;
+1b. the paper sweep alone and with properties/questions.props, 1 job each, same run (the
+   cost of user questions on the compact fast path, issue 15);
 2. the PRISM CLI on the same sweep, when it is installed (else the reason it is skipped);
 3. scaling of build and check time and peak memory with the rounds N, with the fitted
    growth exponent (log-log least squares);
