@@ -30,7 +30,8 @@ def two_rounds(params, tmp_path_factory):
 def test_untranslatable_is_an_error_not_a_compact_value(two_rounds, forward):
     tables, full, comp, k = two_rounds
     props = [NamedProperty(name="eff", text='R{"time"}=? [ F "end" ]', line=1),
-             NamedProperty(name="cum", text=f'R{{"time"}}=? [ C<={k - 1} ]', line=2),  # not an F "end" query
+             # a reward to a target not reached on every path: outside the compact fragment
+             NamedProperty(name="cum", text='R{"time"}=? [ F ah=3 ]', line=2),
              NamedProperty(name="acc", text='R{"c_rate"}=? [ F "end" ]', line=3)]
     run = check_compact_only(StormEngine(), full=full, compact_path=comp.path, horizon=k, properties=props,
                              constants={"x": 2, "p": 0.5})
