@@ -110,12 +110,12 @@ def questions_cost(*, quick: bool = False) -> pd.DataFrame:
             t0 = time.perf_counter()
             recs = run_sweep(s, results=Path(d), jobs=1, force=True, progress=False)
             seconds = time.perf_counter() - t0
-        runs = [r["runs"][0] for r in recs if r.get("status") == "ok"]
+        runs = [r.run for r in recs if r.ok]
         rows.append({"sweep": label, "points": len(recs),
-                     "properties": sum(len(r["results"]) for r in runs) // max(1, len(runs)),
-                     "seconds": seconds, "errors": sum(r.get("status") != "ok" for r in recs),
+                     "properties": sum(len(r.results) for r in runs) // max(1, len(runs)),
+                     "seconds": seconds, "errors": sum(not r.ok for r in recs),
                      "full_model_builds": sum(any("full form" in n and "not built" not in n
-                                                  for n in r["notes"]) for r in runs)})
+                                                  for n in r.notes) for r in runs)})
     df = pd.DataFrame(rows)
     df["ratio"] = df["seconds"] / df["seconds"].iloc[0]
     return df
