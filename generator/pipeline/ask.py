@@ -25,13 +25,11 @@ from generator.errors import SweepError
 from generator.model.game import build_tables
 from generator.model.params import load_params
 from generator.paths import CACHE, DEFAULT_SWEEP
-from generator.pipeline.sweep import (STRATEGY_NAMES, Point, compact_model_for, load_sweep,
-                                      model_text_for)
+from generator.model.vocabulary import STRATEGIES, STRATEGY_CODE, strategy_name
+from generator.pipeline.records import Point
+from generator.pipeline.sweep import compact_model_for, load_sweep, model_text_for
 from generator.props.files import NamedProperty
 from generator.props.pctl import classify
-
-STRATEGY_X = {name: x for x, name in STRATEGY_NAMES.items()}
-
 
 @dataclass(frozen=True)
 class Answer:
@@ -68,11 +66,11 @@ class AskResult:
 
 def strategy_x(name: str) -> int:
     """0/1/2 from a strategy name or number (SweepError naming the choices otherwise)."""
-    if name in STRATEGY_X:
-        return STRATEGY_X[name]
-    if name.isdigit() and int(name) in STRATEGY_NAMES:
+    if name in STRATEGY_CODE:
+        return STRATEGY_CODE[name]
+    if name.isdigit() and int(name) < len(STRATEGIES):
         return int(name)
-    raise SweepError(f"strategy {name!r}: expected one of {', '.join(STRATEGY_X)} (or 0, 1, 2)")
+    raise SweepError(f"strategy {name!r}: expected one of {', '.join(STRATEGIES)} (or 0, 1, 2)")
 
 
 def ask(question: str, *, robots: Sequence[str] = (), strategies: Sequence[str] = (),
@@ -105,7 +103,8 @@ def ask(question: str, *, robots: Sequence[str] = (), strategies: Sequence[str] 
             for x in xs:
                 pt = Point(robot, float(mix), x, float(mix), overrides)
                 full_path, full_text = model_text_for(spec, pt, tables)
-                comp_path, comp_text, horizon = compact_model_for(pt, tables)
+                compact = compact_model_for(pt, tables)
+                comp_path, comp_text, horizon = compact.path, compact.text, compact.horizon
                 constants = {"x": x, "p": float(mix)}
                 form = "compact" if plan(q.text, full_text, comp_text) is not None else "full"
                 key = hashlib.sha256(json.dumps(
@@ -123,7 +122,7 @@ def ask(question: str, *, robots: Sequence[str] = (), strategies: Sequence[str] 
                     result = run.result("question")
                     if result.error is None:
                         _store(cache_dir / f"{key[:24]}.json", result)
-                answers.append(Answer(robot, STRATEGY_NAMES[x], x, float(mix), float(mix),
+                answers.append(Answer(robot, strategy_name(x), x, float(mix), float(mix),
                                       result, form, cached))
     return AskResult(q.text, params.rounds, tuple(answers), time.perf_counter() - t0)
 
