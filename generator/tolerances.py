@@ -38,6 +38,19 @@ PRISM's -epsilon): the guaranteed width of Storm's bounds, PRISM's convergence c
 POMDP_COINCIDE_REL = 1e-9
 """A POMDP's lower and upper bound this close (relative) are reported as one value."""
 
+PRISM_SUM_ROUNDOFF = 1e-5
+"""PRISM's ``-sumroundoff``: a command's probabilities must sum to one within this (absolute),
+otherwise the model is rejected as PRISM rejects it (engines/storm/validity.py)."""
+
+THRESHOLD_GUARD = 1e-9
+"""A bound ``P>=p`` whose p lies within this (relative to max(1, |p|)) of the value's sound
+interval is decided in exact arithmetic instead (engines/storm/plain.py)."""
+
+MULTI_PRECISION = 1e-9
+"""Absolute precision of Storm's multi-objective (Pareto) method for ``hrc check``; an
+achievability bound within ten times this of the optimum is reported undecidable
+(engines/storm/multi.py)."""
+
 RESULT_REL_TOL = 1e-5
 """A ``// RESULT`` golden passes when the value is within this, relative (as ``prism -test``);
 an expected 0 needs an absolute difference within it."""

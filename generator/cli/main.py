@@ -8,21 +8,8 @@ import argparse
 import sys
 from typing import Any, Callable, Sequence
 
-from generator.cli import ask, beyond, bench, figures, render, sensitivity, simulate, strategy, sweep, tables, verify
+from generator.cli import ask, beyond, bench, check, figures, render, sensitivity, simulate, strategy, sweep, tables, verify
 from generator.errors import HrcError
-
-
-def _cmd_check(args: argparse.Namespace) -> int:
-    from generator.pipeline.check import run_check
-
-    return run_check(args)
-
-
-def _register_check(sub: Any) -> None:
-    s = sub.add_parser("check", help="check any PRISM model against a property file")
-    from generator.pipeline.check import add_check_arguments
-    add_check_arguments(s)
-    s.set_defaults(func=_cmd_check)
 
 
 # the subcommands, in `hrc --help` order: adding one is one module and one entry here
@@ -30,7 +17,7 @@ COMMANDS: tuple[Callable[[Any], None], ...] = (
     strategy.register,
     simulate.register,
     render.register,
-    _register_check,
+    check.register,
     ask.register,
     sweep.register,
     verify.register,

@@ -17,7 +17,7 @@ from typing import Any, Sequence
 import pandas as pd
 
 from generator.tolerances import CI_SLACK, RESULT_REL_TOL
-from generator.engines.storm import StormEngine, load_program, program_constants, reference_problems
+from generator.engines.storm import StormEngine, load_program, program_constants
 from generator.errors import HrcError
 from generator.model.game import build_tables
 from generator.model.params import load_params
@@ -64,11 +64,7 @@ def golden_run(model: Path, props: Path, *, constants: str = GOLDEN_CONSTANTS,
     failure."""
     try:
         program = load_program(model)
-        properties = read_property_file(path=props, program=program).properties
-        problems = reference_problems(program, properties)
-        if problems:
-            prop, msg = problems[0]
-            raise HrcError(f"{props}:{prop.line}: property {prop.name}: {msg}")
+        properties = read_property_file(path=props).properties
         order = [c.name for c in program_constants(program) if not c.defined]
         bindings = parse_constant_spec(constants, order=order)
         runs = StormEngine().check_sweep(model=model, properties=properties, bindings=bindings,

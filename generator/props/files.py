@@ -4,20 +4,18 @@ One property per line, optionally named (``"steps": R{"r"}=? [ F "end" ]``); unn
 properties get the stable name ``prop<k>`` (k = 1-based position in the file). The comment
 block between the previous property (or declaration) and a property belongs to it:
 
-* ``// RESULT: v`` and ``// RESULT (N=2,p=0.5): v`` lines become :class:`ResultAnnotation`
-  (several allowed, as in PRISM's regression tests and ``prism -test``);
+* ``RESULT: v`` and ``RESULT (N=2,p=0.5): v`` anywhere in it become :class:`ResultAnnotation`
+  (read as PRISM's test harness reads them: see :mod:`generator.props.results`);
 * all other comment lines become the property's ``comment``.
 
-Values: numbers (``0.25``, ``1e-3``), fractions (``3/7``), ``true``/``false``,
-``Infinity``/``-Infinity``, ``?`` (not checked), intervals ``[lo,hi]`` and ``Error`` or
-``Error:text`` (the check is expected to fail, with ``text`` in the message).
-
-``const`` and ``label`` declarations in a property file are kept as :class:`Declaration`
+``const``, ``label`` and ``formula`` declarations in a property file are kept as :class:`Declaration`
 and attached to every property; engines that cannot take them (stormpy) inline them with
 :func:`expand_property_text`. Undefined property constants (``const int T;``) are set
 like model constants (``--const T=0:2:4``).
 
-Every problem is a :class:`PropertyFileError` naming ``file:line[:column]``.
+Properties are not parsed here: a property that Storm or PRISM rejects is that property's
+error when it is checked, never the file's. Problems with the file itself are a
+:class:`PropertyFileError` naming ``file:line[:column]``.
 """
 
 from __future__ import annotations
@@ -29,49 +27,27 @@ from fractions import Fraction
 from pathlib import Path
 from typing import Any
 
-from generator.props.constants import binding_matches, format_constant_value, parse_value
+from generator.props.constants import format_constant_value
 from generator.props.pctl import split_name
 from generator.errors import PropertyFileError
+from generator.props.results import RESULT_KINDS, ResultAnnotation, parse_result_value, results_in_comment
 
-RESULT_KINDS = ("number", "bool", "infinity", "unknown", "interval", "error")
+__all__ = ["RESULT_KINDS", "Declaration", "NamedProperty", "PropertyFile", "ResultAnnotation", "expand_property_text",
+           "parse_result_value", "read_properties", "read_property_file", "select_properties"]
 
-_RESULT_LINE = re.compile(r"^//\s*RESULT\s*(?:\((?P<consts>[^)]*)\))?\s*:\s*(?P<value>.*?)\s*$")
 _CONST_DECL = re.compile(
     r"^const\s+(?:(?P<type>int|double|bool)\s+)?(?P<name>[A-Za-z_][A-Za-z0-9_]*)\s*(?:=\s*(?P<value>[^;]+?))?\s*;?\s*$"
 )
 _LABEL_DECL = re.compile(r'^label\s+"(?P<name>[^"]+)"\s*=\s*(?P<expr>.+?)\s*;?\s*$')
+_FORMULA_DECL = re.compile(r"^formula\s+(?P<name>[A-Za-z_][A-Za-z0-9_]*)\s*=\s*(?P<expr>.+?)\s*;?\s*$")
 _IDENT = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
-_PLACEHOLDER = {"int": "1", "double": "1/2", "bool": "true"}
-
-
-@dataclass(frozen=True)
-class ResultAnnotation:
-    """An expected value from a ``// RESULT`` comment."""
-
-    text: str  # the value as written, e.g. "0.488", "[0.8,0.9]", "Error:not observable"
-    line: int
-    constants: tuple[tuple[str, str], ...] = ()  # ("N", "2") from "RESULT (N=2):"
-    kind: str = "number"  # one of RESULT_KINDS
-    number: Fraction | float | None = None  # exact for decimals/fractions; ±inf for Infinity
-    boolean: bool | None = None
-    lower: Fraction | None = None  # interval bounds
-    upper: Fraction | None = None
-    error: str | None = None  # for kind "error": the expected message fragment ("" = any)
-
-    def applies_to(self, binding: Mapping[str, object]) -> bool:
-        """True when the annotation's constants all have these values in ``binding``."""
-        return binding_matches(binding, dict(self.constants))
-
-    def describe(self) -> str:
-        where = ",".join(f"{k}={v}" for k, v in self.constants)
-        return f"RESULT ({where}): {self.text}" if where else f"RESULT: {self.text}"
 
 
 @dataclass(frozen=True)
 class Declaration:
     """A ``const`` or ``label`` declaration in a property file."""
 
-    kind: str  # "const" | "label"
+    kind: str  # "const" | "label" | "formula"
     name: str
     line: int
     raw: str  # the declaration as written (without a trailing comment)
@@ -106,62 +82,6 @@ class PropertyFile:
     properties: tuple[NamedProperty, ...]
     declarations: tuple[Declaration, ...]
     notes: tuple[str, ...] = ()
-
-
-# --- values -----------------------------------------------------------------------
-
-
-def _exact_number(text: str) -> Fraction:
-    value = parse_value(text)
-    if isinstance(value, bool):
-        raise ValueError(f"{text!r} is a Boolean, not a number")
-    return Fraction(value)
-
-
-def parse_result_value(text: str, *, line: int = 0, constants: tuple[tuple[str, str], ...] = ()) -> ResultAnnotation:
-    """Parse the value part of a RESULT comment. Raises ValueError with the reason."""
-    s = text.strip()
-    low = s.lower()
-    common = {"text": s, "line": line, "constants": constants}
-    if s == "?":
-        return ResultAnnotation(kind="unknown", **common)
-    if low in ("true", "false"):
-        return ResultAnnotation(kind="bool", boolean=(low == "true"), **common)
-    if low in ("infinity", "+infinity", "inf"):
-        return ResultAnnotation(kind="infinity", number=float("inf"), **common)
-    if low in ("-infinity", "-inf"):
-        return ResultAnnotation(kind="infinity", number=float("-inf"), **common)
-    if low.startswith("error"):
-        rest = s[5:].strip()
-        if rest and not rest.startswith(":"):
-            raise ValueError(f"expected Error or Error:text, got {s!r}")
-        return ResultAnnotation(kind="error", error=rest[1:].strip() if rest else "", **common)
-    if s.startswith("[") and s.endswith("]"):
-        parts = s[1:-1].split(",")
-        if len(parts) != 2:
-            raise ValueError(f"an interval is [lo,hi], got {s!r}")
-        lo, hi = _exact_number(parts[0]), _exact_number(parts[1])
-        if hi < lo:
-            raise ValueError(f"interval {s!r} has lo > hi")
-        return ResultAnnotation(kind="interval", lower=lo, upper=hi, **common)
-    try:
-        return ResultAnnotation(kind="number", number=_exact_number(s), **common)
-    except ValueError:
-        raise ValueError(
-            f"bad RESULT value {s!r}: expected a number, a fraction a/b, true/false, Infinity, ?, [lo,hi] or Error[:text]"
-        ) from None
-
-
-def _parse_result_constants(text: str | None) -> tuple[tuple[str, str], ...]:
-    if not text or not text.strip():
-        return ()
-    pairs: list[tuple[str, str]] = []
-    for part in text.split(","):
-        name, eq, value = part.partition("=")
-        if not eq or not _IDENT.fullmatch(name.strip()) or not value.strip():
-            raise ValueError(f"bad RESULT constants ({text}): expected (NAME=VALUE,...)")
-        pairs.append((name.strip(), value.strip()))
-    return tuple(pairs)
 
 
 # --- text helpers ----------------------------------------------------------------------
@@ -259,7 +179,7 @@ def expand_property_text(prop: NamedProperty, *, constants: Mapping[str, object]
         return prop.text
     given = constants or {}
     labels = {d.name: d.value or "true" for d in prop.declarations if d.kind == "label"}
-    consts: dict[str, str] = {}
+    consts: dict[str, str] = {d.name: d.value for d in prop.declarations if d.kind == "formula" and d.value}
     for d in prop.declarations:
         if d.kind != "const":
             continue
@@ -271,12 +191,6 @@ def expand_property_text(prop: NamedProperty, *, constants: Mapping[str, object]
     for _ in range(len(consts)):
         consts = {k: _substitute(v, {}, {kk: vv for kk, vv in consts.items() if kk != k}) for k, v in consts.items()}
     return _substitute(prop.text, labels, consts)
-
-
-def _placeholder_text(prop: NamedProperty) -> str:
-    """The text with undefined property constants set to a value of their type (syntax check only)."""
-    fill = {d.name: _PLACEHOLDER.get(d.type or "int", "1") for d in prop.declarations if d.kind == "const" and d.value is None}
-    return expand_property_text(prop, constants=fill)
 
 
 # --- Storm messages ---------------------------------------------------------------------
@@ -312,26 +226,11 @@ def storm_message_location(message: str, text: str) -> tuple[int | None, str]:
     return column, head
 
 
-def _validate_with_storm(prop: NamedProperty, program: Any, path: Path) -> None:
-    import stormpy  # local: the reader works without Storm when no program is given
-
-    stormpy.developer.set_log_level(stormpy.developer.LogLevel.OFF)  # errors are raised; keep stdout clean
-    text = _placeholder_text(prop)
-    try:
-        parsed = stormpy.parse_properties(text, program)
-    except Exception as exc:  # Storm raises RuntimeError, its Python wrapper StormError
-        col, msg = storm_message_location(str(exc), text)
-        col_txt = f":{prop.column + col}" if col is not None and text == prop.text else ""
-        raise PropertyFileError(f"{path}:{prop.line}{col_txt}: {msg} (in {prop.text!r})") from None
-    if len(parsed) != 1:
-        raise PropertyFileError(f"{path}:{prop.line}: expected one property, Storm read {len(parsed)} in {prop.text!r}")
-
-
 # --- reader -------------------------------------------------------------------------------
 
 
-def read_property_file(*, path: Path | str, program: Any | None = None) -> PropertyFile:
-    """Read and (when ``program`` is a stormpy PrismProgram) validate a property file."""
+def read_property_file(*, path: Path | str) -> PropertyFile:
+    """Read a property file (the properties themselves are parsed when they are checked)."""
     path = Path(path)
     try:
         content = path.read_text(encoding="utf-8")
@@ -351,13 +250,9 @@ def read_property_file(*, path: Path | str, program: Any | None = None) -> Prope
         if not stripped:
             continue
         if stripped.startswith("//"):
-            m = _RESULT_LINE.match(stripped)
-            if m:
-                try:
-                    consts = _parse_result_constants(m.group("consts"))
-                    pending_results.append(parse_result_value(m.group("value"), line=lineno, constants=consts))
-                except ValueError as exc:
-                    raise PropertyFileError(f"{path}:{lineno}: {exc}") from None
+            found = results_in_comment(stripped, line=lineno)
+            if found:
+                pending_results.extend(found)
             else:
                 pending_comment.append(stripped[2:].strip())
             continue
@@ -387,9 +282,14 @@ def read_property_file(*, path: Path | str, program: Any | None = None) -> Prope
             pending_results, pending_comment = [], []
             continue
         if re.match(r"^formula\b", body):
-            raise PropertyFileError(
-                f"{path}:{lineno}: UNSUPPORTED: 'formula' declarations in property files; move it to the model"
+            m = _FORMULA_DECL.match(body)
+            if not m:
+                raise PropertyFileError(f"{path}:{lineno}: bad formula declaration {body!r}: expected formula NAME = EXPRESSION;")
+            declarations.append(
+                Declaration(kind="formula", name=m.group("name"), line=lineno, raw=body.rstrip(";") + ";", value=m.group("expr"))
             )
+            pending_results, pending_comment = [], []
+            continue
         pieces = [(off, p) for off, p in _split_top_level(body, ";") if p.strip()]
         for k, (offset, piece) in enumerate(pieces):
             lead = len(piece) - len(piece.lstrip())
@@ -408,7 +308,7 @@ def read_property_file(*, path: Path | str, program: Any | None = None) -> Prope
         pending_results, pending_comment = [], []
 
     if pending_results:
-        raise PropertyFileError(f"{path}:{pending_results[0].line}: RESULT comment is not followed by a property")
+        notes.append(f"{path}:{pending_results[0].line}: RESULT comment is not followed by a property (ignored, as PRISM does)")
     if not raw_props:
         raise PropertyFileError(f"{path}: no properties")
 
@@ -424,15 +324,12 @@ def read_property_file(*, path: Path | str, program: Any | None = None) -> Prope
             NamedProperty(name=final, text=text, line=lineno, results=tuple(results), comment="\n".join(comment),
                           column=col, named=name is not None, declarations=decl_tuple, source=str(path))
         )
-    if program is not None:
-        for prop in props:
-            _validate_with_storm(prop, program, path)
     return PropertyFile(path=path, properties=tuple(props), declarations=decl_tuple, notes=tuple(notes))
 
 
-def read_properties(*, path: Path | str, program: Any | None = None) -> list[NamedProperty]:
+def read_properties(*, path: Path | str) -> list[NamedProperty]:
     """The properties of a file (see :func:`read_property_file`)."""
-    return list(read_property_file(path=path, program=program).properties)
+    return list(read_property_file(path=path).properties)
 
 
 def select_properties(properties: Sequence[NamedProperty], names: Sequence[str]) -> list[NamedProperty]:

@@ -48,7 +48,7 @@ def engine(request: pytest.FixtureRequest) -> Engine:
 
 def props(name: str, model: str | None = None) -> list[NamedProperty]:
     program = load_program(CORPUS / model) if model else None
-    return read_properties(path=CORPUS / name, program=program)
+    return read_properties(path=CORPUS / name)
 
 
 def by_name(run: CheckRun) -> dict[str, PropertyResult]:
@@ -189,9 +189,9 @@ def test_storm_pomdp_unsupported_queries_are_labelled() -> None:
     assert "X" in reasons[3] and "min or max" in reasons[4]
 
 
-def test_storm_ctmc_instantaneous_reward_bug_is_still_there_and_masked() -> None:
-    """Storm 2.0.0 computes R[I=t] on CTMCs at time 2t; the engine must refuse, not answer.
-    If this probe stops failing (a fixed Storm), drop the guard in storm._known_storm_bug."""
+def test_storm_ctmc_instantaneous_reward_bug_is_still_there_and_avoided() -> None:
+    """Storm 2.0.0 computes R[I=t] on repair.sm at time 2t; the engine computes it from the
+    transient distribution instead (engines/storm/ctmc.py) and gets the value at t."""
     import stormpy
 
     prog = load_program(CORPUS / "repair.sm")
@@ -204,7 +204,7 @@ def test_storm_ctmc_instantaneous_reward_bug_is_still_there_and_masked() -> None
     if stormpy.info.storm_version() == "2.0.0":
         assert raw == pytest.approx(at_2, rel=1e-9) and abs(raw - at_1) > 1e-3
     r = by_name(STORM.check(model=CORPUS / "repair.sm", properties=props("repair.props"), constants={"lam": 2}))["prop4"]
-    assert r.unsupported and "2t" in r.error
+    assert r.value == pytest.approx(at_1, rel=1e-9)
 
 
 def _eval_rf(text: str, p: Fraction) -> Fraction:
@@ -252,7 +252,7 @@ def test_storm_unnamed_reward_means_the_first_structure_like_prism() -> None:
     guess = SAMPLES / "models" / "guess.pomdp"
     if not guess.is_file():
         pytest.skip(f"{SAMPLES} not present (CI keeps shared/ beside the clone)")
-    ps = read_properties(path=SAMPLES / "models" / "guess.props", program=load_program(guess))
+    ps = read_properties(path=SAMPLES / "models" / "guess.props")
     r = by_name(STORM.check(model=guess, properties=ps, constants={}))
     assert value(r["prop3"]) == pytest.approx(8.0, abs=1e-9)  # Rmax = R{"prize"}max; PRISM says 8 as well
 
@@ -443,9 +443,9 @@ def test_prism_property_file_keeps_only_used_declarations(tmp_path: Path) -> Non
 
 
 def test_storm_joint_build_failure_is_isolated_to_the_culprit(monkeypatch: pytest.MonkeyPatch) -> None:
-    import generator.engines.storm as storm_mod
+    import generator.engines.storm.plan as plan_mod
 
-    monkeypatch.setattr(storm_mod, "_reference_problem", lambda text, program: None)  # let the builder see it
+    monkeypatch.setattr(plan_mod, "_reference_problem", lambda tree, program: None)  # let the builder see it
     base = props("chain3.props")[1]
     ps = [base, replace(base, name="bad", text='R{"nope"}=? [ F "goal" ]')]
     run = STORM.check(model=CORPUS / "chain3.pm", properties=ps, constants={"p": 0.5})

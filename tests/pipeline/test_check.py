@@ -14,7 +14,9 @@ from pathlib import Path
 
 import pytest
 
-from generator.pipeline.check import add_check_arguments, evaluate_annotation, results_csv, run_check, summary_line
+from generator.cli.check import add_check_arguments, run_check
+from generator.pipeline.check_output import results_csv
+from generator.pipeline.outcomes import evaluate_annotation, summary_line
 from generator.props.constants import format_binding, format_constant_value, parse_constant_spec, parse_value
 from generator.engines.base import PropertyResult
 from generator.engines.prism import PRISM_HINT, parse_results_csv
@@ -54,7 +56,7 @@ def c(name: str) -> Path:
     ("chain3.pm", "chain3.props", "p=0.2:0.3:0.5", (23, 0, 2)),  # 13+1 at p=0.5, 10+1 at p=0.2
     ("chain3.pm", "chain3.props", "p=1", (6, 0, 1)),
     ("chain3.pm", "chain3_decl.props", "p=0.5,T=2:3", (6, 0, 0)),
-    ("repair.sm", "repair.props", "lam=2:2:4", (5, 0, 1)),  # Storm 2.0.0's CTMC R[I=t] is refused
+    ("repair.sm", "repair.props", "lam=2:2:4", (6, 0, 0)),  # R[I=t] from the transient distribution
     ("choice.nm", "choice.props", "q=0.25:0.25:0.5", (13, 0, 0)),
     ("doors.pomdp", "doors.props", "", (4, 0, 0)),
     ("doors.pomdp", "doors_unsupported.props", "", (0, 0, 5)),
@@ -189,11 +191,7 @@ def test_export_single_property_has_no_property_line(tmp_path: Path) -> None:
     (["nope.pm", "chain3.props"], ["nope.pm: model file not found"]),
     (["chain3.pm", "nope.props", "--const", "p=0.5"], ["nope.props: property file not found"]),
     (["bad_syntax.pm", "chain3.props"], ["bad_syntax.pm:5:34:", 'expecting ":"']),
-    (["chain3.pm", "bad_syntax.props", "--const", "p=0.5"], ["bad_syntax.props:3:17:", "expecting <basic propositional formula>"]),
-    (["chain3.pm", "unknown_label.props", "--const", "p=0.5"], ["unknown_label.props:2:", 'unknown label "nolabel"', '"goal"']),
-    (["chain3.pm", "unknown_reward.props", "--const", "p=0.5"], ["unknown_reward.props:1:", 'unknown reward structure "nope"', '"steps", "moves"']),
     (["chain3.pm", "empty.props", "--const", "p=0.5"], ["empty.props: no properties"]),
-    (["chain3.pm", "bad_result.props", "--const", "p=0.5"], ["bad_result.props:1:", "bad RESULT value 'banana'"]),
     (["chain3.pm", "chain3.props"], ["chain3.pm: undefined constant p (double)", "--const p=", "NAME=LO:STEP:HI"]),
     (["chain3.pm", "chain3_decl.props", "--const", "p=0.5"], ["chain3_decl.props: undefined constant T (int)", "--const T="]),
     (["chain3.pm", "chain3.props", "--const", "p=0.5:"], ["bad constant spec 'p=0.5:'", "NAME=LO:HI"]),
@@ -249,7 +247,7 @@ def _res(**kw: object) -> PropertyResult:
     (_res(kind="pomdp-lower", lower=0.9), "0.85", "FAIL"),
     (_res(value=5.99999, kind="sound-bounds", lower=5.9999, upper=6.00001), "6", "PASS"),
     (_res(error="UNSUPPORTED: POMDP: thresholds"), "true", "UNSUPPORTED"),
-    (_res(error="InvalidPropertyException: boom"), "1", "FAIL"),
+    (_res(error="InvalidPropertyException: boom"), "1", "UNSUPPORTED"),  # an engine error is never a FAIL
     (_res(error="Target for reachability is not observable."), "Error:not observable", "PASS"),
     (_res(error="anything"), "Error", "PASS"),
     (_res(value=0.5), "Error", "FAIL"),
@@ -275,7 +273,7 @@ def _write(tmp_path: Path, name: str, text: str) -> Path:
 
 
 def test_reader_names_lines_results_and_comments() -> None:
-    ps = read_properties(path=c("chain3.props"), program=load_program(c("chain3.pm")))
+    ps = read_properties(path=c("chain3.props"))
     names = [p.name for p in ps]
     assert names[:5] == ["reach", "steps", "moves", "within3", "prop5"] and names[-1] == "unchecked"
     steps = ps[1]
@@ -304,9 +302,8 @@ def test_result_values_all_forms() -> None:
     assert parse_result_value("Error").error == "" and parse_result_value("Error: not observable").error == "not observable"
     iv = parse_result_value("[0.8, 17/20]")
     assert (iv.kind, iv.lower, iv.upper) == ("interval", Fraction(4, 5), Fraction(17, 20))
-    for bad in ("banana", "[1,0]", "[1]", "Errorx", "1/0"):
-        with pytest.raises(ValueError):
-            parse_result_value(bad)
+    for bad in ("[1", "Errorx", "1/0", "3+"):
+        assert parse_result_value(bad).kind == "invalid", bad
 
 
 def test_reader_result_constants_apply_to_bindings(tmp_path: Path) -> None:
@@ -318,7 +315,7 @@ def test_reader_result_constants_apply_to_bindings(tmp_path: Path) -> None:
 
 
 def test_reader_declarations_are_inlined_for_storm() -> None:
-    pf = read_property_file(path=c("chain3_decl.props"), program=load_program(c("chain3.pm")))
+    pf = read_property_file(path=c("chain3_decl.props"))
     assert [(d.kind, d.name, d.value) for d in pf.declarations] == [
         ("const", "T", None), ("const", "half", "1/2"), ("label", "start", "s=0")]
     bounded, leave, third = pf.properties
@@ -337,7 +334,7 @@ def test_reader_substitution_leaves_reward_names_and_strings_alone(tmp_path: Pat
 
 def test_reader_several_properties_per_line_and_trailing_comments(tmp_path: Path) -> None:
     f = _write(tmp_path, "m.props", 'P=? [ F "goal" ]; "b": P=? [ F s=1 ] // why\n\n  R{"steps"}=? [ F "goal" ];\n')
-    ps = read_properties(path=f, program=load_program(c("chain3.pm")))
+    ps = read_properties(path=f)
     assert [(p.name, p.line, p.column) for p in ps] == [("prop1", 1, 1), ("b", 1, 24), ("prop3", 3, 3)]
     assert ps[1].text == "P=? [ F s=1 ]"
 
@@ -345,17 +342,14 @@ def test_reader_several_properties_per_line_and_trailing_comments(tmp_path: Path
 @pytest.mark.parametrize("text, fragment", [
     ("", "no properties"),
     ("// only a comment\n", "no properties"),
-    ('P=? [ F "goal" ]\n// RESULT: 1\n', ":2: RESULT comment is not followed by a property"),
     ('"a": P=? [ F "goal" ]\n"a": P=? [ F s=1 ]\n', ":2: property name 'a' is already used on line 1"),
-    ("P=? [ F s= ]\n", ":1:"),
     ("const int = 3;\nP=? [ F s=1 ]\n", ":1: bad constant declaration"),
-    ("formula f = s=1;\nP=? [ F f ]\n", "UNSUPPORTED: 'formula' declarations"),
-    ("// RESULT (N): 1\nP=? [ F s=1 ]\n", "bad RESULT constants"),
+    ("formula f;\nP=? [ F f ]\n", ":1: bad formula declaration"),
 ])
 def test_reader_errors_name_file_and_line(tmp_path: Path, text: str, fragment: str) -> None:
     f = _write(tmp_path, "bad.props", text)
     with pytest.raises(PropertyFileError) as info:
-        read_properties(path=f, program=load_program(c("chain3.pm")))
+        read_properties(path=f)
     msg = str(info.value)
     assert msg.startswith(str(f)) and fragment in msg and "\n" not in msg, msg
 
