@@ -10,7 +10,7 @@ Prints a table property × constants → value (exact fractions with ``--exact``
 (relative tolerance ``--tol``) and reported as one ``PASS``/``FAIL``/``UNSUPPORTED`` line; the
 last line is ``N passed, N failed, N unsupported``. A ``PROPS.args`` file beside the property
 file (one run's PRISM options per line: ``-const``, ``-exact``, ``-dtmc``...) makes one run per
-line. Each property is checked on its own: one that cannot be parsed or answered is reported
+line (unless ``--const`` is given, which replaces those runs). Each property is checked on its own: one that cannot be parsed or answered is reported
 and the others still run.
 
 Exit codes: 0 nothing failed; 1 a test FAILed, the engines disagree, or (without ``--test``) a

@@ -137,15 +137,14 @@ def engines_for(choice: str) -> list[Engine]:
 
 def _configurations(req: CheckRequest) -> tuple[list[RunOptions], list[str]]:
     cli = RunOptions(const=",".join(s for s in req.const if s.strip()), exact=req.exact)
-    if not (req.test and req.use_args_file):
+    if not (req.test and req.use_args_file) or cli.const:  # --const on the command line replaces the .args runs
         return [cli], []
     from_file = read_args_file(args_file_for(req.props))
     if not from_file:
         return [cli], []
     merged = []
     for o in from_file:
-        const = ",".join(x for x in (cli.const, o.const) if x)
-        merged.append(RunOptions(const=const, exact=o.exact or req.exact, model_type=o.model_type, props=o.props,
+        merged.append(RunOptions(const=o.const, exact=o.exact or req.exact, model_type=o.model_type, props=o.props,
                                  unsupported=o.unsupported, ignored=o.ignored, source=o.source))
     return merged, [f"{args_file_for(req.props)}: {len(merged)} run(s)"]
 

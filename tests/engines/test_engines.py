@@ -230,7 +230,7 @@ def test_storm_parametric_rational_functions() -> None:
 
 def test_storm_errors_name_the_file() -> None:
     with pytest.raises(EngineError, match=r"bad_syntax\.pm:5:34: expecting"):
-        STORM.check(model=CORPUS / "bad_syntax.pm", properties=props("chain3.props"), constants={})
+        STORM.check(model=CORPUS.parent / "corpus_bad" / "bad_syntax.pm", properties=props("chain3.props"), constants={})
     with pytest.raises(EngineError, match=r"undefined constant p \(double\).*--const p="):
         STORM.check(model=CORPUS / "chain3.pm", properties=props("chain3.props"), constants={})
     with pytest.raises(EngineError, match=r"unknown constant 'M'"):

@@ -190,8 +190,8 @@ def test_export_single_property_has_no_property_line(tmp_path: Path) -> None:
 @pytest.mark.parametrize("argv, fragments", [
     (["nope.pm", "chain3.props"], ["nope.pm: model file not found"]),
     (["chain3.pm", "nope.props", "--const", "p=0.5"], ["nope.props: property file not found"]),
-    (["bad_syntax.pm", "chain3.props"], ["bad_syntax.pm:5:34:", 'expecting ":"']),
-    (["chain3.pm", "empty.props", "--const", "p=0.5"], ["empty.props: no properties"]),
+    (["../corpus_bad/bad_syntax.pm", "chain3.props"], ["bad_syntax.pm:5:34:", 'expecting ":"']),
+    (["chain3.pm", "../corpus_bad/empty.props", "--const", "p=0.5"], ["empty.props: no properties"]),
     (["chain3.pm", "chain3.props"], ["chain3.pm: undefined constant p (double)", "--const p=", "NAME=LO:STEP:HI"]),
     (["chain3.pm", "chain3_decl.props", "--const", "p=0.5"], ["chain3_decl.props: undefined constant T (int)", "--const T="]),
     (["chain3.pm", "chain3.props", "--const", "p=0.5:"], ["bad constant spec 'p=0.5:'", "NAME=LO:HI"]),

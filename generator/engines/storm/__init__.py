@@ -9,8 +9,8 @@ failing property becomes an error in its own result, never the run's.
   ``exact=True``: fractions, kind ``exact``); everything else PRISM has and Storm lacks is
   evaluated as a tree over all states (evaluate.py, ctl.py);
 * POMDPs are never analysed as their fully observable MDP (see plain.check_pomdp);
-* multi-objective queries run with PRISM's precision (multi.py); CTMC ``R[I=t]`` is computed
-  from the transient distribution (ctmc.py), because Storm 2.0.0 gets some of them wrong;
+* multi-objective queries run with PRISM's precision (multi.py); CTMC ``R[I=t]`` runs in
+  Storm's plain environment, because its sound mode gets some of them wrong (ctmc.py);
 * float DTMC/MDP builds are checked like PRISM: every command's probabilities sum to one
   (validity.py), otherwise the run fails naming module, command and line.
 
@@ -158,7 +158,7 @@ class StormEngine:
         parsed, errors = self._parse(stormpy, prog, prepared)
         valuations = any(p.needs_valuations for p in prepared if p.prop.name in parsed)
 
-        variable_probabilities = validity.check_commands(prog, model)
+        command_check = validity.check_commands(prog, model)
         t0 = time.perf_counter()
         notes: list[str] = []
         try:
@@ -184,8 +184,7 @@ class StormEngine:
                 raise EngineError(f"{model}: building the model failed: {storm_error_text(exc2)}") from None
             notes.append(f"rebuilt without {', '.join(culprits)}")
         build_seconds = time.perf_counter() - t0
-        if variable_probabilities and not exact:
-            validity.check_built_model(stormpy, built, model)
+        notes.extend(validity.check_built_model(built, model, command_check))
 
         model_type = str(built.model_type).split(".")[-1]
         is_pomdp = bool(built.is_partially_observable)
@@ -232,7 +231,7 @@ class StormEngine:
             if is_pomdp:
                 return check_pomdp(self, stormpy, built, canonic, p, prop, exact=exact)
             if ctmc.is_instantaneous_reward(stormpy, built, prop):
-                return ctmc.check_instantaneous(stormpy, built, p, prop, constants=mconsts)
+                return ctmc.check_instantaneous(stormpy, built, p, prop, exact=exact)
             if not exact:
                 decided = _check_threshold(stormpy, prog, built, p, prop, env=env)
                 if decided is not None:

@@ -16,7 +16,7 @@ from collections.abc import Mapping
 from fractions import Fraction
 from typing import Any, Callable
 
-from generator.engines.storm import ctl
+from generator.engines.storm import ctl, ctmc
 from generator.props.prism_lang import Binary, Filter, Func, Ident, Ite, Label, Lit, Node, PathQuant, Query, Unary, to_text
 from generator.props.results import _binary, _function
 
@@ -49,7 +49,10 @@ class Evaluator:
         if text in self._cache:
             return self._cache[text]
         prop = self.leaves[text]
-        res = self.stormpy.model_checking(self.built, prop, environment=self.env) if self.env is not None else \
+        env = self.env
+        if env is not None and ctmc.is_instantaneous_reward(self.stormpy, self.built, prop):
+            env = self.stormpy.Environment()  # see ctmc.py: the sound mode is wrong here
+        res = self.stormpy.model_checking(self.built, prop, environment=env) if env is not None else \
             self.stormpy.model_checking(self.built, prop)
         if res is None:
             raise EvaluationError(f"UNSUPPORTED: Storm has no procedure for {text} on a {self.built.model_type}")

@@ -20,7 +20,7 @@ from typing import Any
 
 from generator.engines.base import UNSUPPORTED
 from generator.props.files import NamedProperty, expand_property_text
-from generator.props.prism_lang import (Binary, Bound, Filter, Func, Ident, Ite, Label, Lit, Node, PathQuant,
+from generator.props.prism_lang import (Binary, Filter, Func, Ident, Ite, Label, Lit, Node, PathQuant,
                                         PrismSyntaxError, Query, Temporal, Unary, complement_path, complemented_query,
                                         is_temporal, parse_property, strip_parens, to_text)
 from generator.props.results import evaluate_constant_expression
@@ -206,14 +206,10 @@ class _Planner:
         p0 = strip_parens(p)
         if not isinstance(p0, Temporal) or any(is_temporal(c) for c in _children(p0)):
             raise _Unsupported(f"CTL path formula {to_text(p)} (only X, F, G, U, W, R over state formulas)")
-        if p0.bound is not None and (not self.discrete or p0.bound.lower is not None):
-            raise _Unsupported(f"time-bounded CTL {to_text(p)}" + ("" if self.discrete else " on a continuous-time model"))
-        bound = None
-        if p0.bound is not None:
-            k = self._int_bound(p0.bound.upper) - (1 if p0.bound.upper_strict else 0)  # type: ignore[arg-type]
-            bound = Bound(upper=Lit(k, str(k)))
+        if p0.bound is not None:  # as PRISM: "Model checking of bounded CTL operators is not supported"
+            raise _Unsupported(f"bounded CTL operators ({to_text(p)}), as in PRISM")
         return Temporal(p0.op, self.state(p0.left) if p0.left is not None else None,
-                        self.state(p0.right) if p0.right is not None else None, bound)
+                        self.state(p0.right) if p0.right is not None else None, None)
 
 
 class _Unsupported(Exception):
@@ -256,6 +252,8 @@ def _map_tree(n: Node, fn: Any) -> Node:
     elif isinstance(n, Ite):
         n = Ite(_map_tree(n.cond, fn), _map_tree(n.then, fn), _map_tree(n.other, fn))
     elif isinstance(n, Func):
+        if n.name == "multi":  # its bounds are achievability constraints: left as written
+            return n
         n = Func(n.name, tuple(_map_tree(a, fn) for a in n.args))
     elif isinstance(n, Temporal):
         n = Temporal(n.op, _map_tree(n.left, fn) if n.left is not None else None,

@@ -1,0 +1,39 @@
+"""Models PRISM rejects are rejected by the Storm engine too (so a sweep point fails with the
+message); PRISM 4.10's own messages are in the comments of tests/corpus_bad/*."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from generator.engines.storm import StormEngine
+from generator.engines.storm.validity import InvalidModel, command_positions
+from generator.props.files import NamedProperty
+
+BAD = Path(__file__).resolve().parents[1] / "corpus_bad"
+MODELS = Path(__file__).resolve().parents[2] / "models"
+PROP = [NamedProperty(name="p", text="P=? [ F true ]", line=1)]
+
+
+def test_sum_above_one_names_module_command_and_line() -> None:
+    with pytest.raises(InvalidModel, match=r'sum11\.pm:10:3: probabilities in command 3 of module "die" sum to more '
+                                           r"than one \(e\.g\. 1\.1\)"):
+        StormEngine().check(model=BAD / "sum11.pm", properties=PROP, constants={})
+
+
+def test_constant_and_variable_dependent_sums() -> None:
+    with pytest.raises(InvalidModel, match=r'sum09\.nm:8:3: .*command 2 of module "m" sum to less than one \(e\.g\. 0\.9\)'):
+        StormEngine().check(model=BAD / "sum09.nm", properties=PROP, constants={})
+    with pytest.raises(InvalidModel, match=r"vardep\.pm:7:3: .*\(e\.g\. 0\.75\)"):
+        StormEngine().check(model=BAD / "vardep.pm", properties=PROP, constants={})
+
+
+def test_command_positions_skip_comments_and_strings() -> None:
+    text = 'dtmc\nmodule m // [x] not a command\n  s : [0..1] init 0;\n  [a] s=0 -> (s\'=1);\n  [] s=1 -> true;\nendmodule\n'
+    assert command_positions(text) == {"m": [(4, 3), (5, 3)]}
+
+
+def test_the_project_models_are_valid() -> None:
+    run = StormEngine().check(model=MODELS / "hrc_high_p0.5.pm", properties=PROP, constants={"x": 0, "p": 0.5})
+    assert run.results[0].error is None and run.results[0].value == pytest.approx(1.0)
