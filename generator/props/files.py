@@ -98,6 +98,37 @@ def _strip_comment(line: str) -> str:
     return line
 
 
+def _depth(text: str) -> int:
+    """Open brackets minus closed ones, outside string literals."""
+    depth, in_str = 0, False
+    for ch in text:
+        if ch == '"':
+            in_str = not in_str
+        elif not in_str and ch in "([{":
+            depth += 1
+        elif not in_str and ch in ")]}":
+            depth -= 1
+    return depth
+
+
+def _logical_lines(content: str) -> list[tuple[int, str]]:
+    """(first line number, text): a property whose brackets are still open at the end of a
+    line continues on the next ones, as PRISM's parser reads it."""
+    lines = content.splitlines()
+    out: list[tuple[int, str]] = []
+    i = 0
+    while i < len(lines):
+        start, text = i + 1, lines[i]
+        if not text.strip().startswith("//"):
+            while _depth(_strip_comment(text)) > 0 and i + 1 < len(lines):
+                i += 1
+                nxt = lines[i]
+                text = _strip_comment(text) + " " + ("" if nxt.strip().startswith("//") else nxt.strip())
+        out.append((start, text))
+        i += 1
+    return out
+
+
 def _split_top_level(text: str, sep: str) -> list[tuple[int, str]]:
     """Split at ``sep`` outside quotes/brackets; returns (offset, piece)."""
     pieces: list[tuple[int, str]] = []
@@ -245,7 +276,7 @@ def read_property_file(*, path: Path | str) -> PropertyFile:
     pending_results: list[ResultAnnotation] = []
     pending_comment: list[str] = []
 
-    for lineno, raw_line in enumerate(content.splitlines(), start=1):
+    for lineno, raw_line in _logical_lines(content):
         stripped = raw_line.strip()
         if not stripped:
             continue

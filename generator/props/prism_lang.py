@@ -14,11 +14,16 @@ PRISM-only path operators Storm lacks by exact complements (``G``, ``W``, ``R``)
 from __future__ import annotations
 
 import re
-from dataclasses import dataclass, replace
 from fractions import Fraction
-from typing import Union
 
 from generator.errors import PropertyFileError
+from generator.props.prism_ast import (Binary, Bound, Filter, Func, Ident, Ite, Label, Lit, Node, PathQuant, Query,
+                                       StateFilter, Temporal, Unary, complement_path, complemented_query, is_temporal,
+                                       strip_parens, to_text)
+
+__all__ = ["Binary", "Bound", "Filter", "Func", "Ident", "Ite", "Label", "Lit", "Node", "PathQuant", "PrismSyntaxError",
+           "Query", "StateFilter", "Temporal", "Unary", "complement_path", "complemented_query", "is_temporal",
+           "parse_expression", "parse_property", "strip_parens", "to_text", "tokenize"]
 
 
 class PrismSyntaxError(PropertyFileError):
@@ -28,100 +33,6 @@ class PrismSyntaxError(PropertyFileError):
         super().__init__(message)
         self.column = column
 
-
-# --- AST -------------------------------------------------------------------------------------
-
-
-@dataclass(frozen=True)
-class Lit:
-    value: Union[bool, int, Fraction]
-    text: str
-
-
-@dataclass(frozen=True)
-class Ident:
-    name: str
-
-
-@dataclass(frozen=True)
-class Label:
-    name: str
-
-
-@dataclass(frozen=True)
-class Unary:
-    op: str  # "!", "-", "()"
-    arg: "Node"
-
-
-@dataclass(frozen=True)
-class Binary:
-    op: str
-    left: "Node"
-    right: "Node"
-
-
-@dataclass(frozen=True)
-class Ite:
-    cond: "Node"
-    then: "Node"
-    other: "Node"
-
-
-@dataclass(frozen=True)
-class Func:
-    name: str
-    args: tuple["Node", ...]
-
-
-@dataclass(frozen=True)
-class Bound:
-    lower: "Node | None" = None
-    lower_strict: bool = False
-    upper: "Node | None" = None
-    upper_strict: bool = False
-    equal: bool = False  # "=k" (both bounds k)
-
-
-@dataclass(frozen=True)
-class Temporal:
-    op: str  # X F G U W R (path) or C I S (reward contents; "C" with upper = C<=k, without = total)
-    left: "Node | None"
-    right: "Node | None"
-    bound: Bound | None = None
-
-
-@dataclass(frozen=True)
-class StateFilter:
-    expr: "Node"
-    want_min: bool = False
-    want_max: bool = False
-
-
-@dataclass(frozen=True)
-class Query:
-    kind: str  # "P", "R", "S"
-    rel: str  # "=?", "min=?", "max=?", or one of < <= > >=
-    bound: "Node | None"  # the threshold for a Boolean query
-    path: "Node"
-    reward: "str | Node | None" = None  # R{"name"} (str) or R{index expression}
-    state_filter: StateFilter | None = None
-
-
-@dataclass(frozen=True)
-class PathQuant:
-    kind: str  # "E" or "A"
-    path: "Node"
-
-
-@dataclass(frozen=True)
-class Filter:
-    op: str
-    expr: "Node"
-    states: "Node | None"
-
-
-Node = Union[Lit, Ident, Label, Unary, Binary, Ite, Func, Temporal, Query, PathQuant, Filter]
 
 # --- tokenizer -------------------------------------------------------------------------------
 
@@ -435,123 +346,3 @@ def parse_property(text: str) -> Node:
 def parse_expression(text: str) -> Node:
     """Parse a plain PRISM expression (e.g. a RESULT value such as ``3+2/5``)."""
     return parse_property(text)
-
-
-# --- rendering ---------------------------------------------------------------------------------
-
-
-def _bound_text(b: Bound | None) -> str:
-    if b is None:
-        return ""
-    if b.equal:
-        return f"={to_text(b.lower)}"  # type: ignore[arg-type]
-    if b.lower is not None and b.upper is not None:
-        return f"[{to_text(b.lower)},{to_text(b.upper)}]"
-    if b.upper is not None:
-        return f"{'<' if b.upper_strict else '<='}{to_text(b.upper)}"
-    if b.lower is not None:
-        return f"{'>' if b.lower_strict else '>='}{to_text(b.lower)}"
-    return ""
-
-
-def to_text(n: Node) -> str:
-    """PRISM text of a node (also what Storm's parser reads for the operators it knows)."""
-    if isinstance(n, Lit):
-        return n.text
-    if isinstance(n, Ident):
-        return n.name
-    if isinstance(n, Label):
-        return f'"{n.name}"'
-    if isinstance(n, Unary):
-        return f"({to_text(n.arg)})" if n.op == "()" else f"{n.op}{to_text(n.arg)}"
-    if isinstance(n, Binary):
-        return f"{to_text(n.left)} {n.op} {to_text(n.right)}"
-    if isinstance(n, Ite):
-        return f"({to_text(n.cond)} ? {to_text(n.then)} : {to_text(n.other)})"
-    if isinstance(n, Func):
-        return f"{n.name}({', '.join(to_text(a) for a in n.args)})"
-    if isinstance(n, Temporal):
-        if n.op in ("C", "I", "S") and n.left is None and n.right is None:
-            return n.op + _bound_text(n.bound)
-        right = f"({to_text(n.right)})" if n.right is not None else ""
-        if n.left is None:
-            return f"{n.op}{_bound_text(n.bound)} {right}"
-        return f"({to_text(n.left)}) {n.op}{_bound_text(n.bound)} {right}"
-    if isinstance(n, Query):
-        head = n.kind
-        if n.reward is not None:
-            head += "{" + (f'"{n.reward}"' if isinstance(n.reward, str) else to_text(n.reward)) + "}"
-        rel = n.rel if n.bound is None else f"{n.rel}{to_text(n.bound)}"
-        sf = ""
-        if n.state_filter is not None:
-            sf = " {" + to_text(n.state_filter.expr) + "}" + ("{min}" if n.state_filter.want_min else "") + (
-                "{max}" if n.state_filter.want_max else "")
-        return f"{head}{rel} [ {to_text(n.path)}{sf} ]"
-    if isinstance(n, PathQuant):
-        return f"{n.kind} [ {to_text(n.path)} ]"
-    if isinstance(n, Filter):
-        states = f", {to_text(n.states)}" if n.states is not None else ""
-        return f"filter({n.op}, {to_text(n.expr)}{states})"
-    raise TypeError(n)
-
-
-def strip_parens(n: Node) -> Node:
-    while isinstance(n, Unary) and n.op == "()":
-        n = n.arg
-    return n
-
-
-def is_temporal(n: Node) -> bool:
-    """True when the node contains a path operator outside any nested query."""
-    n = strip_parens(n)
-    if isinstance(n, Temporal):
-        return True
-    if isinstance(n, Unary):
-        return is_temporal(n.arg)
-    if isinstance(n, Binary):
-        return is_temporal(n.left) or is_temporal(n.right)
-    return False
-
-
-def _not(n: Node) -> Node:
-    n = strip_parens(n)
-    if isinstance(n, Unary) and n.op == "!":
-        return n.arg
-    return Unary("!", Unary("()", n))
-
-
-def complement_path(path: Node) -> Node | None:
-    """A path formula ψ with ``path ≡ ¬ψ`` for PRISM's G, W and R (None when not needed).
-
-    ``G[b] φ ≡ ¬ F[b] ¬φ``;  ``φ W[b] ψ ≡ ¬ (¬ψ U[b] (¬φ ∧ ¬ψ))``;  ``φ R[b] ψ ≡ ¬ (¬φ U[b] ¬ψ)``.
-    """
-    p = strip_parens(path)
-    if not isinstance(p, Temporal) or p.right is None or is_temporal(p.right) or (p.left and is_temporal(p.left)):
-        return None
-    if p.op == "G":
-        return Temporal("F", None, _not(p.right), p.bound)
-    if p.op == "W" and p.left is not None:
-        return Temporal("U", _not(p.right), Binary("&", _not(p.left), _not(p.right)), p.bound)
-    if p.op == "R" and p.left is not None:
-        return Temporal("U", _not(p.left), _not(p.right), p.bound)
-    return None
-
-
-_FLIP = {"<": ">", "<=": ">=", ">": "<", ">=": "<=", "min": "max", "max": "min", "=?": "=?", "": ""}
-
-
-def _flip(rel: str) -> str:
-    m = re.fullmatch(r"(min|max|)(=\?|<=|<|>=|>)", rel)
-    assert m, rel
-    return _FLIP[m.group(1)] + _FLIP[m.group(2)]
-
-
-def complemented_query(q: Query) -> Query | None:
-    """``P⋈p [ψ']`` for ``P [ψ]`` with ψ ≡ ¬ψ' (1 - value, min ↔ max, bounds flipped)."""
-    if q.kind != "P":
-        return None
-    comp = complement_path(q.path)
-    if comp is None:
-        return None
-    bound = None if q.bound is None else Binary("-", Lit(1, "1"), Unary("()", q.bound))
-    return replace(q, rel=_flip(q.rel), bound=bound, path=comp)

@@ -62,7 +62,8 @@ class ResultAnnotation:
         try:
             value = evaluate_constant_expression(parse_expression(self.text.lstrip("~")), constants)
         except (PrismSyntaxError, ValueError, ZeroDivisionError, KeyError) as exc:
-            return _invalid(self, f"invalid RESULT specification {self.text!r}: {exc}")
+            why = exc.args[0] if isinstance(exc, KeyError) and exc.args else exc
+            return _invalid(self, f"invalid RESULT specification {self.text!r}: {why}")
         if isinstance(value, bool):
             return ResultAnnotation(text=self.text, line=self.line, constants=self.constants, kind="bool", boolean=value)
         return ResultAnnotation(text=self.text, line=self.line, constants=self.constants, kind="number",

@@ -492,3 +492,38 @@ def test_parametric_closed_form(tmp_path, capsys):
     expr = res["exact"].replace("^", "**")
     for p in (0.1, 0.5, 0.9):
         assert eval(expr, {"__builtins__": {}}, {"p": p}) == pytest.approx(p * p, abs=1e-12)
+
+
+# --- one property never stops the others ---------------------------------------------------------------
+
+
+def test_problem_properties_are_their_own_errors(hrc, tmp_path: Path) -> None:
+    """A property Storm cannot parse, an unknown label and an unknown reward structure each
+    error on their own line; the other properties are still checked (exit 1 without --test)."""
+    props = _write(tmp_path, "mixed.props", '// RESULT: 1\nP=? [ F "goal" ]\nP=? [ F "goal" & ]\nP=? [ F "nolabel" ]\n'
+                   'R{"nope"}=? [ F "goal" ]\n// RESULT: 6\nR{"steps"}=? [ F "goal" ]\n')
+    rc, out, err = hrc(c("chain3.pm"), props, "--const", "p=0.5")
+    assert rc == 1 and re.search(r"^prop5 +0\.5 +6 ", out, re.M), out
+    lines = err.strip().splitlines()
+    assert len(lines) == 3 and all(line.startswith("hrc check: error: ") for line in lines)
+    assert "prop2" in lines[0] and "column 18" in lines[0]
+    assert 'unknown label "nolabel"' in lines[1] and 'unknown reward structure "nope"' in lines[2]
+    rc, out, err = hrc(c("chain3.pm"), props, "--const", "p=0.5", "--test")
+    assert rc == 0 and out.strip().splitlines()[-1] == "2 passed, 0 failed, 0 unsupported"
+
+
+def test_engine_errors_are_unsupported_and_bad_results_fail(hrc, tmp_path: Path) -> None:
+    props = _write(tmp_path, "u.props", "// RESULT: 0.5\nR{\"steps\"}=? [ (F \"goal\") & (F s=1) ]\n// RESULT: banana\nP=? [ F s=2 ]\n")
+    rc, out, _ = hrc(c("chain3.pm"), props, "--const", "p=0.5", "--test")
+    assert rc == 1 and re.search(r"^UNSUPPORTED \S+u\.props:1 prop1 .* - unsupported, because ", out, re.M), out
+    assert re.search(r"^FAIL \S+u\.props:3 prop2 .*invalid RESULT specification 'banana': unknown constant", out, re.M), out
+
+
+def test_multi_line_properties_and_model_formulas(hrc, tmp_path: Path) -> None:
+    model = _write(tmp_path, "f.pm", "dtmc\nformula fin = s=2;\nmodule m\n  s : [0..2] init 0;\n"
+                   "  [] s<2 -> 0.5 : (s'=s+1) + 0.5 : (s'=0);\n  [] s=2 -> true;\nendmodule\n")
+    props = _write(tmp_path, "f.props", "// RESULT: 6 (hand: E0 = 2 + E0/2 + E1/2... = 6)\nR=? [ F fin ]\n"
+                   "// RESULT: 2\nfilter(count,\n   !fin)\n")
+    rc, out, _ = hrc(model, props, "--test")
+    assert out.strip().splitlines()[-1] == "1 passed, 0 failed, 1 unsupported", out  # no reward structure: unsupported
+    assert rc == 0 and re.search(r"^PASS \S+f\.props:3 prop2 .*got 2, expected 2", out, re.M), out

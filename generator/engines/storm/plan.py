@@ -185,7 +185,10 @@ class _Planner:
         if isinstance(n0, Ident) and n0.name in self.variables:
             self.valuations = True
             return n0
-        if isinstance(n0, Lit) or (isinstance(n0, Ident)):
+        if isinstance(n0, Ident) and n0.name not in self.constants:  # a formula of the model: Storm knows it
+            self.leaves.append(n0.name)
+            return Func("__storm__", (n0,))
+        if isinstance(n0, (Lit, Ident)):
             return n0
         if not _has_query(n0) and isinstance(n0, Binary) and n0.op in ("&", "|", "=>", "<=>", "=", "!=", "<", "<=", ">", ">="):
             self.leaves.append(to_text(n0))  # Boolean state formula: Storm evaluates it
