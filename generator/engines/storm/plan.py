@@ -97,6 +97,11 @@ class _Planner:
     def rewrite_reward(self, q: Query) -> Query:
         if q.kind == "R" and q.reward is None and len(self.rewards) > 1:
             return replace(q, reward=self.rewards[0])  # PRISM: the first reward structure
+        if q.kind == "R" and q.reward is not None and not isinstance(q.reward, str):
+            k = self._int_bound(q.reward)  # PRISM's R{k}: the k-th reward structure (1-based)
+            if not 1 <= k <= len(self.rewards):
+                raise ValueError(f"reward structure index {k} (the model has {len(self.rewards)})")
+            return replace(q, reward=self.rewards[k - 1])
         return q
 
     # -- classification -------------------------------------------------------------------------
