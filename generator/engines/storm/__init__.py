@@ -135,7 +135,7 @@ class StormEngine:
                 parsed[p.prop.name] = [stormpy.parse_properties(t, prog)[0] for t in texts]
             except Exception as exc:  # Storm raises RuntimeError, its Python wrapper StormError
                 bad = next((t for t in texts if not _parses(stormpy, t, prog)), texts[0] if texts else p.text)
-                errors[p.prop.name] = f"parse error: {storm_message_location(str(exc), bad)[1]}"
+                errors[p.prop.name] = p.syntax_error or f"parse error: {storm_message_location(str(exc), bad)[1]}"
         return parsed, errors
 
     def _build(self, stormpy: Any, prog: Any, props: list[Any], *, exact: bool, valuations: bool) -> Any:

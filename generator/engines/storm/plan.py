@@ -37,6 +37,7 @@ class Prepared:
     leaves: tuple[str, ...] = ()  # the Storm texts the tree needs (built with the model)
     needs_valuations: bool = False  # the tree reads variables or state order
     error: str | None = None
+    syntax_error: str | None = None  # PRISM's grammar rejects it: Storm's parser is tried as it is
 
 
 def _has_query(n: Node) -> bool:
@@ -294,8 +295,8 @@ def prepare(prop: NamedProperty, program: Any, constants: Mapping[str, object], 
     text = expand_property_text(prop, constants=constants)
     try:
         tree = parse_property(text)
-    except PrismSyntaxError as exc:
-        return Prepared(prop, text, error=f"parse error at column {exc.column + 1}: {exc}")
+    except PrismSyntaxError as exc:  # Storm's grammar is more lenient in places (LTL inside parentheses)
+        return Prepared(prop, text, direct=text, syntax_error=f"parse error at column {exc.column + 1}: {exc}")
     problem = _reference_problem(tree, program)
     if problem:
         return Prepared(prop, text, error=problem)
