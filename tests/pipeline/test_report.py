@@ -175,7 +175,14 @@ def test_provenance_follows_the_engine_and_the_arithmetic(tmp_path, passing):
     f, e, s = _provenance(floating), _provenance(exact), _provenance(sim)
     assert f"stormpy {stormpy.__version__}" in f["engines"]
     assert "sound" in f["arithmetic"] and "exact" not in f["arithmetic"]
-    assert "widest guaranteed interval" in f["precision"]
+    # the widest sound interval, read from the record files themselves
+    widths = [r["upper"] - r["lower"] for f_ in (floating / "records" / "tiny").glob("*.json")
+              for run in json.loads(f_.read_text())["runs"] for r in run["results"]
+              if r["kind"] == "sound-bounds" and r["error"] is None
+              and not isinstance(r["value"], bool)]
+    assert widths and (f"widest guaranteed interval {max(widths):.3g}" in f["precision"]
+                       if max(widths) > 0 else
+                       f"coincide for all {len(widths)} values" in f["precision"])
     assert e["arithmetic"].startswith("exact rational arithmetic")
     assert "sound" not in e["arithmetic"] and "exact (no rounding error)" in e["precision"]
     assert s["engines"].startswith("sim (hrc-sim") and "storm" not in s["engines"]
@@ -262,3 +269,16 @@ def test_prism_and_the_cross_check_are_read_from_the_records():
     bad = provenance([_rec([storm]), _rec([], status="error", error=(
         "m.pm: engines disagree on acc at x=2: storm=0.5, prism=0.6; differ by 0.1"))])
     assert bad.crosscheck.disagreements == 1 and "DISAGREE" in bad.crosscheck.statement
+
+
+def test_the_assurance_case_has_a_claim_and_evidence_per_requirement(passing):
+    page = (passing[1] / "report" / "report.html").read_text()
+    svg = page.split('<figure class="gsn">', 1)[1].split("</figure>", 1)[0]
+    titles = re.findall(r"<title>([^<]*)</title>", svg)
+    goals = [t for t in titles if re.match(r"G\d+[ :]", t)]
+    assert [t.split(":")[1].split()[0] for t in goals if not t.startswith("G0")] == \
+        ["req_acc", "req_fat"]                       # the fixture's two requirements
+    assert sum(t.startswith("Sn") for t in titles) == 2
+    # req_fat documents one expected failure, req_acc none: one justification node
+    assert [t.split()[0] for t in titles if t.startswith("J")] == ["J2:"]
+    assert 'href="#req-req_fat"' in svg and 'href="#req-req_acc-evidence"' in svg

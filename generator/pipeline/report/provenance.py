@@ -41,7 +41,7 @@ class EngineUse:
     engine: str
     version: str
     points: int          # records with a run of this engine
-    values: int          # property values it produced
+    values: int          # results it produced without an error (values and true/false)
 
 
 @dataclass(frozen=True)
@@ -76,7 +76,7 @@ class Provenance:
     def lines(self) -> tuple[tuple[str, str], ...]:
         """(item, statement) pairs: the provenance lines of the report."""
         return (
-            ("engines", "; ".join(f"{e.engine} ({e.version}): {e.values} values on {e.points} "
+            ("engines", "; ".join(f"{e.engine} ({e.version}): {e.values} results on {e.points} "
                                   f"points" for e in self.engines) or "none (no point ran)"),
             ("arithmetic", self.arithmetic),
             ("precision", self.precision),
@@ -169,7 +169,9 @@ def _precision_statement(kinds: dict[str, int], widest: dict[str, tuple[float, f
         parts.append(f"{kinds['exact']} values exact (no rounding error)")
     if seen["sound-bounds"]:
         w, rel = widest["sound-bounds"]
-        parts.append(f"sound bounds: widest guaranteed interval {w:.3g} (relative {rel:.3g})")
+        parts.append(f"sound bounds: widest guaranteed interval {w:.3g} (relative {rel:.3g})"
+                     if w else f"sound bounds: lower and upper bound coincide for all "
+                               f"{kinds['sound-bounds']} values (widest interval 0)")
     if kinds.get("numeric"):
         parts.append(f"{kinds['numeric']} floating-point values without a guaranteed bound")
     if seen["estimate"]:

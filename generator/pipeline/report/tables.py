@@ -82,10 +82,10 @@ def approximation_sentence(rows: Sequence[ApproxRow]) -> str:
     if not rows:
         return ("not measured in this run (the DTMC-vs-exact-filter simulation was not run); "
                 "the verdicts are statements about the finite model only")
-    worst = ", ".join(f"{r.metric} {r.max_abs:.3g} ({r.pct_of_scale:.2g} % of its largest value)"
-                      for r in rows)
-    return (f"finite model vs exact Bayes filter and continuous fatigue (simulated over "
-            f"{rows[0].points} points): largest |difference| {worst}")
+    worst = ", ".join(f"{r.metric} {r.pct_of_scale:.2g} %" for r in rows)
+    return (f"finite model vs exact Bayes filter and continuous fatigue, simulated at "
+            f"{rows[0].points} points: largest |difference| as a share of the metric's largest "
+            f"value: {worst}")
 
 
 def approximation_claim(rows: Sequence[ApproxRow]) -> str:
