@@ -8,6 +8,7 @@ no Markdown table is wider than 12 columns while the CSVs keep every column."""
 from __future__ import annotations
 
 import html
+import json
 import re
 from pathlib import Path
 
