@@ -42,3 +42,11 @@ class UnknownEngine(EngineError, ValueError):
 class RecordError(HrcError):
     """A sweep record on disk cannot be read: not JSON, missing fields, or its checksum
     does not match its content."""
+
+
+class CollationError(HrcError):
+    """Sweep records cannot be shown in a table without dropping or merging points."""
+
+
+class DiffError(HrcError):
+    """A baseline for `hrc diff` cannot be found or read."""

@@ -29,6 +29,7 @@ def run(args: argparse.Namespace) -> int:
     import pandas as pd
 
     from generator.studies.approximation import write_estimator_study, write_statistical_check
+    from generator.pipeline.evidence import record_folder
     from generator.studies.beyond import accuracy_ranges, render_beyond, write_beyond
 
     results = Path(args.results or RESULTS)
@@ -41,6 +42,8 @@ def run(args: argparse.Namespace) -> int:
                                        resolutions=(1, 2) if args.quick else (1, 2, 4))
         paths += write_statistical_check(results, params=params,
                                          rounds=(100,) if args.quick else (100, 1000))
+        # what results/beyond was computed from (verify marks the section STALE otherwise)
+        record_folder(results / "beyond", args.params, params.digest())
     est_file = results / "beyond" / "estimator.csv"
     if est_file.exists():
         est = pd.read_csv(est_file)

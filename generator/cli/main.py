@@ -5,10 +5,12 @@ arguments, prints, and turns typed errors into exit codes."""
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from typing import Any, Callable, Sequence
 
-from generator.cli import ask, beyond, bench, figures, render, sensitivity, simulate, strategy, sweep, tables, verify
+from generator.cli import (ask, beyond, bench, diff, figures, render, sensitivity, simulate,
+                           strategy, sweep, tables, verify)
 from generator.errors import HrcError
 
 
@@ -34,6 +36,7 @@ COMMANDS: tuple[Callable[[Any], None], ...] = (
     ask.register,
     sweep.register,
     verify.register,
+    diff.register,
     tables.register,
     figures.register,
     beyond.register,
@@ -58,6 +61,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     except HrcError as exc:
         print(f"hrc: error: {exc}", file=sys.stderr)
         return 2
+    except BrokenPipeError:
+        # the reader went away (`hrc strategy --json | head`): stop quietly, and point
+        # stdout at devnull so that the interpreter's final flush does not complain either
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 141                               # 128 + SIGPIPE, as a shell tool would
     except KeyboardInterrupt:
         print("hrc: interrupted", file=sys.stderr)
         return 130

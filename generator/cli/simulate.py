@@ -37,7 +37,9 @@ def run(args: argparse.Namespace) -> int:
     res = simulate(tables, table, task_mix=args.task_mix, paths=args.paths, seed=args.seed,
                    belief=args.belief, fatigue=args.fatigue)
     if args.json:
-        print(json.dumps(res.to_json(), indent=2))
+        print(json.dumps({"robot": args.robot, "model": args.model,
+                          "params_file": str(args.params), "params_digest": params.digest(),
+                          **res.to_json()}, indent=2))
         return 0
     print(f"# {args.model}, {args.robot} robot, P(nrm)={args.task_mix}, {res.paths} paths, "
           f"seed {res.seed}, belief={res.belief}, fatigue={res.fatigue} "

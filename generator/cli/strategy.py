@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import argparse
+import csv
 import json
+import sys
 from typing import Any
 
 from generator.cli.common import params_arg
@@ -24,7 +26,11 @@ def register(sub: Any) -> None:
     s.add_argument("--task", choices=list(TASKS))
     s.add_argument("--trust", type=float, help="trust estimate (a grid value, e.g. 5)")
     s.add_argument("--fatigue", type=int, help="fatigue level")
-    s.add_argument("--json", action="store_true")
+    out = s.add_mutually_exclusive_group()
+    out.add_argument("--json", action="store_true",
+                     help="JSON (with robot, model, parameter file and its digest)")
+    out.add_argument("--csv", action="store_true",
+                     help="CSV, one row per (task, trust estimate, fatigue level)")
     s.set_defaults(func=run)
 
 
@@ -49,9 +55,21 @@ def run(args: argparse.Namespace) -> int:
         if not 0 <= args.fatigue < tables.n_fat:
             raise HrcError(f"--fatigue {args.fatigue}: expected a level in 0..{tables.n_fat - 1}")
         entries = [e for e in entries if e["fatigue_level"] == args.fatigue]
+    provenance = {"robot": args.robot, "model": args.model,
+                  "design_task_mix": mix if args.model == "multi-round" else None,
+                  "params_file": str(args.params), "params_digest": params.digest()}
     if args.json:
         data["entries"] = entries
-        print(json.dumps(data, indent=2))
+        print(json.dumps({**provenance, **data}, indent=2))
+        return 0
+    if args.csv:
+        cols = ["task", "trust_estimate", "fatigue_level", "p_exec", "p_quit"]
+        w = csv.writer(sys.stdout, lineterminator="\n")
+        w.writerow(["robot", "model", "design_task_mix", *cols, "params_file", "params_digest"])
+        for e in entries:
+            w.writerow([args.robot, args.model, provenance["design_task_mix"] or "",
+                        *(e[c] for c in cols), provenance["params_file"],
+                        provenance["params_digest"]])
         return 0
     if len(entries) == 1:
         e = entries[0]

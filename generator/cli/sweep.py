@@ -32,6 +32,8 @@ def add_sweep_arguments(s: argparse.ArgumentParser) -> None:
                    help="with --executor dask: address of a running Dask scheduler, e.g. "
                         "tcp://HOST:8786 (workers must see --results at the same path); "
                         "default: a LocalCluster of --jobs worker processes")
+    s.add_argument("--params", type=Path, default=None,
+                   help="parameter file (default: the sweep file's [sweep] params)")
 
 
 def register(sub: Any) -> None:
@@ -42,12 +44,17 @@ def register(sub: Any) -> None:
 
 def run(args: argparse.Namespace) -> int:
     # pandas and matplotlib load only when a sweep has records to collate and draw
-    from generator.pipeline.collate import records_frame, write_tables
-    from generator.pipeline.figures import model_figures, result_figures
+    from generator.pipeline.collate import (records_frame, sweep_defaults, swept_parameters,
+                                            write_tables)
+    from generator.pipeline.evidence import run_inputs, write_inputs
+    from generator.pipeline.figures import model_figures, parameter_figure, result_figures
 
     spec = load_sweep(args.sweep_file)
     if args.engine != "storm":
         spec = dataclasses.replace(spec, engine=args.engine)
+    if args.params is not None:                        # --params FILE
+        spec = dataclasses.replace(spec, params_file=args.params.resolve())
+    params = load_params(spec.params_file)             # a bad file fails before the sweep
     results = sweep_results(spec.name, spec.source, args.results)
     t0 = time.perf_counter()
     records = run_sweep(spec, results=results, jobs=args.jobs, force=args.force,
@@ -66,15 +73,23 @@ def run(args: argparse.Namespace) -> int:
     for r in errors:
         if not r.missing:
             print(f"  FAILED {r.label}: {r.error}")
-    paths = write_tables(records, results)
+    defaults = sweep_defaults(spec)
+    paths = write_tables(records, results, defaults)
+    inputs = run_inputs(spec.params_file, params.digest(), records)
+    if paths:
+        write_inputs(results / "tables", inputs)    # what the tables were computed from
     print(f"tables: {results / 'tables'} ({len(paths)} files)")
-    df = records_frame(records)
+    df = records_frame(records, defaults)
     if not df.empty and {"trust_end", "efficiency", "fatigue_end", "accuracy"} <= set(df.columns):
-        params = load_params(spec.params_file)
         try:
             figs = model_figures(params, results / "figures") + result_figures(
                 df, results / "figures", params.accuracy_requirement)
             print(f"figures: {results / 'figures'} ({len(figs)} files)")
         except ValueError as exc:   # e.g. several design mixes per (robot, strategy, p)
-            print(f"figures: not drawn for this sweep ({exc})")
+            print(f"figures: Figs. 11-14 not drawn for this sweep ({exc})")
+        swept = swept_parameters(df)
+        if len(swept) == 1:         # value vs the swept parameter, per strategy
+            figs = parameter_figure(df, swept[0], results / "figures")
+            print(f"figures: {figs[0]} (across {swept[0]})")
+        write_inputs(results / "figures", inputs)
     return 1 if errors else 0

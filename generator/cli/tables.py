@@ -21,10 +21,11 @@ def register(sub: Any) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from generator.pipeline.collate import write_tables  # pandas: only for this subcommand
+    # pandas: only for this subcommand
+    from generator.pipeline.collate import sweep_defaults, write_tables
 
     spec = load_sweep(args.sweep_file)
     results = sweep_results(spec.name, spec.source, args.results)
-    paths = write_tables(load_records(results, spec.name, spec), results)
+    paths = write_tables(load_records(results, spec.name, spec), results, sweep_defaults(spec))
     print(f"{len(paths)} tables written to {results / 'tables'}")
     return 0 if paths else 1

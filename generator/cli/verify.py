@@ -14,7 +14,29 @@ from generator.pipeline.sweep import load_sweep
 def register(sub: Any) -> None:
     s = sub.add_parser("verify", help="CI gate: render check, sweep, requirements, report")
     add_sweep_arguments(s)
+    s.add_argument("--baseline", default=None,
+                   help="what 'results moved' compares with, as for hrc diff (default: the "
+                        "committed results, else the results folder's previous run)")
     s.set_defaults(func=run)
+
+
+def gate_lines(res: Any) -> list[str]:
+    """Coverage of the swept configurations, evidence from earlier runs that is not current,
+    notes, and what moved against the baseline (top 10): the summary lines of issue 19."""
+    out: list[str] = []
+    if res.coverage is not None:
+        cov = res.coverage
+        n = len(cov.configurations)
+        out.append(f"coverage: {n - len(cov.uncovered) - len(cov.out_of_scope)} of {n} swept "
+                   f"configurations covered by a requirement, {len(cov.out_of_scope)} out of "
+                   f"scope on purpose, {len(cov.uncovered)} uncovered")
+        out += [f"  {c.message()}" for c in cov.uncovered + cov.out_of_scope]
+    out += [ev.line() for ev in res.evidence if ev.status != "CURRENT"]
+    out += list(res.notes)
+    if res.changes is not None and res.changes.moved:
+        lines = res.changes.lines(top=10)
+        out += [f"results moved: {lines[0]}", *lines[1:], "  (hrc diff lists every change)"]
+    return out
 
 
 def run(args: argparse.Namespace) -> int:
@@ -24,7 +46,8 @@ def run(args: argparse.Namespace) -> int:
     spec = load_sweep(args.sweep_file)
     results = sweep_results(spec.name, spec.source, args.results)
     res = verify(results=results, jobs=args.jobs, force=args.force, sweep_file=args.sweep_file,
-                 executor=args.executor, scheduler=args.scheduler, engine=args.engine)
+                 executor=args.executor, scheduler=args.scheduler, engine=args.engine,
+                 params_file=args.params, baseline=args.baseline)
     for p in res.stale:
         print(f"STALE {p}")
     if res.records:
@@ -36,9 +59,9 @@ def run(args: argparse.Namespace) -> int:
           f"passes, {counts.get('ERROR', 0)} errors")
     for v in res.verdicts:
         if v.status in ("FAIL", "ERROR", "XPASS"):
-            print(f"  {v.status} {v.requirement.name} robot={v.point.robot} "
-                  f"x={v.point.x} p={v.point.p:g}: value={v.value} "
-                  f"bound {v.requirement.op} {v.requirement.bound} {v.error or ''}")
+            print(f"  {v.message()}")
+    for line in gate_lines(res):
+        print(line)
     gp = sum(g.passed for g in res.goldens)
     gf = sum(g.failed for g in res.goldens)
     gu = sum(g.unsupported for g in res.goldens)

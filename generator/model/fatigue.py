@@ -30,7 +30,11 @@ from generator.model.quantise import split_between
 
 
 def _s(x: float) -> float:
-    return 1.0 / (1.0 + math.exp(-x))
+    """The logistic function, without overflow for any finite x."""
+    if x >= 0:
+        return 1.0 / (1.0 + math.exp(-x))
+    z = math.exp(x)
+    return z / (1.0 + z)
 
 
 def work_curve(f: Fatigue, f0: float, u: float) -> float:
@@ -58,6 +62,8 @@ def equivalent_time(f: Fatigue, value: float) -> float:
         return math.inf
     base = _s(-f.k_work * f.t_half)
     y = value / f.F_max + base          # = S(k_w (u - t_half))
+    if y >= 1.0:                        # rounding at the ceiling
+        return math.inf
     return f.t_half + math.log(y / (1.0 - y)) / f.k_work
 
 

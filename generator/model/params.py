@@ -294,21 +294,32 @@ def parse_params(raw: Mapping[str, Any], *, source: str = "<params>") -> Params:
     for t in TASKS:
         for kind in SCENARIO_KINDS:
             s = sc.sub(f"{t}_{kind}")
-            scenarios[f"{t}_{kind}"] = TrustScenario(s.number("alpha"), s.number("beta"),
-                                                     s.positive("sigma"), s.string("source"))
+            # physical ranges: the mean alpha*h + beta of the next trust level stays within
+            # a few hundred levels of the 1..7 scale, and sigma is a width in levels
+            scenarios[f"{t}_{kind}"] = TrustScenario(
+                s.number("alpha", -10, 10, what="a trust persistence in [-10, 10]"),
+                s.number("beta", -100, 100, what="a trust offset in [-100, 100] levels"),
+                s.number("sigma", 0.01, 100, what="a standard deviation in [0.01, 100] levels"),
+                s.string("source"))
             s.done()
     sc.done()
     tru.done()
     trust = Trust(tuple(float(v) for v in b0), scenarios)
 
     es = top.sub("estimator")
-    estimator = Estimator(es.integer("resolution", 1, 20), es.positive("belief_sd"))
+    estimator = Estimator(es.integer("resolution", 1, 20),
+                          es.number("belief_sd", 0.01, 100,
+                                    what="a belief width in [0.01, 100] trust levels"))
     es.done()
 
     fa = top.sub("fatigue")
-    fatigue = Fatigue(fa.positive("F_max"), fa.integer("levels", 1, 200), fa.positive("k_work"),
-                      fa.number("t_half", 0), fa.positive("k_rest"), fa.number("lambda", 0),
-                      0)
+    # rates are per round: above 10 a curve saturates within a tenth of a round
+    fatigue = Fatigue(fa.number("F_max", 0, 1e6, lo_open=True, what="a maximum in (0, 1e6]"),
+                      fa.integer("levels", 1, 200),
+                      fa.number("k_work", 0, 10, lo_open=True, what="a rate per round in (0, 10]"),
+                      fa.number("t_half", 0, 1e6, what="a number of rounds in [0, 1e6]"),
+                      fa.number("k_rest", 0, 10, lo_open=True, what="a rate per round in (0, 10]"),
+                      fa.number("lambda", 0), 0)
     fatigue = dataclasses.replace(fatigue, initial_level=fa.integer("initial_level", 0,
                                                                      fatigue.levels))
     if fatigue.lam * fatigue.F_max >= 1:
@@ -317,7 +328,7 @@ def parse_params(raw: Mapping[str, Any], *, source: str = "<params>") -> Params:
     fa.done()
 
     st = top.sub("strategy")
-    step = st.number("grid_step", 0, 1, lo_open=True, what="a step in (0, 1] dividing 1")
+    step = st.number("grid_step", 1e-4, 1, what="a step in [0.0001, 1] dividing 1")
     if abs(round(1 / step) * step - 1) > SAME_FLOAT:
         raise st.fail("grid_step", "a step in (0, 1] that divides 1 (e.g. 0.01, 0.05, 0.1)", step)
     strategy = Strategy(step, st.integer("depth", 0, 50), st.prob("lambda_R"), st.prob("lambda_P"))

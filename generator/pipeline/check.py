@@ -29,7 +29,7 @@ from fractions import Fraction
 from pathlib import Path
 from typing import Any, TextIO
 
-from generator.props.constants import SYNTAX_HINT, format_binding, format_constant_value, parse_constant_ranges, parse_constant_spec
+from generator.props.constants import SYNTAX_HINT, format_binding, format_constant_value, parse_constant_ranges, parse_constant_spec, suggest_value
 from generator.engines.base import CheckRun, Engine, PropertyResult, format_bounds, format_result, run_to_json
 from generator.engines.crosscheck import compare_runs, cross_check
 from generator.engines.prism import PrismEngine
@@ -267,6 +267,13 @@ def _run_header(runs_by_engine: Mapping[str, Sequence[CheckRun]]) -> list[str]:
 # --- the command ---------------------------------------------------------------------------
 
 
+def _text(path: Any) -> str:
+    try:
+        return Path(path).read_text()
+    except (OSError, TypeError):
+        return ""
+
+
 def _constant_bindings(args: argparse.Namespace, program: Any, properties: Sequence[NamedProperty]) -> list[dict[str, Any]]:
     spec = ",".join(s for s in args.const if s.strip())
     ranges = parse_constant_ranges(spec)  # HrcError with the syntax on bad input
@@ -293,7 +300,7 @@ def _constant_bindings(args: argparse.Namespace, program: Any, properties: Seque
         n, t = missing[0]
         where = args.model if n in {c.name for c in undefined_model} else args.props
         others = f" (also undefined: {', '.join(m for m, _ in missing[1:])})" if len(missing) > 1 else ""
-        example = "true" if t == "bool" else ("0.5" if t == "double" else "3")
+        example = suggest_value(n, t, _text(where))   # inside the range the model uses
         raise HrcError(f"{where}: undefined constant {n} ({t}) needs a value: --const {n}={example}{others}; {SYNTAX_HINT}")
     order = [c.name for c in undefined_model if c.name not in _parametric_names(args)] + list(prop_consts)
     return parse_constant_spec(spec, order=order)

@@ -2,7 +2,8 @@
 
 * metrics.csv: one row per point (robot, strategy, p) with every property value and its
   provenance (model sha256, engine and version, params digest, result kind).
-* efficiency / accuracy / fatigue / trust tables: task mix x strategy, per robot.
+* efficiency / accuracy / fatigue / trust tables: one row per point coordinate (robot,
+  design mix when it differs from p, p, every swept parameter), one column per strategy.
 * paper_tables.csv/.md: the paper's Tables 3-5, relative differences of multi-round vs
   no-trust and vs single-round per task mix, our numbers beside the paper's, and a sign
   agreement count. The paper's "Mean" column is not the mean of its row; we report both
@@ -11,12 +12,14 @@
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 from typing import Any, Sequence
 
 import pandas as pd
 
 from generator.engines.base import PropertyResult
+from generator.errors import CollationError
 
 from generator.model.vocabulary import STRATEGIES
 from generator.paths import RESULTS
@@ -44,6 +47,10 @@ METRIC_TABLES = {"efficiency": ["efficiency"], "accuracy": ["accuracy", "errors"
                  "trust": ["trust_end", "trust_mean"] + [f"trust_end_{n}" for n in range(1, 8)]}
 
 
+PARAM_PREFIX = "param:"
+FILE_VALUE = "(file value)"   # a one-at-a-time point that leaves a swept parameter alone
+
+
 def _value(res: PropertyResult) -> Any:
     if res.error is not None:
         return None
@@ -51,8 +58,11 @@ def _value(res: PropertyResult) -> Any:
     return float(v) if isinstance(v, (int, float)) and not isinstance(v, bool) else v
 
 
-def records_frame(records: Sequence[Record]) -> pd.DataFrame:
-    """One row per ok point, a column per property value plus provenance columns.
+def records_frame(records: Sequence[Record],
+                  defaults: dict[str, Any] | None = None) -> pd.DataFrame:
+    """One row per ok point, a column per property value plus provenance columns; a
+    ``param:<key>`` column per swept parameter (a point that leaves the key at the file's
+    value gets ``defaults[key]`` when given, else an empty cell).
 
     The primary engine's values are the plain columns; every further engine of the record
     (``--engine both``) adds ``<engine>:<property>`` columns and its version, and the
@@ -67,7 +77,7 @@ def records_frame(records: Sequence[Record]) -> pd.DataFrame:
         row: dict[str, Any] = {
             "robot": pt.robot, "strategy": pt.strategy, "x": pt.x, "p": pt.p,
             "design_mix": pt.design_mix,
-            **{f"param:{k}": v for k, v in pt.overrides},
+            **{f"{PARAM_PREFIX}{k}": v for k, v in pt.overrides},
             "engine": run.engine, "engine_version": run.engine_version,
             "model": rec.model.path, "model_sha256": rec.model.sha256,
             "params_digest": rec.params_digest, "states": run.states,
@@ -85,9 +95,15 @@ def records_frame(records: Sequence[Record]) -> pd.DataFrame:
         for c in rec.cross_check:
             row[f"check:{c.property}"] = c.status
         rows.append(row)
+    swept = sorted({k for r in rows for k in r if k.startswith(PARAM_PREFIX)})
+    for row in rows:
+        for k in swept:
+            if k not in row and defaults and k[len(PARAM_PREFIX):] in defaults:
+                row[k] = defaults[k[len(PARAM_PREFIX):]]
     df = pd.DataFrame(rows)
     if not df.empty:
-        df = df.sort_values(["robot", "x", "p"], ascending=[True, True, False]).reset_index(drop=True)
+        df = df.sort_values(["robot", "x", "p"], ascending=[True, True, False],
+                            kind="stable").reset_index(drop=True)
     return df
 
 
@@ -140,19 +156,82 @@ def _write(df: pd.DataFrame, base: Path, floatfmt: str = ".6g") -> list[Path]:
     return [csv, md]
 
 
+def dimension_columns(df: pd.DataFrame) -> list[str]:
+    """The columns that identify a point in a per-metric table (besides strategy): robot,
+    the design mix when it is not the task mix of every row, p, every swept parameter."""
+    dims = ["robot"]
+    if "design_mix" in df and not (df["design_mix"].round(9) == df["p"].round(9)).all():
+        dims.append("design_mix")
+    return dims + ["p"] + sorted(c for c in df.columns if str(c).startswith(PARAM_PREFIX))
+
+
 def metric_table(df: pd.DataFrame, metric: str) -> pd.DataFrame:
-    """Rows (robot, p), columns strategy, for one property."""
+    """Rows: one per point coordinate (robot, design mix if it varies apart from p, p, every
+    swept parameter); columns: one per strategy; cells: the property's value.
+
+    Every point of ``df`` with a value appears exactly once: a coordinate that two points
+    share (which a table could only show by aggregating them) is a :class:`CollationError`.
+    """
     if metric not in df:
         return pd.DataFrame()
-    t = df.pivot_table(index=["robot", "p"], columns="strategy", values=metric, aggfunc="first")
+    dims = dimension_columns(df)
+    frame = df[dims + ["strategy", metric]].copy()
+    for c in dims:
+        if c.startswith(PARAM_PREFIX):
+            frame[c] = frame[c].astype(object).where(frame[c].notna(), FILE_VALUE).map(
+                lambda v: json.dumps(v) if isinstance(v, (list, dict)) else v)
+    dup = frame.duplicated(subset=dims + ["strategy"], keep=False)
+    if dup.any():
+        row = frame[dup].iloc[0]
+        where = ", ".join(f"{c}={row[c]}" for c in dims + ["strategy"])
+        raise CollationError(
+            f"table {metric}: {int(dup.sum())} points share the coordinates ({where}); a "
+            f"table with one row per ({', '.join(dims)}) cannot show them all (were records "
+            f"of different sweeps or engines mixed?)")
+    t = frame.pivot(index=dims, columns="strategy", values=metric)
     cols = [c for c in STRATEGIES if c in t.columns]
-    t = t[cols].reset_index().sort_values(["robot", "p"], ascending=[True, False])
+    cols += sorted(c for c in t.columns if c not in cols)
+    t = t[cols].reset_index()
     t.columns.name = None
+    shown = int(t[cols].notna().sum().sum())
+    if shown != int(frame[metric].notna().sum()):   # pivot never drops a value (guard)
+        raise CollationError(f"table {metric}: shows {shown} of "
+                             f"{int(frame[metric].notna().sum())} values")
+    order = [c for c in dims]
+    asc = [c not in ("design_mix", "p") for c in order]
+    key = {c: (lambda s: s.map(_sort_key)) for c in order if c.startswith(PARAM_PREFIX)}
+    t = t.sort_values(order, ascending=asc,
+                      key=lambda s: key[s.name](s) if s.name in key else s,
+                      kind="stable").reset_index(drop=True)
     return t
 
 
-def write_tables(records: Sequence[Record], results: Path = RESULTS) -> list[Path]:
-    df = records_frame(records)
+def _sort_key(v: Any) -> tuple[int, Any]:
+    """Parameter values sort numerically, the file value first."""
+    if isinstance(v, str):
+        return (0, 0.0) if v == FILE_VALUE else (2, v)
+    return (1, float(v)) if isinstance(v, (int, float)) else (2, str(v))
+
+
+def swept_parameters(df: pd.DataFrame) -> list[str]:
+    """Swept parameters (dotted names) with more than one value in ``df``."""
+    return [c[len(PARAM_PREFIX):] for c in df.columns if str(c).startswith(PARAM_PREFIX)
+            and df[c].dropna().nunique() > 1]
+
+
+def sweep_defaults(spec: Any) -> dict[str, Any]:
+    """The parameter file's value of every key the sweep varies (for one-at-a-time points
+    that leave a key at its default)."""
+    from generator.pipeline.sweep import parameter_defaults
+
+    return parameter_defaults(spec)
+
+
+def write_tables(records: Sequence[Record], results: Path = RESULTS,
+                 defaults: dict[str, Any] | None = None) -> list[Path]:
+    """metrics, the per-metric tables and the paper tables. ``defaults`` (see
+    :func:`sweep_defaults`) fills the swept parameters a point did not override."""
+    df = records_frame(records, defaults)
     out_dir = results / "tables"
     paths: list[Path] = []
     if df.empty:
@@ -167,7 +246,9 @@ def write_tables(records: Sequence[Record], results: Path = RESULTS) -> list[Pat
                 frames.append(t)
         if frames:
             paths += _write(pd.concat(frames, ignore_index=True), out_dir / group)
-    if {"multi-round", "no-trust", "single-round"} <= set(df["strategy"]):
+    if {"multi-round", "no-trust", "single-round"} <= set(df["strategy"]) \
+            and not swept_parameters(df) and "design_mix" not in dimension_columns(df):
+        # Tables 3-5 compare one value per (strategy, p): only without other dimensions
         cmp = paper_comparison(df)
         paths += _write(cmp, out_dir / "paper_tables", floatfmt=".2f")
     return paths

@@ -24,7 +24,11 @@ started for the sweep and closed after it. With ``scheduler="tcp://host:8786"`` 
 connects to a running cluster; its workers must import this package (same version) and see
 the records directory at the same absolute path (a shared file system). Every point is one
 task (``client.submit(run_point, spec, point, out_dir, force, pure=False)``), collected
-with ``as_completed``. A task whose worker dies is rescheduled on another worker by the
+with ``as_completed``. At most as many tasks are in flight as the cluster has worker
+threads (a new one is submitted when one finishes): the scheduler then gives each idle
+worker one task, so a worker that dies takes no other point with it (submitting every
+point at once let the scheduler queue two points on one worker while the sweep was small,
+and a dying worker then lost an innocent point). A task whose worker dies is rescheduled on another worker by the
 scheduler up to ``distributed.scheduler.allowed-failures`` times (set to ``retries`` for the
 local cluster; a remote scheduler uses its own setting, 3 by default), and a task that
 raises is retried ``retries`` times (``submit(..., retries=)``).
@@ -179,17 +183,41 @@ def run_dask(fn: PointFn, spec: Any, pts: Sequence[Any], out_dir: Path, force: b
     _, _, _, as_completed = _import_dask()
     out_dir = Path(out_dir).absolute()        # workers may run elsewhere (shared FS)
     with dask_client(jobs=jobs, scheduler=scheduler, retries=retries) as client:
-        futs = {client.submit(fn, spec, pt, out_dir, force, pure=False, retries=retries): pt
-                for pt in pts}
+        pending = list(pts)
+        futs: dict[Any, Any] = {}
+
+        def top_up() -> list[Any]:
+            """Submit points until as many are in flight as the cluster has threads."""
+            new = []
+            limit = max(1, _threads(client))
+            while pending and len(futs) < limit:
+                pt = pending.pop(0)
+                fut = client.submit(fn, spec, pt, out_dir, force, pure=False, retries=retries)
+                futs[fut] = pt
+                new.append(fut)
+            return new
+
+        done = as_completed(top_up())
         try:
-            for fut in as_completed(futs):
+            for fut in done:
                 pt = futs.pop(fut)
                 try:
                     outcome = Outcome(pt, fut.result())
                 except (Exception, asyncio.CancelledError) as exc:  # KilledWorker, lost cluster
                     outcome = Outcome(pt, None, f"task failed: {type(exc).__name__}: {exc}")
                 fut.release()
+                for new in top_up():
+                    done.add(new)
                 yield outcome
         finally:
             if futs:                          # interrupted: do not leave work on the cluster
                 client.cancel(list(futs))
+
+
+def _threads(client: Any) -> int:
+    """Worker threads the cluster has now (0 while no worker is connected)."""
+    try:
+        return sum(int(w.get("nthreads", 1))
+                   for w in client.scheduler_info()["workers"].values())
+    except (KeyError, TypeError, AttributeError, OSError):
+        return 1

@@ -3,7 +3,11 @@
 Render check -> default sweep -> tables -> requirements -> RESULT goldens -> belief
 approximation error -> figures -> certification report. :func:`verify` returns a
 :class:`VerifyResult` (it never prints); its ``exit_code`` is non-zero when models/ is
-stale, a sweep point fails, a requirement fails (unless marked XFAIL) or a golden fails.
+stale, a sweep point fails, a requirement fails (unless marked XFAIL) or passes against
+its XFAIL line, a swept configuration has no requirement in scope (unless declared
+OUT_OF_SCOPE) or a golden fails. It also records what the results were computed from
+(``inputs.json``), checks sections read from earlier runs against it (STALE) and compares
+the metrics with a baseline (what moved).
 """
 
 from __future__ import annotations
@@ -25,14 +29,20 @@ from generator.model.simulate import simulate
 from generator.model.strategies import strategy
 from generator.paths import MODELS, PROPERTIES, REQUIREMENTS_FILE, RESULTS
 from generator.pipeline.check import FAIL, PASS, UNSUPPORTED_STATUS, run_tests
-from generator.pipeline.collate import paper_comparison, records_frame, sign_agreement, write_tables
-from generator.pipeline.figures import model_figures, result_figures
+from generator.pipeline.collate import (dimension_columns, paper_comparison, records_frame,
+                                        sign_agreement, sweep_defaults, swept_parameters,
+                                        write_tables)
+from generator.errors import DiffError
+from generator.pipeline.diff import Diff, compare, read_metrics, resolve_baseline
+from generator.pipeline.evidence import (Inputs, SectionEvidence, check_folder, run_inputs,
+                                         write_inputs)
+from generator.pipeline.figures import model_figures, parameter_figure, result_figures
 from generator.pipeline.report import ReportFiles, ReportInputs, write_report
 from generator.pipeline.records import Record
 from generator.pipeline.sweep import SweepSpec, load_sweep, params_for, run_sweep
 from generator.props.constants import parse_constant_spec
 from generator.props.files import read_property_file
-from generator.props.requirements import Verdict, evaluate, read_requirements
+from generator.props.requirements import Coverage, Verdict, coverage, evaluate, read_requirement_file
 from generator.render.prism import render_all, stale
 
 
@@ -130,6 +140,11 @@ class VerifyResult:
     agreement: tuple[int, int]             # paper Tables 3-5: cells whose sign agrees, cells
     report: ReportFiles                    # html, md, pdf (or why not), report id, verdict
     wall_seconds: float
+    coverage: Coverage | None = None       # which requirements apply to each configuration
+    evidence: tuple[SectionEvidence, ...] = ()   # sections read from earlier runs, checked
+    changes: Diff | None = None            # results vs the baseline (None: no baseline)
+    inputs: Inputs | None = None           # what this run computed from
+    notes: tuple[str, ...] = ()            # e.g. figures not drawn for this sweep
 
     @property
     def sweep_errors(self) -> list[Record]:
@@ -149,50 +164,101 @@ class VerifyResult:
         return out
 
     @property
+    def stale_evidence(self) -> list[SectionEvidence]:
+        return [e for e in self.evidence if e.stale]
+
+    @property
     def exit_code(self) -> int:
         """Non-zero when models are stale, a point failed, a requirement failed (not XFAIL),
-        a requirement could not be evaluated, or a golden failed."""
-        bad = [v for v in self.verdicts if v.status in ("FAIL", "ERROR")]
-        return 1 if (self.stale or self.sweep_errors or bad
+        passed although an XFAIL line expects it to fail (XPASS: the documented reason no
+        longer describes the system), could not be evaluated, a swept configuration has no
+        requirement in scope (and is not declared OUT_OF_SCOPE), or a golden failed."""
+        bad = [v for v in self.verdicts if v.status in ("FAIL", "ERROR", "XPASS")]
+        uncovered = self.coverage is not None and not self.coverage.ok
+        return 1 if (self.stale or self.sweep_errors or bad or uncovered
                      or any(g.failed for g in self.goldens)) else 0
+
+
+def _baseline(baseline: str | None, metrics_csv: Path) -> tuple[str, pd.DataFrame | None]:
+    """What "results moved" compares with: ``baseline`` (an error if it cannot be read), else
+    the committed metrics.csv, else this folder's previous run (None: nothing to compare)."""
+    if baseline is not None:
+        return resolve_baseline(baseline, metrics_csv)
+    try:
+        return resolve_baseline(None, metrics_csv)
+    except DiffError:
+        if metrics_csv.exists():
+            return f"the previous run ({metrics_csv})", read_metrics(metrics_csv)
+        return "", None
 
 
 def verify(*, results: Path = RESULTS, jobs: int = 2, force: bool = False,
            sweep_file: Path | None = None, requirements_file: Path | None = None,
            goldens: bool = True, belief: bool = True, progress: bool = True,
            executor: str = "local", scheduler: str | None = None, engine: str | None = None,
-           pdf: bool = True) -> VerifyResult:
+           params_file: Path | None = None, baseline: str | None = None,
+           figures: bool = True, pdf: bool = True) -> VerifyResult:
+    """``params_file`` replaces the sweep file's parameter file (``--params``); models/ is
+    always checked against the default parameter file it is rendered from. ``baseline``:
+    what "results moved" compares with (see :mod:`generator.pipeline.diff`).
+    ``figures=False`` skips drawing the figures (tests of the gate itself)."""
     t0 = time.perf_counter()
-    params = load_params()
-    problems = stale(render_all(params))
+    problems = stale(render_all(load_params()))     # models/ is rendered from paper.toml
     spec = load_sweep(sweep_file)
+    if params_file is not None:
+        spec = dataclasses.replace(spec, params_file=Path(params_file).resolve())
+    params = load_params(spec.params_file)
     req_file = (requirements_file or REQUIREMENTS_FILE).resolve()
     if req_file not in [f.resolve() for f in spec.property_files]:
         # the requirements are always checked, whatever the sweep file lists
         spec = dataclasses.replace(spec, property_files=spec.property_files + (req_file,))
     if engine and engine != spec.engine:
         spec = dataclasses.replace(spec, engine=engine)
+    req_doc = read_requirement_file(req_file)      # a malformed line fails before the sweep
+    metrics_csv = results / "tables" / "metrics.csv"
+    base_label, base_df = _baseline(baseline, metrics_csv)
     records = run_sweep(spec, results=results, jobs=jobs, force=force, progress=progress,
                         executor=executor, scheduler=scheduler)
-    write_tables(records, results)
-    df = records_frame(records)
-    requirements = read_requirements(req_file)
-    verdicts = evaluate(requirements, records)
+    defaults = sweep_defaults(spec)
+    write_tables(records, results, defaults)
+    df = records_frame(records, defaults)
+    current = run_inputs(spec.params_file, params.digest(), records)
+    if metrics_csv.exists():
+        write_inputs(results / "tables", current)
+    changes = (compare(base_df, read_metrics(metrics_csv), baseline=base_label,
+                       current=str(metrics_csv))
+               if base_df is not None and metrics_csv.exists() else None)
+    verdicts = evaluate(req_doc.requirements, records)
+    cover = coverage(req_doc, records)
     gold_runs = run_goldens(sorted(MODELS.glob("hrc_*_p0.5.pm")), _golden_files()) if goldens else []
     berr = pd.DataFrame(belief_error(records, spec) if belief else [])
     if not berr.empty:
         berr.to_csv(results / "tables" / "belief_error.csv", index=False, float_format="%.10g")
         (results / "tables" / "belief_error.md").write_text(
             berr.to_markdown(index=False, floatfmt=".6g") + "\n")
-    figs = model_figures(params, results / "figures")
-    if not df.empty:
-        figs += result_figures(df, results / "figures", params.accuracy_requirement)
-    cmp = paper_comparison(df) if not df.empty else pd.DataFrame()
+    notes: list[str] = []
+    figs = model_figures(params, results / "figures") if figures else []
+    if figures and not df.empty:
+        try:
+            figs += result_figures(df, results / "figures", params.accuracy_requirement)
+        except ValueError as exc:   # several points per (robot, strategy, p)
+            notes.append(f"figures: Figs. 11-14 not drawn for this sweep ({exc})")
+        swept = swept_parameters(df)
+        if len(swept) == 1:         # value vs the swept parameter, per strategy
+            figs += parameter_figure(df, swept[0], results / "figures")
+    if figs:
+        write_inputs(results / "figures", current)
+    evidence = tuple([check_folder("Beyond the paper", results / "beyond", current)]
+                     if (results / "beyond").is_dir() else [])
+    one_per_mix = not df.empty and not swept_parameters(df) \
+        and "design_mix" not in dimension_columns(df)     # Tables 3-5: one value per (strategy, p)
+    cmp = paper_comparison(df) if one_per_mix else pd.DataFrame()
     agree = sign_agreement(cmp) if not cmp.empty else (0, 0)
     wall = time.perf_counter() - t0
     report = write_report(ReportInputs(
         results=results, params=params, records=records, verdicts=verdicts,
-        requirements=requirements, requirements_file=req_file, goldens=gold_runs, belief=berr,
-        figures=figs, stale=problems, wall_seconds=wall, sweep_file=spec.source, pdf=pdf))
+        requirements=req_doc.requirements, requirements_file=req_file, goldens=gold_runs,
+        belief=berr, figures=figs, stale=problems, wall_seconds=wall, sweep_file=spec.source,
+        pdf=pdf, coverage=cover, evidence=evidence, changes=changes, inputs=current))
     return VerifyResult(tuple(problems), tuple(records), tuple(verdicts), tuple(gold_runs),
-                        agree, report, wall)
+                        agree, report, wall, cover, evidence, changes, current, tuple(notes))

@@ -207,3 +207,35 @@ def values_equal(a: object, b: object) -> bool:
 def binding_matches(binding: Mapping[str, object], wanted: Mapping[str, object]) -> bool:
     """True when every constant in ``wanted`` has the same value in ``binding``."""
     return all(name in binding and values_equal(binding[name], value) for name, value in wanted.items())
+
+
+_NUMBER = r"-?\d+(?:\.\d+)?(?:[eE][-+]?\d+)?"
+_OPS = r"(?:=|!=|<=|>=|<|>)"
+
+
+def suggest_value(name: str, kind: str, model_text: str = "") -> str:
+    """An example value for an undefined constant, inside the range the model gives it.
+
+    The model's text says which values matter: the numbers it compares the constant with
+    (``x=0``, ``x=1``, ``x=2`` in guards or formulas: suggest the smallest, 0, not an
+    arbitrary 3 outside 0..2) or the bounds of a variable declared with it (``[0..x]``).
+    Without such a hint: ``true`` (bool), ``0.5`` (double) or ``1`` (int).
+    """
+    if kind == "bool":
+        return "true"
+    text = re.sub(r"//[^\n]*", "", model_text)
+    n = re.escape(name)
+    seen: list[float] = []
+    for m in re.finditer(rf"(?<![\w.]){n}\s*{_OPS}\s*({_NUMBER})", text):
+        seen.append(float(m.group(1)))
+    for m in re.finditer(rf"({_NUMBER})\s*{_OPS}\s*{n}(?![\w.])", text):
+        if not re.search(r"[\w.]$", text[:m.start()]):   # a whole number, not the end of a name
+            seen.append(float(m.group(1)))
+    for m in re.finditer(rf"\[\s*({_NUMBER})\s*\.\.\s*{n}\s*\]", text):
+        seen.append(max(float(m.group(1)), 1.0))          # a range lo..x needs x >= lo
+    if seen:
+        v = min(seen)
+        if kind == "int":
+            return str(int(v)) if v == int(v) else str(int(v) + 1)
+        return f"{v:g}"
+    return "0.5" if kind == "double" else "1"

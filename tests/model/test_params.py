@@ -95,14 +95,14 @@ def test_sigma_zero(tmp_path):
     path = _edited(tmp_path, "beta = 1.228636\nsigma = 1.107577",
                    "beta = 1.228636\nsigma = 0")
     msg = _error(path)
-    assert "'trust.scenarios.nrm_quit.sigma'" in msg and "> 0" in msg
+    assert "'trust.scenarios.nrm_quit.sigma'" in msg and "[0.01, 100]" in msg
 
 
 def test_sigma_negative(tmp_path):
     path = _edited(tmp_path, "beta = 1.228636\nsigma = 1.107577",
                    "beta = 1.228636\nsigma = -1.0")
     msg = _error(path)
-    assert "'trust.scenarios.nrm_quit.sigma'" in msg and "> 0" in msg
+    assert "'trust.scenarios.nrm_quit.sigma'" in msg and "[0.01, 100]" in msg
 
 
 def test_unknown_key(tmp_path):
@@ -153,3 +153,51 @@ def test_lambda_times_fmax_must_stay_below_one(params):
     with pytest.raises(ParameterError, match=r"'fatigue\.lambda'"):
         params.replace("fatigue.lambda", 0.1)      # 0.1 * F_max(10) = 1: rewards could vanish
     assert params.replace("fatigue.lambda", 0.09).fatigue.lam == 0.09
+
+
+# --- physical ranges (issue 19): no value ends in a traceback ----------------------------
+
+def test_a_huge_fatigue_rate_is_one_line_not_an_overflow(tmp_path):
+    # fatigue.k_work = 1.5e9 used to end in a 44-line OverflowError traceback
+    path = _edited(tmp_path, "k_work = 0.15", "k_work = 1.5e9")
+    msg = _error(path)
+    assert "'fatigue.k_work'" in msg and "a rate per round in (0, 10]" in msg
+
+
+def _numeric_keys(raw, prefix=""):
+    for k, v in raw.items():
+        key = f"{prefix}.{k}" if prefix else k
+        if isinstance(v, dict):
+            yield from _numeric_keys(v, key)
+        elif isinstance(v, (int, float)) and not isinstance(v, bool):
+            yield key, v
+
+
+COUNTS = {"game.rounds", "fatigue.levels", "estimator.resolution", "strategy.depth",
+          "numerics.probability_denominator", "numerics.rounding_denominator"}
+
+
+def test_no_extreme_value_of_any_parameter_ends_in_a_traceback(params):
+    """Every numeric key at 1.5e9, -1.5e9, 1e-300, 10**7 and -1: either a one-line
+    ParameterError naming the key, or a model whose tables and three strategies build."""
+    from generator.model.game import build_tables
+    from generator.model.params import _to_raw
+    from generator.model.strategies import strategy
+
+    base = params.replace("game.rounds", 2)
+    tried = built = 0
+    for key, v in _numeric_keys(_to_raw(params)):
+        for value in (1.5e9, -1.5e9, 1e-300, 10**7, -1):
+            tried += 1
+            try:
+                p = base.replace(key, value)
+            except ParameterError as exc:
+                assert key in str(exc) and "\n" not in str(exc)
+                continue
+            if value == 10**7 and key in COUNTS:
+                continue         # a valid huge count (a 10**7 denominator): slow, not wrong
+            tables = build_tables(p, "high")
+            for model in ("no-trust", "single-round", "multi-round"):
+                strategy(tables, model, 0.5)
+            built += 1
+    assert tried > 200 and built > 20

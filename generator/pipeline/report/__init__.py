@@ -59,6 +59,10 @@ class ReportInputs:
     sweep_file: Path | None = None
     command: str | None = None       # None: this process's command line
     pdf: bool = True
+    coverage: Any = None             # props.requirements.Coverage: requirements per configuration
+    evidence: Sequence[Any] = ()     # pipeline.evidence.SectionEvidence of other runs' sections
+    changes: Any = None              # pipeline.diff.Diff: what moved against the baseline
+    inputs: Any = None               # pipeline.evidence.Inputs: what this run computed from
 
 
 @dataclass(frozen=True)
@@ -108,7 +112,10 @@ def _banner(inp: ReportInputs, prov: pv.Provenance, approx: str) -> Banner:
         f"{c.errors} requirement verdicts could not be evaluated" if c.errors else "",
         f"{len(bad_points)} sweep points failed" if bad_points else "",
         f"{len(inp.stale)} committed models differ from a fresh render" if inp.stale else "",
-        f"{g_failed} RESULT goldens failed" if g_failed else "") if r)
+        f"{g_failed} RESULT goldens failed" if g_failed else "",
+        f"{c.xpass} expected failures passed (their XFAIL lines are stale)" if c.xpass else "",
+        f"{len(inp.coverage.uncovered)} swept configurations have no requirement in scope"
+        if inp.coverage is not None and inp.coverage.uncovered else "") if r)
     gp = sum(g.passed for g in inp.goldens)
     goldens = (f"{gp} passed, {g_failed} failed, {sum(g.unsupported for g in inp.goldens)} "
                f"unsupported ({len(inp.goldens)} runs)" if inp.goldens
@@ -222,7 +229,28 @@ def context(inp: ReportInputs) -> dict[str, Any]:
         "evidence_table": _evidence_table(evidence),
         "deviation_table": _evidence_table([e for e in evidence if e.status != "PASS"]),
         "css": rd.css(),
+        # issue 19: coverage, stale evidence, what changed (data from verify)
+        "coverage": tb.table(pd.DataFrame(inp.coverage.rows())) if inp.coverage is not None
+        else None,
+        "coverage_sentence": _coverage_sentence(inp.coverage),
+        "stale_evidence": [e.line() for e in inp.evidence if e.stale],
+        "beyond_evidence": next((e for e in inp.evidence if e.section == "Beyond the paper"),
+                                None),
+        "inputs_line": inp.inputs.describe() if inp.inputs is not None else "",
+        "changes_sentence": inp.changes.summary() if inp.changes is not None
+        else "No baseline to compare with (no committed or earlier metrics table).",
+        "changes": tb.table(inp.changes.frame()) if inp.changes is not None else None,
     }
+
+
+def _coverage_sentence(cov: Any) -> str:
+    if cov is None:
+        return "Not computed."
+    n = len(cov.configurations)
+    return (f"{n - len(cov.uncovered) - len(cov.out_of_scope)} of {n} swept configurations "
+            f"(robot, strategy, design mix, parameter set) have a requirement in scope, "
+            f"{len(cov.out_of_scope)} are out of scope on purpose (OUT_OF_SCOPE in the "
+            f"requirements file), {len(cov.uncovered)} are uncovered (verify fails on them).")
 
 
 def _evidence_table(evidence: Sequence[Any]) -> tb.Table:
