@@ -26,7 +26,7 @@ from generator.engines.storm.validity import InvalidModel
 from generator.errors import CrossCheckMismatch, EngineError, HrcError
 from generator.pipeline.outcomes import FAIL, PASS, UNSUPPORTED_STATUS, TestOutcome, run_tests, skipped, summary_line
 from generator.props.args_files import RunOptions, args_file_for, read_args_file
-from generator.props.constants import SYNTAX_HINT, parse_constant_ranges, parse_constant_spec
+from generator.props.constants import SYNTAX_HINT, parse_constant_ranges, parse_constant_spec, suggest_value
 from generator.props.files import NamedProperty, PropertyFile, read_property_file, select_properties
 from generator.tolerances import RESULT_REL_TOL
 
@@ -93,6 +93,13 @@ class CheckReport:
         return 0
 
 
+def _text(path: Any) -> str:
+    try:
+        return Path(path).read_text()
+    except (OSError, TypeError):
+        return ""
+
+
 def _constant_bindings(req: CheckRequest, spec: str, program: Any, properties: Sequence[NamedProperty]) -> list[dict[str, Any]]:
     ranges = parse_constant_ranges(spec)  # HrcError with the syntax on bad input
     infos = program_constants(program)
@@ -118,7 +125,7 @@ def _constant_bindings(req: CheckRequest, spec: str, program: Any, properties: S
         n, t = missing[0]
         where = req.model if n in {c.name for c in undefined_model} else req.props
         others = f" (also undefined: {', '.join(m for m, _ in missing[1:])})" if len(missing) > 1 else ""
-        example = "true" if t == "bool" else ("0.5" if t == "double" else "3")
+        example = suggest_value(n, t, _text(where))  # inside the range the model uses (h19)
         raise HrcError(f"{where}: undefined constant {n} ({t}) needs a value: --const {n}={example}{others}; {SYNTAX_HINT}")
     order = [c.name for c in undefined_model if c.name not in req.parametric] + list(prop_consts)
     return parse_constant_spec(spec, order=order)
