@@ -68,5 +68,10 @@ def screenshot(page: Path, png: Path, *, width: int = 1280, height: int = 800) -
 
 
 def pdf_pages(pdf: Path) -> int:
-    """Pages of a PDF: its page objects (/Type /Page, not /Pages)."""
-    return len(re.findall(rb"/Type\s*/Page(?![a-zA-Z])", pdf.read_bytes()))
+    """Pages of a PDF, counted two ways that must agree: its page objects (/Type /Page, not
+    /Pages) and the /Count of the root page tree (the largest /Count)."""
+    data = pdf.read_bytes()
+    objects = len(re.findall(rb"/Type\s*/Page(?![a-zA-Z])", data))
+    counts = [int(c) for c in re.findall(rb"/Count\s+(\d+)", data)]
+    assert counts and max(counts) == objects, (objects, counts)
+    return objects

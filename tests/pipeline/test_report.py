@@ -237,12 +237,16 @@ def test_the_report_id_is_a_hash_of_the_inputs(passing, failing):
     assert pv.report_id(records, [("x", "1")]) != pv.report_id(records, [("x", "2")])
 
 
-def _rec(runs: list[dict], status: str = "ok", error: str | None = None) -> Record:
+def _rec(runs: list[dict], status: str = "ok", error: str | None = None,
+         checks: tuple[str, ...] = ()) -> Record:
     return Record.from_json({
         "sweep": "t", "point": {"robot": "high", "design_mix": 0.5, "x": 2,
                                 "strategy": "multi-round", "p": 0.5, "overrides": {}},
         "status": status, "error": error, "checksum": "c" * 64, "runs": runs,
-        "model": {"path": "m.pm", "sha256": "0" * 64}})
+        "model": {"path": "m.pm", "sha256": "0" * 64},
+        "cross_check": [{"property": name, "constants": [["x", 2]], "status": st,
+                         "values": [["storm", "0.5"], ["prism", "0.5"]], "reason": ""}
+                        for name, st in (c.split("=") for c in checks)]})
 
 
 def _engine_run(engine: str, version: str, value: float, kind: str, lo: float, hi: float) -> dict:
@@ -258,10 +262,13 @@ def test_prism_and_the_cross_check_are_read_from_the_records():
 
     storm = _engine_run("storm", "stormpy 9.9 (Storm 9.9)", 0.5, "sound-bounds", 0.4999, 0.5001)
     prism = _engine_run("prism", "PRISM 4.10", 0.5, "numeric", None, None)
-    both = provenance([_rec([storm, prism]), _rec([storm, prism])])
-    assert both.prism == "PRISM 4.10, 2 points"
-    assert both.crosscheck.statement.startswith("prism and storm agree on all 2 points")
-    assert both.crosscheck.values_compared == 2          # one numeric property per point
+    both = provenance([_rec([storm, prism], checks=("acc=agree", "req=agree")),
+                       _rec([storm, prism], checks=("acc=agree", "req=incomparable"))])
+    assert both.prism == "PRISM 4.10, 2 points"       # version as the record has it
+    assert both.crosscheck.statement.startswith("prism and storm agree on all 2 points: 3 "
+                                                "values agree (|a - b| <= max(1e-06")
+    assert both.crosscheck.statement.endswith("1 not comparable (an engine gave no value)")
+    assert both.crosscheck.values_compared == 3
     # widest interval by hand: 0.5001 - 0.4999 = 2e-4, relative to 0.5001
     assert "widest guaranteed interval 0.0002 (relative 0.0004)" in both.precision
     assert "4 true/false answers" in both.arithmetic
@@ -270,6 +277,21 @@ def test_prism_and_the_cross_check_are_read_from_the_records():
     bad = provenance([_rec([storm]), _rec([], status="error", error=(
         "m.pm: engines disagree on acc at x=2: storm=0.5, prism=0.6; differ by 0.1"))])
     assert bad.crosscheck.disagreements == 1 and "DISAGREE" in bad.crosscheck.statement
+
+
+@pytest.mark.prism
+def test_a_run_on_both_engines_names_prism_and_the_cross_check(tmp_path):
+    from generator.engines.prism import PrismEngine
+
+    prism = PrismEngine()
+    if not prism.available():
+        pytest.skip(prism.unavailable_reason())
+    code, results = _run(tmp_path, name="both", engine="both", xs="2", rounds=1)
+    p = _provenance(results)
+    assert p["PRISM"] == f"{prism.version()}, 1 point"     # asked of the PRISM binary itself
+    assert "prism (" in p["engines"] and "storm (" in p["engines"]
+    assert p["cross-check"].startswith("prism and storm agree on all 1 point:")
+    assert _summary(results)["cross-check"] == p["cross-check"]
 
 
 def test_the_assurance_case_has_a_claim_and_evidence_per_requirement(passing):

@@ -23,6 +23,7 @@ from typing import Any, Iterable, Sequence
 from generator.engines.base import PropertyResult
 from generator.paths import ROOT
 from generator.pipeline.records import Record
+from generator.tolerances import CROSS_CHECK_ABS, CROSS_CHECK_REL
 
 KIND_WORDS = {
     "exact": "exact rational arithmetic",
@@ -56,7 +57,7 @@ class CrossCheck:
     engines: tuple[str, ...]     # engines compared ("" when only one engine ran)
     compared_points: int         # ok records with two engines' runs (they agreed)
     disagreements: int           # error records a cross-check mismatch produced
-    values_compared: int
+    values_compared: int         # comparisons with status "agree" in the records
     statement: str
 
 
@@ -76,8 +77,9 @@ class Provenance:
     def lines(self) -> tuple[tuple[str, str], ...]:
         """(item, statement) pairs: the provenance lines of the report."""
         return (
-            ("engines", "; ".join(f"{e.engine} ({e.version}): {e.values} results on {e.points} "
-                                  f"points" for e in self.engines) or "none (no point ran)"),
+            ("engines", "; ".join(f"{e.engine} ({e.version}): {e.values} results on "
+                                  f"{_n(e.points, 'point')}" for e in self.engines)
+             or "none (no point ran)"),
             ("arithmetic", self.arithmetic),
             ("precision", self.precision),
             ("PRISM", self.prism),
@@ -85,6 +87,10 @@ class Provenance:
             ("model form", f"{self.compact_points} points on the compact DTMC form (F \"end\" "
                            f"properties as step bounds), {self.full_points} on the full DTMC"),
         )
+
+
+def _n(k: int, noun: str) -> str:
+    return f"{k} {noun}" + ("" if k == 1 else "s")
 
 
 def _ok(records: Sequence[Record]) -> list[Record]:
@@ -153,7 +159,7 @@ def provenance(records: Sequence[Record]) -> Provenance:
         arithmetic += f"; {booleans} true/false answers of bounded properties"
     precision = _precision_statement(kinds, widest, seen_width)
     prism = [(e, v) for (e, v) in engines if e == "prism"]
-    prism_line = ("; ".join(f"{v}, {engines[(e, v)][0]} points" for e, v in prism) if prism
+    prism_line = ("; ".join(f"{v}, {_n(engines[(e, v)][0], 'point')}" for e, v in prism) if prism
                   else "not used in this run (no record has a PRISM run)")
     return Provenance(
         engines=tuple(EngineUse(e, v, n[0], n[1]) for (e, v), n in sorted(engines.items())),
@@ -181,24 +187,26 @@ def _precision_statement(kinds: dict[str, int], widest: dict[str, tuple[float, f
 
 
 def _crosscheck(records: Sequence[Record]) -> CrossCheck:
+    """From each record's comparisons (Record.cross_check, one per property compared) and
+    the error records a mismatch produced (the sweep stops a point whose engines disagree)."""
     both = [r for r in _ok(records) if len(set(r.engines)) >= 2]
     mismatched = [r for r in records if not r.ok and "disagree" in str(r.error or "").lower()]
     names = tuple(sorted({e for r in both for e in r.engines}))
-    compared = 0
-    for r in both:
-        first, *others = r.runs
-        names_first = {res.name for res in _numbers(first.results)}
-        for o in others:
-            compared += len(names_first & {res.name for res in _numbers(o.results)})
+    status = [c.status for r in both for c in r.cross_check]
+    agree, incomparable = status.count("agree"), status.count("incomparable")
+    tol = (f"|a - b| <= max({CROSS_CHECK_REL:g} * max(|a|, |b|), {CROSS_CHECK_ABS:g}), "
+           f"or overlapping bounds")
     if not both and not mismatched:
         statement = "not run (one engine per point)"
     elif mismatched:
-        statement = (f"{len(mismatched)} points DISAGREE between engines; {len(both)} points "
-                     f"agree ({compared} values compared)")
+        statement = (f"{len(mismatched)} points DISAGREE between engines "
+                     f"({mismatched[0].error}); {len(both)} points agree")
     else:
-        statement = (f"{' and '.join(names)} agree on all {len(both)} points "
-                     f"({compared} values compared within the cross-check tolerance)")
-    return CrossCheck(names, len(both), len(mismatched), compared, statement)
+        statement = (f"{' and '.join(names)} agree on all {_n(len(both), 'point')}: {agree} values "
+                     f"agree ({tol})"
+                     + (f", {incomparable} not comparable (an engine gave no value)"
+                        if incomparable else ""))
+    return CrossCheck(names, len(both), len(mismatched), agree, statement)
 
 
 # ---- document control -------------------------------------------------------------------
