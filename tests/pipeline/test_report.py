@@ -305,3 +305,32 @@ def test_the_assurance_case_has_a_claim_and_evidence_per_requirement(passing):
     # req_fat documents one expected failure, req_acc none: one justification node
     assert [t.split()[0] for t in titles if t.startswith("J")] == ["J2:"]
     assert 'href="#req-req_fat"' in svg and 'href="#req-req_acc-evidence"' in svg
+
+
+def test_passes_closer_than_the_approximation_error_are_marked(passing):
+    from generator.paths import ROOT
+    from generator.pipeline.report.requirements_view import requirement_views
+    from generator.pipeline.report.robustness import robustness
+    from generator.pipeline.report.tables import ApproxRow
+    from generator.props.requirements import evaluate, read_requirements
+
+    _, results = passing
+    # end to end: req_acc's quantity R{"c_rate"} is the simulated metric "accuracy"; the
+    # marked cells are the passes whose margin is below max |diff| of belief_error.csv
+    belief = pd.read_csv(results / "tables" / "belief_error.csv")
+    err = belief.loc[belief["metric"] == "accuracy", "diff"].abs().max()
+    acc = _accuracy(results)
+    thin = sum(1 for v in acc.values() if 0 <= v - 0.9 < err)
+    page = (results / "report" / "report.html").read_text()
+    assert len(re.findall(r'<td class="cell pass thin"', page)) == thin
+    md = (results / "report" / "report.md").read_text()
+    assert f"simulated metric 'accuracy': measured |DTMC − exact| up to {err:.3g}" in md
+    # with a (made-up) error of 1.0 every passing req_acc verdict is marked, req_fat (its
+    # quantity R{"fatigue"} was not simulated) has no entry
+    req = results.parent / "req_tiny.props"
+    records = read_records(results / "records" / "tiny")
+    reqs = read_requirements(req)
+    views = requirement_views(reqs, evaluate(reqs, records), records, req, ROOT)
+    rob = robustness(views, records, [ApproxRow("accuracy", 3, 1.0, 1.0, 0, "high")])
+    assert set(rob) == {"req_acc"}
+    assert len(rob["req_acc"].thin) == rob["req_acc"].passing == 3

@@ -29,6 +29,7 @@ from generator.pipeline.report import provenance as pv
 from generator.pipeline.report import render as rd
 from generator.pipeline.report import tables as tb
 from generator.pipeline.report.gsn import assurance_case
+from generator.pipeline.report.robustness import robustness
 from generator.pipeline.report.requirements_view import count, matrix, requirement_views
 
 TITLE = "Certification report: trust-aware robot strategies for warehouse picking"
@@ -197,6 +198,8 @@ def context(inp: ReportInputs) -> dict[str, Any]:
         params_sha256=pv.file_sha256(params_src), sweep=", ".join(sweeps) or "(none)",
         records=len(records))
     evidence = [e for v in views for e in v.evidence]
+    robust = robustness(views, records, approx_rows)
+    thin = frozenset(a for r in robust.values() for a in r.thin)
     ok = [r for r in records if r.ok]
     scope = (f"{len(records)} points: robots {', '.join(sorted({r.point.robot for r in records}))}; "
              f"strategies {', '.join(sorted({r.point.strategy for r in records}))}; task "
@@ -212,7 +215,8 @@ def context(inp: ReportInputs) -> dict[str, Any]:
     sweep_rel = _rel(inp.sweep_file) if inp.sweep_file else ""
     return {
         "title": TITLE, "doc": doc, "banner": banner, "prov": prov, "views": views,
-        "matrix": matrix(views), "gsn": diagram, "evidence": evidence,
+        "matrix": matrix(views, thin), "gsn": diagram, "evidence": evidence,
+        "robust": robust, "thin": thin,
         "deviations": [e for e in evidence if e.status in ("XFAIL", "XPASS", "FAIL", "ERROR")],
         "approx_rows": approx_rows, "approx_sentence": approx,
         "belief": tb.table(inp.belief),

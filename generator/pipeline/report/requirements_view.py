@@ -104,6 +104,7 @@ class Cell:
     text: str            # the margin, signed, 3 significant digits
     title: str
     href: str
+    thin: bool = False   # passing, but by less than the measured approximation error
 
 
 @dataclass(frozen=True)
@@ -201,8 +202,9 @@ def requirement_views(requirements: Sequence[Any], verdicts: Sequence[Any],
     return out
 
 
-def matrix(views: Sequence[RequirementView]) -> Matrix:
-    """Rows: requirement x (robot, strategy[, design mix, overrides]); columns: task mix p."""
+def matrix(views: Sequence[RequirementView], thin: frozenset[str] = frozenset()) -> Matrix:
+    """Rows: requirement x (robot, strategy[, design mix, overrides]); columns: task mix p.
+    ``thin``: evidence anchors whose margin is below the measured approximation error."""
     ps = sorted({e.p for v in views for e in v.evidence}, reverse=True)
     rows: list[MatrixRow] = []
     order = {"no-trust": 0, "single-round": 1, "multi-round": 2}
@@ -220,7 +222,10 @@ def matrix(views: Sequence[RequirementView]) -> Matrix:
                     continue
                 title = (f"{view.name} {robot} {strategy} p={p:g}: {e.status}, value {e.value}, "
                          f"margin {signed(e.margin) or 'n/a'}")
-                cells.append(Cell(e.status, signed(e.margin) or e.status, title, f"#{e.anchor}"))
+                if e.anchor in thin:
+                    title += " (smaller than the measured approximation error)"
+                cells.append(Cell(e.status, signed(e.margin) or e.status, title, f"#{e.anchor}",
+                                  e.anchor in thin))
             rows.append(MatrixRow(view.name, view.anchor, i == 0, len(keys), robot, strategy,
                                   extra, tuple(cells)))
     return Matrix(tuple(f"{p:g}" for p in ps), tuple(rows))

@@ -61,6 +61,7 @@ class ApproxRow:
     max_abs: float           # largest |DTMC - exact simulation| over the points
     scale: float             # largest |exact simulation| over the points
     within_ci: int
+    robots: str = ""         # the robots it was measured for
 
     @property
     def pct_of_scale(self) -> float:
@@ -74,7 +75,8 @@ def approximation_summary(belief: pd.DataFrame) -> tuple[ApproxRow, ...]:
     if belief is None or belief.empty:
         return ()
     return tuple(ApproxRow(str(metric), len(g), float(g["diff"].abs().max()),
-                           float(g["exact_sim"].abs().max()), int(g["within_ci"].sum()))
+                           float(g["exact_sim"].abs().max()), int(g["within_ci"].sum()),
+                           ", ".join(sorted(g["robot"].unique())) if "robot" in g else "")
                  for metric, g in belief.groupby("metric", sort=False))
 
 
