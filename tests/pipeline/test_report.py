@@ -237,12 +237,16 @@ def test_the_report_id_is_a_hash_of_the_inputs(passing, failing):
     assert pv.report_id(records, [("x", "1")]) != pv.report_id(records, [("x", "2")])
 
 
-def _rec(runs: list[dict], status: str = "ok", error: str | None = None) -> Record:
+def _rec(runs: list[dict], status: str = "ok", error: str | None = None,
+         checks: tuple[str, ...] = ()) -> Record:
     return Record.from_json({
         "sweep": "t", "point": {"robot": "high", "design_mix": 0.5, "x": 2,
                                 "strategy": "multi-round", "p": 0.5, "overrides": {}},
         "status": status, "error": error, "checksum": "c" * 64, "runs": runs,
-        "model": {"path": "m.pm", "sha256": "0" * 64}})
+        "model": {"path": "m.pm", "sha256": "0" * 64},
+        "cross_check": [{"property": name, "constants": [["x", 2]], "status": st,
+                         "values": [["storm", "0.5"], ["prism", "0.5"]], "reason": ""}
+                        for name, st in (c.split("=") for c in checks)]})
 
 
 def _engine_run(engine: str, version: str, value: float, kind: str, lo: float, hi: float) -> dict:
@@ -258,10 +262,13 @@ def test_prism_and_the_cross_check_are_read_from_the_records():
 
     storm = _engine_run("storm", "stormpy 9.9 (Storm 9.9)", 0.5, "sound-bounds", 0.4999, 0.5001)
     prism = _engine_run("prism", "PRISM 4.10", 0.5, "numeric", None, None)
-    both = provenance([_rec([storm, prism]), _rec([storm, prism])])
-    assert both.prism == "PRISM 4.10, 2 points"
-    assert both.crosscheck.statement.startswith("prism and storm agree on all 2 points")
-    assert both.crosscheck.values_compared == 2          # one numeric property per point
+    both = provenance([_rec([storm, prism], checks=("acc=agree", "req=agree")),
+                       _rec([storm, prism], checks=("acc=agree", "req=incomparable"))])
+    assert both.prism == "PRISM 4.10, 2 points"       # version as the record has it
+    assert both.crosscheck.statement.startswith("prism and storm agree on all 2 points: 3 "
+                                                "values agree (|a - b| <= max(1e-06")
+    assert both.crosscheck.statement.endswith("1 not comparable (an engine gave no value)")
+    assert both.crosscheck.values_compared == 3
     # widest interval by hand: 0.5001 - 0.4999 = 2e-4, relative to 0.5001
     assert "widest guaranteed interval 0.0002 (relative 0.0004)" in both.precision
     assert "4 true/false answers" in both.arithmetic
@@ -270,6 +277,21 @@ def test_prism_and_the_cross_check_are_read_from_the_records():
     bad = provenance([_rec([storm]), _rec([], status="error", error=(
         "m.pm: engines disagree on acc at x=2: storm=0.5, prism=0.6; differ by 0.1"))])
     assert bad.crosscheck.disagreements == 1 and "DISAGREE" in bad.crosscheck.statement
+
+
+@pytest.mark.prism
+def test_a_run_on_both_engines_names_prism_and_the_cross_check(tmp_path):
+    from generator.engines.prism import PrismEngine
+
+    prism = PrismEngine()
+    if not prism.available():
+        pytest.skip(prism.unavailable_reason())
+    code, results = _run(tmp_path, name="both", engine="both", xs="2", rounds=1)
+    p = _provenance(results)
+    assert p["PRISM"] == f"{prism.version()}, 1 point"     # asked of the PRISM binary itself
+    assert "prism (" in p["engines"] and "storm (" in p["engines"]
+    assert p["cross-check"].startswith("prism and storm agree on all 1 point:")
+    assert _summary(results)["cross-check"] == p["cross-check"]
 
 
 def test_the_assurance_case_has_a_claim_and_evidence_per_requirement(passing):
@@ -283,3 +305,32 @@ def test_the_assurance_case_has_a_claim_and_evidence_per_requirement(passing):
     # req_fat documents one expected failure, req_acc none: one justification node
     assert [t.split()[0] for t in titles if t.startswith("J")] == ["J2:"]
     assert 'href="#req-req_fat"' in svg and 'href="#req-req_acc-evidence"' in svg
+
+
+def test_passes_closer_than_the_approximation_error_are_marked(passing):
+    from generator.paths import ROOT
+    from generator.pipeline.report.requirements_view import requirement_views
+    from generator.pipeline.report.robustness import robustness
+    from generator.pipeline.report.tables import ApproxRow
+    from generator.props.requirements import evaluate, read_requirements
+
+    _, results = passing
+    # end to end: req_acc's quantity R{"c_rate"} is the simulated metric "accuracy"; the
+    # marked cells are the passes whose margin is below max |diff| of belief_error.csv
+    belief = pd.read_csv(results / "tables" / "belief_error.csv")
+    err = belief.loc[belief["metric"] == "accuracy", "diff"].abs().max()
+    acc = _accuracy(results)
+    thin = sum(1 for v in acc.values() if 0 <= v - 0.9 < err)
+    page = (results / "report" / "report.html").read_text()
+    assert len(re.findall(r'<td class="cell pass thin"', page)) == thin
+    md = (results / "report" / "report.md").read_text()
+    assert f"simulated metric 'accuracy': measured |DTMC − exact| up to {err:.3g}" in md
+    # with a (made-up) error of 1.0 every passing req_acc verdict is marked, req_fat (its
+    # quantity R{"fatigue"} was not simulated) has no entry
+    req = results.parent / "req_tiny.props"
+    records = read_records(results / "records" / "tiny")
+    reqs = read_requirements(req)
+    views = requirement_views(reqs, evaluate(reqs, records), records, req, ROOT)
+    rob = robustness(views, records, [ApproxRow("accuracy", 3, 1.0, 1.0, 0, "high")])
+    assert set(rob) == {"req_acc"}
+    assert len(rob["req_acc"].thin) == rob["req_acc"].passing == 3
