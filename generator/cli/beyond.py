@@ -25,7 +25,7 @@ def register(sub: Any) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    # pandas, matplotlib and stormpy: only for this subcommand
+    # pandas, matplotlib and stormpy: only for this subcommand, not every hrc start-up
     import pandas as pd
 
     from generator.studies.approximation import write_estimator_study, write_statistical_check

@@ -15,14 +15,14 @@ from generator.errors import HrcError
 
 
 def _cmd_check(args: argparse.Namespace) -> int:
-    from generator.pipeline.check import run_check
+    from generator.pipeline.check import run_check  # stays as it was until cli/check.py (h14)
 
     return run_check(args)
 
 
 def _register_check(sub: Any) -> None:
     s = sub.add_parser("check", help="check any PRISM model against a property file")
-    from generator.pipeline.check import add_check_arguments
+    from generator.pipeline.check import add_check_arguments  # as above (h14 moves it)
     add_check_arguments(s)
     s.set_defaults(func=_cmd_check)
 

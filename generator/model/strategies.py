@@ -32,6 +32,7 @@ import numpy as np
 from generator.tolerances import STRATEGY_FEASIBLE, STRATEGY_TIE
 from generator.errors import ParameterError
 from generator.model.game import PLAYED, GameTables, human_works, scenario_kind
+from generator.model.human import check_probability
 from generator.model.params import TASKS
 from generator.model.vocabulary import STRATEGIES, STRATEGY_CODE
 
@@ -197,8 +198,6 @@ def strategy(tables: GameTables, model: str, task_mix: float | None = None) -> S
 def single_round_point(tables: GameTables, task: str, h_pre: float, level: int
                        ) -> tuple[float, float]:
     """Single-round optimum at an arbitrary estimate h_pre: (p_exec, predicted P(check))."""
-    from generator.model.human import check_probability
-
     k, xs = _grid(tables)
     q = float(check_probability(tables.params, task, h_pre))
     probs = tables.ws_probabilities(task, xs, q)

@@ -119,7 +119,7 @@ def _terminate(pool: cf.ProcessPoolExecutor) -> None:
 
 
 def _import_dask() -> tuple[Any, Any, Any, Any]:
-    try:
+    try:   # optional: the [cluster] extra; local sweeps never import it
         import dask
         from distributed import Client, LocalCluster, as_completed
     except ImportError as exc:

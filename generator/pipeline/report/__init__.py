@@ -24,6 +24,7 @@ import pandas as pd
 from generator import __version__
 from generator.model.params import Params
 from generator.paths import ROOT
+from generator.pipeline.collate import metric_table, paper_comparison, records_frame
 from generator.pipeline.records import Record
 from generator.pipeline.report import provenance as pv
 from generator.pipeline.report import render as rd
@@ -135,8 +136,6 @@ def _figure(inp: ReportInputs, stem: str) -> dict[str, str] | None:
 
 
 def _paper_groups(inp: ReportInputs, df: pd.DataFrame, signs: tb.SignMatrix) -> list[dict]:
-    from generator.pipeline.collate import metric_table
-
     out = []
     for key, title, stem, props in GROUPS:
         frames = []
@@ -163,8 +162,6 @@ def _beyond(results: Path) -> list[dict[str, Any]]:
 
 
 def context(inp: ReportInputs) -> dict[str, Any]:
-    from generator.pipeline.collate import paper_comparison, records_frame
-
     records = list(inp.records)
     prov = pv.provenance(records)
     df = records_frame(records)

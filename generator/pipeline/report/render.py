@@ -18,9 +18,10 @@ from pathlib import Path
 from typing import Any
 
 import jinja2
+import pandas as pd
 
 from generator.paths import TEMPLATES
-from generator.pipeline.markdown import MAX_COLUMNS
+from generator.pipeline.markdown import MAX_COLUMNS, markdown_table
 
 REPORT_TEMPLATES = TEMPLATES / "report"
 CHROMIUM_FLAGS = ("--headless", "--no-sandbox", "--disable-gpu", "--no-first-run",
@@ -45,10 +46,6 @@ def md_cell(v: Any) -> str:
 
 def md_table(t: Any) -> str:
     """A report Table as Markdown, split like results/tables when it is too wide."""
-    import pandas as pd
-
-    from generator.pipeline.markdown import markdown_table
-
     if t.empty:
         return "(none)"
     df = pd.DataFrame([[md_cell(c) for c in r] for r in t.rows], columns=list(t.columns))

@@ -10,6 +10,7 @@ from pathlib import Path
 from typing import Any, Sequence
 
 from generator.pipeline.records import Point, Record
+from generator.props.files import read_properties
 
 STATUSES = ("PASS", "FAIL", "XFAIL", "XPASS", "ERROR")
 
@@ -172,8 +173,6 @@ def requirement_views(requirements: Sequence[Any], verdicts: Sequence[Any],
                       root: Path) -> list[RequirementView]:
     lines: dict[str, int] = {}
     if requirements_file is not None and requirements_file.exists():
-        from generator.props.files import read_properties
-
         lines = {p.name: p.line for p in read_properties(path=requirements_file)}
     rel = ""
     if requirements_file is not None:
