@@ -43,7 +43,7 @@ def register(sub: Any) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    # pandas and matplotlib load only when a sweep has records to collate and draw
+    # pandas and matplotlib load only when a sweep runs, not at every hrc start-up
     from generator.pipeline.collate import (records_frame, sweep_defaults, swept_parameters,
                                             write_tables)
     from generator.pipeline.evidence import run_inputs, write_inputs

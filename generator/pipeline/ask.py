@@ -19,7 +19,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Sequence
 
-from generator.engines.base import PropertyResult, format_result
+from generator.engines.base import PropertyResult, format_result, result_to_json
 from generator.engines.compact import check_with_compact, plan
 from generator.errors import SweepError
 from generator.model.game import build_tables
@@ -55,8 +55,6 @@ class AskResult:
     seconds: float
 
     def to_json(self) -> dict[str, object]:
-        from generator.engines.base import result_to_json
-
         return {"question": self.question, "rounds": self.rounds, "seconds": self.seconds,
                 "answers": [{"robot": a.robot, "strategy": a.strategy, "x": a.x,
                              "design_mix": a.design_mix, "p": a.p, "form": a.form,

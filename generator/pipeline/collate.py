@@ -25,6 +25,7 @@ from generator.model.vocabulary import STRATEGIES
 from generator.paths import RESULTS
 from generator.pipeline.markdown import markdown_table
 from generator.pipeline.records import Record
+from generator.pipeline.sweep import parameter_defaults
 
 # Paper Tables 3-5 (relative difference of multi-round vs the other model, percent)
 PAPER_MIXES = (0.9, 0.7, 0.5, 0.3, 0.1)
@@ -222,8 +223,6 @@ def swept_parameters(df: pd.DataFrame) -> list[str]:
 def sweep_defaults(spec: Any) -> dict[str, Any]:
     """The parameter file's value of every key the sweep varies (for one-at-a-time points
     that leave a key at its default)."""
-    from generator.pipeline.sweep import parameter_defaults
-
     return parameter_defaults(spec)
 
 

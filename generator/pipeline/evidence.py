@@ -25,6 +25,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Sequence
 
+import pandas as pd
+
 from generator import __version__
 from generator.paths import ROOT
 
@@ -110,8 +112,6 @@ def read_inputs(folder: Path) -> Inputs | None:
 
 def _csv_models(folder: Path) -> list[tuple[str, str]]:
     """(model path, sha256) pairs named in a folder's CSV tables."""
-    import pandas as pd
-
     pairs: set[tuple[str, str]] = set()
     for f in sorted(folder.glob("*.csv")):
         try:

@@ -39,6 +39,7 @@ from __future__ import annotations
 import asyncio
 import concurrent.futures as cf
 import contextlib
+import multiprocessing
 import signal
 from dataclasses import dataclass
 from pathlib import Path
@@ -166,8 +167,6 @@ def dask_client(*, jobs: int = 1, scheduler: str | None = None,
 
 def _kill_children() -> None:
     """Terminate this process's multiprocessing children (a LocalCluster's workers)."""
-    import multiprocessing
-
     procs = multiprocessing.active_children()
     for proc in procs:
         proc.terminate()

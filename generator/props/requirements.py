@@ -26,7 +26,8 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any, Sequence
 
 from generator.errors import PropertyFileError
-from generator.paths import REQUIREMENTS_FILE
+from generator.paths import REQUIREMENTS_FILE, ROOT
+from generator.props.files import read_properties
 from generator.props.pctl import bound_of
 from generator.tolerances import same_float
 
@@ -151,8 +152,6 @@ def _condition(text: str, where: str, sep: str = " ") -> Condition:
 
 
 def _rel(path: Path) -> str:
-    from generator.paths import ROOT
-
     p = path.resolve()
     return str(p.relative_to(ROOT)) if p.is_relative_to(ROOT) else str(path)
 
@@ -160,8 +159,6 @@ def _rel(path: Path) -> str:
 def read_requirement_file(path: Path = REQUIREMENTS_FILE) -> RequirementFile:
     """The bounded properties of ``path`` with their RATIONALE / SCOPE / XFAIL lines, and
     the file's OUT_OF_SCOPE declarations. Properties without a bound are not requirements."""
-    from generator.props.files import read_properties
-
     path = Path(path)
     source = _rel(path)
     try:
