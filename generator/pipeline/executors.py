@@ -39,6 +39,7 @@ from __future__ import annotations
 import asyncio
 import concurrent.futures as cf
 import contextlib
+import multiprocessing
 import signal
 from dataclasses import dataclass
 from pathlib import Path
@@ -119,7 +120,7 @@ def _terminate(pool: cf.ProcessPoolExecutor) -> None:
 
 
 def _import_dask() -> tuple[Any, Any, Any, Any]:
-    try:
+    try:   # optional: the [cluster] extra; local sweeps never import it
         import dask
         from distributed import Client, LocalCluster, as_completed
     except ImportError as exc:
@@ -166,8 +167,6 @@ def dask_client(*, jobs: int = 1, scheduler: str | None = None,
 
 def _kill_children() -> None:
     """Terminate this process's multiprocessing children (a LocalCluster's workers)."""
-    import multiprocessing
-
     procs = multiprocessing.active_children()
     for proc in procs:
         proc.terminate()
