@@ -334,3 +334,15 @@ def test_passes_closer_than_the_approximation_error_are_marked(passing):
     rob = robustness(views, records, [ApproxRow("accuracy", 3, 1.0, 1.0, 0, "high")])
     assert set(rob) == {"req_acc"}
     assert len(rob["req_acc"].thin) == rob["req_acc"].passing == 3
+
+
+def test_without_chromium_the_pdf_is_skipped_with_one_line(tmp_path, monkeypatch):
+    from generator.pipeline.report.render import print_pdf
+
+    html_file = tmp_path / "r.html"
+    html_file.write_text("<html><body>x</body></html>")
+    monkeypatch.setenv("HRC_CHROMIUM", str(tmp_path / "no-such-browser"))
+    out = print_pdf(html_file, tmp_path / "r.pdf")
+    assert out.path is None and not (tmp_path / "r.pdf").exists()
+    assert out.message.startswith("PDF skipped: chromium not installed")
+    assert "\n" not in out.message
