@@ -31,7 +31,7 @@ REQUIREMENTS_FILE = PROPERTIES / "requirements.props"
 
 # results/ sub-folders that belong to the paper sweep and the studies: no sweep is named so
 RESERVED_SWEEP_NAMES = frozenset({"records", "tables", "figures", "cache", "report", "bench",
-                                  "beyond", "models"})
+                                  "beyond", "models", "calibration"})
 
 
 def sweep_results(name: str, source: Path, results: Path | None = None) -> Path:

@@ -70,3 +70,13 @@ upper + CI_SLACK (the interval's ends are themselves floats)."""
 def same_float(a: float, b: float) -> bool:
     """``a`` and ``b`` are the same decimal up to float rounding (:data:`SAME_FLOAT`)."""
     return abs(a - b) <= SAME_FLOAT * max(1.0, abs(a), abs(b))
+
+# --- calibration (issue 17) ---------------------------------------------------------------
+WORKED_EXAMPLE_EXEC_TOL = 0.01
+"""The paper's worked example (Sec. 5.2) gives P(exec) = 0.71 at estimate 5 on a 0.01 grid:
+a parameter set reproduces it when its P(exec) is within one grid step (as
+tests/model/test_strategies.py)."""
+
+WORKED_EXAMPLE_CHECK_TOL = 0.005
+"""The worked example's predicted check probabilities 0.30 (estimate 5) and 0.94 (estimate 1)
+are printed to two decimals: reproduced within half a unit of the last digit."""

@@ -9,8 +9,8 @@ import os
 import sys
 from typing import Any, Callable, Sequence
 
-from generator.cli import (ask, beyond, bench, check, diff, figures, render, sensitivity, simulate,
-                           strategy, sweep, tables, verify)
+from generator.cli import (ask, beyond, bench, calibrate, check, diff, figures, render,
+                           sensitivity, simulate, strategy, sweep, tables, verify)
 from generator.errors import HrcError
 
 
@@ -29,6 +29,7 @@ COMMANDS: tuple[Callable[[Any], None], ...] = (
     beyond.register,
     bench.register,
     sensitivity.register,
+    calibrate.register,
 )
 
 

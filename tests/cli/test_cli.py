@@ -12,7 +12,7 @@ from generator.cli.main import COMMANDS, build_parser, main
 from generator.model.params import DEFAULT_PARAMS
 
 SUBCOMMANDS = {"strategy", "simulate", "render", "check", "sweep", "verify", "diff", "tables",
-               "figures", "beyond", "bench", "sensitivity", "ask"}
+               "figures", "beyond", "bench", "sensitivity", "ask", "calibrate"}
 
 OAT = f"""
 [sweep]
