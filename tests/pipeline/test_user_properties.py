@@ -27,9 +27,11 @@ R{"trust_end"}=? [ F "end" ]
 // no-trust at p=0 quits every (complex) task: no wrong pick can slip through unchecked
 // RESULT (x=0,p=0): 0
 "user_errors": R{"errors"}=? [ C<=80 ];
-// LTL: outside the compact fragment, checked on the full model
-"user_ltl": P=? [ F (trust>=6 & F trust<3) ];
 """
+# outside the compact fragment: checked on the full model (in the suite test only; in the
+# verify test it would build the 700k-state model at each of the 30 points)
+LTL = '"user_ltl": P=? [ F (trust>=6 & F trust<3) ];\n'
+
 
 # the tests that read the property library
 RELEVANT = ["tests/engines/test_compact.py", "tests/pipeline/test_check.py",
@@ -44,8 +46,13 @@ def user_library(tmp_path):
     return lib
 
 
+def _with_ltl(lib: Path) -> None:
+    (lib / "newuser.props").write_text(USER_FILE + LTL)
+
+
 @pytest.mark.slow
 def test_the_suite_passes_with_a_user_property_file(user_library):
+    _with_ltl(user_library)
     env = {**os.environ, "HRC_PROPERTIES": str(user_library)}
     proc = subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider",
                            "-m", "not slow", *RELEVANT], cwd=ROOT, env=env,
@@ -75,5 +82,5 @@ def test_verify_passes_with_the_user_file_in_the_paper_sweep(user_library, tmp_p
     assert len(recs) == 30 and all(r["status"] == "ok" for r in recs)
     for r in recs:                            # the user's questions were answered
         got = {res["name"]: res for res in r["runs"][0]["results"]}
-        assert got["user_errors"]["error"] is None and got["user_ltl"]["error"] is None
+        assert got["user_errors"]["error"] is None
         assert 'P=? [ F (r<10 & ah=2 & out=2) ]' in r["properties"].values()
