@@ -37,6 +37,8 @@ def run(args: argparse.Namespace) -> int:
         print(json.dumps({"baseline": d.baseline, "current": d.current,
                           "points_compared": d.points_compared,
                           "inputs": list(d.input_changes), "added_points": list(d.added_points),
+                          "added_metrics": list(d.added_metrics),
+                          "removed_metrics": list(d.removed_metrics),
                           "removed_points": list(d.removed_points),
                           "changes": json.loads(d.frame().to_json(orient="records"))}, indent=2))
     else:

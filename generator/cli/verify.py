@@ -35,7 +35,7 @@ def gate_lines(res: Any) -> list[str]:
     out += list(res.notes)
     if res.changes is not None and res.changes.moved:
         lines = res.changes.lines(top=10)
-        out += [f"results moved: {lines[0]}", *lines[1:], "  (hrc diff lists every change)"]
+        out += [f"results moved: {lines[0]}", *lines[1:]]
     return out
 
 

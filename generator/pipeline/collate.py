@@ -113,8 +113,14 @@ def _rel(a: float, b: float) -> float:
 
 
 def paper_comparison(df: pd.DataFrame, robot: str = "high") -> pd.DataFrame:
-    """Tables 3-5: multi-round vs no-trust / single-round, ours beside the paper's."""
+    """Tables 3-5: multi-round vs no-trust / single-round, ours beside the paper's.
+
+    Empty when the sweep has more than one point per (strategy, p) for the robot (swept
+    parameters or design mixes apart from p): Tables 3-5 compare single values, and
+    picking one of several points would silently drop the others."""
     sub = df[df["robot"] == robot]
+    if sub.duplicated(subset=["strategy", "p"]).any():
+        return pd.DataFrame()
     rows = []
     for (metric, other), paper_vals in PAPER.items():
         prop = METRIC_PROPERTY[metric]

@@ -64,10 +64,13 @@ class Diff:
     added_points: tuple[str, ...]
     removed_points: tuple[str, ...]
     input_changes: tuple[str, ...]         # provenance that moved (params digest, model hashes)
+    added_metrics: tuple[str, ...] = ()    # metric columns only the current table has
+    removed_metrics: tuple[str, ...] = ()  # metric columns only the baseline has
 
     @property
     def moved(self) -> bool:
-        return bool(self.changes or self.added_points or self.removed_points)
+        return bool(self.changes or self.added_points or self.removed_points
+                    or self.added_metrics or self.removed_metrics)
 
     def frame(self) -> pd.DataFrame:
         """The change table (as the report shows it)."""
@@ -84,11 +87,20 @@ class Diff:
         return (f"{len(self.changes)} metric value(s) changed over {self.points_compared} "
                 f"points compared with {self.baseline}"
                 + (f"; {len(self.added_points)} new point(s)" if self.added_points else "")
-                + (f"; {len(self.removed_points)} point(s) gone" if self.removed_points else ""))
+                + (f"; {len(self.removed_points)} point(s) gone" if self.removed_points else "")
+                + (f"; {len(self.added_metrics)} new metric(s)" if self.added_metrics else "")
+                + (f"; {len(self.removed_metrics)} metric(s) gone" if self.removed_metrics
+                   else ""))
 
     def lines(self, top: int | None = None) -> list[str]:
         out = [self.summary()]
         out += [f"  inputs: {c}" for c in self.input_changes]
+        for what, names in (("new metrics", self.added_metrics),
+                            ("metrics gone", self.removed_metrics)):
+            if names:
+                shown_names = ", ".join(names[:8]) + (f" and {len(names) - 8} more"
+                                                      if len(names) > 8 else "")
+                out.append(f"  {what}: {shown_names}")
         shown = self.changes if top is None else self.changes[:top]
         out += [f"  {c.line()}" for c in shown]
         if top is not None and len(self.changes) > top:
@@ -149,7 +161,8 @@ def compare(old: pd.DataFrame, new: pd.DataFrame, *, baseline: str = "baseline",
             if k not in df:
                 df[k] = math.nan          # a parameter swept only on one side
     a, b = _index(old, keys), _index(new, keys)
-    metrics = list(dict.fromkeys(_metrics(old) + _metrics(new)))
+    old_m, new_m = _metrics(old), _metrics(new)
+    metrics = [m for m in new_m if m in old_m]      # per point: metrics both tables have
     changes = []
     inputs: list[str] = []
     for label in a.keys() & b.keys():
@@ -183,7 +196,8 @@ def compare(old: pd.DataFrame, new: pd.DataFrame, *, baseline: str = "baseline",
     changes.sort(key=size)
     return Diff(baseline, current, len(a.keys() & b.keys()), tuple(changes),
                 tuple(sorted(b.keys() - a.keys())), tuple(sorted(a.keys() - b.keys())),
-                tuple(inputs))
+                tuple(inputs), tuple(m for m in new_m if m not in old_m),
+                tuple(m for m in old_m if m not in new_m))
 
 
 # --- baselines ---------------------------------------------------------------------

@@ -41,11 +41,13 @@ class Inputs:
     models: tuple[tuple[str, str], ...]        # (path, sha256), sorted
 
     def describe(self) -> str:
-        digest = self.params_digest[:12] if self.params_digest else "not recorded"
-        names = ", ".join(f"{Path(p).name} {h[:12]}" for p, h in self.models[:4])
-        more = f" and {len(self.models) - 4} more" if len(self.models) > 4 else ""
-        return (f"parameters {Path(self.params_file).name} sha256 {digest}; "
-                f"{len(self.models)} model file(s)" + (f": {names}{more}" if names else ""))
+        params = (f"parameters {Path(self.params_file).name} sha256 {self.params_digest[:12]}"
+                  if self.params_digest else "parameters not recorded")
+        names = ", ".join(f"{Path(p).name} {h[:12]}" for p, h in self.models[:3]
+                          if p.startswith("models/") or "/" in p)
+        more = f" and {len(self.models) - 3} more" if len(self.models) > 3 and names else ""
+        return (f"{params}; {len(self.models)} model file(s)"
+                + (f": {names}{more}" if names else ""))
 
     def to_json(self) -> dict[str, Any]:
         return {"params_file": self.params_file, "params_digest": self.params_digest,

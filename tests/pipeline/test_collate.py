@@ -128,3 +128,12 @@ def test_a_one_parameter_sweep_draws_value_against_the_parameter(three, tmp_path
         assert ys == list(rows["efficiency"])
     png, svg = parameter_figure(df, "fatigue.k_work", tmp_path)
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and svg.stat().st_size > 1000
+
+
+def test_paper_tables_are_not_computed_from_one_of_several_points(three):
+    # three k_work values per (strategy, p): Tables 3-5 would have to pick one of them
+    from generator.pipeline.collate import paper_comparison
+
+    spec, results, records = three
+    assert paper_comparison(records_frame(records, sweep_defaults(spec))).empty
+    assert not (results / "tables" / "paper_tables.csv").exists()

@@ -24,7 +24,8 @@ import pandas as pd
 from generator import __version__
 from generator.model.params import Params
 from generator.paths import ROOT
-from generator.pipeline.collate import metric_table, paper_comparison, records_frame
+from generator.pipeline.collate import (dimension_columns, metric_table, paper_comparison,
+                                        records_frame, swept_parameters)
 from generator.pipeline.records import Record
 from generator.pipeline.report import provenance as pv
 from generator.pipeline.report import render as rd
@@ -207,7 +208,9 @@ def context(inp: ReportInputs) -> dict[str, Any]:
                              overall=banner.verdict)
     models = sorted({(r.model.path, r.model.sha256) for r in ok if r.model is not None})
     metrics = [c for c in RESULT_COLUMNS if c in df]
-    per_point = df[["robot", "strategy", "p", *metrics]] if not df.empty else df
+    # every swept dimension stays a column (issue 19): robot, strategy, design mix, p, params
+    dims = dimension_columns(df) if not df.empty else []
+    per_point = df[[dims[0], "strategy", *dims[1:], *metrics]] if not df.empty else df
     ptab = tb.parameter_frame(params_src)
     sweep_rel = _rel(inp.sweep_file) if inp.sweep_file else ""
     return {
