@@ -208,9 +208,10 @@ def context(inp: ReportInputs) -> dict[str, Any]:
                              overall=banner.verdict)
     models = sorted({(r.model.path, r.model.sha256) for r in ok if r.model is not None})
     metrics = [c for c in RESULT_COLUMNS if c in df]
-    # every swept dimension stays a column (issue 19): robot, strategy, design mix, p, params
-    dims = dimension_columns(df) if not df.empty else []
-    per_point = df[[dims[0], "strategy", *dims[1:], *metrics]] if not df.empty else df
+    # every dimension that varies stays a column (issue 19): design mix, swept parameters
+    dims = ([c for c in dimension_columns(df) if c == "design_mix"]
+            + [f"param:{k}" for k in swept_parameters(df)]) if not df.empty else []
+    per_point = df[["robot", "strategy", *dims, "p", *metrics]] if not df.empty else df
     ptab = tb.parameter_frame(params_src)
     sweep_rel = _rel(inp.sweep_file) if inp.sweep_file else ""
     return {
