@@ -77,6 +77,7 @@ class CheckRun:
     results: tuple[PropertyResult, ...]
     model_type: str | None = None  # "DTMC", "CTMC", "MDP", "POMDP", ...
     notes: tuple[str, ...] = field(default=())
+    precision: str | None = None  # how the numbers were computed, e.g. "PRISM -explicit -relative -epsilon 1e-10 ..."
 
     def result(self, name: str) -> PropertyResult:
         for r in self.results:
@@ -185,4 +186,5 @@ def run_to_json(run: CheckRun) -> dict[str, object]:
         "states": run.states, "transitions": run.transitions, "choices": run.choices,
         "observations": run.observations, "build_seconds": run.build_seconds,
         "results": [result_to_json(r) for r in run.results], "notes": list(run.notes),
+        "precision": run.precision,
     }

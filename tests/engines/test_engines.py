@@ -8,6 +8,7 @@ install hint) when the CLI is absent; that skip lives in :func:`require` only.
 from __future__ import annotations
 
 import math
+import os
 import sys
 import textwrap
 from collections.abc import Mapping, Sequence
@@ -28,7 +29,7 @@ from generator.errors import CrossCheckMismatch, EngineError
 from generator.props.files import NamedProperty, read_properties
 
 CORPUS = Path(__file__).resolve().parents[1] / "corpus"
-SHARED = Path(__file__).resolve().parents[3] / "shared"
+SHARED = Path(os.environ.get("HRC_SHARED") or Path(__file__).resolve().parents[3] / "shared")  # beside the clone
 SAMPLES = SHARED / "prism-output"
 
 ENGINES: list[Engine] = [StormEngine(), PrismEngine()]
@@ -89,11 +90,14 @@ def test_dtmc_exact_fractions(engine: Engine) -> None:
                        exact=True)
     r = by_name(run)
     assert r["steps"].kind == "exact" and Fraction(r["steps"].exact) == 30  # (1+p)/p^2 at p=1/5
+    assert Fraction(r["moves"].exact) == 60
+    if engine.name == "prism":  # PRISM 4.10's exact engine has no bounded until and no R[I=k] (14_exact.csv)
+        assert r["within3"].unsupported and "Bounded until" in r["within3"].error
+        assert r["prop5"].unsupported and r["prop6"].unsupported and "I operator" in r["prop6"].error
+        assert Fraction(r["prop10"].exact) == Fraction(55, 2)  # avg of E0 = 30 and E1 = 1 + (1-p) E0 = 25
+        return
     assert Fraction(r["within3"].exact) == Fraction(9, 125)  # p^2 (2-p)
-    if r["prop6"].error is not None:  # PRISM 4.10's exact engine has no R[I=k] (see 14_exact.csv)
-        assert engine.name == "prism" and "I operator" in r["prop6"].error
-    else:
-        assert Fraction(r["prop6"].exact) == Fraction(24, 25)
+    assert Fraction(r["prop6"].exact) == Fraction(24, 25)
     assert r["prop5"].value is False
 
 

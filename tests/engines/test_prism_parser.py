@@ -8,6 +8,7 @@ P[F end & x=2] = P[F "fail"] = 1-0.8^N, R{cost}[F end] = 10(1-0.8^N), P>0.4[F "f
 
 from __future__ import annotations
 
+import os
 from fractions import Fraction
 from pathlib import Path
 
@@ -27,7 +28,7 @@ from generator.engines.prism import (
 )
 from generator.props.files import read_properties
 
-SHARED = Path(__file__).resolve().parents[3] / "shared"
+SHARED = Path(os.environ.get("HRC_SHARED") or Path(__file__).resolve().parents[3] / "shared")  # beside the clone
 SAMPLES = SHARED / "prism-output"
 MODELS = SAMPLES / "models"
 

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import re
 from fractions import Fraction
 from pathlib import Path
@@ -25,7 +26,7 @@ from generator.errors import HrcError, PropertyFileError
 from generator.props.files import expand_property_text, parse_result_value, read_property_file, read_properties, select_properties
 
 CORPUS = Path(__file__).resolve().parents[1] / "corpus"
-SHARED = Path(__file__).resolve().parents[3] / "shared"
+SHARED = Path(os.environ.get("HRC_SHARED") or Path(__file__).resolve().parents[3] / "shared")  # beside the clone
 SAMPLES = SHARED / "prism-output"
 SUMMARY = re.compile(r"^\d+ passed, \d+ failed, \d+ unsupported$")
 

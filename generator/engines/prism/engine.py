@@ -1,0 +1,238 @@
+"""The PRISM engine: one JVM per model and constant range, failing properties isolated.
+
+    prism MODEL PROPS -const x=0:2,p=0.5 -exportresults OUT.csv:csv -explicit -epsilon 1e-10 ...
+
+PRISM exits 0 when a property fails (an ``Error:`` line in its block) and 1 when it cannot
+go on at all (a syntax error in the property file, a crash). The first case is that
+property's error (:mod:`.combine`); in the second, if the model itself was read, every
+property that has no result yet is run again on its own, so that one bad property gets
+PRISM's message and the others their values. A model PRISM cannot read, a timeout or a
+missing executable raise :class:`PrismRunError` / :class:`EngineUnavailable`.
+
+Precision (:func:`.commands.precision_args`): PRISM's explicit engine with the relative
+convergence criterion at ``epsilon`` = 1e-10, the same relative 1e-10 that the Storm engine
+asks of its (sound) solvers, so that both engines' numbers are within ~1e-10 of the truth
+and a cross-check at 1e-6 relative compares the models, not the solvers.
+"""
+
+from __future__ import annotations
+
+import functools
+import os
+import re
+import shutil
+import subprocess
+import tempfile
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, replace
+from pathlib import Path
+
+from generator.engines.base import CheckRun, PropertyResult
+from generator.engines.prism.combine import combine_prism_output, unsupported_message
+from generator.engines.prism.commands import (
+    model_type_keyword,
+    precision_args,
+    prism_const_specs,
+    prism_text,
+    write_property_file,
+)
+from generator.engines.prism.results import parse_results_csv
+from generator.engines.prism.stdout import PrismStdout, parse_prism_stdout
+from generator.errors import EngineError, EngineUnavailable
+from generator.props.files import NamedProperty
+from generator.tolerances import SOLVER_PRECISION
+
+PRISM_HINT = "PRISM CLI not found: install PRISM and put `prism` on PATH or set PRISM=/path/to/bin/prism"
+
+
+class PrismRunError(EngineError):
+    """PRISM failed or timed out; carries what it did and said."""
+
+    def __init__(self, message: str, *, command: Sequence[str], stdout: str, stderr: str, returncode: int | None) -> None:
+        super().__init__(message)
+        self.command = list(command)
+        self.stdout = stdout
+        self.stderr = stderr
+        self.returncode = returncode
+
+
+@functools.lru_cache(maxsize=8)
+def _prism_version(executable: str) -> str:
+    try:
+        out = subprocess.run([executable, "-version"], capture_output=True, text=True, timeout=120)
+    except (OSError, subprocess.TimeoutExpired) as exc:
+        raise EngineError(f"`{executable} -version` failed: {exc}") from None
+    m = re.search(r"PRISM version\s+(\S+)", out.stdout) or re.search(r"Version:\s*(\S+)", out.stdout)
+    return f"PRISM {m.group(1)}" if m else f"PRISM ({out.stdout.strip().splitlines()[0] if out.stdout.strip() else '?'})"
+
+
+@dataclass(frozen=True)
+class _Proc:
+    command: list[str]
+    stdout: str
+    stderr: str
+    returncode: int
+    parsed: PrismStdout
+    csv_text: str | None
+
+
+def _model_was_read(stdout: str) -> bool:
+    """PRISM got as far as the property file (so a fatal error is the properties' fault)."""
+    return "Parsing properties file" in stdout
+
+
+@dataclass(frozen=True)
+class PrismEngine:
+    name: str = "prism"
+    executable: str | None = None  # default: $PRISM, then `prism` on PATH
+    timeout_seconds: float = 1800.0  # per PRISM call
+    epsilon: float = SOLVER_PRECISION  # relative convergence criterion (see the module docstring)
+    max_iters: int = 1_000_000
+    method: str = "explicit"  # PRISM engine: explicit | sparse | hybrid | mtbdd
+    simulate: bool = False  # statistical model checking (kind "estimate")
+    sim_samples: int = 10_000
+    sim_confidence: float = 0.01
+    extra_args: tuple[str, ...] = ()
+
+    def _resolve(self) -> str | None:
+        for cand in (self.executable, os.environ.get("PRISM"), "prism"):
+            if not cand:
+                continue
+            found = shutil.which(cand)
+            if found:
+                return found
+        return None
+
+    def available(self) -> bool:
+        return self._resolve() is not None
+
+    def unavailable_reason(self) -> str:
+        return "" if self.available() else PRISM_HINT
+
+    def version(self) -> str:
+        exe = self._resolve()
+        if exe is None:
+            raise EngineUnavailable(PRISM_HINT)
+        return _prism_version(exe)
+
+    def precision(self, *, model_type: str | None = None, exact: bool = False) -> str:
+        """One line for records and reports: how PRISM's numbers were computed."""
+        if exact:
+            return "exact rational arithmetic (PRISM -exact)"
+        if self.simulate:
+            return (f"statistical: {self.sim_samples} paths, confidence interval at confidence "
+                    f"{1 - self.sim_confidence:g} (PRISM -sim -simmethod ci)")
+        return f"PRISM {' '.join(precision_args(self, model_type=model_type))} (relative criterion, not a sound bound)"
+
+    def command(self, *, model: Path, props_file: Path, spec: str, export: Path, exact: bool,
+                model_type: str | None = None) -> list[str]:
+        exe = self._resolve()
+        if exe is None:
+            raise EngineUnavailable(PRISM_HINT)
+        cmd = [exe, str(model), str(props_file)]
+        if spec:
+            cmd += ["-const", spec]
+        cmd += ["-exportresults", f"{export}:csv"]
+        if exact:
+            cmd.append("-exact")
+        elif self.simulate:
+            cmd += ["-sim", "-simmethod", "ci", "-simsamples", str(self.sim_samples), "-simconf", repr(self.sim_confidence)]
+        else:
+            cmd += precision_args(self, model_type=model_type)
+        return cmd + list(self.extra_args)
+
+    def check(
+        self,
+        *,
+        model: Path,
+        properties: Sequence[NamedProperty],
+        constants: Mapping[str, object],
+        exact: bool = False,
+    ) -> CheckRun:
+        return self.check_sweep(model=model, properties=properties, bindings=[constants], exact=exact)[0]
+
+    def check_sweep(
+        self,
+        *,
+        model: Path,
+        properties: Sequence[NamedProperty],
+        bindings: Sequence[Mapping[str, object]],
+        exact: bool = False,
+    ) -> list[CheckRun]:
+        model = Path(model).resolve()
+        if not model.is_file():
+            raise EngineError(f"{model}: model file not found")
+        mtype = model_type_keyword(model.read_text(encoding="utf-8", errors="replace"))
+        runs: list[CheckRun] = []
+        for spec, group in prism_const_specs(bindings):
+            runs.extend(self._isolated(model=model, properties=properties, spec=spec, bindings=group, exact=exact,
+                                       model_type=mtype))
+        return runs
+
+    # --- running ---------------------------------------------------------------------------------
+
+    def _call(self, *, model: Path, properties: Sequence[NamedProperty], spec: str, exact: bool,
+              model_type: str | None) -> _Proc:
+        with tempfile.TemporaryDirectory(prefix="hrc-prism-") as tmp:
+            props_file = Path(tmp) / "props.props"
+            export = Path(tmp) / "results.csv"
+            write_property_file(props_file, [replace(p, text=prism_text(p.text)) for p in properties])
+            cmd = self.command(model=model, props_file=props_file, spec=spec, export=export, exact=exact,
+                               model_type=model_type)
+            try:
+                proc = subprocess.run(cmd, capture_output=True, text=True, timeout=self.timeout_seconds, cwd=tmp)
+            except subprocess.TimeoutExpired as exc:
+                out = exc.stdout.decode() if isinstance(exc.stdout, bytes) else (exc.stdout or "")
+                err = exc.stderr.decode() if isinstance(exc.stderr, bytes) else (exc.stderr or "")
+                raise PrismRunError(f"{model}: PRISM timed out after {self.timeout_seconds:g} s: {' '.join(cmd)}",
+                                    command=cmd, stdout=out, stderr=err, returncode=None) from None
+            except OSError as exc:
+                raise EngineUnavailable(f"{PRISM_HINT} ({exc})") from None
+            csv_text = export.read_text(encoding="utf-8") if export.is_file() else None
+        return _Proc(cmd, proc.stdout, proc.stderr, proc.returncode,
+                     parse_prism_stdout(proc.stdout, exit_code=proc.returncode), csv_text)
+
+    def _fatal(self, model: Path, p: _Proc) -> PrismRunError:
+        first = p.parsed.errors[0] if p.parsed.errors else (p.stderr.strip().splitlines() or ["no message"])[0]
+        return PrismRunError(f"{model}: PRISM failed (exit {p.returncode}): {first}", command=p.command,
+                             stdout=p.stdout, stderr=p.stderr, returncode=p.returncode)
+
+    def _isolated(self, *, model: Path, properties: Sequence[NamedProperty], spec: str,
+                  bindings: Sequence[Mapping[str, object]], exact: bool, model_type: str | None) -> list[CheckRun]:
+        """All properties in one call; after a fatal exit, the unfinished ones one by one."""
+        version = self.version()
+        p = self._call(model=model, properties=properties, spec=spec, exact=exact, model_type=model_type)
+        failed = p.returncode != 0 or (p.parsed.errors and not p.parsed.blocks)
+        if failed and not (_model_was_read(p.stdout) and properties):
+            raise self._fatal(model, p)
+        runs = self._combine(p, properties, bindings, exact, version)
+        if not failed:
+            return runs
+        fatal = p.parsed.errors[0] if p.parsed.errors else f"PRISM exited with code {p.returncode}"
+        redo = [k for k, prop in enumerate(properties) if any(not run.results[k].ok for run in runs)]
+        if len(properties) == 1:  # this property alone stops PRISM: it is its error
+            return [replace(run, results=tuple(self._mark(r, fatal) if not r.ok else r for r in run.results))
+                    for run in runs]
+        results = [list(run.results) for run in runs]
+        for k in redo:
+            single = self._isolated(model=model, properties=[properties[k]], spec=spec, bindings=bindings,
+                                    exact=exact, model_type=model_type)
+            for pos, run in enumerate(single):
+                results[pos][k] = run.results[0]
+        if len(redo) == len(properties) and all(r.error == unsupported_message(fatal) for res in results for r in res):
+            raise self._fatal(model, p)  # not a property's fault: every one alone fails the same way
+        note = f"PRISM stopped on the batch ({fatal}); {len(redo)} property(ies) re-run one by one"
+        return [replace(run, results=tuple(res), notes=run.notes + (note,)) for run, res in zip(runs, results)]
+
+    @staticmethod
+    def _mark(r: PropertyResult, fatal: str) -> PropertyResult:
+        return replace(r, value=None, exact=None, lower=None, upper=None, kind="numeric",
+                       error=unsupported_message(fatal))
+
+    def _combine(self, p: _Proc, properties: Sequence[NamedProperty], bindings: Sequence[Mapping[str, object]],
+                 exact: bool, version: str) -> list[CheckRun]:
+        tables = parse_results_csv(p.csv_text) if p.csv_text else []
+        runs = combine_prism_output(properties=properties, bindings=bindings, stdout=p.parsed, tables=tables,
+                                    exact=exact, engine_version=version)
+        prec = self.precision(model_type=runs[0].model_type if runs else None, exact=exact)
+        return [replace(run, precision=prec) for run in runs]
