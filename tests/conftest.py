@@ -144,3 +144,61 @@ def write_text(path: Path, text: str) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(text)
     return path
+
+
+# --- a stand-in `prism` executable ---------------------------------------------------------
+
+_FAKE_PRISM = r'''#!{python}
+"""Stand-in for PRISM 4.10: answers every property of the file it is given from a fixed
+table (name -> printed value or "Error: ..."), in PRISM's log and CSV formats."""
+import json, re, sys
+answers = json.loads({answers!r})
+args = sys.argv[1:]
+if args == ["-version"]:
+    print("PRISM version 4.10.2-dev (fake)")
+    sys.exit(0)
+model, props_file = args[0], args[1]
+consts = args[args.index("-const") + 1] if "-const" in args else ""
+export = args[args.index("-exportresults") + 1].rsplit(":", 1)[0] if "-exportresults" in args else None
+props = []
+for line in open(props_file).read().splitlines():
+    m = re.match(r'^"([^"]+)":\s*(.*)$', line)
+    if m:
+        props.append((m.group(1), m.group(2)))
+out = ["PRISM", "=====", "", "Version: 4.10.2-dev", "", f'Parsing PRISM model file "{{model}}"...', "",
+       "Type:        DTMC", "", f'Parsing properties file "{{props_file}}"...', "", f"{{len(props)}} properties:"]
+out += [f'({{i}}) "{{n}}": {{t}}' for i, (n, t) in enumerate(props, 1)]
+given = [answers.get(n, answers.get("*", "")) for n, _ in props]
+fatal = [a[len("FATAL: "):] for a in given if a.startswith("FATAL: ")]
+if fatal:  # like a syntax error in the property file: PRISM stops before checking anything
+    print("\n".join(out[:10] + ["", "Error: " + fatal[0]]))
+    sys.exit(1)
+csv = []
+for n, t in props:
+    ans = answers.get(n, answers.get("*", "Error: no answer for this property"))
+    out += ["", "-" * 69, "", f'Model checking: "{{n}}": {{t}}', f"Model constants: {{consts}}", "",
+            "Type:        DTMC", "States:      3 (1 initial)", "Transitions: 5", ""]
+    out += [ans if ans.startswith("Error") else f"Result: {{ans}}"]
+    csv += ['"' + f'"{{n}}": {{t}}'.replace('"', '""') + '"', "Result", ans, ""]
+print("\n".join(out))
+if export:
+    open(export, "w").write("\n".join(csv))
+'''
+
+
+@pytest.fixture
+def fake_prism(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Callable[[dict[str, str]], Path]:
+    """``fake_prism({"steps": "7.0", "reach": "Error: boom"})`` writes a stand-in PRISM
+    executable answering those properties (``"*"``: any other) and points $PRISM at it.
+    ``"FATAL: msg"``: a file holding that property makes PRISM exit 1 with ``Error: msg``."""
+    import json
+    import sys
+
+    def make(answers: dict[str, str]) -> Path:
+        script = tmp_path / "fake-prism"
+        script.write_text(_FAKE_PRISM.format(python=sys.executable, answers=json.dumps(answers)))
+        script.chmod(0o755)
+        monkeypatch.setenv("PRISM", str(script))
+        return script
+
+    return make

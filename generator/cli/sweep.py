@@ -12,14 +12,16 @@ from generator.cli.common import report_missing
 from generator.model.params import load_params
 from generator.paths import sweep_results
 from generator.pipeline.executors import EXECUTORS
-from generator.pipeline.sweep import ENGINES, load_sweep, run_sweep
+from generator.pipeline.sweep import ENGINES, load_sweep, run_sweep, with_engine
 
 
 def add_sweep_arguments(s: argparse.ArgumentParser) -> None:
     """The arguments ``hrc sweep`` and ``hrc verify`` share."""
     s.add_argument("sweep_file", nargs="?", type=Path, default=None)
-    s.add_argument("--engine", choices=list(ENGINES), default="storm",
-                   help="storm (exact numerics, default), prism (CLI), both (cross-check), sim (statistical estimates)")
+    s.add_argument("--engine", choices=list(ENGINES), default=None,
+                   help="storm (sound numerics), prism (CLI), both (storm and prism, cross-checked), sim "
+                        "(statistical estimates). One rule: given, it overrides the sweep file's "
+                        "`engine`; not given, the file's `engine` is used (storm if the file names none)")
     s.add_argument("--jobs", type=int, default=2)
     s.add_argument("--force", action="store_true", help="recompute cached points")
     s.add_argument("--results", type=Path, default=None,
@@ -50,8 +52,7 @@ def run(args: argparse.Namespace) -> int:
     from generator.pipeline.figures import model_figures, parameter_figure, result_figures
 
     spec = load_sweep(args.sweep_file)
-    if args.engine != "storm":
-        spec = dataclasses.replace(spec, engine=args.engine)
+    spec = with_engine(spec, args.engine)
     if args.params is not None:                        # --params FILE
         spec = dataclasses.replace(spec, params_file=args.params.resolve())
     params = load_params(spec.params_file)             # a bad file fails before the sweep

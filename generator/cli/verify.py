@@ -73,6 +73,7 @@ def run(args: argparse.Namespace) -> int:
     print(f"paper Tables 3-5 sign agreement: {res.agreement[0]}/{res.agreement[1]} cells")
     print(f"sweep: {len(res.records)} points, {len(res.sweep_errors)} failed; engines: "
           f"{', '.join(res.engines)}")
+    print(res.cross_check.line())
     print(f"report: {res.report.html} and {res.report.md} ({res.wall_seconds:.0f} s): "
           f"{res.report.verdict}, report id {res.report.report_id}")
     print(res.report.pdf_message)

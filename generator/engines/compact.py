@@ -112,5 +112,5 @@ def check_with_compact(engine: Any, *, full_path: Path, full_text: str, compact_
                     transitions=built.transitions, choices=built.choices,
                     observations=built.observations,
                     build_seconds=sum(r.build_seconds for r in (run_c, run_f) if r),
-                    results=tuple(results), model_type=built.model_type,
+                    results=tuple(results), model_type=built.model_type, precision=built.precision,
                     notes=tuple(notes) + tuple(n for r in (run_c, run_f) if r for n in r.notes))

@@ -7,8 +7,9 @@ checked by each.
   (``hrc check``);
 * :func:`point_checkers` -- the same choice for a sweep point (:class:`PointModel`): storm
   checks the compact form where a property translates exactly (the fast path,
-  :mod:`generator.engines.compact`), prism checks the full model (an independent
-  cross-check), sim simulates the game. The sweep only calls ``check_point``; it never
+  :mod:`generator.engines.compact`), and so does prism (the same model files and
+  properties as storm, so that ``both`` compares the engines; the translation itself is
+  tested against the full model in tests/engines/test_compact.py), sim simulates the game. The sweep only calls ``check_point``; it never
   dispatches on an engine's name.
 """
 
@@ -140,7 +141,7 @@ class FullModelChecker:
 
 _POINT_CHECKERS: dict[str, Callable[[], PointChecker]] = {
     "storm": lambda: FastPathChecker(StormEngine()),
-    "prism": lambda: FullModelChecker(PrismEngine()),
+    "prism": lambda: FastPathChecker(PrismEngine()),
     "sim": SimulationEngine,
 }
 

@@ -19,7 +19,7 @@ from pathlib import Path
 from typing import Any
 
 from generator.engines.base import CheckRun, Engine, PropertyResult, error_result
-from generator.engines.crosscheck import cross_check
+from generator.engines.crosscheck import Tolerance, cross_check
 from generator.engines.prism import PrismEngine
 from generator.engines.storm import StormEngine, load_program, program_constants
 from generator.engines.storm.validity import InvalidModel
@@ -192,7 +192,8 @@ def _run_config(req: CheckRequest, opts: RunOptions, pfile: PropertyFile, engine
             if len(engines) > 1:
                 try:
                     runs_by_engine = cross_check(engines=list(engines), model=model, properties=properties,
-                                                 bindings=bindings, exact=opts.exact, rel_tol=req.tol, abs_tol=req.tol * 1e-3)
+                                                 bindings=bindings, exact=opts.exact,
+                                                 tolerance=Tolerance(rel=req.tol, abs=req.tol * 1e-3))
                 except CrossCheckMismatch as exc:
                     mismatch = str(exc)
                     runs_by_engine = exc.runs  # type: ignore[attr-defined]

@@ -11,7 +11,7 @@ from pathlib import Path
 from typing import Any
 
 from generator.engines.base import CheckRun, PropertyResult, format_bounds, format_result, run_to_json
-from generator.engines.crosscheck import compare_runs
+from generator.engines.crosscheck import Tolerance, compare_runs
 from generator.pipeline.check import CheckReport
 from generator.pipeline.outcomes import UNSUPPORTED_STATUS, TestOutcome, summary_line
 from generator.props.constants import format_binding, format_constant_value
@@ -147,11 +147,8 @@ def format_json(report: CheckReport) -> str:
     if first is not None:
         doc["runs"] = {eng: [run_to_json(r) for r in runs] for eng, runs in first.runs_by_engine.items()}
         if len(first.runs_by_engine) > 1:
-            doc["cross_check"] = [
-                {"property": cc.property, "constants": format_binding(cc.constants), "status": cc.status,
-                 "values": dict(cc.values), "reason": cc.reason}
-                for cc in compare_runs(first.runs_by_engine, rel_tol=req.tol, abs_tol=req.tol * 1e-3)
-            ]
+            doc["cross_check"] = [cc.to_json() for cc in compare_runs(
+                first.runs_by_engine, tolerance=Tolerance(rel=req.tol, abs=req.tol * 1e-3)).comparisons]
     if len(report.configs) > 1:
         doc["configurations"] = [{"source": c.options.source, "options": c.options.describe(), "error": c.error,
                                   "runs": {eng: [run_to_json(r) for r in runs] for eng, runs in c.runs_by_engine.items()}}

@@ -171,6 +171,9 @@ class Record:
             d["seconds"] = self.seconds
             if self.created is not None:
                 d["created"] = self.created
+            if self.runs:  # engines that disagreed: both runs and the comparisons are kept
+                d["runs"] = [run_to_json(r) for r in self.runs]
+                d["cross_check"] = [comparison_to_json(c) for c in self.cross_check]
         return d
 
     @classmethod
@@ -226,20 +229,22 @@ def run_from_json(d: Mapping[str, Any]) -> CheckRun:
                     transitions=d.get("transitions"), choices=d.get("choices"),
                     observations=d.get("observations"), build_seconds=d.get("build_seconds", 0.0),
                     results=tuple(result_from_json(r) for r in d["results"]),
-                    model_type=d.get("model_type"), notes=tuple(d.get("notes", ())))
+                    model_type=d.get("model_type"), notes=tuple(d.get("notes", ())),
+                    precision=d.get("precision"))
 
 
 def comparison_to_json(c: Comparison) -> dict[str, Any]:
     """Pairs, not objects: records are stored with sorted keys, and the order matters
     (constants as given, the primary engine first)."""
     return {"property": c.property, "constants": [[k, v] for k, v in c.constants.items()],
-            "values": [[e, v] for e, v in c.values], "status": c.status, "reason": c.reason}
+            "values": [[e, v] for e, v in c.values], "status": c.status, "reason": c.reason,
+            "rel_diff": c.rel_diff}
 
 
 def comparison_from_json(d: Mapping[str, Any]) -> Comparison:
     return Comparison(property=d["property"], constants={k: v for k, v in d.get("constants", ())},
                       values=tuple((e, v) for e, v in d.get("values", ())), status=d["status"],
-                      reason=d.get("reason", ""))
+                      reason=d.get("reason", ""), rel_diff=d.get("rel_diff"))
 
 
 # --------------------------------------------------------------------------- files

@@ -32,7 +32,7 @@ from typing import Any, Sequence
 from tqdm import tqdm
 
 from generator import __version__
-from generator.engines.crosscheck import assert_runs_agree
+from generator.engines.crosscheck import compare_runs
 from generator.engines.registry import CHOICES, CompactForm, PointModel, point_checkers
 from generator.errors import HrcError, SweepError
 from generator.model.game import GameTables, build_tables
@@ -131,6 +131,17 @@ def load_sweep(path: Path | None = None) -> SweepSpec:
                      tuple(need(grid, "robot", "grid")),
                      tuple(float(v) for v in need(grid, "design_mix", "grid")), xs, ps, overrides,
                      design, sim_paths, sim_seed, exact)
+
+
+def with_engine(spec: SweepSpec, engine: str | None) -> SweepSpec:
+    """The one engine rule (``hrc sweep`` and ``hrc verify``): ``--engine`` given on the
+    command line overrides the sweep file's ``engine``; not given, the file decides (storm
+    when it names none)."""
+    if engine is None or engine == spec.engine:
+        return spec
+    if engine not in ENGINES:
+        raise SweepError(f"--engine {engine}: expected one of {', '.join(ENGINES)}")
+    return dataclasses.replace(spec, engine=engine)
 
 
 def points(spec: SweepSpec) -> list[Point]:
@@ -260,6 +271,8 @@ def run_point(spec: SweepSpec, point: Point, out_dir: Path, force: bool = False)
         props += value_properties(props)
         checkers = point_checkers(spec.engine)
         constants = {"x": point.x, "p": point.p}
+        # storm and prism both check the compact form (the runner's model; the translation is
+        # exact and tested on its own), so that a cross-check compares engines on one model
         compact = (compact_model_for(point, tables)
                    if any(c.uses_compact for c in checkers) else None)
         key_src = json.dumps({"sim": [spec.sim_paths, spec.sim_seed]
@@ -283,12 +296,14 @@ def run_point(spec: SweepSpec, point: Point, out_dir: Path, force: bool = False)
                           strategy=point.strategy, design_mix=point.design_mix, task_mix=point.p,
                           compact=compact, sim_paths=spec.sim_paths, sim_seed=spec.sim_seed)
         runs = tuple(c.check_point(task) for c in checkers)
-        # every other engine against the primary; CrossCheckMismatch makes an error record
-        comparisons = tuple(c for other in runs[1:]
-                            for c in assert_runs_agree(runs[0], other, model=path))
+        # every other engine against the primary; both runs and the comparisons stay in the
+        # record, a mismatch makes it an error record naming the property and both values
+        outcomes = [compare_runs({runs[0].engine: [runs[0]], other.engine: [other]}) for other in runs[1:]]
+        bad = next((o for o in outcomes if not o.ok), None)
         record = Record(
-            sweep=spec.name, point=point, status=OK, toolkit_version=__version__, key=key,
-            runs=runs, cross_check=comparisons,
+            sweep=spec.name, point=point, status=OK if bad is None else ERROR,
+            toolkit_version=__version__, key=key, error=bad.message(path.name) if bad else None,
+            runs=runs, cross_check=tuple(c for o in outcomes for c in o.comparisons),
             model=ModelRef(str(path.relative_to(ROOT)) if path.is_relative_to(ROOT) else str(path),
                            _sha(text)),
             params_digest=params.digest(), params_file=str(spec.params_file.name),

@@ -21,6 +21,7 @@ from typing import Any, Sequence
 import pandas as pd
 
 from generator.tolerances import CI_SLACK, RESULT_REL_TOL
+from generator.engines.prism import PrismEngine
 from generator.engines.storm import StormEngine, load_program, program_constants
 from generator.errors import HrcError
 from generator.model.game import build_tables
@@ -39,7 +40,7 @@ from generator.pipeline.evidence import (Inputs, SectionEvidence, check_folder, 
 from generator.pipeline.figures import model_figures, parameter_figure, result_figures
 from generator.pipeline.report import ReportFiles, ReportInputs, write_report
 from generator.pipeline.records import Record
-from generator.pipeline.sweep import SweepSpec, load_sweep, params_for, run_sweep
+from generator.pipeline.sweep import SweepSpec, load_sweep, params_for, run_sweep, with_engine
 from generator.props.constants import parse_constant_spec
 from generator.props.files import read_property_file
 from generator.props.requirements import Coverage, Verdict, coverage, evaluate, read_requirement_file
@@ -126,6 +127,45 @@ def belief_error(records: Sequence[Record], spec: SweepSpec, paths: int = 4000, 
 
 
 @dataclass(frozen=True)
+class CrossCheckSummary:
+    """The cross-check over a sweep's records (their ``cross_check`` fields)."""
+
+    points: int            # records that carry a cross-check (both engines ran)
+    properties: int        # distinct properties compared
+    max_rel_diff: float    # largest relative difference among agreeing values
+    mismatches: int        # (point, property) pairs that disagree
+    unsupported: int       # (point, property) pairs one engine declared unsupported
+    failed_points: int     # points with an engine run missing (an engine failed outright)
+    engines: tuple[str, ...]
+
+    def line(self) -> str:
+        if not self.points and not self.failed_points:
+            return "cross-check: not run (one engine per point" + (
+                "; PRISM not found: install it or set PRISM=/path/to/bin/prism)" if not PrismEngine().available()
+                else ")")
+        extra = f", {self.unsupported} unsupported" if self.unsupported else ""
+        extra += f", {self.failed_points} points without both runs" if self.failed_points else ""
+        return (f"cross-check: {self.points} points, {self.properties} properties, max rel. diff "
+                f"{self.max_rel_diff:.2g}, {self.mismatches} mismatches{extra} ({' vs '.join(self.engines)})")
+
+
+def cross_check_summary(records: Sequence[Record], engine: str = "") -> CrossCheckSummary:
+    """Over the records' cross-check comparisons; with ``engine`` "both", a point that has
+    no second run (an engine failed outright) is counted as well."""
+    checked = [r for r in records if r.cross_check]
+    failed = [r for r in records if engine == "both" and not r.cross_check and not r.ok]
+    comps = [c for r in checked for c in r.cross_check]
+    return CrossCheckSummary(
+        points=len(checked), properties=len({c.property for c in comps}),
+        max_rel_diff=max((c.rel_diff for c in comps if c.status == "agree" and c.rel_diff is not None),
+                         default=0.0),
+        mismatches=sum(1 for c in comps if c.status == "mismatch"),
+        unsupported=sum(1 for c in comps if c.status == "unsupported"),
+        failed_points=len(failed),
+        engines=tuple(dict.fromkeys(e for c in comps for e, _ in c.values)))
+
+
+@dataclass(frozen=True)
 class VerifyResult:
     """Everything ``hrc verify`` found; :attr:`exit_code` is the gate."""
 
@@ -141,6 +181,7 @@ class VerifyResult:
     changes: Diff | None = None            # results vs the baseline (None: no baseline)
     inputs: Inputs | None = None           # what this run computed from
     notes: tuple[str, ...] = ()            # e.g. figures not drawn for this sweep
+    engine: str = ""                       # the sweep's engine choice (storm, prism, both, sim)
 
     @property
     def sweep_errors(self) -> list[Record]:
@@ -151,6 +192,10 @@ class VerifyResult:
         """"name version" of every engine run in the ok records."""
         return sorted({f"{run.engine} {run.engine_version}"
                        for r in self.records if r.ok for run in r.runs})
+
+    @property
+    def cross_check(self) -> CrossCheckSummary:
+        return cross_check_summary(self.records, self.engine)
 
     def counts(self) -> dict[str, int]:
         """Requirement verdicts by status (PASS, FAIL, XFAIL, XPASS, ERROR)."""
@@ -208,8 +253,12 @@ def verify(*, results: Path = RESULTS, jobs: int = 2, force: bool = False,
     if req_file not in [f.resolve() for f in spec.property_files]:
         # the requirements are always checked, whatever the sweep file lists
         spec = dataclasses.replace(spec, property_files=spec.property_files + (req_file,))
-    if engine and engine != spec.engine:
-        spec = dataclasses.replace(spec, engine=engine)
+    if engine is not None:
+        spec = with_engine(spec, engine)
+    elif spec.engine == "storm" and PrismEngine().available():
+        # with PRISM installed, verify cross-checks every point against it (same compact models,
+        # same properties); an explicit --engine storm runs Storm alone
+        spec = dataclasses.replace(spec, engine="both")
     req_doc = read_requirement_file(req_file)      # a malformed line fails before the sweep
     metrics_csv = results / "tables" / "metrics.csv"
     base_label, base_df = _baseline(baseline, metrics_csv)
@@ -257,4 +306,4 @@ def verify(*, results: Path = RESULTS, jobs: int = 2, force: bool = False,
         belief=berr, figures=figs, stale=problems, wall_seconds=wall, sweep_file=spec.source,
         pdf=pdf, coverage=cover, evidence=evidence, changes=changes, inputs=current))
     return VerifyResult(tuple(problems), tuple(records), tuple(verdicts), tuple(gold_runs),
-                        agree, report, wall, cover, evidence, changes, current, tuple(notes))
+                        agree, report, wall, cover, evidence, changes, current, tuple(notes), spec.engine)

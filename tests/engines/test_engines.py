@@ -386,12 +386,10 @@ class _Shifted:
 def test_cross_check_agrees_within_tolerance_and_names_mismatches() -> None:
     ps = props("chain3.props")[:3]
     bindings = [{"p": Fraction(1, 2)}, {"p": Fraction(1, 5)}]
-    runs = cross_check(engines=[STORM, _Shifted(1e-9)], model=CORPUS / "chain3.pm", properties=ps, bindings=bindings,
-                       rel_tol=1e-6)
+    runs = cross_check(engines=[STORM, _Shifted(1e-9)], model=CORPUS / "chain3.pm", properties=ps, bindings=bindings)
     assert set(runs) == {"storm", "shifted"} and len(runs["shifted"]) == 2
     with pytest.raises(CrossCheckMismatch, match=r"reach at p=0\.5: storm=1, shifted=1\.001;") as info:
-        cross_check(engines=[STORM, _Shifted(1e-3)], model=CORPUS / "chain3.pm", properties=ps, bindings=bindings,
-                    rel_tol=1e-6)
+        cross_check(engines=[STORM, _Shifted(1e-3)], model=CORPUS / "chain3.pm", properties=ps, bindings=bindings)
     assert len(info.value.mismatches) == 6  # 3 properties x 2 bindings, all off by 0.1 %
     assert {m.property for m in info.value.mismatches} == {"reach", "steps", "moves"}
 
@@ -404,16 +402,26 @@ def test_compare_results_rules() -> None:
         return PropertyResult(**base)  # type: ignore[arg-type]
 
     tol = {"rel_tol": 1e-6, "abs_tol": 1e-12}
-    assert compare_results(res(value=0.5), res(value=0.5 + 1e-9), **tol)[0] == "agree"
-    assert compare_results(res(value=0.5), res(value=0.51), **tol)[0] == "mismatch"
-    assert compare_results(res(value=True), res(value=False), **tol)[0] == "mismatch"
-    assert compare_results(res(value=0.85), res(kind="pomdp-bounds", lower=0.84, upper=0.9), **tol)[0] == "agree"
-    assert compare_results(res(value=0.95), res(kind="pomdp-bounds", lower=0.84, upper=0.9), **tol)[0] == "mismatch"
-    assert compare_results(res(value=0.7), res(kind="pomdp-lower", lower=0.6), **tol)[0] == "agree"
-    assert compare_results(res(value=math.inf), res(value=math.inf), **tol)[0] == "agree"
-    assert compare_results(res(value=math.inf), res(value=3.0), **tol)[0] == "mismatch"
-    assert compare_results(res(kind="exact", exact="1/3", value=1 / 3), res(kind="exact", exact="2/6", value=1 / 3), **tol)[0] == "agree"
-    assert compare_results(res(error="boom"), res(value=1.0), **tol)[0] == "incomparable"
+
+    def status(a: PropertyResult, b: PropertyResult) -> str:
+        return compare_results(a, b, **tol)[0]
+
+    assert status(res(value=0.5), res(value=0.5 + 1e-9)) == "agree"
+    assert compare_results(res(value=0.5), res(value=0.5 + 1e-9), **tol)[2] == pytest.approx(2e-9, rel=1e-3)
+    assert status(res(value=0.5), res(value=0.51)) == "mismatch"
+    assert status(res(value=True), res(value=False)) == "mismatch"
+    assert status(res(value=0.85), res(kind="pomdp-bounds", lower=0.84, upper=0.9)) == "agree"
+    assert status(res(value=0.95), res(kind="pomdp-bounds", lower=0.84, upper=0.9)) == "mismatch"
+    assert status(res(value=0.7), res(kind="pomdp-lower", lower=0.6)) == "agree"
+    assert status(res(value=math.inf), res(value=math.inf)) == "agree"
+    assert status(res(value=math.inf), res(value=3.0)) == "mismatch"
+    assert status(res(kind="exact", exact="1/3", value=1 / 3), res(kind="exact", exact="2/6", value=1 / 3)) == "agree"
+    # an engine that errs where the other answers disagrees with it ...
+    assert status(res(error="boom"), res(value=1.0)) == "mismatch"
+    assert status(res(value=1.0), res(value=None)) == "mismatch"
+    # ... unless it declares the query unsupported (counted and reported, see CrossCheckOutcome)
+    assert status(res(value=1.0), res(error="UNSUPPORTED: PRISM: Bounded until operator not supported")) == "unsupported"
+    assert status(res(error="a"), res(error="b")) == "both-error"
 
 
 def test_cross_check_storm_against_prism_on_the_corpus() -> None:
@@ -421,8 +429,7 @@ def test_cross_check_storm_against_prism_on_the_corpus() -> None:
     for model, pfile, binding in (("chain3.pm", "chain3.props", {"p": Fraction(1, 2)}),
                                   ("choice.nm", "choice.props", {"q": Fraction(1, 2)}),
                                   ("doors.pomdp", "doors.props", {})):
-        cross_check(engines=[STORM, prism], model=CORPUS / model, properties=props(pfile), bindings=[binding],
-                    rel_tol=1e-6, abs_tol=1e-9)
+        cross_check(engines=[STORM, prism], model=CORPUS / model, properties=props(pfile), bindings=[binding])
 
 
 def test_get_engine_names() -> None:

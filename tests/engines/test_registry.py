@@ -6,7 +6,7 @@ from __future__ import annotations
 import pytest
 
 from generator.engines.prism import PrismEngine
-from generator.engines.registry import (CHOICES, FastPathChecker, FullModelChecker, engines_for,
+from generator.engines.registry import (CHOICES, FastPathChecker, engines_for,
                                         get_engine, point_checkers)
 from generator.engines.sim import SimulationEngine
 from generator.engines.storm import StormEngine
@@ -31,7 +31,8 @@ def test_point_checkers():
     assert isinstance(sim, SimulationEngine) and sim.statistical and not sim.uses_compact
     if PrismEngine().available():
         first, second = point_checkers("both")
-        assert first.name == "storm" and isinstance(second, FullModelChecker)
+        # prism checks the same compact model files as storm (the runner's form)
+        assert first.name == "storm" and isinstance(second, FastPathChecker) and second.uses_compact
         assert [e.name for e in engines_for("both")] == ["storm", "prism"]
     else:
         with pytest.raises(EngineUnavailable, match="--engine both"):

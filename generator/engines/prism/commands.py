@@ -9,6 +9,7 @@ from fractions import Fraction
 from pathlib import Path
 
 from generator.engines.prism.stdout import _close
+from generator.props import pctl
 from generator.props.constants import format_constant_value
 from generator.props.files import Declaration, NamedProperty, _identifiers
 
@@ -92,19 +93,16 @@ def write_property_file(path: Path, properties: Sequence[NamedProperty]) -> None
 
 # --- property text, model type, precision ----------------------------------------------------------
 
-_OPT_BOUND = re.compile(r"^\s*(P|R(?:\{[^}]*\})?)(min|max)\s*(>=|<=|>|<)\s*([0-9.eE+-]+)\s*(\[.*\])\s*$", re.S)
-
-
 def prism_text(text: str) -> str:
     """The property as PRISM's parser takes it. PRISM has no bound on an optimising operator
     (``Pmax>=0.99 [ F "goal" ]`` is a syntax error for PRISM, valid for Storm); checked in the
     initial state it means ``Pmax=? [ F "goal" ] >= 0.99`` (some scheduler reaches the bound),
     which PRISM evaluates. Everything else is passed through unchanged."""
-    m = _OPT_BOUND.match(text)
-    if not m:
+    q = pctl.classify(text)
+    value_text = q.value_text()
+    if q.direction is None or value_text is None or q.name is not None:
         return text
-    op, opt, rel, bound, path = m.groups()
-    return f"{op}{opt}=? {path} {rel} {bound}"
+    return f"{value_text} {q.comparison} {q.threshold}"
 
 
 _KEYWORDS = {"dtmc": "DTMC", "probabilistic": "DTMC", "ctmc": "CTMC", "stochastic": "CTMC", "mdp": "MDP",

@@ -218,6 +218,8 @@ class StormEngine:
             choices=int(built.nr_choices) if built.is_nondeterministic_model else None,
             observations=int(built.nr_observations) if is_pomdp else None,
             build_seconds=build_seconds, results=tuple(results), model_type=model_type, notes=tuple(notes),
+            precision="exact rational arithmetic (Storm exact mode)" if exact else
+            f"Storm sound solvers, precision {self.precision if self.precision is not None else 1e-6:g}",
         )
 
     def _check_one(self, stormpy: Any, prog: Any, built: Any, canonic: Any, p: Prepared, props: list[Any], *, env: Any, exact: bool,
