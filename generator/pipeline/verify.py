@@ -255,9 +255,10 @@ def verify(*, results: Path = RESULTS, jobs: int = 2, force: bool = False,
         spec = dataclasses.replace(spec, property_files=spec.property_files + (req_file,))
     if engine is not None:
         spec = with_engine(spec, engine)
-    elif spec.engine == "storm" and PrismEngine().available():
+    elif spec.engine == "storm" and not spec.exact and PrismEngine().available():
         # with PRISM installed, verify cross-checks every point against it (same compact models,
-        # same properties); an explicit --engine storm runs Storm alone
+        # same properties); an explicit --engine storm runs Storm alone. Not for exact sweeps:
+        # PRISM's exact engine has no bounded until, which every compact-form property is
         spec = dataclasses.replace(spec, engine="both")
     req_doc = read_requirement_file(req_file)      # a malformed line fails before the sweep
     metrics_csv = results / "tables" / "metrics.csv"

@@ -471,7 +471,7 @@ def test_assert_runs_agree_pairwise() -> None:
     ps = props("chain3.props")[:2]
     [a] = STORM.check_sweep(model=CORPUS / "chain3.pm", properties=ps, bindings=[{"p": Fraction(1, 2)}])
     [b] = _Shifted(1e-9).check_sweep(model=CORPUS / "chain3.pm", properties=ps, bindings=[{"p": Fraction(1, 2)}])
-    assert {c.status for c in assert_runs_agree(a, b)} == {"agree"}
+    assert {c.status for c in assert_runs_agree(a, b).comparisons} == {"agree"}
     [bad] = _Shifted(1e-2).check_sweep(model=CORPUS / "chain3.pm", properties=ps, bindings=[{"p": Fraction(1, 2)}])
     with pytest.raises(CrossCheckMismatch, match="steps at p=0.5"):
         assert_runs_agree(a, replace(bad, results=(a.results[0], bad.results[1])))
