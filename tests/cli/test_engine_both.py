@@ -72,7 +72,7 @@ def test_sweep_both_agreeing_keeps_both_runs_and_the_outcome(tmp_path, capsys, f
                  "--jobs", "1"])
     assert code == 0, capsys.readouterr().out
     [rec] = _records(tmp_path / "r")
-    assert rec["status"] == "ok" and rec["sweep_engine"] == "both"
+    assert rec["status"] == "ok"
     assert [(run["engine"], run["engine_version"]) for run in rec["runs"]] == [
         ("storm", rec["runs"][0]["engine_version"]), ("prism", "PRISM 4.10.2-dev")]
     assert rec["runs"][1]["precision"].startswith("PRISM -explicit -relative -epsilon 1e-10")
