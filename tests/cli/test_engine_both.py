@@ -9,13 +9,13 @@ on the 2-round game every path reaches "end" (P = 1) and ``F "end" & false`` is 
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import pytest
 
 from generator.cli.main import main
 from generator.model.params import DEFAULT_PARAMS
+from generator.pipeline.records import Record, read_records
 from generator.pipeline.sweep import load_sweep, with_engine
 
 CORPUS = Path(__file__).resolve().parents[1] / "corpus"
@@ -43,8 +43,8 @@ x = [1]
     return f
 
 
-def _records(results: Path) -> list[dict]:
-    return [json.loads(f.read_text()) for f in sorted((results / "records" / "both").glob("*.json"))]
+def _records(results: Path) -> list[Record]:
+    return read_records(results / "records" / "both")
 
 
 @pytest.mark.parametrize("wrong, shown", [("0.5", "prism=0.5"), ("Error: Iterative method did not converge",
@@ -59,11 +59,10 @@ def test_sweep_both_fails_on_a_wrong_prism_value(tmp_path, capsys, fake_prism, w
     assert len(failed) == 1 and "engines disagree on never" in failed[0]
     assert "storm=0" in failed[0] and shown in failed[0]
     [rec] = _records(tmp_path / "r")
-    assert rec["status"] == "error" and [run["engine"] for run in rec["runs"]] == ["storm", "prism"]
-    cc = rec["cross_check"]
-    assert cc["status"] == "mismatch" and [m["property"] for m in cc["mismatches"]] == ["never"]
-    assert cc["mismatches"][0]["values"]["prism"] in (wrong, f"Error: {wrong.partition(': ')[2]}")
-    assert cc["agree"] == 1  # terminates: 1 on both
+    assert not rec.ok and rec.engines == ("storm", "prism")  # both runs kept in the error record
+    bad = [c for c in rec.cross_check if c.status == "mismatch"]
+    assert [c.property for c in bad] == ["never"] and dict(bad[0].values)["storm"] == "0"
+    assert [c.status for c in rec.cross_check if c.property == "terminates"] == ["agree"]
 
 
 def test_sweep_both_agreeing_keeps_both_runs_and_the_outcome(tmp_path, capsys, fake_prism):
@@ -72,12 +71,12 @@ def test_sweep_both_agreeing_keeps_both_runs_and_the_outcome(tmp_path, capsys, f
                  "--jobs", "1"])
     assert code == 0, capsys.readouterr().out
     [rec] = _records(tmp_path / "r")
-    assert rec["status"] == "ok"
-    assert [(run["engine"], run["engine_version"]) for run in rec["runs"]] == [
-        ("storm", rec["runs"][0]["engine_version"]), ("prism", "PRISM 4.10.2-dev")]
-    assert rec["runs"][1]["precision"].startswith("PRISM -explicit -relative -epsilon 1e-10")
-    assert rec["cross_check"]["status"] == "agree" and rec["cross_check"]["compared"] == 2
-    assert rec["cross_check"]["max_rel_diff"] <= 1e-12  # Storm: 1 - 1e-16 for "terminates"
+    assert rec.ok and rec.engines == ("storm", "prism")
+    assert rec.run_of("prism").engine_version == "PRISM 4.10.2-dev"
+    assert rec.run_of("prism").precision.startswith("PRISM -explicit -relative -epsilon 1e-10")
+    assert rec.run_of("storm").precision.startswith("Storm sound solvers, precision 1e-10")
+    assert [c.status for c in rec.cross_check] == ["agree", "agree"]
+    assert max(c.rel_diff for c in rec.cross_check) <= 1e-12  # Storm: 1 - 1e-16 for "terminates"
 
 
 def test_engine_rule_command_line_overrides_the_file_only_when_given(tmp_path, capsys, fake_prism):
@@ -87,7 +86,7 @@ def test_engine_rule_command_line_overrides_the_file_only_when_given(tmp_path, c
     assert with_engine(spec, None).engine == "prism" and with_engine(spec, "storm").engine == "storm"
     assert main(["sweep", str(f), "--results", str(tmp_path / "r"), "--jobs", "1"]) == 0
     [rec] = _records(tmp_path / "r")
-    assert [run["engine"] for run in rec["runs"]] == ["prism"]  # the file's engine, not a CLI default
+    assert rec.engines == ("prism",)  # the file's engine, not a CLI default
 
 
 def _check_props(tmp_path: Path) -> Path:
