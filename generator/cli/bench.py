@@ -16,6 +16,7 @@ def register(sub: Any) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from generator.studies.bench import bench  # pandas, stormpy: only for this subcommand
+    from generator.studies.bench_prism import prism_lines  # pandas, as above
 
     out_dir = RESULTS / "bench"
     frames = bench(quick=args.quick, out_dir=out_dir)
@@ -29,8 +30,9 @@ def run(args: argparse.Namespace) -> int:
         print(f"   {r['sweep']:18s} {int(r['points'])} points x {int(r['properties'])} "
               f"properties: {r['seconds']:.1f} s, full-model builds {int(r['full_model_builds'])}, "
               f"ratio {r['ratio']:.2f}")
-    pr = frames["prism"].iloc[0]
-    print(f"2. PRISM CLI: {'available' if pr['available'] else 'skipped: ' + pr['note']}")
+    print("2. PRISM (ratio = PRISM time / runner time, measured in this run):")
+    for line in prism_lines(frames["prism"]):
+        print(line)
     sc = frames["scaling"]
     print("3. scaling (high robot, p=0.5, x=2, 3 properties):")
     for _, r in sc.iterrows():

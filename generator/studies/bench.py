@@ -5,7 +5,9 @@ Measurements only -- nothing here asserts a time.
    build, check the same properties on the same models), i.e. the runner's overhead;
 1b. the paper sweep alone and with properties/questions.props, 1 job each, same run (the
    cost of user questions on the compact fast path, issue 15);
-2. the PRISM CLI on the same sweep, when it is installed (else the reason it is skipped);
+2. PRISM, when it is installed (else the reason it is skipped): the same sweep through the
+   PRISM CLI, PRISM on the full model and PRISM's simulator, each as a ratio to the runner
+   (generator/studies/bench_prism.py);
 3. scaling of build and check time and peak memory with the rounds N, with the fitted
    growth exponent (log-log least squares);
 4. ISTSG solve time (the whole strategy table) vs look-ahead depth and grid step.
@@ -26,7 +28,6 @@ import pandas as pd
 import stormpy
 from matplotlib.figure import Figure
 
-from generator.engines.prism import PrismEngine
 from generator.model.game import build_tables
 from generator.model.params import load_params
 from generator.model.strategies import istsg
@@ -36,6 +37,7 @@ from generator.pipeline.sweep import (SweepSpec, compact_model_for, load_sweep, 
                                       run_sweep, value_properties)
 from generator.props.files import read_properties
 from generator.render.prism import COMPACT, horizon_steps, render_model
+from generator.studies.bench_prism import prism_bench
 from generator.studies.fastpath import compact_text
 
 
@@ -149,9 +151,10 @@ def bench(*, quick: bool = False, out_dir: Path = RESULTS / "bench") -> dict[str
     for pt in points(spec):
         tables_pt = build_tables(params_for(spec, pt), pt.robot)
         path, full_text = model_text_for(spec, pt, tables_pt)
-        cpath, _, k = compact_model_for(pt, tables_pt)
+        compact = compact_model_for(pt, tables_pt)
         # bare stormpy on the compact form: every property must translate (no wrong-model fallback)
-        r = _bare_point(str(cpath), [compact_text(t, k, full_text) for t in texts], f"x={pt.x},p={pt.p}")
+        r = _bare_point(str(compact.path), [compact_text(t, compact.horizon, full_text) for t in texts],
+                        f"x={pt.x},p={pt.p}")
         bare_rows.append({**r, "point": pt.label()})
     bare = time.perf_counter() - t0
     frames["overhead"] = pd.DataFrame([{
@@ -162,10 +165,8 @@ def bench(*, quick: bool = False, out_dir: Path = RESULTS / "bench") -> dict[str
     # 1b. the cost of the user questions (issue 15)
     frames["questions"] = questions_cost(quick=quick)
 
-    # 2. PRISM
-    prism = PrismEngine()
-    frames["prism"] = pd.DataFrame([{"available": prism.available(),
-                                     "note": "" if prism.available() else prism.unavailable_reason()}])
+    # 2. PRISM: the same sweep through the PRISM CLI, the full model, the simulator (bench_prism)
+    frames["prism"] = prism_bench(spec, runner_seconds=runner, runner_points=len(points(spec)), quick=quick)
 
     # 3. scaling with N (compact form: what the runner builds; full form: the committed
     #    models) and with the estimator resolution
