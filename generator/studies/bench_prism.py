@@ -25,7 +25,7 @@ from typing import Any
 
 import pandas as pd
 
-from generator.engines.compact import translate
+from generator.engines.compact import plan
 from generator.engines.prism import PrismEngine
 from generator.model.game import build_tables
 from generator.pipeline.records import Point
@@ -43,15 +43,17 @@ def _properties(spec: SweepSpec) -> list[NamedProperty]:
     return props + value_properties(props)
 
 
-def _prism_sweep(spec: SweepSpec, prism: PrismEngine, props: list[NamedProperty]) -> tuple[float, int, int]:
-    """(seconds, PRISM calls, points): every point of ``spec`` on its compact model file."""
+def _prism_sweep(spec: SweepSpec, prism: PrismEngine, props: list[NamedProperty]) -> tuple[float, int, int, int]:
+    """(seconds, PRISM calls, points, properties per point): every point of ``spec`` on its
+    compact model file."""
     groups: dict[Path, tuple[list[dict[str, Any]], list[NamedProperty]]] = {}
     for pt in points(spec):
         tables = build_tables(params_for(spec, pt), pt.robot)
         _, full_text = model_text_for(spec, pt, tables)
         compact = compact_model_for(pt, tables)
-        translated = [dataclasses.replace(p, text=t) for p in props
-                      if (t := translate(p.text, compact.horizon, full_text)) is not None]
+        # the runner's translations (a complement 1 - F costs what F costs: PRISM checks the F)
+        translated = [dataclasses.replace(p, text=t.text, declarations=()) for p in props
+                      if (t := plan(p.text, full_text, compact.text, horizon=compact.horizon)) is not None]
         bindings, _ = groups.setdefault(compact.path, ([], translated))
         bindings.append({"x": pt.x, "p": pt.p})
     t0 = time.perf_counter()
@@ -59,7 +61,8 @@ def _prism_sweep(spec: SweepSpec, prism: PrismEngine, props: list[NamedProperty]
     for path, (bindings, translated) in groups.items():
         runs = prism.check_sweep(model=path, properties=translated, bindings=bindings)
         n += len(runs)
-    return time.perf_counter() - t0, len(groups), n
+    per_point = min((len(t) for _, t in groups.values()), default=0)
+    return time.perf_counter() - t0, len(groups), n, per_point
 
 
 def _runner_point(spec: SweepSpec) -> float:
@@ -83,9 +86,9 @@ def prism_bench(spec: SweepSpec, *, runner_seconds: float, runner_points: int, q
                               "note": f"skipped: {prism.unavailable_reason()}"}])
     props = _properties(spec)
     rows = []
-    seconds, calls, n = _prism_sweep(spec, prism, props)
+    seconds, calls, n, translated = _prism_sweep(spec, prism, props)
     rows.append({"what": "sweep", "prism_s": seconds, "runner_s": runner_seconds, "ratio": seconds / runner_seconds,
-                 "note": f"{n} points in {calls} PRISM calls, compact models, {len(props)} properties, "
+                 "note": f"{n} points in {calls} PRISM calls, compact models, {translated} of {len(props)} properties, "
                          f"{prism.version()}; runner: {runner_points} points, 1 job"})
     runner_one = _runner_point(spec)
     model = Path(model_text_for(spec, ONE_POINT, build_tables(params_for(spec, ONE_POINT), ONE_POINT.robot))[0])
