@@ -17,6 +17,9 @@ def register(sub: Any) -> None:
     s.add_argument("--baseline", default=None,
                    help="what 'results moved' compares with, as for hrc diff (default: the "
                         "committed results, else the results folder's previous run)")
+    s.add_argument("--no-prism-cross-check", action="store_true",
+                   help="with PRISM installed and no --engine, verify cross-checks every point "
+                        "of a float storm sweep against PRISM (engine both); this turns it off")
     s.set_defaults(func=run)
 
 
@@ -47,7 +50,8 @@ def run(args: argparse.Namespace) -> int:
     results = sweep_results(spec.name, spec.source, args.results)
     res = verify(results=results, jobs=args.jobs, force=args.force, sweep_file=args.sweep_file,
                  executor=args.executor, scheduler=args.scheduler, engine=args.engine,
-                 params_file=args.params, baseline=args.baseline)
+                 params_file=args.params, baseline=args.baseline,
+                 prism_cross_check=not args.no_prism_cross_check)
     for p in res.stale:
         print(f"STALE {p}")
     if res.records:

@@ -238,8 +238,10 @@ def verify(*, results: Path = RESULTS, jobs: int = 2, force: bool = False,
            goldens: bool = True, belief: bool = True, progress: bool = True,
            executor: str = "local", scheduler: str | None = None, engine: str | None = None,
            params_file: Path | None = None, baseline: str | None = None,
-           figures: bool = True, pdf: bool = True) -> VerifyResult:
-    """``params_file`` replaces the sweep file's parameter file (``--params``); models/ is
+           figures: bool = True, pdf: bool = True, prism_cross_check: bool = False) -> VerifyResult:
+    """``prism_cross_check``: with PRISM installed, a float storm sweep (engine not given)
+    runs as ``both`` (``hrc verify`` asks for it; the library default keeps the engine).
+    ``params_file`` replaces the sweep file's parameter file (``--params``); models/ is
     always checked against the default parameter file it is rendered from. ``baseline``:
     what "results moved" compares with (see :mod:`generator.pipeline.diff`).
     ``figures=False`` skips drawing the figures (tests of the gate itself)."""
@@ -255,9 +257,9 @@ def verify(*, results: Path = RESULTS, jobs: int = 2, force: bool = False,
         spec = dataclasses.replace(spec, property_files=spec.property_files + (req_file,))
     if engine is not None:
         spec = with_engine(spec, engine)
-    elif spec.engine == "storm" and not spec.exact and PrismEngine().available():
-        # with PRISM installed, verify cross-checks every point against it (same compact models,
-        # same properties); an explicit --engine storm runs Storm alone. Not for exact sweeps:
+    elif prism_cross_check and spec.engine == "storm" and not spec.exact and PrismEngine().available():
+        # `hrc verify` with PRISM installed cross-checks every point against it (same compact
+        # models, same properties); --engine storm runs Storm alone. Not for exact sweeps:
         # PRISM's exact engine has no bounded until, which every compact-form property is
         spec = dataclasses.replace(spec, engine="both")
     req_doc = read_requirement_file(req_file)      # a malformed line fails before the sweep

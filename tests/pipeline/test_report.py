@@ -63,9 +63,8 @@ def _run(tmp: Path, *, bound: float = 0.9, name: str = "tiny", engine: str = "st
     req = tmp / f"req_{name}.props"
     req.write_text(REQ.format(bound=bound))
     results = tmp / f"results_{name}"
-    # engine given: as `hrc verify --engine storm`, no PRISM cross-check even where PRISM is installed
     res = verify(results=results, jobs=1, sweep_file=sweep, requirements_file=req,
-                 goldens=False, belief=belief, progress=False, pdf=pdf, engine=engine)
+                 goldens=False, belief=belief, progress=False, pdf=pdf)
     return res.exit_code, results
 
 
