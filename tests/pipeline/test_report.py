@@ -263,11 +263,11 @@ def test_prism_and_the_cross_check_are_read_from_the_records():
     storm = _engine_run("storm", "stormpy 9.9 (Storm 9.9)", 0.5, "sound-bounds", 0.4999, 0.5001)
     prism = _engine_run("prism", "PRISM 4.10", 0.5, "numeric", None, None)
     both = provenance([_rec([storm, prism], checks=("acc=agree", "req=agree")),
-                       _rec([storm, prism], checks=("acc=agree", "req=incomparable"))])
+                       _rec([storm, prism], checks=("acc=agree", "req=unsupported"))])
     assert both.prism == "PRISM 4.10, 2 points"       # version as the record has it
     assert both.crosscheck.statement.startswith("prism and storm agree on all 2 points: 3 "
                                                 "values agree (|a - b| <= max(1e-06")
-    assert both.crosscheck.statement.endswith("1 not comparable (an engine gave no value)")
+    assert both.crosscheck.statement.endswith("1 unsupported by one engine")
     assert both.crosscheck.values_compared == 3
     # widest interval by hand: 0.5001 - 0.4999 = 2e-4, relative to 0.5001
     assert "widest guaranteed interval 0.0002 (relative 0.0004)" in both.precision

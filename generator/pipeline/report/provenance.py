@@ -193,7 +193,8 @@ def _crosscheck(records: Sequence[Record]) -> CrossCheck:
     mismatched = [r for r in records if not r.ok and "disagree" in str(r.error or "").lower()]
     names = tuple(sorted({e for r in both for e in r.engines}))
     status = [c.status for r in both for c in r.cross_check]
-    agree, incomparable = status.count("agree"), status.count("incomparable")
+    agree, unsupported, both_err = status.count("agree"), status.count("unsupported"), status.count("both-error")
+    diffs = [c.rel_diff for r in both for c in r.cross_check if c.status == "agree" and c.rel_diff is not None]
     tol = (f"|a - b| <= max({CROSS_CHECK_REL:g} * max(|a|, |b|), {CROSS_CHECK_ABS:g}), "
            f"or overlapping bounds")
     if not both and not mismatched:
@@ -203,9 +204,9 @@ def _crosscheck(records: Sequence[Record]) -> CrossCheck:
                      f"({mismatched[0].error}); {len(both)} points agree")
     else:
         statement = (f"{' and '.join(names)} agree on all {_n(len(both), 'point')}: {agree} values "
-                     f"agree ({tol})"
-                     + (f", {incomparable} not comparable (an engine gave no value)"
-                        if incomparable else ""))
+                     f"agree ({tol}; largest relative difference {max(diffs, default=0.0):.2g})"
+                     + (f", {unsupported} unsupported by one engine" if unsupported else "")
+                     + (f", {both_err} errors on both engines" if both_err else ""))
     return CrossCheck(names, len(both), len(mismatched), agree, statement)
 
 
