@@ -13,6 +13,7 @@ not summing to one), which is bad input.
 
 from __future__ import annotations
 
+import tempfile
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -20,7 +21,7 @@ from typing import Any
 
 from generator.engines.base import CheckRun, Engine, PropertyResult, error_result
 from generator.engines.crosscheck import Tolerance, cross_check
-from generator.engines.prism import PrismEngine
+from generator.engines.registry import engines_for  # the one engine registry
 from generator.engines.storm import StormEngine, load_program, program_constants
 from generator.engines.storm.validity import InvalidModel
 from generator.errors import CrossCheckMismatch, EngineError, HrcError
@@ -28,6 +29,7 @@ from generator.pipeline.outcomes import FAIL, PASS, UNSUPPORTED_STATUS, TestOutc
 from generator.props.args_files import RunOptions, args_file_for, read_args_file
 from generator.props.constants import SYNTAX_HINT, parse_constant_ranges, parse_constant_spec, suggest_value
 from generator.props.files import NamedProperty, PropertyFile, read_property_file, select_properties
+from generator.render.normalise import normalise_model_text
 from generator.tolerances import RESULT_REL_TOL
 
 __all__ = ["CheckReport", "CheckRequest", "ConfigResult", "FAIL", "PASS", "UNSUPPORTED_STATUS", "TestOutcome",
@@ -131,17 +133,6 @@ def _constant_bindings(req: CheckRequest, spec: str, program: Any, properties: S
     return parse_constant_spec(spec, order=order)
 
 
-def engines_for(choice: str) -> list[Engine]:
-    names = ["storm", "prism"] if choice == "both" else [choice]
-    engines: list[Engine] = []
-    for n in names:
-        e: Engine = StormEngine() if n == "storm" else PrismEngine()
-        if not e.available():
-            raise HrcError(f"--engine {choice}: {e.unavailable_reason()}")
-        engines.append(e)
-    return engines
-
-
 def _configurations(req: CheckRequest) -> tuple[list[RunOptions], list[str]]:
     cli = RunOptions(const=",".join(s for s in req.const if s.strip()), exact=req.exact)
     if not (req.test and req.use_args_file) or cli.const:  # --const on the command line replaces the .args runs
@@ -158,8 +149,6 @@ def _configurations(req: CheckRequest) -> tuple[list[RunOptions], list[str]]:
 
 def _model_copy(model: Path, model_type: str, tmp: Path) -> Path:
     """A copy of the model with PRISM's -dtmc/-ctmc/-mdp applied (for engines other than Storm)."""
-    from generator.render.normalise import normalise_model_text
-
     text = normalise_model_text(model.read_text(encoding="utf-8"), path=str(model), model_type=model_type).text
     copy = tmp / model.name
     copy.write_text(text, encoding="utf-8")
@@ -175,8 +164,6 @@ def _unsupported_runs(engines: Sequence[Engine], properties: Sequence[NamedPrope
 
 
 def _run_config(req: CheckRequest, opts: RunOptions, pfile: PropertyFile, engines: Sequence[Engine]) -> ConfigResult:
-    import tempfile
-
     names = list(req.prop_names) + list(opts.props)
     properties = tuple(select_properties(pfile.properties, names))
     program = load_program(req.model, model_type=opts.model_type)

@@ -10,6 +10,8 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+from tabulate import tabulate
+
 from generator.engines.base import CheckRun, PropertyResult, format_bounds, format_result, run_to_json
 from generator.engines.crosscheck import Tolerance, compare_runs
 from generator.pipeline.check import CheckReport
@@ -69,8 +71,6 @@ def results_csv(*, properties: Sequence[NamedProperty], runs: Sequence[CheckRun]
 
 
 def _table(properties: Sequence[NamedProperty], runs_by_engine: Mapping[str, Sequence[CheckRun]], exact: bool) -> str:
-    from tabulate import tabulate
-
     engines = list(runs_by_engine)
     first = runs_by_engine[engines[0]]
     names = list(first[0].constants) if first else []

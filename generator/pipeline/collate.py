@@ -251,7 +251,7 @@ def write_tables(records: Sequence[Record], results: Path = RESULTS,
                 frames.append(t)
         if frames:
             paths += _write(pd.concat(frames, ignore_index=True), out_dir / group)
-    if {"multi-round", "no-trust", "single-round"} <= set(df["strategy"]) \
+    if set(STRATEGIES) <= set(df["strategy"]) \
             and not swept_parameters(df) and "design_mix" not in dimension_columns(df):
         # Tables 3-5 compare one value per (strategy, p): only without other dimensions
         cmp = paper_comparison(df)

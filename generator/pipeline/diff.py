@@ -25,9 +25,10 @@ from typing import Any
 import pandas as pd
 
 from generator.errors import DiffError
+from generator.tolerances import ROUNDING_GUARD, SAME_FLOAT
 
-ABS_TOL = 1e-12
-REL_TOL = 1e-9
+ABS_TOL = ROUNDING_GUARD   # two table values are the same number up to float rounding
+REL_TOL = SAME_FLOAT
 KEY_COLUMNS = ("robot", "design_mix", "strategy", "p")
 PROVENANCE = {"x", "engine", "engine_version", "model", "model_sha256", "params_digest",
               "states", "transitions"}

@@ -21,6 +21,7 @@ NOTE = "Storm's plain environment (its sound mode computes R[I=t] on CTMCs at 2t
 
 
 def is_instantaneous_reward(stormpy: Any, built: Any, prop: Any) -> bool:
+    # stormpy loads on first use (heavy; see program.stormpy_module)
     import stormpy.logic as L  # noqa: N812 - Storm's own module name
 
     if str(built.model_type).split(".")[-1] != "CTMC":

@@ -15,7 +15,7 @@ from generator.tolerances import ROUNDING_GUARD, THRESHOLD_GUARD
 
 
 def _is_propositional(formula: Any) -> bool:
-    import stormpy.logic as L
+    import stormpy.logic as L  # stormpy loads on first use (heavy; program.stormpy_module)
 
     if isinstance(formula, (L.AtomicLabelFormula, L.AtomicExpressionFormula, L.BooleanLiteralFormula)):
         return True
@@ -28,7 +28,7 @@ def _is_propositional(formula: Any) -> bool:
 
 
 def check_pomdp(engine: Any, stormpy: Any, built: Any, canonic: Any, p: Prepared, prop: Any, *, exact: bool) -> PropertyResult:
-    import stormpy.logic as L
+    import stormpy.logic as L  # stormpy loads on first use (heavy; program.stormpy_module)
 
     f = prop.get_raw_formula()
     if not (f.is_probability_operator_formula or f.is_reward_operator_formula):

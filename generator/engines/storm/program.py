@@ -17,7 +17,7 @@ from generator.props.files import NamedProperty
 from generator.render.normalise import ModelTextError, normalise_model_text
 
 def stormpy_module() -> Any:
-    try:
+    try:   # stormpy loads on first use: heavy, kept off hrc's start-up
         import stormpy
         import stormpy.logic  # noqa: F401
         import stormpy.pomdp  # noqa: F401

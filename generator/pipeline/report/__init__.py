@@ -23,6 +23,7 @@ import pandas as pd
 
 from generator import __version__
 from generator.model.params import Params
+from generator.model.vocabulary import STRATEGIES
 from generator.paths import ROOT
 from generator.pipeline.collate import (dimension_columns, metric_table, paper_comparison,
                                         records_frame, swept_parameters)
@@ -172,7 +173,7 @@ def context(inp: ReportInputs) -> dict[str, Any]:
     approx = tb.approximation_sentence(approx_rows)
     banner = _banner(inp, prov, approx)
     cmp = (paper_comparison(df) if not df.empty
-           and {"multi-round", "no-trust", "single-round"} <= set(df["strategy"])
+           and set(STRATEGIES) <= set(df["strategy"])
            else pd.DataFrame())
     signs = tb.sign_matrix(cmp)
     params_src = Path(inp.params.source)

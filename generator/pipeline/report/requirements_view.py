@@ -10,6 +10,7 @@ from pathlib import Path
 from typing import Any, Sequence
 
 from generator.pipeline.records import Point, Record
+from generator.tolerances import same_float
 from generator.props.files import read_properties
 
 STATUSES = ("PASS", "FAIL", "XFAIL", "XPASS", "ERROR")
@@ -231,7 +232,7 @@ def matrix(views: Sequence[RequirementView], thin: frozenset[str] = frozenset())
 
 
 def _extra(e: Evidence) -> str:
-    parts = [] if abs(e.design_mix - e.p) < 1e-12 else [f"design {e.design_mix:g}"]
+    parts = [] if same_float(e.design_mix, e.p) else [f"design {e.design_mix:g}"]
     if e.overrides:
         parts.append(e.overrides)
     return "; ".join(parts)
