@@ -24,7 +24,7 @@ def register(sub: Any) -> None:
     s.add_argument("--paths", type=int, default=10000)
     s.add_argument("--seed", type=int, default=1)
     s.add_argument("--belief", choices=["finite", "exact"], default="exact")
-    s.add_argument("--fatigue", choices=["levels", "continuous"], default="continuous")
+    s.add_argument("--fatigue", choices=["levels", "spells", "continuous"], default="continuous")
     s.add_argument("--json", action="store_true")
     s.set_defaults(func=run)
 

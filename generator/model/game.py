@@ -107,7 +107,13 @@ class GameTables:
 
     @cached_property
     def fatigue_np(self) -> dict[str, np.ndarray]:
+        """The level chain as dense matrices (the ISTSG look-ahead's fatigue predictor)."""
         return {mode: _dense(rows, self.n_fat) for mode, rows in self.fatigue.items()}
+
+    @cached_property
+    def fatigue_chain(self) -> fat.FatigueChain:
+        """The fatigue representation of the models (fatigue.model: levels or spells)."""
+        return fat.fatigue_chain(self.params)
 
     @cached_property
     def b0(self) -> tuple[Fraction, ...]:

@@ -72,6 +72,9 @@ class Estimator:
     belief_sd: float
 
 
+FATIGUE_MODELS = ("levels", "spells")
+
+
 @dataclass(frozen=True)
 class Fatigue:
     F_max: float
@@ -81,6 +84,9 @@ class Fatigue:
     k_rest: float
     lam: float
     initial_level: int
+    model: str = "levels"          # "levels" | "spells" (generator/model/fatigue.py)
+    anchors_per_level: int = 1     # spells: grid points of F(t0) per level
+    saturation: float = 0.01       # spells: u stops counting within this of the limit
 
 
 @dataclass(frozen=True)
@@ -322,6 +328,12 @@ def parse_params(raw: Mapping[str, Any], *, source: str = "<params>") -> Params:
                       fa.number("lambda", 0), 0)
     fatigue = dataclasses.replace(fatigue, initial_level=fa.integer("initial_level", 0,
                                                                      fatigue.levels))
+    model = fa.string("model")
+    if model not in FATIGUE_MODELS:
+        raise fa.fail("model", f"one of {list(FATIGUE_MODELS)}", model)
+    fatigue = dataclasses.replace(fatigue, model=model,
+                                  anchors_per_level=fa.integer("anchors_per_level", 1, 100),
+                                  saturation=fa.positive("saturation"))
     if fatigue.lam * fatigue.F_max >= 1:
         raise fa.fail("lambda", f"lambda*F_max < 1 so that rewards stay positive "
                                 f"(F_max={fatigue.F_max})", fatigue.lam)
@@ -363,7 +375,10 @@ def _to_raw(params: Params) -> dict[str, Any]:
         "fatigue": {"F_max": params.fatigue.F_max, "levels": params.fatigue.levels,
                     "k_work": params.fatigue.k_work, "t_half": params.fatigue.t_half,
                     "k_rest": params.fatigue.k_rest, "lambda": params.fatigue.lam,
-                    "initial_level": params.fatigue.initial_level},
+                    "initial_level": params.fatigue.initial_level,
+                    "model": params.fatigue.model,
+                    "anchors_per_level": params.fatigue.anchors_per_level,
+                    "saturation": params.fatigue.saturation},
         "strategy": dataclasses.asdict(params.strategy),
         "numerics": dataclasses.asdict(params.numerics),
     }

@@ -5,13 +5,16 @@ Two switches say how close to the paper's continuous model a run is:
 * belief = "finite": the robot carries the finite estimate of the PRISM models (same
   table); belief = "exact": the robot runs the exact Bayes filter (belief.py) and looks
   up its strategy at the grid estimate nearest to the posterior mean h_pre.
-* fatigue = "levels": the fatigue level chain of the PRISM models; fatigue =
-  "continuous": the paper's curves with the anchor t0 at every work/rest switch, the
-  efficiency penalty using the continuous value (strategy looked up at the nearest level).
+* fatigue = "levels" or "spells": that finite fatigue representation of the PRISM models
+  (fatigue.py; the chain's states, values and levels); fatigue = "continuous": the
+  paper's curves with the anchor t0 at every work/rest switch, the efficiency penalty
+  using the continuous value. The robot reads the level nearest to the fatigue value
+  (fatigue.level_of) and looks its strategy up there, in every mode.
 
-("finite", "levels") simulates exactly the DTMC, so its confidence intervals must cover
-the model checker's values; ("exact", "continuous") is the paper's game, and the
-difference between the two is the approximation error of the finite model.
+("finite", "levels"/"spells") simulates exactly the DTMC of that representation, so its
+confidence intervals must cover the model checker's values; ("exact", "continuous") is
+the paper's game, and the difference between the two is the approximation error of the
+finite model.
 Estimates carry normal-approximation confidence intervals (default 95 %).
 """
 
@@ -30,6 +33,7 @@ from generator.model.params import TASKS
 from generator.model.strategies import StrategyTable
 from generator.model.trust import LEVELS
 
+FATIGUE_MODES = ("levels", "spells", "continuous")
 METRICS = ("efficiency", "accuracy", "trust_end", "trust_mean", "fatigue_end", "fatigue_mean",
            "checks", "rexec", "errors")
 
@@ -84,8 +88,9 @@ def simulate(tables: GameTables, table: StrategyTable, *, task_mix: float, paths
              confidence: float = 0.95, rounds: int | None = None) -> SimulationResult:
     if belief not in ("finite", "exact"):
         raise ParameterError(f"simulate: belief must be 'finite' or 'exact', got {belief!r}")
-    if fatigue not in ("levels", "continuous"):
-        raise ParameterError(f"simulate: fatigue must be 'levels' or 'continuous', got {fatigue!r}")
+    if fatigue not in FATIGUE_MODES:
+        raise ParameterError(f"simulate: fatigue must be one of {list(FATIGUE_MODES)}, "
+                             f"got {fatigue!r}")
     if not 0 <= task_mix <= 1:
         raise ParameterError(f"simulate: task mix P(nrm) must be in [0, 1], got {task_mix}")
     if paths < 2:
@@ -101,16 +106,22 @@ def simulate(tables: GameTables, table: StrategyTable, *, task_mix: float, paths
     ps = np.array([float(tables.p_success[t]) for t in TASKS])
     trust_cum = {k: np.cumsum(v, axis=1) for k, v in tables.trust_np.items()}
     est_cum = {k: np.cumsum(v, axis=1) for k, v in tables.estimator_np.items()}
-    fat_cum = {k: np.cumsum(v, axis=1) for k, v in tables.fatigue_np.items()}
+    chain = None if fatigue == "continuous" else (
+        fat.level_chain(p) if fatigue == "levels" else fat.spell_chain(p))
+    if chain is not None:
+        fat_cum = {m: np.cumsum(chain.dense(m), axis=1) for m in ("work", "rest")}
+        ch_val = np.array([float(v) for v in chain.value])
+        ch_lvl = np.array(chain.level)
     b0 = np.array(tables.b0, dtype=float)
 
     task = (rng.random(M) >= task_mix).astype(int)                 # 0 nrm, 1 cpx
     h = _sample_rows(rng, np.tile(np.cumsum(b0), (M, 1)))          # trust index 0..6
     est = np.full(M, tables.initial_estimate)
     bel = np.tile(b0, (M, 1))
-    lvl = np.full(M, f.initial_level)
-    F = lvl * unit
+    state = np.full(M, chain.initial if chain is not None else 0)
+    F = np.full(M, f.initial_level * unit, dtype=float)
     anchor, since, mode = F.copy(), np.zeros(M), np.full(M, -1)
+    base_w = fat._s(-f.k_work * f.t_half)
 
     tot = {k: np.zeros(M) for k in ("efficiency", "accuracy", "trust_mean", "fatigue_mean",
                                      "checks", "rexec", "errors")}
@@ -120,14 +131,18 @@ def simulate(tables: GameTables, table: StrategyTable, *, task_mix: float, paths
             e_idx = np.abs(tables.grid[None, :] - h_pre[:, None]).argmin(axis=1)
         else:
             e_idx = est
-        lvl_now = lvl if fatigue == "levels" else np.clip(np.rint(F / unit), 0, f.levels).astype(int)
+        if chain is not None:
+            F = ch_val[state]
+            lvl_now = ch_lvl[state]
+        else:
+            lvl_now = fat.levels_of(f, F)
         pe = strat[task, e_idx, lvl_now]
         ex = rng.random(M) < pe
         chk = ex & (rng.random(M) < check_true[task, h])
         ok = rng.random(M) < ps[task]
         ws = np.where(~ex, 4, np.where(chk, np.where(ok, 0, 1), np.where(ok, 2, 3)))
         # rewards for this round
-        Fval = lvl * unit if fatigue == "levels" else F
+        Fval = F
         for wi, name in enumerate(PLAYED):
             sel = ws == wi
             if not sel.any():
@@ -140,7 +155,7 @@ def simulate(tables: GameTables, table: StrategyTable, *, task_mix: float, paths
                 pen = base * f.lam * Fval[s2] if human_works(name) else 0.0
                 tot["efficiency"][s2] += base - pen
             tot["accuracy"][sel] += tables.accuracy_reward(name)   # divided by N at the end
-        tot["fatigue_mean"] += (lvl if fatigue == "levels" else F / unit) / n_rounds
+        tot["fatigue_mean"] += F / unit / n_rounds
         tot["checks"] += chk
         tot["rexec"] += ~ex
         tot["errors"] += ex & ~chk & ~ok
@@ -162,24 +177,26 @@ def simulate(tables: GameTables, table: StrategyTable, *, task_mix: float, paths
                     new_est[sel] = _sample_rows(rng, est_cum[(t, kind)][est[sel]])
         h, est = new_h, new_est
         tot["trust_mean"] += (h + 1) / n_rounds
-        if fatigue == "levels":
-            nl = lvl.copy()
+        if chain is not None:
+            ns = state.copy()
             for m_name, sel in (("work", works), ("rest", ~works)):
                 if sel.any():
-                    nl[sel] = _sample_rows(rng, fat_cum[m_name][lvl[sel]])
-            lvl = nl
+                    ns[sel] = _sample_rows(rng, fat_cum[m_name][state[sel]])
+            state = ns
+            F = ch_val[state]
         else:
             m_now = works.astype(int)
             switch = m_now != mode
             anchor = np.where(switch, F, anchor)
             since = np.where(switch, 0, since) + 1
             mode = m_now
-            Fw = np.array([fat.work_curve(f, a, u) for a, u in zip(anchor, since)])
-            Fr = anchor * np.exp(-f.k_rest * since)
+            g = 1.0 / (1.0 + np.exp(-f.k_work * (since - f.t_half))) - base_w   # eq. 8
+            Fw = g * (f.F_max - anchor) + anchor
+            Fr = anchor * np.exp(-f.k_rest * since)                             # eq. 9
             F = np.where(works, Fw, Fr)
-            lvl = np.clip(np.rint(F / unit), 0, f.levels).astype(int)
         task = (rng.random(M) >= task_mix).astype(int)
-    fatigue_end = lvl.astype(float) if fatigue == "levels" else F / unit
+    fatigue_end = F / unit
+    lvl = ch_lvl[state] if chain is not None else fat.levels_of(f, F)
     tot["accuracy"] /= n_rounds
     samples = dict(tot)
     samples["trust_end"] = (h + 1).astype(float)
@@ -188,7 +205,7 @@ def simulate(tables: GameTables, table: StrategyTable, *, task_mix: float, paths
     est_out = {k: Estimate(float(v.mean()), float(z * v.std(ddof=1) / np.sqrt(M)), confidence)
                for k, v in samples.items()}
     dist = tuple(float((h == i).mean()) for i in range(7))
-    final_level = lvl if fatigue == "levels" else np.clip(np.rint(F / unit), 0, f.levels)
+    final_level = lvl
     indicators = {f"trust_end_{n}": (h + 1 == n) for n in range(1, 8)}
     indicators.update({f"fatigue_end_{n}": (final_level == n) for n in range(f.levels + 1)})
     dist_est = {k: Estimate(float(v.mean()), float(z * v.std(ddof=1) / np.sqrt(M)), confidence)

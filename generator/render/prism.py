@@ -146,18 +146,28 @@ def context(tables: GameTables, form: str, design_mix: float | None) -> dict[str
         {"name": f"{task}_{kind}", "guard": f"task={ti} & {_SCEN_GUARD[kind]}",
          **_split_exprs("est", tables.estimator[(task, kind)])}
         for ti, task in enumerate(TASKS) for kind in SCENARIO_KINDS]
-    ctx["fatigue"] = [
-        {"name": mode, "guard": "works" if mode == "work" else "!works",
-         **_split_exprs("fa", tables.fatigue[mode])}
-        for mode in ("work", "rest")]
-    coef_unit = Fraction(repr(f.lam)) * fat_unit
+    ctx["spells"] = f.model == "spells"
+    if ctx["spells"]:
+        ctx.update(_spell_context(tables))
+        fat_var = "fval"                      # fatigue value in fatigue units
+        coef = Fraction(repr(f.lam))
+    else:
+        ctx["fatigue"] = [
+            {"name": mode, "guard": "works" if mode == "work" else "!works",
+             **_split_exprs("fa", tables.fatigue[mode])}
+            for mode in ("work", "rest")]
+        fat_var = "fa"
+        coef = Fraction(repr(f.lam)) * fat_unit
+    # fatigue in levels for the "fatigue"/"fatigue_end" rewards (fa itself for the level chain)
+    ctx["to_level"] = "" if fat_unit == 1 else f"/{fmt(fat_unit)}"
+    ctx["flev"] = "fa" if not ctx["spells"] else f"fval{ctx['to_level']}"
     lines = []
     for ti, task in enumerate(TASKS):
         r0 = p.time_rewards[task]
         for ah, base, works in ((1, r0.exec_check, True), (2, r0.exec_quit, False),
                                 (3, r0.quit_rexec, True)):
             b = Fraction(repr(float(base)))
-            expr = f"{fmt(b)} - {fmt(b * coef_unit)}*fa" if works and coef_unit else fmt(b)
+            expr = f"{fmt(b)} - {fmt(b * coef)}*{fat_var}" if works and coef else fmt(b)
             lines.append(f"ph=3 & task={ti} & ah={ah} : {expr};")
     ctx["time_rewards"] = lines
     acc = p.accuracy_rewards
@@ -173,6 +183,64 @@ def context(tables: GameTables, form: str, design_mix: float | None) -> dict[str
                      "sr": _strategy_expr(single_round(tables)),
                      "mr": _strategy_expr(multi_round(tables, design_mix))}
     return ctx
+
+
+def _spell_context(tables: GameTables) -> dict[str, Any]:
+    """PRISM text for the spell representation: variables fm (1 work, 0 rest), fz (anchor
+    F(t0) = fz*d), fu (rounds since the switch); formulas fval (eq. 8 / 9 on the grid) and
+    fa (the level the robot reads); one switch command per (mode, anchor)."""
+    ch = tables.fatigue_chain
+    f = tables.params.fatigue
+    d_tab, g_tab = ch.curves
+    n_anchor = len(ch.caps[0])
+    index = {s: i for i, s in enumerate(ch.spells)}
+    step = ch.anchor_step
+    u_max = max(max(ch.caps[0]), max(ch.caps[1]))
+    d_expr = _cond("fu", [fmt(v) for v in d_tab[:u_max + 1]])
+    g_expr = _cond("fu", [fmt(v) for v in g_tab[:u_max + 1]])
+    a = "fz" if step == 1 else f"fz*{fmt(step)}"
+    fmax = fmt(Fraction(repr(f.F_max)))
+    fval = f"(fm=1 ? {a} + ({fmax} - {a})*{g_expr} : {a}*{d_expr})"
+
+    def per_anchor(m: int, values: Sequence[str]) -> str:
+        """A conditional over fz of per-anchor conditionals over fu (values per state)."""
+        per_z = []
+        for z in range(n_anchor):
+            us = range(ch.caps[m][z] + 1)
+            per_z.append(_cond("fu", [values[index[(m, z, u)]] for u in us]))
+        return _cond("fz", per_z)
+
+    levels = [str(v) for v in ch.level]
+    fa = f"(fm=1 ? {per_anchor(1, levels)} : {per_anchor(0, levels)})"
+    switches = []
+    for m, guard in ((0, "works"), (1, "!works")):
+        rows = ch.work if m == 0 else ch.rest
+        for z in range(n_anchor):
+            lo, hi, w = [], [], []
+            for u in range(ch.caps[m][z] + 1):
+                row = rows[index[(m, z, u)]]
+                keys = sorted(row)
+                zs = [ch.spells[k][1] for k in keys]
+                if len(keys) == 1:
+                    zs, keys = zs * 2, keys * 2
+                lo.append(str(zs[0]))
+                hi.append(str(zs[1]))
+                w.append(fmt(row[keys[1]]) if keys[1] != keys[0] else "0")
+            switches.append({"guard": f"{guard} & fm={m} & fz={z}", "to": 1 - m,
+                             "lo": _cond("fu", lo), "hi": _cond("fu", hi),
+                             "w": _cond("fu", w), "name": f"{'rest' if m == 0 else 'work'} -> "
+                             f"{'work' if m == 0 else 'rest'} from anchor {fmt(step * z)}"})
+    # expected fatigue value after this round's update, per state (full DTMC fatigue_end)
+    nxt = {}
+    for mode, rows in (("work", ch.work), ("rest", ch.rest)):
+        vals = [fmt(sum(pr * ch.value[j] for j, pr in row.items())) for row in rows]
+        nxt[mode] = f"(fm=1 ? {per_anchor(1, vals)} : {per_anchor(0, vals)})"
+    return {"spell_fval": fval, "spell_fa": fa, "spell_switches": switches,
+            "spell_capw": _cond("fz", [str(c) for c in ch.caps[1]]),
+            "spell_capr": _cond("fz", [str(c) for c in ch.caps[0]]),
+            "spell_next": nxt, "n_anchor": n_anchor, "u_max": u_max,
+            "anchor_step": fmt(step), "spell_states": ch.n,
+            "saturation": f.saturation, "fz_init": ch.spells[ch.initial][1]}
 
 
 def _split_exprs(var: str, rows: Sequence[dict[int, Fraction]]) -> dict[str, str]:

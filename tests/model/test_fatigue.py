@@ -128,3 +128,85 @@ def test_level_tables_are_monotone_and_mean_preserving(params):
     # rest from level 0 stays at 0; level 1 rests to exp(-0.1) = 0.905 (split 0.095/0.905)
     assert tabs["rest"][0] == {0: 1}
     assert float(tabs["rest"][1][1]) == pytest.approx(math.exp(-0.1), abs=1.0 / den)
+
+
+# --- the spell representation (fatigue.model = "spells") -------------------------------
+
+def _expected_path(chain: fat.FatigueChain, pattern: list[bool]) -> np.ndarray:
+    """E[F] along a fixed work/rest pattern, by pushing the chain's distribution."""
+    v = np.array([float(x) for x in chain.value])
+    W, R = chain.dense("work"), chain.dense("rest")
+    d = np.zeros(chain.n)
+    d[chain.initial] = 1.0
+    out = [d @ v]
+    for work in pattern:
+        d = d @ (W if work else R)
+        out.append(d @ v)
+    return np.array(out)
+
+
+SPELL_PATTERNS = PATTERNS + [[True, False] * 50, [True, True, False] * 33,
+                             ([True] * 5 + [False] * 5) * 10]
+
+
+@pytest.mark.parametrize("apl", [1, 2])
+@pytest.mark.parametrize("pattern", SPELL_PATTERNS)
+def test_spells_follow_the_paper_curves_in_expectation(params, pattern, apl):
+    """Both curves are affine in F(t0) and the switch split preserves the mean, so for a
+    fixed pattern E[F] is the continuous curve, up to the 1e-6 quantisation of curve values
+    and split weights (per switch) -- no spell here reaches the saturation cap."""
+    p = params.replace("fatigue.model", "spells").replace("fatigue.anchors_per_level", apl)
+    chain = fat.spell_chain(p)
+    cont = fat.continuous_curve(p.fatigue, pattern)
+    assert np.abs(_expected_path(chain, pattern) - cont).max() < 1e-4
+
+
+def test_spells_saturation_cap_bounds_the_error(params):
+    p = params.replace("fatigue.model", "spells")
+    f = p.fatigue
+    chain = fat.spell_chain(p)
+    pattern = [True] * 100 + [False] * 100
+    err = np.abs(_expected_path(chain, pattern) - fat.continuous_curve(f, pattern))
+    assert err.max() <= f.saturation + 1e-4
+    # by hand: the rested work spell stops counting at the first u with
+    # 10 (1 - S(-3)) - 10 (S(0.15 (u - 20)) - S(-3)) <= 0.01, i.e. S(0.15 (u-20)) >= 0.999
+    u = next(u for u in range(200) if S(0.15 * (u - 20)) >= 0.999)
+    assert chain.caps[1][0] == u == 67
+
+
+def test_the_level_chain_overestimates_intermittent_work(params):
+    """The documented error of the old representation: work 2 / rest 1 for 99 rounds ends
+    at 1.26 on the paper's curve (spells: the same), 5.20 on the level chain."""
+    pattern = [True, True, False] * 33
+    cont = fat.continuous_curve(params.fatigue, pattern)
+    levels = _expected_path(fat.level_chain(params), pattern)
+    assert cont[-1] == pytest.approx(1.2596, abs=1e-3)
+    assert levels[-1] - cont[-1] > 3.5
+
+
+def test_spell_chain_rows_and_levels(params):
+    p = params.replace("fatigue.model", "spells")
+    f = p.fatigue
+    chain = fat.spell_chain(p)
+    for rows in (chain.work, chain.rest):
+        for row in rows:
+            assert sum(row.values()) == 1 and all(v > 0 for v in row.values())
+    for (m, z, u), v, lv in zip(chain.spells, chain.value, chain.level):
+        assert 0 <= v <= f.F_max
+        a = float(chain.anchor_step * z)
+        curve = fat.work_curve(f, a, u) if m else fat.rest_curve(f, a, u)
+        assert float(v) == pytest.approx(curve, abs=2e-5)
+        assert lv == math.floor(float(v) + 0.5)              # unit = 1: nearest level
+    # a switch starts the new spell at u = 1 from the current value (split between anchors)
+    i = chain.spells.index((1, 0, 30))                         # 30 rounds of work from rest
+    row = chain.rest[i]
+    assert {chain.spells[j][0] for j in row} == {0} and {chain.spells[j][2] for j in row} == {1}
+    mean_anchor = sum(float(chain.anchor_step * chain.spells[j][1]) * float(w)
+                      for j, w in row.items())
+    assert mean_anchor == pytest.approx(fat.work_curve(f, 0.0, 30), abs=1e-5)
+
+
+def test_level_of_rounds_half_up(params):
+    f = params.fatigue
+    assert [fat.level_of(f, x) for x in (0, 0.49, 0.5, 2.5, 9.6, 10)] == [0, 0, 1, 3, 10, 10]
+    assert list(fat.levels_of(f, np.array([0, 0.49, 0.5, 2.5, 9.6, 10.0]))) == [0, 0, 1, 3, 10, 10]

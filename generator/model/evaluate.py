@@ -1,0 +1,98 @@
+"""Exact expected metrics of the finite model, by forward propagation (a second method).
+
+The finite DTMC of a point (rendered by render/prism.py, checked by Storm) is a chain on
+(task, trust, estimate, fatigue state) with one round per step. This module propagates
+its distribution round by round in floating point and accumulates the expected rewards,
+so it computes the same numbers as the model checker without building a PRISM model
+(tests/model/test_evaluate.py checks it against Storm). It is what the approximation
+study uses for the representation that the committed models do not carry, and it makes
+the convergence table cheap.
+
+Metrics, as the properties define them: efficiency = sum of R_time, accuracy = correct
+rounds / N, trust_mean = mean over rounds of the trust after the round's update,
+fatigue_mean = mean over rounds of the fatigue value (in levels) during the round,
+trust_end / fatigue_end = expectations after the last round.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import sparse
+
+from generator.model.fatigue import FatigueChain
+from generator.model.game import PLAYED, GameTables, human_works, scenario_kind
+from generator.model.params import TASKS
+from generator.model.strategies import StrategyTable
+from generator.model.trust import LEVELS
+
+METRICS = ("efficiency", "accuracy", "trust_end", "trust_mean", "fatigue_end", "fatigue_mean")
+
+
+@dataclass(frozen=True)
+class Evaluation:
+    task_mix: float
+    fatigue_model: str
+    fatigue_states: int
+    values: dict[str, float]
+    trust_end_distribution: tuple[float, ...]
+    fatigue_end_distribution: tuple[float, ...]   # P(level = n) after the last round
+
+
+def evaluate(tables: GameTables, table: StrategyTable, *, task_mix: float,
+             chain: FatigueChain | None = None, rounds: int | None = None) -> Evaluation:
+    p = tables.params
+    n_rounds = rounds or p.rounds
+    ch = chain or tables.fatigue_chain
+    f = p.fatigue
+    unit = f.F_max / f.levels
+    val = np.array([float(v) for v in ch.value]) / unit              # in levels
+    lvl = np.array(ch.level)
+    mats = {m: sparse.csr_matrix(ch.dense(m)).T.tocsr() for m in ("work", "rest")}  # (s', s)
+    strat = table.as_float()[:, :, lvl]                              # (task, est, s)
+    q = np.array([tables.check_true[t] for t in TASKS], dtype=float)  # (task, h)
+    ps = np.array([float(tables.p_success[t]) for t in TASKS])
+    mix = np.array([task_mix, 1.0 - task_mix])
+    b0 = np.array(tables.b0, dtype=float)
+    D = np.zeros((2, 7, tables.n_est, ch.n))
+    D[:, :, tables.initial_estimate, ch.initial] = mix[:, None] * b0[None, :]
+    tot = dict.fromkeys(METRICS, 0.0)
+    for _ in range(n_rounds):
+        acc = {"work": np.zeros((7 * tables.n_est, ch.n)), "rest": np.zeros((7 * tables.n_est, ch.n))}
+        for ti, task in enumerate(TASKS):
+            pe = strat[ti][None, :, :]                                # (1, e, s)
+            qq = q[ti][:, None, None]                                 # (h, 1, 1)
+            probs = tables.ws_probabilities(task, pe, qq)
+            r0 = p.time_rewards[task]
+            for ws in PLAYED:
+                W = D[ti] * probs[ws]
+                mass = W.sum()
+                if mass == 0.0:
+                    continue
+                base = {"check_success": r0.exec_check, "check_failure": r0.exec_check,
+                        "unchecked_success": r0.exec_quit, "unchecked_failure": r0.exec_quit,
+                        "quit": r0.quit_rexec}[ws]
+                if human_works(ws):
+                    tot["efficiency"] += base * (mass - f.lam * unit * float(W.sum((0, 1)) @ val))
+                else:
+                    tot["efficiency"] += base * mass
+                tot["accuracy"] += tables.accuracy_reward(ws) * mass / n_rounds
+                tot["fatigue_mean"] += float(W.sum((0, 1)) @ val) / n_rounds
+                kind = scenario_kind(ws)
+                T = tables.trust_np[f"{task}_{kind}"]
+                E = tables.estimator_np[(task, kind)]
+                W = np.tensordot(T, W, axes=(0, 0))                   # (h', e, s)
+                W = np.tensordot(E, W, axes=(0, 1))                   # (e', h', s)
+                acc["work" if human_works(ws) else "rest"] += (
+                    W.transpose(1, 0, 2).reshape(7 * tables.n_est, ch.n))
+        new = sum((mats[m] @ acc[m].T).T for m in acc).reshape(7, tables.n_est, ch.n)
+        D = mix[:, None, None, None] * new[None]
+        tot["trust_mean"] += float(new.sum((1, 2)) @ LEVELS) / n_rounds
+    last = D.sum(axis=0)
+    tot["trust_end"] = float(last.sum((1, 2)) @ LEVELS)
+    fs = last.sum((0, 1))
+    tot["fatigue_end"] = float(fs @ val)
+    fdist = np.bincount(lvl, weights=fs, minlength=f.levels + 1)
+    return Evaluation(task_mix, ch.model, ch.n, tot, tuple(float(v) for v in last.sum((1, 2))),
+                      tuple(float(v) for v in fdist))
