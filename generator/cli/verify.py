@@ -20,6 +20,9 @@ def register(sub: Any) -> None:
     s.add_argument("--no-prism-cross-check", action="store_true",
                    help="with PRISM installed and no --engine, verify cross-checks every point "
                         "of a float storm sweep against PRISM (engine both); this turns it off")
+    s.add_argument("--convergence", action="store_true",
+                   help="also write results/tables/convergence.* (finite model vs the game as "
+                        "the grids refine; slow the first time, cached)")
     s.set_defaults(func=run)
 
 
@@ -51,7 +54,8 @@ def run(args: argparse.Namespace) -> int:
     res = verify(results=results, jobs=args.jobs, force=args.force, sweep_file=args.sweep_file,
                  executor=args.executor, scheduler=args.scheduler, engine=args.engine,
                  params_file=args.params, baseline=args.baseline,
-                 prism_cross_check=not args.no_prism_cross_check)
+                 prism_cross_check=not args.no_prism_cross_check,
+                 convergence=args.convergence)
     for p in res.stale:
         print(f"STALE {p}")
     if res.records:
@@ -74,6 +78,11 @@ def run(args: argparse.Namespace) -> int:
     for g in res.goldens:
         for line in (g.lines if g.failed else ()):
             print(f"  {g.props} on {g.model}: {line}")
+    print(f"approximation (finite model vs the paper's game): {len(res.deviations)} metrics "
+          f"outside their bound, {len(res.approximation)} failing the gate "
+          f"(results/tables/approximation_summary.md)")
+    for line in res.approximation[:10]:
+        print(f"  FAIL {line}")
     print(f"paper Tables 3-5 sign agreement: {res.agreement[0]}/{res.agreement[1]} cells")
     print(f"sweep: {len(res.records)} points, {len(res.sweep_errors)} failed; engines: "
           f"{', '.join(res.engines)}")

@@ -16,18 +16,14 @@ import dataclasses
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Sequence
 
 import pandas as pd
 
-from generator.tolerances import CI_SLACK, RESULT_REL_TOL
+from generator.tolerances import RESULT_REL_TOL
 from generator.engines.prism import PrismEngine
 from generator.engines.storm import StormEngine, load_program, program_constants
 from generator.errors import HrcError
-from generator.model.game import build_tables
 from generator.model.params import load_params
-from generator.model.simulate import simulate
-from generator.model.strategies import strategy
 from generator.paths import MODELS, PROPERTIES, REQUIREMENTS_FILE, RESULTS
 from generator.pipeline.check import FAIL, PASS, UNSUPPORTED_STATUS, run_tests
 from generator.pipeline.collate import (dimension_columns, paper_comparison, records_frame,
@@ -38,9 +34,10 @@ from generator.pipeline.diff import Diff, compare, read_metrics, resolve_baselin
 from generator.pipeline.evidence import (Inputs, SectionEvidence, check_folder, run_inputs,
                                          write_inputs)
 from generator.pipeline.figures import model_figures, parameter_figure, result_figures
+from generator.pipeline.model_error import ErrorReport, write_convergence_table, write_error_tables
 from generator.pipeline.report import ReportFiles, ReportInputs, write_report
 from generator.pipeline.records import Record
-from generator.pipeline.sweep import SweepSpec, load_sweep, params_for, run_sweep, with_engine
+from generator.pipeline.sweep import load_sweep, run_sweep, with_engine
 from generator.props.constants import parse_constant_spec
 from generator.props.files import read_property_file
 from generator.props.requirements import Coverage, Verdict, coverage, evaluate, read_requirement_file
@@ -99,33 +96,6 @@ def run_goldens(models: list[Path], prop_files: list[Path]) -> list[GoldenRun]:
     return [golden_run(m, p) for m in models for p in prop_files]
 
 
-def belief_error(records: Sequence[Record], spec: SweepSpec, paths: int = 4000, seed: int = 7
-                 ) -> list[dict[str, Any]]:
-    """DTMC (finite estimator, fatigue levels) vs the exact-belief, continuous-fatigue
-    simulation of the same strategy: the approximation error of the finite model."""
-    rows = []
-    for rec in records:
-        pt = rec.point
-        if not rec.ok or pt.robot != "high":
-            continue
-        tables = build_tables(params_for(spec, pt), pt.robot)
-        table = strategy(tables, pt.strategy, pt.design_mix)
-        vals = {r.name: r.value for r in rec.run.results}
-        sim = simulate(tables, table, task_mix=pt.p, paths=paths, seed=seed,
-                       belief="exact", fatigue="continuous")
-        for metric, prop in (("efficiency", "efficiency"), ("accuracy", "accuracy"),
-                             ("trust_end", "trust_end"), ("fatigue_end", "fatigue_end")):
-            e = sim.estimates[metric]
-            v = vals.get(prop)
-            if not isinstance(v, (int, float)) or isinstance(v, bool):
-                continue
-            rows.append({"robot": pt.robot, "strategy": pt.strategy, "p": pt.p,
-                         "metric": metric, "dtmc": v, "exact_sim": e.mean,
-                         "ci95": e.half_width, "diff": v - e.mean,
-                         "within_ci": abs(v - e.mean) <= e.half_width + CI_SLACK})
-    return rows
-
-
 @dataclass(frozen=True)
 class CrossCheckSummary:
     """The cross-check over a sweep's records (their ``cross_check`` fields)."""
@@ -182,6 +152,8 @@ class VerifyResult:
     inputs: Inputs | None = None           # what this run computed from
     notes: tuple[str, ...] = ()            # e.g. figures not drawn for this sweep
     engine: str = ""                       # the sweep's engine choice (storm, prism, both, sim)
+    approximation: tuple[str, ...] = ()    # gated approximation failures (model_error.py)
+    deviations: tuple[str, ...] = ()       # rows of the selected representation outside bound
 
     @property
     def sweep_errors(self) -> list[Record]:
@@ -213,10 +185,12 @@ class VerifyResult:
         """Non-zero when models are stale, a point failed, a requirement failed (not XFAIL),
         passed although an XFAIL line expects it to fail (XPASS: the documented reason no
         longer describes the system), could not be evaluated, a swept configuration has no
-        requirement in scope (and is not declared OUT_OF_SCOPE), or a golden failed."""
+        requirement in scope (and is not declared OUT_OF_SCOPE), a golden failed, or the
+        approximation gate failed (pipeline/model_error.py: evaluator vs Storm, and metrics
+        outside their bound against the paper's game when fatigue.model = "spells")."""
         bad = [v for v in self.verdicts if v.status in ("FAIL", "ERROR", "XPASS")]
         uncovered = self.coverage is not None and not self.coverage.ok
-        return 1 if (self.stale or self.sweep_errors or bad or uncovered
+        return 1 if (self.stale or self.sweep_errors or bad or uncovered or self.approximation
                      or any(g.failed for g in self.goldens)) else 0
 
 
@@ -238,13 +212,17 @@ def verify(*, results: Path = RESULTS, jobs: int = 2, force: bool = False,
            goldens: bool = True, belief: bool = True, progress: bool = True,
            executor: str = "local", scheduler: str | None = None, engine: str | None = None,
            params_file: Path | None = None, baseline: str | None = None,
-           figures: bool = True, pdf: bool = True, prism_cross_check: bool = False) -> VerifyResult:
+           figures: bool = True, pdf: bool = True, prism_cross_check: bool = False,
+           convergence: bool = False) -> VerifyResult:
     """``prism_cross_check``: with PRISM installed, a float storm sweep (engine not given)
     runs as ``both`` (``hrc verify`` asks for it; the library default keeps the engine).
     ``params_file`` replaces the sweep file's parameter file (``--params``); models/ is
     always checked against the default parameter file it is rendered from. ``baseline``:
     what "results moved" compares with (see :mod:`generator.pipeline.diff`).
-    ``figures=False`` skips drawing the figures (tests of the gate itself)."""
+    ``figures=False`` skips drawing the figures (tests of the gate itself). ``belief``: the
+    approximation table (finite model vs the paper's game, pipeline/model_error.py) for a
+    sweep with one point per (robot, strategy, mix); ``convergence`` adds its convergence
+    table."""
     t0 = time.perf_counter()
     problems = stale(render_all(load_params()))     # models/ is rendered from paper.toml
     spec = load_sweep(sweep_file)
@@ -279,11 +257,6 @@ def verify(*, results: Path = RESULTS, jobs: int = 2, force: bool = False,
     verdicts = evaluate(req_doc.requirements, records)
     cover = coverage(req_doc, records)
     gold_runs = run_goldens(sorted(MODELS.glob("hrc_*_p0.5.pm")), _golden_files()) if goldens else []
-    berr = pd.DataFrame(belief_error(records, spec) if belief else [])
-    if not berr.empty:
-        berr.to_csv(results / "tables" / "belief_error.csv", index=False, float_format="%.10g")
-        (results / "tables" / "belief_error.md").write_text(
-            berr.to_markdown(index=False, floatfmt=".6g") + "\n")
     notes: list[str] = []
     figs = model_figures(params, results / "figures") if figures else []
     if figures and not df.empty:
@@ -301,6 +274,11 @@ def verify(*, results: Path = RESULTS, jobs: int = 2, force: bool = False,
     one_per_mix = not df.empty and not swept_parameters(df) \
         and "design_mix" not in dimension_columns(df)     # Tables 3-5: one value per (strategy, p)
     cmp = paper_comparison(df) if one_per_mix else pd.DataFrame()
+    approx: ErrorReport | None = (write_error_tables(params, results, records)
+                                  if belief and one_per_mix else None)
+    berr = approx.report_frame if approx is not None else pd.DataFrame()
+    if convergence:
+        write_convergence_table(params, results)
     agree = sign_agreement(cmp) if not cmp.empty else (0, 0)
     wall = time.perf_counter() - t0
     report = write_report(ReportInputs(
@@ -309,4 +287,6 @@ def verify(*, results: Path = RESULTS, jobs: int = 2, force: bool = False,
         belief=berr, figures=figs, stale=problems, wall_seconds=wall, sweep_file=spec.source,
         pdf=pdf, coverage=cover, evidence=evidence, changes=changes, inputs=current))
     return VerifyResult(tuple(problems), tuple(records), tuple(verdicts), tuple(gold_runs),
-                        agree, report, wall, cover, evidence, changes, current, tuple(notes), spec.engine)
+                        agree, report, wall, cover, evidence, changes, current, tuple(notes), spec.engine,
+                        approx.failures if approx is not None else (),
+                        approx.outside if approx is not None else ())

@@ -34,7 +34,8 @@ def fatigue_series(params: Params, pattern: Sequence[bool] | None = None
     (:func:`fatigue.continuous_curve`, F(0) = 0); ``chain``: the expected fatigue
     E[level] * F_max / levels of the discretised level chain started at level 0 (the
     same rested start), the distribution pushed through the work/rest level tables;
-    ``chain_level``: the same expectation in level units.
+    ``chain_level``: the same expectation in level units; ``spells``: E[F] of the spell
+    chain (fatigue.spell_chain), which lies on the continuous curve.
     """
     pat = list(expand_pattern(DEFAULT_FATIGUE_PATTERN) if pattern is None else pattern)
     f = params.fatigue
@@ -48,7 +49,15 @@ def fatigue_series(params: Params, pattern: Sequence[bool] | None = None
         dist = dist @ mats["work" if work else "rest"]
         expected.append(float(dist @ levels))
     chain_level = np.array(expected)
-    return {"t": np.arange(len(pat) + 1, dtype=float),
+    sp = fat.spell_chain(params)
+    vals = np.array([float(v) for v in sp.value])
+    sdist = np.zeros(sp.n)
+    sdist[sp.initial] = 1.0
+    spells = [float(sdist @ vals)]
+    for work in pat:
+        sdist = sdist @ sp.dense("work" if work else "rest")
+        spells.append(float(sdist @ vals))
+    return {"t": np.arange(len(pat) + 1, dtype=float), "spells": np.array(spells),
             "continuous": fat.continuous_curve(f, pat),
             "chain": chain_level * f.F_max / f.levels,
             "chain_level": chain_level,
@@ -80,7 +89,9 @@ def build_fig6(params: Params, pattern: Sequence[bool] | None = None) -> Figure:
         ax.plot(s["t"], s["continuous"], color="tab:blue", lw=2,
                 label="continuous model F(t) (eqs. 8-9)")
         ax.plot(s["t"], s["chain"], color="tab:red", lw=1.5, ls="--",
-                label=f"discretised level chain: E[level]\u00b7F_max/{f.levels}")
+                label=f"discretised level chain (fatigue.model=levels): E[level]\u00b7F_max/{f.levels}")
+        ax.plot(s["t"], s["spells"], color="black", lw=1.0, ls=":",
+                label="spell chain (fatigue.model=spells): E[F]")
         ax.set_xlim(0, s["t"][-1])
         ax.set_ylim(0, f.F_max * 1.05)
         ax.set_xlabel("round t (work/rest pattern: " + ", ".join(
