@@ -147,6 +147,9 @@ def test_fig6_plots_the_series(params):
     np.testing.assert_array_equal(chain.get_ydata(), s["chain"])
     legend = [t.get_text() for t in fig.axes[0].get_legend().get_texts()]
     assert any("continuous" in t for t in legend) and any("discretised" in t for t in legend)
+    # the spell chain's expectation lies on the paper's curve (no spell reaches its cap here)
+    spells = next(ln for lab, ln in lines.items() if lab.startswith("spell chain"))
+    np.testing.assert_allclose(spells.get_ydata(), s["continuous"], atol=1e-4)
 
 
 def test_fig6_custom_pattern(params):
