@@ -316,8 +316,8 @@ def test_passes_closer_than_the_approximation_error_are_marked(passing):
 
     _, results = passing
     # end to end: req_acc's quantity R{"c_rate"} is the simulated metric "accuracy"; the
-    # marked cells are the passes whose margin is below max |diff| of belief_error.csv
-    belief = pd.read_csv(results / "tables" / "belief_error.csv")
+    # marked cells are the passes whose margin is below max |diff| of approximation.csv (the selected representation)
+    belief = pd.read_csv(results / "tables" / "approximation.csv")
     err = belief.loc[belief["metric"] == "accuracy", "diff"].abs().max()
     acc = _accuracy(results)
     thin = sum(1 for v in acc.values() if 0 <= v - 0.9 < err)
