@@ -9,7 +9,7 @@ from pathlib import Path
 from typing import Any, Mapping, Sequence
 
 from generator.engines.base import UNSUPPORTED, CheckRun, error_result
-from generator.engines.compact import check_with_compact, translate
+from generator.engines.compact import check_with_compact, plan
 from generator.errors import EngineError
 from generator.props.files import NamedProperty
 from generator.render.prism import RenderedModel
@@ -18,11 +18,13 @@ NO_TRANSLATION = f"{UNSUPPORTED}no exact compact-form translation, and the full 
 
 
 def compact_text(text: str, horizon: int, full_text: str) -> str:
-    """The compact-form text of a property; EngineError when it has none."""
-    out = translate(text, horizon, full_text)
-    if out is None:
+    """The compact-form text the runner checks for a property (for ``G phi`` that is the
+    ``F !phi`` whose complement the runner reports: the same model-checking work);
+    EngineError when it has none."""
+    t = plan(text, full_text, horizon=horizon)
+    if t is None:
         raise EngineError(f"{text}: {NO_TRANSLATION}")
-    return out
+    return t.text
 
 
 def check_compact_only(engine: Any, *, full: RenderedModel, compact_path: Path, horizon: int,
@@ -30,7 +32,7 @@ def check_compact_only(engine: Any, *, full: RenderedModel, compact_path: Path, 
                        exact: bool = False) -> CheckRun:
     """:func:`check_with_compact` on the translatable properties; the others get an error
     result (in their place, the rest unaffected)."""
-    ok = [p for p in properties if translate(p.text, horizon, full.text) is not None]
+    ok = [p for p in properties if plan(p.text, full.text, horizon=horizon) is not None]
     if not ok:
         raise EngineError(f"{compact_path}: {NO_TRANSLATION} (for every property)")
     run = check_with_compact(engine, full_path=full.path, full_text=full.text, compact_path=compact_path,

@@ -48,8 +48,23 @@ def test_nothing_translatable_and_compact_text(two_rounds):
     _, full, comp, k = two_rounds
     with pytest.raises(EngineError, match="no exact compact-form translation"):
         check_compact_only(StormEngine(), full=full, compact_path=comp.path, horizon=k,
-                           properties=[NamedProperty(name="g", text='P=? [ G "end" ]', line=1)],
+                           properties=[NamedProperty(name="r", text='R{"time"}=? [ F ah=3 ]', line=1)],
                            constants={"x": 2, "p": 0.5})
     assert compact_text('R{"time"}=? [ F "end" ]', k, full.text) == f'R{{"time"}}=? [ C<={k} ]'
     with pytest.raises(EngineError):
-        compact_text('P=? [ G "end" ]', k, full.text)
+        compact_text('R{"time"}=? [ F ah=3 ]', k, full.text)
+
+
+def test_globally_is_checked_as_the_complement_the_runner_uses(two_rounds):
+    """G phi is answered as 1 - P[F !phi] on the compact form, as check_with_compact does
+    (bench's and the studies' fast path once refused it): the value equals that complement."""
+    _, full, comp, k = two_rounds
+    props = [NamedProperty(name="never", text="P=? [ G !(ah=3) ]", line=1),
+             NamedProperty(name="ever", text="P=? [ F ah=3 ]", line=2)]
+    run = check_compact_only(StormEngine(), full=full, compact_path=comp.path, horizon=k,
+                             properties=props, constants={"x": 2, "p": 0.5})
+    never, ever = run.result("never"), run.result("ever")
+    assert never.error is None and ever.error is None
+    assert 0 < ever.value < 1
+    assert never.value == pytest.approx(1 - ever.value, abs=1e-12)
+    assert compact_text("P=? [ G !(ah=3) ]", k, full.text).startswith("P=? [")
