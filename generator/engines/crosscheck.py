@@ -55,7 +55,7 @@ class Comparison:
     values: tuple[tuple[str, str], ...]  # (engine, formatted value)
     status: str  # one of STATUSES
     reason: str = ""
-    rel_diff: float | None = None  # |a - b| / max(|a|, |b|) of two numbers (0 when they overlap as ranges)
+    rel_diff: float | None = None  # |a - b| / max(|a|, |b|) of two numbers (0 when they overlap as ranges; None when both are within the absolute tolerance of 0)
 
     def describe(self) -> str:
         where = format_binding(self.constants) or "no constants"
@@ -154,7 +154,9 @@ def compare_results(a: PropertyResult, b: PropertyResult, *, rel_tol: float = TO
     gap = max(ra[0], rb[0]) - min(ra[1], rb[1])
     if math.isnan(gap) or (math.isinf(gap) and gap > 0):
         return "mismatch", "infinite vs finite", None
-    rel = max(gap, 0.0) / scale if scale else 0.0
+    # a relative difference only means something above the absolute floor: two values
+    # within abs_tol of 0 (1e-17 vs -1e-17) have no relative difference (None)
+    rel = max(gap, 0.0) / scale if scale > abs_tol else None
     if gap <= tol:
         return "agree", "", rel
     return "mismatch", f"differ by {gap:.3g} (tolerance {tol:.3g})", rel

@@ -19,7 +19,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from generator.tolerances import RESULT_REL_TOL
+from generator.tolerances import CROSS_CHECK_ABS, RESULT_REL_TOL
 from generator.engines.prism import PrismEngine
 from generator.engines.storm import StormEngine, load_program, program_constants
 from generator.errors import HrcError
@@ -116,7 +116,8 @@ class CrossCheckSummary:
         extra = f", {self.unsupported} unsupported" if self.unsupported else ""
         extra += f", {self.failed_points} points without both runs" if self.failed_points else ""
         return (f"cross-check: {self.points} points, {self.properties} properties, max rel. diff "
-                f"{self.max_rel_diff:.2g}, {self.mismatches} mismatches{extra} ({' vs '.join(self.engines)})")
+                f"{self.max_rel_diff:.2g} (values above {CROSS_CHECK_ABS:g} in magnitude), "
+                f"{self.mismatches} mismatches{extra} ({' vs '.join(self.engines)})")
 
 
 def cross_check_summary(records: Sequence[Record], engine: str = "") -> CrossCheckSummary:

@@ -76,7 +76,7 @@ def test_sweep_both_agreeing_keeps_both_runs_and_the_outcome(tmp_path, capsys, f
     assert rec.run_of("prism").precision.startswith("PRISM -explicit -relative -epsilon 1e-10")
     assert rec.run_of("storm").precision.startswith("Storm sound solvers, precision 1e-10")
     assert [c.status for c in rec.cross_check] == ["agree", "agree"]
-    assert max(c.rel_diff for c in rec.cross_check) <= 1e-12  # Storm: 1 - 1e-16 for "terminates"
+    assert max(c.rel_diff or 0.0 for c in rec.cross_check) <= 1e-12  # Storm: 1 - 1e-16 for "terminates"
 
 
 def test_engine_rule_command_line_overrides_the_file_only_when_given(tmp_path, capsys, fake_prism):
