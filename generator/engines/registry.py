@@ -82,13 +82,10 @@ class PointChecker(Protocol):
 
 
 @dataclass(frozen=True)
-class FastPathChecker:
-    """An engine on the compact form where a property translates exactly, on the full model
-    otherwise (same numbers, far fewer states)."""
+class _OnEngine:
+    """A point checker that is one engine: its name, availability and version are the engine's."""
 
     engine: Engine
-    uses_compact = True
-    statistical = False
 
     @property
     def name(self) -> str:
@@ -102,6 +99,15 @@ class FastPathChecker:
 
     def version(self) -> str:
         return self.engine.version()
+
+
+@dataclass(frozen=True)
+class FastPathChecker(_OnEngine):
+    """An engine on the compact form where a property translates exactly, on the full model
+    otherwise (same numbers, far fewer states)."""
+
+    uses_compact = True
+    statistical = False
 
     def check_point(self, point: PointModel) -> CheckRun:
         if point.compact is None:
@@ -114,25 +120,11 @@ class FastPathChecker:
 
 
 @dataclass(frozen=True)
-class FullModelChecker:
+class FullModelChecker(_OnEngine):
     """An engine on the full model: an independent check of the fast path."""
 
-    engine: Engine
     uses_compact = False
     statistical = False
-
-    @property
-    def name(self) -> str:
-        return self.engine.name
-
-    def available(self) -> bool:
-        return self.engine.available()
-
-    def unavailable_reason(self) -> str:
-        return self.engine.unavailable_reason()
-
-    def version(self) -> str:
-        return self.engine.version()
 
     def check_point(self, point: PointModel) -> CheckRun:
         return self.engine.check(model=point.model, properties=point.properties,

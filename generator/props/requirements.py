@@ -55,8 +55,8 @@ class Condition:
 
 
 @dataclass(frozen=True)
-class ExpectedFailure:
-    """One XFAIL line: where it is, which points it covers, and why they fail."""
+class _ConditionLine:
+    """A comment line of the requirement file that names points and gives a reason."""
 
     condition: Condition
     reason: str
@@ -69,17 +69,13 @@ class ExpectedFailure:
 
 
 @dataclass(frozen=True)
-class OutOfScope:
+class ExpectedFailure(_ConditionLine):
+    """One XFAIL line: where it is, which points it covers, and why they fail."""
+
+
+@dataclass(frozen=True)
+class OutOfScope(_ConditionLine):
     """One OUT_OF_SCOPE line: configurations no requirement is meant to cover."""
-
-    condition: Condition
-    reason: str
-    source: str
-    line: int
-
-    @property
-    def location(self) -> str:
-        return f"{self.source}:{self.line}"
 
 
 @dataclass(frozen=True)
