@@ -14,7 +14,11 @@ PRISM-only path operators Storm lacks by exact complements (``G``, ``W``, ``R``)
 from __future__ import annotations
 
 import re
+import sys
+import threading
+from contextlib import contextmanager
 from fractions import Fraction
+from typing import Iterator
 
 from generator.errors import PropertyFileError
 from generator.props.prism_ast import (Binary, Bound, Filter, Func, Ident, Ite, Label, Lit, Node, PathQuant, Query,
@@ -334,10 +338,42 @@ class _Parser:
         return self.expression(True)
 
 
+# Recursive descent spends about 15 Python frames per nesting level, and rendered models
+# nest `c ? a : (c' ? b : ...)` 70 deep and more (the spells' curve tables), past CPython's
+# default limit of 1000 frames. Python >= 3.11 runs Python-to-Python calls without growing
+# the C stack, so a higher limit while parsing is safe; it is raised once for all threads
+# that parse at the same time and restored when the last one is done.
+PARSE_RECURSION_LIMIT = 30_000      # ~2000 nesting levels
+_limit_lock = threading.Lock()
+_limit_users = 0
+_limit_saved = 0
+
+
+@contextmanager
+def _room_to_recurse() -> Iterator[None]:
+    global _limit_users, _limit_saved
+    with _limit_lock:
+        if _limit_users == 0:
+            _limit_saved = sys.getrecursionlimit()
+            sys.setrecursionlimit(max(_limit_saved, PARSE_RECURSION_LIMIT))
+        _limit_users += 1
+    try:
+        yield
+    finally:
+        with _limit_lock:
+            _limit_users -= 1
+            if _limit_users == 0:
+                sys.setrecursionlimit(_limit_saved)
+
+
 def parse_property(text: str) -> Node:
     """Parse one PRISM property (without its ``"name":`` prefix)."""
     p = _Parser(text)
-    node = p.expression(False)
+    with _room_to_recurse():
+        try:
+            node = p.expression(False)
+        except RecursionError:
+            p.fail(f"expression nested more than ~{PARSE_RECURSION_LIMIT // 15} levels deep")
     if p.peek()[0] != "eof":
         p.fail("unexpected text after the property")
     return node

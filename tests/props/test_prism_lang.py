@@ -4,6 +4,7 @@ ResultTesting)."""
 
 from __future__ import annotations
 
+import sys
 from fractions import Fraction
 
 import pytest
@@ -11,6 +12,7 @@ import pytest
 from generator.props.args_files import parse_args_line
 from generator.props.prism_lang import (Binary, Filter, Func, Label, PathQuant, PrismSyntaxError, Query, Temporal,
                                         complemented_query, parse_property, strip_parens, to_text)
+from generator.props.prism_ast import Ite
 from generator.props.results import parse_result_value, results_in_comment
 
 
@@ -106,3 +108,17 @@ def test_args_lines_map_prism_switches() -> None:
     assert o.ignored == ("-ex", "-epsilon 1e-8") and o.unsupported is None
     assert parse_args_line("-fair").unsupported and "fairness" in parse_args_line("-fair").unsupported
     assert parse_args_line("-mtbdd").key() == parse_args_line("-ex").key()  # same run
+
+
+def test_deep_nesting_parses_and_restores_the_recursion_limit() -> None:
+    before = sys.getrecursionlimit()
+    text = "0"
+    for k in range(400):
+        text = f"(x={k} ? {k} : {text})"
+    node = strip_parens(parse_property(text))
+    depth = 0
+    while isinstance(node, Ite):
+        node = strip_parens(node.other)
+        depth += 1
+    assert depth == 400
+    assert sys.getrecursionlimit() == before
