@@ -162,6 +162,8 @@ class _Parser:
         left = self.binary_chain(path, level + 1)
         while self.peek()[0] == "op" and self.peek()[1] in self._LEVELS[level]:
             op = self.take()[1]
+            if op == "=>":  # PRISM reads a => b => c as a => (b => c)
+                return Binary(op, left, self.binary_chain(path, level))
             left = Binary(op, left, self.binary_chain(path, level + 1))
         return left
 

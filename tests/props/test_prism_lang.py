@@ -31,6 +31,17 @@ def test_arithmetic_precedence_and_implication() -> None:
     assert isinstance(imp, Binary) and imp.op == "=>" and isinstance(imp.right, Query) and imp.right.rel == ">="
 
 
+def test_implication_groups_to_the_right_and_binds_looser_than_iff() -> None:
+    # PRISM 4.10 on a 2-state DTMC in s=0 (s=1 false): "s=1 => s=1 => s=1" is true (so it is
+    # s=1 => (s=1 => s=1); grouped to the left it is false), and "s=1 => s=1 <=> s=1" is true,
+    # as s=1 => (s=1 <=> s=1) (while (s=1 => s=1) <=> s=1 is false).
+    chain = parse_property("a => b => c")
+    assert isinstance(chain, Binary) and chain.op == "=>" and to_text(chain.left) == "a"
+    assert isinstance(chain.right, Binary) and chain.right.op == "=>"
+    iff = parse_property("a => b <=> c")
+    assert isinstance(iff, Binary) and iff.op == "=>" and isinstance(iff.right, Binary) and iff.right.op == "<=>"
+
+
 def test_queries_filters_and_state_filters() -> None:
     f = parse_property('filter(forall, "init" => P>=1 [ F "stable" ])')
     assert isinstance(f, Filter) and f.op == "forall" and f.states is None
