@@ -207,7 +207,8 @@ def complement_path(path: Node) -> Node | None:
 _FLIP = {"<": ">", "<=": ">=", ">": "<", ">=": "<=", "min": "max", "max": "min", "=?": "=?", "": ""}
 
 
-def _flip(rel: str) -> str:
+def flip_relation(rel: str) -> str:
+    """The relation of the complement query: min <-> max, < <-> >, <= <-> >= (``=?`` kept)."""
     m = re.fullmatch(r"(min|max|)(=\?|<=|<|>=|>)", rel)
     assert m, rel
     return _FLIP[m.group(1)] + _FLIP[m.group(2)]
@@ -221,4 +222,4 @@ def complemented_query(q: Query) -> Query | None:
     if comp is None:
         return None
     bound = None if q.bound is None else Binary("-", Lit(1, "1"), Unary("()", q.bound))
-    return replace(q, rel=_flip(q.rel), bound=bound, path=comp)
+    return replace(q, rel=flip_relation(q.rel), bound=bound, path=comp)

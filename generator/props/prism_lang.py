@@ -370,7 +370,11 @@ def _room_to_recurse() -> Iterator[None]:
 
 def parse_property(text: str) -> Node:
     """Parse one PRISM property (without its ``"name":`` prefix)."""
-    p = _Parser(text)
+    return _parse(_Parser(text))
+
+
+def _parse(p: _Parser) -> Node:
+    """The property of parser ``p`` (also used by :mod:`generator.props.prism_spans`)."""
     with _room_to_recurse():
         try:
             node = p.expression(False)

@@ -13,6 +13,7 @@ from generator.props.args_files import parse_args_line
 from generator.props.prism_lang import (Binary, Filter, Func, Label, PathQuant, PrismSyntaxError, Query, Temporal,
                                         complemented_query, parse_property, strip_parens, to_text)
 from generator.props.prism_ast import Ite
+from generator.props.prism_spans import parse_property_spans
 from generator.props.results import parse_result_value, results_in_comment
 
 
@@ -40,6 +41,21 @@ def test_implication_groups_to_the_right_and_binds_looser_than_iff() -> None:
     assert isinstance(chain.right, Binary) and chain.right.op == "=>"
     iff = parse_property("a => b <=> c")
     assert isinstance(iff, Binary) and iff.op == "=>" and isinstance(iff.right, Binary) and iff.right.op == "<=>"
+
+
+def test_source_spans_give_each_node_as_written() -> None:
+    q, spans = parse_property_spans('P>= 0.5 [ F<=N-1 (trust = 3 & (x+1)>2) ]')
+    assert isinstance(q, Query) and isinstance(q.path, Temporal) and q.path.bound is not None
+    inner = strip_parens(q.path.right)
+    assert isinstance(inner, Binary)
+    assert [spans.source(n) for n in (q.bound, q.path.bound.upper, q.path.right, inner.left, inner.right)] == \
+        ["0.5", "N-1", "(trust = 3 & (x+1)>2)", "trust = 3", "(x+1)>2"]
+    assert spans.source(parse_property("trust = 3")) is None  # another parse's node
+    for text in ("a => b", 'filter(max, R{"r"}min=? [ C<=10 {s=0}{max} ], "init")', 'P>=1 [ (F<=3 a) U[2,N] !b ]'):
+        assert parse_property_spans(text)[0] == parse_property(text)  # the same grammar
+    deep = "x=" + "(c ? 1 : " * 70 + "0" + ")" * 70
+    node, spans = parse_property_spans(deep)
+    assert node == parse_property(deep) and spans.source(node) == deep
 
 
 def test_queries_filters_and_state_filters() -> None:
