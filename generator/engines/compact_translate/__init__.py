@@ -26,22 +26,17 @@ draws the next) and with ``r = N``. Hence, for state formulas over any model var
 Anything else (LTL, filters, a reward to a target that is not reached on every path, a
 target whose rounds form several windows, ...) returns ``None``: the caller checks it on the
 full model. The rules are tested property by property against the full model in exact
-arithmetic (tests/engines/test_compact.py). The package: ``syntax`` (tokens, AST),
-``parser`` (text -> AST -> text), ``facts`` (what is read from the model texts),
-``translate`` (the rules).
+arithmetic (tests/engines/test_compact.py). The package: ``syntax`` (the round counter,
+the instant rewards, the exception), ``fragment`` (the property read by PRISM's grammar,
+:mod:`generator.props.prism_lang`, normalised into the fragment, and printed back),
+``facts`` (what is read from the model texts), ``translate`` (the rules).
 """
 
 from __future__ import annotations
 
-from generator.engines.compact_translate.syntax import (Atom, BinOp, Bool, Cumulative, Globally,
-                                                        INSTANT_REWARDS, Instant, Label, Not,
-                                                        Operator, PathF, ROUND_VAR, State, Tok,
-                                                        Until, Untranslatable, tokenize)
-from generator.engines.compact_translate.parser import Parser, operator_from, parse, show
+from generator.engines.compact_translate.syntax import INSTANT_REWARDS, ROUND_VAR, Untranslatable
 from generator.engines.compact_translate.facts import ModelFacts, model_facts, reward_blocks
 from generator.engines.compact_translate.translate import Translation, translate_property
 
-__all__ = ["Atom", "BinOp", "Bool", "Cumulative", "Globally", "INSTANT_REWARDS", "Instant",
-           "Label", "ModelFacts", "Not", "Operator", "Parser", "PathF", "ROUND_VAR", "State",
-           "Tok", "Translation", "Until", "Untranslatable", "model_facts", "operator_from",
-           "parse", "reward_blocks", "show", "tokenize", "translate_property"]
+__all__ = ["INSTANT_REWARDS", "ModelFacts", "ROUND_VAR", "Translation", "Untranslatable",
+           "model_facts", "reward_blocks", "translate_property"]
