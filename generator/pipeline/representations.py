@@ -1,0 +1,152 @@
+"""Which finite model to commit: every candidate representation against the paper's game,
+and what it costs the model checker (issue 16: "choose the default by the error table").
+
+For each candidate (fatigue representation x estimator resolution) and every point of the
+paper's sweep (both robots, 5 mixes, 3 strategies) the finite model's exact metrics
+(model/evaluate.py, tested equal to Storm) are compared with the paper's game simulated
+with the exact Bayes filter and the continuous curves (model_error.exact_game, same
+settings and cache), under the same bound as the approximation table. Beside the error the
+table prints what the candidate costs Storm, measured on one point: the compact model's
+states and transitions, its build time, and the time of one 100-round cumulative reward
+(``R{"time"}=? [ C<=K ]``, the commonest query shape). The sweep estimate is
+30 points x (build + properties x that time) / jobs: measured parts, extrapolated total
+(stated as such; a lower bound, see the table's header). Written by ``hrc verify --convergence`` into
+results/tables/representations.{csv,md}.
+"""
+
+from __future__ import annotations
+
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Sequence
+
+import pandas as pd
+
+from generator.engines.storm import StormEngine
+from generator.model.game import build_tables
+from generator.model.params import Params
+from generator.model.strategies import MODELS, strategy
+from generator.model.vocabulary import STRATEGY_CODE
+from generator.pipeline.markdown import markdown_table
+from generator.pipeline.model_error import (METRICS, ErrorSettings, bound, exact_game,
+                                            finite_model)
+from generator.props.files import NamedProperty
+from generator.render.prism import COMPACT, horizon_steps, render_model
+
+
+@dataclass(frozen=True)
+class Candidate:
+    label: str
+    changes: tuple[tuple[str, Any], ...]     # dotted parameter -> value
+
+    def apply(self, params: Params) -> Params:
+        for key, value in self.changes:
+            params = params.replace(key, value)
+        return params
+
+
+CANDIDATES: tuple[Candidate, ...] = (
+    Candidate("levels, r=1", (("fatigue.model", "levels"), ("estimator.resolution", 1))),
+    Candidate("levels, r=4", (("fatigue.model", "levels"), ("estimator.resolution", 4))),
+    Candidate("spells, r=1", (("fatigue.model", "spells"), ("estimator.resolution", 1))),
+    Candidate("spells, r=2", (("fatigue.model", "spells"), ("estimator.resolution", 2))),
+    Candidate("spells, r=4", (("fatigue.model", "spells"), ("estimator.resolution", 4))),
+)
+COST_POINT = ("high", 0.5, "single-round")   # the point whose compact model is built
+
+
+def errors(params: Params, candidate: Candidate, settings: ErrorSettings,
+           robots: Sequence[str] | None = None, mixes: Sequence[float] | None = None
+           ) -> pd.DataFrame:
+    """One row per (robot, strategy, mix, metric) for one candidate (cached evaluations)."""
+    p = candidate.apply(params)
+    rows = []
+    for robot in robots or list(p.robots):
+        tabs = build_tables(p, robot)
+        for mix in mixes or p.design_task_mixes:
+            for model in MODELS:
+                table = strategy(tabs, model, mix)
+                game = exact_game(tabs, table, mix, settings)
+                vals = finite_model(tabs, table, mix, settings)
+                for metric in METRICS:
+                    g, ci = game[metric]
+                    d = vals[metric] - g
+                    rows.append({"candidate": candidate.label, "robot": robot, "strategy": model,
+                                 "p": mix, "metric": metric, "diff": d,
+                                 "within": abs(d) <= bound(metric, g, ci) + 1e-12,
+                                 "fatigue_states": vals["fatigue_states"],
+                                 "estimates": tabs.n_est})
+    return pd.DataFrame(rows)
+
+
+def storm_cost(params: Params, candidate: Candidate, engine: StormEngine | None = None
+               ) -> dict[str, Any]:
+    """Build the candidate's compact model at COST_POINT and time one C<=K reward."""
+    robot, mix, model = COST_POINT
+    p = candidate.apply(params)
+    rendered = render_model(build_tables(p, robot), COMPACT, mix)
+    k = horizon_steps(p.rounds)
+    prop = NamedProperty("efficiency", f'R{{"time"}}=? [ C<={k} ]', 1)
+    eng = engine or StormEngine()
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / rendered.path.name
+        path.write_text(rendered.text)
+        run = eng.check(model=path, properties=[prop],
+                        constants={"p": mix, "x": STRATEGY_CODE[model]})
+    res = run.result("efficiency")
+    return {"compact_states": run.states, "compact_transitions": run.transitions,
+            "build_s": run.build_seconds, "property_s": res.seconds,
+            "efficiency": res.value}
+
+
+def choice_table(params: Params, *, candidates: Sequence[Candidate] = CANDIDATES,
+                 settings: ErrorSettings = ErrorSettings(), n_properties: int = 49,
+                 jobs: int = 2, measure_cost: bool = True) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """(summary per candidate, every row)."""
+    frames, summary = [], []
+    for cand in candidates:
+        df = errors(params, cand, settings)
+        frames.append(df)
+        row: dict[str, Any] = {"candidate": cand.label,
+                               "within_bound": f"{int(df['within'].sum())}/{len(df)}"}
+        for metric in METRICS:
+            g = df[df["metric"] == metric]
+            row[f"{metric}_max_abs_diff"] = float(g["diff"].abs().max())
+        row["fatigue_states"] = int(df["fatigue_states"].iloc[0])
+        row["estimates"] = int(df["estimates"].iloc[0])
+        if measure_cost:
+            cost = storm_cost(params, cand)
+            row.update({k: cost[k] for k in ("compact_states", "compact_transitions",
+                                             "build_s", "property_s")})
+            n_points = len(df) // len(METRICS)
+            row["sweep_s_estimate"] = n_points * (cost["build_s"]
+                                                  + n_properties * cost["property_s"]) / jobs
+        summary.append(row)
+    return pd.DataFrame(summary), pd.concat(frames, ignore_index=True)
+
+
+def write_choice_table(params: Params, results: Path,
+                       settings: ErrorSettings = ErrorSettings(), **kw: Any) -> list[Path]:
+    """results/tables/representations{,_rows}.{csv,md}."""
+    summary, rows = choice_table(params, settings=settings, **kw)
+    out = results / "tables"
+    out.mkdir(parents=True, exist_ok=True)
+    robot, mix, model = COST_POINT
+    head = ("# Candidate finite models: error against the paper's game and cost to Storm\n\n"
+            f"Error: all points of the paper's sweep x {len(METRICS)} metrics, finite model "
+            f"(exact, forward propagation) vs the game (exact Bayes filter, continuous curves, "
+            f"{settings.paths} paths, seed {settings.seed}); bound as in approximation.md. "
+            f"Cost: the compact model of {robot}, P(nrm) = {mix:g}, {model}, built by Storm "
+            "(states, transitions, build seconds) and one `R{\"time\"}=? [ C<=K ]` (seconds); "
+            "`sweep_s_estimate` = points x (build + 49 properties x that time) / 2 jobs: an "
+            "extrapolation from those two measurements, not a measured sweep, and a lower "
+            "bound (it leaves out rendering, process start-up and the full-model builds of "
+            "untranslated questions; `make bench` measures the real sweep of the committed "
+            "default). Measured on the machine that ran `hrc verify --convergence`.\n\n")
+    files = []
+    for name, frame in (("representations", summary), ("representations_rows", rows)):
+        frame.to_csv(out / f"{name}.csv", index=False, float_format="%.6g")
+        (out / f"{name}.md").write_text(head + markdown_table(frame) + "\n")
+        files += [out / f"{name}.csv", out / f"{name}.md"]
+    return files
