@@ -143,7 +143,11 @@ def write_choice_table(params: Params, results: Path,
             "extrapolation from those two measurements, not a measured sweep, and a lower "
             "bound (it leaves out rendering, process start-up and the full-model builds of "
             "untranslated questions; `make bench` measures the real sweep of the committed "
-            "default). Measured on the machine that ran `hrc verify --convergence`.\n\n")
+            "default). Measured on the machine that ran `hrc verify --convergence`.\n\n"
+            f"Provenance: parameters {Path(params.source).name} (digest "
+            f"{params.digest()[:16]}), each candidate = those with the changes its label "
+            f"names; engine {StormEngine().version()}; regenerate with "
+            "`hrc verify --convergence`.\n\n")
     files = []
     for name, frame in (("representations", summary), ("representations_rows", rows)):
         frame.to_csv(out / f"{name}.csv", index=False, float_format="%.6g")
