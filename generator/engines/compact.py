@@ -62,12 +62,20 @@ def _complement(r: PropertyResult) -> PropertyResult:
                                upper=None if r.lower is None else 1 - r.lower)
 
 
+_FULL_FOR_QUALITATIVE = (
+    "checked on the full model: a bound of 0 or 1 on an unbounded path, which the full model "
+    "decides by prob0/prob1 precomputation; on the compact form the path is step-bounded and "
+    "this engine would compare a float with the bound")
+
+
 def check_with_compact(engine: Any, *, full_path: Path, full_text: str, compact_path: Path,
                        horizon: int, properties: Sequence[Any], constants: Mapping[str, Any],
                        exact: bool = False, compact_text: str | None = None) -> CheckRun:
     """Check every property, translated ones on the compact model and the rest on the full
     one (one build for all of them), and merge the answers in the original order under
-    their original texts."""
+    their original texts. A bound of 0 or 1 on an unbounded path goes to the full model unless
+    the engine decides such bounds by graph analysis (``engine.qualitative_by_graph``, Storm:
+    engines/storm/qualitative.py), so it never flips at 1 - 1e-16 on the compact form."""
     ctext = compact_text if compact_text is not None else Path(compact_path).read_text()
     try:
         facts = model_facts(full_text, ctext)
@@ -76,10 +84,15 @@ def check_with_compact(engine: Any, *, full_path: Path, full_text: str, compact_
     except Untranslatable:
         facts = None
     plans = []
+    to_full: set[str] = set()   # translatable, but a bound of 0 or 1 this engine would compare as a float
+    by_graph = getattr(engine, "qualitative_by_graph", False)
     for p in properties:
         t = None
         if facts is not None:
             t = translate_property(expand_property_text(p, constants=constants), facts)
+            if t is not None and t.qualitative_unbounded and not by_graph:
+                t = None     # see Translation.qualitative_unbounded: the full model decides it
+                to_full.add(p.name)
         plans.append((p, t))
     cprops = [dataclasses.replace(p, text=t.text, declarations=()) for p, t in plans if t]
     fprops = [p for p, t in plans if t is None]
@@ -94,13 +107,18 @@ def check_with_compact(engine: Any, *, full_path: Path, full_text: str, compact_
             r = run_c.result(p.name)
             if t.complement:
                 r = _complement(r)
-            note = (f"checked on the compact form as {'1 - ' if t.complement else ''}{t.text} "
+            value_complement = t.complement and not isinstance(r.value, bool)  # a bound: flipped in t.text
+            note = (f"checked on the compact form as {'1 - ' if value_complement else ''}{t.text} "
                     f"({t.rule})")
             results.append(dataclasses.replace(r, text=p.text,
                                                note=f"{r.note}; {note}" if r.note else note))
         else:
             assert run_f is not None
-            results.append(run_f.result(p.name))
+            r = run_f.result(p.name)
+            if p.name in to_full:
+                r = dataclasses.replace(r, note=f"{r.note}; {_FULL_FOR_QUALITATIVE}" if r.note
+                                        else _FULL_FOR_QUALITATIVE)
+            results.append(r)
     built = run_c or run_f
     assert built is not None
     notes = [f"compact form {compact_path.name}: {run_c.states} states, {run_c.transitions} "

@@ -23,6 +23,11 @@ class Translation:
     text: str            # the property on the compact model
     complement: bool     # the full model's value is 1 - this value (G via F)
     rule: str            # short description for the record's note
+    qualitative_unbounded: bool = False
+    """A P bound of 0 or 1 on an unbounded path of the full model: there a graph analysis
+    decides it (prob0/prob1), on the compact form the path is step-bounded, so an engine
+    that decides such a bound by comparing the computed float (PRISM) can flip it at 1 - 1e-16
+    (engines/compact.py then checks it on the full model)."""
 
 
 def _not(f: Node) -> Unary:
@@ -273,10 +278,20 @@ class _Translator:
             eventually, _ = self.eventually(TRUE, _not(path.right), *window(path))
             bound = None if op.bound is None else _one_minus(to_text(op.bound))
             return Translation(self.show(replace(op, rel=flip_relation(op.rel), bound=bound,
-                                                 path=eventually)), True, "G as 1 - F !phi")
+                                                 path=eventually)), True, "G as 1 - F !phi",
+                               _qualitative(op) and window(path)[1] is None)
         assert path.left is not None
         eventually, _ = self.eventually(path.left, path.right, *window(path))
-        return Translation(self.show(replace(op, path=eventually)), False, "step window")
+        return Translation(self.show(replace(op, path=eventually)), False, "step window",
+                           _qualitative(op) and window(path)[1] is None)
+
+
+def _qualitative(op: Query) -> bool:
+    """A probability bound of 0 or 1 (``P>=1``, ``P>0``, ``P<1``, ``P<=0``, ``P>1``, ...)."""
+    try:
+        return op.bound is not None and Decimal(to_text(op.bound)) in (0, 1)
+    except InvalidOperation:
+        return False
 
 
 def _norm(body: str) -> str:

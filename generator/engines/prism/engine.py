@@ -26,6 +26,7 @@ import tempfile
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
+from typing import ClassVar
 
 from generator.engines.base import CheckRun, PropertyResult
 from generator.engines.prism.combine import combine_prism_output, unsupported_message
@@ -84,6 +85,7 @@ def _model_was_read(stdout: str) -> bool:
 @dataclass(frozen=True)
 class PrismEngine:
     name: str = "prism"
+    qualitative_by_graph: ClassVar[bool] = False  # PRISM compares a step-bounded P with 0 or 1 as a float
     executable: str | None = None  # default: $PRISM, then `prism` on PATH
     timeout_seconds: float = 1800.0  # per PRISM call
     epsilon: float = SOLVER_PRECISION  # relative convergence criterion (see the module docstring)

@@ -26,10 +26,10 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from fractions import Fraction
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 from generator.engines.base import UNSUPPORTED, CheckRun, PropertyResult, error_result
-from generator.engines.storm import ctmc, multi, studies_api, validity
+from generator.engines.storm import ctmc, multi, qualitative, studies_api, validity
 from generator.engines.storm.evaluate import EvaluationError, Evaluator
 from generator.engines.storm.parametric import check_parametric
 from generator.engines.storm.plain import _check_plain, _check_threshold, _with_seconds, check_pomdp
@@ -51,6 +51,7 @@ class StormEngine:
     """stormpy engine. POMDP limits are keyword fields (belief-exploration budgets)."""
 
     name: str = "storm"
+    qualitative_by_graph: ClassVar[bool] = True  # P bounds of 0 or 1 by graph analysis (qualitative.py)
     pomdp_max_beliefs: int = 20_000  # belief unfolding: max explored beliefs
     pomdp_max_seconds: int = 60  # belief unfolding: exploration time budget (s)
     pomdp_resolution: int = 2  # belief discretisation resolution (cost grows fast: res 4 is ~5x res 2)
@@ -234,6 +235,9 @@ class StormEngine:
                 return check_pomdp(self, stormpy, built, canonic, p, prop, exact=exact)
             if ctmc.is_instantaneous_reward(stormpy, built, prop):
                 return ctmc.check_instantaneous(stormpy, built, p, prop, exact=exact)
+            decided = qualitative.decide(stormpy, built, p, prop)   # a bound of 0 or 1: by graph
+            if decided is not None:
+                return decided
             if not exact:
                 decided = _check_threshold(stormpy, prog, built, p, prop, env=env)
                 if decided is not None:

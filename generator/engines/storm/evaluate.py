@@ -16,7 +16,7 @@ from collections.abc import Mapping
 from fractions import Fraction
 from typing import Any, Callable
 
-from generator.engines.storm import ctl, ctmc
+from generator.engines.storm import ctl, ctmc, qualitative
 from generator.props.prism_lang import Binary, Filter, Func, Ident, Ite, Label, Lit, Node, PathQuant, Query, Unary, to_text
 from generator.props.results import _binary, _function
 
@@ -49,6 +49,10 @@ class Evaluator:
         if text in self._cache:
             return self._cache[text]
         prop = self.leaves[text]
+        by_graph = qualitative.satisfying_states(self.stormpy, self.built, prop)   # a bound of 0 or 1
+        if by_graph is not None:
+            self._cache[text] = [bool(v) for v in by_graph[0]]
+            return self._cache[text]
         env = self.env
         if env is not None and ctmc.is_instantaneous_reward(self.stormpy, self.built, prop):
             env = self.stormpy.Environment()  # see ctmc.py: the sound mode is wrong here
