@@ -27,17 +27,31 @@ def compact_text(text: str, horizon: int, full_text: str) -> str:
     return t.text
 
 
+QUALITATIVE_ON_FULL = (f"{UNSUPPORTED}a bound of 0 or 1 on an unbounded path: this engine would decide it "
+                       "on the compact form by comparing a float, and the full model is not built here")
+
+
+def _why_not_compact(engine: Any, text: str, full_text: str, horizon: int) -> str | None:
+    """None when the compact form answers ``text`` for ``engine`` (engines/compact.py)."""
+    t = plan(text, full_text, horizon=horizon)
+    if t is None:
+        return NO_TRANSLATION
+    if t.qualitative_unbounded and not getattr(engine, "qualitative_by_graph", False):
+        return QUALITATIVE_ON_FULL
+    return None
+
+
 def check_compact_only(engine: Any, *, full: RenderedModel, compact_path: Path, horizon: int,
                        properties: Sequence[NamedProperty], constants: Mapping[str, Any],
                        exact: bool = False) -> CheckRun:
     """:func:`check_with_compact` on the translatable properties; the others get an error
     result (in their place, the rest unaffected)."""
-    ok = [p for p in properties if plan(p.text, full.text, horizon=horizon) is not None]
+    why_not = {p.name: _why_not_compact(engine, p.text, full.text, horizon) for p in properties}
+    ok = [p for p in properties if why_not[p.name] is None]
     if not ok:
         raise EngineError(f"{compact_path}: {NO_TRANSLATION} (for every property)")
     run = check_with_compact(engine, full_path=full.path, full_text=full.text, compact_path=compact_path,
                              horizon=horizon, properties=ok, constants=constants, exact=exact)
-    done = {p.name for p in ok}
-    results = tuple(run.result(p.name) if p.name in done else error_result(p, NO_TRANSLATION)
+    results = tuple(run.result(p.name) if why_not[p.name] is None else error_result(p, why_not[p.name])
                     for p in properties)
     return dataclasses.replace(run, results=results)

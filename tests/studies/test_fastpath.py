@@ -14,7 +14,9 @@ from generator.model.game import build_tables  # noqa: E402
 from generator.model.strategies import multi_round  # noqa: E402
 from generator.props.files import NamedProperty  # noqa: E402
 from generator.render.prism import COMPACT, horizon_steps, render_model  # noqa: E402
-from generator.studies.fastpath import NO_TRANSLATION, check_compact_only, compact_text  # noqa: E402
+from generator.engines.prism import PrismEngine  # noqa: E402
+from generator.studies.fastpath import (NO_TRANSLATION, QUALITATIVE_ON_FULL, check_compact_only,  # noqa: E402
+                                        compact_text)
 
 
 @pytest.fixture(scope="module")
@@ -68,3 +70,23 @@ def test_globally_is_checked_as_the_complement_the_runner_uses(two_rounds):
     assert 0 < ever.value < 1
     assert never.value == pytest.approx(1 - ever.value, abs=1e-12)
     assert compact_text("P=? [ G !(ah=3) ]", k, full.text).startswith("P=? [")
+
+
+def test_a_bound_of_0_or_1_on_the_fast_path(two_rounds):
+    """Storm decides it on the compact form by graph analysis (every path reaches "end": true);
+    an engine that would compare the step-bounded float with 1 (PRISM) gets an error in its
+    place, since the studies never build the full model."""
+    _, full, comp, k = two_rounds
+    props = [NamedProperty(name="sure", text='P>=1 [ F "end" ]', line=1),
+             NamedProperty(name="value", text='P=? [ F "end" ]', line=2)]
+    run = check_compact_only(StormEngine(), full=full, compact_path=comp.path, horizon=k,
+                             properties=props, constants={"x": 2, "p": 0.5})
+    assert run.result("sure").value is True and "graph analysis" in run.result("sure").note
+    prism = PrismEngine()
+    if not prism.available():
+        pytest.skip("PRISM not installed (set PRISM=)")
+    run = check_compact_only(prism, full=full, compact_path=comp.path, horizon=k,
+                             properties=props, constants={"x": 2, "p": 0.5})
+    assert run.result("sure").error == QUALITATIVE_ON_FULL
+    assert run.result("value").value == pytest.approx(1.0, abs=1e-12)
+    assert not full.path.exists()
