@@ -20,7 +20,8 @@ def add_sweep_arguments(s: argparse.ArgumentParser) -> None:
     s.add_argument("sweep_file", nargs="?", type=Path, default=None)
     s.add_argument("--engine", choices=list(ENGINES), default=None,
                    help="storm (sound numerics), prism (CLI), both (storm and prism, cross-checked), sim "
-                        "(statistical estimates). One rule: given, it overrides the sweep file's "
+                        "(statistical estimates), forward (the finite chain's end-of-game values by "
+                        "forward propagation: fast, floating point, library shapes only). One rule: given, it overrides the sweep file's "
                         "`engine`; not given, the file's `engine` is used (storm if the file names none)")
     s.add_argument("--jobs", type=int, default=2)
     s.add_argument("--force", action="store_true", help="recompute cached points")

@@ -9,7 +9,9 @@ checked by each.
   checks the compact form where a property translates exactly (the fast path,
   :mod:`generator.engines.compact`), and so does prism (the same model files and
   properties as storm, so that ``both`` compares the engines; the translation itself is
-  tested against the full model in tests/engines/test_compact.py), sim simulates the game. The sweep only calls ``check_point``; it never
+  tested against the full model in tests/engines/test_compact.py), sim simulates the game,
+  forward propagates the finite chain's distribution (the library's end-of-game shapes,
+  all of a point's in one pass). The sweep only calls ``check_point``; it never
   dispatches on an engine's name.
 """
 
@@ -21,6 +23,7 @@ from typing import Any, Callable, Mapping, Protocol, Sequence
 
 from generator.engines.base import CheckRun, Engine
 from generator.engines.compact import check_with_compact
+from generator.engines.forward import ForwardEngine
 from generator.engines.prism import PrismEngine
 from generator.engines.sim import SimulationEngine
 from generator.engines.storm import StormEngine
@@ -36,6 +39,7 @@ CHOICES: dict[str, tuple[str, ...]] = {
     "prism": ("prism",),            # the PRISM CLI
     "both": ("storm", "prism"),     # both, cross-checked
     "sim": ("sim",),                # statistical estimates (sweeps only)
+    "forward": ("forward",),        # forward propagation of the finite chain (sweeps only)
 }
 """``--engine`` / ``[sweep] engine`` values and the engines each runs, first = primary."""
 
@@ -135,6 +139,7 @@ _POINT_CHECKERS: dict[str, Callable[[], PointChecker]] = {
     "storm": lambda: FastPathChecker(StormEngine()),
     "prism": lambda: FastPathChecker(PrismEngine()),
     "sim": SimulationEngine,
+    "forward": ForwardEngine,
 }
 
 

@@ -23,22 +23,15 @@ from generator.engines.base import UNSUPPORTED, CheckRun, PropertyResult
 from generator.model.game import GameTables
 from generator.model.simulate import simulate
 from generator.model.strategies import StrategyTable, strategy
+from generator.engines.shapes import REWARD_METRIC, end_query
 from generator.props.pctl import Query, classify
 
-# reward structure -> simulator metric (their definitions match templates/hrc.prism.j2)
-REWARD_METRIC = {"time": "efficiency", "c_rate": "accuracy", "trust": "trust_mean",
-                 "fatigue": "fatigue_mean", "checks": "checks", "rexec": "rexec",
-                 "errors": "errors", "trust_end": "trust_end", "fatigue_end": "fatigue_end"}
 _LEVEL = re.compile(r"^(trust|fa)\s*=\s*(\d+)$")  # a conjunct `trust=n` / `fa=n` (state formula)
 
 
 def _end_query(q: Query, operator: str) -> tuple[str, ...] | None:
     """The target's conjuncts after "end" of `<op>=? [ F "end" & ... ]` (None: other shapes)."""
-    if (q.kind != operator or q.direction or not q.is_value_query or q.path is None
-            or q.path.kind != "F" or q.path.bound is not None):
-        return None
-    parts = q.target_conjuncts()
-    return parts[1:] if parts and parts[0] == '"end"' else None
+    return end_query(q, operator) if q.is_value_query else None
 
 
 def simulate_properties(tables: GameTables, table: StrategyTable, *, task_mix: float,

@@ -11,7 +11,8 @@ the convergence table cheap.
 Metrics, as the properties define them: efficiency = sum of R_time, accuracy = correct
 rounds / N, trust_mean = mean over rounds of the trust after the round's update,
 fatigue_mean = mean over rounds of the fatigue value (in levels) during the round,
-trust_end / fatigue_end = expectations after the last round.
+trust_end / fatigue_end = expectations after the last round; checks, rexec, errors =
+expected numbers of checks, re-executions and unchecked failures.
 """
 
 from __future__ import annotations
@@ -27,7 +28,10 @@ from generator.model.params import TASKS
 from generator.model.strategies import StrategyTable
 from generator.model.trust import LEVELS
 
-METRICS = ("efficiency", "accuracy", "trust_end", "trust_mean", "fatigue_end", "fatigue_mean")
+METRICS = ("efficiency", "accuracy", "trust_end", "trust_mean", "fatigue_end", "fatigue_mean",
+           "checks", "rexec", "errors")
+_COUNTS = {"check_success": "checks", "check_failure": "checks", "quit": "rexec",
+           "unchecked_failure": "errors"}     # the model's rewards "checks", "rexec", "errors"
 
 
 @dataclass(frozen=True)
@@ -79,6 +83,8 @@ def evaluate(tables: GameTables, table: StrategyTable, *, task_mix: float,
                     tot["efficiency"] += base * mass
                 tot["accuracy"] += tables.accuracy_reward(ws) * mass / n_rounds
                 tot["fatigue_mean"] += float(W.sum((0, 1)) @ val) / n_rounds
+                if ws in _COUNTS:
+                    tot[_COUNTS[ws]] += mass
                 kind = scenario_kind(ws)
                 T = tables.trust_np[f"{task}_{kind}"]
                 E = tables.estimator_np[(task, kind)]

@@ -67,7 +67,7 @@ class SweepSpec:
 
 
 DESIGNS = ("cartesian", "one-at-a-time")
-ENGINES = tuple(CHOICES)    # storm, prism, both (cross-checked), sim (generator/engines/registry.py)
+ENGINES = tuple(CHOICES)    # storm, prism, both (cross-checked), sim, forward (engines/registry.py)
 
 
 def load_sweep(path: Path | None = None) -> SweepSpec:
@@ -96,7 +96,7 @@ def load_sweep(path: Path | None = None) -> SweepSpec:
                 raise SweepError(f"{src}: unknown key '{tname}.{k}'; expected {sorted(allowed[tname])}")
     engine = sw.get("engine", "storm")
     if engine not in ENGINES:
-        raise SweepError(f"{src}: key 'sweep.engine': expected storm, prism, both or sim, "
+        raise SweepError(f"{src}: key 'sweep.engine': expected one of {', '.join(ENGINES)}, "
                          f"got {engine!r}")
     sim_paths, sim_seed = sw.get("paths", 10000), sw.get("seed", 1)
     if not isinstance(sim_paths, int) or isinstance(sim_paths, bool) or sim_paths < 2:

@@ -14,7 +14,7 @@ from generator.errors import EngineUnavailable, HrcError, UnknownEngine
 
 
 def test_names():
-    assert set(CHOICES) == {"storm", "prism", "both", "sim"}
+    assert set(CHOICES) == {"storm", "prism", "both", "sim", "forward"}
     assert isinstance(get_engine("storm"), StormEngine)
     assert isinstance(get_engine("prism"), PrismEngine)
     with pytest.raises(UnknownEngine):
@@ -22,6 +22,8 @@ def test_names():
     assert issubclass(UnknownEngine, HrcError) and issubclass(UnknownEngine, ValueError)
     with pytest.raises(UnknownEngine, match="sweep point"):
         engines_for("sim")                  # the simulator reads no model file
+    with pytest.raises(UnknownEngine, match="sweep point"):
+        engines_for("forward")              # nor does forward propagation
 
 
 def test_point_checkers():

@@ -20,7 +20,9 @@ stormpy.developer.set_log_level(stormpy.developer.LogLevel.OFF)
 QUERIES = {"efficiency": 'R{"time"}=? [ F "end" ]', "accuracy": 'R{"c_rate"}=? [ F "end" ]',
            "trust_end": 'R{"trust_end"}=? [ F "end" ]', "trust_mean": 'R{"trust"}=? [ F "end" ]',
            "fatigue_end": 'R{"fatigue_end"}=? [ F "end" ]',
-           "fatigue_mean": 'R{"fatigue"}=? [ F "end" ]', "fa1": 'P=? [ F "end" & fa=1 ]'}
+           "fatigue_mean": 'R{"fatigue"}=? [ F "end" ]', "checks": 'R{"checks"}=? [ F "end" ]',
+           "rexec": 'R{"rexec"}=? [ F "end" ]', "errors": 'R{"errors"}=? [ F "end" ]',
+           "fa1": 'P=? [ F "end" & fa=1 ]'}
 
 
 def storm_values(path: Path, consts: dict) -> dict[str, float]:
