@@ -30,6 +30,13 @@ def run(args: argparse.Namespace) -> int:
         print(f"   {r['sweep']:18s} {int(r['points'])} points x {int(r['properties'])} "
               f"properties: {r['seconds']:.1f} s, full-model builds {int(r['full_model_builds'])}, "
               f"ratio {r['ratio']:.2f}")
+    print("1c. the paper sweep through the forward engine (fresh, same run; the questions "
+          "are UNSUPPORTED by it):")
+    for _, r in frames["forward"].iterrows():
+        print(f"   {r['fatigue']:6s} r={int(r['resolution'])}: {int(r['points'])} points, "
+              f"{int(r['jobs'])} jobs, {r['seconds']:.1f} s, {int(r['states_per_round'])} "
+              f"states per round, {int(r['answered'])}/{int(r['properties'])} properties "
+              f"answered, {int(r['errors'])} failed points")
     print("2. PRISM (ratio = PRISM time / runner time, measured in this run):")
     for line in prism_lines(frames["prism"]):
         print(line)

@@ -21,6 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy import sparse
+from threadpoolctl import threadpool_limits
 
 from generator.model.fatigue import FatigueChain
 from generator.model.game import PLAYED, GameTables, human_works, scenario_kind
@@ -46,6 +47,15 @@ class Evaluation:
 
 def evaluate(tables: GameTables, table: StrategyTable, *, task_mix: float,
              chain: FatigueChain | None = None, rounds: int | None = None) -> Evaluation:
+    # One BLAS thread: the contractions are thin (7..25 x up to ~10^4), so OpenBLAS's
+    # threads only contend, with each other and with the sweep's other jobs (measured on the
+    # 2-core machine with spells, r = 2: 13.2 s with its default threads, 3.4 s with one).
+    with threadpool_limits(limits=1, user_api="blas"):
+        return _evaluate(tables, table, task_mix=task_mix, chain=chain, rounds=rounds)
+
+
+def _evaluate(tables: GameTables, table: StrategyTable, *, task_mix: float,
+              chain: FatigueChain | None, rounds: int | None) -> Evaluation:
     p = tables.params
     n_rounds = rounds or p.rounds
     ch = chain or tables.fatigue_chain

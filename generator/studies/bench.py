@@ -5,6 +5,8 @@ Measurements only -- nothing here asserts a time.
    build, check the same properties on the same models), i.e. the runner's overhead;
 1b. the paper sweep alone and with properties/questions.props, 1 job each, same run (the
    cost of user questions on the compact fast path, issue 15);
+1c. the paper sweep through the forward engine for each fatigue representation (states
+   per round, seconds, properties answered; generator/studies/bench_forward.py);
 2. PRISM, when it is installed (else the reason it is skipped): the same sweep through the
    PRISM CLI, PRISM on the full model and PRISM's simulator, each as a ratio to the runner
    (generator/studies/bench_prism.py);
@@ -37,6 +39,7 @@ from generator.pipeline.sweep import (SweepSpec, compact_model_for, load_sweep, 
                                       run_sweep, value_properties)
 from generator.props.files import read_properties
 from generator.render.prism import COMPACT, horizon_steps, render_model
+from generator.studies.bench_forward import forward_cost
 from generator.studies.bench_prism import prism_bench
 from generator.studies.fastpath import compact_text
 
@@ -164,6 +167,9 @@ def bench(*, quick: bool = False, out_dir: Path = RESULTS / "bench") -> dict[str
 
     # 1b. the cost of the user questions (issue 15)
     frames["questions"] = questions_cost(quick=quick)
+
+    # 1c. the paper sweep through the forward engine, per fatigue representation (issue 16)
+    frames["forward"] = forward_cost(quick=quick)
 
     # 2. PRISM: the same sweep through the PRISM CLI, the full model, the simulator (bench_prism)
     frames["prism"] = prism_bench(spec, runner_seconds=runner, runner_points=len(points(spec)), quick=quick)
