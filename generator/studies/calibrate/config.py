@@ -13,6 +13,7 @@ from typing import Any, Mapping
 from generator.errors import HrcError
 from generator.paths import CONFIG, RESULTS
 from generator.pipeline.collate import PAPER, PAPER_MIXES
+from generator.pipeline.sweep import ENGINES
 
 DEFAULT_CALIBRATION = CONFIG / "calibration.toml"
 DEFAULT_CALIBRATED_PARAMS = CONFIG / "paper_calibrated.toml"
@@ -75,6 +76,7 @@ class CalibrationConfig:
     objective: Objective
     budget: Budget
     properties: Path
+    engine: str = "storm"          # the runner's engine for every evaluation (ENGINES)
 
     def cells(self) -> list[tuple[str, str, float]]:
         """The target cells (metric, vs, mix) in the paper's order."""
@@ -140,7 +142,11 @@ def load_calibration(path: Path | None = None) -> CalibrationConfig:
                     float(bud.get("sensitivity_step", 0.05)))
     params_file = (src.parent / _get(src, cal, "params", "calibration", str)).resolve()
     props = (src.parent / cal.get("properties", "calibration.props")).resolve()
+    engine = cal.get("engine", "storm")
+    if engine not in ENGINES:
+        raise CalibrationError(f"{src}: key 'calibration.engine': expected one of "
+                               f"{', '.join(ENGINES)}, got {engine!r}")
     return CalibrationConfig(src, str(cal.get("name", "calibration")), params_file,
                              str(cal.get("robot", "high")), int(cal.get("digits", 4)),
                              tuple(free), tuple(sorted(raw.get("fixed", {}).items())),
-                             tables, vs, mixes, objective, budget, props)
+                             tables, vs, mixes, objective, budget, props, engine)

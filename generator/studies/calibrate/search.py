@@ -82,7 +82,7 @@ class Search:
     def __post_init__(self) -> None:
         c = self.config
         self.base: Params = load_params(c.params_file)
-        self.spec = SweepSpec(c.name, c.source, "storm", c.params_file, (c.properties,),
+        self.spec = SweepSpec(c.name, c.source, c.engine, c.params_file, (c.properties,),
                               (c.robot,), c.mixes, (0, 1, 2), None, ())
         self.defaults = {p.key: _lookup(self.base, p.key) for p in c.free}
 
