@@ -75,6 +75,26 @@ def test_objective_weights_per_table():
     assert s.magnitude == pytest.approx(3 * math.log(2) ** 2 / 4)
 
 
+def test_objective_median_magnitude_is_the_reported_median():
+    med = Objective(0.05, 5.3, 1000.0, {"efficiency": 1.0, "fatigue": 3.0, "accuracy": 1.0},
+                    magnitude="median")
+    eff = ("efficiency", "no-trust", 0.9)
+    ours = {FAT: 2 * 78.64, ACC: 0.09 * 8, eff: -paper_value(eff)}   # x2, x8, wrong sign x1
+    s = score(ours, [FAT, ACC, eff], med)
+    # |ln ratio| per cell, whatever the sign: ln 2, ln 8, 0 -> median ln 2 (weights unused)
+    assert s.median_abs_log == pytest.approx(math.log(2))
+    assert s.magnitude == s.median_abs_log
+    assert s.signs == 2 and s.objective == pytest.approx(1000 + math.log(2))
+
+
+def test_unknown_magnitude_is_rejected(tmp_path):
+    cfg = _tiny(tmp_path)
+    cfg.write_text(cfg.read_text() + '[objective]\nmagnitude = "mode"\n')
+    with pytest.raises(CalibrationError, match=r"cal\.toml: key 'objective.magnitude': "
+                                               r"expected one of mean_square, median, got 'mode'"):
+        load_calibration(cfg)
+
+
 def test_default_parameters_are_admissible():
     assert check_admissible(load_params()) == []
 

@@ -59,6 +59,10 @@ class Objective:
     disagree_penalty: float  # per cell without sign agreement, added to its magnitude term
     big: float               # weight of one missing sign agreement (lexicographic)
     weights: Mapping[str, float]   # per table
+    magnitude: str = "mean_square"   # MAGNITUDES: the term after the sign count
+
+
+MAGNITUDES = ("mean_square", "median")
 
 
 @dataclass(frozen=True)
@@ -132,9 +136,13 @@ def load_calibration(path: Path | None = None) -> CalibrationConfig:
             raise CalibrationError(f"{src}: key 'target.mixes': {m} is not a paper mix "
                                    f"{PAPER_MIXES}")
     weights = {t: float(obj.get("weights", {}).get(t, 1.0)) for t in TABLES}
+    magnitude = obj.get("magnitude", "mean_square")
+    if magnitude not in MAGNITUDES:
+        raise CalibrationError(f"{src}: key 'objective.magnitude': expected one of "
+                               f"{', '.join(MAGNITUDES)}, got {magnitude!r}")
     objective = Objective(float(obj.get("near_zero", 0.05)),
                           float(obj.get("disagree_penalty", 5.3)),
-                          float(obj.get("big", 1000.0)), weights)
+                          float(obj.get("big", 1000.0)), weights, magnitude)
     budget = Budget(int(_get(src, bud, "seed", "budget", int)),
                     int(_get(src, bud, "screen", "budget", int)),
                     int(_get(src, bud, "local", "budget", int)),

@@ -12,12 +12,15 @@ single-round (pipeline/collate.py's PAPER and paper_comparison). For ours o and 
 * a cell that does not agree costs ``disagree_penalty`` (default 5.3 = ln(10)^2: as bad as a
   factor 10 off) plus ln(1 + |o| / max(|p|, eps))^2, which grows the further ours lies on
   the wrong side, so the search is pulled towards zero and across it;
-* magnitude = the weighted mean of the terms (per-table weights), and
+* magnitude (``[objective] magnitude``): "mean_square" = the weighted mean of the terms
+  (per-table weights); "median" = the reported magnitude error below itself (unweighted),
+  and in both cases
       objective = (cells - signs) * big + min(magnitude, big - 1)
   so one more sign agreement always beats any magnitude (lexicographic; big = 1000).
 
 The reported magnitude error is the median over the cells of |ln(max(|o|, eps) /
-max(|p|, eps))|, whatever the signs (the issue's "median |log(ours/paper)|").
+max(|p|, eps))|, whatever the signs (the issue's "median |log(ours/paper)|"). The mean
+square weighs a few far-off cells most; the median ignores how far off the worst third is.
 """
 
 from __future__ import annotations
@@ -103,6 +106,8 @@ def score(ours: Mapping[Cell, float], cells: Sequence[Cell], obj: Objective) -> 
                  else math.inf)
     if not math.isfinite(magnitude):
         return Score(scored, signs, math.inf, math.inf, math.inf)
-    objective = (len(cells) - signs) * obj.big + min(magnitude, obj.big - 1)
     med = statistics.median(abs(log_ratio(s.ours, s.paper, obj.near_zero)) for s in scored)
+    if obj.magnitude == "median":
+        magnitude = med
+    objective = (len(cells) - signs) * obj.big + min(magnitude, obj.big - 1)
     return Score(scored, signs, magnitude, objective, med)
