@@ -19,6 +19,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Sequence
 
+from generator import code_digest
 from generator.engines.base import PropertyResult, format_result, result_to_json
 from generator.engines.compact import check_with_compact, plan
 from generator.errors import SweepError
@@ -108,7 +109,8 @@ def ask(question: str, *, robots: Sequence[str] = (), strategies: Sequence[str] 
                 key = hashlib.sha256(json.dumps(
                     {"full": hashlib.sha256(full_text.encode()).hexdigest(),
                      "compact": hashlib.sha256(comp_text.encode()).hexdigest(),
-                     "question": q.text, "engine": engine.version(), "constants": constants},
+                     "question": q.text, "engine": engine.version(), "constants": constants,
+                     "code": code_digest()},
                     sort_keys=True).encode()).hexdigest()
                 result, cached = _cached(cache_dir / f"{key[:24]}.json"), True
                 if result is None:

@@ -24,6 +24,7 @@ from typing import Any, Callable, Sequence
 
 import pandas as pd
 
+from generator import code_digest
 from generator.pipeline.collate import paper_comparison, sign_agreement
 from generator.pipeline.markdown import markdown_table
 from generator.pipeline.records import Record
@@ -56,7 +57,7 @@ class ErrorSettings:
 
 
 def _key(*parts: Any) -> str:
-    return hashlib.sha256(json.dumps([_VERSION, *parts], sort_keys=True, default=str)
+    return hashlib.sha256(json.dumps([_VERSION, code_digest(), *parts], sort_keys=True, default=str)
                           .encode()).hexdigest()[:24]
 
 

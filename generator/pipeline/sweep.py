@@ -31,7 +31,7 @@ from typing import Any, Sequence
 
 from tqdm import tqdm
 
-from generator import __version__
+from generator import __version__, code_digest
 from generator.engines.crosscheck import compare_runs
 from generator.engines.registry import CHOICES, CompactForm, PointModel, point_checkers
 from generator.errors import HrcError, SweepError
@@ -275,7 +275,7 @@ def run_point(spec: SweepSpec, point: Point, out_dir: Path, force: bool = False)
         # exact and tested on its own), so that a cross-check compares engines on one model
         compact = (compact_model_for(point, tables)
                    if any(c.uses_compact for c in checkers) else None)
-        key_src = json.dumps({"sim": [spec.sim_paths, spec.sim_seed]
+        key_src = json.dumps({"code": code_digest(), "sim": [spec.sim_paths, spec.sim_seed]
                               if any(c.statistical for c in checkers) else None,
                               "exact": spec.exact, "model": _sha(text),
                               "compact": compact and _sha(compact.text),
