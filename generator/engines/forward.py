@@ -15,7 +15,9 @@ Answered (kind "numeric": floating point, no guaranteed bounds; the note says so
 shapes of :mod:`generator.engines.shapes` -- ``R{r}=? [ F "end" ]`` for the library's
 reward structures, ``P=? [ F "end" ]`` and ``P=? [ F "end" & trust op n | fa op n ]`` -- and
 their threshold forms (``R{"c_rate"}>=0.9 [ F "end" ]``), decided on the value with the
-comparison written. Anything else, and exact arithmetic, is UNSUPPORTED (use storm).
+comparison written -- unless the value lies within THRESHOLD_GUARD of the bound, where
+floating point cannot decide it. Anything else, and exact arithmetic, is UNSUPPORTED (use
+storm, which decides such bounds exactly).
 """
 
 from __future__ import annotations
@@ -32,6 +34,7 @@ from generator.engines.shapes import COMPARE_FLOAT, REWARD_METRIC, end_query, le
 from generator.model.evaluate import Evaluation, evaluate
 from generator.model.params import TRUST_LEVELS
 from generator.props.pctl import classify
+from generator.tolerances import THRESHOLD_GUARD
 
 NOTE = "forward propagation of the finite chain (floating point, no guaranteed bounds)"
 SHAPES = ('R{r}=? [ F "end" ] of the library\'s rewards, P=? [ F "end" ] and '
@@ -56,6 +59,12 @@ def _value(ev: Evaluation, text: str) -> float | None:
     return float(sum(pr for n, pr in enumerate(ev.fatigue_end_distribution) if holds(n)))
 
 
+def _unsupported(prop: Any, why: str) -> PropertyResult:
+    return PropertyResult(name=prop.name, text=prop.text, value=None, exact=None, lower=None,
+                          upper=None, kind="numeric", seconds=0.0, note=None,
+                          error=f"{UNSUPPORTED}{why}")
+
+
 def forward_properties(ev: Evaluation, properties: Sequence[Any], seconds: float
                        ) -> list[PropertyResult]:
     out = []
@@ -66,12 +75,16 @@ def forward_properties(ev: Evaluation, properties: Sequence[Any], seconds: float
             value = _value(ev, prop.text)
         elif q.threshold_value is not None and q.comparison in COMPARE_FLOAT:
             v = _value(ev, q.value_text() or "")
-            value = None if v is None else bool(COMPARE_FLOAT[q.comparison](v, q.threshold_value))
+            b = q.threshold_value
+            if v is not None and abs(v - b) <= THRESHOLD_GUARD * max(1.0, abs(b)):
+                out.append(_unsupported(prop, f"the value {v:.12g} lies within "
+                                              f"{THRESHOLD_GUARD:g} of the bound {b:g}: too close "
+                                              f"to decide in floating point (--engine storm "
+                                              f"decides it exactly)"))
+                continue
+            value = None if v is None else bool(COMPARE_FLOAT[q.comparison](v, b))
         if value is None:
-            out.append(PropertyResult(name=prop.name, text=prop.text, value=None, exact=None,
-                                      lower=None, upper=None, kind="numeric", seconds=0.0,
-                                      note=None, error=f"{UNSUPPORTED}the forward engine "
-                                                       f"answers only {SHAPES}"))
+            out.append(_unsupported(prop, f"the forward engine answers only {SHAPES}"))
             continue
         out.append(PropertyResult(name=prop.name, text=prop.text, value=value, exact=None,
                                   lower=None, upper=None, kind="numeric", error=None,

@@ -110,5 +110,5 @@ def _evaluate(tables: GameTables, table: StrategyTable, *, task_mix: float,
     fs = last.sum((0, 1))
     tot["fatigue_end"] = float(fs @ val)
     fdist = np.bincount(lvl, weights=fs, minlength=f.levels + 1)
-    return Evaluation(task_mix, ch.model, ch.n, tot, tuple(float(v) for v in last.sum((1, 2))),
+    return Evaluation(task_mix, ch.model, ch.n, {k: float(v) for k, v in tot.items()}, tuple(float(v) for v in last.sum((1, 2))),
                       tuple(float(v) for v in fdist))
