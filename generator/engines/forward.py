@@ -29,7 +29,7 @@ from typing import Any, Sequence
 import numpy
 
 from generator import __version__
-from generator.engines.base import UNSUPPORTED, CheckRun, PropertyResult
+from generator.engines.base import UNSUPPORTED, CheckRun, PropertyResult, error_result
 from generator.engines.shapes import COMPARE_FLOAT, REWARD_METRIC, end_query, level_condition
 from generator.model.evaluate import Evaluation, evaluate
 from generator.model.params import TRUST_LEVELS
@@ -60,9 +60,7 @@ def _value(ev: Evaluation, text: str) -> float | None:
 
 
 def _unsupported(prop: Any, why: str) -> PropertyResult:
-    return PropertyResult(name=prop.name, text=prop.text, value=None, exact=None, lower=None,
-                          upper=None, kind="numeric", seconds=0.0, note=None,
-                          error=f"{UNSUPPORTED}{why}")
+    return error_result(prop, f"{UNSUPPORTED}{why}")
 
 
 def forward_properties(ev: Evaluation, properties: Sequence[Any], seconds: float
@@ -116,11 +114,9 @@ class ForwardEngine:
         from generator.model.strategies import strategy
         t0 = time.perf_counter()
         if point.exact:
-            results = tuple(PropertyResult(
-                name=p.name, text=p.text, value=None, exact=None, lower=None, upper=None,
-                kind="numeric", seconds=0.0, note=None,
-                error=f"{UNSUPPORTED}forward propagation is floating point; exact "
-                      f"arithmetic needs --engine storm") for p in point.properties)
+            results = tuple(_unsupported(p, "forward propagation is floating point; exact "
+                                            "arithmetic needs --engine storm")
+                            for p in point.properties)
             states = None
         else:
             table = strategy(point.tables, point.strategy, point.design_mix)

@@ -26,11 +26,9 @@ import pandas as pd
 from generator.engines.storm import StormEngine
 from generator.model.game import build_tables
 from generator.model.params import Params
-from generator.model.strategies import MODELS, strategy
 from generator.model.vocabulary import STRATEGY_CODE
 from generator.pipeline.markdown import markdown_table
-from generator.pipeline.model_error import (METRICS, ErrorSettings, bound, exact_game,
-                                            finite_model)
+from generator.pipeline.model_error import METRICS, ErrorSettings, error_table
 from generator.props.files import NamedProperty
 from generator.render.prism import COMPACT, horizon_steps, render_model
 
@@ -59,25 +57,16 @@ COST_POINT = ("high", 0.5, "single-round")   # the point whose compact model is 
 def errors(params: Params, candidate: Candidate, settings: ErrorSettings,
            robots: Sequence[str] | None = None, mixes: Sequence[float] | None = None
            ) -> pd.DataFrame:
-    """One row per (robot, strategy, mix, metric) for one candidate (cached evaluations)."""
+    """One row per (robot, strategy, mix, metric) for one candidate: the approximation
+    table's rows for its representation (same game, same cached evaluations)."""
     p = candidate.apply(params)
-    rows = []
-    for robot in robots or list(p.robots):
-        tabs = build_tables(p, robot)
-        for mix in mixes or p.design_task_mixes:
-            for model in MODELS:
-                table = strategy(tabs, model, mix)
-                game = exact_game(tabs, table, mix, settings)
-                vals = finite_model(tabs, table, mix, settings)
-                for metric in METRICS:
-                    g, ci = game[metric]
-                    d = vals[metric] - g
-                    rows.append({"candidate": candidate.label, "robot": robot, "strategy": model,
-                                 "p": mix, "metric": metric, "diff": d,
-                                 "within": abs(d) <= bound(metric, g, ci) + 1e-12,
-                                 "fatigue_states": vals["fatigue_states"],
-                                 "estimates": tabs.n_est})
-    return pd.DataFrame(rows)
+    rep = p.fatigue.model
+    df = error_table(p, robots=robots, mixes=mixes, representations=(rep,), settings=settings)
+    tabs = build_tables(p, str(df["robot"].iloc[0]))
+    return pd.DataFrame({"candidate": candidate.label, "robot": df["robot"],
+                         "strategy": df["strategy"], "p": df["p"], "metric": df["metric"],
+                         "diff": df[f"{rep}_diff"], "within": df[f"{rep}_within"],
+                         "fatigue_states": tabs.fatigue_chain.n, "estimates": tabs.n_est})
 
 
 def storm_cost(params: Params, candidate: Candidate, engine: StormEngine | None = None
