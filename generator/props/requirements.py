@@ -9,9 +9,11 @@ Comment conventions above a property (see the file's header):
 and, anywhere in the file, a configuration left out of every requirement on purpose:
     // OUT_OF_SCOPE robot=medium: reason
 
-Keys of SCOPE / XFAIL / OUT_OF_SCOPE: ``robot``, ``x``, ``strategy``, ``design_mix``, ``p``
-and any swept parameter by its dotted name (``fatigue.k_work=0.2``); values are
-comma-separated alternatives. An unknown key or a malformed line is a
+Keys of SCOPE / XFAIL / OUT_OF_SCOPE: ``robot``, ``x``, ``strategy``, ``design_mix``, ``p``,
+``params`` (the parameter file the sweep read, by its name with or without ``.toml``:
+``params=paper`` scopes a line to the default set, so a second parameter set such as the
+calibrated one carries its own expectations) and any swept parameter by its dotted name
+(``fatigue.k_work=0.2``); values are comma-separated alternatives. An unknown key or a malformed line is a
 :class:`PropertyFileError` naming ``file:line`` (a typo must not silently empty a scope).
 
 Strict expected failures: a point that an XFAIL line covers but that *passes* is an XPASS,
@@ -35,6 +37,7 @@ if TYPE_CHECKING:   # annotations only: records are the pipeline's (a layer abov
     from generator.pipeline.records import Point, Record
 
 POINT_KEYS = ("robot", "x", "strategy", "design_mix", "p")
+PARAMS_KEY = "params"      # the record's parameter file (not a coordinate of the point)
 _XFAIL = re.compile(r"^XFAIL\s*\(([^)]*)\)\s*:\s*(.*)$")
 _OUT_OF_SCOPE = re.compile(r"^OUT_OF_SCOPE\b\s*(.*?)\s*:\s*(.*)$")
 _COMMENT = re.compile(r"^\s*//\s?(.*)$")
@@ -46,8 +49,11 @@ class Condition:
 
     items: tuple[tuple[str, tuple[str, ...]], ...]
 
-    def matches(self, point: Point) -> bool:
-        return all(any(_matches(_point_value(point, k), a) for a in allowed)
+    def matches(self, point: Point, params_file: str | None = None) -> bool:
+        """Whether the point (of a sweep that read ``params_file``) meets every item; a
+        ``params`` item never matches a point whose parameter file is unknown."""
+        return all(any(_params_matches(params_file, a) if k == PARAMS_KEY
+                       else _matches(_point_value(point, k), a) for a in allowed)
                    for k, allowed in self.items)
 
     def text(self) -> str:
@@ -91,12 +97,13 @@ class Requirement:
     line: int = 0
     expected_failures: tuple[ExpectedFailure, ...] = ()   # the XFAIL lines, with locations
 
-    def in_scope(self, point: Point) -> bool:
-        return Condition(tuple(self.scope.items())).matches(point)
+    def in_scope(self, point: Point, params_file: str | None = None) -> bool:
+        return Condition(tuple(self.scope.items())).matches(point, params_file)
 
-    def expected_failure(self, point: Point) -> ExpectedFailure | None:
+    def expected_failure(self, point: Point, params_file: str | None = None
+                         ) -> ExpectedFailure | None:
         for xf in self.expected_failures:
-            if xf.condition.matches(point):
+            if xf.condition.matches(point, params_file):
                 return xf
         return None
 
@@ -113,6 +120,14 @@ def _point_value(point: Point, key: str) -> Any:
         return point.field(key)
     except KeyError:        # an override the point does not have
         return None
+
+
+def _params_matches(params_file: str | None, wanted: str) -> bool:
+    """``paper`` or ``paper.toml`` names .../paper.toml (the file name, not its folder)."""
+    if not params_file:
+        return False
+    name = Path(params_file).name
+    return wanted in (name, Path(name).stem)
 
 
 def _matches(value: Any, wanted: str) -> bool:
@@ -138,10 +153,11 @@ def _condition(text: str, where: str, sep: str = " ") -> Condition:
         k = k.strip()
         if not eq or not k or not v.strip():
             raise PropertyFileError(f"{where}: expected key=value, got {part!r}")
-        if k not in POINT_KEYS and "." not in k:
+        if k not in POINT_KEYS + (PARAMS_KEY,) and "." not in k:
             raise PropertyFileError(
-                f"{where}: unknown key {k!r}; expected one of {', '.join(POINT_KEYS)} or a "
-                f"dotted parameter name (e.g. fatigue.k_work)")
+                f"{where}: unknown key {k!r}; expected one of "
+                f"{', '.join(POINT_KEYS + (PARAMS_KEY,))} or a dotted parameter name "
+                f"(e.g. fatigue.k_work)")
         vals = tuple(s.strip() for s in v.split(",")) if sep == " " else (v.strip(),)
         items.append((k, vals))
     return Condition(tuple(items))
@@ -255,7 +271,7 @@ def evaluate(requirements: Sequence[Requirement], records: Sequence[Record]) -> 
     for rec in records:
         pt = rec.point
         for req in requirements:
-            if not req.in_scope(pt):
+            if not req.in_scope(pt, rec.params_file):
                 continue
             if not rec.ok:
                 verdicts.append(Verdict(req, pt, None, None, None, None, rec.error))
@@ -271,7 +287,7 @@ def evaluate(requirements: Sequence[Requirement], records: Sequence[Record]) -> 
             if isinstance(value, (int, float)) and not isinstance(value, bool):
                 margin = value - req.bound if req.op in (">=", ">") else req.bound - value
             verdicts.append(Verdict(req, pt, bool(r.value), value, margin,
-                                    req.expected_failure(pt), None))
+                                    req.expected_failure(pt, rec.params_file), None))
     return verdicts
 
 
@@ -356,22 +372,24 @@ def coverage(req_file: RequirementFile, records: Sequence[Record]) -> Coverage:
     """Which requirements apply to every swept configuration (from the points' coordinates,
     whether or not the point succeeded: a failed point is an ERROR verdict, not a gap)."""
     groups: dict[Configuration, list[Point]] = {}
+    files: dict[Point, str | None] = {}
     for rec in records:
         pt = rec.point
         cfg = Configuration(pt.robot, pt.strategy, float(pt.design_mix), tuple(pt.overrides))
         groups.setdefault(cfg, []).append(pt)
+        files[pt] = rec.params_file
     out = []
     for cfg, pts in groups.items():
         names: list[str] = []
         uncovered: list[Point] = []
         for pt in pts:
-            in_scope = [r.name for r in req_file.requirements if r.in_scope(pt)]
+            in_scope = [r.name for r in req_file.requirements if r.in_scope(pt, files[pt])]
             names += [n for n in in_scope if n not in names]
             if not in_scope:
                 uncovered.append(pt)
         # excused only when every uncovered point is declared out of scope
-        excuses = [next((o for o in req_file.out_of_scope if o.condition.matches(pt)), None)
-                   for pt in uncovered]
+        excuses = [next((o for o in req_file.out_of_scope
+                         if o.condition.matches(pt, files[pt])), None) for pt in uncovered]
         excuse = excuses[0] if excuses and all(excuses) else None
         out.append(ConfigurationCoverage(
             cfg, tuple(sorted({float(p.p) for p in pts}, reverse=True)), tuple(names),

@@ -110,3 +110,34 @@ def test_constant_suggestions_stay_in_the_models_range(capsys):
     assert main(["check", str(model), str(REQUIREMENTS_FILE), "--test"]) == 2
     err = capsys.readouterr().err
     assert "--const x=0 " in err
+
+
+def test_an_xfail_line_can_name_the_parameter_set(tmp_path):
+    """``params=paper`` scopes an expectation to the sweeps that read paper.toml: a record of
+    another parameter file (the calibrated set) is judged without it, so its pass is a PASS,
+    not an XPASS; a record whose file is unknown never matches a ``params`` item."""
+    from generator.props.requirements import evaluate
+    from generator.engines.base import CheckRun, PropertyResult
+    f = _write(tmp_path, REQ.replace("// XFAIL (robot=medium,p=0.1)",
+                                     "// XFAIL (params=paper,robot=medium,p=0.1)"))
+    (req,) = read_requirement_file(f).requirements
+    pt = Point("medium", 0.5, 1, 0.1)
+    assert req.expected_failure(pt, "paper.toml").line == 6
+    assert req.expected_failure(pt, "/any/folder/paper.toml") is not None
+    assert req.expected_failure(pt, "paper_calibrated.toml") is None
+    assert req.expected_failure(pt, None) is None
+    def res(name, value):
+        return PropertyResult(name, "", value, None, None, None, "numeric", None, 0.0)
+    run = CheckRun("storm", "t", {}, 1, 1, None, None, 0.0,
+                   (res("req", True), res("req__value", 0.95)))
+    recs = [Record("t", pt, "ok", "test", runs=(run,), params_file=name)
+            for name in ("paper.toml", "paper_calibrated.toml")]
+    assert [v.status for v in evaluate([req], recs)] == ["XPASS", "PASS"]
+    # and a SCOPE on the parameter set selects its records only (coverage follows it)
+    doc = read_requirement_file(_write(tmp_path, REQ.replace(
+        "// SCOPE: x=1,2 robot=high,medium", "// SCOPE: params=paper_calibrated")))
+    recs = [Record("t", Point("high", 0.5, 1, 0.5), "ok", "test", params_file=name)
+            for name in ("paper.toml", "paper_calibrated.toml")]
+    cov = coverage(doc, recs[:1])
+    assert [c.status for c in cov.configurations] == ["UNCOVERED"]
+    assert [c.status for c in coverage(doc, recs[1:]).configurations] == ["COVERED"]
