@@ -288,7 +288,8 @@ def verify(*, results: Path = RESULTS, jobs: int = 2, force: bool = False,
         results=results, params=params, records=records, verdicts=verdicts,
         requirements=req_doc.requirements, requirements_file=req_file, goldens=gold_runs,
         belief=berr, figures=figs, stale=problems, wall_seconds=wall, sweep_file=spec.source,
-        pdf=pdf, coverage=cover, evidence=evidence, changes=changes, inputs=current))
+        pdf=pdf, coverage=cover, evidence=evidence, changes=changes, inputs=current,
+        approximation=approx.failures if approx is not None else ()))
     return VerifyResult(tuple(problems), tuple(records), tuple(verdicts), tuple(gold_runs),
                         agree, report, wall, cover, evidence, changes, current, tuple(notes), spec.engine,
                         approx.failures if approx is not None else (),

@@ -346,3 +346,21 @@ def test_without_chromium_the_pdf_is_skipped_with_one_line(tmp_path, monkeypatch
     assert out.path is None and not (tmp_path / "r.pdf").exists()
     assert out.message.startswith("PDF skipped: chromium not installed")
     assert "\n" not in out.message
+
+
+def test_the_banner_fails_when_the_approximation_gate_fails(tmp_path):
+    """`hrc verify` exits non-zero on the approximation gate (spells models outside their
+    bound); the report's headline must say FAIL too, naming the gate, not PASS."""
+    from types import SimpleNamespace
+
+    from generator.model.params import load_params
+    from generator.pipeline.report import ReportInputs, _banner
+
+    prov = SimpleNamespace(engines=(), arithmetic="", crosscheck=SimpleNamespace(statement=""))
+    base = dict(results=tmp_path, params=load_params(DEFAULT_PARAMS), records=(), verdicts=())
+    clean = _banner(ReportInputs(**base), prov, "")
+    assert clean.verdict == "PASS" and clean.reasons == ()
+    finding = "high single-round p=0.5 trust_end: spells 5.6 vs game 5.75 (|diff| 0.15 > bound 0.05)"
+    gated = _banner(ReportInputs(**base, approximation=(finding, finding)), prov, "")
+    assert gated.verdict == "FAIL"
+    assert any("approximation gate failed: 2 findings" in r for r in gated.reasons)

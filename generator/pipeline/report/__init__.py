@@ -67,6 +67,7 @@ class ReportInputs:
     evidence: Sequence[Any] = ()     # pipeline.evidence.SectionEvidence of other runs' sections
     changes: Any = None              # pipeline.diff.Diff: what moved against the baseline
     inputs: Any = None               # pipeline.evidence.Inputs: what this run computed from
+    approximation: Sequence[str] = ()   # the approximation gate's failures (model_error.py)
 
 
 @dataclass(frozen=True)
@@ -119,7 +120,10 @@ def _banner(inp: ReportInputs, prov: pv.Provenance, approx: str) -> Banner:
         f"{g_failed} RESULT goldens failed" if g_failed else "",
         f"{c.xpass} expected failures passed (their XFAIL lines are stale)" if c.xpass else "",
         f"{len(inp.coverage.uncovered)} swept configurations have no requirement in scope"
-        if inp.coverage is not None and inp.coverage.uncovered else "") if r)
+        if inp.coverage is not None and inp.coverage.uncovered else "",
+        f"the approximation gate failed: {len(inp.approximation)} findings (finite model vs "
+        f"the paper's game, {_rel(inp.results / 'tables' / 'approximation_summary.md')})"
+        if inp.approximation else "") if r)
     gp = sum(g.passed for g in inp.goldens)
     goldens = (f"{gp} passed, {g_failed} failed, {sum(g.unsupported for g in inp.goldens)} "
                f"unsupported ({len(inp.goldens)} runs)" if inp.goldens
