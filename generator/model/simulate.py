@@ -4,7 +4,11 @@ Two switches say how close to the paper's continuous model a run is:
 
 * belief = "finite": the robot carries the finite estimate of the PRISM models (same
   table); belief = "exact": the robot runs the exact Bayes filter (belief.py) and looks
-  up its strategy at the grid estimate nearest to the posterior mean h_pre.
+  up its strategy at the grid estimate nearest to the posterior mean h_pre; belief =
+  "exact-split" (a diagnostic): the exact filter, but the strategy is looked up at one of
+  the two grid points around h_pre drawn with the mean-preserving weights of the finite
+  estimator's projection (belief.project), so the difference to "exact" is what the
+  randomised rounding of the read alone costs, whatever the belief's shape.
 * fatigue = "levels" or "spells": that finite fatigue representation of the PRISM models
   (fatigue.py; the chain's states, values and levels); fatigue = "continuous": the
   paper's curves with the anchor t0 at every work/rest switch, the efficiency penalty
@@ -33,6 +37,7 @@ from generator.model.params import TASKS
 from generator.model.strategies import StrategyTable
 from generator.model.trust import LEVELS
 
+BELIEF_MODES = ("finite", "exact", "exact-split")
 FATIGUE_MODES = ("levels", "spells", "continuous")
 METRICS = ("efficiency", "accuracy", "trust_end", "trust_mean", "fatigue_end", "fatigue_mean",
            "checks", "rexec", "errors")
@@ -83,11 +88,21 @@ def _sample_rows(rng: np.random.Generator, cum: np.ndarray) -> np.ndarray:
     return np.minimum((u >= cum).sum(axis=1), cum.shape[1] - 1)
 
 
+def _split_read(rng: np.random.Generator, grid: np.ndarray, h_pre: np.ndarray) -> np.ndarray:
+    """Grid index lo or lo+1 around each h_pre, the upper one with probability
+    (h_pre - grid[lo]) / step: E[grid[index]] = h_pre (clipped to the grid)."""
+    x = np.clip(h_pre, grid[0], grid[-1])
+    lo = np.clip(np.searchsorted(grid, x, side="right") - 1, 0, len(grid) - 2)
+    w = (x - grid[lo]) / (grid[lo + 1] - grid[lo])
+    return lo + (rng.random(len(x)) < w)
+
+
 def simulate(tables: GameTables, table: StrategyTable, *, task_mix: float, paths: int = 10000,
              seed: int = 1, belief: str = "finite", fatigue: str = "levels",
              confidence: float = 0.95, rounds: int | None = None) -> SimulationResult:
-    if belief not in ("finite", "exact"):
-        raise ParameterError(f"simulate: belief must be 'finite' or 'exact', got {belief!r}")
+    if belief not in BELIEF_MODES:
+        raise ParameterError(f"simulate: belief must be one of {list(BELIEF_MODES)}, "
+                             f"got {belief!r}")
     if fatigue not in FATIGUE_MODES:
         raise ParameterError(f"simulate: fatigue must be one of {list(FATIGUE_MODES)}, "
                              f"got {fatigue!r}")
@@ -129,6 +144,8 @@ def simulate(tables: GameTables, table: StrategyTable, *, task_mix: float, paths
         if belief == "exact":
             h_pre = bel @ LEVELS
             e_idx = np.abs(tables.grid[None, :] - h_pre[:, None]).argmin(axis=1)
+        elif belief == "exact-split":
+            e_idx = _split_read(rng, tables.grid, bel @ LEVELS)
         else:
             e_idx = est
         if chain is not None:
@@ -171,7 +188,7 @@ def simulate(tables: GameTables, table: StrategyTable, *, task_mix: float, paths
                 kind = scenario_kind(name)      # unchecked success/failure share a scenario
                 key = f"{t}_{kind}"
                 new_h[sel] = _sample_rows(rng, trust_cum[key][h[sel]])
-                if belief == "exact":
+                if belief != "finite":
                     bel[sel] = bayes_update(bel[sel], check_true[ti], kind, tables.trust_np[key])
                 else:
                     new_est[sel] = _sample_rows(rng, est_cum[(t, kind)][est[sel]])

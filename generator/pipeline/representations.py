@@ -28,7 +28,9 @@ from generator.model.game import build_tables
 from generator.model.params import Params
 from generator.model.vocabulary import STRATEGY_CODE
 from generator.pipeline.markdown import markdown_table
-from generator.pipeline.model_error import METRICS, ErrorSettings, error_table
+from generator.pipeline.model_error import (ERROR_SOURCES, METRICS, ErrorSettings,
+                                            error_sources_summary, error_sources_table,
+                                            error_table)
 from generator.props.files import NamedProperty
 from generator.render.prism import COMPACT, horizon_steps, render_model
 
@@ -139,6 +141,55 @@ def write_choice_table(params: Params, results: Path,
             "`hrc verify --convergence`.\n\n")
     files = []
     for name, frame in (("representations", summary), ("representations_rows", rows)):
+        frame.to_csv(out / f"{name}.csv", index=False, float_format="%.6g")
+        (out / f"{name}.md").write_text(head + markdown_table(frame) + "\n")
+        files += [out / f"{name}.csv", out / f"{name}.md"]
+    return files
+
+
+SOURCE_CANDIDATES = ("spells, r=1", "spells, r=4")    # the committed-size and the best spells
+
+
+def write_error_sources(params: Params, results: Path, settings: ErrorSettings = ErrorSettings(),
+                        candidates: Sequence[str] = SOURCE_CANDIDATES) -> list[Path]:
+    """results/tables/error_sources{,_rows}.{csv,md}: for the trust-aware points of each
+    candidate, the finite model's error against the game and how much of it each
+    ingredient of the finite model causes on its own (model_error.error_sources_table)."""
+    by_label = {c.label: c for c in CANDIDATES}
+    frames, summaries = [], []
+    for label in candidates:
+        p = by_label[label].apply(params)
+        df = error_sources_table(p, settings=settings)
+        frames.append(df.assign(candidate=label))
+        summaries.append(error_sources_summary(df).assign(candidate=label))
+    rows = pd.concat(frames, ignore_index=True)
+    summary = pd.concat(summaries, ignore_index=True)
+    rows = rows[["candidate"] + [c for c in rows.columns if c != "candidate"]]
+    summary = summary[["candidate"] + [c for c in summary.columns if c != "candidate"]]
+    out = results / "tables"
+    out.mkdir(parents=True, exist_ok=True)
+    own = "the candidate's own"
+    sources = "; ".join(f"`{label}`: belief {belief}, fatigue {fatigue or own}"
+                        for label, belief, fatigue in ERROR_SOURCES)
+    head = ("# Where the finite model's error comes from\n\n"
+            "For the trust-aware robots (single-round, multi-round) at every point of the "
+            "paper's sweep: `model` = the finite model (exact, forward propagation) minus the "
+            f"game (exact Bayes filter, nearest-estimate read, continuous curves, "
+            f"{settings.paths} paths, seed {settings.seed}); each other column = the game with "
+            f"one ingredient of the finite model put back, simulated ({sources}). "
+            "`read_split` keeps the exact filter and only draws the strategy's estimate "
+            "between the two grid points around h_pre with the projection's mean-preserving "
+            "weights; `estimator` is the finite estimator (canonical belief reset every round "
+            "plus that rounding); `fatigue_grid` is the finite fatigue chain with the exact "
+            "filter. A simulated column is within when |difference| <= the larger of the fixed "
+            "tolerance and the two 95 % half-widths combined; the model column uses the "
+            "approximation table's bound. Errors of the ingredients do not add: they interact "
+            "through the strategy's reads.\n\n"
+            f"Provenance: parameters {Path(params.source).name} (digest "
+            f"{params.digest()[:16]}), each candidate = those with the changes its label "
+            "names; regenerate with `hrc verify --convergence`.\n\n")
+    files = []
+    for name, frame in (("error_sources", summary), ("error_sources_rows", rows)):
         frame.to_csv(out / f"{name}.csv", index=False, float_format="%.6g")
         (out / f"{name}.md").write_text(head + markdown_table(frame) + "\n")
         files += [out / f"{name}.csv", out / f"{name}.md"]

@@ -121,3 +121,27 @@ def test_always_quit_continuous_fatigue_follows_the_work_curve(params):
     assert e["fatigue_end"].mean == pytest.approx(F[30] / unit, abs=1e-12)
     assert e["fatigue_mean"].mean == pytest.approx(sum(F[:30]) / unit / 30, abs=1e-12)
     assert e["efficiency"].half_width == pytest.approx(0.0, abs=1e-9)
+
+
+def test_split_read_draws_the_two_neighbours_with_mean_preserving_weights(params):
+    """One round, all tasks normal, initial belief with mean 3.7 (off the r = 1 grid), and a
+    strategy that executes only at estimate 4. "exact" reads the nearest estimate (4):
+    the robot always executes. "exact-split" reads 4 with probability 0.7 and 3 with 0.3
+    (E[read] = 3.7), so P(quit) = 0.3 by hand: expected re-executions 0.3."""
+    import numpy as np
+
+    from generator.model.strategies import StrategyTable
+
+    p = params.replace("game.rounds", 1).replace(
+        "trust.initial_belief", [0.0, 0.0, 0.3, 0.7, 0.0, 0.0, 0.0])
+    tables = build_tables(p, "high")
+    num = np.zeros((2, tables.n_est, tables.n_fat), dtype=np.int64)
+    num[0, 3, :] = 10                                  # P(exec | nrm, estimate 4) = 1
+    table = StrategyTable("test", "high", None, 10, num, tables.grid)
+    nearest = simulate(tables, table, task_mix=1.0, paths=20000, seed=5, belief="exact")
+    split = simulate(tables, table, task_mix=1.0, paths=20000, seed=5, belief="exact-split")
+    assert nearest.estimates["rexec"].mean == 0.0
+    e = split.estimates["rexec"]
+    # binomial standard error sqrt(0.3 * 0.7 / 20000) = 0.0032; allow 5 of them
+    assert e.mean == pytest.approx(0.3, abs=0.017)
+    assert e.half_width == pytest.approx(1.96 * (0.21 / 20000) ** 0.5, rel=0.05)

@@ -57,3 +57,38 @@ def test_summary_counts_the_rows(small):
     worst = rows[rows["metric"] == "fatigue_end"]["diff"].abs().max()
     assert summary.loc[0, "fatigue_end_max_abs_diff"] == pytest.approx(worst)
     assert summary.loc[0, "fatigue_states"] == p.fatigue.levels + 1
+
+
+def test_error_sources_isolate_the_fatigue_representation(params, tmp_path):
+    """P(nrm) = 0 with no-trust: every task is complex, the robot quits it, the human works
+    every round, so every path is the same and the continuous fatigue is work_curve(0, r)
+    (eq. 8 from t0 = 0). The spells chain follows eq. 8 exactly before its saturation cap
+    (30 rounds are before it; its curve shapes are exact decimals to 1e-6, fatigue.py), so
+    its fatigue error is 0 to 1e-5 levels -- in the simulated
+    `fatigue_grid` column and in the exact `model` column; the level chain's equivalent-time
+    step is off by more than the 0.05-level tolerance (the issue's 3.67 vs 1.27)."""
+    from generator.model.fatigue import work_curve
+
+    p = params.replace("game.rounds", 30)
+    f = p.fatigue
+    settings = me.ErrorSettings(paths=50, seed=3, cache=tmp_path)
+    want = work_curve(f, 0.0, 30) / (f.F_max / f.levels)
+    got = {}
+    for rep in ("spells", "levels"):
+        df = me.error_sources_table(p.replace("fatigue.model", rep), robots=["high"],
+                                    mixes=[0.0], strategies=["no-trust"], settings=settings)
+        row = df[df["metric"] == "fatigue_end"].iloc[0]
+        assert row["game"] == pytest.approx(want, abs=1e-12)
+        got[rep] = row
+    assert got["spells"]["fatigue_grid_diff"] == pytest.approx(0.0, abs=1e-5)
+    assert got["spells"]["model_diff"] == pytest.approx(0.0, abs=1e-5)
+    assert bool(got["spells"]["fatigue_grid_within"]) and bool(got["spells"]["model_within"])
+    assert abs(got["levels"]["fatigue_grid_diff"]) > 0.05
+    assert not got["levels"]["fatigue_grid_within"]
+    # the belief plays no part when the robot ignores it: those columns are exact too
+    assert got["spells"]["estimator_diff"] == pytest.approx(0.0, abs=1e-9)
+    assert got["spells"]["read_split_diff"] == pytest.approx(0.0, abs=1e-9)
+    summary = me.error_sources_summary(me.error_sources_table(
+        p.replace("fatigue.model", "spells"), robots=["high"], mixes=[0.0],
+        strategies=["no-trust"], settings=settings))
+    assert set(summary["error"]) == {"model", "read_split", "estimator", "fatigue_grid"}
