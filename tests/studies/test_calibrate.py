@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import csv
 import math
+import re
 import tomllib
 from fractions import Fraction
 from pathlib import Path
@@ -205,3 +206,29 @@ def test_two_evaluation_run_writes_outputs_and_resumes(tmp_path):
     again = calibrate(cfg, out=out, params_out=params_out, jobs=1, progress=False)
     assert again.points_run == 0 and again.points_cached == 6
     assert [e.objective for e in again.evaluations] == [e.objective for e in first.evaluations]
+
+
+@pytest.mark.parametrize("key, line", [("robots.high.p_success.cpx", 40), ("game.rounds", 13),
+                                       ("rewards.time.cpx.exec_check", 24)])
+def test_a_paper_stated_value_cannot_be_freed(tmp_path, key, line):
+    """paper.toml marks these [paper] (on the line; per entry of an inline table; by the
+    section's comment block, continued by its sibling section): freeing one is an error
+    naming the calibration key and the parameter file's line."""
+    cfg = _tiny(tmp_path)
+    cfg.write_text(cfg.read_text() + f'[free."{key}"]\nlo = 0.1\nhi = 0.9\nreason = "t"\n')
+    with pytest.raises(CalibrationError, match=rf"cal\.toml: key 'free\.{re.escape(key)}': "
+                                               rf"paper\.toml:{line} marks it \[paper\]"):
+        load_calibration(cfg)
+
+
+def test_paper_stated_reads_entries_and_sections():
+    from generator.studies.calibrate.config import paper_stated
+
+    stated = paper_stated(DEFAULT_PARAMS)
+    assert "robots.high.p_success.cpx" in stated            # "[paper] cpx 0.80 ...; nrm [chosen]"
+    assert "robots.high.p_success.nrm" not in stated
+    assert "human.c.cpx" not in stated                       # [chosen] (fits the worked example)
+    assert {f"rewards.time.{t}.{k}" for t in ("nrm", "cpx")
+            for k in ("exec_check", "exec_quit", "quit_rexec")} <= set(stated)
+    # every key of the shipped calibration's [free] table is one the paper is silent on
+    assert not {p.key for p in load_calibration(CONFIG / "calibration.toml").free} & set(stated)
