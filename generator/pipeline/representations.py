@@ -28,9 +28,9 @@ from generator.model.game import build_tables
 from generator.model.params import Params
 from generator.model.vocabulary import STRATEGY_CODE
 from generator.pipeline.markdown import markdown_table
-from generator.pipeline.model_error import (ERROR_SOURCES, METRICS, ErrorSettings,
-                                            error_sources_summary, error_sources_table,
-                                            error_table)
+from generator.pipeline.error_sources import (ERROR_SOURCES, error_sources_summary,
+                                              error_sources_table)
+from generator.pipeline.model_error import METRICS, ErrorSettings, error_table
 from generator.props.files import NamedProperty
 from generator.render.prism import COMPACT, horizon_steps, render_model
 

@@ -9,6 +9,7 @@ import pytest
 from generator.model.evaluate import evaluate
 from generator.model.game import build_tables
 from generator.model.strategies import strategy
+from generator.pipeline import error_sources as es
 from generator.pipeline import model_error as me
 from generator.pipeline import representations as rp
 
@@ -75,7 +76,7 @@ def test_error_sources_isolate_the_fatigue_representation(params, tmp_path):
     want = work_curve(f, 0.0, 30) / (f.F_max / f.levels)
     got = {}
     for rep in ("spells", "levels"):
-        df = me.error_sources_table(p.replace("fatigue.model", rep), robots=["high"],
+        df = es.error_sources_table(p.replace("fatigue.model", rep), robots=["high"],
                                     mixes=[0.0], strategies=["no-trust"], settings=settings)
         row = df[df["metric"] == "fatigue_end"].iloc[0]
         assert row["game"] == pytest.approx(want, abs=1e-12)
@@ -88,7 +89,7 @@ def test_error_sources_isolate_the_fatigue_representation(params, tmp_path):
     # the belief plays no part when the robot ignores it: those columns are exact too
     assert got["spells"]["estimator_diff"] == pytest.approx(0.0, abs=1e-9)
     assert got["spells"]["read_split_diff"] == pytest.approx(0.0, abs=1e-9)
-    summary = me.error_sources_summary(me.error_sources_table(
+    summary = es.error_sources_summary(es.error_sources_table(
         p.replace("fatigue.model", "spells"), robots=["high"], mixes=[0.0],
         strategies=["no-trust"], settings=settings))
     assert set(summary["error"]) == {"model", "read_split", "estimator", "fatigue_grid"}

@@ -1,0 +1,96 @@
+"""Where the finite model's error comes from (issue 16): the paper's game with one ingredient
+of the finite model put back at a time, beside the finite model's own error.
+
+The game (model_error.exact_game: exact Bayes filter, nearest-estimate read, continuous
+curves) is simulated again with exactly one change: the strategy's estimate drawn between
+the two grid points around h_pre with the projection's mean-preserving weights
+("read_split", simulate's belief mode exact-split), the finite estimator ("estimator"), or
+the finite fatigue chain ("fatigue_grid"). Written by `hrc verify --convergence` through
+representations.write_error_sources; same settings and cache as the approximation table.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Sequence
+
+import numpy as np
+import pandas as pd
+
+from generator.model.game import GameTables, build_tables
+from generator.model.params import Params
+from generator.model.simulate import simulate
+from generator.model.strategies import StrategyTable, strategy
+from generator.pipeline.model_error import (METRICS, ErrorSettings, _cached, _key, _table_id,
+                                            bound, exact_game, finite_model)
+
+# Each source is the game with ONE ingredient of the finite model put back (simulated):
+# (label, belief mode, fatigue mode; None = the candidate's own fatigue representation).
+ERROR_SOURCES: tuple[tuple[str, str, str | None], ...] = (
+    ("read_split", "exact-split", "continuous"),   # exact filter, strategy read at a random
+                                                   # neighbour (the projection's rounding)
+    ("estimator", "finite", "continuous"),         # the finite estimator (shape + rounding)
+    ("fatigue_grid", "exact", None),               # the finite fatigue representation
+)
+
+
+def simulated(tables: GameTables, table: StrategyTable, mix: float, belief: str, fatigue: str,
+              settings: ErrorSettings) -> dict[str, Any]:
+    """One simulation of the point with the given belief and fatigue modes (cached)."""
+    key = _key("sim", tables.params.digest(), tables.robot.name, _table_id(table), mix,
+               belief, fatigue, settings.paths, settings.seed)
+
+    def run() -> dict[str, Any]:
+        sim = simulate(tables, table, task_mix=mix, paths=settings.paths, seed=settings.seed,
+                       belief=belief, fatigue=fatigue)
+        return {m: [sim.estimates[m].mean, sim.estimates[m].half_width] for m in METRICS}
+
+    return _cached(settings, key, run)
+
+
+def error_sources_table(params: Params, *, robots: Sequence[str] | None = None,
+                        mixes: Sequence[float] | None = None,
+                        strategies: Sequence[str] = ("single-round", "multi-round"),
+                        settings: ErrorSettings = ErrorSettings()) -> pd.DataFrame:
+    """Per point and metric of the trust-aware robots: the finite model's error against the
+    game (exact), and the error of the game with one ingredient of the finite model put back
+    (ERROR_SOURCES, each simulated). A source's difference is between two simulations, so it
+    is judged against the looser of the fixed tolerance and the two half-widths combined
+    (sqrt(ci_game^2 + ci_source^2)); ``*_within`` says whether it stays inside."""
+    rows: list[dict[str, Any]] = []
+    rep = params.fatigue.model
+    for robot in robots or list(params.robots):
+        tabs = build_tables(params, robot)
+        for mix in mixes or params.design_task_mixes:
+            for model in strategies:
+                table = strategy(tabs, model, mix)
+                game = exact_game(tabs, table, mix, settings)
+                fin = finite_model(tabs, table, mix, settings)
+                parts = {label: simulated(tabs, table, mix, belief, fatigue or rep, settings)
+                         for label, belief, fatigue in ERROR_SOURCES}
+                for metric in METRICS:
+                    g, ci = game[metric]
+                    b = bound(metric, g, ci)
+                    row: dict[str, Any] = {"robot": robot, "strategy": model, "p": mix,
+                                           "metric": metric, "game": g, "ci95": ci,
+                                           "bound": b, "model_diff": fin[metric] - g,
+                                           "model_within": abs(fin[metric] - g) <= b + 1e-12}
+                    for label, part in parts.items():
+                        v, ci_s = part[metric]
+                        b2 = bound(metric, g, float(np.hypot(ci, ci_s)))
+                        row[f"{label}_diff"] = v - g
+                        row[f"{label}_within"] = abs(v - g) <= b2 + 1e-12
+                    rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def error_sources_summary(df: pd.DataFrame) -> pd.DataFrame:
+    """Per column of error_sources_table and metric: rows within, largest |difference|."""
+    out = []
+    for col in ["model"] + [label for label, _, _ in ERROR_SOURCES]:
+        for metric, g in df.groupby("metric", sort=False):
+            out.append({"error": col, "metric": metric, "rows": len(g),
+                        "within": int(g[f"{col}_within"].sum()),
+                        "max_abs_diff": float(g[f"{col}_diff"].abs().max())})
+        out.append({"error": col, "metric": "all", "rows": len(df),
+                    "within": int(df[f"{col}_within"].sum()), "max_abs_diff": float("nan")})
+    return pd.DataFrame(out)
