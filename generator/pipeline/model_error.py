@@ -24,7 +24,7 @@ from typing import Any, Callable, Sequence
 
 import pandas as pd
 
-from generator import code_digest
+from generator import __version__, code_digest
 from generator.pipeline.collate import paper_comparison, sign_agreement
 from generator.pipeline.markdown import markdown_table
 from generator.pipeline.records import Record
@@ -335,7 +335,12 @@ def write_convergence_table(params: Params, results: Path,
     head = ("# Convergence of the finite model to the paper's game as the grids refine\n\n"
             "High robot, P(nrm) = 0.3; difference model - game per metric (game: exact filter "
             f"and continuous curves, {settings.paths} paths); r = estimator resolution, d = "
-            "anchor grid of F(t0) in levels, sat = saturation tolerance.\n\n")
+            "anchor grid of F(t0) in levels, sat = saturation tolerance.\n\n"
+            f"Provenance: parameters {Path(params.source).name} (digest "
+            f"{params.digest()[:16]}) with the changes each row names; model values by "
+            f"forward propagation (model/evaluate.py), the game by model/simulate.py (seed "
+            f"{settings.seed}); toolkit {__version__}, code digest {code_digest()}; "
+            "regenerate with `hrc verify --convergence`.\n\n")
     df.to_csv(out / "convergence.csv", index=False, float_format="%.10g")
     (out / "convergence.md").write_text(head + markdown_table(df) + "\n")
     return [out / "convergence.csv", out / "convergence.md"]

@@ -23,6 +23,8 @@ from typing import Any, Sequence
 
 import pandas as pd
 
+from generator import __version__, code_digest
+
 from generator.engines.storm import StormEngine
 from generator.model.game import build_tables
 from generator.model.params import Params
@@ -52,6 +54,11 @@ CANDIDATES: tuple[Candidate, ...] = (
     Candidate("spells, r=1", (("fatigue.model", "spells"), ("estimator.resolution", 1))),
     Candidate("spells, r=2", (("fatigue.model", "spells"), ("estimator.resolution", 2))),
     Candidate("spells, r=4", (("fatigue.model", "spells"), ("estimator.resolution", 4))),
+    # a finer anchor grid of F(t0) (half a level): does the spells' own rounding limit it?
+    Candidate("spells, r=2, d=1/2", (("fatigue.model", "spells"), ("estimator.resolution", 2),
+                                     ("fatigue.anchors_per_level", 2))),
+    Candidate("spells, r=4, d=1/2", (("fatigue.model", "spells"), ("estimator.resolution", 4),
+                                     ("fatigue.anchors_per_level", 2))),
 )
 COST_POINT = ("high", 0.5, "single-round")   # the point whose compact model is built
 
@@ -137,8 +144,8 @@ def write_choice_table(params: Params, results: Path,
             "default). Measured on the machine that ran `hrc verify --convergence`.\n\n"
             f"Provenance: parameters {Path(params.source).name} (digest "
             f"{params.digest()[:16]}), each candidate = those with the changes its label "
-            f"names; engine {StormEngine().version()}; regenerate with "
-            "`hrc verify --convergence`.\n\n")
+            f"names; engine {StormEngine().version()}; toolkit {__version__}, code digest "
+            f"{code_digest()}; regenerate with `hrc verify --convergence`.\n\n")
     files = []
     for name, frame in (("representations", summary), ("representations_rows", rows)):
         frame.to_csv(out / f"{name}.csv", index=False, float_format="%.6g")
@@ -187,7 +194,8 @@ def write_error_sources(params: Params, results: Path, settings: ErrorSettings =
             "through the strategy's reads.\n\n"
             f"Provenance: parameters {Path(params.source).name} (digest "
             f"{params.digest()[:16]}), each candidate = those with the changes its label "
-            "names; regenerate with `hrc verify --convergence`.\n\n")
+            f"names; toolkit {__version__}, code digest {code_digest()}; regenerate with "
+            "`hrc verify --convergence`.\n\n")
     files = []
     for name, frame in (("error_sources", summary), ("error_sources_rows", rows)):
         frame.to_csv(out / f"{name}.csv", index=False, float_format="%.6g")
