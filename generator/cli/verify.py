@@ -22,9 +22,10 @@ def register(sub: Any) -> None:
                         "of a float storm sweep against PRISM (engine both); this turns it off")
     s.add_argument("--convergence", action="store_true",
                    help="also write results/tables/convergence.* (finite model vs the game as "
-                        "the grids refine) and representations.* (every candidate "
-                        "representation's error and its cost to Storm); ~10 min the first "
-                        "time, cached")
+                        "the grids refine), representations.* (every candidate "
+                        "representation's error and its cost to Storm) and error_sources.* "
+                        "(how much of that error each ingredient causes); ~25 min the first "
+                        "time on 2 cores, cached")
     s.set_defaults(func=run)
 
 
