@@ -6,9 +6,10 @@ Two switches say how close to the paper's continuous model a run is:
   table); belief = "exact": the robot runs the exact Bayes filter (belief.py) and looks
   up its strategy at the grid estimate nearest to the posterior mean h_pre; belief =
   "exact-split" (a diagnostic): the exact filter, but the strategy is looked up at one of
-  the two grid points around h_pre drawn with the mean-preserving weights of the finite
-  estimator's projection (belief.project), so the difference to "exact" is what the
-  randomised rounding of the read alone costs, whatever the belief's shape.
+  the two grid points around h_pre drawn with mean-preserving weights (those of the
+  finite estimator's projection, belief.project, before it quantises them to
+  1/rounding_denominator), so the difference to "exact" is what the randomised rounding
+  of the read alone costs, whatever the belief's shape.
 * fatigue = "levels" or "spells": that finite fatigue representation of the PRISM models
   (fatigue.py; the chain's states, values and levels); fatigue = "continuous": the
   paper's curves with the anchor t0 at every work/rest switch, the efficiency penalty

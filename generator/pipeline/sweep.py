@@ -288,7 +288,10 @@ def run_point(spec: SweepSpec, point: Point, out_dir: Path, force: bool = False)
             try:
                 old = read_record(rec_path)
                 if old.key == key and old.ok:
-                    return dataclasses.replace(old, cached=True)
+                    # same answers; the record now belongs to this sweep's parameter file
+                    # (a copy with equal values has the same key but another name)
+                    return dataclasses.replace(old, cached=True,
+                                               params_file=str(spec.params_file.name))
             except HrcError:
                 pass  # corrupted: recompute
         task = PointModel(model=path, model_text=text, properties=tuple(props),
@@ -312,7 +315,8 @@ def run_point(spec: SweepSpec, point: Point, out_dir: Path, force: bool = False)
     except Exception as exc:  # a crash in one point must not lose the others
         message = str(exc) if isinstance(exc, HrcError) else f"{type(exc).__name__}: {exc}"
         record = Record(sweep=spec.name, point=point, status=ERROR, toolkit_version=__version__,
-                        error=message, seconds=time.perf_counter() - t0, created=now())
+                        error=message, seconds=time.perf_counter() - t0, created=now(),
+                        params_file=str(spec.params_file.name))
         rec_path = _error_path(out_dir, spec, point)
     record = write_record(rec_path, record)
     if record.ok:  # a stale error record of this point is obsolete now
@@ -355,7 +359,7 @@ def run_sweep(spec: SweepSpec, *, results: Path = RESULTS, jobs: int = 1, force:
 
 def _missing_record(spec: SweepSpec, pt: Point, reason: str) -> Record:
     return Record(sweep=spec.name, point=pt, status=ERROR, toolkit_version=__version__,
-                  error=f"missing: {reason}", missing=True)
+                  error=f"missing: {reason}", missing=True, params_file=str(spec.params_file.name))
 
 
 def missing_labels(records: Sequence[Record]) -> list[str]:

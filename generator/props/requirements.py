@@ -303,6 +303,7 @@ class Configuration:
     strategy: str
     design_mix: float
     params: tuple[tuple[str, Any], ...]
+    params_file: str | None = None      # the sweep's parameter file (a `params=` key)
 
     def label(self) -> str:
         extra = "".join(f" {k}={v}" for k, v in self.params)
@@ -372,24 +373,25 @@ def coverage(req_file: RequirementFile, records: Sequence[Record]) -> Coverage:
     """Which requirements apply to every swept configuration (from the points' coordinates,
     whether or not the point succeeded: a failed point is an ERROR verdict, not a gap)."""
     groups: dict[Configuration, list[Point]] = {}
-    files: dict[Point, str | None] = {}
     for rec in records:
         pt = rec.point
-        cfg = Configuration(pt.robot, pt.strategy, float(pt.design_mix), tuple(pt.overrides))
+        cfg = Configuration(pt.robot, pt.strategy, float(pt.design_mix), tuple(pt.overrides),
+                            rec.params_file)
         groups.setdefault(cfg, []).append(pt)
-        files[pt] = rec.params_file
     out = []
     for cfg, pts in groups.items():
         names: list[str] = []
         uncovered: list[Point] = []
         for pt in pts:
-            in_scope = [r.name for r in req_file.requirements if r.in_scope(pt, files[pt])]
+            in_scope = [r.name for r in req_file.requirements
+                        if r.in_scope(pt, cfg.params_file)]
             names += [n for n in in_scope if n not in names]
             if not in_scope:
                 uncovered.append(pt)
         # excused only when every uncovered point is declared out of scope
         excuses = [next((o for o in req_file.out_of_scope
-                         if o.condition.matches(pt, files[pt])), None) for pt in uncovered]
+                         if o.condition.matches(pt, cfg.params_file)), None)
+                   for pt in uncovered]
         excuse = excuses[0] if excuses and all(excuses) else None
         out.append(ConfigurationCoverage(
             cfg, tuple(sorted({float(p.p) for p in pts}, reverse=True)), tuple(names),

@@ -364,3 +364,5 @@ def test_the_banner_fails_when_the_approximation_gate_fails(tmp_path):
     gated = _banner(ReportInputs(**base, approximation=(finding, finding)), prov, "")
     assert gated.verdict == "FAIL"
     assert any("approximation gate failed: 2 findings" in r for r in gated.reasons)
+    one = _banner(ReportInputs(**base, approximation=(finding,)), prov, "")
+    assert any("approximation gate failed: 1 finding (" in r for r in one.reasons)

@@ -63,6 +63,9 @@ def test_failing_point_is_recorded_and_the_others_finish(tmp_path):
     assert status == {"high": "ok", "nosuchrobot": "error"}
     err = next(r for r in recs if not r.ok)
     assert "nosuchrobot" in err.error
+    # the error record names its parameter file like the others, so a `params=` SCOPE or
+    # XFAIL line still sees it (an ERROR verdict, not a gap in coverage)
+    assert err.params_file == spec.params_file.name == next(r for r in recs if r.ok).params_file
     files = list((tmp_path / "res" / "records" / "t").glob("*.json"))
     assert len(files) == 2          # the finished point's record and the error record
 

@@ -141,3 +141,16 @@ def test_an_xfail_line_can_name_the_parameter_set(tmp_path):
     cov = coverage(doc, recs[:1])
     assert [c.status for c in cov.configurations] == ["UNCOVERED"]
     assert [c.status for c in coverage(doc, recs[1:]).configurations] == ["COVERED"]
+
+
+
+def test_coverage_keeps_each_parameter_files_records_apart(tmp_path):
+    """The same point swept from two parameter files is two configurations: a SCOPE on
+    params=paper covers the paper.toml one and not the other, in either record order."""
+    doc = read_requirement_file(_write(tmp_path, REQ.replace(
+        "// SCOPE: x=1,2 robot=high,medium", "// SCOPE: params=paper")))
+    recs = [Record("t", Point("high", 0.5, 1, 0.5), "ok", "test", params_file=name)
+            for name in ("paper.toml", "paper_calibrated.toml")]
+    for order in (recs, recs[::-1]):
+        status = {c.configuration.params_file: c.status for c in coverage(doc, order).configurations}
+        assert status == {"paper.toml": "COVERED", "paper_calibrated.toml": "UNCOVERED"}

@@ -222,7 +222,7 @@ def test_a_paper_stated_value_cannot_be_freed(tmp_path, key, line):
 
 
 def test_paper_stated_reads_entries_and_sections():
-    from generator.studies.calibrate.config import paper_stated
+    from generator.studies.calibrate.sources import paper_stated
 
     stated = paper_stated(DEFAULT_PARAMS)
     assert "robots.high.p_success.cpx" in stated            # "[paper] cpx 0.80 ...; nrm [chosen]"
@@ -232,3 +232,56 @@ def test_paper_stated_reads_entries_and_sections():
             for k in ("exec_check", "exec_quit", "quit_rexec")} <= set(stated)
     # every key of the shipped calibration's [free] table is one the paper is silent on
     assert not {p.key for p in load_calibration(CONFIG / "calibration.toml").free} & set(stated)
+
+
+TAGGED = """# Strategy [paper]
+[strategy]
+grid_step = 0.01
+
+[numerics]
+x = 1   # no tag
+arr = [
+  [0.1, 0.9],
+  [0.2, 0.8],
+]  # [paper] a table
+s = "a # not a comment"  # [chosen]
+
+[rewards.time.nrm]  # Table 1 [paper]
+a = 1
+
+[rewards.time.cpx]
+c = 3
+"""
+
+
+def test_source_tags_follow_sections_arrays_and_strings(tmp_path):
+    """A top-level section does not inherit the previous one's tags; a dotted sibling
+    does; a header-line comment tags its section; a multi-line array's tag on its closing
+    line counts; a # inside a string is not a comment."""
+    from generator.studies.calibrate.sources import paper_stated, sources, unread_keys
+
+    f = tmp_path / "p.toml"
+    f.write_text(TAGGED)
+    assert sorted(paper_stated(f)) == ["numerics.arr", "rewards.time.cpx.c",
+                                       "rewards.time.nrm.a", "strategy.grid_step"]
+    src = sources(f)
+    assert src["numerics.x"].tags == frozenset() and src["numerics.arr"].line == 7
+    assert src["numerics.s"].tags == {"chosen"}
+    assert unread_keys(f) == set()
+
+
+def test_a_key_the_reader_cannot_place_is_not_freed(tmp_path):
+    """Fail closed: a dotted or quoted key (valid TOML the source reader does not parse)
+    cannot be freed, since its [paper] tag cannot be read."""
+    from generator.studies.calibrate.sources import unread_keys
+
+    params = tmp_path / "p.toml"
+    params.write_text(DEFAULT_PARAMS.read_text().replace(
+        "k_work = 0.15         # [chosen]", '"k_work" = 0.15       # [paper] (test)'))
+    assert unread_keys(params) == {"fatigue.k_work"}
+    cfg = _tiny(tmp_path)
+    cfg.write_text(cfg.read_text().replace(f'params = "{DEFAULT_PARAMS}"', f'params = "{params}"')
+                   + '[free."fatigue.k_work"]\nlo = 0.1\nhi = 0.2\nreason = "t"\n')
+    with pytest.raises(CalibrationError, match=r"key 'free\.fatigue\.k_work': cannot find the "
+                                               r"line that declares it in p\.toml"):
+        load_calibration(cfg)

@@ -121,8 +121,10 @@ def _banner(inp: ReportInputs, prov: pv.Provenance, approx: str) -> Banner:
         f"{c.xpass} expected failures passed (their XFAIL lines are stale)" if c.xpass else "",
         f"{len(inp.coverage.uncovered)} swept configurations have no requirement in scope"
         if inp.coverage is not None and inp.coverage.uncovered else "",
-        f"the approximation gate failed: {len(inp.approximation)} findings (finite model vs "
-        f"the paper's game, {_rel(inp.results / 'tables' / 'approximation_summary.md')})"
+        f"the approximation gate failed: {len(inp.approximation)} "
+        f"finding{'s' if len(inp.approximation) != 1 else ''} (the finite model against the "
+        f"paper's game or against Storm, "
+        f"{_rel(inp.results / 'tables' / 'approximation_summary.md')} and the verify output)"
         if inp.approximation else "") if r)
     gp = sum(g.passed for g in inp.goldens)
     goldens = (f"{gp} passed, {g_failed} failed, {sum(g.unsupported for g in inp.goldens)} "

@@ -5,7 +5,6 @@ Every error is one :class:`CalibrationError` line naming the file and the key.""
 
 from __future__ import annotations
 
-import re
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
@@ -15,6 +14,7 @@ from generator.errors import HrcError
 from generator.paths import CONFIG, RESULTS
 from generator.pipeline.collate import PAPER, PAPER_MIXES
 from generator.pipeline.sweep import ENGINES
+from generator.studies.calibrate.sources import paper_stated, unread_keys
 
 DEFAULT_CALIBRATION = CONFIG / "calibration.toml"
 DEFAULT_CALIBRATED_PARAMS = CONFIG / "paper_calibrated.toml"
@@ -98,52 +98,6 @@ def _get(src: Path, table: Mapping[str, Any], key: str, where: str, kind: type |
     return v
 
 
-_TAG = re.compile(r"\[(paper|sheng|chosen|fitted)\]")
-_KEY_LINE = re.compile(r"^([A-Za-z_0-9]+)\s*=\s*(.*?)\s*(?:#\s*(.*))?$")
-
-
-def paper_stated(params_file: Path) -> dict[str, tuple[int, str]]:
-    """Dotted key -> (line, source comment) of every value the parameter file marks
-    ``[paper]`` (and nothing else): by the comment on its line, or, for a line without a
-    tag, by the comment block right above its section (``# Table 1 ... [paper]``; a
-    sibling section with no comment block of its own continues it). On an
-    inline table the comment is read per entry: ``{ nrm = .., cpx = .. }  # [paper] cpx
-    0.80 (Sec. 5.2); nrm [chosen]`` marks ``cpx`` [paper] and ``nrm`` [chosen]."""
-    out: dict[str, tuple[int, str]] = {}
-    section, section_tags, block = "", set(), []
-    for i, raw in enumerate(params_file.read_text().splitlines(), 1):
-        line = raw.strip()
-        if line.startswith("#"):
-            block.append(line)
-            continue
-        if line.startswith("["):
-            name = line.split("]", 1)[0].strip("[ ")
-            if block or name.rpartition(".")[0] != section.rpartition(".")[0]:
-                section_tags = {t for c in block for t in _TAG.findall(c)}
-            # else: a section without its own comment block continues its sibling's
-            # ([rewards.time.cpx] after "# Table 1 ... [paper]" + [rewards.time.nrm])
-            section, block = name, []
-            continue
-        block = []
-        m = _KEY_LINE.match(line)
-        if not m:
-            continue
-        key, value, comment = m.group(1), m.group(2), (m.group(3) or "").strip()
-        tags = set(_TAG.findall(comment)) or section_tags
-        entries = re.findall(r"([A-Za-z_0-9]+)\s*=", value) if value.startswith("{") else []
-        if not entries:
-            if tags == {"paper"}:
-                out[f"{section}.{key}"] = (i, comment or "section marked [paper]")
-            continue
-        segments = comment.split(";")
-        for sub in entries:
-            mine = [g for g in segments if re.search(rf"\b{re.escape(sub)}\b", g)]
-            sub_tags = {t for g in mine for t in _TAG.findall(g)} if mine else tags
-            if sub_tags == {"paper"}:
-                out[f"{section}.{key}.{sub}"] = (i, comment)
-    return out
-
-
 def load_calibration(path: Path | None = None) -> CalibrationConfig:
     src = Path(path) if path else DEFAULT_CALIBRATION
     try:
@@ -197,16 +151,22 @@ def load_calibration(path: Path | None = None) -> CalibrationConfig:
                     float(bud.get("sensitivity_step", 0.05)))
     params_file = (src.parent / _get(src, cal, "params", "calibration", str)).resolve()
     try:
-        stated = paper_stated(params_file)
-    except OSError as exc:
+        stated, unread = paper_stated(params_file), unread_keys(params_file)
+    except (OSError, tomllib.TOMLDecodeError) as exc:
         raise CalibrationError(f"{src}: key 'calibration.params': cannot read {params_file} "
-                               f"({exc.strerror})") from None
+                               f"({getattr(exc, 'strerror', None) or exc})") from None
     for p in free:
         if p.key in stated:
-            line, why = stated[p.key]
+            s = stated[p.key]
             raise CalibrationError(
-                f"{src}: key 'free.{p.key}': {params_file.name}:{line} marks it [paper] "
-                f"({why}); the paper-stated values stay fixed")
+                f"{src}: key 'free.{p.key}': {params_file.name}:{s.line} marks it [paper] "
+                f"({s.comment or 'its section is marked [paper]'}); the paper-stated values "
+                f"stay fixed")
+        if p.key in unread:
+            raise CalibrationError(
+                f"{src}: key 'free.{p.key}': cannot find the line that declares it in "
+                f"{params_file.name} (unusual TOML syntax), so cannot tell whether the paper "
+                f"states it; write it as 'key = value  # [chosen] ...' under its section")
     props = (src.parent / cal.get("properties", "calibration.props")).resolve()
     engine = cal.get("engine", "storm")
     if engine not in ENGINES:
