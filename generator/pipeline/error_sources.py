@@ -16,12 +16,11 @@ from typing import Any, Sequence
 import numpy as np
 import pandas as pd
 
-from generator.model.game import GameTables, build_tables
+from generator.model.game import build_tables
 from generator.model.params import Params
-from generator.model.simulate import simulate
-from generator.model.strategies import StrategyTable, strategy
-from generator.pipeline.model_error import (METRICS, ErrorSettings, _cached, _key, _table_id,
-                                            bound, exact_game, finite_model)
+from generator.model.strategies import strategy
+from generator.pipeline.model_error import (METRICS, ErrorSettings, bound, exact_game,
+                                            finite_model, simulated)
 
 # Each source is the game with ONE ingredient of the finite model put back (simulated):
 # (label, belief mode, fatigue mode; None = the candidate's own fatigue representation).
@@ -31,20 +30,6 @@ ERROR_SOURCES: tuple[tuple[str, str, str | None], ...] = (
     ("estimator", "finite", "continuous"),         # the finite estimator (shape + rounding)
     ("fatigue_grid", "exact", None),               # the finite fatigue representation
 )
-
-
-def simulated(tables: GameTables, table: StrategyTable, mix: float, belief: str, fatigue: str,
-              settings: ErrorSettings) -> dict[str, Any]:
-    """One simulation of the point with the given belief and fatigue modes (cached)."""
-    key = _key("sim", tables.params.digest(), tables.robot.name, _table_id(table), mix,
-               belief, fatigue, settings.paths, settings.seed)
-
-    def run() -> dict[str, Any]:
-        sim = simulate(tables, table, task_mix=mix, paths=settings.paths, seed=settings.seed,
-                       belief=belief, fatigue=fatigue)
-        return {m: [sim.estimates[m].mean, sim.estimates[m].half_width] for m in METRICS}
-
-    return _cached(settings, key, run)
 
 
 def error_sources_table(params: Params, *, robots: Sequence[str] | None = None,
@@ -65,7 +50,7 @@ def error_sources_table(params: Params, *, robots: Sequence[str] | None = None,
                 table = strategy(tabs, model, mix)
                 game = exact_game(tabs, table, mix, settings)
                 fin = finite_model(tabs, table, mix, settings)
-                parts = {label: simulated(tabs, table, mix, belief, fatigue or rep, settings)
+                parts = {label: simulated(tabs, table, mix, settings, belief, fatigue or rep)
                          for label, belief, fatigue in ERROR_SOURCES}
                 for metric in METRICS:
                     g, ci = game[metric]

@@ -80,18 +80,26 @@ def _table_id(table: StrategyTable) -> str:
     return hashlib.sha256(table.numerators.tobytes()).hexdigest()[:16]
 
 
-def exact_game(tables: GameTables, table: StrategyTable, mix: float,
-               settings: ErrorSettings) -> dict[str, Any]:
-    """The paper's game for one strategy table: {metric: [mean, ci95]} (cached)."""
-    key = _key("game", tables.params.digest(), tables.robot.name, _table_id(table), mix,
-               settings.paths, settings.seed)
+def simulated(tables: GameTables, table: StrategyTable, mix: float, settings: ErrorSettings,
+              belief: str = "exact", fatigue: str = "continuous") -> dict[str, Any]:
+    """{metric: [mean, ci95]} of one simulation of the point with these belief and fatigue
+    modes (model/simulate.py; cached). The defaults are the paper's game."""
+    key = _key("sim", tables.params.digest(), tables.robot.name, _table_id(table), mix,
+               belief, fatigue, settings.paths, settings.seed)
 
     def run() -> dict[str, Any]:
         sim = simulate(tables, table, task_mix=mix, paths=settings.paths, seed=settings.seed,
-                       belief="exact", fatigue="continuous")
+                       belief=belief, fatigue=fatigue)
         return {m: [sim.estimates[m].mean, sim.estimates[m].half_width] for m in METRICS}
 
     return _cached(settings, key, run)
+
+
+def exact_game(tables: GameTables, table: StrategyTable, mix: float,
+               settings: ErrorSettings) -> dict[str, Any]:
+    """The paper's game for one strategy table: {metric: [mean, ci95]} (cached): the exact
+    Bayes filter and the continuous curves of eqs. 8-9."""
+    return simulated(tables, table, mix, settings)
 
 
 def finite_model(tables: GameTables, table: StrategyTable, mix: float,
