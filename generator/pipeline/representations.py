@@ -146,12 +146,7 @@ def write_choice_table(params: Params, results: Path,
             f"{params.digest()[:16]}), each candidate = those with the changes its label "
             f"names; engine {StormEngine().version()}; toolkit {__version__}, code digest "
             f"{code_digest()}; regenerate with `hrc verify --convergence`.\n\n")
-    files = []
-    for name, frame in (("representations", summary), ("representations_rows", rows)):
-        frame.to_csv(out / f"{name}.csv", index=False, float_format="%.6g")
-        (out / f"{name}.md").write_text(head + markdown_table(frame) + "\n")
-        files += [out / f"{name}.csv", out / f"{name}.md"]
-    return files
+    return _write(out, head, {"representations": summary, "representations_rows": rows})
 
 
 SOURCE_CANDIDATES = ("spells, r=1", "spells, r=4")    # the committed-size and the best spells
@@ -196,8 +191,13 @@ def write_error_sources(params: Params, results: Path, settings: ErrorSettings =
             f"{params.digest()[:16]}), each candidate = those with the changes its label "
             f"names; toolkit {__version__}, code digest {code_digest()}; regenerate with "
             "`hrc verify --convergence`.\n\n")
+    return _write(out, head, {"error_sources": summary, "error_sources_rows": rows})
+
+
+def _write(out: Path, head: str, frames: dict[str, pd.DataFrame]) -> list[Path]:
+    """Each frame as <name>.csv (every column) and <name>.md (the header, then the table)."""
     files = []
-    for name, frame in (("error_sources", summary), ("error_sources_rows", rows)):
+    for name, frame in frames.items():
         frame.to_csv(out / f"{name}.csv", index=False, float_format="%.6g")
         (out / f"{name}.md").write_text(head + markdown_table(frame) + "\n")
         files += [out / f"{name}.csv", out / f"{name}.md"]
