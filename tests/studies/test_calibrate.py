@@ -222,7 +222,7 @@ def test_a_paper_stated_value_cannot_be_freed(tmp_path, key, line):
 
 
 def test_paper_stated_reads_entries_and_sections():
-    from generator.studies.calibrate.sources import paper_stated
+    from generator.model.param_sources import paper_stated
 
     stated = paper_stated(DEFAULT_PARAMS)
     assert "robots.high.p_success.cpx" in stated            # "[paper] cpx 0.80 ...; nrm [chosen]"
@@ -258,7 +258,7 @@ def test_source_tags_follow_sections_arrays_and_strings(tmp_path):
     """A top-level section does not inherit the previous one's tags; a dotted sibling
     does; a header-line comment tags its section; a multi-line array's tag on its closing
     line counts; a # inside a string is not a comment."""
-    from generator.studies.calibrate.sources import paper_stated, sources, unread_keys
+    from generator.model.param_sources import paper_stated, sources, unread_keys
 
     f = tmp_path / "p.toml"
     f.write_text(TAGGED)
@@ -273,7 +273,7 @@ def test_source_tags_follow_sections_arrays_and_strings(tmp_path):
 def test_a_key_the_reader_cannot_place_is_not_freed(tmp_path):
     """Fail closed: a dotted or quoted key (valid TOML the source reader does not parse)
     cannot be freed, since its [paper] tag cannot be read."""
-    from generator.studies.calibrate.sources import unread_keys
+    from generator.model.param_sources import unread_keys
 
     params = tmp_path / "p.toml"
     params.write_text(DEFAULT_PARAMS.read_text().replace(

@@ -12,6 +12,7 @@ from typing import Any, Sequence
 
 import pandas as pd
 
+from generator.model.param_sources import sources
 from generator.pipeline.report.requirements_view import fmt
 
 
@@ -39,16 +40,8 @@ def table(df: pd.DataFrame | None, caption: str = "", digits: int = 6) -> Table:
 
 def parameter_frame(source: Path) -> pd.DataFrame:
     """Every key of the parameter file with its value and the source comment."""
-    rows, section = [], ""
-    for line in source.read_text().splitlines():
-        s = line.strip()
-        if s.startswith("["):
-            section = s.strip("[]")
-            continue
-        m = re.match(r"^([A-Za-z_0-9]+)\s*=\s*(.*?)\s*(?:#\s*(.*))?$", s)
-        if m and not s.startswith("#"):
-            rows.append({"parameter": f"{section}.{m.group(1)}", "value": m.group(2),
-                         "source": (m.group(3) or "").strip()})
+    rows = [{"parameter": key, "value": src.value, "source": src.comment}
+            for key, src in sources(source).items() if not src.entry]
     return pd.DataFrame(rows, columns=["parameter", "value", "source"])
 
 

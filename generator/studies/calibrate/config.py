@@ -14,7 +14,7 @@ from generator.errors import HrcError
 from generator.paths import CONFIG, RESULTS
 from generator.pipeline.collate import PAPER, PAPER_MIXES
 from generator.pipeline.sweep import ENGINES
-from generator.studies.calibrate.sources import paper_stated, unread_keys
+from generator.model.param_sources import paper_stated, unread_keys
 
 DEFAULT_CALIBRATION = CONFIG / "calibration.toml"
 DEFAULT_CALIBRATED_PARAMS = CONFIG / "paper_calibrated.toml"

@@ -1,5 +1,6 @@
-"""Which values a parameter file marks ``[paper]``: read from its source comments, so that
-``hrc calibrate`` never frees a value the paper states (issue 17).
+"""Where each value of a parameter file is declared and where it comes from, read from its
+source comments: the report's parameter table (pipeline/report/tables.parameter_frame) and
+``hrc calibrate``'s refusal to free a value the paper states (issue 17) both read it here.
 
 The parameter files say where each value comes from in a comment (paper.toml's header:
 ``[paper]``, ``[sheng]``, ``[chosen]``; a calibrated file adds ``[fitted]``). A value's tags
@@ -32,6 +33,8 @@ class Source:
     line: int
     tags: frozenset[str]
     comment: str
+    value: str = ""         # the value as written (a multi-line array joined on one line)
+    entry: bool = False     # an entry of an inline table (its table's key has its own Source)
 
 
 def _split_comment(text: str) -> tuple[str, str]:
@@ -102,11 +105,11 @@ def sources(params_file: Path) -> dict[str, Source]:
         tags = frozenset(TAG.findall(text)) or section_tags
         dotted = f"{section}.{key}" if section else key
         entries = re.findall(r"([A-Za-z0-9_-]+)\s*=", value) if value.startswith("{") else []
-        out[dotted] = Source(n, tags, text)
+        out[dotted] = Source(n, tags, text, value)
         for sub in entries:
             mine = [g for g in text.split(";") if re.search(rf"\b{re.escape(sub)}\b", g)]
             sub_tags = frozenset(t for g in mine for t in TAG.findall(g)) if mine else tags
-            out[f"{dotted}.{sub}"] = Source(n, sub_tags, text)
+            out[f"{dotted}.{sub}"] = Source(n, sub_tags, text, entry=True)
     return out
 
 
