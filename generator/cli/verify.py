@@ -23,9 +23,10 @@ def register(sub: Any) -> None:
     s.add_argument("--convergence", action="store_true",
                    help="also write results/tables/convergence.* (finite model vs the game as "
                         "the grids refine), representations.* (every candidate "
-                        "representation's error and its cost to Storm) and error_sources.* "
-                        "(how much of that error each ingredient causes); ~25 min the first "
-                        "time on 2 cores, cached")
+                        "representation's error and its cost to Storm), error_sources.* "
+                        "(how much of that error each ingredient causes) and belief_grid.* "
+                        "(how large a finite belief must be to follow the game); ~35 min the "
+                        "first time on 2 cores, cached")
     s.set_defaults(func=run)
 
 

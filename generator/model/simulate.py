@@ -10,6 +10,11 @@ Two switches say how close to the paper's continuous model a run is:
   finite estimator's projection, belief.project, before it quantises them to
   1/rounding_denominator), so the difference to "exact" is what the randomised rounding
   of the read alone costs, whatever the belief's shape.
+  belief = "simplex" (a diagnostic, model/simplex.py): the exact Bayes step, then the
+  belief is split between the vertices of its cell of the simplex grid 1/D
+  (simplex_denominator D) with its barycentric weights, and the strategy is looked up at
+  the grid estimate nearest to the mean of that grid belief: the whole belief kept, only
+  quantised, so its difference to "exact" is what a finite belief of that size costs.
 * fatigue = "levels" or "spells": that finite fatigue representation of the PRISM models
   (fatigue.py; the chain's states, values and levels); fatigue = "continuous": the
   paper's curves with the anchor t0 at every work/rest switch, the efficiency penalty
@@ -31,6 +36,7 @@ from statistics import NormalDist
 import numpy as np
 
 from generator.model import fatigue as fat
+from generator.model import simplex as sx
 from generator.model.belief import bayes_update
 from generator.errors import ParameterError
 from generator.model.game import PLAYED, GameTables, human_works, scenario_kind
@@ -38,7 +44,7 @@ from generator.model.params import TASKS
 from generator.model.strategies import StrategyTable
 from generator.model.trust import LEVELS
 
-BELIEF_MODES = ("finite", "exact", "exact-split")
+BELIEF_MODES = ("finite", "exact", "exact-split", "simplex")
 FATIGUE_MODES = ("levels", "spells", "continuous")
 METRICS = ("efficiency", "accuracy", "trust_end", "trust_mean", "fatigue_end", "fatigue_mean",
            "checks", "rexec", "errors")
@@ -100,7 +106,8 @@ def _split_read(rng: np.random.Generator, grid: np.ndarray, h_pre: np.ndarray) -
 
 def simulate(tables: GameTables, table: StrategyTable, *, task_mix: float, paths: int = 10000,
              seed: int = 1, belief: str = "finite", fatigue: str = "levels",
-             confidence: float = 0.95, rounds: int | None = None) -> SimulationResult:
+             confidence: float = 0.95, rounds: int | None = None,
+             simplex_denominator: int | None = None) -> SimulationResult:
     if belief not in BELIEF_MODES:
         raise ParameterError(f"simulate: belief must be one of {list(BELIEF_MODES)}, "
                              f"got {belief!r}")
@@ -109,6 +116,14 @@ def simulate(tables: GameTables, table: StrategyTable, *, task_mix: float, paths
                              f"got {fatigue!r}")
     if not 0 <= task_mix <= 1:
         raise ParameterError(f"simulate: task mix P(nrm) must be in [0, 1], got {task_mix}")
+    if (belief == "simplex") != (simplex_denominator is not None):
+        raise ParameterError("simulate: simplex_denominator is given exactly when belief is "
+                             f"'simplex' (belief {belief!r}, simplex_denominator "
+                             f"{simplex_denominator!r})")
+    if simplex_denominator is not None and (not isinstance(simplex_denominator, int)
+                                            or simplex_denominator < 1):
+        raise ParameterError("simulate: simplex_denominator must be a positive integer, got "
+                             f"{simplex_denominator!r}")
     if paths < 2:
         raise ParameterError(f"simulate: paths must be >= 2, got {paths}")
     p = tables.params
@@ -134,6 +149,8 @@ def simulate(tables: GameTables, table: StrategyTable, *, task_mix: float, paths
     h = _sample_rows(rng, np.tile(np.cumsum(b0), (M, 1)))          # trust index 0..6
     est = np.full(M, tables.initial_estimate)
     bel = np.tile(b0, (M, 1))
+    if simplex_denominator is not None:
+        bel = sx.sample(rng, bel, simplex_denominator)
     state = np.full(M, chain.initial if chain is not None else 0)
     F = np.full(M, f.initial_level * unit, dtype=float)
     anchor, since, mode = F.copy(), np.zeros(M), np.full(M, -1)
@@ -142,7 +159,7 @@ def simulate(tables: GameTables, table: StrategyTable, *, task_mix: float, paths
     tot = {k: np.zeros(M) for k in ("efficiency", "accuracy", "trust_mean", "fatigue_mean",
                                      "checks", "rexec", "errors")}
     for _ in range(n_rounds):
-        if belief == "exact":
+        if belief in ("exact", "simplex"):
             h_pre = bel @ LEVELS
             e_idx = np.abs(tables.grid[None, :] - h_pre[:, None]).argmin(axis=1)
         elif belief == "exact-split":
@@ -193,6 +210,8 @@ def simulate(tables: GameTables, table: StrategyTable, *, task_mix: float, paths
                     bel[sel] = bayes_update(bel[sel], check_true[ti], kind, tables.trust_np[key])
                 else:
                     new_est[sel] = _sample_rows(rng, est_cum[(t, kind)][est[sel]])
+        if simplex_denominator is not None:
+            bel = sx.sample(rng, bel, simplex_denominator)
         h, est = new_h, new_est
         tot["trust_mean"] += (h + 1) / n_rounds
         if chain is not None:

@@ -16,8 +16,9 @@ from typing import Any, Sequence
 import numpy as np
 import pandas as pd
 
+from generator.model import simplex as sx
 from generator.model.game import build_tables
-from generator.model.params import Params
+from generator.model.params import SCENARIO_KINDS, TASKS, Params
 from generator.model.strategies import strategy
 from generator.pipeline.model_error import (METRICS, ErrorSettings, bound, exact_game,
                                             finite_model, simulated)
@@ -78,4 +79,53 @@ def error_sources_summary(df: pd.DataFrame) -> pd.DataFrame:
                         "max_abs_diff": float(g[f"{col}_diff"].abs().max())})
         out.append({"error": col, "metric": "all", "rows": len(df),
                     "within": int(df[f"{col}_within"].sum()), "max_abs_diff": float("nan")})
+    return pd.DataFrame(out)
+
+
+SIMPLEX_DENOMINATORS = (10, 20, 40, 80)     # the belief grids of belief_grid_table (1/D)
+
+
+def belief_grid_table(params: Params, *, denominators: Sequence[int] = SIMPLEX_DENOMINATORS,
+                      robots: Sequence[str] | None = None, mixes: Sequence[float] | None = None,
+                      strategies: Sequence[str] = ("single-round", "multi-round"),
+                      settings: ErrorSettings = ErrorSettings()) -> pd.DataFrame:
+    """How large a finite belief must be for the estimator to follow the game: one row per
+    belief representation of the trust-aware points, the canonical estimator of the models
+    ("estimate", params' resolution) and the whole belief quantised on the simplex grid 1/D
+    (model/simplex.py), each put back alone into the game (fatigue continuous, simulated)
+    and judged like error_sources_table's columns; ``beliefs`` = the finite beliefs it
+    needs: the estimates, or the grid beliefs any strategy reaches in params.rounds rounds
+    (simplex.reachable, exact count)."""
+    reps: list[tuple[str, str, int | None]] = [("estimate", "finite", None)]
+    reps += [(f"simplex D={d}", "simplex", d) for d in denominators]
+    diffs: dict[str, list[tuple[str, float, bool]]] = {label: [] for label, _, _ in reps}
+    count: dict[str, int] = {}
+    for robot in robots or list(params.robots):
+        tabs = build_tables(params, robot)
+        updates = {f"{t}_{kind}": (np.array(tabs.check_true[t], dtype=float), kind,
+                                   tabs.trust_np[f"{t}_{kind}"])
+                   for t in TASKS for kind in SCENARIO_KINDS}
+        for label, _, d in reps:
+            n = tabs.n_est if d is None else sx.reachable([float(v) for v in tabs.b0], d,
+                                                          updates, params.rounds)
+            count[label] = max(count.get(label, 0), n)
+        for mix in mixes or params.design_task_mixes:
+            for model in strategies:
+                table = strategy(tabs, model, mix)
+                game = exact_game(tabs, table, mix, settings)
+                for label, belief, d in reps:
+                    part = simulated(tabs, table, mix, settings, belief, "continuous", d)
+                    for metric in METRICS:
+                        g, ci = game[metric]
+                        v, ci_s = part[metric]
+                        b2 = bound(metric, g, float(np.hypot(ci, ci_s)))
+                        diffs[label].append((metric, v - g, abs(v - g) <= b2 + 1e-12))
+    out = []
+    for label, _, d in reps:
+        rows = diffs[label]
+        row: dict[str, Any] = {"belief": label, "beliefs": count[label],
+                               "within": f"{sum(ok for _, _, ok in rows)}/{len(rows)}"}
+        for metric in METRICS:
+            row[f"{metric}_max_abs_diff"] = max(abs(x) for m, x, _ in rows if m == metric)
+        out.append(row)
     return pd.DataFrame(out)

@@ -81,15 +81,16 @@ def _table_id(table: StrategyTable) -> str:
 
 
 def simulated(tables: GameTables, table: StrategyTable, mix: float, settings: ErrorSettings,
-              belief: str = "exact", fatigue: str = "continuous") -> dict[str, Any]:
+              belief: str = "exact", fatigue: str = "continuous",
+              simplex_denominator: int | None = None) -> dict[str, Any]:
     """{metric: [mean, ci95]} of one simulation of the point with these belief and fatigue
     modes (model/simulate.py; cached). The defaults are the paper's game."""
     key = _key("sim", tables.params.digest(), tables.robot.name, _table_id(table), mix,
-               belief, fatigue, settings.paths, settings.seed)
+               belief, fatigue, settings.paths, settings.seed, simplex_denominator)
 
     def run() -> dict[str, Any]:
         sim = simulate(tables, table, task_mix=mix, paths=settings.paths, seed=settings.seed,
-                       belief=belief, fatigue=fatigue)
+                       belief=belief, fatigue=fatigue, simplex_denominator=simplex_denominator)
         return {m: [sim.estimates[m].mean, sim.estimates[m].half_width] for m in METRICS}
 
     return _cached(settings, key, run)

@@ -30,8 +30,8 @@ from generator.model.game import build_tables
 from generator.model.params import Params
 from generator.model.vocabulary import STRATEGY_CODE
 from generator.pipeline.markdown import markdown_table
-from generator.pipeline.error_sources import (ERROR_SOURCES, error_sources_summary,
-                                              error_sources_table)
+from generator.pipeline.error_sources import (ERROR_SOURCES, belief_grid_table,
+                                              error_sources_summary, error_sources_table)
 from generator.pipeline.model_error import METRICS, ErrorSettings, error_table
 from generator.props.files import NamedProperty
 from generator.render.prism import COMPACT, horizon_steps, render_model
@@ -149,7 +149,8 @@ def write_choice_table(params: Params, results: Path,
     return _write(out, head, {"representations": summary, "representations_rows": rows})
 
 
-SOURCE_CANDIDATES = ("spells, r=1", "spells, r=4")    # the committed-size and the best spells
+# the committed size, the best spells, and the best with half-level anchors (is it the fatigue?)
+SOURCE_CANDIDATES = ("spells, r=1", "spells, r=4", "spells, r=4, d=1/2")
 
 
 def write_error_sources(params: Params, results: Path, settings: ErrorSettings = ErrorSettings(),
@@ -192,6 +193,42 @@ def write_error_sources(params: Params, results: Path, settings: ErrorSettings =
             f"names; toolkit {__version__}, code digest {code_digest()}; regenerate with "
             "`hrc verify --convergence`.\n\n")
     return _write(out, head, {"error_sources": summary, "error_sources_rows": rows})
+
+
+BELIEF_GRID_CANDIDATE = "spells, r=4"   # its resolution; the fatigue is continuous in every row
+
+
+def write_belief_grid(params: Params, results: Path, settings: ErrorSettings = ErrorSettings()
+                      ) -> list[Path]:
+    """results/tables/belief_grid.{csv,md}: how many finite beliefs an estimator needs to
+    follow the game (error_sources.belief_grid_table)."""
+    cand = next(c for c in CANDIDATES if c.label == BELIEF_GRID_CANDIDATE)
+    p = cand.apply(params)
+    df = belief_grid_table(p, settings=settings)
+    out = results / "tables"
+    out.mkdir(parents=True, exist_ok=True)
+    head = ("# How large must a finite belief be?\n\n"
+            "For the trust-aware robots at every point of the paper's sweep (estimator "
+            f"resolution r = {p.estimator.resolution}): the game (exact Bayes filter, "
+            f"continuous curves, {settings.paths} paths, seed {settings.seed}) with its belief "
+            "replaced by a finite one, simulated, and nothing else changed (fatigue "
+            "continuous). `estimate`: the models' estimator (one of the grid estimates, "
+            "canonical belief reset every round, mean-preserving split of the posterior mean). "
+            "`simplex D=n`: the whole belief kept on the simplex grid of step 1/n (each "
+            "probability a multiple of 1/n), split after every Bayes step between the "
+            "vertices of its Freudenthal cell with barycentric weights, so the expected belief "
+            "is preserved (generator/model/simplex.py). `beliefs`: the finite beliefs the "
+            "representation needs, the estimates or the grid beliefs any strategy reaches in "
+            f"{p.rounds} rounds (exact count, the larger of the two robots'); a model "
+            "carrying it multiplies its state space by that number where today's carries the "
+            "estimates. `within`: rows (points x 5 metrics) whose difference to the game is "
+            "at most the larger of the fixed tolerance and the two 95 % half-widths "
+            "combined.\n\n"
+            f"Provenance: parameters {Path(params.source).name} (digest "
+            f"{params.digest()[:16]}) with the changes of candidate `{cand.label}`; toolkit "
+            f"{__version__}, code digest {code_digest()}; regenerate with "
+            "`hrc verify --convergence`.\n\n")
+    return _write(out, head, {"belief_grid": df})
 
 
 def _write(out: Path, head: str, frames: dict[str, pd.DataFrame]) -> list[Path]:

@@ -35,7 +35,8 @@ from generator.pipeline.evidence import (Inputs, SectionEvidence, check_folder, 
                                          write_inputs)
 from generator.pipeline.figures import model_figures, parameter_figure, result_figures
 from generator.pipeline.model_error import ErrorReport, write_convergence_table, write_error_tables
-from generator.pipeline.representations import write_choice_table, write_error_sources
+from generator.pipeline.representations import (write_belief_grid, write_choice_table,
+                                               write_error_sources)
 from generator.pipeline.report import ReportFiles, ReportInputs, write_report
 from generator.pipeline.records import Record
 from generator.pipeline.sweep import load_sweep, run_sweep, with_engine
@@ -283,6 +284,7 @@ def verify(*, results: Path = RESULTS, jobs: int = 2, force: bool = False,
         write_convergence_table(params, results)
         write_choice_table(params, results)
         write_error_sources(params, results)
+        write_belief_grid(params, results)
     agree = sign_agreement(cmp) if not cmp.empty else (0, 0)
     wall = time.perf_counter() - t0
     report = write_report(ReportInputs(

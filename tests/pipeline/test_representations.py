@@ -93,3 +93,22 @@ def test_error_sources_isolate_the_fatigue_representation(params, tmp_path):
         p.replace("fatigue.model", "spells"), robots=["high"], mixes=[0.0],
         strategies=["no-trust"], settings=settings))
     assert set(summary["error"]) == {"model", "read_split", "estimator", "fatigue_grid"}
+
+
+def test_belief_grid_counts_and_a_point_where_the_belief_plays_no_part(params, tmp_path):
+    """P(nrm) = 0, no-trust: every path quits every complex task, so every belief
+    representation gives the game's efficiency, accuracy and fatigue exactly (differences
+    0); the hidden trust is a random walk whose draws the finite beliefs' own draws shift,
+    so its row is only within its bound. At
+    D = 1 the grid is the seven point masses and every trust row has full support, so any
+    strategy reaches all 7; `estimate` needs the estimator's grid (6r + 1 points)."""
+    p = params.replace("game.rounds", 20).replace("estimator.resolution", 2)
+    settings = me.ErrorSettings(paths=50, seed=3, cache=tmp_path)
+    df = es.belief_grid_table(p, denominators=(1, 5), robots=["high"], mixes=[0.0],
+                              strategies=["no-trust"], settings=settings)
+    assert list(df["belief"]) == ["estimate", "simplex D=1", "simplex D=5"]
+    assert list(df["beliefs"])[:2] == [13, 7]
+    assert df.loc[2, "beliefs"] > 7
+    assert list(df["within"]) == ["5/5"] * 3
+    for metric in ("efficiency", "accuracy", "fatigue_end", "fatigue_mean"):
+        assert (df[f"{metric}_max_abs_diff"] == 0).all(), metric
