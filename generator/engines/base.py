@@ -115,6 +115,17 @@ class Engine(Protocol):
     ) -> list[CheckRun]: ...
 
 
+
+# An engine that withdraws a threshold verdict because the value lies at the bound (floating
+# point cannot decide it, and it has no exact procedure) says so with this phrase in the error.
+AT_BOUND = "too close to decide in floating point"
+
+
+def withdrawn_at_bound(r: "PropertyResult") -> bool:
+    """A verdict withdrawn because the value lies at the bound (see AT_BOUND)."""
+    return r.error is not None and AT_BOUND in r.error
+
+
 def error_result(prop: NamedProperty, message: str, *, seconds: float = 0.0) -> PropertyResult:
     """A result that carries an error instead of a value."""
     return PropertyResult(

@@ -19,7 +19,7 @@ from fractions import Fraction
 from pathlib import Path
 from typing import Any, Mapping, Sequence
 
-from generator.engines.base import CheckRun, PropertyResult
+from generator.engines.base import CheckRun, PropertyResult, withdrawn_at_bound
 from generator.engines.compact_translate import (INSTANT_REWARDS, Translation, Untranslatable,
                                                  model_facts, reward_blocks,
                                                  translate_property)
@@ -68,6 +68,9 @@ _FULL_FOR_QUALITATIVE = (
     "this engine would compare a float with the bound")
 
 
+_FULL_AT_BOUND = "checked on the full model"
+
+
 def check_with_compact(engine: Any, *, full_path: Path, full_text: str, compact_path: Path,
                        horizon: int, properties: Sequence[Any], constants: Mapping[str, Any],
                        exact: bool = False, compact_text: str | None = None) -> CheckRun:
@@ -100,9 +103,18 @@ def check_with_compact(engine: Any, *, full_path: Path, full_text: str, compact_
              if cprops else None)
     run_f = (engine.check(model=full_path, properties=fprops, constants=constants, exact=exact)
              if fprops else None)
+    # a verdict PRISM withdrew on the compact form (value at the bound; its exact engine has no
+    # bounded until) is asked again on the full model, where the path is unbounded
+    retry = [p for p, t in plans if t and run_c is not None and withdrawn_at_bound(run_c.result(p.name))]
+    run_r = (engine.check(model=full_path, properties=retry, constants=constants, exact=exact)
+             if retry else None)
     results = []
     for p, t in plans:
-        if t:
+        if t and run_r is not None and p.name in {q.name for q in retry}:
+            r = run_r.result(p.name)
+            note = f"the compact form's value is at the bound: {_FULL_AT_BOUND}"
+            results.append(dataclasses.replace(r, note=f"{r.note}; {note}" if r.note else note))
+        elif t:
             assert run_c is not None
             r = run_c.result(p.name)
             if t.complement:
@@ -129,6 +141,6 @@ def check_with_compact(engine: Any, *, full_path: Path, full_text: str, compact_
                     constants=dict(built.constants), states=built.states,
                     transitions=built.transitions, choices=built.choices,
                     observations=built.observations,
-                    build_seconds=sum(r.build_seconds for r in (run_c, run_f) if r),
+                    build_seconds=sum(r.build_seconds for r in (run_c, run_f, run_r) if r),
                     results=tuple(results), model_type=built.model_type, precision=built.precision,
-                    notes=tuple(notes) + tuple(n for r in (run_c, run_f) if r for n in r.notes))
+                    notes=tuple(notes) + tuple(n for r in (run_c, run_f, run_r) if r for n in r.notes))

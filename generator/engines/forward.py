@@ -29,7 +29,7 @@ from typing import Any, Sequence
 import numpy
 
 from generator import __version__
-from generator.engines.base import UNSUPPORTED, CheckRun, PropertyResult, error_result
+from generator.engines.base import AT_BOUND, UNSUPPORTED, CheckRun, PropertyResult, error_result
 from generator.engines.shapes import COMPARE_FLOAT, REWARD_METRIC, end_query, level_condition
 from generator.model.evaluate import Evaluation, evaluate
 from generator.model.params import TRUST_LEVELS
@@ -76,8 +76,8 @@ def forward_properties(ev: Evaluation, properties: Sequence[Any], seconds: float
             b = q.threshold_value
             if v is not None and abs(v - b) <= THRESHOLD_GUARD * max(1.0, abs(b)):
                 out.append(_unsupported(prop, f"the value {v:.12g} lies within "
-                                              f"{THRESHOLD_GUARD:g} of the bound {b:g}: too close "
-                                              f"to decide in floating point (--engine storm "
+                                              f"{THRESHOLD_GUARD:g} of the bound {b:g}: {AT_BOUND} "
+                                              f"(--engine storm "
                                               f"decides it exactly)"))
                 continue
             value = None if v is None else bool(COMPARE_FLOAT[q.comparison](v, b))

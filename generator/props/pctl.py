@@ -155,11 +155,16 @@ class Query:
         except ValueError:
             return None
 
-    def value_text(self) -> str | None:
-        """The same query with ``=?`` instead of its numeric threshold (None when it has none)."""
+    def value_text(self, direction: str | None = None) -> str | None:
+        """The same query with ``=?`` instead of its numeric threshold (None when it has none);
+        ``direction`` ("min"/"max") is written after an operator that has none (``P>=0.9 [..]``
+        on an MDP is ``Pmin=? [..] >= 0.9``)."""
         if not self.is_operator or self.threshold_value is None:
             return None
-        return f"{self._head}=? {self._bracket}"
+        if direction is not None and direction not in ("min", "max"):
+            raise ValueError(f"direction must be 'min' or 'max', got {direction!r}")
+        add = direction if direction is not None and self.direction is None else ""
+        return f"{self._head}{add}=? {self._bracket}"
 
     def target_conjuncts(self) -> tuple[str, ...]:
         """The top-level ``&`` operands of the path target (``'"end" & fa=2'`` → 2 parts)."""

@@ -12,6 +12,7 @@ import pytest
 
 stormpy = pytest.importorskip("stormpy")
 
+from generator.engines.base import withdrawn_at_bound  # noqa: E402
 from generator.engines.compact import check_with_compact  # noqa: E402
 from generator.engines.prism import PrismEngine  # noqa: E402
 from generator.engines.storm import StormEngine  # noqa: E402
@@ -115,11 +116,22 @@ def test_a_quantitative_bound_is_not_decided_by_graph(tenths):
 @pytest.mark.skipif(not PrismEngine().available(), reason="PRISM not installed (set PRISM=)")
 def test_prism_agrees_on_the_unbounded_bounds(tenths):
     """PRISM decides unbounded until by its prob0/prob1 precomputation: the same answers."""
-    texts = [t for t, _ in HAND if "F<=" not in t and "F[" not in t and "U<=" not in t]
+    texts = [t for t, _ in HAND if "F<" not in t and "F[" not in t and "U<=" not in t]
     prism = PrismEngine().check(model=tenths, properties=_props(texts), constants={})
     storm = StormEngine().check(model=tenths, properties=_props(texts), constants={})
     assert [r.value for r in prism.results] == [r.value for r in storm.results] \
         == [dict(HAND)[t] for t in texts]
+
+
+@pytest.mark.prism
+@pytest.mark.skipif(not PrismEngine().available(), reason="PRISM not installed (set PRISM=)")
+def test_prism_withdraws_a_step_bounded_verdict_at_the_bound(tenths):
+    """P>=1 [ F<2 x>=1 ] is 1 exactly, PRISM's float 1.0000000000000007 (ten 0.1s): it has no
+    precomputation for a step bound and its exact engine no bounded until, so the verdict is
+    withdrawn, not reported from the float (engines/prism/at_bound.py)."""
+    (r,) = PrismEngine().check(model=tenths, properties=_props(['P>=1 [ F<2 x>=1 ]']),
+                               constants={}).results
+    assert r.value is None and withdrawn_at_bound(r) and "Bounded until" in r.error
 
 
 # x=0 chooses a (to x=1 or x=2, 1/2 each) or b (stay); x=1, x=2 absorb.
@@ -258,3 +270,20 @@ def test_prism_agrees_on_the_reward_bounds_at_the_value(paper2):
     texts = [t for t, _ in REQUIREMENT_FORM]
     run = PrismEngine().check(model=full.path, properties=_props(texts), constants={"x": 1, "p": 0.5})
     assert [r.value for r in run.results] == [want for _, want in REQUIREMENT_FORM]
+
+
+@pytest.mark.prism
+@pytest.mark.skipif(not PrismEngine().available(), reason="PRISM not installed (set PRISM=)")
+def test_prism_on_the_compact_path_at_the_bound_asks_the_full_model(paper2):
+    """On the compact form PRISM's C<=7 values are 0.9999999999999999 and 0.03649999999999999,
+    at the bounds 1 and 0.0365; its exact engine has no C<=k, so each verdict is withdrawn
+    there (engines/prism/at_bound.py) and asked again on the full model (F "end"), where the
+    exact engine decides it: the exact answers of the Storm test above."""
+    full, comp, horizon = paper2
+    texts = [t for t, _ in REQUIREMENT_FORM]
+    run = check_with_compact(PrismEngine(), full_path=full.path, full_text=full.text,
+                             compact_path=comp.path, compact_text=comp.text, horizon=horizon,
+                             properties=_props(texts), constants={"x": 1, "p": 0.5})
+    assert [r.value for r in run.results] == [want for _, want in REQUIREMENT_FORM]
+    for r in run.results:
+        assert r.ok and "the compact form's value is at the bound" in r.note, r

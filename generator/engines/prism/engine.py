@@ -29,6 +29,7 @@ from pathlib import Path
 from typing import ClassVar
 
 from generator.engines.base import CheckRun, PropertyResult
+from generator.engines.prism import at_bound
 from generator.engines.prism.combine import combine_prism_output, unsupported_message
 from generator.engines.prism.commands import (
     model_type_keyword,
@@ -165,11 +166,38 @@ class PrismEngine:
         if not model.is_file():
             raise EngineError(f"{model}: model file not found")
         mtype = model_type_keyword(model.read_text(encoding="utf-8", errors="replace"))
+        # a threshold query whose value is at its bound is not decided in floating point
+        comps = [] if exact or self.simulate else at_bound.companions(properties, mtype)
+        batch = list(properties) + [c.value for c in comps]
         runs: list[CheckRun] = []
         for spec, group in prism_const_specs(bindings):
-            runs.extend(self._isolated(model=model, properties=properties, spec=spec, bindings=group, exact=exact,
+            runs.extend(self._isolated(model=model, properties=batch, spec=spec, bindings=group, exact=exact,
                                        model_type=mtype))
-        return runs
+        if not comps:
+            return runs
+        return [self._decide_at_bound(model, run, properties, comps, mtype) for run in runs]
+
+    def _decide_at_bound(self, model: Path, run: CheckRun, properties: Sequence[NamedProperty],
+                         comps: Sequence[at_bound.Companion], model_type: str | None) -> CheckRun:
+        """The run without the companions, each verdict at its bound decided by PRISM's exact
+        engine or withdrawn (at_bound.py)."""
+        n = len(properties)
+        results = list(run.results[:n])
+        bounds = {c.index: c.bound for c in comps}
+        for k, value in at_bound.at_bound(run, n, comps):
+            spec, group = prism_const_specs([run.constants])[0]
+            try:
+                again = self._isolated(model=model, properties=[properties[k]], spec=spec, bindings=group,
+                                       exact=True, model_type=model_type)[0].results[0]
+            except EngineError as exc:
+                again = PropertyResult(name=properties[k].name, text=properties[k].text, value=None, exact=None,
+                                       lower=None, upper=None, kind="numeric", error=str(exc), seconds=0.0)
+            if again.ok and isinstance(again.value, bool) and again.kind == "exact":
+                results[k] = at_bound.decided_exactly(results[k], again, bounds[k])
+            else:
+                why = again.error or f"it answered {again.value!r}"
+                results[k] = at_bound.undecided(results[k], value, bounds[k], why)
+        return replace(run, results=tuple(results))
 
     # --- running ---------------------------------------------------------------------------------
 
