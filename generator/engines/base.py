@@ -115,7 +115,6 @@ class Engine(Protocol):
     ) -> list[CheckRun]: ...
 
 
-
 # An engine that withdraws a threshold verdict because the value lies at the bound (floating
 # point cannot decide it, and it has no exact procedure) says so with this phrase in the error.
 AT_BOUND = "too close to decide in floating point"

@@ -23,7 +23,9 @@ from generator.engines.base import CheckRun, PropertyResult, withdrawn_at_bound
 from generator.engines.compact_translate import (INSTANT_REWARDS, Translation, Untranslatable,
                                                  model_facts, reward_blocks,
                                                  translate_property)
+from generator.errors import EngineError
 from generator.props.files import expand_property_text
+from generator.props.pctl import classify
 
 __all__ = ["INSTANT_REWARDS", "Translation", "check_with_compact", "plan", "reward_blocks",
            "translate"]
@@ -71,6 +73,13 @@ _FULL_FOR_QUALITATIVE = (
 _FULL_AT_BOUND = "checked on the full model"
 
 
+def _unbounded(text: str) -> bool:
+    """No step bound on the property's own path (``F "end"``, not ``F<=k``/``C<=k``): the
+    full model can then decide what the compact form's step-bounded version could not."""
+    q = classify(text)
+    return q.path is not None and q.path.kind in ("F", "G", "U", "W") and q.path.bound is None
+
+
 def check_with_compact(engine: Any, *, full_path: Path, full_text: str, compact_path: Path,
                        horizon: int, properties: Sequence[Any], constants: Mapping[str, Any],
                        exact: bool = False, compact_text: str | None = None) -> CheckRun:
@@ -105,12 +114,18 @@ def check_with_compact(engine: Any, *, full_path: Path, full_text: str, compact_
              if fprops else None)
     # a verdict PRISM withdrew on the compact form (value at the bound; its exact engine has no
     # bounded until) is asked again on the full model, where the path is unbounded
-    retry = [p for p, t in plans if t and run_c is not None and withdrawn_at_bound(run_c.result(p.name))]
-    run_r = (engine.check(model=full_path, properties=retry, constants=constants, exact=exact)
-             if retry else None)
+    retry = [p for p, t in plans if t and run_c is not None and _unbounded(p.text)
+             and withdrawn_at_bound(run_c.result(p.name))]
+    run_r = None
+    if retry:
+        try:
+            run_r = engine.check(model=full_path, properties=retry, constants=constants, exact=exact)
+        except EngineError:     # the withdrawn verdicts stand
+            retry = []
+    retried = {p.name for p in retry}
     results = []
     for p, t in plans:
-        if t and run_r is not None and p.name in {q.name for q in retry}:
+        if t and run_r is not None and p.name in retried:
             r = run_r.result(p.name)
             note = f"the compact form's value is at the bound: {_FULL_AT_BOUND}"
             results.append(dataclasses.replace(r, note=f"{r.note}; {note}" if r.note else note))
@@ -137,6 +152,9 @@ def check_with_compact(engine: Any, *, full_path: Path, full_text: str, compact_
              f"transitions, {len(cprops)} properties" if run_c else "compact form: not used",
              f"full form {full_path.name}: {run_f.states} states, {run_f.transitions} "
              f"transitions, {len(fprops)} properties" if run_f else "full form: not built"]
+    if run_r is not None:
+        notes.append(f"full form {full_path.name}: {run_r.states} states, {len(retry)} "
+                     "properties at their bound on the compact form asked again")
     return CheckRun(engine=built.engine, engine_version=built.engine_version,
                     constants=dict(built.constants), states=built.states,
                     transitions=built.transitions, choices=built.choices,

@@ -41,16 +41,21 @@ def _cumulative(belief: np.ndarray, denominator: int) -> np.ndarray:
 def vertices(belief: np.ndarray, denominator: int) -> tuple[np.ndarray, np.ndarray]:
     """The Freudenthal split of a batch of beliefs (n, 7): integer counts (n, 7, 7) of the
     seven candidate vertices (counts c, belief c / D) and their weights (n, 7), which sum
-    to 1 and average the vertices to the belief exactly (up to floating point)."""
+    to 1 and average the vertices to the belief exactly (up to floating point). A vertex of
+    weight 0 (a tie among the fractional parts) need not be a belief; every vertex of
+    positive weight is one."""
     b = np.atleast_2d(np.asarray(belief, dtype=float))
     n, k = b.shape
     y = _cumulative(b, denominator)
     y[:, 0] = denominator                     # exact: the tail sum of all of b
+    y[:, 1:] = np.minimum(y[:, 1:], denominator)   # a belief summing to 1 + 1 ulp
     v = np.floor(y + 1e-12)
     d = np.clip(y - v, 0.0, 1.0)
     d[:, 0] = 0.0
-    order = np.argsort(-d, axis=1, kind="stable")        # p(1), p(2), ...: decreasing d
-    ds = np.take_along_axis(d, order, axis=1)            # sorted, ds[:, -1] == 0 (index 0)
+    key = d.copy()
+    key[:, 0] = -1.0                                     # y_1 = D is never stepped: last
+    order = np.argsort(-key, axis=1, kind="stable")      # p(1), p(2), ...: decreasing d
+    ds = np.take_along_axis(d, order, axis=1)            # sorted, ds[:, -1] == d_1 == 0
     weights = np.empty((n, k))
     weights[:, 0] = 1.0 - ds[:, 0]
     weights[:, 1:] = ds[:, :-1] - ds[:, 1:]
@@ -79,6 +84,7 @@ def sample(rng: np.random.Generator, belief: np.ndarray, denominator: int) -> np
     """One grid belief per row, drawn with the split's weights: E[result] = belief."""
     counts, weights = vertices(belief, denominator)
     cum = np.cumsum(weights, axis=1)
+    cum /= cum[:, -1:]          # ends at 1 exactly: u < 1 never lands past the last weight
     u = rng.random(len(cum))[:, None]
     pick = np.minimum((u >= cum).sum(axis=1), cum.shape[1] - 1)
     return counts[np.arange(len(pick)), pick] / denominator

@@ -31,6 +31,7 @@ Estimates carry normal-approximation confidence intervals (default 95 %).
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from numbers import Integral
 from statistics import NormalDist
 
 import numpy as np
@@ -120,7 +121,8 @@ def simulate(tables: GameTables, table: StrategyTable, *, task_mix: float, paths
         raise ParameterError("simulate: simplex_denominator is given exactly when belief is "
                              f"'simplex' (belief {belief!r}, simplex_denominator "
                              f"{simplex_denominator!r})")
-    if simplex_denominator is not None and (not isinstance(simplex_denominator, int)
+    if simplex_denominator is not None and (isinstance(simplex_denominator, bool)
+                                            or not isinstance(simplex_denominator, Integral)
                                             or simplex_denominator < 1):
         raise ParameterError("simulate: simplex_denominator must be a positive integer, got "
                              f"{simplex_denominator!r}")

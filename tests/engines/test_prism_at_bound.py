@@ -11,7 +11,7 @@ import pytest
 
 from generator.engines.base import AT_BOUND, UNSUPPORTED, withdrawn_at_bound
 from generator.engines.prism import PrismEngine
-from generator.engines.prism.at_bound import COMPANION_NAME, companions
+from generator.engines.prism.at_bound import COMPANION_NAME, companions, trivial
 from generator.props.files import NamedProperty
 
 needs_prism = pytest.mark.skipif(not PrismEngine().available(),
@@ -55,6 +55,23 @@ def test_companions_are_the_value_forms_with_prisms_meaning_on_an_mdp():
     assert companions(props, "POMDP") == []
 
 
+def test_bounds_prism_decides_without_a_float_get_no_companion():
+    """P>=1 / P<=0 on an unbounded path: PRISM's prob0/prob1 precomputation decides them;
+    P>=0, P<=1, P<0, P>1 hold or fail whatever the value. A step bound keeps the guard."""
+    texts = ['P>=1 [ F "t" ]', 'P<=0 [ "a" U "t" ]', 'P>=1 [ F<=5 "t" ]', 'P>=0 [ F<=5 "t" ]',
+             'P>1 [ X "t" ]', 'P<0 [ F "t" ]', 'P<=1 [ G "t" ]', 'P>0.5 [ G "t" ]']
+    assert [c.index for c in companions(_props(texts), "DTMC")] == [2, 7]
+    assert [trivial(t) for t in texts] == [None, None, None, True, False, False, True, None]
+    assert trivial('R{"r"}>=0 [ C<=3 ]') is None          # a reward is not bounded by 1
+
+
+def test_a_companion_never_takes_a_users_name():
+    props = [NamedProperty(name=COMPANION_NAME.format(1), text='P=? [ F "t" ]', line=1),
+             NamedProperty(name="q", text='P<=0.3 [ F "t" ]', line=2)]
+    (c,) = companions(props, "DTMC")
+    assert c.index == 1 and c.value.name not in {p.name for p in props}
+
+
 @pytest.mark.prism
 @needs_prism
 def test_a_verdict_at_the_bound_is_decided_exactly(tmp_path):
@@ -85,3 +102,20 @@ def test_an_mdp_bound_is_judged_on_every_scheduler(tmp_path):
     gt, le = _check(tmp_path, MDP, ['P>0.3 [ F "t" ]', 'P<=0.3 [ F "t" ]'])
     assert (gt.value, gt.kind) == (False, "exact")
     assert (le.value, le.kind) == (False, "numeric")
+
+
+@pytest.mark.prism
+@needs_prism
+def test_trivial_bounds_are_decided_whatever_prisms_float(tmp_path):
+    """Ten 0.1s into "t" sum to 1.0000000000000007 in PRISM's bounded until: P>1 would be
+    true on the float, P<=1 false; a probability lies in [0, 1]."""
+    tenths = """dtmc
+module m
+  x : [0..10] init 0;
+  [] x=0 -> {succ};
+  [] x>0 -> true;
+endmodule
+""".format(succ=" + ".join(f"0.1:(x'={i})" for i in range(1, 11)))
+    gt, le = _check(tmp_path, tenths, ['P>1 [ F<2 x>=1 ]', 'P<=1 [ F<2 x>=1 ]'])
+    assert (gt.value, gt.kind, le.value, le.kind) == (False, "exact", True, "exact")
+    assert "lies in [0, 1]" in gt.note

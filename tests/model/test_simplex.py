@@ -42,7 +42,8 @@ def test_two_point_split_by_hand():
 def test_split_is_on_the_grid_and_preserves_the_belief(D):
     b = np.random.default_rng(5).dirichlet(np.ones(7) * 0.7, size=500)
     counts, weights = sx.vertices(b, D)
-    assert (counts >= 0).all() and (counts.sum(axis=2) == D).all()
+    used = counts[weights > 0]
+    assert (used >= 0).all() and (used.sum(axis=1) == D).all()
     assert (weights >= -1e-15).all()
     np.testing.assert_allclose(weights.sum(axis=1), 1.0, rtol=0, atol=1e-12)
     mean = (counts * weights[:, :, None]).sum(axis=1) / D
@@ -94,3 +95,30 @@ def test_simplex_mode_leaves_a_robot_that_ignores_the_belief_alone(params):
     for m in ("efficiency", "trust_end", "fatigue_end"):
         ea, eb = a.estimates[m], b.estimates[m]
         assert abs(ea.mean - eb.mean) <= 4 * np.hypot(ea.half_width, eb.half_width) + 1e-12, m
+
+
+def test_a_belief_a_rounding_past_one_never_leaves_the_grid():
+    """b_1 = 0 and a sum of 1 + 1 ulp put the tail sum y_2 above D (10.000000000000002):
+    no vertex of positive weight, and no draw, may have a negative count or a count sum
+    other than D."""
+    b = np.array([0, 1, 2, 1, 2, 1, 3]) / 10
+    assert _cum_above(b, 10)
+    counts, weights = sx.vertices(b[None, :], 10)
+    used = counts[weights > 0]
+    assert len(used) and (used >= 0).all() and (used.sum(axis=1) == 10).all()
+    draws = sx.sample(np.random.default_rng(0), np.tile(b, (2000, 1)), 10)
+    np.testing.assert_array_equal(draws, np.tile(b, (2000, 1)))   # a grid belief is itself
+
+
+def _cum_above(b, D):
+    return (np.cumsum(b[::-1])[::-1] * D)[1] > D
+
+
+def test_simplex_denominator_types(params):
+    tables = build_tables(params.replace("game.rounds", 2), "high")
+    table = no_trust(tables)
+    with pytest.raises(ParameterError, match="positive integer"):
+        simulate(tables, table, task_mix=0.5, paths=10, belief="simplex", simplex_denominator=True)
+    r = simulate(tables, table, task_mix=0.5, paths=10, belief="simplex",
+                 simplex_denominator=np.int64(4))
+    assert r.belief == "simplex"

@@ -6,7 +6,10 @@ computes 0.30000000000000004 and answers false, where the exact value 3/10 satis
 bound. Storm's path decides such a case from the value's sound interval and then in exact
 arithmetic (storm/plain.py); this is the same for PRISM:
 
-* every top-level ``P``/``R`` query with a numeric bound goes to PRISM together with its value
+* a probability bound that holds or fails whatever the value (``P>=0``, ``P>1``) is decided
+  so; a probability bound of 0 or 1 on an unbounded path is left to PRISM's graph
+  precomputation (prob0/prob1), which does not compare a float;
+* every other top-level ``P``/``R`` query with a numeric bound goes to PRISM together with its value
   form (``P=? [..]``; on an MDP ``Pmin=?`` for ``>``/``>=`` and ``Pmax=?`` for ``<``/``<=``,
   PRISM's meaning of a bound without min/max), in the same call;
 * a verdict whose value lies within THRESHOLD_GUARD of the bound is decided again by PRISM's
@@ -39,17 +42,38 @@ class Companion:
     value: NamedProperty     # its value form, checked in the same PRISM call
 
 
+UNBOUNDED_PATHS = frozenset({"F", "G", "U", "W"})   # with no step bound: PRISM's prob0/prob1
+
+
+def trivial(text: str) -> bool | None:
+    """The truth of a probability bound that holds or fails whatever the value (``P>=0``,
+    ``P<=1``: true; ``P<0``, ``P>1``: false), else None. PRISM compares even these with
+    its float (1.0000000000000007 > 1)."""
+    q = pctl.classify(text)
+    if q.kind != "P" or q.name is not None or q.threshold_value is None:
+        return None
+    return {(">=", 0.0): True, ("<=", 1.0): True, ("<", 0.0): False,
+            (">", 1.0): False}.get((q.comparison or "", q.threshold_value))
+
+
 def companions(properties: Sequence[NamedProperty], model_type: str | None) -> list[Companion]:
-    """The value forms of the batch's threshold queries (none for unguarded model types)."""
+    """The value forms of the batch's threshold queries (none for unguarded model types).
+    Left out: trivial bounds (decided by :func:`trivial`), and a probability bound of 0 or 1
+    on an unbounded path, which PRISM decides by graph precomputation (prob0/prob1), not by
+    comparing a float."""
     if model_type not in GUARDED_TYPES:
         return []
+    taken = {p.name for p in properties}
     out = []
     for k, prop in enumerate(properties):
         q = pctl.classify(prop.text)
         if not q.is_operator or q.name is not None or q.comparison in (None, "=?"):
             continue
         bound = q.threshold_value
-        if bound is None:
+        if bound is None or trivial(prop.text) is not None:
+            continue
+        if (q.kind == "P" and bound in (0.0, 1.0) and q.path is not None
+                and q.path.kind in UNBOUNDED_PATHS and q.path.bound is None):
             continue
         direction = None
         if model_type in NONDETERMINISTIC:
@@ -57,8 +81,12 @@ def companions(properties: Sequence[NamedProperty], model_type: str | None) -> l
         text = q.value_text(direction)
         if text is None:
             continue
-        out.append(Companion(k, bound, replace(prop, name=COMPANION_NAME.format(k), text=text,
-                                               named=True, results=())))
+        name = COMPANION_NAME.format(k)
+        while name in taken:                    # a user's property of that name
+            name = f"_{name}"
+        taken.add(name)
+        out.append(Companion(k, bound, replace(prop, name=name, text=text, named=True,
+                                               results=())))
     return out
 
 
@@ -88,6 +116,12 @@ def undecided(r: PropertyResult, value: float, bound: float, why: str) -> Proper
                          f"{THRESHOLD_GUARD:g} of the bound {bound:g}, {AT_BOUND}, and "
                          f"PRISM's exact engine could not decide it ({why}); --engine storm "
                          "decides it exactly")
+
+
+def decided_trivially(r: PropertyResult, truth: bool) -> PropertyResult:
+    return replace(r, value=truth, exact=None, lower=None, upper=None, kind="exact",
+                   note="a probability lies in [0, 1]: the bound holds or fails whatever "
+                        "the value")
 
 
 def decided_exactly(r: PropertyResult, exact: PropertyResult, bound: float) -> PropertyResult:

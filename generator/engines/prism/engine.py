@@ -167,22 +167,36 @@ class PrismEngine:
             raise EngineError(f"{model}: model file not found")
         mtype = model_type_keyword(model.read_text(encoding="utf-8", errors="replace"))
         # a threshold query whose value is at its bound is not decided in floating point
-        comps = [] if exact or self.simulate else at_bound.companions(properties, mtype)
-        batch = list(properties) + [c.value for c in comps]
+        guard = not exact and not self.simulate and mtype in at_bound.GUARDED_TYPES
+        comps = at_bound.companions(properties, mtype) if guard else []
         runs: list[CheckRun] = []
         for spec, group in prism_const_specs(bindings):
-            runs.extend(self._isolated(model=model, properties=batch, spec=spec, bindings=group, exact=exact,
-                                       model_type=mtype))
-        if not comps:
-            return runs
-        return [self._decide_at_bound(model, run, properties, comps, mtype) for run in runs]
+            mine = comps
+            try:
+                got = self._isolated(model=model, properties=list(properties) + [c.value for c in comps],
+                                     spec=spec, bindings=group, exact=exact, model_type=mtype)
+            except PrismRunError:
+                if not comps:
+                    raise
+                # the batch with its companions failed as a whole: as without them (a single
+                # property that stops PRISM is then that property's error, not the call's)
+                mine = []
+                got = self._isolated(model=model, properties=properties, spec=spec, bindings=group,
+                                     exact=exact, model_type=mtype)
+            runs.extend(self._decide_at_bound(model, run, properties, mine, mtype) if guard else run
+                        for run in got)
+        return runs
 
     def _decide_at_bound(self, model: Path, run: CheckRun, properties: Sequence[NamedProperty],
                          comps: Sequence[at_bound.Companion], model_type: str | None) -> CheckRun:
-        """The run without the companions, each verdict at its bound decided by PRISM's exact
-        engine or withdrawn (at_bound.py)."""
+        """The run without the companions: trivial probability bounds decided as such, each
+        verdict at its bound decided by PRISM's exact engine or withdrawn (at_bound.py)."""
         n = len(properties)
         results = list(run.results[:n])
+        for k, prop in enumerate(properties):
+            truth = at_bound.trivial(prop.text)
+            if truth is not None and results[k].ok and isinstance(results[k].value, bool):
+                results[k] = at_bound.decided_trivially(results[k], truth)
         bounds = {c.index: c.bound for c in comps}
         for k, value in at_bound.at_bound(run, n, comps):
             spec, group = prism_const_specs([run.constants])[0]
