@@ -39,6 +39,10 @@ p = [0.1, 0.5, 0.9]
 PROPS = '"slow": P=? [ F (trust>=6 & F trust<3) ];\n"fast": R{"checks"}=? [ F "end" ];\n'
 
 
+def _default_sigint() -> None:
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def _tree(proc: "psutil.Process") -> list:
     return [proc] + proc.children(recursive=True)
 
@@ -63,8 +67,11 @@ def test_sigint_ends_the_sweep_and_keeps_the_records(tmp_path, args):
     # output to files, not pipes: a full pipe would block the process we wait for
     out_f, err_f = tmp_path / "out.txt", tmp_path / "err.txt"
     with open(out_f, "w") as fo, open(err_f, "w") as fe:
+        # Ctrl-C's disposition as at a terminal: a background job of a non-interactive shell
+        # inherits SIGINT ignored, and Python then never raises KeyboardInterrupt
         proc = subprocess.Popen(cmd, stdout=fo, stderr=fe,
-                                env={**os.environ, "PYTHONUNBUFFERED": "1"})
+                                env={**os.environ, "PYTHONUNBUFFERED": "1"},
+                                preexec_fn=_default_sigint)
     ps = psutil.Process(proc.pid)
     deadline = time.monotonic() + 240
     while not _records(results) and time.monotonic() < deadline and proc.poll() is None:
