@@ -77,7 +77,7 @@ def _unbounded(text: str) -> bool:
     """No step bound on the property's own path (``F "end"``, not ``F<=k``/``C<=k``): the
     full model can then decide what the compact form's step-bounded version could not."""
     q = classify(text)
-    return q.path is not None and q.path.kind in ("F", "G", "U", "W") and q.path.bound is None
+    return q.path is not None and q.path.unbounded
 
 
 def check_with_compact(engine: Any, *, full_path: Path, full_text: str, compact_path: Path,

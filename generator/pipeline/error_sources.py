@@ -61,12 +61,19 @@ def error_sources_table(params: Params, *, robots: Sequence[str] | None = None,
                                            "bound": b, "model_diff": fin[metric] - g,
                                            "model_within": abs(fin[metric] - g) <= b + 1e-12}
                     for label, part in parts.items():
-                        v, ci_s = part[metric]
-                        b2 = bound(metric, g, float(np.hypot(ci, ci_s)))
+                        v = part[metric][0]
                         row[f"{label}_diff"] = v - g
-                        row[f"{label}_within"] = abs(v - g) <= b2 + 1e-12
+                        row[f"{label}_within"] = _within(metric, game[metric], part[metric])
                     rows.append(row)
     return pd.DataFrame(rows)
+
+
+def _within(metric: str, game: Sequence[float], part: Sequence[float]) -> bool:
+    """A simulated column against the game ([mean, ci95] each): within the looser of the fixed
+    tolerance and the two 95 % half-widths combined."""
+    g, ci = game
+    v, ci_s = part
+    return abs(v - g) <= bound(metric, g, float(np.hypot(ci, ci_s))) + 1e-12
 
 
 def error_sources_summary(df: pd.DataFrame) -> pd.DataFrame:
@@ -102,13 +109,13 @@ def belief_grid_table(params: Params, *, denominators: Sequence[int] = SIMPLEX_D
     count: dict[str, int] = {}
     for robot in robots or list(params.robots):
         tabs = build_tables(params, robot)
-        updates = {f"{t}_{kind}": (np.array(tabs.check_true[t], dtype=float), kind,
-                                   tabs.trust_np[f"{t}_{kind}"])
-                   for t in TASKS for kind in SCENARIO_KINDS}
-        for label, _, d in reps:
-            n = tabs.n_est if d is None else sx.reachable([float(v) for v in tabs.b0], d,
-                                                          updates, params.rounds)
-            count[label] = max(count.get(label, 0), n)
+        if not count:       # the human's checks, the trust dynamics, b0: none is the robot's
+            updates = {f"{t}_{kind}": (np.array(tabs.check_true[t], dtype=float), kind,
+                                       tabs.trust_np[f"{t}_{kind}"])
+                       for t in TASKS for kind in SCENARIO_KINDS}
+            count = {label: tabs.n_est if d is None else
+                     sx.reachable([float(v) for v in tabs.b0], d, updates, params.rounds)
+                     for label, _, d in reps}
         for mix in mixes or params.design_task_mixes:
             for model in strategies:
                 table = strategy(tabs, model, mix)
@@ -116,10 +123,9 @@ def belief_grid_table(params: Params, *, denominators: Sequence[int] = SIMPLEX_D
                 for label, belief, d in reps:
                     part = simulated(tabs, table, mix, settings, belief, "continuous", d)
                     for metric in METRICS:
-                        g, ci = game[metric]
-                        v, ci_s = part[metric]
-                        b2 = bound(metric, g, float(np.hypot(ci, ci_s)))
-                        diffs[label].append((metric, v - g, abs(v - g) <= b2 + 1e-12))
+                        diff = part[metric][0] - game[metric][0]
+                        diffs[label].append((metric, diff,
+                                             _within(metric, game[metric], part[metric])))
     out = []
     for label, _, d in reps:
         rows = diffs[label]

@@ -117,6 +117,11 @@ class PathFormula:
     left: str | None = None
     target: str | None = None
 
+    @property
+    def unbounded(self) -> bool:
+        """F, G, U or W with no step/time bound (not C, I, X, LRA, S)."""
+        return self.kind in ("F", "G", "U", "W") and self.bound is None
+
 
 @dataclass(frozen=True)
 class Query:

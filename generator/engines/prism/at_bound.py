@@ -42,9 +42,6 @@ class Companion:
     value: NamedProperty     # its value form, checked in the same PRISM call
 
 
-UNBOUNDED_PATHS = frozenset({"F", "G", "U", "W"})   # with no step bound: PRISM's prob0/prob1
-
-
 def trivial(text: str) -> bool | None:
     """The truth of a probability bound that holds or fails whatever the value (``P>=0``,
     ``P<=1``: true; ``P<0``, ``P>1``: false), else None. PRISM compares even these with
@@ -72,8 +69,7 @@ def companions(properties: Sequence[NamedProperty], model_type: str | None) -> l
         bound = q.threshold_value
         if bound is None or trivial(prop.text) is not None:
             continue
-        if (q.kind == "P" and bound in (0.0, 1.0) and q.path is not None
-                and q.path.kind in UNBOUNDED_PATHS and q.path.bound is None):
+        if q.kind == "P" and bound in (0.0, 1.0) and q.path is not None and q.path.unbounded:
             continue
         direction = None
         if model_type in NONDETERMINISTIC:
