@@ -50,3 +50,8 @@ class CollationError(HrcError):
 
 class DiffError(HrcError):
     """A baseline for `hrc diff` cannot be found or read."""
+
+
+class GameUnsupported(HrcError):
+    """A requirement the game's statistical check cannot evaluate (the reason says why): its
+    game verdict is UNSUPPORTED, never a silent skip."""

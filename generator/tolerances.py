@@ -80,3 +80,19 @@ tests/model/test_strategies.py)."""
 WORKED_EXAMPLE_CHECK_TOL = 0.005
 """The worked example's predicted check probabilities 0.30 (estimate 5) and 0.94 (estimate 1)
 are printed to two decimals: reproduced within half a unit of the last digit."""
+
+# --- statistical model checking of the game (issue 26, docs/game-verdicts.md) -----------------
+SMC_ALPHA = 0.01
+"""A game verdict FAIL on a requirement that holds on the game has probability at most this
+(per requirement and point), whatever the number of looks: every look's failing-side bound
+is at level SMC_ALPHA / len(SMC_LOOKS) (union bound over the looks)."""
+
+SMC_BETA = 0.01
+"""A game verdict PASS on a requirement that does not hold on the game has probability at most
+this (per requirement and point); every look's passing-side bound is at level
+SMC_BETA / len(SMC_LOOKS)."""
+
+SMC_LOOKS = (1000, 2000, 4000, 8000, 16000, 32000)
+"""The geometric schedule of looks: the test decides after this many paths (cumulative) or
+takes more; after the last look an undecided test is UNDECIDED. Fixed in advance, so the
+union bound over the looks is valid (a fixed-n interval checked at every new path is not)."""

@@ -105,10 +105,46 @@ def _split_read(rng: np.random.Generator, grid: np.ndarray, h_pre: np.ndarray) -
     return lo + (rng.random(len(x)) < w)
 
 
+@dataclass(frozen=True)
+class PathSamples:
+    """One value per simulated path: ``metrics`` the path's quantity of every METRICS name
+    (accumulated rewards, final trust and fatigue value), ``final`` the final state's
+    variables as the models name them: ``trust`` (hidden trust 1..7) and ``fa`` (the fatigue
+    level the robot reads, the nearest level of the final value)."""
+
+    metrics: dict[str, np.ndarray]
+    final: dict[str, np.ndarray]
+
+    @property
+    def paths(self) -> int:
+        return len(next(iter(self.metrics.values())))
+
+
 def simulate(tables: GameTables, table: StrategyTable, *, task_mix: float, paths: int = 10000,
              seed: int = 1, belief: str = "finite", fatigue: str = "levels",
              confidence: float = 0.95, rounds: int | None = None,
              simplex_denominator: int | None = None) -> SimulationResult:
+    s = simulate_paths(tables, table, task_mix=task_mix, paths=paths, seed=seed, belief=belief,
+                       fatigue=fatigue, rounds=rounds, simplex_denominator=simplex_denominator)
+    M, f = s.paths, tables.params.fatigue
+    h, lvl = s.final["trust"] - 1, s.final["fa"]
+    z = NormalDist().inv_cdf(0.5 + confidence / 2)
+    est_out = {k: Estimate(float(v.mean()), float(z * v.std(ddof=1) / np.sqrt(M)), confidence)
+               for k, v in s.metrics.items()}
+    dist = tuple(float((h == i).mean()) for i in range(7))
+    indicators = {f"trust_end_{n}": (h + 1 == n) for n in range(1, 8)}
+    indicators.update({f"fatigue_end_{n}": (lvl == n) for n in range(f.levels + 1)})
+    dist_est = {k: Estimate(float(v.mean()), float(z * v.std(ddof=1) / np.sqrt(M)), confidence)
+                for k, v in indicators.items()}
+    return SimulationResult(M, seed, belief, fatigue, task_mix,
+                            {k: est_out[k] for k in METRICS}, dist, dist_est)
+
+
+def simulate_paths(tables: GameTables, table: StrategyTable, *, task_mix: float,
+                   paths: int = 10000, seed: int | np.random.SeedSequence = 1,
+                   belief: str = "finite", fatigue: str = "levels", rounds: int | None = None,
+                   simplex_denominator: int | None = None) -> PathSamples:
+    """The paths of :func:`simulate` themselves (``seed``: an int or a SeedSequence)."""
     if belief not in BELIEF_MODES:
         raise ParameterError(f"simulate: belief must be one of {list(BELIEF_MODES)}, "
                              f"got {belief!r}")
@@ -240,14 +276,4 @@ def simulate(tables: GameTables, table: StrategyTable, *, task_mix: float, paths
     samples = dict(tot)
     samples["trust_end"] = (h + 1).astype(float)
     samples["fatigue_end"] = fatigue_end
-    z = NormalDist().inv_cdf(0.5 + confidence / 2)
-    est_out = {k: Estimate(float(v.mean()), float(z * v.std(ddof=1) / np.sqrt(M)), confidence)
-               for k, v in samples.items()}
-    dist = tuple(float((h == i).mean()) for i in range(7))
-    final_level = lvl
-    indicators = {f"trust_end_{n}": (h + 1 == n) for n in range(1, 8)}
-    indicators.update({f"fatigue_end_{n}": (final_level == n) for n in range(f.levels + 1)})
-    dist_est = {k: Estimate(float(v.mean()), float(z * v.std(ddof=1) / np.sqrt(M)), confidence)
-                for k, v in indicators.items()}
-    return SimulationResult(M, seed, belief, fatigue, task_mix,
-                            {k: est_out[k] for k in METRICS}, dist, dist_est)
+    return PathSamples({k: samples[k] for k in METRICS}, {"trust": h + 1, "fa": lvl})
