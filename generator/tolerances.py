@@ -35,6 +35,13 @@ SOLVER_PRECISION = 1e-10
 """Precision asked of the engines' iterative solvers (Storm's sound value iteration,
 PRISM's -epsilon): the guaranteed width of Storm's bounds, PRISM's convergence criterion."""
 
+ENGINE_TIME_BUDGET = 120.0
+"""Seconds an engine may spend on one property before it is given up as timed out
+(``PropertyResult.timed_out``; the verdict is INCONCLUSIVE). Not a tolerance on a number
+but a bound on the work that decides one; ``--budget`` and the sweep file's
+``[sweep] budget`` change it. PRISM is killed at it; stormpy cannot be stopped inside a
+call, so its budget is checked between properties (docs/long-runs.md)."""
+
 POMDP_COINCIDE_REL = 1e-9
 """A POMDP's lower and upper bound this close (relative) are reported as one value."""
 

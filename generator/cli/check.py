@@ -25,6 +25,7 @@ import argparse
 import sys
 from pathlib import Path
 
+from generator.cli.sweep import budget_arg
 from generator.errors import HrcError
 from generator.pipeline.check import CheckRequest, run_request
 from generator.pipeline.check_output import error_lines, format_json, format_text, results_csv
@@ -51,6 +52,7 @@ def add_check_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--parametric", metavar="NAMES", default=None,
                         help="leave these double constants open (comma-separated, e.g. p) and print "
                              "exact rational functions of them (stormpy's parametric engine; small models)")
+    budget_arg(parser)
 
 
 def _request(args: argparse.Namespace) -> CheckRequest:
@@ -58,7 +60,8 @@ def _request(args: argparse.Namespace) -> CheckRequest:
     parametric = tuple(n.strip() for n in (args.parametric or "").split(",") if n.strip())
     return CheckRequest(model=args.model, props=args.props, const=tuple(args.const), engine=args.engine,
                         exact=args.exact, prop_names=names, test=args.test, tol=args.tol, parametric=parametric,
-                        use_args_file=not getattr(args, "no_args_file", False))
+                        use_args_file=not getattr(args, "no_args_file", False),
+                        budget=getattr(args, "budget", None))
 
 
 def run_check(args: argparse.Namespace) -> int:

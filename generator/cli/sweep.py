@@ -13,6 +13,7 @@ from generator.model.params import load_params
 from generator.paths import sweep_results
 from generator.pipeline.executors import EXECUTORS
 from generator.pipeline.sweep import ENGINES, load_sweep, run_sweep, with_engine
+from generator.tolerances import ENGINE_TIME_BUDGET
 
 
 def add_sweep_arguments(s: argparse.ArgumentParser) -> None:
@@ -37,6 +38,25 @@ def add_sweep_arguments(s: argparse.ArgumentParser) -> None:
                         "default: a LocalCluster of --jobs worker processes")
     s.add_argument("--params", type=Path, default=None,
                    help="parameter file (default: the sweep file's [sweep] params)")
+    budget_arg(s)
+
+
+def budget_arg(s: argparse.ArgumentParser) -> None:
+    s.add_argument("--budget", type=_seconds, default=None, metavar="SECONDS",
+                   help="time an engine may spend on one property before it is given up as "
+                        f"timed out (default: the sweep file's [sweep] budget, else "
+                        f"{ENGINE_TIME_BUDGET:g} s; PRISM is killed at it, stormpy is checked "
+                        "between properties)")
+
+
+def _seconds(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        v = -1.0
+    if not v > 0:
+        raise argparse.ArgumentTypeError(f"expected seconds > 0, got {text!r}")
+    return v
 
 
 def register(sub: Any) -> None:
@@ -56,6 +76,8 @@ def run(args: argparse.Namespace) -> int:
     spec = with_engine(spec, args.engine)
     if args.params is not None:                        # --params FILE
         spec = dataclasses.replace(spec, params_file=args.params.resolve())
+    if args.budget is not None:                        # --budget SECONDS
+        spec = dataclasses.replace(spec, budget=args.budget)
     params = load_params(spec.params_file)             # a bad file fails before the sweep
     results = sweep_results(spec.name, spec.source, args.results)
     t0 = time.perf_counter()

@@ -59,7 +59,7 @@ def run(args: argparse.Namespace) -> int:
                  executor=args.executor, scheduler=args.scheduler, engine=args.engine,
                  params_file=args.params, baseline=args.baseline,
                  prism_cross_check=not args.no_prism_cross_check,
-                 convergence=args.convergence)
+                 convergence=args.convergence, budget=args.budget)
     for p in res.stale:
         print(f"STALE {p}")
     if res.records:

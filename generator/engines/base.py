@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from fractions import Fraction
 from pathlib import Path
 from typing import Any, Protocol, runtime_checkable
@@ -45,6 +45,10 @@ class PropertyResult:
     error: str | None
     seconds: float
     note: str | None = None  # e.g. "belief exploration incomplete", "discretisation failed: ..."
+    # the engine ran out of its time budget (generator/tolerances.ENGINE_TIME_BUDGET) before
+    # it decided this property: no value, ``error`` says which budget; the verdict layer
+    # reads it as INCONCLUSIVE, never as PASS or FAIL
+    timed_out: bool = False
 
     @property
     def ok(self) -> bool:
@@ -133,6 +137,15 @@ def error_result(prop: NamedProperty, message: str, *, seconds: float = 0.0) -> 
     )
 
 
+TIMED_OUT = "timed out: "
+
+
+def timed_out_result(prop: NamedProperty, budget: float, why: str, *, seconds: float = 0.0) -> PropertyResult:
+    """A result for a property the engine did not decide within its time budget."""
+    return replace(error_result(prop, f"{TIMED_OUT}{why} (time budget {budget:g} s per property; "
+                                      "--budget raises it)", seconds=seconds), timed_out=True)
+
+
 def format_number(x: float) -> str:
     if math.isinf(x):
         return "Infinity" if x > 0 else "-Infinity"
@@ -185,6 +198,7 @@ def result_to_json(result: PropertyResult) -> dict[str, object]:
         "name": result.name, "text": result.text, "value": _json_value(result.value), "exact": result.exact,
         "lower": _json_value(result.lower), "upper": _json_value(result.upper), "kind": result.kind,
         "error": result.error, "seconds": result.seconds, "note": result.note,
+        "timed_out": result.timed_out,
     }
 
 

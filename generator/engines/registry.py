@@ -17,6 +17,7 @@ checked by each.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable, Mapping, Protocol, Sequence
@@ -69,6 +70,7 @@ class PointModel:
     compact: CompactForm | None = None   # rendered when a checker uses_compact
     sim_paths: int = 10000
     sim_seed: int = 1
+    budget: float | None = None          # seconds per property (None: the engine's default)
 
 
 class PointChecker(Protocol):
@@ -114,10 +116,11 @@ class FastPathChecker(_OnEngine):
     statistical = False
 
     def check_point(self, point: PointModel) -> CheckRun:
+        engine = with_budget(self.engine, point.budget)
         if point.compact is None:
-            return self.engine.check(model=point.model, properties=point.properties,
+            return engine.check(model=point.model, properties=point.properties,
                                      constants=point.constants, exact=point.exact)
-        return check_with_compact(self.engine, full_path=point.model, full_text=point.model_text,
+        return check_with_compact(engine, full_path=point.model, full_text=point.model_text,
                                   compact_path=point.compact.path, horizon=point.compact.horizon,
                                   properties=point.properties, constants=point.constants,
                                   exact=point.exact)
@@ -131,8 +134,15 @@ class FullModelChecker(_OnEngine):
     statistical = False
 
     def check_point(self, point: PointModel) -> CheckRun:
-        return self.engine.check(model=point.model, properties=point.properties,
+        return with_budget(self.engine, point.budget).check(model=point.model, properties=point.properties,
                                  constants=point.constants, exact=point.exact)
+
+
+def with_budget(engine: Engine, budget: float | None) -> Engine:
+    """The engine with the point's time budget (storm and prism have a ``budget`` field)."""
+    if budget is None or not hasattr(engine, "budget"):
+        return engine
+    return dataclasses.replace(engine, budget=budget)  # type: ignore[type-var]
 
 
 _POINT_CHECKERS: dict[str, Callable[[], PointChecker]] = {

@@ -21,7 +21,7 @@ from typing import Any
 
 from generator.engines.base import CheckRun, Engine, PropertyResult, error_result
 from generator.engines.crosscheck import Tolerance, cross_check
-from generator.engines.registry import engines_for  # the one engine registry
+from generator.engines.registry import engines_for, with_budget  # the one engine registry
 from generator.engines.storm import StormEngine, load_program, program_constants
 from generator.engines.storm.validity import InvalidModel
 from generator.errors import CrossCheckMismatch, EngineError, HrcError
@@ -48,6 +48,7 @@ class CheckRequest:
     tol: float = RESULT_REL_TOL
     parametric: tuple[str, ...] = ()
     use_args_file: bool = True
+    budget: float | None = None  # seconds per property (None: the engines' default)
 
 
 @dataclass(frozen=True)
@@ -212,7 +213,7 @@ def run_request(req: CheckRequest) -> CheckReport:
         if req.engine != "storm" or req.test:
             raise HrcError("--parametric: only with --engine storm and without --test")
         return _run_parametric(req, pfile)
-    engines = engines_for(req.engine)
+    engines = [with_budget(e, req.budget) for e in engines_for(req.engine)]
     configs, notes = _configurations(req)
     results = tuple(_run_config(req, o, pfile, engines) for o in configs)
     return CheckReport(request=req, property_file=pfile, configs=results, notes=tuple(pfile.notes) + tuple(notes))

@@ -210,7 +210,8 @@ def result_from_json(d: Mapping[str, Any]) -> PropertyResult:
     return PropertyResult(name=d["name"], text=d["text"], value=_float(d["value"]),
                           exact=d.get("exact"), lower=_float(d.get("lower")),
                           upper=_float(d.get("upper")), kind=d["kind"], error=d.get("error"),
-                          seconds=d.get("seconds", 0.0), note=d.get("note"))
+                          seconds=d.get("seconds", 0.0), note=d.get("note"),
+                          timed_out=bool(d.get("timed_out", False)))
 
 
 def _constants(d: Mapping[str, Any]) -> dict[str, Any]:

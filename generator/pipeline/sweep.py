@@ -17,6 +17,7 @@ parameter, each point checked by an engine and written as one self-describing JS
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import hashlib
 import itertools
@@ -44,6 +45,8 @@ from generator.pipeline.records import (ERROR, OK, ModelRef, Point, Record, atom
                                         load_records as _load_records, now, read_record, write_record)
 from generator.props.files import read_properties
 from generator.props.pctl import bound_of
+from generator.pipeline.progress import reporting, watching
+from generator.tolerances import ENGINE_TIME_BUDGET
 from generator.render.prism import COMPACT, horizon_steps, model_filename, render_model
 
 
@@ -64,6 +67,7 @@ class SweepSpec:
     sim_paths: int = 10000                  # engine "sim": paths per point
     sim_seed: int = 1                       # engine "sim": seed
     exact: bool = False                     # exact rational arithmetic (storm, prism -exact)
+    budget: float = ENGINE_TIME_BUDGET      # seconds an engine may spend on one property
 
 
 DESIGNS = ("cartesian", "one-at-a-time")
@@ -88,7 +92,7 @@ def load_sweep(path: Path | None = None) -> SweepSpec:
         if top not in ("sweep", "grid"):
             raise SweepError(f"{src}: unknown table '{top}'; expected [sweep] and [grid]")
     sw, grid = need(raw, "sweep", "<file>"), need(raw, "grid", "<file>")
-    allowed = {"sweep": {"name", "engine", "params", "properties", "paths", "seed", "exact"},
+    allowed = {"sweep": {"name", "engine", "params", "properties", "paths", "seed", "exact", "budget"},
                "grid": {"robot", "design_mix", "x", "p", "params", "design"}}
     for tname, table in (("sweep", sw), ("grid", grid)):
         for k in table:
@@ -106,6 +110,9 @@ def load_sweep(path: Path | None = None) -> SweepSpec:
     exact = sw.get("exact", False)
     if not isinstance(exact, bool):
         raise SweepError(f"{src}: key 'sweep.exact': expected true or false, got {exact!r}")
+    budget = sw.get("budget", ENGINE_TIME_BUDGET)
+    if not isinstance(budget, (int, float)) or isinstance(budget, bool) or not budget > 0:
+        raise SweepError(f"{src}: key 'sweep.budget': expected seconds > 0, got {budget!r}")
     params_file = (src.parent / sw.get("params", str(DEFAULT_PARAMS))).resolve()
     props = tuple((PROPERTIES / f) for f in need(sw, "properties", "sweep"))
     for f in props:
@@ -130,7 +137,7 @@ def load_sweep(path: Path | None = None) -> SweepSpec:
     return SweepSpec(str(sw.get("name", src.stem)), src, engine, params_file, props,
                      tuple(need(grid, "robot", "grid")),
                      tuple(float(v) for v in need(grid, "design_mix", "grid")), xs, ps, overrides,
-                     design, sim_paths, sim_seed, exact)
+                     design, sim_paths, sim_seed, exact, float(budget))
 
 
 def with_engine(spec: SweepSpec, engine: str | None) -> SweepSpec:
@@ -287,7 +294,7 @@ def run_point(spec: SweepSpec, point: Point, out_dir: Path, force: bool = False)
         if not force and rec_path.exists():
             try:
                 old = read_record(rec_path)
-                if old.key == key and old.ok:
+                if old.key == key and old.ok and not _timed_out(old):
                     # same answers; the record now belongs to this sweep's parameter file
                     # (a copy with equal values has the same key but another name)
                     return dataclasses.replace(old, cached=True,
@@ -297,8 +304,10 @@ def run_point(spec: SweepSpec, point: Point, out_dir: Path, force: bool = False)
         task = PointModel(model=path, model_text=text, properties=tuple(props),
                           constants=constants, exact=spec.exact, tables=tables,
                           strategy=point.strategy, design_mix=point.design_mix, task_mix=point.p,
-                          compact=compact, sim_paths=spec.sim_paths, sim_seed=spec.sim_seed)
-        runs = tuple(c.check_point(task) for c in checkers)
+                          compact=compact, sim_paths=spec.sim_paths, sim_seed=spec.sim_seed,
+                          budget=spec.budget)
+        with reporting(out_dir, point.label()):
+            runs = tuple(c.check_point(task) for c in checkers)
         # every other engine against the primary; both runs and the comparisons stay in the
         # record, a mismatch makes it an error record naming the property and both values
         outcomes = [compare_runs({runs[0].engine: [runs[0]], other.engine: [other]}) for other in runs[1:]]
@@ -324,6 +333,11 @@ def run_point(spec: SweepSpec, point: Point, out_dir: Path, force: bool = False)
     return record
 
 
+def _timed_out(record: Record) -> bool:
+    """A record with a property that ran out of its time budget is recomputed, not reused."""
+    return any(r.timed_out for run in record.runs for r in run.results)
+
+
 def run_sweep(spec: SweepSpec, *, results: Path = RESULTS, jobs: int = 1, force: bool = False,
               progress: bool = True, executor: str = "local", scheduler: str | None = None,
               retries: int | None = None, point_fn: Any = None) -> list[Record]:
@@ -344,12 +358,13 @@ def run_sweep(spec: SweepSpec, *, results: Path = RESULTS, jobs: int = 1, force:
     bar = tqdm(total=len(pts), desc=f"sweep {spec.name}", unit="pt", disable=not progress,
                mininterval=0.1 if sys.stderr.isatty() else 15.0)
     try:
-        for out in execute(executor, fn, spec, pts, out_dir, force, jobs=jobs,
-                           scheduler=scheduler,
-                           retries=DEFAULT_RETRIES if retries is None else retries):
-            records.append(out.record if out.record is not None
-                           else _missing_record(spec, out.point, out.failure or "unknown"))
-            bar.update()
+        with watching(out_dir, bar) if progress else contextlib.nullcontext():
+            for out in execute(executor, fn, spec, pts, out_dir, force, jobs=jobs,
+                               scheduler=scheduler,
+                               retries=DEFAULT_RETRIES if retries is None else retries):
+                records.append(out.record if out.record is not None
+                               else _missing_record(spec, out.point, out.failure or "unknown"))
+                bar.update()
     finally:
         bar.close()
     order = {pt.label(): i for i, pt in enumerate(pts)}

@@ -216,7 +216,7 @@ def verify(*, results: Path = RESULTS, jobs: int = 2, force: bool = False,
            executor: str = "local", scheduler: str | None = None, engine: str | None = None,
            params_file: Path | None = None, baseline: str | None = None,
            figures: bool = True, pdf: bool = True, prism_cross_check: bool = False,
-           convergence: bool = False) -> VerifyResult:
+           convergence: bool = False, budget: float | None = None) -> VerifyResult:
     """``prism_cross_check``: with PRISM installed, a float storm sweep (engine not given)
     runs as ``both`` (``hrc verify`` asks for it; the library default keeps the engine).
     ``params_file`` replaces the sweep file's parameter file (``--params``); models/ is
@@ -231,6 +231,8 @@ def verify(*, results: Path = RESULTS, jobs: int = 2, force: bool = False,
     spec = load_sweep(sweep_file)
     if params_file is not None:
         spec = dataclasses.replace(spec, params_file=Path(params_file).resolve())
+    if budget is not None:                          # --budget: seconds per property
+        spec = dataclasses.replace(spec, budget=budget)
     params = load_params(spec.params_file)
     req_file = (requirements_file or REQUIREMENTS_FILE).resolve()
     if req_file not in [f.resolve() for f in spec.property_files]:

@@ -325,11 +325,12 @@ def test_prism_engine_errors_carry_command_and_output(tmp_path: Path) -> None:
     with pytest.raises(PrismRunError, match='exit 1.*Undefined constant "N"') as info:
         PrismEngine(executable=str(exe)).check(model=SAMPLES / "models" / "chain.pm", properties=ps, constants={})
     assert info.value.returncode == 1 and "Undefined constant" in info.value.stdout and info.value.command[0] == str(exe)
-    slow = _fake_prism(tmp_path, stdout_file=SAMPLES / "01_dtmc_N3.stdout.txt", csv_file=None, sleep=5)
-    with pytest.raises(PrismRunError, match="timed out") as info:
-        PrismEngine(executable=str(slow), timeout_seconds=0.5).check(
-            model=SAMPLES / "models" / "chain.pm", properties=ps, constants={"N": 3})
-    assert info.value.returncode is None
+    # past its budget (n properties x budget) the call is killed: every property timed out
+    slow = _fake_prism(tmp_path, stdout_file=SAMPLES / "01_dtmc_N3.stdout.txt", csv_file=None, sleep=30)
+    run = PrismEngine(executable=str(slow), budget=0.1).check(
+        model=SAMPLES / "models" / "chain.pm", properties=ps, constants={"N": 3})
+    assert [r.timed_out for r in run.results] == [True] * len(ps)
+    assert all(r.value is None and "timed out" in (r.error or "") for r in run.results)
 
 
 def test_prism_unavailable_reason_is_the_install_hint(monkeypatch: pytest.MonkeyPatch) -> None:

@@ -16,6 +16,9 @@ from generator.props.files import NamedProperty
 _UNSUPPORTED = re.compile(r"not supported|not yet (handle|supported)|not implemented|does not support", re.I)
 
 
+NO_RESULT = "PRISM reported no result for this property"
+
+
 def unsupported_message(error: str) -> str:
     """PRISM's error text, prefixed with UNSUPPORTED when PRISM says it lacks the feature."""
     if error.startswith(UNSUPPORTED) or not _UNSUPPORTED.search(error):
@@ -121,7 +124,7 @@ def _one_result(
     if pv is None:
         why = f" ({fatal[0]})" if fatal else ""
         return PropertyResult(value=None, exact=None, lower=None, upper=None, kind="numeric",
-                              error=f"PRISM reported no result for this property{why}", **base)
+                              error=f"{NO_RESULT}{why}", **base)
     detail = block.result if block is not None and block.result is not None else pv
     if isinstance(pv.value, bool):
         kind = "estimate" if (block is not None and block.mode == "simulate") else ("exact" if exact else "numeric")

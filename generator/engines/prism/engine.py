@@ -6,8 +6,12 @@ PRISM exits 0 when a property fails (an ``Error:`` line in its block) and 1 when
 go on at all (a syntax error in the property file, a crash). The first case is that
 property's error (:mod:`.combine`); in the second, if the model itself was read, every
 property that has no result yet is run again on its own, so that one bad property gets
-PRISM's message and the others their values. A model PRISM cannot read, a timeout or a
-missing executable raise :class:`PrismRunError` / :class:`EngineUnavailable`.
+PRISM's message and the others their values. A model PRISM cannot read or a missing
+executable raise :class:`PrismRunError` / :class:`EngineUnavailable`.
+
+Time budget: a call with n properties is killed (its whole process group, see
+:mod:`.process`) after n x ``budget`` seconds; the properties PRISM had not finished come
+back ``timed_out`` (the finished ones keep their values from PRISM's log).
 
 Precision (:func:`.commands.precision_args`): PRISM's explicit engine with the relative
 convergence criterion at ``epsilon`` = 1e-10, the same relative 1e-10 that the Storm engine
@@ -21,16 +25,16 @@ import functools
 import os
 import re
 import shutil
+import signal
 import subprocess
-import tempfile
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import ClassVar
 
-from generator.engines.base import CheckRun, PropertyResult
-from generator.engines.prism import at_bound
-from generator.engines.prism.combine import combine_prism_output, unsupported_message
+from generator.engines.base import CheckRun, PropertyResult, timed_out_result
+from generator.engines.prism import at_bound, process
+from generator.engines.prism.combine import NO_RESULT, combine_prism_output, unsupported_message
 from generator.engines.prism.commands import (
     model_type_keyword,
     precision_args,
@@ -42,7 +46,7 @@ from generator.engines.prism.results import parse_results_csv
 from generator.engines.prism.stdout import PrismStdout, parse_prism_stdout
 from generator.errors import EngineError, EngineUnavailable
 from generator.props.files import NamedProperty
-from generator.tolerances import SOLVER_PRECISION
+from generator.tolerances import ENGINE_TIME_BUDGET, SOLVER_PRECISION
 
 PRISM_HINT = "PRISM CLI not found: install PRISM and put `prism` on PATH or set PRISM=/path/to/bin/prism"
 
@@ -76,6 +80,7 @@ class _Proc:
     returncode: int
     parsed: PrismStdout
     csv_text: str | None
+    timed_out_after: float | None = None    # killed at its time budget (seconds)
 
 
 def _model_was_read(stdout: str) -> bool:
@@ -88,7 +93,7 @@ class PrismEngine:
     name: str = "prism"
     qualitative_by_graph: ClassVar[bool] = False  # PRISM compares a step-bounded P with 0 or 1 as a float
     executable: str | None = None  # default: $PRISM, then `prism` on PATH
-    timeout_seconds: float = 1800.0  # per PRISM call
+    budget: float = ENGINE_TIME_BUDGET  # seconds per property; a call is killed after n x budget
     epsilon: float = SOLVER_PRECISION  # relative convergence criterion (see the module docstring)
     max_iters: int = 1_000_000
     method: str = "explicit"  # PRISM engine: explicit | sparse | hybrid | mtbdd
@@ -206,7 +211,12 @@ class PrismEngine:
             except EngineError as exc:
                 again = PropertyResult(name=properties[k].name, text=properties[k].text, value=None, exact=None,
                                        lower=None, upper=None, kind="numeric", error=str(exc), seconds=0.0)
-            if again.ok and isinstance(again.value, bool) and again.kind == "exact":
+            if again.timed_out:
+                results[k] = timed_out_result(
+                    properties[k], self.budget, f"the value {value:.17g} lies at the bound "
+                    f"{bounds[k]:g} and PRISM's exact engine did not decide it in time",
+                    seconds=results[k].seconds + again.seconds)
+            elif again.ok and isinstance(again.value, bool) and again.kind == "exact":
                 results[k] = at_bound.decided_exactly(results[k], again, bounds[k])
             else:
                 why = again.error or f"it answered {again.value!r}"
@@ -217,24 +227,26 @@ class PrismEngine:
 
     def _call(self, *, model: Path, properties: Sequence[NamedProperty], spec: str, exact: bool,
               model_type: str | None) -> _Proc:
-        with tempfile.TemporaryDirectory(prefix="hrc-prism-") as tmp:
-            props_file = Path(tmp) / "props.props"
-            export = Path(tmp) / "results.csv"
+        # the budget is per property: a call with n properties may take n budgets
+        timeout = self.budget * max(1, len(properties))
+        what = "PRISM -exact" if exact else f"PRISM -{self.method}"
+        what += f" ({len(properties)} properties)" if len(properties) > 1 else f" {properties[0].name}" \
+            if properties else ""
+        with process.call_folder() as tmp:
+            props_file = tmp / "props.props"
+            export = tmp / "results.csv"
             write_property_file(props_file, [replace(p, text=prism_text(p.text)) for p in properties])
             cmd = self.command(model=model, props_file=props_file, spec=spec, export=export, exact=exact,
                                model_type=model_type)
             try:
-                proc = subprocess.run(cmd, capture_output=True, text=True, timeout=self.timeout_seconds, cwd=tmp)
-            except subprocess.TimeoutExpired as exc:
-                out = exc.stdout.decode() if isinstance(exc.stdout, bytes) else (exc.stdout or "")
-                err = exc.stderr.decode() if isinstance(exc.stderr, bytes) else (exc.stderr or "")
-                raise PrismRunError(f"{model}: PRISM timed out after {self.timeout_seconds:g} s: {' '.join(cmd)}",
-                                    command=cmd, stdout=out, stderr=err, returncode=None) from None
+                proc = process.run(cmd, cwd=tmp, timeout=timeout, what=what, model=model.name)
             except OSError as exc:
                 raise EngineUnavailable(f"{PRISM_HINT} ({exc})") from None
-            csv_text = export.read_text(encoding="utf-8") if export.is_file() else None
-        return _Proc(cmd, proc.stdout, proc.stderr, proc.returncode,
-                     parse_prism_stdout(proc.stdout, exit_code=proc.returncode), csv_text)
+            csv_text = export.read_text(encoding="utf-8") if export.is_file() and not proc.timed_out else None
+        code = proc.returncode if proc.returncode is not None else -int(signal.SIGKILL)
+        return _Proc(cmd, proc.stdout, proc.stderr, code,
+                     parse_prism_stdout(proc.stdout, exit_code=code), csv_text,
+                     timeout if proc.timed_out else None)
 
     def _fatal(self, model: Path, p: _Proc) -> PrismRunError:
         first = p.parsed.errors[0] if p.parsed.errors else (p.stderr.strip().splitlines() or ["no message"])[0]
@@ -246,6 +258,8 @@ class PrismEngine:
         """All properties in one call; after a fatal exit, the unfinished ones one by one."""
         version = self.version()
         p = self._call(model=model, properties=properties, spec=spec, exact=exact, model_type=model_type)
+        if p.timed_out_after is not None:
+            return self._timed_out(p, properties, bindings, exact, version)
         failed = p.returncode != 0 or (p.parsed.errors and not p.parsed.blocks)
         if failed and not (_model_was_read(p.stdout) and properties):
             raise self._fatal(model, p)
@@ -267,6 +281,21 @@ class PrismEngine:
             raise self._fatal(model, p)  # not a property's fault: every one alone fails the same way
         note = f"PRISM stopped on the batch ({fatal}); {len(redo)} property(ies) re-run one by one"
         return [replace(run, results=tuple(res), notes=run.notes + (note,)) for run, res in zip(runs, results)]
+
+    def _timed_out(self, p: _Proc, properties: Sequence[NamedProperty],
+                   bindings: Sequence[Mapping[str, object]], exact: bool, version: str) -> list[CheckRun]:
+        """A call killed at its budget: what PRISM printed before is kept (its log has each
+        finished property's result), every property without a result timed out."""
+        runs = self._combine(p, properties, bindings, exact, version)
+        why = (f"PRISM was stopped after {p.timed_out_after:g} s "
+               f"({len(properties)} property(ies) in the call)")
+        out = []
+        for run in runs:
+            results = tuple(timed_out_result(prop, self.budget, why, seconds=r.seconds)
+                            if (r.error or "").startswith(NO_RESULT) else r
+                            for r, prop in zip(run.results, properties))
+            out.append(replace(run, results=results, notes=run.notes + (why,)))
+        return out
 
     @staticmethod
     def _mark(r: PropertyResult, fatal: str) -> PropertyResult:

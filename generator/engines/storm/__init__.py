@@ -28,7 +28,8 @@ from fractions import Fraction
 from pathlib import Path
 from typing import Any, ClassVar
 
-from generator.engines.base import UNSUPPORTED, CheckRun, PropertyResult, error_result
+from generator.engines import activity
+from generator.engines.base import UNSUPPORTED, CheckRun, PropertyResult, error_result, timed_out_result
 from generator.engines.storm import ctmc, multi, qualitative, studies_api, validity
 from generator.engines.storm.evaluate import EvaluationError, Evaluator
 from generator.engines.storm.parametric import check_parametric
@@ -40,7 +41,7 @@ from generator.engines.storm.program import (ConstantInfo, constant_values, inst
 from generator.engines.storm.studies_api import POMDP_METHODS, PomdpBound
 from generator.errors import EngineError, EngineUnavailable
 from generator.props.files import NamedProperty, storm_message_location
-from generator.tolerances import POMDP_COINCIDE_REL, SOLVER_PRECISION
+from generator.tolerances import ENGINE_TIME_BUDGET, POMDP_COINCIDE_REL, SOLVER_PRECISION
 
 __all__ = ["POMDP_METHODS", "ConstantInfo", "PomdpBound", "StormEngine", "instantiate", "load_program", "program_constants", "storm_error_text",
            "undefined_constants"]
@@ -58,6 +59,9 @@ class StormEngine:
     pomdp_coincide_rel_tol: float = POMDP_COINCIDE_REL  # bounds this close count as one value
     precision: float | None = SOLVER_PRECISION  # sound solver precision for float builds (None: Storm's 1e-6)
     multi_precision: float | None = None  # multi-objective (Pareto) absolute precision (None: multi.PRECISION)
+    # seconds per property; stormpy cannot be stopped inside a call, so it is checked between
+    # properties: after one that ran over it, the call's remaining properties time out
+    budget: float = ENGINE_TIME_BUDGET
 
     def available(self) -> bool:
         try:
@@ -163,7 +167,9 @@ class StormEngine:
         t0 = time.perf_counter()
         notes: list[str] = []
         try:
-            built = self._build(stormpy, prog, [x for xs in parsed.values() for x in xs], exact=exact, valuations=valuations)
+            with activity.doing(self.name, model.name, "building the model"):
+                built = self._build(stormpy, prog, [x for xs in parsed.values() for x in xs], exact=exact,
+                                    valuations=valuations)
         except Exception as exc:
             # One property can spoil the joint build (e.g. a reward the builder rejects):
             # find the culprits one by one, then build with the rest.
@@ -200,18 +206,28 @@ class StormEngine:
         env = None if exact else self._environment(stormpy)
         vals = _valuations(built) if valuations else None
         results: list[PropertyResult] = []
+        over: str | None = None    # the budget ran out: why (the rest is not started)
         for p in prepared:
             name = p.prop.name
             if name in errors or name not in parsed:
                 results.append(error_result(p.prop, errors.get(name, "not checked")))
                 continue
+            if over is not None:
+                results.append(timed_out_result(p.prop, self.budget, over))
+                continue
             start = time.perf_counter()
             try:
-                res = self._check_one(stormpy, prog, built, canonic, p, parsed[name], env=env, exact=exact, is_pomdp=is_pomdp,
-                                      mconsts={**mconsts, **constants}, vals=vals, variables=variables)
+                with activity.doing(self.name, model.name, f"property {name}", states=int(built.nr_states)):
+                    res = self._check_one(stormpy, prog, built, canonic, p, parsed[name], env=env, exact=exact,
+                                          is_pomdp=is_pomdp, mconsts={**mconsts, **constants}, vals=vals,
+                                          variables=variables)
             except Exception as exc:  # one failing property must not lose the others
                 res = error_result(p.prop, property_error(exc))
-            results.append(_with_seconds(res, time.perf_counter() - start))
+            took = time.perf_counter() - start
+            results.append(_with_seconds(res, took))
+            if took > self.budget:
+                over = (f"not started: {name} before it took {took:.1f} s (stormpy cannot stop "
+                        "a property once it runs)")
 
         return CheckRun(
             engine=self.name, engine_version=self.version(), constants=dict(constants),
