@@ -7,7 +7,7 @@ HRC    := $(BIN)/hrc
 STAMP  := $(VENV)/.installed
 
 .DEFAULT_GOAL := help
-.PHONY: help setup test verify models check-models sweep tables figures bench beyond clean
+.PHONY: help setup test verify models docs check-models sweep tables figures bench beyond clean
 
 help:  ## list the targets
 	@grep -E '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | awk -F':.*## ' '{printf "  make %-13s %s\n", $$1, $$2}'
@@ -22,8 +22,12 @@ setup: $(STAMP)  ## create .venv with the pinned dependencies and the hrc comman
 test: $(STAMP)  ## run the test suite (pytest)
 	$(BIN)/pytest -q
 
-models: $(STAMP)  ## render templates/ into models/ (hrc render)
+models: $(STAMP)  ## render templates/ into models/ (hrc render) and the model reference
 	$(HRC) render
+	$(HRC) docs
+
+docs: $(STAMP)  ## write docs/model-reference.md from the rendered models (hrc docs)
+	$(HRC) docs
 
 check-models: $(STAMP)  ## fail if committed models/ differ from a fresh render
 	$(HRC) render --check

@@ -9,7 +9,7 @@ import os
 import sys
 from typing import Any, Callable, Sequence
 
-from generator.cli import (ask, beyond, bench, calibrate, check, diff, figures, render,
+from generator.cli import (ask, beyond, bench, calibrate, check, diff, docs, figures, render,
                            sensitivity, simulate, strategy, sweep, tables, verify)
 from generator.errors import HrcError
 
@@ -19,6 +19,7 @@ COMMANDS: tuple[Callable[[Any], None], ...] = (
     strategy.register,
     simulate.register,
     render.register,
+    docs.register,
     check.register,
     ask.register,
     sweep.register,

@@ -65,8 +65,9 @@ def model_filename(form: str, robot: str, design_mix: float | None = None) -> st
     return f"hrc_{robot}.{_EXT[form]}"
 
 
-def _env() -> jinja2.Environment:
-    return jinja2.Environment(loader=jinja2.FileSystemLoader(str(TEMPLATES)),
+def environment(templates: Path = TEMPLATES) -> jinja2.Environment:
+    """The one Jinja environment of generated text (StrictUndefined) over ``templates``."""
+    return jinja2.Environment(loader=jinja2.FileSystemLoader(str(templates)),
                               undefined=jinja2.StrictUndefined, trim_blocks=True,
                               lstrip_blocks=True, keep_trailing_newline=True,
                               autoescape=False)
@@ -260,10 +261,10 @@ def _split_exprs(var: str, rows: Sequence[dict[int, Fraction]]) -> dict[str, str
 
 
 def render_model(tables: GameTables, form: str, design_mix: float | None = None,
-                 out_dir: Path = MODELS) -> RenderedModel:
+                 out_dir: Path = MODELS, templates: Path = TEMPLATES) -> RenderedModel:
     if form not in FORMS + (COMPACT,):
         raise ModelError(f"unknown model form '{form}'; expected one of {FORMS + (COMPACT,)}")
-    text = _env().get_template("hrc.prism.j2").render(**context(tables, form, design_mix))
+    text = environment(templates).get_template("hrc.prism.j2").render(**context(tables, form, design_mix))
     if "{{" in text or "{%" in text:
         raise ModelError("template left Jinja syntax in the output")
     path = out_dir / model_filename(form, tables.robot.name, design_mix)

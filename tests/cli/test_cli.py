@@ -11,7 +11,7 @@ import pytest
 from generator.cli.main import COMMANDS, build_parser, main
 from generator.model.params import DEFAULT_PARAMS
 
-SUBCOMMANDS = {"strategy", "simulate", "render", "check", "sweep", "verify", "diff", "tables",
+SUBCOMMANDS = {"strategy", "simulate", "render", "docs", "check", "sweep", "verify", "diff", "tables",
                "figures", "beyond", "bench", "sensitivity", "ask", "calibrate"}
 
 OAT = f"""
