@@ -58,6 +58,15 @@ MULTI_PRECISION = 1e-9
 achievability bound within ten times this of the optimum is reported undecidable
 (engines/storm/multi.py)."""
 
+CTMC_TRANSIENT_EPS = 1e-12
+"""CTMC ``R[I=t]`` by uniformisation (engines/storm/ctmc.py): the Poisson weights left out at
+both ends sum to at most this, so each value is within this times the largest |state reward|
+of exp(Qt) r (plus float rounding)."""
+
+CTMC_THRESHOLD_MARGIN = 1e-9
+"""A bound ``R>=c [ I=t ]`` on a CTMC whose value lies within this (relative to max(1, |c|))
+of c is not decided from the uniformised value (reported undecidable instead)."""
+
 RESULT_REL_TOL = 1e-5
 """A ``// RESULT`` golden passes when the value is within this, relative (as ``prism -test``);
 an expected 0 needs an absolute difference within it."""

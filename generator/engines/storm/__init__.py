@@ -9,8 +9,9 @@ failing property becomes an error in its own result, never the run's.
   ``exact=True``: fractions, kind ``exact``); everything else PRISM has and Storm lacks is
   evaluated as a tree over all states (evaluate.py, ctl.py);
 * POMDPs are never analysed as their fully observable MDP (see plain.check_pomdp);
-* multi-objective queries run with PRISM's precision (multi.py); CTMC ``R[I=t]`` runs in
-  Storm's plain environment, because its sound mode gets some of them wrong (ctmc.py);
+* multi-objective queries run with PRISM's precision (multi.py); CTMC ``R[I=t]`` is computed
+  here by uniformisation, because Storm's sound mode gets some of them wrong (ctmc.py);
+* deadlock states get PRISM's state rewards (Storm's builder writes 0 there: deadlocks.py);
 * float DTMC/MDP builds are checked like PRISM: every command's probabilities sum to one
   (validity.py), otherwise the run fails naming module, command and line.
 
@@ -30,7 +31,7 @@ from typing import Any, ClassVar
 
 from generator.engines import activity
 from generator.engines.base import UNSUPPORTED, CheckRun, PropertyResult, error_result, timed_out_result
-from generator.engines.storm import ctmc, multi, qualitative, studies_api, validity
+from generator.engines.storm import ctmc, deadlocks, multi, qualitative, studies_api, validity
 from generator.engines.storm.evaluate import EvaluationError, Evaluator
 from generator.engines.storm.parametric import check_parametric
 from generator.engines.storm.plain import _check_plain, _check_threshold, _with_seconds, check_pomdp
@@ -190,6 +191,19 @@ class StormEngine:
             except Exception as exc2:
                 raise EngineError(f"{model}: building the model failed: {storm_error_text(exc2)}") from None
             notes.append(f"rebuilt without {', '.join(culprits)}")
+        if deadlocks.needs_fix(built):  # Storm gives deadlock states zero state rewards (deadlocks.py)
+            if not built.has_state_valuations():
+                built = self._build(stormpy, prog, [x for xs in parsed.values() for x in xs], exact=exact, valuations=True)
+            try:
+                built, n = deadlocks.fix_rewards(stormpy, built, model.read_text(encoding="utf-8"), {**mconsts, **constants},
+                                          _valuations(built, deadlocks.deadlock_states(built)), exact=exact)
+                notes.append(f"state rewards of {len(deadlocks.deadlock_states(built))} deadlock state(s) set as PRISM "
+                             f"gives them ({n} value(s); Storm writes 0)")
+            except deadlocks.DeadlockRewardError as exc:
+                reward_props = [p.prop.name for p in prepared if p.prop.name in parsed and "R" in p.text]
+                for name in reward_props:
+                    errors[name] = f"{UNSUPPORTED}state rewards in deadlock states: {exc}"
+                    parsed.pop(name)
         build_seconds = time.perf_counter() - t0
         notes.extend(validity.check_built_model(built, model, command_check))
 
@@ -250,7 +264,7 @@ class StormEngine:
             if is_pomdp:
                 return check_pomdp(self, stormpy, built, canonic, p, prop, exact=exact)
             if ctmc.is_instantaneous_reward(stormpy, built, prop):
-                return ctmc.check_instantaneous(stormpy, built, p, prop, exact=exact)
+                return ctmc.check_instantaneous(stormpy, built, p, prop, exact=exact, constants=mconsts)
             decided = qualitative.decide(stormpy, built, p, prop)   # a bound of 0 or 1: by graph
             if decided is not None:
                 return decided
@@ -279,9 +293,15 @@ def _parses(stormpy: Any, text: str, prog: Any) -> bool:
     return True
 
 
-def _valuations(built: Any) -> list[dict[str, object]]:
+def _valuations(built: Any, states: Sequence[int] | None = None) -> list[dict[str, object]]:
+    """Variable values per state (all states, or only ``states``: the others are empty)."""
     sv = built.state_valuations
-    return [json.loads(str(sv.to_json(s))) for s in range(int(built.nr_states))]
+    if states is None:
+        return [json.loads(str(sv.to_json(s))) for s in range(int(built.nr_states))]
+    out: list[dict[str, object]] = [{} for _ in range(int(built.nr_states))]
+    for s in states:
+        out[s] = json.loads(str(sv.to_json(s)))
+    return out
 
 
 def _tree_result(p: Prepared, value: Any, *, exact: bool) -> PropertyResult:

@@ -12,12 +12,14 @@ CTL ``E``/``A`` are graph algorithms on the model's transition relation (ctl.py)
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 from collections.abc import Mapping
 from fractions import Fraction
 from typing import Any, Callable
 
 from generator.engines.storm import ctl, ctmc, qualitative
-from generator.props.prism_lang import Binary, Filter, Func, Ident, Ite, Label, Lit, Node, PathQuant, Query, Unary, to_text
+from generator.props.prism_lang import (Binary, Filter, Func, Ident, Ite, Label, Lit, Node, PathQuant, Query, Unary,
+                                        parse_property, strip_parens, to_text)
 from generator.props.results import _binary, _function
 
 Values = list  # one value per state (bool, float or Fraction)
@@ -53,9 +55,16 @@ class Evaluator:
         if by_graph is not None:
             self._cache[text] = [bool(v) for v in by_graph[0]]
             return self._cache[text]
+        if ctmc.is_instantaneous_reward(self.stormpy, self.built, prop):  # by uniformisation (ctmc.py)
+            if self.exact:
+                raise EvaluationError("UNSUPPORTED: R[I=t] on a CTMC in exact arithmetic (it needs exp(Qt))")
+            try:
+                vals = ctmc.instantaneous_vector(self.built, _as_query(text), self.constants)
+            except ctmc.TransientError as exc:
+                raise EvaluationError(f"UNSUPPORTED: R[I=t] on this CTMC: {exc}") from None
+            self._cache[text] = vals
+            return vals
         env = self.env
-        if env is not None and ctmc.is_instantaneous_reward(self.stormpy, self.built, prop):
-            env = self.stormpy.Environment()  # see ctmc.py: the sound mode is wrong here
         res = self.stormpy.model_checking(self.built, prop, environment=env) if env is not None else \
             self.stormpy.model_checking(self.built, prop)
         if res is None:
@@ -190,6 +199,14 @@ class Evaluator:
             return values[0]
         raise EvaluationError(f"UNSUPPORTED: {len(inits)} initial states with different values "
                               f"(PRISM reports a range); wrap the property in filter(...) to say which value is wanted")
+
+
+def _as_query(text: str) -> str:
+    """``R{..}>=c [ I=t ]`` as its ``=?`` form (the leaf's numbers; a bound is compared above it)."""
+    node = strip_parens(parse_property(text))
+    if isinstance(node, Query) and node.bound is not None:
+        return to_text(replace(node, rel="=?", bound=None))
+    return text
 
 
 def _exact(v: Any) -> object:

@@ -9,6 +9,7 @@ from typing import Any
 
 from generator.engines.base import UNSUPPORTED, CheckRun, PropertyResult, error_result
 from generator.engines.storm.plain import _with_seconds
+from generator.engines.storm import deadlocks
 from generator.engines.storm.plan import Prepared, prepare
 from generator.engines.storm.program import (constant_values, instantiate, load_program, model_kind, program_constants,
                                              property_error, storm_error_text, stormpy_module)
@@ -64,6 +65,10 @@ def check_parametric(
     if built.is_partially_observable:
         raise EngineError(f"{model}: {UNSUPPORTED}parametric POMDPs")
     inits = list(built.initial_states)
+    refused = deadlocks.refusal(built)
+    if refused:  # reward values would be wrong: not given
+        errors.update({p.prop.name: f"{UNSUPPORTED}{refused}" for p in prepared
+                       if p.prop.name in parsed and parsed[p.prop.name].get_raw_formula().is_reward_operator_formula})
     results: list[PropertyResult] = []
     for p in prepared:
         name = p.prop.name

@@ -8,6 +8,7 @@ from fractions import Fraction
 from typing import Any
 
 from generator.engines.base import UNSUPPORTED, PropertyResult, error_result
+from generator.engines.storm import deadlocks
 from generator.engines.storm.plan import Prepared
 from generator.engines.storm.program import storm_error_text
 from generator.errors import EngineError
@@ -155,6 +156,9 @@ def _check_threshold(stormpy: Any, prog: Any, built: Any, p: Prepared, prop: Any
     if len(decided) == len(list(built.initial_states)):
         return PropertyResult(value=all(decided), exact=None, lower=None, upper=None, kind="numeric", **base)
     exact_model = stormpy.build_model[stormpy.Rational](prog, [prop])
+    refused = deadlocks.refusal(exact_model) if prop.get_raw_formula().is_reward_operator_formula else None
+    if refused:
+        return error_result(p.prop, f"{UNSUPPORTED}the value is at the bound {threshold:g}; deciding it exactly: {refused}")
     exact_res = stormpy.model_checking(exact_model, prop, only_initial_states=True)
     if exact_res is None:
         return error_result(p.prop, f"{UNSUPPORTED}the value is at the bound {threshold:g} and Storm has no exact procedure to decide it")

@@ -11,6 +11,7 @@ from typing import Any
 
 from generator.engines.base import UNSUPPORTED, CheckRun, PropertyResult, error_result
 from generator.engines.storm.plain import _single_init, _to_float, _with_seconds
+from generator.engines.storm import deadlocks
 from generator.engines.storm.plan import prepare
 from generator.engines.storm.program import (constant_values, instantiate, load_program, model_kind, property_error,
                                              storm_error_text, stormpy_module)
@@ -71,6 +72,11 @@ def _build_for(stormpy: Any, model: Path, constants: Mapping[str, object],
         built = stormpy.build_model(prog, list(parsed.values()))
     except Exception as exc:
         raise EngineError(f"{model}: building the model failed: {storm_error_text(exc)}") from None
+    refused = deadlocks.refusal(built)
+    if refused:  # reward values would be wrong: not given
+        for name in [n for n, q in parsed.items() if q.get_raw_formula().is_reward_operator_formula]:
+            errors[name] = f"{UNSUPPORTED}{refused}"
+            parsed.pop(name)
     return built, parsed, errors, time.perf_counter() - t0
 
 

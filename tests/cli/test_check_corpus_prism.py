@@ -1,0 +1,74 @@
+"""`hrc check --test` on files of PRISM's own regression corpus and examples (tests/corpus_prism).
+
+Each ``*.props`` file there is PRISM's (prism-tests/functionality/verify, prism-examples) with
+its ``// RESULT`` lines as PRISM ships them, or one written here whose RESULT lines PRISM 4.10
+printed (``test_prism_passes_its_own_annotations`` runs ``prism -test`` on those). A file
+``MODEL.props`` belongs to ``MODEL``; ``PROPS.args`` and ``MODEL.args`` are read as PRISM's
+harness reads them. No annotation may FAIL; the (passed, unsupported) counts are pinned, and
+every UNSUPPORTED line says why.
+"""
+
+from __future__ import annotations
+
+import re
+import subprocess
+from pathlib import Path
+
+import pytest
+
+from generator.cli.main import main
+from generator.engines.prism import PrismEngine
+
+CORPUS = Path(__file__).resolve().parents[1] / "corpus_prism"
+SUMMARY = re.compile(r"^(\d+) passed, (\d+) failed, (\d+) unsupported$")
+MODEL_OF = {"ctmcs/peer2peer.csl": "ctmcs/peer2peer4_4.sm"}
+# (passed, unsupported) per file, over all runs of its .args files
+EXPECTED = {
+    "ctmcs/ctmc_rewards.sm.props": (17, 1),  # R[C<=0]: Storm rejects the bound 0
+    "ctmcs/ctmc_rewards2.sm.props": (17, 0),
+    "ctmcs/ctmc_rewards_bsccs.sm.props": (14, 0),
+    "ctmcs/deadlock_rewards.sm.props": (5, 0),
+    "dtmcs/deadlock_rewards.pm.props": (3, 0),
+}
+WRITTEN_HERE = ["ctmcs/deadlock_rewards.sm.props", "dtmcs/deadlock_rewards.pm.props"]
+
+
+def _files() -> list[str]:
+    return sorted(str(p.relative_to(CORPUS)) for p in CORPUS.rglob("*") if p.suffix in (".props", ".pctl", ".csl")
+                  and not p.name.endswith(".args"))
+
+
+def _model(rel: str) -> Path:
+    if rel in MODEL_OF:
+        return CORPUS / MODEL_OF[rel]
+    return CORPUS / rel.rsplit(".", 1)[0]
+
+
+def test_expected_table_covers_the_corpus() -> None:
+    assert set(EXPECTED) == set(_files())
+
+
+@pytest.mark.parametrize("rel", sorted(EXPECTED))
+def test_prism_corpus_file(rel: str, capsys: pytest.CaptureFixture[str]) -> None:
+    code = main(["check", str(_model(rel)), str(CORPUS / rel), "--test"])
+    out = capsys.readouterr().out
+    lines = out.strip().splitlines()
+    m = SUMMARY.match(lines[-1])
+    assert m, out[-2000:]
+    passed, failed, unsupported = (int(x) for x in m.groups())
+    assert failed == 0 and code == 0, out[-3000:]
+    assert (passed, unsupported) == EXPECTED[rel], out[-3000:]
+    for ln in lines:
+        if ln.startswith("UNSUPPORTED"):
+            assert " - " in ln and ln.split(" - ", 1)[1].strip(), ln
+
+
+@pytest.mark.prism
+@pytest.mark.parametrize("rel", WRITTEN_HERE)
+def test_prism_passes_its_own_annotations(rel: str) -> None:
+    exe = PrismEngine()._resolve()
+    if exe is None:
+        pytest.skip("PRISM not installed (set PRISM=/path/to/prism)")
+    out = subprocess.run([exe, str(_model(rel)), str(CORPUS / rel), "-test"], capture_output=True, text=True,
+                         timeout=600).stdout
+    assert "Testing result: FAIL" not in out and out.count("Testing result: PASS") == EXPECTED[rel][0], out[-2000:]
