@@ -171,6 +171,15 @@ def _identifiers(text: str) -> list[str]:
     return out
 
 
+def _is_reward_name(text: str, quote: int) -> bool:
+    """The string at ``quote`` is a reward structure's name (``R{"r"}``), not a label: a state
+    filter ``{"lab"}`` after a path formula is a label."""
+    before = text[:quote].rstrip()
+    if not before.endswith("{"):
+        return False
+    return re.search(r"(?:^|[^A-Za-z0-9_])R\s*$", before[:-1]) is not None
+
+
 def _substitute(text: str, labels: Mapping[str, str], consts: Mapping[str, str]) -> str:
     """Replace ``"label"`` (not ``{"reward"}``) by ``(expr)`` and constant names by values."""
     out: list[str] = []
@@ -184,8 +193,7 @@ def _substitute(text: str, labels: Mapping[str, str], consts: Mapping[str, str])
                 out.append(text[i:])
                 break
             name = text[i + 1 : j]
-            prev = text[:i].rstrip()[-1:] if text[:i].strip() else ""
-            if name in labels and prev != "{":
+            if name in labels and not _is_reward_name(text, i):
                 out.append("(" + _substitute(labels[name], {}, consts) + ")")
             else:
                 out.append(text[i : j + 1])

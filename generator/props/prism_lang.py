@@ -245,6 +245,8 @@ class _Parser:
                 self.take()
                 args.append(self.expression(path))
             self.expect(")")
+            if val == "func" and args and isinstance(args[0], Ident):  # PRISM's older func(mod, a, b) = mod(a, b)
+                return Func(args[0].name, tuple(args[1:]))
             return Func(val, tuple(args))
         return Ident(val)
 

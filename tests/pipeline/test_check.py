@@ -333,6 +333,13 @@ def test_reader_substitution_leaves_reward_names_and_strings_alone(tmp_path: Pat
     assert expand_property_text(p) == 'R{"steps"}=? [ C<=(4) ] + P=? [ F (s=1) ]'
 
 
+def test_reader_inlines_labels_in_state_filters(tmp_path: Path) -> None:
+    """PRISM's herman.pctl: ``{"k_tokens"}{max}`` is a state filter (a label), ``R{"k"}`` a reward name."""
+    f = _write(tmp_path, "h.props", 'label "k" = n=2;\nR{"k"}=? [ F "s" {"k"}{max} ] + R {"k"}=? [ F "s" { "k" }{min} ]\n')
+    [p] = read_properties(path=f)
+    assert expand_property_text(p) == 'R{"k"}=? [ F "s" {(n=2)}{max} ] + R {"k"}=? [ F "s" { (n=2) }{min} ]'
+
+
 def test_reader_several_properties_per_line_and_trailing_comments(tmp_path: Path) -> None:
     f = _write(tmp_path, "m.props", 'P=? [ F "goal" ]; "b": P=? [ F s=1 ] // why\n\n  R{"steps"}=? [ F "goal" ];\n')
     ps = read_properties(path=f)

@@ -149,3 +149,10 @@ def test_deep_nesting_parses_and_restores_the_recursion_limit() -> None:
         depth += 1
     assert depth == 400
     assert sys.getrecursionlimit() == before
+
+
+def test_prisms_func_syntax_is_the_function_itself() -> None:
+    """PRISM's older ``func(mod, N, 2)`` (prism-examples/mdps/dining_crypt) is ``mod(N, 2)``."""
+    from generator.props.prism_lang import Func, Ident, Lit, parse_expression
+
+    assert parse_expression("func(mod, N, 2)") == Func("mod", (Ident("N"), Lit(2, "2")))

@@ -184,7 +184,7 @@ def constant_values(program: Any) -> dict[str, object]:
             continue
         kind = _type_name(c.type)
         try:
-            expr = c.expression
+            expr = c.definition
             if kind == "bool":
                 out[c.name] = bool(expr.evaluate_as_bool())
             elif kind == "int":
