@@ -77,6 +77,11 @@ CROSS_CHECK_ABS = 1e-9
 CROSS_CHECK_ABS): Storm's sound bounds and PRISM's convergence criterion are both far
 inside this."""
 
+BATCHED_REL = 1e-12
+"""The batched engine (engines/batched/) and Storm's per-property check of the same built
+model agree on a value when |a - b| <= BATCHED_REL * max(|a|, |b|): both are finite sums of
+the same products, summed in another order (no iteration, no convergence criterion)."""
+
 # --- statistics -------------------------------------------------------------------------------
 CI_SLACK = 1e-9
 """A value inside a confidence interval up to float rounding: lower - CI_SLACK <= v <=

@@ -7,7 +7,9 @@ checked by each.
   (``hrc check``);
 * :func:`point_checkers` -- the same choice for a sweep point (:class:`PointModel`): storm
   checks the compact form where a property translates exactly (the fast path,
-  :mod:`generator.engines.compact`), and so does prism (the same model files and
+  :mod:`generator.engines.compact`), every query of the batched fragment of a model in one
+  pass on Storm's build (:mod:`generator.engines.batched`; with ``both`` each batched value
+  is also checked against Storm's per-property engine), and so does prism (the same model files and
   properties as storm, so that ``both`` compares the engines; the translation itself is
   tested against the full model in tests/engines/test_compact.py), sim simulates the game,
   forward propagates the finite chain's distribution (the library's end-of-game shapes,
@@ -23,6 +25,7 @@ from pathlib import Path
 from typing import Any, Callable, Mapping, Protocol, Sequence
 
 from generator.engines.base import CheckRun, Engine
+from generator.engines.batched import BatchedStormEngine
 from generator.engines.compact import check_with_compact
 from generator.engines.forward import ForwardEngine
 from generator.engines.prism import PrismEngine
@@ -146,7 +149,7 @@ def with_budget(engine: Engine, budget: float | None) -> Engine:
 
 
 _POINT_CHECKERS: dict[str, Callable[[], PointChecker]] = {
-    "storm": lambda: FastPathChecker(StormEngine()),
+    "storm": lambda: FastPathChecker(BatchedStormEngine()),
     "prism": lambda: FastPathChecker(PrismEngine()),
     "sim": SimulationEngine,
     "forward": ForwardEngine,
@@ -185,6 +188,11 @@ def engines_for(choice: str) -> list[Engine]:
 
 def point_checkers(choice: str) -> list[PointChecker]:
     """The checkers of a sweep's ``engine`` choice, first = primary, each available here."""
-    checkers = [_POINT_CHECKERS[n]() for n in _names(choice)]
+    names = _names(choice)
+    checkers = [_POINT_CHECKERS[n]() for n in names]
+    if len(names) > 1 and names[0] == "storm":
+        # a cross-checked sweep (``both``, hrc verify) also checks every batched value
+        # against Storm's per-property engine on the same model (engines/batched/engine.py)
+        checkers[0] = FastPathChecker(BatchedStormEngine(reference=True))
     _available(checkers, choice)
     return checkers

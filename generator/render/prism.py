@@ -14,6 +14,7 @@ the robustness question.
 from __future__ import annotations
 
 import difflib
+import functools
 import hashlib
 from dataclasses import dataclass
 from fractions import Fraction
@@ -65,8 +66,11 @@ def model_filename(form: str, robot: str, design_mix: float | None = None) -> st
     return f"hrc_{robot}.{_EXT[form]}"
 
 
+@functools.lru_cache(maxsize=8)
 def environment(templates: Path = TEMPLATES) -> jinja2.Environment:
-    """The one Jinja environment of generated text (StrictUndefined) over ``templates``."""
+    """The one Jinja environment of generated text (StrictUndefined) over ``templates``; one
+    per process and folder: it caches the compiled template (the compile costs more than a
+    render)."""
     return jinja2.Environment(loader=jinja2.FileSystemLoader(str(templates)),
                               undefined=jinja2.StrictUndefined, trim_blocks=True,
                               lstrip_blocks=True, keep_trailing_newline=True,

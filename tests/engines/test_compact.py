@@ -106,13 +106,16 @@ RULE_CASES = [
     'R{"trust_end"}=? [ F "end" ]', 'R{"trust_end"}=? [ C<=5 ]', 'R{"trust_end"}=? [ C<=30 ]',
     'R{"fatigue_end"}=? [ I=12 ]', 'R{"fatigue_end"}=? [ I=7 ]', 'R{"trust"}=? [ C<=13 ]',
     'R{"c_rate"}>=0.5 [ F "end" ]', 'R{"fatigue_end"}=? [ F r>=1 ]',
+    # a reward to a target reached at one fixed step, its window ending before the end (issue 28)
+    'R{"time"}=? [ F r=2 ]', 'R{"errors"}=? [ F (r=1 | r=3) ]', 'R{"checks"}=? [ F r<=1 ]',
+    'R{"trust_end"}=? [ F r=N-1 ]', 'R{"fatigue_end"}=? [ F r=N ]',
 ]
 
 # Outside the fragment: checked on the full model (never a wrong compact answer).
 FULL_ONLY = [
     'P=? [ F ("end" & task=0) ]', 'P=? [ F (r<2 | trust>=6) ]',
     'P=? [ F (trust>=6 & F trust<3) ]', 'P=? [ F (r>=2 & P>=0.5 [ F trust<3 ]) ]',
-    'P=? [ F (r>=3 & P>=0.5 [ F<=9 trust<3 ]) ]', 'R{"checks"}=? [ F ah=3 ]',
+    'P=? [ F (r>=3 & P>=0.5 [ F<=9 trust<3 ]) ]', 'R{"checks"}=? [ F ah=3 ]', 'R{"time"}=? [ F (r=2 & trust>=4) ]',
     'P=? [ F mod(r,2)=0 ]', 'P=? [ F nosuchvar=1 ]', 'P=? [ F "nolabel" ]',
     'filter(max, P=? [ F trust=1 ], ph=1)', 'R{"checks"}=? [ F<=5 ah=3 ]',
     'P=? [ F trust=1 ] & P>0 [ F trust=2 ]',

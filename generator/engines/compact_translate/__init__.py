@@ -36,7 +36,7 @@ from __future__ import annotations
 
 from generator.engines.compact_translate.syntax import INSTANT_REWARDS, ROUND_VAR, Untranslatable
 from generator.engines.compact_translate.facts import ModelFacts, model_facts, reward_blocks
-from generator.engines.compact_translate.translate import Translation, translate_property
+from generator.engines.compact_translate.translate import Translation, explain_property, translate_property
 
 __all__ = ["INSTANT_REWARDS", "ModelFacts", "ROUND_VAR", "Translation", "Untranslatable",
-           "model_facts", "reward_blocks", "translate_property"]
+           "explain_property", "model_facts", "reward_blocks", "translate_property"]

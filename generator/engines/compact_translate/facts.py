@@ -21,6 +21,12 @@ class ModelFacts:
     compact_rewards: dict[str, str]              # reward name -> body (compact form)
 
     @property
+    def key(self) -> tuple:
+        """Everything the translation reads, hashable (translate.explain_property's cache)."""
+        return (self.rounds, self.idents, tuple(sorted(self.depends.items())),
+                tuple(sorted(self.full_rewards.items())), tuple(sorted(self.compact_rewards.items())))
+
+    @property
     def horizon(self) -> int:
         return 1 + 3 * self.rounds
 

@@ -17,6 +17,7 @@ expression, a bound that is not a constant integer, ...) raises :class:`Untransl
 
 from __future__ import annotations
 
+import functools
 import re
 from dataclasses import dataclass, replace
 from fractions import Fraction
@@ -272,12 +273,19 @@ class Fragment:
         return f"{self.show(t.left)} U{b} {self.show(t.right)}"
 
 
+@functools.lru_cache(maxsize=4096)
+def _parsed(body: str) -> tuple[Node, Spans]:
+    """The parse of a property body (read-only afterwards; a sweep reads the same texts at
+    every point)."""
+    return parse_property_spans(body)
+
+
 def read(text: str, constants: Mapping[str, int]) -> tuple[Query, Fragment]:
     """The normalised top-level P or R operator of a property (``"name":`` allowed), and its
     fragment (Untranslatable otherwise)."""
     _, body, _ = split_name(text)
     try:
-        node, spans = parse_property_spans(body)
+        node, spans = _parsed(body)
     except PrismSyntaxError as e:
         raise Untranslatable(str(e)) from None
     frag = Fragment(spans, dict(constants))

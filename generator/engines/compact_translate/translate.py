@@ -111,14 +111,30 @@ class _Translator:
     def rounds_split(self, f: Node) -> list[tuple[int, int, Node]]:
         """Maximal runs of rounds [a, b] on which ``f`` is one r-free formula (not false)."""
         runs: list[list] = []
-        for j in range(self.N + 1):
+        # the formula changes with the round only where an r-atom does: at c and c + 1 of
+        # each ``r OP c`` and at the end round, so it is evaluated at those rounds only
+        starts = sorted({0, self.N} | {j for c in self._r_constants(f) for j in (c, c + 1)
+                                        if 0 <= j <= self.N})
+        for i, j in enumerate(starts):
             g = _simplify(self._at_round(f, j))
             key = self.show(g)
+            last = starts[i + 1] - 1 if i + 1 < len(starts) else self.N
             if runs and runs[-1][3] == key:
-                runs[-1][1] = j
+                runs[-1][1] = last
             else:
-                runs.append([j, j, g, key])
+                runs.append([j, last, g, key])
         return [(a, b, g) for a, b, g, _ in runs if not is_bool(g, False)]
+
+    def _r_constants(self, f: Node) -> set[int]:
+        """The constants c of the ``r OP c`` atoms of ``f`` (outside nested operators)."""
+        if isinstance(f, Unary) and shape(f) == "not":
+            return self._r_constants(f.arg)
+        if isinstance(f, Binary) and shape(f) == "binop":
+            return self._r_constants(f.left) | self._r_constants(f.right)
+        if shape(f) == "atom":
+            rcmp = self.frag.rcmp(f)
+            return set() if rcmp is None else {rcmp[1]}
+        return set()
 
     def steps_of(self, a: int, b: int) -> tuple[int, int]:
         """Steps of rounds a..b, the end round clamped to step K."""
@@ -260,10 +276,14 @@ class _Translator:
                 raise Untranslatable("instantaneous reward at the end state on task")
         else:
             assert path.op == "U" and path.right is not None
+            # the target first holds at one fixed step on every path when its first round
+            # window holds in every state (``F r=50``, ``F r>=25``, ``F "end"``); later windows
+            # do not matter, the reward stops at the first
             runs = self.rounds_split(path.right)
-            if len(runs) != 1 or runs[0][1] != self.N or not is_bool(runs[0][2], True):
-                raise Untranslatable("reward to a target that is not a round window to the end")
-            s0 = self.steps_of(runs[0][0], self.N)[0]
+            if not runs or not is_bool(runs[0][2], True):
+                raise Untranslatable("reward to a target that is not reached at one fixed step "
+                                     "on every path (its first round window depends on the state)")
+            s0 = self.steps_of(runs[0][0], runs[0][1])[0]
             if kind == "instant":
                 new, rule = (instant(K), "collected at step K-1") if s0 >= K \
                     else (zero, "target before step K-1: 0")
@@ -320,9 +340,25 @@ def _mentions_end(f: Node) -> bool:
 
 def translate_property(text: str, facts: ModelFacts) -> Translation | None:
     """The compact-form property equal to ``text`` on the full model, or None."""
-    try:
-        op, frag = read(text, {"N": facts.rounds})
-        t = _Translator(facts, frag)
-        return t.reward(op) if op.kind == "R" else t.probability(op)
-    except Untranslatable:
-        return None
+    t = explain_property(text, facts)
+    return t if isinstance(t, Translation) else None
+
+
+_CACHE: dict[tuple[str, tuple], Translation | str] = {}
+
+
+def explain_property(text: str, facts: ModelFacts) -> Translation | str:
+    """The translation of ``text``, or why it has none (the fragment's reason). Memoised on
+    the text and the model facts: a sweep asks the same properties of models that differ
+    only in their numbers."""
+    key = (text, facts.key)
+    if key not in _CACHE:
+        if len(_CACHE) > 10_000:
+            _CACHE.clear()
+        try:
+            op, frag = read(text, {"N": facts.rounds})
+            t = _Translator(facts, frag)
+            _CACHE[key] = t.reward(op) if op.kind == "R" else t.probability(op)
+        except Untranslatable as exc:
+            _CACHE[key] = str(exc)
+    return _CACHE[key]

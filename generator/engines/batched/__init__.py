@@ -1,0 +1,13 @@
+"""The batched engine: every query of a point from one computation on Storm's own model.
+
+``arrays`` (Storm's built DTMC as numpy/scipy arrays), ``evaluate`` (the queries read into a
+pass, backward passes for nested operators), ``passes`` (the forward pass), ``engine`` (the Storm engine
+wrapper: one build, the batched fragment in one pass, Storm's per-property check for the
+rest and, with ``reference``, for everything as a cross-check).
+"""
+
+from __future__ import annotations
+
+from generator.engines.batched.engine import BatchedStormEngine, Explained, explain, same_value
+
+__all__ = ["BatchedStormEngine", "Explained", "explain", "same_value"]

@@ -1,0 +1,107 @@
+"""Storm's own built model as arrays: its sparse matrix, labels and reward vectors.
+
+Storm writes a built sparse model to the Unified Markov Binary format (``export_to_umb``: a
+tar of flat binary arrays -- CSR row starts, targets, probabilities, one bit vector per
+label, one double per state/choice/branch per reward structure); reading those arrays with
+numpy costs milliseconds where walking the matrix entry by entry from Python costs seconds
+at a million transitions. What is read is exactly the model Storm checks.
+"""
+
+from __future__ import annotations
+
+import json
+import tarfile
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Mapping
+
+import numpy as np
+import scipy.sparse as sp
+
+
+class ModelFormatError(Exception):
+    """The exported model is not a DTMC in the layout read here."""
+
+
+@dataclass(frozen=True)
+class ModelArrays:
+    """A DTMC built by Storm: ``matrix`` (rows = source states, CSR), the initial state, the
+    labels Storm built (Storm's name -> bool per state) and, per reward structure, the
+    reward collected by one step from each state (state + action + expected transition
+    reward, Storm's ``C<=k`` step) and the state reward alone (Storm's ``I=k``)."""
+
+    matrix: sp.csr_matrix
+    initial: int
+    labels: Mapping[str, np.ndarray]
+    step_rewards: Mapping[str, np.ndarray]
+    state_rewards: Mapping[str, np.ndarray | None]
+    transposed: sp.csr_matrix      # columns = source states: a forward step is transposed @ d
+
+    @property
+    def states(self) -> int:
+        return int(self.matrix.shape[0])
+
+
+
+def _bits(raw: bytes, n: int) -> np.ndarray:
+    """A UMB bit vector (64-bit words, least significant bit first) as n booleans."""
+    words = np.frombuffer(raw, dtype="<u8")
+    return np.unpackbits(words.view(np.uint8), bitorder="little")[:n].astype(bool)
+
+
+def from_storm(stormpy: Any, model: Any) -> ModelArrays:
+    """The arrays of a built (float) Storm DTMC."""
+    with tempfile.TemporaryDirectory(prefix="hrc-umb-") as d:
+        path = Path(d) / "model.umb"
+        opts = stormpy.developer.storage._storage.UmbExportOptions()
+        opts.compression = stormpy.developer.storage._storage.CompressionMode.NO_COMPRESSION
+        umb = stormpy.developer.storage._storage.sparse_model_to_umb(model, opts)
+        stormpy.io.umb_to_archive(umb, str(path), opts)
+        with tarfile.open(path) as tf:
+            files = {m.name: tf.extractfile(m).read() for m in tf.getmembers() if m.isfile()}
+    return _read(files)
+
+
+def _read(files: Mapping[str, bytes]) -> ModelArrays:
+    index = json.loads(files["index.json"])
+    ts = index["transition-system"]
+    n, choices, branches = int(ts["#states"]), int(ts["#choices"]), int(ts["#branches"])
+    if choices != n or ts.get("time") != "discrete" or ts.get("#players", 0):
+        raise ModelFormatError(f"not a DTMC ({n} states, {choices} choices)")
+    if ts.get("branch-probability-type", {}).get("type") != "double":
+        raise ModelFormatError("branch probabilities are not doubles")
+    indptr = np.frombuffer(files["choice-to-branches.bin"], dtype="<u8").astype(np.int64)
+    targets = np.frombuffer(files["branch-to-target.bin"], dtype="<u8").astype(np.int64)
+    probs = np.frombuffer(files["branch-to-probability.bin"], dtype="<f8").copy()
+    if len(indptr) != n + 1 or len(targets) != branches or len(probs) != branches:
+        raise ModelFormatError("matrix arrays of unexpected length")
+    matrix = sp.csr_matrix((probs, targets, indptr), shape=(n, n))
+    initial = np.flatnonzero(_bits(files["state-is-initial.bin"], n))
+    if len(initial) != 1:
+        raise ModelFormatError(f"{len(initial)} initial states")
+    labels: dict[str, np.ndarray] = {}
+    steps: dict[str, np.ndarray] = {}
+    states: dict[str, np.ndarray | None] = {}
+    ann = index.get("annotations", {})
+    for key, info in ann.get("aps", {}).items():
+        if info.get("applies-to") != ["states"]:
+            raise ModelFormatError(f"label {info.get('alias', key)!r} not on states")
+        labels[info.get("alias", key)] = _bits(files[f"annotations/aps/{key}/states/values.bin"], n)
+    for key, info in ann.get("rewards", {}).items():
+        name = info.get("alias", key)
+        step = np.zeros(n)
+        state = None
+        for where in info.get("applies-to", []):
+            v = np.frombuffer(files[f"annotations/rewards/{key}/{where}/values.bin"], dtype="<f8")
+            if where == "states":
+                state = v.copy()
+                step += v
+            elif where == "choices":
+                step += v
+            elif where == "branches":
+                step += np.asarray(sp.csr_matrix((probs * v, targets, indptr), shape=(n, n)).sum(axis=1)).ravel()
+            else:
+                raise ModelFormatError(f"reward {name!r} on {where}")
+        steps[name], states[name] = step, state
+    return ModelArrays(matrix, int(initial[0]), labels, steps, states, matrix.T.tocsr())

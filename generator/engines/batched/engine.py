@@ -1,0 +1,213 @@
+"""The batched Storm engine: one stormpy build, every query of the fragment in one pass.
+
+``check`` builds the model once with stormpy (with every property and every atom of them, so
+that Storm builds their labels and reward structures), reads Storm's matrix, labels and
+reward vectors (:mod:`.arrays`) and answers every query of the batched fragment
+(:mod:`.evaluate`) in one forward pass. A property outside it -- and every property of an
+exact run, which Storm's exact engine answers in fractions -- is checked by Storm's own
+per-property engine (:class:`generator.engines.storm.StormEngine`), and its note says why.
+
+With ``reference=True`` Storm's per-property check runs as well on every batched property
+and each batched value must equal Storm's within BATCHED_REL (a threshold: the same
+verdict); a difference makes that property an error naming both values (``hrc verify``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, ClassVar, Mapping, Sequence
+
+import numpy as np
+
+from generator.engines.base import CheckRun, PropertyResult, error_result
+from generator.engines.batched.arrays import ModelFormatError, from_storm
+from generator.engines.batched.evaluate import Job, NotBatched, atoms, check_shape, evaluate
+from generator.engines.compact_translate import Untranslatable
+from generator.engines.compact_translate.fragment import read
+from generator.engines.storm import StormEngine, instantiate, load_program
+from generator.engines.storm import validity
+from generator.engines.storm.program import constant_values, model_kind, stormpy_module
+from generator.props.files import NamedProperty, expand_property_text
+from generator.tolerances import BATCHED_REL
+
+NOTE = "batched: one forward pass on Storm's built model (floating point)"
+
+
+def same_value(a: float | bool, b: float | bool | None) -> bool:
+    """A batched value equals Storm's per-property one (BATCHED_REL, relative)."""
+    if isinstance(a, bool) or isinstance(b, bool) or b is None or a == b:
+        return a == b
+    return abs(a - b) <= BATCHED_REL * max(abs(a), abs(b))
+
+
+@dataclass(frozen=True)
+class Explained:
+    """How a property is answered: batched, or by Storm per property and why."""
+
+    name: str
+    batched: bool
+    reason: str
+
+
+@dataclass(frozen=True)
+class BatchedStormEngine:
+    name: str = "storm"
+    qualitative_by_graph: ClassVar[bool] = True   # bounds of 0 or 1 go to Storm (qualitative.py)
+    reference: bool = False
+    storm: StormEngine = field(default_factory=StormEngine)
+
+    def available(self) -> bool:
+        return self.storm.available()
+
+    def unavailable_reason(self) -> str:
+        return self.storm.unavailable_reason()
+
+    def version(self) -> str:
+        return f"{self.storm.version()}; batched"
+
+    def check_sweep(self, *, model: Path, properties: Sequence[NamedProperty],
+                    bindings: Sequence[Mapping[str, object]], exact: bool = False) -> list[CheckRun]:
+        return [self.check(model=model, properties=properties, constants=b, exact=exact) for b in bindings]
+
+    def check(self, *, model: Path, properties: Sequence[NamedProperty], constants: Mapping[str, object],
+              exact: bool = False) -> CheckRun:
+        if exact or not properties:
+            return self.storm.check(model=model, properties=properties, constants=constants, exact=exact)
+        model = Path(model)
+        stormpy = stormpy_module()
+        prog = instantiate(load_program(model), constants=constants, path=model, properties=properties)
+        if model_kind(prog) != "DTMC":
+            return self._storm_only(model, properties, constants, "not a DTMC")
+        ints = {k: v for k, v in {**constant_values(prog), **constants}.items()
+                if isinstance(v, int) and not isinstance(v, bool)}
+        jobs, why = self._jobs(stormpy, prog, properties, ints)
+        t0 = time.perf_counter()
+        values: dict[str, Any] = {}
+        run_notes: list[str] = []
+        states = transitions = None
+        if jobs:
+            built = stormpy.build_model(prog, [x for j, _ in jobs.values() for x in j])
+            states, transitions = int(built.nr_states), int(built.nr_transitions)
+            try:
+                arrays = from_storm(stormpy, built)
+            except ModelFormatError as exc:
+                return self._storm_only(model, properties, constants, str(exc))
+            self._check_rows(prog, model, arrays)
+            values = evaluate(arrays, [job for _, job in jobs.values()])
+        seconds = time.perf_counter() - t0
+        for name, v in values.items():
+            if isinstance(v, NotBatched):
+                why[name] = str(v)
+        rest = [p for p in properties if p.name in why]
+        run_s = (self.storm.check(model=model, properties=rest, constants=constants) if rest else None)
+        done = [p for p in properties if p.name not in why]
+        run_ref = (self.storm.check(model=model, properties=done, constants=constants)
+                   if self.reference and done else None)
+        results = []
+        for p in properties:
+            if p.name in why:
+                assert run_s is not None
+                r = run_s.result(p.name)
+                note = f"Storm per property: {why[p.name]}"
+                results.append(dataclasses.replace(r, note=f"{r.note}; {note}" if r.note else note))
+                continue
+            v = values[p.name]
+            bounded = v.lower is not None and not isinstance(v.value, bool)
+            res = PropertyResult(name=p.name, text=p.text, value=v.value, exact=None, lower=v.lower,
+                                 upper=v.upper, kind="sound-bounds" if bounded or isinstance(v.value, bool)
+                                 else "numeric", error=None, seconds=seconds / max(1, len(done)), note=NOTE)
+            if run_ref is not None:
+                res = _against(res, run_ref.result(p.name))
+            results.append(res)
+        if run_s is not None:
+            states = states if states is not None else run_s.states
+            transitions = transitions if transitions is not None else run_s.transitions
+            run_notes.append(f"{len(rest)} properties checked by Storm per property")
+        if run_ref is not None:
+            run_notes.append(f"{len(done)} batched values cross-checked against Storm's per-property check "
+                             f"(BATCHED_REL {BATCHED_REL:g})")
+        base = run_s or run_ref
+        return CheckRun(engine=self.name, engine_version=self.version(), constants=dict(constants),
+                        states=states, transitions=transitions, choices=None, observations=None,
+                        build_seconds=seconds + (run_s.build_seconds if run_s else 0.0),
+                        results=tuple(results), model_type="DTMC",
+                        notes=(f"{len(done)} properties batched ({NOTE})", *run_notes,
+                               *(base.notes if base else ())),
+                        precision=("batched forward pass on Storm's model: floating point, bounds from "
+                                   "the rounding-error bound of its sums of nonnegative products"
+                                   + (f"; per property: {run_s.precision}" if run_s else "")))
+
+    # -- helpers -----------------------------------------------------------------------------
+
+    def _jobs(self, stormpy: Any, prog: Any, properties: Sequence[NamedProperty], ints: Mapping[str, int]
+              ) -> tuple[dict[str, tuple[list[Any], Job]], dict[str, str]]:
+        jobs: dict[str, tuple[list[Any], Job]] = {}
+        why: dict[str, str] = {}
+        for p in properties:
+            try:
+                jobs[p.name] = _job(stormpy, prog, p, ints)
+            except (Untranslatable, NotBatched) as exc:
+                why[p.name] = str(exc)
+        return jobs, why
+
+    def _check_rows(self, prog: Any, model: Path, arrays: Any) -> None:
+        """PRISM's probability-sum check (validity.py) on every row of the built model: a
+        command whose probabilities do not sum to one leaves a row that does not (Storm does not
+        normalise), in every state where it is enabled."""
+        sums = np.asarray(arrays.matrix.sum(axis=1)).ravel()
+        bad = np.flatnonzero(np.abs(sums - 1.0) > validity.SUM_TOLERANCE)
+        if len(bad):
+            total = float(sums[bad[0]])
+            side = "more" if total > 1 else "less"
+            raise validity.InvalidModel(f"{model}: probabilities sum to {side} than one (e.g. {total:.12g}) in row "
+                               f"{int(bad[0])} of the built model, which PRISM rejects")
+
+    def _storm_only(self, model: Path, properties: Sequence[NamedProperty], constants: Mapping[str, object],
+                    reason: str) -> CheckRun:
+        run = self.storm.check(model=model, properties=properties, constants=constants)
+        note = f"Storm per property: {reason}"
+        return dataclasses.replace(run, results=tuple(
+            dataclasses.replace(r, note=f"{r.note}; {note}" if r.note else note) for r in run.results))
+
+
+def _job(stormpy: Any, prog: Any, p: NamedProperty, ints: Mapping[str, int]) -> tuple[list[Any], Job]:
+    """The Storm properties to build with (the query and its atoms) and the job."""
+    text = expand_property_text(p, constants={}) if p.declarations else p.text
+    try:
+        op, frag = read(text, ints)
+        check_shape(op)
+    except Untranslatable as exc:
+        raise NotBatched(str(exc)) from None
+    atom_texts = atoms(frag, op.path)
+    texts = [text, *atom_texts]
+    try:
+        parsed = [stormpy.parse_properties(t, prog)[0] for t in texts]
+    except Exception as exc:  # noqa: BLE001 - Storm's per-property check reports it
+        raise NotBatched(f"Storm does not parse it: {str(exc).splitlines()[0]}") from None
+    labels = {t: str(q.get_raw_formula()) for t, q in zip(texts[1:], parsed[1:])}
+    return parsed, Job(p.name, op, frag, labels)
+
+
+def explain(engine: BatchedStormEngine, *, model: Path, properties: Sequence[NamedProperty],
+            constants: Mapping[str, object]) -> list[Explained]:
+    """Per property: batched, or why Storm checks it per property (without building)."""
+    stormpy = stormpy_module()
+    prog = instantiate(load_program(Path(model)), constants=constants, path=Path(model), properties=properties)
+    ints = {k: v for k, v in {**constant_values(prog), **constants}.items()
+            if isinstance(v, int) and not isinstance(v, bool)}
+    _, why = engine._jobs(stormpy, prog, properties, ints)
+    return [Explained(p.name, p.name not in why, why.get(p.name, "batched")) for p in properties]
+
+
+def _against(res: PropertyResult, ref: PropertyResult) -> PropertyResult:
+    if ref.error is not None:
+        return error_result(res, f"Storm's per-property check failed where the batched pass gave "
+                                 f"{res.value!r}: {ref.error}")
+    if same_value(res.value, ref.value):     # type: ignore[arg-type]
+        return dataclasses.replace(res, note=f"{res.note}; equals Storm's per-property value "
+                                             f"(BATCHED_REL {BATCHED_REL:g})")
+    return error_result(res, f"batched value {res.value!r} differs from Storm's per-property value "
+                             f"{ref.value!r} by more than BATCHED_REL {BATCHED_REL:g}")

@@ -1,0 +1,141 @@
+"""The forward pass of the batched engine: Storm's matrix stepped from the initial state.
+
+One pass answers a :class:`Batch`: point queries ``d_k · phi`` and instantaneous rewards on
+the distribution d_t, cumulative rewards (one vector per reward structure, all at once) and
+the until columns, each with its own absorbing set. Every step runs on the states
+reachable at that step only (:func:`layers`): for the compact DTMC, whose phase advances
+with the step, that is about a third of the matrix per step.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.sparse as sp
+
+from generator.engines.batched.arrays import ModelArrays
+
+
+@dataclass
+class Column:
+    left: np.ndarray
+    right: np.ndarray
+    lo: int
+    hi: int
+
+
+@dataclass
+class Batch:
+    """What the forward pass computes: point queries, rewards per step, until columns."""
+
+    points: list[tuple[int, np.ndarray]] = field(default_factory=list)   # (step, target)
+    cumulative: list[tuple[int, str]] = field(default_factory=list)      # (k, reward)
+    instant: list[tuple[int, str]] = field(default_factory=list)         # (k, reward)
+    columns: list[Column] = field(default_factory=list)
+
+
+MAX_LAYERS = 64
+"""Distinct step layers tracked before the pass falls back to the whole matrix per step."""
+
+
+@dataclass(frozen=True)
+class Layers:
+    """The states reachable at exactly step t, as a cycle of sets: step t is in set
+    ``order[t]``, and ``steps[j]`` maps a vector on set j to one on the next set
+    (transposed rows of the matrix, columns renumbered into the next set). The sets repeat
+    with a period once one recurs, since step t + 1's set is the successors of step t's."""
+
+    sets: list[np.ndarray]
+    order: list[int]
+    steps: list[sp.csr_matrix]
+
+
+def layers(a: ModelArrays, horizon: int) -> Layers | None:
+    """:class:`Layers` up to ``horizon`` (None: more than MAX_LAYERS distinct sets)."""
+    m = a.matrix
+    sets: list[np.ndarray] = []
+    blocks: list[sp.csr_matrix] = []
+    seen: dict[bytes, int] = {}
+    order: list[int] = []
+    cur = np.array([a.initial])
+    for t in range(horizon + 1):
+        key = cur.tobytes()
+        if key in seen:
+            first = seen[key]
+            period = len(sets) - first
+            order += [first + (i % period) for i in range(horizon + 1 - t)]
+            return Layers(sets, order, blocks)
+        if len(sets) >= MAX_LAYERS:
+            return None
+        seen[key] = len(sets)
+        sets.append(cur)
+        order.append(len(sets) - 1)
+        rows = m[cur]
+        cur, inv = np.unique(rows.indices, return_inverse=True)
+        block = sp.csr_matrix((rows.data, inv.ravel(), rows.indptr), shape=(len(sets[-1]), len(cur)))
+        blocks.append(block.T.tocsr())
+    return Layers(sets, order, blocks)
+
+
+def forward(a: ModelArrays, batch: Batch) -> dict[str, np.ndarray]:
+    """One pass from the initial state: the shared distribution and the until columns, each
+    step on the states reachable at that step only (:func:`layers`)."""
+    horizon = max([k for k, _ in batch.points] + [k for k, _ in batch.instant]
+                  + [k for k, _ in batch.cumulative] + [c.hi for c in batch.columns] + [0])
+    q = len(batch.columns)
+    lay = layers(a, horizon)
+    if lay is None:
+        lay = Layers([np.arange(a.states)], [0] * (horizon + 1), [a.transposed])
+    sets, order = lay.sets, lay.order
+    names = sorted({r for _, r in batch.cumulative})
+    full_rewards = np.stack([a.step_rewards[r] for r in names], axis=1) if names else None
+    # column 0 is the distribution d_t (never masked), columns 1.. the until columns
+    one = np.ones((a.states, 1))
+    zero = np.zeros((a.states, 1))
+    L = np.hstack([one] + [c.left[:, None] for c in batch.columns]).astype(float)
+    R = np.hstack([zero] + [c.right[:, None] for c in batch.columns]).astype(float)
+    K = L * (1.0 - R)
+    lo = np.array([0] + [c.lo for c in batch.columns])
+    hi = np.array([horizon + 1] + [c.hi for c in batch.columns])
+    per_step = np.zeros((horizon + 1, len(names)))
+    points = np.zeros(len(batch.points))
+    instant = np.zeros(len(batch.instant))
+    until = np.zeros(1 + q)
+    by_step: dict[int, list[int]] = {}
+    for i, (k, _) in enumerate(batch.points):
+        by_step.setdefault(k, []).append(i)
+    inst_by_step: dict[int, list[int]] = {}
+    for i, (k, _) in enumerate(batch.instant):
+        inst_by_step.setdefault(k, []).append(i)
+    layer_rewards = {j: full_rewards[sets[j]] for j in set(order)} if full_rewards is not None else {}
+    masks: dict[int, tuple[np.ndarray, ...]] = {}
+    mults: dict[tuple[int, bytes], np.ndarray] = {}
+    mass = np.zeros((len(sets[order[0]]), 1 + q))
+    mass[np.searchsorted(sets[order[0]], a.initial), :] = 1.0    # column 0: the distribution d_t
+    for t in range(horizon + 1):
+        S = sets[order[t]]
+        d = mass[:, 0]
+        for i in by_step.get(t, ()):
+            points[i] = d[batch.points[i][1][S]].sum()
+        for i in inst_by_step.get(t, ()):
+            instant[i] = d @ a.state_rewards[batch.instant[i][1]][S]
+        if names:
+            per_step[t] = d @ layer_rewards[order[t]]
+        if q:
+            if order[t] not in masks:
+                masks[order[t]] = (L[S], K[S], R[S], np.ones(len(S)))
+            Ls, Ks, Rs, ones = masks[order[t]]
+            live = (lo <= t) & (t <= hi)
+            if live[1:].any():
+                until += np.where(live, ones @ (mass * Rs), 0.0)
+            status = np.where(lo > t, 0, np.where(t < hi, 1, 2))    # before, in, past the window
+            mkey = (order[t], status.tobytes())
+            if mkey not in mults:
+                mults[mkey] = np.where(status == 0, Ls, np.where(status == 1, Ks, 0.0))
+            mass *= mults[mkey]
+        if t < horizon:
+            mass = lay.steps[order[t]] @ mass
+    cum_index = {r: j for j, r in enumerate(names)}
+    cumulative = np.array([per_step[:k, cum_index[r]].sum() for k, r in batch.cumulative])
+    return {"points": points, "instant": instant, "columns": until[1:], "cumulative": cumulative}

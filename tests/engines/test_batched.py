@@ -1,0 +1,166 @@
+"""The batched engine (engines/batched/) gives Storm's own per-property values: every
+property of the paper sweep and properties/questions.props, checked through the runner's
+fast path (compact form where a property translates, full model otherwise) once with Storm
+per property and once batched, on both fatigue representations. The reference is Storm's
+sound per-property check of the same model files; the tolerance is BATCHED_REL (relative)."""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+stormpy = pytest.importorskip("stormpy")
+
+from generator.engines.batched import BatchedStormEngine, explain, same_value  # noqa: E402
+from generator.engines.batched.arrays import from_storm  # noqa: E402
+from generator.engines.batched.passes import layers  # noqa: E402
+from generator.engines.compact import check_with_compact  # noqa: E402
+from generator.engines.storm import StormEngine  # noqa: E402
+from generator.model.game import build_tables  # noqa: E402
+from generator.paths import PROPERTIES  # noqa: E402
+from generator.pipeline.sweep import value_properties  # noqa: E402
+from generator.props.files import NamedProperty, read_properties  # noqa: E402
+from generator.render.prism import COMPACT, horizon_steps, render_model  # noqa: E402
+from generator.tolerances import BATCHED_REL  # noqa: E402
+
+SWEEP_FILES = ("trust.props", "efficiency.props", "fatigue.props", "accuracy.props",
+               "requirements.props", "questions.props")
+HELD_OUT = PROPERTIES / "held_out" / "safety.props"
+
+
+def _props(*files: Path) -> list[NamedProperty]:
+    props = [p for f in files for p in read_properties(path=f)]
+    return props + value_properties(props)
+
+
+def _render(params, d: Path, rounds: int, fatigue: str, robot: str = "high", mix: float = 0.5,
+            small: bool = False):
+    p = params.replace("game.rounds", rounds).replace("fatigue.model", fatigue)
+    if small and fatigue == "spells":   # a short spell chain (50 k compact states): the fast tier
+        p = p.replace("fatigue.levels", 2).replace("fatigue.saturation", 2.0)
+    tables = build_tables(p, robot)
+    full = render_model(tables, "dtmc", mix, d)
+    comp = render_model(tables, COMPACT, mix, d)
+    for m in (full, comp):
+        m.path.write_text(m.text)
+    return full, comp, horizon_steps(rounds)
+
+
+def _both(full, comp, horizon, props, consts):
+    kw = dict(full_path=full.path, full_text=full.text, compact_path=comp.path, horizon=horizon,
+              properties=props, constants=consts)
+    return check_with_compact(BatchedStormEngine(), **kw), check_with_compact(StormEngine(), **kw)
+
+
+def _assert_same(batched, storm, props, *, all_batched: bool = True):
+    assert len(batched.results) == len(props)
+    for b, s in zip(batched.results, storm.results):
+        assert b.error is None and s.error is None, (b.name, b.error, s.error)
+        assert same_value(b.value, s.value), (b.name, b.value, s.value)
+        if all_batched and "compact form" in (b.note or ""):
+            assert "per property" not in (b.note or ""), (b.name, b.note)
+
+
+@pytest.mark.parametrize("fatigue,x", [("levels", 0), ("levels", 2), ("spells", 2)])
+def test_batched_equals_storm_per_property(params, tmp_path, fatigue, x):
+    """Every property of the sweep (5 rounds: r-windows, nested look-ahead and the end all
+    inside the horizon or cut by it), batched vs Storm per property."""
+    full, comp, k = _render(params, tmp_path, 5, fatigue, small=True)
+    props = _props(*(PROPERTIES / f for f in SWEEP_FILES))
+    b, s = _both(full, comp, k, props, {"x": x, "p": 0.5})
+    _assert_same(b, s, props)
+    assert any("properties batched" in n for n in b.notes)
+
+
+def test_held_out_questions_batched(params, tmp_path):
+    """The held-out-style questions (properties/held_out/safety.props): each on the
+    compact form and batched, equal to Storm per property."""
+    full, comp, k = _render(params, tmp_path, 100, "levels")
+    props = _props(HELD_OUT)
+    b, s = _both(full, comp, k, props, {"x": 2, "p": 0.5})
+    _assert_same(b, s, props)
+    for r in b.results:
+        assert "compact form" in (r.note or "") and "per property" not in (r.note or ""), (r.name, r.note)
+
+
+def test_layers_are_the_states_of_each_step(params, tmp_path):
+    """The step layers: the set of step t is the support of the distribution at step t
+    (computed with the whole matrix), and the cycle repeats them."""
+    full, comp, k = _render(params, tmp_path, 3, "levels")
+    prog = stormpy.parse_prism_program(str(comp.path))
+    prog, _ = stormpy.instantiate_constants(prog, "x=2,p=0.5")
+    a = from_storm(stormpy, stormpy.build_model(prog))
+    lay = layers(a, 40)
+    assert lay is not None
+    d = np.zeros(a.states)
+    d[a.initial] = 1.0
+    for t in range(41):
+        assert set(np.flatnonzero(d)) <= set(lay.sets[lay.order[t]].tolist())
+        d = a.transposed @ d
+
+
+def test_threshold_at_bound_goes_to_storm(params, tmp_path):
+    """A threshold equal to its value (P>=1 [ F<=k true ]: a bound of 1) and one within the
+    guard are decided by Storm per property, and say so."""
+    full, comp, k = _render(params, tmp_path, 3, "levels")
+    props = [NamedProperty("one", "P>=1 [ F<=5 true ]", 1, named=True),
+             NamedProperty("half", 'R{"checks"}<=0 [ C<=0 ]', 2, named=True),
+             NamedProperty("plain", 'R{"checks"}=? [ C<=7 ]', 3, named=True)]
+    run = BatchedStormEngine().check(model=comp.path, properties=props, constants={"x": 2, "p": 0.5})
+    one, half, plain = run.results
+    assert one.value is True and "per property" in one.note and "0 or 1" in one.note
+    assert half.value is True and "per property" in half.note and "bound" in half.note
+    assert "per property" not in plain.note
+    ex = {e.name: e for e in explain(BatchedStormEngine(), model=comp.path, properties=props,
+                                     constants={"x": 2, "p": 0.5})}
+    assert not ex["one"].batched and ex["plain"].batched
+
+
+def test_reference_mode_flags_a_difference(params, tmp_path, monkeypatch):
+    """With reference=True each batched value is compared with Storm's: a wrong batched value
+    (here: the forward pass's reward vector doubled) is an error naming both values."""
+    full, comp, k = _render(params, tmp_path, 3, "levels")
+    props = [NamedProperty("checks", 'R{"checks"}=? [ C<=7 ]', 1, named=True)]
+    consts = {"x": 2, "p": 0.5}
+    ok = BatchedStormEngine(reference=True).check(model=comp.path, properties=props, constants=consts)
+    assert ok.results[0].error is None and "equals Storm" in ok.results[0].note
+    import generator.engines.batched.engine as eng  # noqa: PLC0415 - the module to patch
+
+    real = eng.evaluate
+    monkeypatch.setattr(eng, "evaluate", lambda a, jobs: {
+        k: dataclasses.replace(v, value=v.value * 2) for k, v in real(a, jobs).items()})
+    bad = BatchedStormEngine(reference=True).check(model=comp.path, properties=props, constants=consts)
+    assert bad.results[0].error is not None and "differs from Storm" in bad.results[0].error
+    assert f"{BATCHED_REL:g}" in bad.results[0].error
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("fatigue", ["levels", "spells"])
+def test_batched_equals_storm_at_100_rounds(params, tmp_path, fatigue):
+    """The paper's 100 rounds, both representations (the spells' compact form has about
+    0.6 M states): every sweep property batched, equal to Storm per property."""
+    full, comp, k = _render(params, tmp_path, 100, fatigue)
+    props = _props(*(PROPERTIES / f for f in SWEEP_FILES))
+    b = check_with_compact(BatchedStormEngine(), full_path=full.path, full_text=full.text,
+                           compact_path=comp.path, horizon=k, properties=props,
+                           constants={"x": 2, "p": 0.5})
+    # the reference: Storm per property on the compact form (no full 100-round build)
+    s = StormEngine().check(model=comp.path, properties=[
+        p.__class__(**{**p.__dict__, "text": _compact_text(p, full.text, k), "declarations": ()})
+        for p in props], constants={"x": 2, "p": 0.5})
+    for rb, rs in zip(b.results, s.results):
+        assert rb.error is None, (rb.name, rb.error)
+        v = rs.value if isinstance(rs.value, bool) or not _complement(rb) else 1 - rs.value
+        assert same_value(rb.value, v), (rb.name, rb.value, v)
+
+
+def _compact_text(p: NamedProperty, full_text: str, k: int) -> str:
+    from generator.studies.fastpath import compact_text  # noqa: PLC0415 - studies: test-only helper
+    return compact_text(p.text, k, full_text)
+
+
+def _complement(r) -> bool:
+    return "as 1 - " in (r.note or "")
