@@ -24,6 +24,13 @@ def run(args: argparse.Namespace) -> int:
     print(f"1. default sweep, {int(o['points'])} points: runner {o['runner_s']:.1f} s (1 job), "
           f"{o['runner_2jobs_s']:.1f} s (2 jobs); bare stormpy (same compact models and "
           f"properties, 1 process) {o['bare_stormpy_s']:.1f} s; overhead ratio {o['ratio']:.2f}")
+    g = frames["smc"].iloc[0]
+    print(f"1d. game verdicts (SMC, 2 jobs): {int(g['verdicts'])} (requirement, point) pairs at "
+          f"{int(g['points'])} points, {int(g['paths'])} paths, {g['smc_2jobs_s']:.1f} s; the "
+          f"finite-model sweep (2 jobs, same run) {g['finite_sweep_2jobs_s']:.1f} s; ratio "
+          f"{g['ratio']:.2f} ({int(g['pass'])} PASS, {int(g['fail'])} FAIL, "
+          f"{int(g['undecided'])} UNDECIDED, {int(g['unsupported'])} UNSUPPORTED, "
+          f"{int(g['error'])} ERROR)")
     qs = frames["questions"]
     print("1b. the paper sweep alone and with properties/questions.props (1 job, same run):")
     for _, r in qs.iterrows():

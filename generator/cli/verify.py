@@ -68,10 +68,18 @@ def run(args: argparse.Namespace) -> int:
     counts = res.counts()
     print(f"requirements: {counts.get('PASS', 0)} passed, {counts.get('FAIL', 0)} failed, "
           f"{counts.get('XFAIL', 0)} expected failures, {counts.get('XPASS', 0)} unexpected "
-          f"passes, {counts.get('ERROR', 0)} errors")
+          f"passes, {counts.get('ERROR', 0)} errors, {counts.get('INCONCLUSIVE', 0)} "
+          f"inconclusive (finite model and game combined)")
     for v in res.verdicts:
-        if v.status in ("FAIL", "ERROR", "XPASS"):
+        if v.status in ("FAIL", "ERROR", "XPASS", "INCONCLUSIVE"):
             print(f"  {v.message()}")
+    if res.game:
+        g: dict[str, int] = {}
+        for gv in res.game:
+            g[gv.evidence.status] = g.get(gv.evidence.status, 0) + 1
+        print(f"game (statistical model checking): {len(res.game)} verdicts, "
+              + ", ".join(f"{n} {k}" for k, n in sorted(g.items()))
+              + f" ({res.smc_seconds:.1f} s; results/tables/game_verdicts.md)")
     for line in gate_lines(res):
         print(line)
     gp = sum(g.passed for g in res.goldens)
@@ -83,7 +91,8 @@ def run(args: argparse.Namespace) -> int:
         for line in (g.lines if g.failed else ()):
             print(f"  {g.props} on {g.model}: {line}")
     print(f"approximation (finite model vs the paper's game): {len(res.deviations)} metrics "
-          f"outside their bound, {len(res.approximation)} failing the gate "
+          f"outside their bound (documented; the game gates), {len(res.approximation)} "
+          f"evaluator/Storm disagreements "
           f"(results/tables/approximation_summary.md)")
     for line in res.approximation[:10]:
         print(f"  FAIL {line}")

@@ -58,6 +58,24 @@ def reference_text(params: Params) -> str:
             f"continuous fatigue (eqs. 8-9), read at the nearest level")
 
 
+def method_text(params: Params) -> str:
+    """The game layer's method and assumptions in one paragraph (report, GSN)."""
+    return (f"{reference_text(params)}; i.i.d. seeded paths of model/simulate.py; probabilities "
+            f"by Clopper-Pearson, expected rewards by empirical Bernstein bounds (range from "
+            f"the model); looks after {', '.join(map(str, SMC_LOOKS))} paths; P(FAIL | holds) "
+            f"<= alpha = {SMC_ALPHA:g}, P(PASS | fails) <= beta = {SMC_BETA:g} per requirement "
+            f"and point")
+
+
+def assumption_text(params: Params) -> str:
+    """The same, short (the GSN's assumption node)."""
+    return (f"the paper's game (exact filter, continuous fatigue); reference robot: the finite "
+            f"model's table (r = {params.estimator.resolution}), split read; i.i.d. paths; "
+            f"alpha = beta = {SMC_ALPHA:g} per verdict" if SMC_ALPHA == SMC_BETA else
+            f"the paper's game; reference robot r = {params.estimator.resolution}, split read; "
+            f"alpha = {SMC_ALPHA:g}, beta = {SMC_BETA:g} per verdict")
+
+
 @dataclass(frozen=True)
 class GameTask:
     point: Point

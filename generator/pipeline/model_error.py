@@ -242,10 +242,10 @@ class ErrorReport:
 
     @property
     def failures(self) -> tuple[str, ...]:
-        """What fails `make verify`: every disagreement with Storm, and the rows outside
-        their bound when the selected representation is the one that claims to be the
-        paper's game ("spells"); the level chain's deviations are documented, not gated."""
-        return self.disagreements + (self.outside if self.selected == "spells" else ())
+        """What fails `make verify` here: every disagreement with Storm. The rows outside
+        their bound are documented, not gated: the game's own test of every requirement
+        (pipeline/game_verdicts.py, gate.py) replaced the spells-only gate on them."""
+        return self.disagreements
 
     @property
     def report_frame(self) -> pd.DataFrame:

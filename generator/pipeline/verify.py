@@ -34,6 +34,10 @@ from generator.pipeline.diff import Diff, compare, read_metrics, resolve_baselin
 from generator.pipeline.evidence import (Inputs, SectionEvidence, check_folder, run_inputs,
                                          write_inputs)
 from generator.pipeline.figures import model_figures, parameter_figure, result_figures
+from generator.pipeline.game_verdicts import (GameVerdict, game_tasks, game_verdicts,
+                                              assumption_text, method_text,
+                                              write_game_tables)
+from generator.pipeline.gate import GatedVerdict, gate
 from generator.pipeline.model_error import ErrorReport, write_convergence_table, write_error_tables
 from generator.pipeline.representations import (write_belief_grid, write_choice_table,
                                                write_error_sources)
@@ -42,7 +46,8 @@ from generator.pipeline.records import Record
 from generator.pipeline.sweep import load_sweep, run_sweep, with_engine
 from generator.props.constants import parse_constant_spec
 from generator.props.files import read_property_file
-from generator.props.requirements import Coverage, Verdict, coverage, evaluate, read_requirement_file
+from generator.props.layers import read_layers
+from generator.props.requirements import Coverage, coverage, evaluate, read_requirement_file
 from generator.render.prism import render_all, stale
 
 
@@ -144,7 +149,7 @@ class VerifyResult:
 
     stale: tuple[str, ...]                 # models/ files that differ from a fresh render
     records: tuple[Record, ...]            # the sweep's records, grid order
-    verdicts: tuple[Verdict, ...]
+    verdicts: tuple[GatedVerdict, ...]     # finite model and game, combined (pipeline/gate.py)
     goldens: tuple[GoldenRun, ...]
     agreement: tuple[int, int]             # paper Tables 3-5: cells whose sign agrees, cells
     report: ReportFiles                    # html, md, pdf (or why not), report id, verdict
@@ -157,6 +162,8 @@ class VerifyResult:
     engine: str = ""                       # the sweep's engine choice (storm, prism, both, sim)
     approximation: tuple[str, ...] = ()    # gated approximation failures (model_error.py)
     deviations: tuple[str, ...] = ()       # rows of the selected representation outside bound
+    game: tuple[GameVerdict, ...] = ()     # the game verdicts (statistical model checking)
+    smc_seconds: float = 0.0               # wall time of the game verdicts
 
     @property
     def sweep_errors(self) -> list[Record]:
@@ -188,10 +195,13 @@ class VerifyResult:
         """Non-zero when models are stale, a point failed, a requirement failed (not XFAIL),
         passed although an XFAIL line expects it to fail (XPASS: the documented reason no
         longer describes the system), could not be evaluated, a swept configuration has no
-        requirement in scope (and is not declared OUT_OF_SCOPE), a golden failed, or the
-        approximation gate failed (pipeline/model_error.py: evaluator vs Storm, and metrics
-        outside their bound against the paper's game when fatigue.model = "spells")."""
-        bad = [v for v in self.verdicts if v.status in ("FAIL", "ERROR", "XPASS")]
+        requirement in scope (and is not declared OUT_OF_SCOPE), a golden failed, the
+        evaluator disagrees with Storm (pipeline/model_error.py), or a verdict is
+        INCONCLUSIVE. A verdict combines the finite model's and the game's (pipeline/gate.py:
+        model PASS and game FAIL is a FAIL), which replaces the spells-only approximation
+        gate."""
+        bad = [v for v in self.verdicts
+               if v.status in ("FAIL", "ERROR", "XPASS", "INCONCLUSIVE")]
         uncovered = self.coverage is not None and not self.coverage.ok
         return 1 if (self.stale or self.sweep_errors or bad or uncovered or self.approximation
                      or any(g.failed for g in self.goldens)) else 0
@@ -216,7 +226,8 @@ def verify(*, results: Path = RESULTS, jobs: int = 2, force: bool = False,
            executor: str = "local", scheduler: str | None = None, engine: str | None = None,
            params_file: Path | None = None, baseline: str | None = None,
            figures: bool = True, pdf: bool = True, prism_cross_check: bool = False,
-           convergence: bool = False, budget: float | None = None) -> VerifyResult:
+           convergence: bool = False, budget: float | None = None,
+           smc: bool = True) -> VerifyResult:
     """``prism_cross_check``: with PRISM installed, a float storm sweep (engine not given)
     runs as ``both`` (``hrc verify`` asks for it; the library default keeps the engine).
     ``params_file`` replaces the sweep file's parameter file (``--params``); models/ is
@@ -225,7 +236,8 @@ def verify(*, results: Path = RESULTS, jobs: int = 2, force: bool = False,
     ``figures=False`` skips drawing the figures (tests of the gate itself). ``belief``: the
     approximation table (finite model vs the paper's game, pipeline/model_error.py) for a
     sweep with one point per (robot, strategy, mix); ``convergence`` adds its convergence
-    table."""
+    table. ``smc``: test every requirement on the paper's game too (game_verdicts.py) and
+    gate on both layers (gate.py)."""
     t0 = time.perf_counter()
     problems = stale(render_all(load_params()))     # models/ is rendered from paper.toml
     spec = load_sweep(sweep_file)
@@ -259,7 +271,17 @@ def verify(*, results: Path = RESULTS, jobs: int = 2, force: bool = False,
     changes = (compare(base_df, read_metrics(metrics_csv), baseline=base_label,
                        current=str(metrics_csv))
                if base_df is not None and metrics_csv.exists() else None)
-    verdicts = evaluate(req_doc.requirements, records)
+    layers = read_layers(req_file)
+    finite = evaluate(req_doc.requirements, records)
+    t_smc = time.perf_counter()
+    game = (game_verdicts(spec, game_tasks(req_doc.requirements, records), executor=executor,
+                          jobs=jobs, scheduler=scheduler) if smc else [])
+    smc_seconds = time.perf_counter() - t_smc
+    verdicts = gate(finite, game, layers)
+    if game:
+        write_game_tables(game, results, params,
+                          {(v.requirement.name, v.point): (v.finite_status, v.status)
+                           for v in verdicts})
     cover = coverage(req_doc, records)
     gold_runs = run_goldens(sorted(MODELS.glob("hrc_*_p0.5.pm")), _golden_files()) if goldens else []
     notes: list[str] = []
@@ -294,8 +316,10 @@ def verify(*, results: Path = RESULTS, jobs: int = 2, force: bool = False,
         requirements=req_doc.requirements, requirements_file=req_file, goldens=gold_runs,
         belief=berr, figures=figs, stale=problems, wall_seconds=wall, sweep_file=spec.source,
         pdf=pdf, coverage=cover, evidence=evidence, changes=changes, inputs=current,
-        approximation=approx.failures if approx is not None else ()))
+        approximation=approx.failures if approx is not None else (),
+        game=method_text(params) if game else "",
+        game_assumption=assumption_text(params) if game else ""))
     return VerifyResult(tuple(problems), tuple(records), tuple(verdicts), tuple(gold_runs),
                         agree, report, wall, cover, evidence, changes, current, tuple(notes), spec.engine,
                         approx.failures if approx is not None else (),
-                        approx.outside if approx is not None else ())
+                        approx.outside if approx is not None else (), tuple(game), smc_seconds)

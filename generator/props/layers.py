@@ -51,25 +51,28 @@ class GameEvidence:
                 f"{self.upper:.6g}] at {self.confidence:.0%}, {self.paths} paths, {self.method})")
 
 
-def combine(finite: str, game: GameEvidence | None, layer: str = "both") -> tuple[bool | None, str]:
-    """(holds: True / False / None = undecided or error, why) of the two layers; ``finite``
-    is the finite-model status before expected failures (PASS, FAIL, INCONCLUSIVE, ERROR)."""
+def combine(finite: str, game: GameEvidence | None, layer: str = "both") -> tuple[str, str]:
+    """(PASS | FAIL | INCONCLUSIVE | ERROR, why) of the two layers, before expected failures;
+    ``finite`` is the finite model's status before them (PASS, FAIL, INCONCLUSIVE, ERROR)."""
     g = game.status if game is not None else "MISSING"
+    gtext = game.text() if game is not None else "no game verdict"
     if layer == "game":
         if g in ("PASS", "FAIL"):
-            return g == "PASS", f"game-only requirement: {game.text()}"
-        return None, (f"game-only requirement, {game.text() if game else 'no game verdict'}")
-    if finite == "ERROR" or g == "ERROR":
-        return None, "an ERROR " + ("of the finite model" if finite == "ERROR" else game.text())
+            return g, f"game-only requirement: {gtext}"
+        return ("INCONCLUSIVE" if g == "UNDECIDED" else "ERROR"), f"game-only requirement, {gtext}"
+    if finite == "ERROR":
+        return "ERROR", "the finite model's check failed" + (f"; {gtext}" if game else "")
+    if g == "ERROR":
+        return "ERROR", gtext
     if finite == "FAIL":
-        return False, "finite model FAIL" + (f"; {game.text()}" if game else "")
+        return "FAIL", "finite model FAIL" + (f"; {gtext}" if game else "")
     if finite == "PASS":
         if g == "FAIL":
-            return False, f"disagreement: finite model PASS, {game.text()}"
-        return True, "finite model PASS" + (f"; {game.text()}" if game else "")
+            return "FAIL", f"disagreement: finite model PASS, {gtext}"
+        return "PASS", "finite model PASS" + (f"; {gtext}" if game else "")
     if finite == "INCONCLUSIVE" and g in ("PASS", "FAIL"):
-        return g == "PASS", f"finite model INCONCLUSIVE, decided by the {game.text()}"
-    return None, f"finite model {finite}" + (f"; {game.text()}" if game else "")
+        return g, f"finite model INCONCLUSIVE, decided by the {gtext}"
+    return "INCONCLUSIVE", f"finite model {finite}; {gtext}"
 
 
 def read_layers(path: Path) -> dict[str, str]:

@@ -7,6 +7,9 @@ Measurements only -- nothing here asserts a time.
    cost of user questions on the compact fast path, issue 15);
 1c. the paper sweep through the forward engine for each fatigue representation (states
    per round, seconds, properties answered; generator/studies/bench_forward.py);
+1d. the game verdicts of the paper sweep (statistical model checking of every requirement
+   at every point, pipeline/game_verdicts.py) on 2 jobs, as a ratio to the finite-model
+   sweep on 2 jobs measured in the same run (issue 26);
 2. PRISM, when it is installed (else the reason it is skipped): the same sweep through the
    PRISM CLI, PRISM on the full model and PRISM's simulator, each as a ratio to the runner
    (generator/studies/bench_prism.py);
@@ -33,11 +36,13 @@ from matplotlib.figure import Figure
 from generator.model.game import build_tables
 from generator.model.params import load_params
 from generator.model.strategies import istsg
-from generator.paths import PROPERTIES, RESULTS
+from generator.paths import PROPERTIES, REQUIREMENTS_FILE, RESULTS
+from generator.pipeline.game_verdicts import game_tasks, game_verdicts
 from generator.pipeline.plotting import save, style
 from generator.pipeline.sweep import (SweepSpec, compact_model_for, load_sweep, model_text_for, params_for, points,
                                       run_sweep, value_properties)
 from generator.props.files import read_properties
+from generator.props.requirements import read_requirement_file
 from generator.render.prism import COMPACT, horizon_steps, render_model
 from generator.studies.bench_forward import forward_cost
 from generator.studies.bench_prism import prism_bench
@@ -126,6 +131,20 @@ def questions_cost(*, quick: bool = False) -> pd.DataFrame:
     return df
 
 
+def smc_cost(spec: SweepSpec, records: list[Any], finite_seconds: float) -> pd.DataFrame:
+    """The game verdicts of ``records``' points on 2 jobs, beside the finite sweep's time."""
+    reqs = read_requirement_file(REQUIREMENTS_FILE).requirements
+    t0 = time.perf_counter()
+    game = game_verdicts(spec, game_tasks(reqs, records), jobs=2)
+    seconds = time.perf_counter() - t0
+    st = [g.evidence.status for g in game]
+    return pd.DataFrame([{
+        "points": len({g.point for g in game}), "verdicts": len(game),
+        "paths": sum(g.evidence.paths for g in game), "smc_2jobs_s": seconds,
+        "finite_sweep_2jobs_s": finite_seconds, "ratio": seconds / finite_seconds,
+        **{k.lower(): st.count(k) for k in ("PASS", "FAIL", "UNDECIDED", "UNSUPPORTED", "ERROR")}}])
+
+
 def bench(*, quick: bool = False, out_dir: Path = RESULTS / "bench") -> dict[str, pd.DataFrame]:
 
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -147,7 +166,7 @@ def bench(*, quick: bool = False, out_dir: Path = RESULTS / "bench") -> dict[str
         run_sweep(spec, results=Path(d), jobs=1, force=True, progress=False)
         runner = time.perf_counter() - t0
         t0 = time.perf_counter()
-        run_sweep(spec, results=Path(d) / "j2", jobs=2, force=True, progress=False)
+        recs_j2 = run_sweep(spec, results=Path(d) / "j2", jobs=2, force=True, progress=False)
         runner_j2 = time.perf_counter() - t0
     t0 = time.perf_counter()
     bare_rows = []
@@ -164,6 +183,9 @@ def bench(*, quick: bool = False, out_dir: Path = RESULTS / "bench") -> dict[str
         "points": len(points(spec)), "runner_s": runner, "runner_2jobs_s": runner_j2,
         "bare_stormpy_s": bare, "ratio": runner / bare}])
     frames["bare_points"] = pd.DataFrame(bare_rows)
+
+    # 1d. the game verdicts (SMC) vs the finite-model sweep, both on 2 jobs, this run
+    frames["smc"] = smc_cost(spec, recs_j2, runner_j2)
 
     # 1b. the cost of the user questions (issue 15)
     frames["questions"] = questions_cost(quick=quick)

@@ -58,7 +58,7 @@ def test_gate_lists_the_selected_rows_outside_their_bound(small, tmp_path):
     rep = me.write_error_tables(p, tmp_path, settings=settings, robots=["high"], mixes=[0.3])
     outside = int((~df[f"{p.fatigue.model}_within"]).sum())
     assert len(rep.outside) == outside and not rep.disagreements
-    assert rep.failures == (rep.outside if p.fatigue.model == "spells" else ())
+    assert rep.failures == ()       # only the evaluator vs Storm gates; the game gates the rest
     assert (tmp_path / "tables" / "approximation.md").read_text().startswith("# The finite")
     assert len(rep.report_frame.columns) <= 12
 

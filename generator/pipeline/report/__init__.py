@@ -67,7 +67,9 @@ class ReportInputs:
     evidence: Sequence[Any] = ()     # pipeline.evidence.SectionEvidence of other runs' sections
     changes: Any = None              # pipeline.diff.Diff: what moved against the baseline
     inputs: Any = None               # pipeline.evidence.Inputs: what this run computed from
-    approximation: Sequence[str] = ()   # the approximation gate's failures (model_error.py)
+    approximation: Sequence[str] = ()   # evaluator vs Storm disagreements (model_error.py)
+    game: str = ""                   # the game layer's method and assumptions ("" = not run)
+    game_assumption: str = ""        # the same, short (the GSN's node A1)
 
 
 @dataclass(frozen=True)
@@ -115,6 +117,8 @@ def _banner(inp: ReportInputs, prov: pv.Provenance, approx: str) -> Banner:
     reasons = tuple(r for r in (
         f"{c.failed} requirement verdicts FAIL" if c.failed else "",
         f"{c.errors} requirement verdicts could not be evaluated" if c.errors else "",
+        f"{c.inconclusive} requirement verdicts INCONCLUSIVE (neither layer decides them)"
+        if c.inconclusive else "",
         f"{len(bad_points)} sweep points failed" if bad_points else "",
         f"{len(inp.stale)} committed models differ from a fresh render" if inp.stale else "",
         f"{g_failed} RESULT goldens failed" if g_failed else "",
@@ -122,8 +126,7 @@ def _banner(inp: ReportInputs, prov: pv.Provenance, approx: str) -> Banner:
         f"{len(inp.coverage.uncovered)} swept configurations have no requirement in scope"
         if inp.coverage is not None and inp.coverage.uncovered else "",
         f"the approximation gate failed: {len(inp.approximation)} "
-        f"finding{'s' if len(inp.approximation) != 1 else ''} (the finite model against the "
-        f"paper's game or against Storm, "
+        f"finding{'s' if len(inp.approximation) != 1 else ''} (the evaluator against Storm, "
         f"{_rel(inp.results / 'tables' / 'approximation_summary.md')} and the verify output)"
         if inp.approximation else "") if r)
     gp = sum(g.passed for g in inp.goldens)
@@ -212,7 +215,7 @@ def context(inp: ReportInputs) -> dict[str, Any]:
     diagram = assurance_case(views, scope=scope, parameters=f"{doc.params_file} sha256 "
                              f"{doc.params_sha256[:12]}",
                              approximation=tb.approximation_claim(approx_rows),
-                             overall=banner.verdict)
+                             overall=banner.verdict, game=inp.game_assumption)
     models = sorted({(r.model.path, r.model.sha256) for r in ok if r.model is not None})
     metrics = [c for c in RESULT_COLUMNS if c in df]
     # every dimension that varies stays a column (issue 19): design mix, swept parameters
@@ -222,10 +225,11 @@ def context(inp: ReportInputs) -> dict[str, Any]:
     ptab = tb.parameter_frame(params_src)
     sweep_rel = _rel(inp.sweep_file) if inp.sweep_file else ""
     return {
-        "title": TITLE, "doc": doc, "banner": banner, "prov": prov, "views": views,
+        "title": TITLE, "doc": doc, "game": inp.game, "banner": banner, "prov": prov, "views": views,
         "matrix": matrix(views, thin), "gsn": diagram, "evidence": evidence,
         "robust": robust, "thin": thin,
-        "deviations": [e for e in evidence if e.status in ("XFAIL", "XPASS", "FAIL", "ERROR")],
+        "deviations": [e for e in evidence
+                       if e.status in ("XFAIL", "XPASS", "FAIL", "ERROR", "INCONCLUSIVE")],
         "approx_rows": approx_rows, "approx_sentence": approx,
         "belief": tb.table(inp.belief),
         "assumptions": tb.table(ptab[ptab["parameter"].str.match(r"^(estimator|fatigue|numerics)\.")]),
@@ -267,9 +271,9 @@ def _coverage_sentence(cov: Any) -> str:
 
 def _evidence_table(evidence: Sequence[Any]) -> tb.Table:
     rows = [{"requirement": e.requirement, "robot": e.robot, "strategy": e.strategy, "p": e.p,
-             "verdict": e.status, "value": e.value, "kind": e.kind, "margin": e.margin,
-             "model": e.model.split("/")[-1], "sha256": e.model_sha256[:12], "engine": e.engine,
-             "note": e.note} for e in evidence]
+             "verdict": e.status, "finite": e.finite, "value": e.value, "margin": e.margin,
+             "model": f"{e.model.split('/')[-1]} {e.model_sha256[:12]}".strip(),
+             "engine": e.engine, "game": e.game_status, "note": e.note} for e in evidence]
     return tb.table(pd.DataFrame(rows))
 
 

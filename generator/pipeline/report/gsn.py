@@ -5,6 +5,8 @@ parameters and the model scope, under the assumption of the finite model's appro
 a strategy (argue over each requirement); one goal per requirement, each supported by a
 solution (its evidence: points, engine, model hashes, smallest margin) and set in its
 context (the rationale) and, where the requirement has expected failures, a justification.
+With the game layer (issue 26) each requirement also has its game evidence as a solution
+node Sg (statistical model checking), and the top goal the game's assumptions A1.
 Only geometry and wrapped text are computed here; templates/report/gsn.svg.j2 draws it.
 """
 
@@ -72,7 +74,9 @@ def _box(id_: str, kind: str, x: float, y: float, w: float, head: str, body: str
 
 
 def assurance_case(views: Sequence[RequirementView], *, scope: str, parameters: str,
-                   approximation: str, overall: str) -> Diagram:
+                   approximation: str, overall: str, game: str = "") -> Diagram:
+    """``game``: the game layer's assumptions (reference robot, test, error bounds); when
+    given, each requirement also has its game evidence as a solution node Sg."""
     n = max(1, len(views))
     inner = max(3, n) * COL
     width = inner + 60          # room right of the last column for its justification edge
@@ -87,9 +91,16 @@ def assurance_case(views: Sequence[RequirementView], *, scope: str, parameters: 
     a0 = _box("A0", "assumption", 20 + inner - 130, 16, 240, "A0 (assumption)", approximation,
               34, 4, href="#approximations")
     nodes += [g0, c0, a0]
+    if game:
+        a1 = _box("A1", "assumption", 20 + inner - 130, a0.y + a0.h + 26, 240,
+                  "A1 (assumption: game)", game, 34, 6, href="#game")
+        nodes.append(a1)
+        edges.append(Edge(((cx + g0.w / 2, g0.y + g0.h * 0.8), (a1.x - a1.w / 2 - 30,
+                                                                 a1.y + a1.h / 2),
+                           (a1.x - a1.w / 2 - 8, a1.y + a1.h / 2)), "context"))
     edges += [_line(cx - g0.w / 2, g0.y + g0.h / 2, c0.x + c0.w / 2, c0.y + c0.h / 2, "context"),
               _line(cx + g0.w / 2, g0.y + g0.h / 2, a0.x - a0.w / 2, a0.y + a0.h / 2, "context")]
-    top = max(g0.y + g0.h, c0.y + c0.h, a0.y + a0.h) + 30
+    top = max(n.y + n.h for n in nodes) + 30
     s0 = _box("S0", "strategy", cx, top, 380, "S0 (strategy)",
               "Argument over each requirement, checked on every point of the sweep "
               "(robot, strategy, task mix) by probabilistic model checking", 56, 3,
@@ -125,6 +136,16 @@ def assurance_case(views: Sequence[RequirementView], *, scope: str, parameters: 
         nodes.append(c)
         edges.append(_line(x + 40, gy + g.h, side_x, sy, "context"))
         col_bottom = max(sy + 2 * r, c.y + c.h)
+        if game:
+            gy2 = sy + 2 * r + 24
+            gsol = Node(f"Sg{i + 1}", "solution", x - COL / 4 - 8, gy2, 2 * r, 2 * r,
+                        (f"Sg{i + 1} (game)", "statistical", "model checking",
+                         *_wrap(v.game_counts, 20, 2)), v.status, "#game")
+            nodes.append(gsol)
+            xl = x - COL / 4 - 8 - r - 4          # left of Sn, inside this column
+            edges.append(Edge(((x - 40, gy + g.h), (xl, sy + r), (xl, gy2 + r),
+                               (gsol.x - r, gy2 + r)), "supported"))
+            col_bottom = max(col_bottom, gy2 + 2 * r)
         if v.xfail_reasons:
             reasons = "; ".join(f"({cond}) {why}" for cond, why in v.xfail_reasons)
             j = _box(f"J{i + 1}", "justification", side_x, c.y + c.h + 26, SIDE_W,

@@ -13,7 +13,7 @@ from generator.pipeline.records import Point, Record
 from generator.tolerances import same_float
 from generator.props.files import read_properties
 
-STATUSES = ("PASS", "FAIL", "XFAIL", "XPASS", "ERROR")
+STATUSES = ("PASS", "FAIL", "XFAIL", "XPASS", "ERROR", "INCONCLUSIVE")
 
 
 @dataclass(frozen=True)
@@ -23,20 +23,22 @@ class Counts:
     xfail: int
     xpass: int
     errors: int
+    inconclusive: int = 0
 
     @property
     def total(self) -> int:
-        return self.passed + self.failed + self.xfail + self.xpass + self.errors
+        return self.passed + self.failed + self.xfail + self.xpass + self.errors + self.inconclusive
 
     def sentence(self) -> str:
         return (f"{self.passed} passed, {self.failed} failed, {self.xfail} expected failures, "
-                f"{self.xpass} unexpected passes, {self.errors} errors")
+                f"{self.xpass} unexpected passes, {self.errors} errors, {self.inconclusive} "
+                f"inconclusive")
 
 
 def count(verdicts: Sequence[Any]) -> Counts:
     s = [v.status for v in verdicts]
     return Counts(s.count("PASS"), s.count("FAIL"), s.count("XFAIL"), s.count("XPASS"),
-                  s.count("ERROR"))
+                  s.count("ERROR"), s.count("INCONCLUSIVE"))
 
 
 def anchor(name: str) -> str:
@@ -79,6 +81,9 @@ class Evidence:
     engine_version: str
     seconds: float | None
     note: str
+    finite: str = ""             # the finite model's own status (before expected failures)
+    game_status: str = ""        # the game's: PASS FAIL UNDECIDED UNSUPPORTED ERROR, "" = not run
+    game: str = ""               # the game's evidence in one line
 
 
 @dataclass(frozen=True)
@@ -98,6 +103,8 @@ class RequirementView:
     worst_margin: float | None                    # smallest margin of the failing verdicts
     status: str                                   # worst verdict: FAIL > ERROR > XPASS > XFAIL > PASS
     evidence: tuple[Evidence, ...]
+    layer: str = "both"                           # "game": checked by the game alone
+    game_counts: str = ""                         # the game verdicts by status
 
 
 @dataclass(frozen=True)
@@ -107,6 +114,7 @@ class Cell:
     title: str
     href: str
     thin: bool = False   # passing, but by less than the measured approximation error
+    game: str = ""       # the game verdict's status ("" = not run)
 
 
 @dataclass(frozen=True)
@@ -137,6 +145,7 @@ def _record_index(records: Sequence[Record]) -> dict[str, Record]:
 
 def _evidence(v: Any, rec: Record | None, idx: int) -> Evidence:
     pt, req = v.point, v.requirement
+    game = getattr(v, "game", None)
     res, run = None, None
     if rec is not None and rec.ok:
         for run in rec.runs:
@@ -159,11 +168,15 @@ def _evidence(v: Any, rec: Record | None, idx: int) -> Evidence:
         model_sha256=model.sha256 if model else "",
         engine=run.engine if run else "", engine_version=run.engine_version if run else "",
         seconds=res.seconds if res else None,
-        note=v.expected_failure or v.error or "")
+        note="; ".join(x for x in (v.expected_failure, v.error or (
+            getattr(v, "reason", "") if v.status in ("FAIL", "INCONCLUSIVE") else "")) if x),
+        finite=getattr(v, "finite_status", v.status),
+        game_status=game.status if game is not None else "",
+        game=game.text() if game is not None else "")
 
 
 def _worst(statuses: Sequence[str]) -> str:
-    for s in ("FAIL", "ERROR", "XPASS", "XFAIL", "PASS"):
+    for s in ("FAIL", "ERROR", "XPASS", "INCONCLUSIVE", "XFAIL", "PASS"):
         if s in statuses:
             return s
     return "PASS" if not statuses else statuses[0]
@@ -198,8 +211,18 @@ def requirement_views(requirements: Sequence[Any], verdicts: Sequence[Any],
                                 for cond, reason in req.xfail),
             counts=count(mine), min_margin=min(margins) if margins else None,
             worst_margin=min(failing) if failing else None,
-            status=_worst([v.status for v in mine]), evidence=tuple(ev)))
+            status=_worst([v.status for v in mine]), evidence=tuple(ev),
+            layer=next((getattr(v, "layer", "both") for v in mine), "both"),
+            game_counts=_game_counts(ev)))
     return out
+
+
+def _game_counts(ev: Sequence[Evidence]) -> str:
+    n: dict[str, int] = {}
+    for e in ev:
+        if e.game_status:
+            n[e.game_status] = n.get(e.game_status, 0) + 1
+    return ", ".join(f"{c} {k}" for k, c in sorted(n.items())) if n else "not run"
 
 
 def matrix(views: Sequence[RequirementView], thin: frozenset[str] = frozenset()) -> Matrix:
@@ -220,12 +243,13 @@ def matrix(views: Sequence[RequirementView], thin: frozenset[str] = frozenset())
                 if e is None:
                     cells.append(Cell("", "–", "not in the requirement's scope", ""))
                     continue
-                title = (f"{view.name} {robot} {strategy} p={p:g}: {e.status}, value {e.value}, "
-                         f"margin {signed(e.margin) or 'n/a'}")
+                title = (f"{view.name} {robot} {strategy} p={p:g}: {e.status}; finite model "
+                         f"{e.finite}, value {e.value}, margin {signed(e.margin) or 'n/a'}; "
+                         f"{e.game or 'game not run'}")
                 if e.anchor in thin:
                     title += " (smaller than the measured approximation error)"
                 cells.append(Cell(e.status, signed(e.margin) or e.status, title, f"#{e.anchor}",
-                                  e.anchor in thin))
+                                  e.anchor in thin, e.game_status))
             rows.append(MatrixRow(view.name, view.anchor, i == 0, len(keys), robot, strategy,
                                   extra, tuple(cells)))
     return Matrix(tuple(f"{p:g}" for p in ps), tuple(rows))
