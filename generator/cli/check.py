@@ -52,6 +52,9 @@ def add_check_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--parametric", metavar="NAMES", default=None,
                         help="leave these double constants open (comma-separated, e.g. p) and print "
                              "exact rational functions of them (stormpy's parametric engine; small models)")
+    parser.add_argument("--pomdp-resolution", type=int, default=16, metavar="N",
+                        help="POMDPs: refine Storm's belief discretisation (resolution 2, 4, ...) up to N while "
+                             "its bound and the unfolding bound differ (default 16)")
     budget_arg(parser)
 
 
@@ -61,7 +64,7 @@ def _request(args: argparse.Namespace) -> CheckRequest:
     return CheckRequest(model=args.model, props=args.props, const=tuple(args.const), engine=args.engine,
                         exact=args.exact, prop_names=names, test=args.test, tol=args.tol, parametric=parametric,
                         use_args_file=not getattr(args, "no_args_file", False),
-                        budget=getattr(args, "budget", None))
+                        budget=getattr(args, "budget", None), pomdp_max_resolution=getattr(args, "pomdp_resolution", 16))
 
 
 def run_check(args: argparse.Namespace) -> int:

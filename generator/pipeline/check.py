@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import tempfile
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -26,7 +26,7 @@ from generator.engines.storm import StormEngine, load_program, program_constants
 from generator.engines.storm.validity import InvalidModel
 from generator.errors import CrossCheckMismatch, EngineError, HrcError
 from generator.pipeline.outcomes import FAIL, PASS, UNSUPPORTED_STATUS, TestOutcome, run_tests, skipped, summary_line
-from generator.props.args_files import RunOptions, args_file_for, read_args_file
+from generator.props.args_files import RunOptions, args_file_for, combine, read_args_file
 from generator.props.constants import SYNTAX_HINT, parse_constant_ranges, parse_constant_spec, suggest_value
 from generator.props.files import NamedProperty, PropertyFile, read_property_file, select_properties
 from generator.render.normalise import normalise_model_text
@@ -49,6 +49,7 @@ class CheckRequest:
     parametric: tuple[str, ...] = ()
     use_args_file: bool = True
     budget: float | None = None  # seconds per property (None: the engines' default)
+    pomdp_max_resolution: int = 16  # Storm's POMDP discretisation is refined up to this while the bounds differ
 
 
 @dataclass(frozen=True)
@@ -138,14 +139,15 @@ def _configurations(req: CheckRequest) -> tuple[list[RunOptions], list[str]]:
     cli = RunOptions(const=",".join(s for s in req.const if s.strip()), exact=req.exact)
     if not (req.test and req.use_args_file) or cli.const:  # --const on the command line replaces the .args runs
         return [cli], []
-    from_file = read_args_file(args_file_for(req.props))
+    from_file = combine(read_args_file(args_file_for(req.model)), read_args_file(args_file_for(req.props)))
     if not from_file:
         return [cli], []
     merged = []
     for o in from_file:
         merged.append(RunOptions(const=o.const, exact=o.exact or req.exact, model_type=o.model_type, props=o.props,
                                  unsupported=o.unsupported, ignored=o.ignored, source=o.source))
-    return merged, [f"{args_file_for(req.props)}: {len(merged)} run(s)"]
+    files = [str(f) for f in (args_file_for(req.model), args_file_for(req.props)) if f.is_file()]
+    return merged, [f"{' and '.join(files)}: {len(merged)} run(s)"]
 
 
 def _model_copy(model: Path, model_type: str, tmp: Path) -> Path:
@@ -203,6 +205,11 @@ def _run_config(req: CheckRequest, opts: RunOptions, pfile: PropertyFile, engine
     return ConfigResult(opts, properties, runs_by_engine, tuple(outcomes), mismatch=mismatch)
 
 
+def _refined(engine: Engine, resolution: int) -> Engine:
+    """Storm with POMDP bound refinement up to ``resolution`` (other engines as they are)."""
+    return replace(engine, pomdp_max_resolution=resolution) if isinstance(engine, StormEngine) else engine
+
+
 def run_request(req: CheckRequest) -> CheckReport:
     """Run ``hrc check``; HrcError (exit 2) only for bad input, never for one property."""
     if not req.model.is_file():
@@ -213,7 +220,7 @@ def run_request(req: CheckRequest) -> CheckReport:
         if req.engine != "storm" or req.test:
             raise HrcError("--parametric: only with --engine storm and without --test")
         return _run_parametric(req, pfile)
-    engines = [with_budget(e, req.budget) for e in engines_for(req.engine)]
+    engines = [_refined(with_budget(e, req.budget), req.pomdp_max_resolution) for e in engines_for(req.engine)]
     configs, notes = _configurations(req)
     results = tuple(_run_config(req, o, pfile, engines) for o in configs)
     return CheckReport(request=req, property_file=pfile, configs=results, notes=tuple(pfile.notes) + tuple(notes))

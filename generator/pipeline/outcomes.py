@@ -84,7 +84,16 @@ def evaluate_annotation(result: PropertyResult, annot: ResultAnnotation, *, tol:
         assert annot.lower is not None and annot.upper is not None
         elo, ehi = float(annot.lower), float(annot.upper)
         slack = tol * max(abs(elo), abs(ehi), 1e-300)
-        points = [x for x in ((lo, hi) if result.kind.startswith("pomdp") else (v if v is not None else lo, v if v is not None else hi)) if x is not None]
+        pomdp = result.kind.startswith("pomdp")
+        points = [x for x in ((lo, hi) if pomdp else (v if v is not None else lo, v if v is not None else hi)) if x is not None]
+        if pomdp and v is None and points and any(x < elo - slack or x > ehi + slack for x in points):
+            # both are sound bounds of one value: only disjoint ones contradict PRISM
+            if (lo is not None and lo > ehi + slack) or (hi is not None and hi < elo - slack):
+                return FAIL, "the POMDP bounds and the interval are disjoint"
+            sides = [n for n, x, out in (("lower", lo, lo is not None and lo < elo - slack),
+                                          ("upper", hi, hi is not None and hi > ehi + slack)) if out]
+            return UNSUPPORTED_STATUS, (f"inconclusive: the POMDP bounds {format_bounds(result)} are wider than the "
+                                        f"interval on the {' and '.join(sides)} side (not tightened within the budget)")
         if any(x < elo - slack or x > ehi + slack for x in points):
             return FAIL, "outside the interval"
         if len(points) < 2:

@@ -12,7 +12,9 @@ mean here:
   counterpart here: the run is unsupported with that reason.
 
 Runs that are the same after this mapping are one run (``-ex`` and ``-mtbdd`` lines differ
-only in PRISM's engine).
+only in PRISM's engine). A model's own ``MODEL.args`` (``3x3grid_bounded.prism.args``:
+``-const K=2``) is read too: as in PRISM's harness (prism-auto), every line of it is combined
+with every line of the ``PROPS.args`` (:func:`combine`).
 """
 
 from __future__ import annotations
@@ -30,7 +32,7 @@ _IGNORED_WITH_VALUE = {
     "-simsamples", "-simconf", "-simwidth", "-simapprox", "-simmaxpath", "-simpathlen", "-simmethod",
     "-multimaxpoints", "-paretoepsilon", "-cuddepsilon", "-lpsolver", "-ddextrareachvars",
     "-ddextraactionvars", "-mainlog", "-techlog", "-ltl2datool", "-ltl2dasyntax", "-exportvector", "-importmodel",
-    "-pathviaautomata", "-transientmethod", "-steadystatemethod", "-mdpsolnmethod", "-ptamethod", "-seed",
+    "-transientmethod", "-steadystatemethod", "-mdpsolnmethod", "-ptamethod", "-seed",
 }
 _IGNORED = {
     "-ex", "-explicit", "-m", "-mtbdd", "-s", "-sparse", "-h", "-hybrid", "-gs", "-gaussseidel", "-jacobi", "-jor",
@@ -39,6 +41,7 @@ _IGNORED = {
     "-relative", "-absolute", "-nocompact", "-noexportheaders", "-test", "-testall", "-exact-lp", "-sim",
     "-bscc", "-nobscc", "-symm", "-fb", "-mdpmultistrat", "-prodmodelcheck", "-noprobchecks", "-nossdetect",
     "-ssdetect", "-zerorewardcheck", "-nozerorewardcheck", "-dd", "-nodd",
+    "-pathviaautomata",  # PRISM computes every path formula through an automaton: the same values
 }
 _UNSUPPORTED = {"-fair": "PRISM's fairness option for MDPs (-fair)", "-param": "PRISM's parametric mode (-param)",
                 "-pareto": "Pareto curves (-pareto)"}
@@ -135,3 +138,23 @@ def read_args_file(path: Path) -> list[RunOptions]:
         seen.add(opts.key())
         runs.append(opts)
     return runs
+
+
+def combine(model_runs: list[RunOptions], props_runs: list[RunOptions]) -> list[RunOptions]:
+    """Each ``MODEL.args`` line with each ``PROPS.args`` line (either list may be empty)."""
+    if not model_runs:
+        return props_runs
+    if not props_runs:
+        return model_runs
+    out: list[RunOptions] = []
+    seen: set[tuple[object, ...]] = set()
+    for m in model_runs:
+        for p in props_runs:
+            r = RunOptions(const=",".join(c for c in (m.const, p.const) if c), exact=m.exact or p.exact,
+                           model_type=p.model_type or m.model_type, props=m.props + p.props,
+                           unsupported=m.unsupported or p.unsupported, ignored=m.ignored + p.ignored,
+                           source=f"{m.source} + {p.source}")
+            if r.key() not in seen:
+                seen.add(r.key())
+                out.append(r)
+    return out

@@ -29,7 +29,11 @@ EXPECTED = {
     "ctmcs/ctmc_rewards_bsccs.sm.props": (14, 0),
     "ctmcs/deadlock_rewards.sm.props": (5, 0),
     "dtmcs/deadlock_rewards.pm.props": (3, 0),
-    "dtmcs/herman.pctl": (10, 0),  # a label in the property file used as a state filter
+    "dtmcs/herman.pctl": (10, 0),
+    "dtmcs/bounded-reach/bounded-reach-1.pm.props": (150, 0),  # 6 RESULT: Error (negative, empty bounds)
+    "dtmcs/bounded-reach/bounded-reach-2.pm.props": (9, 0),
+    "pomdps/3x3grid.prism.props": (1, 0),
+    "pomdps/3x3grid_bounded.prism.props": (1, 0),  # K=2 from the model's own 3x3grid_bounded.prism.args  # a label in the property file used as a state filter
     "mdps/decl.nm.props": (28, 0),  # label/const declarations, func(...), filter(forall, ...), model constants
 }
 # files whose RESULT lines were written here from PRISM's output -> PRISM's switches for them

@@ -476,3 +476,22 @@ def test_assert_runs_agree_pairwise() -> None:
     [bad] = _Shifted(1e-2).check_sweep(model=CORPUS / "chain3.pm", properties=ps, bindings=[{"p": Fraction(1, 2)}])
     with pytest.raises(CrossCheckMismatch, match="steps at p=0.5"):
         assert_runs_agree(a, replace(bad, results=(a.results[0], bad.results[1])))
+
+
+def test_pomdp_discretisation_refines_into_prisms_interval() -> None:
+    """3x3grid.prism (PRISM's tests): PRISM 4.10 gives [2.8496094277343733, 2.875] at grid
+    resolution 16. With the unfolding cut short (3 beliefs) the lower bound of Rmin is the
+    discretisation's: 2.25 at resolution 2, inside PRISM's interval once refined to 16; with
+    the whole belief MDP explored the bounds are its optimum, 2.875."""
+    from generator.props.files import read_properties
+
+    corpus = Path(__file__).resolve().parents[1] / "corpus_prism" / "pomdps"
+    props = read_properties(path=corpus / "3x3grid.prism.props")
+    model = corpus / "3x3grid.prism"
+    coarse = StormEngine(pomdp_max_beliefs=3).check(model=model, properties=props, constants={}).results[0]
+    fine = StormEngine(pomdp_max_beliefs=3, pomdp_max_resolution=16).check(model=model, properties=props,
+                                                                          constants={}).results[0]
+    full = StormEngine().check(model=model, properties=props, constants={}).results[0]
+    assert coarse.lower == pytest.approx(2.25) and coarse.lower < 2.8496094277343733
+    assert fine.lower == pytest.approx(2.8496094277343733, rel=1e-5) and "resolution 16" in (fine.note or "")  # RESULT tol
+    assert full.lower == full.upper == pytest.approx(2.875, rel=1e-12)

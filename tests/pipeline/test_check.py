@@ -242,7 +242,12 @@ def _res(**kw: object) -> PropertyResult:
     (_res(kind="pomdp-bounds", lower=0.80, upper=0.87), "0.85", "UNSUPPORTED"),  # inconclusive
     (_res(kind="pomdp-bounds", lower=0.86, upper=0.87), "0.85", "FAIL"),
     (_res(kind="pomdp-bounds", lower=0.84, upper=0.86), "[0.8,0.9]", "PASS"),
-    (_res(kind="pomdp-bounds", lower=0.84, upper=0.95), "[0.8,0.9]", "FAIL"),
+    # wider than PRISM's interval: both are sound bounds of one value, so only disjoint ones are a FAIL
+    # (3x3grid.prism: [2.25, 2.875] at resolution 2 against PRISM's [2.8496, 2.875])
+    (_res(kind="pomdp-bounds", lower=0.84, upper=0.95), "[0.8,0.9]", "UNSUPPORTED"),
+    (_res(kind="pomdp-bounds", lower=2.25, upper=2.875), "[2.8496094277343733,2.8750000000000004]", "UNSUPPORTED"),
+    (_res(kind="pomdp-bounds", lower=0.91, upper=0.95), "[0.8,0.9]", "FAIL"),
+    (_res(kind="pomdp-bounds", lower=0.6, upper=0.7), "[0.8,0.9]", "FAIL"),
     (_res(kind="pomdp-lower", lower=0.84), "[0.8,0.9]", "UNSUPPORTED"),
     (_res(kind="pomdp-lower", lower=0.84), "0.85", "UNSUPPORTED"),
     (_res(kind="pomdp-lower", lower=0.9), "0.85", "FAIL"),
@@ -535,3 +540,16 @@ def test_multi_line_properties_and_model_formulas(hrc, tmp_path: Path) -> None:
     rc, out, _ = hrc(model, props, "--test")
     assert out.strip().splitlines()[-1] == "1 passed, 0 failed, 1 unsupported", out  # no reward structure: unsupported
     assert rc == 0 and re.search(r"^PASS \S+f\.props:3 prop2 .*got 2, expected 2", out, re.M), out
+
+
+def test_model_args_combine_with_props_args() -> None:
+    """prism-auto runs every MODEL.args line with every PROPS.args line; -pathviaautomata is a flag."""
+    from generator.props.args_files import combine, parse_args_line
+
+    model = [parse_args_line("-const K=2", source="m.args:1"), parse_args_line("-const K=3 -exact", source="m.args:2")]
+    props = [parse_args_line("-pathviaautomata -const T=1", source="p.args:1"), parse_args_line("-prop 2", source="p.args:2")]
+    runs = combine(model, props)
+    assert [(r.const, r.exact, r.props) for r in runs] == [("K=2,T=1", False, ()), ("K=2", False, ("2",)),
+                                                         ("K=3,T=1", True, ()), ("K=3", True, ("2",))]
+    assert runs[0].ignored == ("-pathviaautomata",) and runs[0].source == "m.args:1 + p.args:1"
+    assert combine([], props) == props and combine(model, []) == model

@@ -57,6 +57,8 @@ class StormEngine:
     pomdp_max_beliefs: int = 20_000  # belief unfolding: max explored beliefs
     pomdp_max_seconds: int = 60  # belief unfolding: exploration time budget (s)
     pomdp_resolution: int = 2  # belief discretisation resolution (cost grows fast: res 4 is ~5x res 2)
+    pomdp_max_resolution: int | None = None  # hrc check: refine (double) the resolution up to this while the bounds differ
+    pomdp_refine_seconds: float = 60.0  # time budget of that refinement
     pomdp_coincide_rel_tol: float = POMDP_COINCIDE_REL  # bounds this close count as one value
     precision: float | None = SOLVER_PRECISION  # sound solver precision for float builds (None: Storm's 1e-6)
     multi_precision: float | None = None  # multi-objective (Pareto) absolute precision (None: multi.PRECISION)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import time
 import re
 from fractions import Fraction
 from typing import Any
@@ -63,15 +64,17 @@ def check_pomdp(engine: Any, stormpy: Any, built: Any, canonic: Any, p: Prepared
             canonic, prop, max_exploration_size=engine.pomdp_max_beliefs, max_exploration_time=engine.pomdp_max_seconds
         )
         under = r.value
-        if not r.completed_exploration:
+        complete = bool(r.completed_exploration)
+        if not complete:
             notes.append(f"unfolding stopped at the budget ({engine.pomdp_max_beliefs} beliefs/{engine.pomdp_max_seconds} s)")
     except Exception as exc:
+        complete = False
         notes.append(f"belief unfolding failed: {storm_error_text(exc)}")
-    try:
-        r = stormpy.pomdp.verify_with_belief_discretization(canonic, prop, resolution=engine.pomdp_resolution)
-        over = r.value
-    except Exception as exc:
-        notes.append(f"belief discretisation failed: {storm_error_text(exc)}")
+    if complete:  # the whole (finite) belief MDP was explored: its value is the optimum
+        over = under
+        notes.append("belief MDP explored completely: the bounds are its optimum")
+    else:
+        over = _discretised(engine, stormpy, canonic, prop, under, maximise, notes)
     # unfolding explores a subset of policies: a lower bound for max, an upper bound for min
     lower_raw, upper_raw = (under, over) if maximise else (over, under)
     if lower_raw is None and upper_raw is None:
@@ -92,6 +95,32 @@ def check_pomdp(engine: Any, stormpy: Any, built: Any, canonic: Any, p: Prepared
     return PropertyResult(name=p.prop.name, text=p.prop.text, value=value, exact=exact_txt, lower=lower,
                           upper=upper, kind=kind, error=None, seconds=0.0, note="; ".join(notes) or None)
 
+
+
+def _discretised(engine: Any, stormpy: Any, canonic: Any, prop: Any, under: Any, maximise: bool, notes: list[str]) -> Any:
+    """The discretisation bound, refined (resolution doubled up to ``pomdp_max_resolution``,
+    within ``pomdp_refine_seconds``) while it is farther than the coincide tolerance from the
+    unfolding bound; the tightest bound found (every one is sound)."""
+    best = None
+    res = engine.pomdp_resolution
+    top = max(res, engine.pomdp_max_resolution or res)
+    start = time.perf_counter()
+    while True:
+        try:
+            v = stormpy.pomdp.verify_with_belief_discretization(canonic, prop, resolution=res).value
+        except Exception as exc:
+            notes.append(f"belief discretisation (resolution {res}) failed: {storm_error_text(exc)}")
+            break
+        if best is None or (_to_float(v) < _to_float(best) if maximise else _to_float(v) > _to_float(best)):
+            best = v
+        close = under is not None and math.isclose(_to_float(best), _to_float(under), rel_tol=engine.pomdp_coincide_rel_tol,
+                                                   abs_tol=ROUNDING_GUARD)
+        if close or res * 2 > top or time.perf_counter() - start > engine.pomdp_refine_seconds:
+            break
+        res *= 2
+    if res > engine.pomdp_resolution:
+        notes.append(f"discretisation refined to resolution {res}")
+    return best
 
 
 def _with_seconds(res: PropertyResult, seconds: float) -> PropertyResult:

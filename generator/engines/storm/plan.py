@@ -20,12 +20,14 @@ from typing import Any
 
 from generator.engines.base import UNSUPPORTED
 from generator.props.files import NamedProperty, expand_property_text
+from generator.props.prism_ast import Bound
 from generator.props.prism_lang import (Binary, Filter, Func, Ident, Ite, Label, Lit, Node, PathQuant,
                                         PrismSyntaxError, Query, Temporal, Unary, complement_path, complemented_query,
                                         is_temporal, parse_property, strip_parens, to_text)
 from generator.props.results import evaluate_constant_expression
 
 BUILTIN_LABELS = ("init", "deadlock")
+MAX_UNFOLD = 200  # a lower step bound on U is unfolded into this many X at most
 
 
 @dataclass(frozen=True)
@@ -86,6 +88,8 @@ class _Planner:
         if isinstance(p0, Temporal) and p0.bound is not None and p0.bound.upper is None and p0.bound.lower is not None:
             if not self.discrete:
                 raise _Unsupported("lower time bounds without an upper bound on a continuous-time model")
+            if p0.op == "U":
+                return self._lower_until(p0)
             if p0.op not in ("F", "G"):
                 raise _Unsupported(f"lower step bound on {p0.op}")
             k = self._int_bound(p0.bound.lower) + (1 if p0.bound.lower_strict else 0)
@@ -93,7 +97,26 @@ class _Planner:
             for _ in range(k):
                 inner = Temporal("X", None, Unary("()", inner), None)
             return inner
+        if (isinstance(p0, Temporal) and p0.op == "U" and p0.bound is not None and p0.bound.lower is not None
+                and not p0.bound.equal and self.discrete):
+            return self._lower_until(p0)
         return p
+
+    def _lower_until(self, p0: Temporal) -> Node:
+        """``a U[l,u] b ≡ a & X (a U[l-1,u-1] b)`` in discrete time, down to ``a U<=u-l b``
+        (``a U b`` without an upper bound)."""
+        assert p0.bound is not None and p0.bound.lower is not None and p0.left is not None
+        k = self._int_bound(p0.bound.lower) + (1 if p0.bound.lower_strict else 0)
+        if k > MAX_UNFOLD:
+            raise _Unsupported(f"a lower step bound of {k} on U (unfolded as X...X up to {MAX_UNFOLD})")
+        bound = None
+        if p0.bound.upper is not None:
+            u = self._int_bound(p0.bound.upper) - (1 if p0.bound.upper_strict else 0)
+            bound = Bound(upper=Lit(u - k, str(u - k)))
+        inner: Node = Temporal("U", p0.left, p0.right, bound)
+        for _ in range(k):
+            inner = Binary("&", Unary("()", p0.left), Temporal("X", None, Unary("()", inner), None))
+        return inner
 
     def rewrite_reward(self, q: Query) -> Query:
         if q.kind == "R" and q.reward is None and len(self.rewards) > 1:
@@ -252,6 +275,31 @@ def _reference_problem(node: Node, program: Any) -> str | None:
     return None
 
 
+def _bound_problem(node: Node, constants: Mapping[str, object], *, discrete: bool) -> str | None:
+    """PRISM's checks of time bounds: ``Negative bound in ...``, ``Empty bound in ...`` (F[1,0])."""
+    found: list[str] = []
+
+    def visit(n: Node) -> Node:
+        if isinstance(n, Temporal) and n.bound is not None and n.op in ("F", "G", "U", "W", "R") and not found:
+            try:
+                lo = evaluate_constant_expression(n.bound.lower, constants) if n.bound.lower is not None else None
+                hi = evaluate_constant_expression(n.bound.upper, constants) if n.bound.upper is not None else None
+            except (KeyError, ValueError, ZeroDivisionError):
+                return n  # a bound that is not constant here: Storm reports it
+            if any(isinstance(v, bool) for v in (lo, hi)):
+                return n
+            shift = 1 if discrete else 0
+            if (lo is not None and lo < 0) or (hi is not None and (hi < 0 or (n.bound.upper_strict and hi - shift < 0))):
+                found.append(f"Negative bound in {to_text(n)}")
+            elif lo is not None and hi is not None and (
+                    lo + (shift if n.bound.lower_strict else 0) > hi - (shift if n.bound.upper_strict else 0)):
+                found.append(f"Empty bound in {to_text(n)}")
+        return n
+
+    _map_tree(node, visit)
+    return found[0] if found else None
+
+
 def _map_tree(n: Node, fn: Any) -> Node:
     """Apply ``fn`` bottom-up to every node (queries, filters and path quantifiers included)."""
     if isinstance(n, Unary):
@@ -297,7 +345,8 @@ def prepare(prop: NamedProperty, program: Any, constants: Mapping[str, object], 
         tree = parse_property(text)
     except PrismSyntaxError as exc:  # Storm's grammar is more lenient in places (LTL inside parentheses)
         return Prepared(prop, text, direct=text, syntax_error=f"parse error at column {exc.column + 1}: {exc}")
-    problem = _reference_problem(tree, program)
+    problem = _reference_problem(tree, program) or _bound_problem(tree, {**model_constants, **constants},
+                                                                   discrete=model_type in ("DTMC", "MDP", "POMDP"))
     if problem:
         return Prepared(prop, text, error=problem)
     if model_type in ("MDP", "POMDP", "MA"):
