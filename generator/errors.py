@@ -55,3 +55,13 @@ class DiffError(HrcError):
 class GameUnsupported(HrcError):
     """A requirement the game's statistical check cannot evaluate (the reason says why): its
     game verdict is UNSUPPORTED, never a silent skip."""
+
+
+class Interrupted(KeyboardInterrupt):
+    """SIGINT or SIGTERM arrived (``hrc`` installs the handlers whatever disposition it
+    inherited): raised in the main thread so that every ``finally`` runs (worker processes
+    and PRISM JVMs are killed, temporary folders removed); the exit code is 128 + signal."""
+
+    def __init__(self, signum: int) -> None:
+        super().__init__(signum)
+        self.signum = signum

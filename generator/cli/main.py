@@ -6,12 +6,14 @@ from __future__ import annotations
 
 import argparse
 import os
+import signal
 import sys
+import threading
 from typing import Any, Callable, Sequence
 
 from generator.cli import (ask, beyond, bench, calibrate, check, diff, docs, figures, render,
                            sensitivity, simulate, strategy, sweep, tables, verify)
-from generator.errors import HrcError
+from generator.errors import HrcError, Interrupted
 
 
 # the subcommands, in `hrc --help` order: adding one is one module and one entry here
@@ -42,9 +44,42 @@ def build_parser() -> argparse.ArgumentParser:
     return ap
 
 
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+
+def _on_signal(signum: int, frame: object) -> None:
+    # the first one stops the run; any further one must not cut its cleanup short
+    for sig in STOP_SIGNALS:
+        signal.signal(sig, _ignore)
+    raise Interrupted(signum)
+
+
+def _ignore(signum: int, frame: object) -> None:
+    return None
+
+
+def install_signal_handlers() -> dict[int, Any]:
+    """SIGINT and SIGTERM stop hrc whatever disposition it inherited: a background job of a
+    non-interactive shell (``nohup hrc ... &``, CI runners) starts with SIGINT ignored, and
+    CI cancellation sends SIGTERM, which by default kills Python without any cleanup.
+    Returns the handlers before (main() restores them: tests call it in-process)."""
+    if threading.current_thread() is not threading.main_thread():
+        return {}
+    return {int(sig): signal.signal(sig, _on_signal) for sig in STOP_SIGNALS}
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
+    before = install_signal_handlers()
+    try:
+        return _run(args)
+    finally:
+        for sig, handler in before.items():
+            signal.signal(sig, handler)
+
+
+def _run(args: argparse.Namespace) -> int:
     try:
         return int(args.func(args))
     except HrcError as exc:
@@ -55,9 +90,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         # stdout at devnull so that the interpreter's final flush does not complain either
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 141                               # 128 + SIGPIPE, as a shell tool would
-    except KeyboardInterrupt:
-        print("hrc: interrupted", file=sys.stderr)
-        return 130
+    except KeyboardInterrupt as exc:
+        signum = exc.signum if isinstance(exc, Interrupted) else int(signal.SIGINT)
+        print(f"hrc: interrupted ({signal.Signals(signum).name}); finished records are kept, "
+              "a rerun resumes", file=sys.stderr)
+        return 128 + signum
 
 
 if __name__ == "__main__":  # pragma: no cover

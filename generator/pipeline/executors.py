@@ -14,9 +14,13 @@ it as missing; every finished record is kept.
 that dies breaks the pool: the points that had not finished are reported missing, the
 finished ones are kept.
 
-Ctrl-C (SIGINT, KeyboardInterrupt in the calling process): the workers ignore SIGINT and the
-caller terminates them at once (local), or cancels the tasks and closes the cluster (dask);
-the records finished before are on disk and a rerun reuses them.
+Ctrl-C and SIGTERM (``hrc`` raises :class:`generator.errors.Interrupted` for both, whatever
+disposition it inherited): the workers ignore SIGINT and the caller terminates them at once
+(local), or cancels the tasks and kills the cluster's worker processes (dask). A terminated
+worker kills the PRISM JVMs it started and exits; one that cannot (inside a stormpy call)
+is killed after ``STOP_GRACE`` seconds, its JVM dies with it (``PR_SET_PDEATHSIG``) and the
+caller removes its PRISM folders. Workers also get SIGTERM when the caller dies. The
+records finished before are on disk and a rerun reuses them.
 
 ``dask``: :mod:`dask.distributed`. Without a scheduler address a :class:`LocalCluster` of
 ``jobs`` worker processes (one thread each, under nannies that restart a dead worker) is
@@ -39,18 +43,25 @@ from __future__ import annotations
 import asyncio
 import concurrent.futures as cf
 import contextlib
+import ctypes
 import multiprocessing
+import os
 import signal
+import sys
+import time
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable, Iterator, Sequence
 
+from generator.engines.prism import process as prism_process
 from generator.errors import SweepError
 from generator.pipeline.records import Record
 
 EXECUTORS = ("local", "dask")
 DEFAULT_RETRIES = 2
 PointFn = Callable[..., Record]
+STOP_GRACE = 1.5        # seconds a terminated worker has to clean up before SIGKILL
+_PR_SET_PDEATHSIG = 1
 
 
 @dataclass(frozen=True)
@@ -76,9 +87,22 @@ def execute(executor: str, fn: PointFn, spec: Any, pts: Sequence[Any], out_dir: 
     raise SweepError(f"executor {executor!r}: expected one of {', '.join(EXECUTORS)}")
 
 
-def _ignore_sigint() -> None:
-    """Worker initializer: Ctrl-C is the parent's to handle (it terminates the workers)."""
+def _worker_init(parent: int) -> None:
+    """Worker initializer. SIGINT is the parent's to handle (it terminates the workers);
+    SIGTERM (from the parent, or from the kernel when the parent dies: PR_SET_PDEATHSIG)
+    kills the PRISM JVMs this worker started, removes their folders and exits at once."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, _worker_stop)
+    if sys.platform.startswith("linux"):
+        with contextlib.suppress(OSError, AttributeError):
+            ctypes.CDLL(None, use_errno=True).prctl(_PR_SET_PDEATHSIG, signal.SIGTERM)
+    if os.getppid() != parent:       # the parent died before the line above
+        os._exit(128 + int(signal.SIGTERM))
+
+
+def _worker_stop(signum: int, frame: object) -> None:
+    prism_process.kill_all()
+    os._exit(128 + signum)
 
 
 def run_local(fn: PointFn, spec: Any, pts: Sequence[Any], out_dir: Path, force: bool, *,
@@ -86,7 +110,8 @@ def run_local(fn: PointFn, spec: Any, pts: Sequence[Any], out_dir: Path, force: 
     """Points in ``max(1, jobs)`` worker processes, also for one job: a long stormpy call
     cannot be interrupted inside the calling process, a worker process can be terminated
     (Ctrl-C: the workers are terminated at once, the finished records stay on disk)."""
-    pool = cf.ProcessPoolExecutor(max_workers=max(1, int(jobs)), initializer=_ignore_sigint)
+    pool = cf.ProcessPoolExecutor(max_workers=max(1, int(jobs)), initializer=_worker_init,
+                                  initargs=(os.getpid(),))
     interrupted = True
     try:
         futs = {pool.submit(fn, spec, pt, out_dir, force): pt for pt in pts}
@@ -110,13 +135,26 @@ def _terminate(pool: cf.ProcessPoolExecutor) -> None:
     # (terminate_workers); its process table is the only handle on them
     procs = list(getattr(pool, "_processes", {}).values())
     pool.shutdown(wait=False, cancel_futures=True)
+    _stop(procs)
+
+
+def _stop(procs: Sequence[Any], *, grace: float = STOP_GRACE) -> None:
+    """SIGTERM to each process (a worker kills its PRISM JVMs and exits), SIGKILL to those
+    still alive after ``grace`` seconds (one inside a stormpy call cannot run its handler),
+    then remove the PRISM folders of all of them."""
     for proc in procs:
         if proc.is_alive():
             proc.terminate()
+    deadline = time.monotonic() + grace
     for proc in procs:
-        proc.join(timeout=2)
+        proc.join(timeout=max(0.0, deadline - time.monotonic()))
+    for proc in procs:
         if proc.is_alive():
             proc.kill()
+            proc.join(timeout=1)
+    for proc in procs:
+        if proc.pid is not None:
+            prism_process.remove_temp_dirs(proc.pid)
 
 
 def _import_dask() -> tuple[Any, Any, Any, Any]:
@@ -167,13 +205,7 @@ def dask_client(*, jobs: int = 1, scheduler: str | None = None,
 
 def _kill_children() -> None:
     """Terminate this process's multiprocessing children (a LocalCluster's workers)."""
-    procs = multiprocessing.active_children()
-    for proc in procs:
-        proc.terminate()
-    for proc in procs:
-        proc.join(timeout=2)
-        if proc.is_alive():
-            proc.kill()
+    _stop(multiprocessing.active_children())
 
 
 def run_dask(fn: PointFn, spec: Any, pts: Sequence[Any], out_dir: Path, force: bool, *,

@@ -358,10 +358,12 @@ def run_sweep(spec: SweepSpec, *, results: Path = RESULTS, jobs: int = 1, force:
     bar = tqdm(total=len(pts), desc=f"sweep {spec.name}", unit="pt", disable=not progress,
                mininterval=0.1 if sys.stderr.isatty() else 15.0)
     try:
-        with watching(out_dir, bar) if progress else contextlib.nullcontext():
-            for out in execute(executor, fn, spec, pts, out_dir, force, jobs=jobs,
-                               scheduler=scheduler,
-                               retries=DEFAULT_RETRIES if retries is None else retries):
+        # closing: an interrupt stops the workers here, not when the traceback is freed
+        with watching(out_dir, bar) if progress else contextlib.nullcontext(), \
+                contextlib.closing(execute(executor, fn, spec, pts, out_dir, force, jobs=jobs,
+                                           scheduler=scheduler, retries=DEFAULT_RETRIES
+                                           if retries is None else retries)) as outcomes:
+            for out in outcomes:
                 records.append(out.record if out.record is not None
                                else _missing_record(spec, out.point, out.failure or "unknown"))
                 bar.update()

@@ -1,9 +1,12 @@
-"""Ctrl-C on `hrc sweep`: the whole process tree is gone within 5 s (local workers with 1
-and 2 jobs, and a Dask LocalCluster), the exit code is 130, the records finished before
-stay on disk and a rerun completes from them."""
+"""Ctrl-C and SIGTERM on `hrc sweep`: the whole process tree is gone within 5 s (local
+workers with 1 and 2 jobs, a Dask LocalCluster, PRISM JVMs), whatever SIGINT disposition
+hrc inherited (a background job of a non-interactive shell -- `nohup hrc ... &`, CI
+runners -- starts with SIGINT ignored), no PRISM temporary folder is left, the exit code is
+128 + the signal, the records finished before stay on disk and a rerun completes from them."""
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import signal
@@ -104,3 +107,122 @@ def test_sigint_ends_the_sweep_and_keeps_the_records(tmp_path, args):
     assert "6 points" in rerun.stdout
     cached = int(rerun.stdout.split("points (")[1].split(" cached")[0])
     assert cached >= len(kept), rerun.stdout
+
+
+# a small sweep (4 points, 5 rounds): a point takes about a second (PRISM: a few JVMs)
+SMALL = SWEEP.replace('"game.rounds" = [30]', '"game.rounds" = [5]').replace(
+    "p = [0.1, 0.5, 0.9]", "p = [0.1, 0.9]")
+
+
+def _ignore_sigint() -> None:
+    signal.signal(signal.SIGINT, signal.SIG_IGN)     # what `nohup hrc ... &` inherits
+
+
+def _java(tree: list) -> list:
+    out = []
+    for p in tree:
+        try:
+            if "java" in p.name():
+                out.append(p)
+        except psutil.Error:
+            continue
+    return out
+
+
+def _leftover_prism_dirs(tmp: Path) -> list[str]:
+    return sorted(p.name for p in tmp.glob("hrc-prism-*"))
+
+
+@pytest.mark.parametrize("sig, engine", [
+    pytest.param(signal.SIGINT, "storm", id="sigint-nohup"),
+    pytest.param(signal.SIGTERM, "storm", id="sigterm"),
+    # a PRISM point takes several JVM starts (~10 s each on a loaded machine)
+    pytest.param(signal.SIGINT, "prism", id="sigint-nohup-prism", marks=pytest.mark.slow),
+    pytest.param(signal.SIGTERM, "prism", id="sigterm-prism", marks=pytest.mark.slow)])
+def test_signal_to_a_background_sweep_ends_its_whole_tree(tmp_path, sig, engine):
+    if engine == "prism" and not os.environ.get("PRISM"):
+        pytest.skip("PRISM not installed: set PRISM=/path/to/bin/prism")
+    props = tmp_path / "interrupt.props"
+    # PRISM: the compact-form property alone (a JVM per point is enough to kill)
+    props.write_text(PROPS if engine == "storm" else PROPS.splitlines()[1] + "\n")
+    sweep = tmp_path / "interrupt.toml"
+    sweep.write_text(SMALL.format(params=DEFAULT_PARAMS, props=props))
+    results, tmp = tmp_path / "res", tmp_path / "tmp"
+    tmp.mkdir()
+    env = {**os.environ, "PYTHONUNBUFFERED": "1", "TMPDIR": str(tmp)}
+    cmd = [str(HRC), "sweep", str(sweep), "--results", str(results), "--jobs", "2",
+           "--engine", engine]
+    out_f, err_f = tmp_path / "out.txt", tmp_path / "err.txt"
+    with open(out_f, "w") as fo, open(err_f, "w") as fe:
+        proc = subprocess.Popen(cmd, stdout=fo, stderr=fe, env=env, preexec_fn=_ignore_sigint,
+                                stdin=subprocess.DEVNULL)
+    ps = psutil.Process(proc.pid)
+    deadline = time.monotonic() + 240
+
+    tree: list = []
+    while time.monotonic() < deadline and proc.poll() is None:
+        # a record is kept, and (prism) a JVM is running
+        if _records(results):
+            with contextlib.suppress(psutil.Error):
+                tree = _tree(ps)
+            if engine != "prism" or _java(tree):
+                break
+        time.sleep(0.05)
+    assert proc.poll() is None, err_f.read_text()
+    assert len(tree) >= 3 + (engine == "prism"), tree   # hrc, its 2 workers (and a JVM)
+    proc.send_signal(sig)
+    t0 = time.monotonic()
+    gone, alive = psutil.wait_procs(tree, timeout=5)
+    elapsed = time.monotonic() - t0
+    late = [p for p in psutil.process_iter(["environ"]) if p.pid != os.getpid()
+            and (p.info["environ"] or {}).get("TMPDIR") == str(tmp)]     # any child of any child
+    info = [(p.pid, p.name()) for p in alive + late if p.is_running()]
+    for p in alive + late:
+        with contextlib.suppress(psutil.Error):
+            p.kill()
+    assert alive == [] and late == [], f"still alive after {elapsed:.1f} s: {info}"
+    code = next(p.returncode for p in gone if p.pid == proc.pid)
+    assert code == 128 + sig, (out_f.read_text(), err_f.read_text())
+    assert "interrupted" in err_f.read_text()
+    assert _leftover_prism_dirs(tmp) == []
+    kept = _records(results)
+    assert kept and all(json.loads(f.read_text())["status"] == "ok" for f in kept)
+    rerun = subprocess.run(cmd, capture_output=True, text=True, timeout=600, env=env)
+    assert rerun.returncode == 0, rerun.stdout + rerun.stderr
+    assert "4 points" in rerun.stdout
+    cached = int(rerun.stdout.split("points (")[1].split(" cached")[0])
+    assert cached >= len(kept), rerun.stdout
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["sigint-nohup", "sigterm"])
+def test_signal_during_a_prism_call_in_hrc_check_kills_the_jvm(tmp_path, sig):
+    """The PRISM call of `hrc check --engine prism` runs in hrc's own process: the JVM (its
+    own process group) and its folder go with it."""
+    if not os.environ.get("PRISM"):
+        pytest.skip("PRISM not installed: set PRISM=/path/to/bin/prism")
+    model = Path(__file__).resolve().parents[2] / "models" / "hrc_high_p0.5.pm"
+    props = tmp_path / "q.props"
+    props.write_text('R{"checks"}=? [ F "end" ]\n')
+    tmp = tmp_path / "tmp"
+    tmp.mkdir()
+    env = {**os.environ, "TMPDIR": str(tmp)}
+    with open(tmp_path / "err.txt", "w") as fe:
+        proc = subprocess.Popen([str(HRC), "check", str(model), str(props), "--engine", "prism",
+                                 "--const", "x=1,p=0.5"], stdout=subprocess.DEVNULL, stderr=fe,
+                                env=env, preexec_fn=_ignore_sigint, stdin=subprocess.DEVNULL)
+    ps = psutil.Process(proc.pid)
+    deadline, jvm = time.monotonic() + 120, []
+    while not jvm and time.monotonic() < deadline and proc.poll() is None:
+        time.sleep(0.05)
+        with contextlib.suppress(psutil.Error):     # the check's JVM, not `prism -version`
+            jvm = [p for p in _java(_tree(ps)) if "-exportresults" in p.cmdline()]
+    assert jvm and proc.poll() is None, (tmp_path / "err.txt").read_text()
+    assert _leftover_prism_dirs(tmp)            # the call's folder exists while it runs
+    proc.send_signal(sig)
+    gone, alive = psutil.wait_procs([ps] + jvm, timeout=5)
+    for p in alive:
+        p.kill()
+    assert alive == [], f"still alive after 5 s: {[(p.pid, p.name()) for p in alive]}"
+    # psutil reaped hrc: its exit code is on the psutil object
+    assert next(p.returncode for p in gone if p.pid == proc.pid) == 128 + sig
+    assert _leftover_prism_dirs(tmp) == []

@@ -21,7 +21,6 @@ import signal
 import subprocess
 import sys
 import tempfile
-import time
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Iterator, Sequence
@@ -95,10 +94,8 @@ def kill_all() -> None:
     _LIVE.clear()
 
 
-def remove_temp_dirs(pid: int, *, grace: float = 0.0) -> list[str]:
+def remove_temp_dirs(pid: int) -> list[str]:
     """Remove the PRISM folders left by process ``pid`` (after it was killed)."""
-    if grace:
-        time.sleep(grace)
     gone = glob.glob(os.path.join(tempfile.gettempdir(), f"{TEMP_PREFIX}{pid}-*"))
     for folder in gone:
         shutil.rmtree(folder, ignore_errors=True)
