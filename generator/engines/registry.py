@@ -142,10 +142,16 @@ class FullModelChecker(_OnEngine):
 
 
 def with_budget(engine: Engine, budget: float | None) -> Engine:
-    """The engine with the point's time budget (storm and prism have a ``budget`` field)."""
-    if budget is None or not hasattr(engine, "budget"):
+    """The engine with the point's time budget (storm and prism have a ``budget`` field; the
+    batched engine passes it to the Storm engine it checks per property with)."""
+    if budget is None:
         return engine
-    return dataclasses.replace(engine, budget=budget)  # type: ignore[type-var]
+    if hasattr(engine, "budget"):
+        return dataclasses.replace(engine, budget=budget)  # type: ignore[type-var]
+    inner = getattr(engine, "storm", None)
+    if inner is not None and hasattr(inner, "budget"):
+        return dataclasses.replace(engine, storm=dataclasses.replace(inner, budget=budget))  # type: ignore[type-var]
+    return engine
 
 
 _POINT_CHECKERS: dict[str, Callable[[], PointChecker]] = {

@@ -18,7 +18,7 @@ SWEEP = """
 name = "b"
 engine = "storm"
 params = "{params}"
-properties = ["accuracy.props"]
+properties = ["{props}"]
 {budget}
 [grid]
 robot = ["high"]
@@ -30,9 +30,16 @@ p = [0.5]
 """
 
 
+# outside the compact fragment (LTL): checked by Storm one property at a time on the full
+# model, where the budget is checked between properties
+PROPS = '"a": P=? [ F (trust>=6 & F trust<3) ];\n"b": P=? [ F (trust<3 & F trust>=6) ];\n'
+
+
 def _sweep(tmp_path, budget=""):
+    props = tmp_path / "b.props"
+    props.write_text(PROPS)
     f = tmp_path / "b.toml"
-    f.write_text(SWEEP.format(params=DEFAULT_PARAMS, budget=budget))
+    f.write_text(SWEEP.format(params=DEFAULT_PARAMS, budget=budget, props=props))
     return f
 
 

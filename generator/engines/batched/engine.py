@@ -22,6 +22,7 @@ from typing import Any, ClassVar, Mapping, Sequence
 
 import numpy as np
 
+from generator.engines import activity
 from generator.engines.base import CheckRun, PropertyResult, error_result
 from generator.engines.batched.arrays import ModelFormatError, from_storm
 from generator.engines.batched.evaluate import Job, NotBatched, atoms, check_shape, evaluate
@@ -89,14 +90,17 @@ class BatchedStormEngine:
         run_notes: list[str] = []
         states = transitions = None
         if jobs:
-            built = stormpy.build_model(prog, [x for j, _ in jobs.values() for x in j])
-            states, transitions = int(built.nr_states), int(built.nr_transitions)
-            try:
-                arrays = from_storm(stormpy, built)
-            except ModelFormatError as exc:
-                return self._storm_only(model, properties, constants, str(exc))
-            self._check_rows(prog, model, arrays)
-            values = evaluate(arrays, [job for _, job in jobs.values()])
+            # one step for the progress line (and for the budget: it cannot be split)
+            with activity.doing(self.name, model.name, f"batched pass ({len(jobs)} properties)"):
+                built = stormpy.build_model(prog, [x for j, _ in jobs.values() for x in j])
+                states, transitions = int(built.nr_states), int(built.nr_transitions)
+                activity.sized(states)
+                try:
+                    arrays = from_storm(stormpy, built)
+                except ModelFormatError as exc:
+                    return self._storm_only(model, properties, constants, str(exc))
+                self._check_rows(prog, model, arrays)
+                values = evaluate(arrays, [job for _, job in jobs.values()])
         seconds = time.perf_counter() - t0
         for name, v in values.items():
             if isinstance(v, NotBatched):
