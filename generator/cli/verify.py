@@ -79,7 +79,7 @@ def run(args: argparse.Namespace) -> int:
             g[gv.evidence.status] = g.get(gv.evidence.status, 0) + 1
         print(f"game (statistical model checking): {len(res.game)} verdicts, "
               + ", ".join(f"{n} {k}" for k, n in sorted(g.items()))
-              + f" ({res.smc_seconds:.1f} s; results/tables/game_verdicts.md)")
+              + f" ({res.smc_seconds:.1f} s; {results / 'tables' / 'game_verdicts.md'})")
     for line in gate_lines(res):
         print(line)
     gp = sum(g.passed for g in res.goldens)

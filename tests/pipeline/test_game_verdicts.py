@@ -84,3 +84,15 @@ def test_tables_are_byte_identical_whatever_the_jobs(tmp_path):
     assert statuses["g"] == "UNSUPPORTED"
     assert "final state only" in next(v.evidence.reason for v in vs if v.requirement == "g")
     assert {statuses["acc"], statuses["fat"], statuses["trust"]} <= {"PASS", "FAIL", "UNDECIDED"}
+
+
+def test_dask_gives_the_same_table(tmp_path):
+    pytest.importorskip("distributed")
+    spec = _spec(tmp_path, 3)
+    reqs = (("acc", 'R{"c_rate"}>=0.9 [ F "end" ]'), ("trust", 'P>=0.5 [ F "end" & trust>=4 ]'))
+    tasks = [GameTask(pt, reqs) for pt in points(spec)]
+    params = params_for(spec, tasks[0].point)
+    local = write_game_tables(game_verdicts(spec, tasks, jobs=1), tmp_path / "l", params)
+    dask = write_game_tables(game_verdicts(spec, tasks, executor="dask", jobs=2),
+                             tmp_path / "d", params)
+    assert [f.read_bytes() for f in local] == [f.read_bytes() for f in dask]
