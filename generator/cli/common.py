@@ -7,8 +7,10 @@ import sys
 from pathlib import Path
 from typing import Sequence
 
-from generator.paths import DEFAULT_PARAMS
+from generator.model.params import load_params
+from generator.paths import DEFAULT_PARAMS, sweep_results
 from generator.pipeline.records import Record
+from generator.pipeline.sweep import SweepSpec
 
 
 def params_arg(p: argparse.ArgumentParser) -> None:
@@ -30,3 +32,17 @@ def report_missing(name: str, records: Sequence[Record], out_dir: Path) -> None:
          f"kept in {out_dir}):")
     for r in missing:
         warn(f"  MISSING {r.label}: {r.error}")
+
+
+def run_folder(spec: SweepSpec, results: Path | None) -> tuple[Path, str]:
+    """Where ``hrc sweep`` / ``hrc verify`` write: ``--results`` when given; else the
+    sweep's folder (results/ for the paper sweep) if it holds the results of the same
+    inputs (parameter file, sweep file, property files), else a folder of their own,
+    results/runs/<sweep>-<digest>/ (pipeline/evidence.py). The line says which and why."""
+    # pandas (pipeline/evidence.py): only when a sweep runs, not at every hrc start-up
+    from generator.pipeline.evidence import results_folder, run_inputs
+
+    default = sweep_results(spec.name, spec.source, results)
+    inputs = run_inputs(spec.params_file, load_params(spec.params_file).digest(), (),
+                        files=(spec.source, *spec.property_files))
+    return results_folder(default, inputs, spec.name, results)

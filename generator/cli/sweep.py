@@ -8,11 +8,12 @@ import time
 from pathlib import Path
 from typing import Any
 
-from generator.cli.common import report_missing
+from generator.cli.common import report_missing, run_folder
 from generator.model.params import load_params
-from generator.paths import sweep_results
 from generator.pipeline.executors import EXECUTORS
+from generator.pipeline.records import property_error_line, property_errors
 from generator.pipeline.sweep import ENGINES, load_sweep, run_sweep, with_engine
+from generator.pipeline.validate import validate_sweep
 from generator.tolerances import ENGINE_TIME_BUDGET
 
 
@@ -79,7 +80,10 @@ def run(args: argparse.Namespace) -> int:
     if args.budget is not None:                        # --budget SECONDS
         spec = dataclasses.replace(spec, budget=args.budget)
     params = load_params(spec.params_file)             # a bad file fails before the sweep
-    results = sweep_results(spec.name, spec.source, args.results)
+    validate_sweep(spec)       # robots, overrides, every property: before the first point
+    results, note = run_folder(spec, args.results)
+    if note:
+        print(note)
     t0 = time.perf_counter()
     records = run_sweep(spec, results=results, jobs=args.jobs, force=args.force,
                         executor=args.executor, scheduler=args.scheduler)
@@ -91,15 +95,20 @@ def run(args: argparse.Namespace) -> int:
     cached = sum(1 for r in records if r.cached)
     where = "" if args.executor == "local" else \
         f" on dask ({args.scheduler or f'LocalCluster of {args.jobs} workers'})"
+    errored = property_errors(records)
     print(f"sweep {spec.name}: {len(records)} points ({cached} cached, {len(errors)} failed"
           + (f", {len(missing)} of them missing, listed above" if missing else "")
-          + f") in {wall:.1f} s{where}; records in {out_dir}")
+          + f"{property_error_line(errored)}) in {wall:.1f} s{where}; records in {out_dir}")
     for r in errors:
         if not r.missing:
             print(f"  FAILED {r.label}: {r.error}")
+    for name, where_ in errored.items():
+        print(f"  ERROR property {name} at {len(where_)} point(s), e.g. {where_[0][0]}: "
+              f"{where_[0][1]}")
     defaults = sweep_defaults(spec)
     paths = write_tables(records, results, defaults)
-    inputs = run_inputs(spec.params_file, params.digest(), records)
+    inputs = run_inputs(spec.params_file, params.digest(), records,
+                        files=(spec.source, *spec.property_files))
     if paths:
         write_inputs(results / "tables", inputs)    # what the tables were computed from
     print(f"tables: {results / 'tables'} ({len(paths)} files)")
@@ -116,4 +125,4 @@ def run(args: argparse.Namespace) -> int:
             figs = parameter_figure(df, swept[0], results / "figures")
             print(f"figures: {figs[0]} (across {swept[0]})")
         write_inputs(results / "figures", inputs)
-    return 1 if errors else 0
+    return 1 if errors or errored else 0

@@ -5,10 +5,9 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from generator.cli.common import report_missing
+from generator.cli.common import report_missing, run_folder
 from generator.cli.sweep import add_sweep_arguments
-from generator.paths import sweep_results
-from generator.pipeline.sweep import load_sweep
+from generator.pipeline.records import property_error_line
 
 
 def register(sub: Any) -> None:
@@ -27,6 +26,10 @@ def register(sub: Any) -> None:
                         "(how much of that error each ingredient causes) and belief_grid.* "
                         "(how large a finite belief must be to follow the game); ~35 min the "
                         "first time on 2 cores, cached")
+    s.add_argument("--accept-inconclusive", action="store_true",
+                   help="INCONCLUSIVE requirement verdicts (margin inside the measured "
+                        "approximation error, engine undecided) do not fail the exit code; the "
+                        "report still shows them, marked accepted (docs/verdicts.md)")
     s.set_defaults(func=run)
 
 
@@ -51,28 +54,32 @@ def gate_lines(res: Any) -> list[str]:
 
 def run(args: argparse.Namespace) -> int:
     # pandas, matplotlib and stormpy: only for this subcommand
-    from generator.pipeline.verify import verify
+    from generator.pipeline.verify import verify, verify_spec
 
-    spec = load_sweep(args.sweep_file)
-    results = sweep_results(spec.name, spec.source, args.results)
+    spec, _ = verify_spec(args.sweep_file, args.params)
+    results, note = run_folder(spec, args.results)
+    if note:
+        print(note)
     res = verify(results=results, jobs=args.jobs, force=args.force, sweep_file=args.sweep_file,
                  executor=args.executor, scheduler=args.scheduler, engine=args.engine,
                  params_file=args.params, baseline=args.baseline,
                  prism_cross_check=not args.no_prism_cross_check,
-                 convergence=args.convergence, budget=args.budget)
+                 convergence=args.convergence, budget=args.budget,
+                 accept_inconclusive=args.accept_inconclusive)
     for p in res.stale:
         print(f"STALE {p}")
     if res.records:
         name = res.records[0].sweep
         report_missing(name, res.records, results / "records" / name)
     counts = res.counts()
-    print(f"requirements: {counts.get('PASS', 0)} passed, {counts.get('FAIL', 0)} failed, "
-          f"{counts.get('XFAIL', 0)} expected failures, {counts.get('XPASS', 0)} unexpected "
-          f"passes, {counts.get('ERROR', 0)} errors, {counts.get('INCONCLUSIVE', 0)} "
-          f"inconclusive (finite model and game combined)")
-    for v in res.verdicts:
-        if v.status in ("FAIL", "ERROR", "XPASS", "INCONCLUSIVE"):
-            print(f"  {v.message()}")
+    print(f"requirements: {counts['ERROR']} errors, {counts['PASS']} passed, {counts['FAIL']} "
+          f"failed, {counts['INCONCLUSIVE']} inconclusive ({counts['accepted']} accepted), "
+          f"{counts['XFAIL']} expected failures, {counts['XPASS']} unexpected passes (finite "
+          f"model and game combined)")
+    for status in ("ERROR", "FAIL", "XPASS", "INCONCLUSIVE"):     # errors first
+        for v in res.verdicts:
+            if v.status == status:
+                print(f"  {v.message()}")
     if res.game:
         g: dict[str, int] = {}
         for gv in res.game:
@@ -97,8 +104,12 @@ def run(args: argparse.Namespace) -> int:
     for line in res.approximation[:10]:
         print(f"  FAIL {line}")
     print(f"paper Tables 3-5 sign agreement: {res.agreement[0]}/{res.agreement[1]} cells")
-    print(f"sweep: {len(res.records)} points, {len(res.sweep_errors)} failed; engines: "
-          f"{', '.join(res.engines)}")
+    errored = res.property_errors
+    print(f"sweep: {len(res.records)} points, {len(res.sweep_errors)} failed"
+          f"{property_error_line(errored)}; engines: {', '.join(res.engines)}")
+    for name, where in errored.items():
+        print(f"  ERROR property {name} at {len(where)} point(s), e.g. {where[0][0]}: "
+              f"{where[0][1]}")
     print(res.cross_check.line())
     print(f"report: {res.report.html} and {res.report.md} ({res.wall_seconds:.0f} s): "
           f"{res.report.verdict}, report id {res.report.report_id}")

@@ -59,8 +59,12 @@ def _value(res: PropertyResult) -> Any:
     return float(v) if isinstance(v, (int, float)) and not isinstance(v, bool) else v
 
 
+ERROR_CELL = "ERROR"        # a written table's cell whose property errored at that point
+
+
 def records_frame(records: Sequence[Record],
-                  defaults: dict[str, Any] | None = None) -> pd.DataFrame:
+                  defaults: dict[str, Any] | None = None,
+                  errors_as: str | None = None) -> pd.DataFrame:
     """One row per ok point, a column per property value plus provenance columns; a
     ``param:<key>`` column per swept parameter (a point that leaves the key at the file's
     value gets ``defaults[key]`` when given, else an empty cell).
@@ -68,7 +72,8 @@ def records_frame(records: Sequence[Record],
     The primary engine's values are the plain columns; every further engine of the record
     (``--engine both``) adds ``<engine>:<property>`` columns and its version, and the
     cross-check's verdict per property is ``check:<property>`` (agree, mismatch,
-    incomparable)."""
+    incomparable). ``errors_as`` (e.g. :data:`ERROR_CELL`) replaces the empty cell of a
+    property that errored at a point (written tables: an error is never an empty cell)."""
     rows = []
     for rec in records:
         if not rec.ok:
@@ -84,8 +89,9 @@ def records_frame(records: Sequence[Record],
             "params_digest": rec.params_digest, "states": run.states,
             "transitions": run.transitions,
         }   # times stay in the records: tables are byte-reproducible
+        errored = {r.name for r in rec.property_errors()} if errors_as else set()
         for res in run.results:
-            row[res.name] = _value(res)
+            row[res.name] = errors_as if res.name in errored else _value(res)
             row[f"kind:{res.name}"] = res.kind
             if res.exact:
                 row[f"exact:{res.name}"] = res.exact
@@ -237,15 +243,16 @@ def write_tables(records: Sequence[Record], results: Path = RESULTS,
     """metrics, the per-metric tables and the paper tables. ``defaults`` (see
     :func:`sweep_defaults`) fills the swept parameters a point did not override."""
     df = records_frame(records, defaults)
+    shown = records_frame(records, defaults, errors_as=ERROR_CELL)   # what the tables show
     out_dir = results / "tables"
     paths: list[Path] = []
     if df.empty:
         return paths
-    paths += _write(df, out_dir / "metrics")
+    paths += _write(shown, out_dir / "metrics")
     for group, props in METRIC_TABLES.items():
         frames = []
         for prop in props:
-            t = metric_table(df, prop)
+            t = metric_table(shown, prop)
             if not t.empty:
                 t.insert(0, "property", prop)
                 frames.append(t)

@@ -10,7 +10,9 @@ Baselines (``resolve_baseline``): a CSV file, a results folder (its tables/metri
 git revision (``HEAD``, ``HEAD~1``, ``main``: that revision's committed results/tables/
 metrics.csv), or by default the committed version of the current metrics.csv (``HEAD``);
 when that file is not in git (a results folder outside the repository), the previous
-run's file in the same folder (verify reads it before overwriting it).
+run's file in the same folder (verify reads it before overwriting it). ``hrc diff`` without
+a baseline compares a results folder git does not hold (``results/runs/...``) with the
+committed paper results (``HEAD:results/tables/metrics.csv``).
 """
 
 from __future__ import annotations
@@ -25,6 +27,7 @@ from typing import Any
 import pandas as pd
 
 from generator.errors import DiffError
+from generator.paths import RESULTS, ROOT
 from generator.tolerances import ROUNDING_GUARD, SAME_FLOAT
 
 ABS_TOL = ROUNDING_GUARD   # two table values are the same number up to float rounding
@@ -119,7 +122,14 @@ def _keys(df: pd.DataFrame) -> list[str]:
 def _metrics(df: pd.DataFrame) -> list[str]:
     return [c for c in df.columns if c not in PROVENANCE and c not in KEY_COLUMNS
             and not str(c).startswith(("param:", "kind:", "exact:"))
-            and pd.api.types.is_numeric_dtype(df[c])]
+            and (pd.api.types.is_numeric_dtype(df[c]) or _errored_numbers(df[c]))]
+
+
+def _errored_numbers(col: pd.Series) -> bool:
+    """A value column where a property errored at some points (``ERROR`` cells)."""
+    vals = col.dropna()
+    return bool(len(vals)) and (vals == "ERROR").any() and all(
+        v == "ERROR" or _num(v) is not None for v in vals)
 
 
 def _label(key_cols: list[str], values: tuple[Any, ...]) -> str:
@@ -260,5 +270,12 @@ def resolve_baseline(baseline: str | None, current: Path) -> tuple[str, pd.DataF
 def diff_metrics(baseline: str | None, current: Path) -> Diff:
     if not current.exists():
         raise DiffError(f"{current}: no current metrics table (run hrc sweep or hrc verify)")
-    label, old = resolve_baseline(baseline, current)
+    paper = RESULTS / "tables" / "metrics.csv"
+    if baseline is None and committed_metrics(current) is None \
+            and (old := committed_metrics(paper)) is not None:
+        # a results folder git does not hold (results/runs/..., any other folder): against
+        # the committed paper results
+        label = f"HEAD:{paper.relative_to(ROOT)} (the committed paper results)"
+    else:
+        label, old = resolve_baseline(baseline, current)
     return compare(old, read_metrics(current), baseline=label, current=str(current))

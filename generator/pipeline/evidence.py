@@ -39,6 +39,7 @@ class Inputs:
     params_file: str
     params_digest: str | None
     models: tuple[tuple[str, str], ...]        # (path, sha256), sorted
+    files: tuple[tuple[str, str], ...] = ()    # sweep and property files: (path, sha256)
 
     def describe(self) -> str:
         params = (f"parameters {Path(self.params_file).name} sha256 {self.params_digest[:12]}"
@@ -50,8 +51,32 @@ class Inputs:
                 + (f": {names}{more}" if names else ""))
 
     def to_json(self) -> dict[str, Any]:
-        return {"params_file": self.params_file, "params_digest": self.params_digest,
-                "models": dict(self.models), "toolkit_version": __version__}
+        out = {"params_file": self.params_file, "params_digest": self.params_digest,
+               "models": dict(self.models), "toolkit_version": __version__}
+        if self.files:
+            out["files"] = dict(self.files)
+        return out
+
+    def differences(self, other: "Inputs") -> list[str]:
+        """What makes ``other`` (a run's inputs) another run than this one (committed): its
+        parameter file (by path and by the digest of its values), its sweep file and
+        property files (path and SHA-256; compared when this one records them)."""
+        out = []
+        if other.params_file != self.params_file:
+            out.append(f"parameter file {other.params_file} instead of {self.params_file}")
+        elif other.params_digest != self.params_digest:
+            out.append(f"parameter values of {other.params_file} changed")
+        if self.files:
+            mine, theirs = dict(self.files), dict(other.files)
+            out += [f"{f} {'is new' if f not in mine else 'changed'}" for f in sorted(theirs)
+                    if mine.get(f) != theirs[f]]
+            out += [f"{f} is not read" for f in sorted(mine) if f not in theirs]
+        return out
+
+    def digest(self) -> str:
+        """12 hex digits naming these inputs (a run folder's suffix)."""
+        key = json.dumps([self.params_file, self.params_digest, sorted(self.files)])
+        return hashlib.sha256(key.encode()).hexdigest()[:12]
 
 
 @dataclass(frozen=True)
@@ -86,12 +111,42 @@ def sha256_file(path: Path) -> str | None:
         return None
 
 
+def input_files(paths: Sequence[Path]) -> tuple[tuple[str, str], ...]:
+    """(path, sha256) of a run's sweep and property files."""
+    return tuple(sorted({(_rel(p), sha256_file(Path(p)) or "missing") for p in paths}))
+
+
 def run_inputs(params_file: str | Path, params_digest: str,
-               records: Sequence[Any]) -> Inputs:
-    """The inputs of artefacts computed from these sweep records."""
+               records: Sequence[Any], files: Sequence[Path] = ()) -> Inputs:
+    """The inputs of artefacts computed from these sweep records (``files``: the sweep
+    file and the property files it read)."""
     models = sorted({(r.model.path, r.model.sha256) for r in records
                      if r.ok and r.model is not None})
-    return Inputs(_rel(params_file), params_digest, tuple(models))
+    return Inputs(_rel(params_file), params_digest, tuple(models), input_files(files))
+
+
+RUNS = "runs"      # results/runs/<sweep>-<digest>/: a run whose inputs are not the committed ones
+
+
+def results_folder(default: Path, inputs: Inputs, name: str, results: Path | None = None,
+                   runs: Path = ROOT / "results" / RUNS) -> tuple[Path, str]:
+    """Where a run writes, and why (one line; "" for the default folder).
+
+    ``results`` given: that folder. Otherwise ``default`` (the sweep's folder, e.g. results/)
+    when it holds no results yet or its ``tables/inputs.json`` records the same inputs;
+    when the inputs differ, ``results/runs/<name>-<digest of the inputs>/``, so that the
+    committed evidence is never overwritten by a run of other inputs."""
+    if results is not None:
+        return Path(results), ""
+    committed = read_inputs(default / "tables")
+    if committed is None:
+        return default, ""
+    why = committed.differences(inputs)
+    if not why:
+        return default, ""
+    folder = runs / f"{name}-{inputs.digest()}"
+    return folder, (f"results: {_rel(folder)} (inputs differ from {_rel(default)}: "
+                    f"{'; '.join(why)}; --results DIR chooses the folder)")
 
 
 def write_inputs(folder: Path, inputs: Inputs) -> Path:
@@ -107,7 +162,8 @@ def read_inputs(folder: Path) -> Inputs | None:
     try:
         raw = json.loads((folder / INPUTS_FILE).read_text())
         return Inputs(str(raw["params_file"]), raw.get("params_digest"),
-                      tuple(sorted((str(k), str(v)) for k, v in raw.get("models", {}).items())))
+                      tuple(sorted((str(k), str(v)) for k, v in raw.get("models", {}).items())),
+                      tuple(sorted((str(k), str(v)) for k, v in raw.get("files", {}).items())))
     except (OSError, json.JSONDecodeError, KeyError, TypeError, AttributeError):
         return None
 

@@ -1,4 +1,4 @@
-"""The gate over both layers: each finite-model verdict (props/requirements.Verdict) with its
+"""The gate over both layers: each finite-model verdict (pipeline/verdicts.Verdict) with its
 game verdict (pipeline/game_verdicts.py) and the requirement's layer, combined by the one
 rule of props/layers.combine; expected failures (XFAIL) apply to the combined verdict.
 
@@ -13,7 +13,8 @@ from typing import Sequence
 from generator.pipeline.game_verdicts import GameVerdict
 from generator.pipeline.records import Point
 from generator.props.layers import GameEvidence, combine
-from generator.props.requirements import ExpectedFailure, Requirement, Verdict
+from generator.pipeline.verdicts import Verdict
+from generator.props.requirements import AcceptInconclusive, ExpectedFailure, Requirement
 
 
 @dataclass(frozen=True)
@@ -64,9 +65,30 @@ class GatedVerdict:
             return "XFAIL" if self.xfail else "FAIL"
         return s
 
+    @property
+    def accepted(self) -> AcceptInconclusive | str | None:
+        """The ACCEPT_INCONCLUSIVE line (or the --accept-inconclusive flag) covering it."""
+        return self.finite.accepted
+
+    @property
+    def is_accepted(self) -> bool:
+        """INCONCLUSIVE after both layers, and accepted explicitly."""
+        return self.status == "INCONCLUSIVE" and self.finite.accepted is not None
+
+    @property
+    def fails_gate(self) -> bool:
+        return self.status in ("FAIL", "ERROR", "XPASS") or (
+            self.status == "INCONCLUSIVE" and not self.is_accepted)
+
+    def acceptance(self) -> str:
+        return self.finite.acceptance() if self.is_accepted else ""
+
     def message(self) -> str:
-        head = self.finite.message().split(" ", 1)[1]
-        return f"{self.status} {head}; {self.reason}"
+        if self.point is None:              # a broken requirement: its file:line and why
+            return self.finite.message()
+        head = self.finite.message(acceptance=False).split(" ", 1)[1]
+        tail = f"; {self.acceptance()}" if self.is_accepted else ""
+        return f"{self.status} {head}; {self.reason}{tail}"
 
 
 def gate(verdicts: Sequence[Verdict], game: Sequence[GameVerdict],

@@ -28,7 +28,7 @@ from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any, Iterable, Mapping, Sequence
 
-from generator.engines.base import CheckRun, PropertyResult, run_to_json
+from generator.engines.base import CheckRun, PropertyResult, run_to_json, withdrawn_at_bound
 from generator.engines.crosscheck import Comparison
 from generator.errors import RecordError
 from generator.model.vocabulary import strategy_name
@@ -137,6 +137,14 @@ class Record:
             return run.result(name)
         except KeyError:
             return None
+
+    def property_errors(self) -> list[PropertyResult]:
+        """The primary engine's results that are errors: neither UNSUPPORTED (the engine
+        cannot answer that query) nor undecided (at the bound, out of time budget)."""
+        if not self.runs:
+            return []
+        return [r for r in self.run.results if r.error is not None and not r.unsupported
+                and not withdrawn_at_bound(r) and not r.timed_out]
 
     def values(self, engine: str | None = None) -> dict[str, float | bool]:
         """Property name -> value of the results that have one (no error, not None)."""
@@ -322,3 +330,25 @@ def load_records(directory: Path, points: Sequence[Point] | None = None) -> list
 def now() -> str:
     """The ``created`` time stamp of a record written now."""
     return datetime.now(timezone.utc).isoformat()
+
+
+def property_errors(records: Iterable[Record]) -> dict[str, list[tuple[str, str]]]:
+    """Property name -> (point label, error) of every ok record where it errored (see
+    :meth:`Record.property_errors`): a sweep with any of these did not answer everything."""
+    out: dict[str, list[tuple[str, str]]] = {}
+    for rec in records:
+        if rec.ok:
+            for r in rec.property_errors():
+                seen = out.setdefault(r.name.removesuffix("__value"), [])
+                if not seen or seen[-1][0] != rec.label:    # a requirement and its value
+                    seen.append((rec.label, str(r.error)))
+    return out
+
+
+def property_error_line(errors: Mapping[str, Sequence[tuple[str, str]]]) -> str:
+    """``, 2 properties errored at 30 points`` for a sweep's summary line ("" when none)."""
+    if not errors:
+        return ""
+    pts = {label for v in errors.values() for label, _ in v}
+    return (f", {len(errors)} propert{'y' if len(errors) == 1 else 'ies'} errored at "
+            f"{len(pts)} point{'' if len(pts) == 1 else 's'}")

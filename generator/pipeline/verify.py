@@ -42,12 +42,16 @@ from generator.pipeline.model_error import ErrorReport, write_convergence_table,
 from generator.pipeline.representations import (write_belief_grid, write_choice_table,
                                                write_error_sources)
 from generator.pipeline.report import ReportFiles, ReportInputs, write_report
-from generator.pipeline.records import Record
-from generator.pipeline.sweep import load_sweep, run_sweep, with_engine
+from generator.pipeline.records import Record, property_errors
+from generator.pipeline.validate import validate_sweep
+from generator.pipeline.verdicts import approximation_from, evaluate
+from generator.pipeline.verdicts import counts as verdict_counts
+from generator.pipeline.sweep import SweepSpec, load_sweep, run_sweep, with_engine
 from generator.props.constants import parse_constant_spec
 from generator.props.files import read_property_file
+from generator.props.coverage import Coverage, coverage
 from generator.props.layers import read_layers
-from generator.props.requirements import Coverage, coverage, evaluate, read_requirement_file
+from generator.props.requirements import read_requirement_file
 from generator.render.prism import render_all, stale
 
 
@@ -180,11 +184,14 @@ class VerifyResult:
         return cross_check_summary(self.records, self.engine)
 
     def counts(self) -> dict[str, int]:
-        """Requirement verdicts by status (PASS, FAIL, XFAIL, XPASS, ERROR)."""
-        out: dict[str, int] = {}
-        for v in self.verdicts:
-            out[v.status] = out.get(v.status, 0) + 1
-        return out
+        """Requirement verdicts by status (PASS, FAIL, XFAIL, XPASS, ERROR, INCONCLUSIVE)
+        and ``accepted`` (the INCONCLUSIVE ones accepted explicitly)."""
+        return verdict_counts(self.verdicts)
+
+    @property
+    def property_errors(self) -> dict[str, list[tuple[str, str]]]:
+        """Properties that errored at some ok point (name -> (point, error))."""
+        return property_errors(self.records)
 
     @property
     def stale_evidence(self) -> list[SectionEvidence]:
@@ -196,15 +203,14 @@ class VerifyResult:
         passed although an XFAIL line expects it to fail (XPASS: the documented reason no
         longer describes the system), could not be evaluated, a swept configuration has no
         requirement in scope (and is not declared OUT_OF_SCOPE), a golden failed, the
-        evaluator disagrees with Storm (pipeline/model_error.py), or a verdict is
-        INCONCLUSIVE. A verdict combines the finite model's and the game's (pipeline/gate.py:
-        model PASS and game FAIL is a FAIL), which replaces the spells-only approximation
-        gate."""
-        bad = [v for v in self.verdicts
-               if v.status in ("FAIL", "ERROR", "XPASS", "INCONCLUSIVE")]
+        evaluator disagrees with Storm (pipeline/model_error.py), a property errored at some
+        point, or a verdict is INCONCLUSIVE and not accepted. A verdict combines the finite
+        model's and the game's (pipeline/gate.py: model PASS and game FAIL is a FAIL), which
+        replaces the spells-only approximation gate."""
+        bad = [v for v in self.verdicts if v.fails_gate]
         uncovered = self.coverage is not None and not self.coverage.ok
         return 1 if (self.stale or self.sweep_errors or bad or uncovered or self.approximation
-                     or any(g.failed for g in self.goldens)) else 0
+                     or self.property_errors or any(g.failed for g in self.goldens)) else 0
 
 
 def _baseline(baseline: str | None, metrics_csv: Path) -> tuple[str, pd.DataFrame | None]:
@@ -220,6 +226,20 @@ def _baseline(baseline: str | None, metrics_csv: Path) -> tuple[str, pd.DataFram
         return "", None
 
 
+def verify_spec(sweep_file: Path | None, params_file: Path | None = None,
+                requirements_file: Path | None = None) -> tuple[SweepSpec, Path]:
+    """The sweep verify runs (``params_file`` replaces the sweep file's, the requirements
+    are always among its property files) and the requirements file."""
+    spec = load_sweep(sweep_file)
+    if params_file is not None:
+        spec = dataclasses.replace(spec, params_file=Path(params_file).resolve())
+    req_file = (requirements_file or REQUIREMENTS_FILE).resolve()
+    if req_file not in [f.resolve() for f in spec.property_files]:
+        # the requirements are always checked, whatever the sweep file lists
+        spec = dataclasses.replace(spec, property_files=spec.property_files + (req_file,))
+    return spec, req_file
+
+
 def verify(*, results: Path = RESULTS, jobs: int = 2, force: bool = False,
            sweep_file: Path | None = None, requirements_file: Path | None = None,
            goldens: bool = True, belief: bool = True, progress: bool = True,
@@ -227,7 +247,7 @@ def verify(*, results: Path = RESULTS, jobs: int = 2, force: bool = False,
            params_file: Path | None = None, baseline: str | None = None,
            figures: bool = True, pdf: bool = True, prism_cross_check: bool = False,
            convergence: bool = False, budget: float | None = None,
-           smc: bool = True) -> VerifyResult:
+           smc: bool = True, accept_inconclusive: bool = False) -> VerifyResult:
     """``prism_cross_check``: with PRISM installed, a float storm sweep (engine not given)
     runs as ``both`` (``hrc verify`` asks for it; the library default keeps the engine).
     ``params_file`` replaces the sweep file's parameter file (``--params``); models/ is
@@ -237,19 +257,14 @@ def verify(*, results: Path = RESULTS, jobs: int = 2, force: bool = False,
     approximation table (finite model vs the paper's game, pipeline/model_error.py) for a
     sweep with one point per (robot, strategy, mix); ``convergence`` adds its convergence
     table. ``smc``: test every requirement on the paper's game too (game_verdicts.py) and
-    gate on both layers (gate.py)."""
+    gate on both layers (gate.py). ``accept_inconclusive``: INCONCLUSIVE verdicts do not fail the exit
+    code (they stay INCONCLUSIVE in the report, marked accepted)."""
     t0 = time.perf_counter()
     problems = stale(render_all(load_params()))     # models/ is rendered from paper.toml
-    spec = load_sweep(sweep_file)
-    if params_file is not None:
-        spec = dataclasses.replace(spec, params_file=Path(params_file).resolve())
+    spec, req_file = verify_spec(sweep_file, params_file, requirements_file)
     if budget is not None:                          # --budget: seconds per property
         spec = dataclasses.replace(spec, budget=budget)
     params = load_params(spec.params_file)
-    req_file = (requirements_file or REQUIREMENTS_FILE).resolve()
-    if req_file not in [f.resolve() for f in spec.property_files]:
-        # the requirements are always checked, whatever the sweep file lists
-        spec = dataclasses.replace(spec, property_files=spec.property_files + (req_file,))
     if engine is not None:
         spec = with_engine(spec, engine)
     elif prism_cross_check and spec.engine == "storm" and not spec.exact and PrismEngine().available():
@@ -258,6 +273,12 @@ def verify(*, results: Path = RESULTS, jobs: int = 2, force: bool = False,
         # PRISM's exact engine has no bounded until, which every compact-form property is
         spec = dataclasses.replace(spec, engine="both")
     req_doc = read_requirement_file(req_file)      # a malformed line fails before the sweep
+    # robots, overrides and every property against the model, before the first point runs;
+    # a requirement that cannot be checked is an ERROR verdict (the others still run)
+    problems_of = validate_sweep(spec, requirements=req_file)
+    req_doc = dataclasses.replace(req_doc, requirements=tuple(
+        r if r.error or r.name not in problems_of else dataclasses.replace(r, error=problems_of[r.name])
+        for r in req_doc.requirements))
     metrics_csv = results / "tables" / "metrics.csv"
     base_label, base_df = _baseline(baseline, metrics_csv)
     records = run_sweep(spec, results=results, jobs=jobs, force=force, progress=progress,
@@ -265,23 +286,13 @@ def verify(*, results: Path = RESULTS, jobs: int = 2, force: bool = False,
     defaults = sweep_defaults(spec)
     write_tables(records, results, defaults)
     df = records_frame(records, defaults)
-    current = run_inputs(spec.params_file, params.digest(), records)
+    current = run_inputs(spec.params_file, params.digest(), records,
+                         files=(spec.source, *spec.property_files))
     if metrics_csv.exists():
         write_inputs(results / "tables", current)
     changes = (compare(base_df, read_metrics(metrics_csv), baseline=base_label,
                        current=str(metrics_csv))
                if base_df is not None and metrics_csv.exists() else None)
-    layers = read_layers(req_file)
-    finite = evaluate(req_doc.requirements, records)
-    t_smc = time.perf_counter()
-    game = (game_verdicts(spec, game_tasks(req_doc.requirements, records), executor=executor,
-                          jobs=jobs, scheduler=scheduler) if smc else [])
-    smc_seconds = time.perf_counter() - t_smc
-    verdicts = gate(finite, game, layers)
-    if game:
-        write_game_tables(game, results, params,
-                          {(v.requirement.name, v.point): (v.finite_status, v.status)
-                           for v in verdicts})
     cover = coverage(req_doc, records)
     gold_runs = run_goldens(sorted(MODELS.glob("hrc_*_p0.5.pm")), _golden_files()) if goldens else []
     notes: list[str] = []
@@ -304,6 +315,26 @@ def verify(*, results: Path = RESULTS, jobs: int = 2, force: bool = False,
     approx: ErrorReport | None = (write_error_tables(params, results, records)
                                   if belief and one_per_mix else None)
     berr = approx.report_frame if approx is not None else pd.DataFrame()
+    finite = evaluate(req_doc.requirements, records,
+                      approximation_from(approx.table.to_dict("records"))
+                      if approx is not None else None, accept_all=accept_inconclusive)
+    layers = read_layers(req_file)
+    t_smc = time.perf_counter()
+    checkable = [r for r in req_doc.requirements if not r.error]   # broken ones: ERROR above
+    game = (game_verdicts(spec, game_tasks(checkable, records), executor=executor,
+                          jobs=jobs, scheduler=scheduler) if smc else [])
+    smc_seconds = time.perf_counter() - t_smc
+    verdicts = gate(finite, game, layers)
+    if game:
+        write_game_tables(game, results, params,
+                          {(v.requirement.name, v.point): (v.finite_status, v.status)
+                           for v in verdicts})
+    used = {v.accepted for v in verdicts if v.is_accepted}
+    notes += [f"{a.location}: ACCEPT_INCONCLUSIVE names points of this run whose {r.name} "
+              f"verdicts are decided: it accepts nothing here (remove it when it no longer "
+              f"applies)" for r in req_doc.requirements for a in r.accept_inconclusive
+              if a not in used and any(a.condition.matches(x.point, x.params_file)
+                                       for x in records)]
     if convergence:
         write_convergence_table(params, results)
         write_choice_table(params, results)

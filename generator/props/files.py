@@ -14,7 +14,8 @@ and attached to every property; engines that cannot take them (stormpy) inline t
 like model constants (``--const T=0:2:4``).
 
 Properties are not parsed here: a property that Storm or PRISM rejects is that property's
-error when it is checked, never the file's. Problems with the file itself are a
+error when it is checked, never the file's (a property with an unclosed bracket ends at its
+``;`` or where the next named property starts, so it never swallows the properties after it). Problems with the file itself are a
 :class:`PropertyFileError` naming ``file:line[:column]``.
 """
 
@@ -41,6 +42,7 @@ _CONST_DECL = re.compile(
 _LABEL_DECL = re.compile(r'^label\s+"(?P<name>[^"]+)"\s*=\s*(?P<expr>.+?)\s*;?\s*$')
 _FORMULA_DECL = re.compile(r"^formula\s+(?P<name>[A-Za-z_][A-Za-z0-9_]*)\s*=\s*(?P<expr>.+?)\s*;?\s*$")
 _IDENT = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
+_NAMED_START = re.compile(r'^\s*"[^"]+"\s*:')
 
 
 @dataclass(frozen=True)
@@ -120,7 +122,12 @@ def _logical_lines(content: str) -> list[tuple[int, str]]:
     while i < len(lines):
         start, text = i + 1, lines[i]
         if not text.strip().startswith("//"):
-            while _depth(_strip_comment(text)) > 0 and i + 1 < len(lines):
+            # a ';' ends a property whatever its brackets (PRISM has no ';' inside one), and so
+            # does a line that starts the next named property: an unclosed bracket is that
+            # property's syntax error, never a reason to swallow the rest of the file
+            while (_depth(_strip_comment(text)) > 0 and i + 1 < len(lines)
+                   and not _strip_comment(text).rstrip().endswith(";")
+                   and not _NAMED_START.match(lines[i + 1])):
                 i += 1
                 nxt = lines[i]
                 text = _strip_comment(text) + " " + ("" if nxt.strip().startswith("//") else nxt.strip())
@@ -332,7 +339,7 @@ def read_property_file(*, path: Path | str) -> PropertyFile:
         pieces = [(off, p) for off, p in _split_top_level(body, ";") if p.strip()]
         for k, (offset, piece) in enumerate(pieces):
             lead = len(piece) - len(piece.lstrip())
-            piece_text = piece.strip()
+            piece_text = piece.strip().removesuffix(";").rstrip()   # ';' inside open brackets
             col = indent + offset + lead + 1
             name: str | None = None
             name, rest, rest_at = split_name(piece_text)

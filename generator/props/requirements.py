@@ -1,11 +1,13 @@
 """Requirements: bounded properties of properties/requirements.props with their rationale,
-scope and expected failures, evaluated against sweep records; and the coverage of a sweep
-by them (which requirements apply to every swept configuration).
+scope, expected failures and accepted inconclusive verdicts. Their verdicts are
+:mod:`generator.pipeline.verdicts`; the coverage of a sweep by them is
+:mod:`generator.props.coverage`.
 
 Comment conventions above a property (see the file's header):
     // RATIONALE: one line
     // SCOPE: x=0,1,2 robot=high,low
     // XFAIL (x=0,p=0.9): reason
+    // ACCEPT_INCONCLUSIVE (robot=high,x=2): reason    (no parentheses: every point)
 and, anywhere in the file, a configuration left out of every requirement on purpose:
     // OUT_OF_SCOPE robot=medium: reason
 
@@ -25,20 +27,22 @@ from __future__ import annotations
 import re
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Sequence
+from typing import TYPE_CHECKING, Any
 
 from generator.errors import PropertyFileError
 from generator.paths import REQUIREMENTS_FILE, ROOT
-from generator.props.files import read_properties
-from generator.props.pctl import bound_of
+from generator.props.files import NamedProperty, expand_property_text, read_properties
+from generator.props.pctl import bound_of, classify
+from generator.props.prism_lang import PrismSyntaxError, Query, parse_property
 from generator.tolerances import same_float
 
 if TYPE_CHECKING:   # annotations only: records are the pipeline's (a layer above)
-    from generator.pipeline.records import Point, Record
+    from generator.pipeline.records import Point
 
 POINT_KEYS = ("robot", "x", "strategy", "design_mix", "p")
 PARAMS_KEY = "params"      # the record's parameter file (not a coordinate of the point)
 _XFAIL = re.compile(r"^XFAIL\s*\(([^)]*)\)\s*:\s*(.*)$")
+_ACCEPT = re.compile(r"^ACCEPT_INCONCLUSIVE\s*(?:\(([^)]*)\))?\s*:\s*(.*)$")
 _OUT_OF_SCOPE = re.compile(r"^OUT_OF_SCOPE\b\s*(.*?)\s*:\s*(.*)$")
 _COMMENT = re.compile(r"^\s*//\s?(.*)$")
 
@@ -85,6 +89,13 @@ class OutOfScope(_ConditionLine):
 
 
 @dataclass(frozen=True)
+class AcceptInconclusive(_ConditionLine):
+    """One ``// ACCEPT_INCONCLUSIVE (key=value,...): reason`` line above a requirement: its
+    INCONCLUSIVE verdicts at these points (no condition: every point) do not fail verify;
+    the report lists them as accepted, with this reason and location."""
+
+
+@dataclass(frozen=True)
 class Requirement:
     name: str
     text: str
@@ -96,6 +107,8 @@ class Requirement:
     source: str = ""
     line: int = 0
     expected_failures: tuple[ExpectedFailure, ...] = ()   # the XFAIL lines, with locations
+    error: str | None = None            # "file:line[:col]: ...": does not parse, bad bound
+    accept_inconclusive: tuple[AcceptInconclusive, ...] = ()
 
     def in_scope(self, point: Point, params_file: str | None = None) -> bool:
         return Condition(tuple(self.scope.items())).matches(point, params_file)
@@ -106,6 +119,11 @@ class Requirement:
             if xf.condition.matches(point, params_file):
                 return xf
         return None
+
+    def accepted(self, point: Point, params_file: str | None = None
+                 ) -> AcceptInconclusive | None:
+        return next((a for a in self.accept_inconclusive
+                     if a.condition.matches(point, params_file)), None)
 
 
 @dataclass(frozen=True)
@@ -168,9 +186,32 @@ def _rel(path: Path) -> str:
     return str(p.relative_to(ROOT)) if p.is_relative_to(ROOT) else str(path)
 
 
+def _problem(prop: NamedProperty, source: str) -> tuple[tuple[str, float, str] | None, str | None]:
+    """(bound, None) of a requirement; (None, "file:line[:col]: message") when it does not
+    parse or its bound is not a number; (None, None) for a property without a bound (a
+    ``=?`` query or a state formula: not a requirement)."""
+    text = expand_property_text(prop)
+    try:
+        tree = parse_property(text)
+    except PrismSyntaxError as exc:
+        col = f":{prop.column + exc.column}" if text == prop.text else ""
+        return None, f"{source}:{prop.line}{col}: {prop.name}: syntax error: {exc}"
+    b, q = bound_of(text), classify(text)
+    if b is None:
+        if q.is_operator and q.comparison not in (None, "=?"):
+            return None, (f"{source}:{prop.line}: {prop.name}: the bound {q.threshold!r} is not "
+                          f"a number (an undefined constant?)")
+        return None, None
+    if isinstance(tree, Query) and tree.kind == "P" and not 0 <= b[1] <= 1:
+        return None, f"{source}:{prop.line}: {prop.name}: probability bound {b[1]:g} is outside [0, 1]"
+    return b, None
+
+
 def read_requirement_file(path: Path = REQUIREMENTS_FILE) -> RequirementFile:
-    """The bounded properties of ``path`` with their RATIONALE / SCOPE / XFAIL lines, and
-    the file's OUT_OF_SCOPE declarations. Properties without a bound are not requirements."""
+    """The bounded properties of ``path`` with their RATIONALE / SCOPE / XFAIL /
+    ACCEPT_INCONCLUSIVE lines, and the file's OUT_OF_SCOPE declarations. A property without
+    a bound is not a requirement; one that does not parse (or whose bound is not a number)
+    is, with its ``error`` set: verify reports it as an ERROR verdict."""
     path = Path(path)
     source = _rel(path)
     try:
@@ -192,10 +233,10 @@ def read_requirement_file(path: Path = REQUIREMENTS_FILE) -> RequirementFile:
                                            o.group(2).strip(), source, i))
     reqs = []
     for prop in read_properties(path=path):
-        b = bound_of(prop.text)
-        if b is None:
+        b, error = _problem(prop, source)
+        if b is None and error is None:
             continue
-        rationale, scope, xfail = "", Condition(()), []
+        rationale, scope, xfail, accept = "", Condition(()), [], []
         # the comment block directly above the property, with its line numbers
         j = prop.line - 1
         block: list[tuple[int, str]] = []
@@ -208,192 +249,22 @@ def read_requirement_file(path: Path = REQUIREMENTS_FILE) -> RequirementFile:
                 rationale = line.split(":", 1)[1].strip()
             elif line.startswith("SCOPE:"):
                 scope = _condition(line.split(":", 1)[1], where)
-            elif line.startswith("XFAIL"):
-                m = _XFAIL.match(line)
+            elif line.startswith(("XFAIL", "ACCEPT_INCONCLUSIVE")):
+                kind = "XFAIL" if line.startswith("XFAIL") else "ACCEPT_INCONCLUSIVE"
+                m = (_XFAIL if kind == "XFAIL" else _ACCEPT).match(line)
                 if not m or not m.group(2).strip():
-                    raise PropertyFileError(f"{where}: expected '// XFAIL (key=value,...): "
+                    raise PropertyFileError(f"{where}: expected '// {kind} (key=value,...): "
                                             f"reason', got {line!r}")
-                xfail.append(ExpectedFailure(_condition(m.group(1), where, sep=","),
-                                             m.group(2).strip(), source, i))
+                cls = ExpectedFailure if kind == "XFAIL" else AcceptInconclusive
+                (xfail if kind == "XFAIL" else accept).append(
+                    cls(_condition(m.group(1) or "", where, sep=","), m.group(2).strip(), source, i))
+        op, bound = (b[0], b[1]) if b is not None else ("", float("nan"))
         reqs.append(Requirement(
             prop.name, prop.text, rationale, dict(scope.items),
             tuple(({k: v[0] for k, v in x.condition.items}, x.reason) for x in xfail),
-            b[0], b[1], source, prop.line, tuple(xfail)))
+            op, bound, source, prop.line, tuple(xfail), error, tuple(accept)))
     return RequirementFile(path, tuple(reqs), tuple(out_of_scope))
 
 
 def read_requirements(path: Path = REQUIREMENTS_FILE) -> list[Requirement]:
     return list(read_requirement_file(path).requirements)
-
-
-@dataclass(frozen=True)
-class Verdict:
-    requirement: Requirement
-    point: Point
-    holds: bool | None
-    value: float | None
-    margin: float | None
-    xfail: ExpectedFailure | None
-    error: str | None
-
-    @property
-    def expected_failure(self) -> str | None:
-        return self.xfail.reason if self.xfail else None
-
-    @property
-    def status(self) -> str:
-        if self.error or self.holds is None:
-            return "ERROR"
-        if self.holds:
-            return "XPASS" if self.xfail else "PASS"
-        return "XFAIL" if self.xfail else "FAIL"
-
-    def message(self) -> str:
-        """One line for the summary; an XPASS names the XFAIL line to update."""
-        pt = self.point
-        head = (f"{self.status} {self.requirement.name} robot={pt.robot} x={pt.x} "
-                f"design_mix={pt.design_mix:g} p={pt.p:g}"
-                + "".join(f" {k}={v}" for k, v in pt.overrides))
-        if self.status == "ERROR":
-            return f"{head}: {self.error}"
-        val = f"value={self.value:.6g}" if isinstance(self.value, (int, float)) else \
-            f"value={self.value}"
-        text = f"{head}: {val}, bound {self.requirement.op} {self.requirement.bound:g}"
-        if self.status == "XPASS":
-            text += (f"; it passes although {self.xfail.location} expects it to fail "
-                     f"({self.xfail.reason!r}): update or remove that XFAIL line")
-        return text
-
-
-def evaluate(requirements: Sequence[Requirement], records: Sequence[Record]) -> list[Verdict]:
-    """One verdict per (record, requirement in scope), from the primary engine's results."""
-    verdicts = []
-    for rec in records:
-        pt = rec.point
-        for req in requirements:
-            if not req.in_scope(pt, rec.params_file):
-                continue
-            if not rec.ok:
-                verdicts.append(Verdict(req, pt, None, None, None, None, rec.error))
-                continue
-            r, rv = rec.result(req.name), rec.result(f"{req.name}__value")
-            err = (r.error if r else None) or (rv.error if rv else None)
-            if r is None or err:
-                verdicts.append(Verdict(req, pt, None, None, None, None,
-                                        err or f"{req.name} not checked"))
-                continue
-            value = rv.value if rv else None
-            margin = None
-            if isinstance(value, (int, float)) and not isinstance(value, bool):
-                margin = value - req.bound if req.op in (">=", ">") else req.bound - value
-            verdicts.append(Verdict(req, pt, bool(r.value), value, margin,
-                                    req.expected_failure(pt, rec.params_file), None))
-    return verdicts
-
-
-# --- coverage ---------------------------------------------------------------------
-
-
-@dataclass(frozen=True)
-class Configuration:
-    """A swept configuration: robot, strategy, design mix and parameter set (the task mixes
-    p it was evaluated at are its points)."""
-
-    robot: str
-    strategy: str
-    design_mix: float
-    params: tuple[tuple[str, Any], ...]
-    params_file: str | None = None      # the sweep's parameter file (a `params=` key)
-
-    def label(self) -> str:
-        extra = "".join(f" {k}={v}" for k, v in self.params)
-        return f"robot={self.robot} strategy={self.strategy} design_mix={self.design_mix:g}{extra}"
-
-
-@dataclass(frozen=True)
-class ConfigurationCoverage:
-    configuration: Configuration
-    ps: tuple[float, ...]                    # the task mixes swept for it
-    requirements: tuple[str, ...]            # requirements in scope at some of its points
-    uncovered_ps: tuple[float, ...]          # task mixes with no requirement in scope
-    out_of_scope: OutOfScope | None          # the declaration that excuses the uncovered ps
-
-    @property
-    def status(self) -> str:
-        if not self.uncovered_ps:
-            return "COVERED"
-        return "OUT_OF_SCOPE" if self.out_of_scope else "UNCOVERED"
-
-    def message(self) -> str:
-        c = self.configuration.label()
-        ps = ", ".join(f"{p:g}" for p in self.uncovered_ps)
-        if self.status == "UNCOVERED":
-            return (f"UNCOVERED {c} (p={ps}): no requirement in scope; widen a SCOPE line or "
-                    f"declare '// OUT_OF_SCOPE ...: reason' in the requirements file")
-        if self.status == "OUT_OF_SCOPE":
-            return (f"OUT_OF_SCOPE {c} (p={ps}): {self.out_of_scope.reason} "
-                    f"({self.out_of_scope.location})")
-        return f"COVERED {c}: {', '.join(self.requirements)}"
-
-
-@dataclass(frozen=True)
-class Coverage:
-    configurations: tuple[ConfigurationCoverage, ...]
-
-    def with_status(self, status: str) -> list[ConfigurationCoverage]:
-        return [c for c in self.configurations if c.status == status]
-
-    @property
-    def uncovered(self) -> list[ConfigurationCoverage]:
-        return self.with_status("UNCOVERED")
-
-    @property
-    def out_of_scope(self) -> list[ConfigurationCoverage]:
-        return self.with_status("OUT_OF_SCOPE")
-
-    @property
-    def ok(self) -> bool:
-        return not self.uncovered
-
-    def rows(self) -> list[dict[str, Any]]:
-        """One row per configuration (for the report)."""
-        out = []
-        for c in self.configurations:
-            cf = c.configuration
-            out.append({"robot": cf.robot, "strategy": cf.strategy, "design_mix": cf.design_mix,
-                        "params": " ".join(f"{k}={v}" for k, v in cf.params),
-                        "p": " ".join(f"{p:g}" for p in c.ps), "coverage": c.status,
-                        "requirements": ", ".join(c.requirements),
-                        "note": (f"{c.out_of_scope.reason} ({c.out_of_scope.location})"
-                                 if c.out_of_scope and c.uncovered_ps else "")})
-        return out
-
-
-def coverage(req_file: RequirementFile, records: Sequence[Record]) -> Coverage:
-    """Which requirements apply to every swept configuration (from the points' coordinates,
-    whether or not the point succeeded: a failed point is an ERROR verdict, not a gap)."""
-    groups: dict[Configuration, list[Point]] = {}
-    for rec in records:
-        pt = rec.point
-        cfg = Configuration(pt.robot, pt.strategy, float(pt.design_mix), tuple(pt.overrides),
-                            rec.params_file)
-        groups.setdefault(cfg, []).append(pt)
-    out = []
-    for cfg, pts in groups.items():
-        names: list[str] = []
-        uncovered: list[Point] = []
-        for pt in pts:
-            in_scope = [r.name for r in req_file.requirements
-                        if r.in_scope(pt, cfg.params_file)]
-            names += [n for n in in_scope if n not in names]
-            if not in_scope:
-                uncovered.append(pt)
-        # excused only when every uncovered point is declared out of scope
-        excuses = [next((o for o in req_file.out_of_scope
-                         if o.condition.matches(pt, cfg.params_file)), None)
-                   for pt in uncovered]
-        excuse = excuses[0] if excuses and all(excuses) else None
-        out.append(ConfigurationCoverage(
-            cfg, tuple(sorted({float(p.p) for p in pts}, reverse=True)), tuple(names),
-            tuple(sorted({float(p.p) for p in uncovered}, reverse=True)), excuse))
-    return Coverage(tuple(out))

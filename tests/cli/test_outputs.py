@@ -116,7 +116,8 @@ def test_diff_without_a_baseline_says_why(tmp_path, capsys):
     assert "no current metrics table" in capsys.readouterr().err
     (tmp_path / "tables").mkdir()
     (tmp_path / "tables" / "metrics.csv").write_text("robot,strategy,p,efficiency\nhigh,no-trust,0.5,1\n")
-    assert main(["diff", "--results", str(tmp_path)]) == 2
-    assert "no committed version in git" in capsys.readouterr().err
+    # a folder git does not hold is compared with the committed paper results (issue 25)
+    assert main(["diff", "--results", str(tmp_path)]) == 0
+    assert "HEAD:results/tables/metrics.csv (the committed paper results)" in capsys.readouterr().out
     assert main(["diff", "nosuchrev", "--results", str(tmp_path)]) == 2
     assert "not a file, a results folder or a git revision" in capsys.readouterr().err

@@ -312,7 +312,8 @@ def test_passes_closer_than_the_approximation_error_are_marked(passing):
     from generator.pipeline.report.requirements_view import requirement_views
     from generator.pipeline.report.robustness import robustness
     from generator.pipeline.report.tables import ApproxRow
-    from generator.props.requirements import evaluate, read_requirements
+    from generator.pipeline.verdicts import evaluate
+    from generator.props.requirements import read_requirements
 
     _, results = passing
     # end to end: req_acc's quantity R{"c_rate"} is the simulated metric "accuracy"; the

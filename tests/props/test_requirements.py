@@ -13,7 +13,8 @@ from generator.errors import PropertyFileError
 from generator.paths import MODELS, REQUIREMENTS_FILE
 from generator.pipeline.records import Point, Record
 from generator.props.constants import suggest_value
-from generator.props.requirements import coverage, read_requirement_file
+from generator.props.coverage import coverage
+from generator.props.requirements import read_requirement_file
 
 REQ = """// header comment
 // OUT_OF_SCOPE robot=medium x=0: no-trust is the baseline, not certified
@@ -116,7 +117,7 @@ def test_an_xfail_line_can_name_the_parameter_set(tmp_path):
     """``params=paper`` scopes an expectation to the sweeps that read paper.toml: a record of
     another parameter file (the calibrated set) is judged without it, so its pass is a PASS,
     not an XPASS; a record whose file is unknown never matches a ``params`` item."""
-    from generator.props.requirements import evaluate
+    from generator.pipeline.verdicts import evaluate
     from generator.engines.base import CheckRun, PropertyResult
     f = _write(tmp_path, REQ.replace("// XFAIL (robot=medium,p=0.1)",
                                      "// XFAIL (params=paper,robot=medium,p=0.1)"))

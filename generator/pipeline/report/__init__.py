@@ -27,7 +27,7 @@ from generator.model.vocabulary import STRATEGIES
 from generator.paths import ROOT
 from generator.pipeline.collate import (dimension_columns, metric_table, paper_comparison,
                                         records_frame, swept_parameters)
-from generator.pipeline.records import Record
+from generator.pipeline.records import Record, property_errors
 from generator.pipeline.report import provenance as pv
 from generator.pipeline.report import render as rd
 from generator.pipeline.report import tables as tb
@@ -79,7 +79,7 @@ class ReportFiles:
     pdf: Path | None
     pdf_message: str
     report_id: str
-    verdict: str               # PASS | FAIL
+    verdict: str               # PASS | INCONCLUSIVE | FAIL
 
 
 @dataclass(frozen=True)
@@ -114,11 +114,14 @@ def _banner(inp: ReportInputs, prov: pv.Provenance, approx: str) -> Banner:
     c = count(inp.verdicts)
     bad_points = [r for r in inp.records if not r.ok]
     g_failed = sum(g.failed for g in inp.goldens)
+    errored = property_errors(inp.records)
     reasons = tuple(r for r in (
+        f"{c.errors} requirement verdicts are ERROR (listed first below)" if c.errors else "",
         f"{c.failed} requirement verdicts FAIL" if c.failed else "",
-        f"{c.errors} requirement verdicts could not be evaluated" if c.errors else "",
-        f"{c.inconclusive} requirement verdicts INCONCLUSIVE (neither layer decides them)"
-        if c.inconclusive else "",
+        f"{c.inconclusive - c.accepted} requirement verdicts are INCONCLUSIVE (neither layer "
+        f"decides them) and not accepted" if c.inconclusive - c.accepted else "",
+        f"{len(errored)} properties errored at some sweep point (listed first below)"
+        if errored else "",
         f"{len(bad_points)} sweep points failed" if bad_points else "",
         f"{len(inp.stale)} committed models differ from a fresh render" if inp.stale else "",
         f"{g_failed} RESULT goldens failed" if g_failed else "",
@@ -134,8 +137,28 @@ def _banner(inp: ReportInputs, prov: pv.Provenance, approx: str) -> Banner:
                f"unsupported ({len(inp.goldens)} runs)" if inp.goldens
                else "not run in this run")
     engines = ", ".join(f"{e.engine} ({e.version})" for e in prov.engines) or "none"
-    return Banner("FAIL" if reasons else "PASS", reasons, c, engines, prov.arithmetic,
+    # PASS only when every verdict in scope is decided; accepted INCONCLUSIVE verdicts do not
+    # fail the gate, but the banner still says that not everything was decided
+    verdict = "FAIL" if reasons else ("INCONCLUSIVE" if c.inconclusive else "PASS")
+    if c.accepted:
+        reasons += (f"{c.accepted} INCONCLUSIVE requirement verdicts accepted explicitly "
+                    f"(listed below, each with who accepted it and why)",)
+    return Banner(verdict, reasons, c, engines, prov.arithmetic,
                   prov.crosscheck.statement, approx, goldens)
+
+
+def _errors(inp: ReportInputs) -> list[str]:
+    """What could not be checked, listed before everything else: broken requirements,
+    verdicts that errored, failed points and properties that errored at a point."""
+    out = [v.message().removeprefix("ERROR ") for v in inp.verdicts if v.status == "ERROR"]
+    out += [f"point {r.label} failed: {r.error}" for r in inp.records if not r.ok]
+    broken = {v.requirement.name for v in inp.verdicts if v.point is None}
+    for name, where in property_errors(inp.records).items():
+        if name in broken:      # listed above, with its file:line
+            continue
+        out.append(f"property {name} errored at {len(where)} point(s), e.g. {where[0][0]}: "
+                   f"{where[0][1]}")
+    return out
 
 
 def _figure(inp: ReportInputs, stem: str) -> dict[str, str] | None:
@@ -226,10 +249,12 @@ def context(inp: ReportInputs) -> dict[str, Any]:
     sweep_rel = _rel(inp.sweep_file) if inp.sweep_file else ""
     return {
         "title": TITLE, "doc": doc, "game": inp.game, "banner": banner, "prov": prov, "views": views,
+        "errors": _errors(inp),
+        "inconclusive": [v.message() for v in inp.verdicts if v.status == "INCONCLUSIVE"],
         "matrix": matrix(views, thin), "gsn": diagram, "evidence": evidence,
         "robust": robust, "thin": thin,
-        "deviations": [e for e in evidence
-                       if e.status in ("XFAIL", "XPASS", "FAIL", "ERROR", "INCONCLUSIVE")],
+        "deviations": [e for e in evidence if e.status in ("XFAIL", "XPASS", "FAIL", "ERROR",
+                                                           "INCONCLUSIVE")],
         "approx_rows": approx_rows, "approx_sentence": approx,
         "belief": tb.table(inp.belief),
         "assumptions": tb.table(ptab[ptab["parameter"].str.match(r"^(estimator|fatigue|numerics)\.")]),

@@ -24,21 +24,24 @@ class Counts:
     xpass: int
     errors: int
     inconclusive: int = 0
+    accepted: int = 0            # of the inconclusive ones, accepted explicitly
 
     @property
     def total(self) -> int:
-        return self.passed + self.failed + self.xfail + self.xpass + self.errors + self.inconclusive
+        return (self.passed + self.failed + self.xfail + self.xpass + self.errors
+                + self.inconclusive)
 
     def sentence(self) -> str:
         return (f"{self.passed} passed, {self.failed} failed, {self.xfail} expected failures, "
                 f"{self.xpass} unexpected passes, {self.errors} errors, {self.inconclusive} "
-                f"inconclusive")
+                f"inconclusive ({self.accepted} accepted)")
 
 
 def count(verdicts: Sequence[Any]) -> Counts:
     s = [v.status for v in verdicts]
     return Counts(s.count("PASS"), s.count("FAIL"), s.count("XFAIL"), s.count("XPASS"),
-                  s.count("ERROR"), s.count("INCONCLUSIVE"))
+                  s.count("ERROR"), s.count("INCONCLUSIVE"),
+                  sum(1 for v in verdicts if v.status == "INCONCLUSIVE" and v.is_accepted))
 
 
 def anchor(name: str) -> str:
@@ -101,10 +104,11 @@ class RequirementView:
     counts: Counts
     min_margin: float | None                      # smallest margin of the passing verdicts
     worst_margin: float | None                    # smallest margin of the failing verdicts
-    status: str                                   # worst verdict: FAIL > ERROR > XPASS > XFAIL > PASS
+    status: str                                   # worst verdict: FAIL > ERROR > XPASS > INCONCLUSIVE > XFAIL > PASS
     evidence: tuple[Evidence, ...]
     layer: str = "both"                           # "game": checked by the game alone
     game_counts: str = ""                         # the game verdicts by status
+    error: str = ""                               # the requirement itself is broken (ERROR)
 
 
 @dataclass(frozen=True)
@@ -168,8 +172,9 @@ def _evidence(v: Any, rec: Record | None, idx: int) -> Evidence:
         model_sha256=model.sha256 if model else "",
         engine=run.engine if run else "", engine_version=run.engine_version if run else "",
         seconds=res.seconds if res else None,
-        note="; ".join(x for x in (v.expected_failure, v.error or (
-            getattr(v, "reason", "") if v.status in ("FAIL", "INCONCLUSIVE") else "")) if x),
+        note="; ".join(dict.fromkeys(x for x in (
+            v.expected_failure, v.error, getattr(v, "reason", "") if v.status in (
+                "FAIL", "INCONCLUSIVE") else "", v.acceptance()) if x)),
         finite=getattr(v, "finite_status", v.status),
         game_status=game.status if game is not None else "",
         game=game.text() if game is not None else "")
@@ -199,6 +204,8 @@ def requirement_views(requirements: Sequence[Any], verdicts: Sequence[Any],
         mine = [v for v in verdicts if v.requirement.name == req.name]
         ev = []
         for v in mine:
+            if v.point is None:     # the requirement itself is broken: no point to show
+                continue
             ev.append(_evidence(v, index.get(v.point.label()), k))
             k += 1
         margins = [v.margin for v in mine if v.margin is not None and v.status == "PASS"]
@@ -213,7 +220,7 @@ def requirement_views(requirements: Sequence[Any], verdicts: Sequence[Any],
             worst_margin=min(failing) if failing else None,
             status=_worst([v.status for v in mine]), evidence=tuple(ev),
             layer=next((getattr(v, "layer", "both") for v in mine), "both"),
-            game_counts=_game_counts(ev)))
+            game_counts=_game_counts(ev), error=req.error or ""))
     return out
 
 
