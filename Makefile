@@ -33,7 +33,7 @@ check-models: $(STAMP)  ## fail if committed models/ differ from a fresh render
 	$(HRC) render --check
 
 sweep: $(STAMP)  ## run the default paper sweep into results/
-	$(HRC) sweep
+	$(HRC) sweep --results results
 
 tables: $(STAMP)  ## collate results/records into results/tables
 	$(HRC) tables
@@ -41,8 +41,10 @@ tables: $(STAMP)  ## collate results/records into results/tables
 figures: $(STAMP)  ## draw results/figures
 	$(HRC) figures
 
+# --results results: make verify (re)writes the committed paper evidence by name; a bare
+# `hrc verify` whose inputs differ from results/tables/inputs.json writes to results/runs/
 verify: $(STAMP)  ## CI gate: render check, sweep, requirements, goldens, report
-	$(HRC) verify
+	$(HRC) verify --results results
 
 beyond: $(STAMP)  ## optimality gap and task-mix robustness into results/beyond/ (~10 min)
 	$(HRC) beyond
