@@ -22,10 +22,12 @@ import pytest
 from generator.cli.main import main
 from generator.engines.base import timed_out_result
 from generator.model.params import DEFAULT_PARAMS
-from generator.pipeline.verdicts import (ACCEPT_FLAG, ApproximationError, Decision,
-                                         approximation_from, evaluate, gate_status)
+from generator.pipeline.gate import GatedVerdict
+from generator.pipeline.verdicts import (ACCEPT_FLAG, ApproximationError, approximation_from,
+                                         evaluate)
 from generator.pipeline.verify import verify
 from generator.props.files import read_properties
+from generator.props.layers import GameEvidence
 from generator.props.requirements import read_requirement_file
 
 SWEEP = """
@@ -220,13 +222,34 @@ def test_a_result_out_of_its_time_budget_is_inconclusive(broken):
     assert v.status == "INCONCLUSIVE" and "time budget" in v.reason and v.fails_gate
 
 
-def test_gate_status_combines_the_model_and_the_game():
-    P, F, I, E = (Decision(s) for s in ("PASS", "FAIL", "INCONCLUSIVE", "ERROR"))
-    assert gate_status(P) == P and gate_status(I) == I
-    assert gate_status(I, P) == P and gate_status(I, F) == F
-    assert gate_status(P, I) == P and gate_status(P, P) == P
-    assert gate_status(P, F).status == "INCONCLUSIVE"      # conflicting evidence
-    assert gate_status(E, P) == E and gate_status(P, E) == E
+def _game(status: str) -> GameEvidence:
+    return GameEvidence(status, 1000, 0.5, 0.45, 0.55, 0.99, "Clopper-Pearson", "")
+
+
+def test_an_inconclusive_finite_verdict_is_decided_by_the_game_or_accepted(broken, tmp_path):
+    """The finite layer's INCONCLUSIVE goes through issue 26's rule (pipeline/gate.py): a
+    deciding game decides it; an undecided game leaves it INCONCLUSIVE, which fails the gate
+    unless an ACCEPT_INCONCLUSIVE line covers the point."""
+    res, _, _ = broken
+    records = _plain(res.records)
+    lined = tmp_path / "req.props"
+    lined.write_text('// ACCEPT_INCONCLUSIVE (x=0): waiting for more paths\n'
+                     '"req_ok": R{"c_rate"}>=0.9 [ F "end" ];\n')
+    approx = approximation_from(_rows(records, {x: 10.0 for x in range(3)}))   # all inside
+    finite = evaluate(_ok_requirements(lined), records, approx)
+    assert {v.status for v in finite} == {"INCONCLUSIVE"}
+    by_x = {v.point.x: v for v in finite}
+    game = {0: _game("UNDECIDED"), 1: _game("UNDECIDED"), 2: _game("PASS")}
+    gated = {v.point.x: GatedVerdict(v, game[v.point.x]) for v in by_x.values()}
+    assert gated[2].status == "PASS" and not gated[2].fails_gate
+    assert gated[1].status == "INCONCLUSIVE" and gated[1].fails_gate
+    assert gated[0].status == "INCONCLUSIVE" and gated[0].is_accepted and not gated[0].fails_gate
+    assert gated[0].message().endswith(f"accepted by {lined}:1 (waiting for more paths)")
+    assert GatedVerdict(by_x[0], _game("FAIL")).status == "FAIL"
+    # a broken requirement stays one ERROR line naming its file:line
+    (broken_one,) = [v for v in res.verdicts if v.requirement.name == "req_syntax"]
+    assert broken_one.status == "ERROR" and broken_one.fails_gate
+    assert broken_one.message().startswith(f"ERROR {broken[1]}:4:")
 
 
 def test_the_measured_error_includes_the_half_width():
