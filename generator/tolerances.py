@@ -67,6 +67,13 @@ CTMC_THRESHOLD_MARGIN = 1e-9
 """A bound ``R>=c [ I=t ]`` on a CTMC whose value lies within this (relative to max(1, |c|))
 of c is not decided from the uniformised value (reported undecidable instead)."""
 
+PARETO_SAME = 1e-9
+"""Two vertices of a Pareto curve closer than this in every objective are one point."""
+
+PARETO_POINT_TOL = 1e-5
+"""A Pareto curve matches a RESULT list of points when every point of each has a point of
+the other within this in every coordinate (absolute): PRISM's ``Point.isCloseTo``."""
+
 RESULT_REL_TOL = 1e-5
 """A ``// RESULT`` golden passes when the value is within this, relative (as ``prism -test``);
 an expected 0 needs an absolute difference within it."""

@@ -30,6 +30,7 @@ RESULT_KINDS = (
     "pomdp-bounds",  # POMDP: lower and upper bound (value only if they coincide)
     "estimate",  # statistical estimate (simulation); lower/upper = confidence interval
     "parametric",  # rational function in the open parameters (``exact`` holds it)
+    "pareto",  # multi-objective Pareto curve: ``points`` holds its vertices (objectives in order)
 )
 
 
@@ -49,6 +50,7 @@ class PropertyResult:
     # it decided this property: no value, ``error`` says which budget; the verdict layer
     # reads it as INCONCLUSIVE, never as PASS or FAIL
     timed_out: bool = False
+    points: tuple[tuple[float, ...], ...] = ()  # kind "pareto": the Pareto curve's vertices
 
     @property
     def ok(self) -> bool:
@@ -162,6 +164,8 @@ def format_result(result: PropertyResult, *, exact: bool = False) -> str:
         return "true" if result.value else "false"
     if result.kind == "parametric" and result.exact is not None:
         return result.exact
+    if result.kind == "pareto":
+        return "[" + ",".join("(" + ",".join(format_number(x) for x in pt) + ")" for pt in result.points) + "]"
     if exact and result.exact is not None:
         return result.exact
     if result.kind.startswith("pomdp"):

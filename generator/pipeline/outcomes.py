@@ -21,6 +21,7 @@ from typing import Any
 
 from generator.engines.base import CheckRun, PropertyResult, format_bounds, format_result
 from generator.props.files import NamedProperty, ResultAnnotation
+from generator.tolerances import PARETO_POINT_TOL
 
 PASS, FAIL, UNSUPPORTED_STATUS = "PASS", "FAIL", "UNSUPPORTED"
 
@@ -72,6 +73,8 @@ def evaluate_annotation(result: PropertyResult, annot: ResultAnnotation, *, tol:
         return _error_outcome(result, annot)
     if annot.kind == "error":
         return FAIL, "expected an error"
+    if annot.kind == "pareto" or result.kind == "pareto":
+        return _pareto_outcome(result, annot)
     if annot.kind == "bool":
         if not isinstance(result.value, bool):
             return FAIL, "expected a Boolean"
@@ -131,6 +134,22 @@ def evaluate_annotation(result: PropertyResult, annot: ResultAnnotation, *, tol:
         if consistent:
             return UNSUPPORTED_STATUS, f"inconclusive: only a POMDP {'lower' if lo is not None else 'upper'} bound {bound:.6g}"
     return FAIL, ""
+
+
+def _pareto_outcome(result: PropertyResult, annot: ResultAnnotation) -> tuple[str, str]:
+    """PRISM's rule: as many points, and each point of either curve within PARETO_POINT_TOL of one of the other."""
+    if annot.kind != "pareto":
+        return FAIL, f"got a Pareto curve, expected {annot.text}"
+    if result.kind != "pareto":
+        return FAIL, "expected a Pareto curve"
+    got = [tuple(p) for p in result.points]
+    want = [tuple(p) for p in annot.points]
+    if len(got) != len(want):
+        return FAIL, f"{len(got)} Pareto point(s), expected {len(want)}"
+    close = lambda a, b: len(a) == len(b) and all(abs(x - y) < PARETO_POINT_TOL for x, y in zip(a, b))  # noqa: E731
+    if all(any(close(w, g) for g in got) for w in want) and all(any(close(g, w) for w in want) for g in got):
+        return PASS, ""
+    return FAIL, "the Pareto points differ"
 
 
 def first_matching(prop: NamedProperty, constants: Mapping[str, object]) -> ResultAnnotation | None:

@@ -219,7 +219,8 @@ def result_from_json(d: Mapping[str, Any]) -> PropertyResult:
                           exact=d.get("exact"), lower=_float(d.get("lower")),
                           upper=_float(d.get("upper")), kind=d["kind"], error=d.get("error"),
                           seconds=d.get("seconds", 0.0), note=d.get("note"),
-                          timed_out=bool(d.get("timed_out", False)))
+                          timed_out=bool(d.get("timed_out", False)),
+                          points=tuple(tuple(float(x) for x in pt) for pt in d.get("points", ())))
 
 
 def _constants(d: Mapping[str, Any]) -> dict[str, Any]:

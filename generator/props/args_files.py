@@ -42,9 +42,9 @@ _IGNORED = {
     "-bscc", "-nobscc", "-symm", "-fb", "-mdpmultistrat", "-prodmodelcheck", "-noprobchecks", "-nossdetect",
     "-ssdetect", "-zerorewardcheck", "-nozerorewardcheck", "-dd", "-nodd",
     "-pathviaautomata",  # PRISM computes every path formula through an automaton: the same values
+    "-pareto",  # multi(...) with two numerical objectives is a Pareto curve here anyway
 }
-_UNSUPPORTED = {"-fair": "PRISM's fairness option for MDPs (-fair)", "-param": "PRISM's parametric mode (-param)",
-                "-pareto": "Pareto curves (-pareto)"}
+_UNSUPPORTED = {"-fair": "PRISM's fairness option for MDPs (-fair)", "-param": "PRISM's parametric mode (-param)"}
 _MODEL_TYPES = {"-dtmc": "dtmc", "-ctmc": "ctmc", "-mdp": "mdp"}
 
 

@@ -23,7 +23,7 @@ from typing import Any
 from generator.props.constants import binding_matches
 from generator.props.prism_lang import Binary, Func, Ident, Lit, Node, PrismSyntaxError, Unary, Ite, parse_expression
 
-RESULT_KINDS = ("number", "bool", "infinity", "nan", "unknown", "interval", "error", "expression", "invalid")
+RESULT_KINDS = ("number", "bool", "infinity", "nan", "unknown", "interval", "error", "expression", "invalid", "pareto")
 
 # PRISM's own pattern: RESULT[ \t]*(\(([^\)]+)\))?[ \t]*:[ \t]*([^ \t\n\r]+)
 RESULT_PATTERN = re.compile(r"RESULT[ \t]*(?:\((?P<consts>[^)]+)\))?[ \t]*:[ \t]*(?P<value>[^ \t\n\r]+)")
@@ -46,6 +46,7 @@ class ResultAnnotation:
     upper: Fraction | None = None
     error: str | None = None  # kind "error": the expected message words ("" = any); "invalid": why
     approximate: bool = False  # "~value"
+    points: tuple[tuple[float, float], ...] = ()  # kind "pareto": [(x1,y1),(x2,y2),...]
 
     def applies_to(self, binding: Mapping[str, object]) -> bool:
         """True when the annotation's constants all have these values in ``binding``."""
@@ -94,6 +95,14 @@ def parse_result_value(text: str, *, line: int = 0, constants: tuple[tuple[str, 
         return ResultAnnotation(kind="infinity", number=float("-inf") if body.startswith("-") else float("inf"), **common)
     if body == "NaN":
         return ResultAnnotation(kind="nan", number=float("nan"), **common)
+    if re.fullmatch(r"\[\s*\(.*\)\s*\]", body):  # a Pareto curve, PRISM's checkParetoAgainstExpectedResultString
+        try:
+            pts = tuple((float(a), float(b)) for a, b in re.findall(r"\(([^,]*),([^)]*)\)", body))
+        except ValueError:
+            pts = ()
+        if not pts:
+            return ResultAnnotation(kind="invalid", error=f"bad RESULT Pareto curve {s!r}: expected [(x,y),...]", **common)
+        return ResultAnnotation(kind="pareto", points=pts, **common)
     m = re.fullmatch(r"\[([^,]+),([^,]+)\]", body)
     if m:
         try:

@@ -33,11 +33,18 @@ EXPECTED = {
     "dtmcs/bounded-reach/bounded-reach-1.pm.props": (150, 0),  # 6 RESULT: Error (negative, empty bounds)
     "dtmcs/bounded-reach/bounded-reach-2.pm.props": (9, 0),
     "pomdps/3x3grid.prism.props": (1, 0),
-    "pomdps/3x3grid_bounded.prism.props": (1, 0),  # K=2 from the model's own 3x3grid_bounded.prism.args  # a label in the property file used as a state filter
+    "pomdps/3x3grid_bounded.prism.props": (1, 0),  # K=2 from the model's own 3x3grid_bounded.prism.args
+    "mdps/multi-pareto/test1.nm.props": (2, 0),  # Pareto curves, PRISM's [(x,y),...] syntax
+    "mdps/multi-pareto/test2.nm.props": (1, 0),
+    "mdps/multi-pareto/simple2.nm.props": (3, 0),
+    # PRISM 4.10 itself fails this one (it keeps the dominated point (12.99995, 3.99999))
+    "mdps/multi-pareto/multiobj_dominated_point.prism.props": (1, 0),  # a label in the property file used as a state filter
     "mdps/decl.nm.props": (28, 0),  # label/const declarations, func(...), filter(forall, ...), model constants
 }
-# files whose RESULT lines were written here from PRISM's output -> PRISM's switches for them
-WRITTEN_HERE = {"ctmcs/deadlock_rewards.sm.props": [], "dtmcs/deadlock_rewards.pm.props": [],
+# files whose RESULT lines were written here from PRISM's output, and PRISM's files whose new
+# capability (Pareto curves) is checked against PRISM 4.10 itself -> PRISM's switches for them
+WRITTEN_HERE = {"mdps/multi-pareto/test1.nm.props": [], "mdps/multi-pareto/test2.nm.props": [],
+                "mdps/multi-pareto/simple2.nm.props": [],"ctmcs/deadlock_rewards.sm.props": [], "dtmcs/deadlock_rewards.pm.props": [],
                 "dtmcs/herman.pctl": ["-const", "k=1:2:3,K=1:1:4"], "mdps/decl.nm.props": ["-const", "k=0:1"]}
 
 

@@ -553,3 +553,31 @@ def test_model_args_combine_with_props_args() -> None:
                                                          ("K=3,T=1", True, ()), ("K=3", True, ("2",))]
     assert runs[0].ignored == ("-pathviaautomata",) and runs[0].source == "m.args:1 + p.args:1"
     assert combine([], props) == props and combine(model, []) == model
+
+
+def test_pareto_results_compare_as_prisms_harness() -> None:
+    """ResultTesting.checkParetoAgainstExpectedResultString: same number of points, and each
+    point of either list within 1e-5 (every coordinate) of one of the other, in any order."""
+    annot = parse_result_value("[(0,1),(0.6,0.4)]")
+    assert annot.kind == "pareto" and annot.points == ((0.0, 1.0), (0.6, 0.4))
+    assert parse_result_value("[(0,1),(x,0.4)]").kind == "invalid"
+    assert parse_result_value("[0.2,0.3]").kind == "interval"
+
+    def res(*pts: tuple[float, float]) -> PropertyResult:
+        return _res(kind="pareto", value=None, points=pts)
+
+    assert evaluate_annotation(res((0.6, 0.39999999999999997), (0.0, 1.0)), annot, tol=1e-5)[0] == "PASS"
+    assert evaluate_annotation(res((0.6, 0.400011), (0.0, 1.0)), annot, tol=1e-5)[0] == "FAIL"
+    assert evaluate_annotation(res((0.0, 1.0)), annot, tol=1e-5)[0] == "FAIL"
+    assert evaluate_annotation(res((0.0, 1.0), (0.0, 1.0000001)), annot, tol=1e-5)[0] == "FAIL"  # a point unmatched
+    assert evaluate_annotation(_res(value=0.6), annot, tol=1e-5)[0] == "FAIL"
+
+
+def test_pareto_front_drops_dominated_vertices() -> None:
+    """Storm's under-approximation for PRISM's multiobj_dominated_point test has the dominated
+    vertex (12.999, 4.0) beside (5, 4) (both objectives minimised)."""
+    from generator.engines.storm.multi import pareto_front
+
+    assert pareto_front([(12.999137399876775, 3.9999999999927924), (5.0, 3.999999999999999)], [False, False]) == (
+        (5.0, 3.999999999999999),)
+    assert pareto_front([(0.6, 0.4), (0.0, 1.0), (0.0, 0.0)], [True, True]) == ((0.0, 1.0), (0.6, 0.4))

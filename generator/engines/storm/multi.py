@@ -5,6 +5,8 @@ Storm's Pareto (PCAA) method stops at an absolute precision of 1e-4 by default, 
 
 * numerical queries (``multi(Pmax=? [..], P>=p [..])``) run with ``PRECISION`` (1e-9, absolute;
   an engine's ``multi_precision`` replaces it);
+* with two or more numerical objectives the answer is a Pareto curve (kind ``pareto``): the
+  non-dominated vertices of Storm's under-approximation, as PRISM prints its "real points";
 * Boolean achievability queries (every objective has a bound) are decided from the numerical
   optimum of the first objective under the other constraints: achievable iff that optimum
   meets the first bound. When the optimum is within ``PRECISION``·10 of the bound, Storm
@@ -25,7 +27,7 @@ from generator.engines.base import UNSUPPORTED, PropertyResult, error_result
 from generator.engines.storm.plan import Prepared
 from generator.props.prism_lang import Func, Query, parse_property, strip_parens, to_text
 from generator.props.results import evaluate_constant_expression
-from generator.tolerances import MULTI_PRECISION
+from generator.tolerances import MULTI_PRECISION, PARETO_SAME
 
 PRECISION = Fraction(repr(MULTI_PRECISION))
 
@@ -39,6 +41,21 @@ def _environment(stormpy: Any, precision: Fraction) -> Any:
 def _value(res: Any, init: int) -> float:
     v = res.get_value(init)
     return float(Fraction(str(v))) if not isinstance(v, (float, int)) else float(v)
+
+
+def pareto_front(vertices: list[tuple[float, ...]], maximise: list[bool]) -> tuple[tuple[float, ...], ...]:
+    """The non-dominated vertices (each objective in its direction), duplicates (within
+    PARETO_SAME) dropped, sorted: PRISM's "real points" of a Pareto curve."""
+    def better_eq(a: tuple[float, ...], b: tuple[float, ...]) -> bool:
+        return all((x >= y - PARETO_SAME) if up else (x <= y + PARETO_SAME) for x, y, up in zip(a, b, maximise))
+
+    front: list[tuple[float, ...]] = []
+    for v in vertices:
+        if any(better_eq(w, v) and any(abs(x - y) > PARETO_SAME for x, y in zip(w, v)) for w in vertices):
+            continue  # strictly dominated
+        if not any(all(abs(x - y) <= PARETO_SAME for x, y in zip(w, v)) for w in front):
+            front.append(v)
+    return tuple(sorted(front))
 
 
 def check_multi(stormpy: Any, prog: Any, built: Any, p: Prepared, prop: Any, *,
@@ -60,6 +77,12 @@ def check_multi(stormpy: Any, prog: Any, built: Any, p: Prepared, prop: Any, *,
         res = stormpy.model_checking(built, prop, environment=env)
         if res is None:
             return error_result(p.prop, f"{UNSUPPORTED}Storm has no multi-objective procedure for this query")
+        if res.is_pareto_curve_check_result():
+            maximise = [isinstance(o, Query) and o.rel.startswith("max") for o in objectives]
+            points = pareto_front([tuple(float(x) for x in v) for v in res.get_under_approximation().vertices], maximise)
+            return PropertyResult(value=None, exact=None, lower=None, upper=None, kind="pareto", points=points,
+                                  **{**base, "note": f"Pareto curve: vertices of Storm's under-approximation "
+                                                     f"(precision {float(prec):g})"})
         if res.is_qualitative():
             return PropertyResult(value=bool(res[inits[0]]), exact=None, lower=None, upper=None, kind="numeric", **base)
         return PropertyResult(value=_value(res, inits[0]), exact=None, lower=None, upper=None, kind="numeric", **base)

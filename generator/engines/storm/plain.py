@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 import time
 import re
 from fractions import Fraction
@@ -124,8 +125,7 @@ def _discretised(engine: Any, stormpy: Any, canonic: Any, prop: Any, under: Any,
 
 
 def _with_seconds(res: PropertyResult, seconds: float) -> PropertyResult:
-    return PropertyResult(name=res.name, text=res.text, value=res.value, exact=res.exact, lower=res.lower,
-                          upper=res.upper, kind=res.kind, error=res.error, seconds=seconds, note=res.note)
+    return replace(res, seconds=seconds)
 
 
 def _to_float(v: Any) -> float:
