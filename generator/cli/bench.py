@@ -44,6 +44,15 @@ def run(args: argparse.Namespace) -> int:
               f"{int(r['jobs'])} jobs, {r['seconds']:.1f} s, {int(r['states_per_round'])} "
               f"states per round, {int(r['answered'])}/{int(r['properties'])} properties "
               f"answered, {int(r['errors'])} failed points")
+    print("1e. the batched Storm engine (1 job unless said; same run; ratios to the bare build and "
+          "to the paper sweep):")
+    for _, r in frames["batched"].iterrows():
+        extra = ("" if r["run"].startswith("bare") else
+                 f", {int(r['properties'])} properties, {int(r['batched'])} batched, "
+                 f"{int(r['full_model_builds'])} full-model builds, {int(r['errors'])} errors")
+        print(f"   {r['run']:40s} {int(r['points'])} points, {int(r['jobs'])} jobs: {r['seconds']:.1f} s "
+              f"(x{r['ratio_to_bare_build']:.2f} bare build, x{r['ratio_to_paper_sweep']:.2f} paper sweep)"
+              f"{extra}")
     print("2. PRISM (ratio = PRISM time / runner time, measured in this run):")
     for line in prism_lines(frames["prism"]):
         print(line)

@@ -2,7 +2,7 @@
 
     hrc check MODEL PROPS [--const SPEC] [--engine storm|prism|both] [--exact]
               [--prop NAME ...] [--json] [--export results.csv] [--test] [--strict]
-              [--tol 1e-5] [--no-args-file] [--parametric NAMES]
+              [--tol 1e-5] [--no-args-file] [--parametric NAMES] [--explain]
 
 Prints a table property × constants → value (exact fractions with ``--exact``).
 ``--export`` writes PRISM's CSV results layout (as ``prism -exportresults F:csv``).
@@ -12,6 +12,10 @@ last line is ``N passed, N failed, N unsupported``. A ``PROPS.args`` file beside
 file (one run's PRISM options per line: ``-const``, ``-exact``, ``-dtmc``...) makes one run per
 line (unless ``--const`` is given, which replaces those runs). Each property is checked on its own: one that cannot be parsed or answered is reported
 and the others still run.
+
+``--explain`` checks nothing: it prints, per property, how the sweep runner's Storm fast path
+answers it on this model -- on the compact form (the translation and its rule) or on the full
+model (the reason), batched in one pass or by Storm per property (the reason).
 
 Exit codes: 0 nothing failed; 1 a test FAILed, the engines disagree, or (without ``--test``) a
 property errored; ``--strict`` also 1 on any unsupported property; 2 bad input (one
@@ -27,7 +31,7 @@ from pathlib import Path
 
 from generator.cli.sweep import budget_arg
 from generator.errors import HrcError
-from generator.pipeline.check import CheckRequest, run_request
+from generator.pipeline.check import CheckRequest, explain_request, run_request
 from generator.pipeline.check_output import error_lines, format_json, format_text, results_csv
 from generator.tolerances import RESULT_REL_TOL
 
@@ -49,6 +53,9 @@ def add_check_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--no-args-file", action="store_true",
                         help="with --test: ignore a PROPS.args file beside the property file")
     parser.add_argument("--tol", type=float, default=RESULT_REL_TOL, help="relative tolerance for --test and cross-checks (default 1e-5)")
+    parser.add_argument("--explain", action="store_true",
+                        help="print, per property, how the sweep runner answers it on this model (compact "
+                             "form or full model, batched or by Storm per property) and why; checks nothing")
     parser.add_argument("--parametric", metavar="NAMES", default=None,
                         help="leave these double constants open (comma-separated, e.g. p) and print "
                              "exact rational functions of them (stormpy's parametric engine; small models)")
@@ -70,6 +77,10 @@ def _request(args: argparse.Namespace) -> CheckRequest:
 def run_check(args: argparse.Namespace) -> int:
     """Run ``hrc check`` with parsed arguments; returns the exit code (never exits)."""
     try:
+        if getattr(args, "explain", False):
+            for name, how in explain_request(_request(args)):
+                sys.stdout.write(f"{name}: {how}\n")
+            return 0
         report = run_request(_request(args))
         if args.export is not None:
             first = report.configs[0]

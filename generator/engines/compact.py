@@ -114,8 +114,8 @@ def check_with_compact(engine: Any, *, full_path: Path, full_text: str, compact_
              if fprops else None)
     # a verdict PRISM withdrew on the compact form (value at the bound; its exact engine has no
     # bounded until) is asked again on the full model, where the path is unbounded
-    retry = [p for p, t in plans if t and run_c is not None and _unbounded(p.text)
-             and withdrawn_at_bound(run_c.result(p.name))]
+    retry = [p for p, t in plans if t and run_c is not None
+             and withdrawn_at_bound(run_c.result(p.name)) and _unbounded(p.text)]
     run_r = None
     if retry:
         try:

@@ -19,6 +19,7 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
+from generator.engines.batched import explain_on_fast_path
 from generator.engines.base import CheckRun, Engine, PropertyResult, error_result
 from generator.engines.crosscheck import Tolerance, cross_check
 from generator.engines.registry import engines_for, with_budget  # the one engine registry
@@ -208,6 +209,17 @@ def _run_config(req: CheckRequest, opts: RunOptions, pfile: PropertyFile, engine
 def _refined(engine: Engine, resolution: int) -> Engine:
     """Storm with POMDP bound refinement up to ``resolution`` (other engines as they are)."""
     return replace(engine, pomdp_max_resolution=resolution) if isinstance(engine, StormEngine) else engine
+
+
+def explain_request(req: CheckRequest) -> list[tuple[str, str]]:
+    """``hrc check --explain``: per selected property, how the sweep runner's Storm fast path
+    answers it on this model (compact form or full model, batched or per property) and why."""
+    if not req.model.is_file():
+        raise HrcError(f"{req.model}: model file not found")
+    pfile = read_property_file(path=req.props)
+    text = req.model.read_text()
+    return [(p.name, explain_on_fast_path(p, text))
+            for p in select_properties(pfile.properties, list(req.prop_names))]
 
 
 def run_request(req: CheckRequest) -> CheckReport:

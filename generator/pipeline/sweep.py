@@ -220,9 +220,18 @@ def params_for(spec: SweepSpec, point: Point) -> Params:
     return params
 
 
+_RENDERED: dict[tuple[Any, ...], Any] = {}
+
+
 def _cached_render(tables: GameTables, form: str, design_mix: float) -> tuple[Path, str]:
-    """Render a model into results/cache/models/<name>_<sha16>.<ext> (written once)."""
-    rendered = render_model(tables, form, design_mix)
+    """Render a model into results/cache/models/<name>_<sha16>.<ext> (written once); the text
+    is kept per process for the points that share it (one model, three strategies)."""
+    key = (tables.params.digest(), tables.robot.name, form, design_mix)
+    if key not in _RENDERED:
+        if len(_RENDERED) > 8:
+            _RENDERED.clear()
+        _RENDERED[key] = render_model(tables, form, design_mix)
+    rendered = _RENDERED[key]
     ext = ".compact.pm" if form == COMPACT else ".pm"
     digest = hashlib.sha256(rendered.text.encode()).hexdigest()[:16]
     path = RESULTS / "cache" / "models" / f"{rendered.path.name[:-len(ext)]}_{digest}{ext}"

@@ -10,6 +10,9 @@ Measurements only -- nothing here asserts a time.
 1d. the game verdicts of the paper sweep (statistical model checking of every requirement
    at every point, pipeline/game_verdicts.py) on 2 jobs, as a ratio to the finite-model
    sweep on 2 jobs measured in the same run (issue 26);
+1e. the batched Storm engine (generator/studies/bench_batched.py): the paper sweep against
+   the bare stormpy build of the same compact models, with a held-out property file, and
+   with fatigue spells, all in one run;
 2. PRISM, when it is installed (else the reason it is skipped): the same sweep through the
    PRISM CLI, PRISM on the full model and PRISM's simulator, each as a ratio to the runner
    (generator/studies/bench_prism.py);
@@ -44,6 +47,7 @@ from generator.pipeline.sweep import (SweepSpec, compact_model_for, load_sweep, 
 from generator.props.files import read_properties
 from generator.props.requirements import read_requirement_file
 from generator.render.prism import COMPACT, horizon_steps, render_model
+from generator.studies.bench_batched import batched_cost
 from generator.studies.bench_forward import forward_cost
 from generator.studies.bench_prism import prism_bench
 from generator.studies.fastpath import compact_text
@@ -192,6 +196,9 @@ def bench(*, quick: bool = False, out_dir: Path = RESULTS / "bench") -> dict[str
 
     # 1c. the paper sweep through the forward engine, per fatigue representation (issue 16)
     frames["forward"] = forward_cost(quick=quick)
+
+    # 1e. the batched Storm engine: paper sweep vs bare build, held-out file, spells (issue 28)
+    frames["batched"] = batched_cost(quick=quick)
 
     # 2. PRISM: the same sweep through the PRISM CLI, the full model, the simulator (bench_prism)
     frames["prism"] = prism_bench(spec, runner_seconds=runner, runner_points=len(points(spec)), quick=quick)

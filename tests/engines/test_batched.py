@@ -14,7 +14,7 @@ import pytest
 
 stormpy = pytest.importorskip("stormpy")
 
-from generator.engines.batched import BatchedStormEngine, explain, same_value  # noqa: E402
+from generator.engines.batched import BatchedStormEngine, explain, explain_on_fast_path, same_value  # noqa: E402
 from generator.engines.batched.arrays import from_storm  # noqa: E402
 from generator.engines.batched.passes import layers  # noqa: E402
 from generator.engines.compact import check_with_compact  # noqa: E402
@@ -164,3 +164,34 @@ def _compact_text(p: NamedProperty, full_text: str, k: int) -> str:
 
 def _complement(r) -> bool:
     return "as 1 - " in (r.note or "")
+
+
+@pytest.mark.parametrize("text,expected", [
+    ('R{"time"}=? [ F r=50 ]', "compact form as R{\"time\"}=? [ C<=151 ] (target first holds at step 151); batched"),
+    ('P=? [ G (r>=10 => trust>=2) ]', "compact form as 1 - P=? [ F[31,301] !(trust>=2) ]"),
+    ('P>=0.9 [ G (r>=10 => trust>=2) ]', "compact form as P<=0.1 [ F[31,301] !(trust>=2) ]"),
+    ('R{"time"}=? [ F (r=2 & trust>=4) ]', "full model, not the compact form: reward to a target that is not "
+                                           "reached at one fixed step"),
+    ('P=? [ F (r<2 | trust>=6) ]', "full model, not the compact form: target holds in several round windows"),
+    ('P>=1 [ F<=30 trust>=4 ]', "compact form as P>=1 [ F<=30 trust>=4 ] (step window); Storm per property: "
+                                "a probability bound of 0 or 1"),
+    ('P=? [ F "end" & task=0 ]', "full model, not the compact form: formula on task at the end state; "
+                                 "Storm per property: unbounded path formula"),
+])
+def test_explain_says_where_and_why(text, expected):
+    """``hrc check --explain``: the fast path's route for a property of the paper's model."""
+    model = Path(__file__).resolve().parents[2] / "models" / "hrc_high_p0.5.pm"
+    how = explain_on_fast_path(NamedProperty("q", text, 1), model.read_text())
+    assert how.startswith(expected), how
+
+
+def test_check_explain_cli(tmp_path, capsys):
+    from generator.cli.main import main  # noqa: PLC0415 - the CLI, only for this test
+
+    props = tmp_path / "q.props"
+    props.write_text('"t50": R{"time"}=? [ F r=50 ];\n"two": P=? [ F (r<2 | trust>=6) ];\n')
+    model = Path(__file__).resolve().parents[2] / "models" / "hrc_high_p0.5.pm"
+    assert main(["check", str(model), str(props), "--explain"]) == 0
+    out = capsys.readouterr().out.splitlines()
+    assert out[0].startswith("t50: compact form as") and out[0].endswith("batched (one forward pass)")
+    assert out[1].startswith("two: full model, not the compact form: target holds in several round windows")

@@ -8,6 +8,6 @@ rest and, with ``reference``, for everything as a cross-check).
 
 from __future__ import annotations
 
-from generator.engines.batched.engine import BatchedStormEngine, Explained, explain, same_value
+from generator.engines.batched.engine import BatchedStormEngine, Explained, explain, explain_on_fast_path, same_value
 
-__all__ = ["BatchedStormEngine", "Explained", "explain", "same_value"]
+__all__ = ["BatchedStormEngine", "Explained", "explain", "explain_on_fast_path", "same_value"]

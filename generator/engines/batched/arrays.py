@@ -10,7 +10,6 @@ at a million transitions. What is read is exactly the model Storm checks.
 from __future__ import annotations
 
 import json
-import tarfile
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
@@ -58,9 +57,45 @@ def from_storm(stormpy: Any, model: Any) -> ModelArrays:
         opts.compression = stormpy.developer.storage._storage.CompressionMode.NO_COMPRESSION
         umb = stormpy.developer.storage._storage.sparse_model_to_umb(model, opts)
         stormpy.io.umb_to_archive(umb, str(path), opts)
-        with tarfile.open(path) as tf:
-            files = {m.name: tf.extractfile(m).read() for m in tf.getmembers() if m.isfile()}
+        files = _untar(path.read_bytes())
     return _read(files)
+
+
+def _untar(raw: bytes) -> dict[str, bytes]:
+    """The regular files of an uncompressed ustar archive (what Storm writes): 512-byte
+    headers (name, octal size, type), each file's data padded to 512 bytes. Read directly:
+    tarfile's member objects cost more than the arrays."""
+    files: dict[str, bytes] = {}
+    at = 0
+    long_name: str | None = None          # from a pax ("x") or GNU ("L") header: the next name
+    while at + 512 <= len(raw):
+        head = raw[at:at + 512]
+        if not head.strip(b"\0"):
+            break
+        name = head[:100].split(b"\0", 1)[0].decode()
+        prefix = head[345:500].split(b"\0", 1)[0].decode()
+        size = int(head[124:136].split(b"\0", 1)[0].strip() or b"0", 8)
+        kind = head[156:157]
+        at += 512
+        data = raw[at:at + size]
+        at += (size + 511) // 512 * 512
+        if kind == b"x":
+            for record in data.decode().splitlines():
+                key, _, value = record.partition(" ")[2].partition("=")
+                if key == "path":
+                    long_name = value
+        elif kind == b"L":
+            long_name = data.split(b"\0", 1)[0].decode()
+        elif kind in (b"0", b"\0"):
+            files[long_name or (f"{prefix}/{name}" if prefix else name)] = data
+            long_name = None
+        elif kind in (b"5", b"g"):
+            long_name = None
+        else:
+            raise ModelFormatError(f"unexpected archive member type {kind!r} ({name})")
+    if "index.json" not in files:
+        raise ModelFormatError("no index.json in Storm's UMB export")
+    return files
 
 
 def _read(files: Mapping[str, bytes]) -> ModelArrays:

@@ -26,7 +26,7 @@ from generator.engines import activity
 from generator.engines.base import CheckRun, PropertyResult, error_result
 from generator.engines.batched.arrays import ModelFormatError, from_storm
 from generator.engines.batched.evaluate import Job, NotBatched, atoms, check_shape, evaluate
-from generator.engines.compact_translate import Untranslatable
+from generator.engines.compact_translate import Untranslatable, explain_property, model_facts
 from generator.engines.compact_translate.fragment import read
 from generator.engines.storm import StormEngine, instantiate, load_program
 from generator.engines.storm import validity
@@ -79,11 +79,10 @@ class BatchedStormEngine:
             return self.storm.check(model=model, properties=properties, constants=constants, exact=exact)
         model = Path(model)
         stormpy = stormpy_module()
-        prog = instantiate(load_program(model), constants=constants, path=model, properties=properties)
+        prog = instantiate(_program(model), constants=constants, path=model, properties=properties)
         if model_kind(prog) != "DTMC":
             return self._storm_only(model, properties, constants, "not a DTMC")
-        ints = {k: v for k, v in {**constant_values(prog), **constants}.items()
-                if isinstance(v, int) and not isinstance(v, bool)}
+        ints = _ints(prog, constants)
         jobs, why = self._jobs(stormpy, prog, properties, ints)
         t0 = time.perf_counter()
         values: dict[str, Any] = {}
@@ -148,13 +147,34 @@ class BatchedStormEngine:
 
     def _jobs(self, stormpy: Any, prog: Any, properties: Sequence[NamedProperty], ints: Mapping[str, int]
               ) -> tuple[dict[str, tuple[list[Any], Job]], dict[str, str]]:
-        jobs: dict[str, tuple[list[Any], Job]] = {}
+        """Each property read into a job, with the Storm properties to build with (parsed in one
+        call; one by one only if that call fails, to find the property Storm rejects)."""
+        read_: dict[str, tuple[list[str], Any, Any]] = {}
         why: dict[str, str] = {}
         for p in properties:
             try:
-                jobs[p.name] = _job(stormpy, prog, p, ints)
+                read_[p.name] = _read(p, ints)
             except (Untranslatable, NotBatched) as exc:
                 why[p.name] = str(exc)
+        texts = [t for ts, _, _ in read_.values() for t in ts]
+        try:
+            flat = stormpy.parse_properties(";\n".join(texts), prog) if texts else []
+        except Exception:  # noqa: BLE001 - one text Storm rejects: parse them one by one below
+            flat = None
+        jobs: dict[str, tuple[list[Any], Job]] = {}
+        i = 0
+        for name, (ts, op, frag) in read_.items():
+            if flat is not None and len(flat) == len(texts):
+                parsed = list(flat[i:i + len(ts)])
+                i += len(ts)
+            else:
+                try:
+                    parsed = [stormpy.parse_properties(t, prog)[0] for t in ts]
+                except Exception as exc:  # noqa: BLE001 - Storm's per-property check reports it
+                    why[name] = f"Storm does not parse it: {str(exc).splitlines()[0]}"
+                    continue
+            labels = {t: str(q.get_raw_formula()) for t, q in zip(ts[1:], parsed[1:])}
+            jobs[name] = (parsed, Job(name, op, frag, labels))
         return jobs, why
 
     def _check_rows(self, prog: Any, model: Path, arrays: Any) -> None:
@@ -177,33 +197,78 @@ class BatchedStormEngine:
             dataclasses.replace(r, note=f"{r.note}; {note}" if r.note else note) for r in run.results))
 
 
-def _job(stormpy: Any, prog: Any, p: NamedProperty, ints: Mapping[str, int]) -> tuple[list[Any], Job]:
-    """The Storm properties to build with (the query and its atoms) and the job."""
+_PROGRAMS: dict[tuple[str, int, int], Any] = {}
+
+
+def _program(path: Path) -> Any:
+    """The parsed program of a model file, once per file version (a sweep checks each compact
+    model at three strategies)."""
+    st = path.stat()
+    key = (str(path.resolve()), st.st_mtime_ns, st.st_size)
+    if key not in _PROGRAMS:
+        if len(_PROGRAMS) > 8:
+            _PROGRAMS.clear()
+        _PROGRAMS[key] = load_program(path)
+    return _PROGRAMS[key]
+
+
+def _read(p: NamedProperty, ints: Mapping[str, int]) -> tuple[list[str], Any, Any]:
+    """The texts to build with (the query and its atoms), the operator and its fragment."""
     text = expand_property_text(p, constants={}) if p.declarations else p.text
     try:
         op, frag = read(text, ints)
         check_shape(op)
     except Untranslatable as exc:
         raise NotBatched(str(exc)) from None
-    atom_texts = atoms(frag, op.path)
-    texts = [text, *atom_texts]
-    try:
-        parsed = [stormpy.parse_properties(t, prog)[0] for t in texts]
-    except Exception as exc:  # noqa: BLE001 - Storm's per-property check reports it
-        raise NotBatched(f"Storm does not parse it: {str(exc).splitlines()[0]}") from None
-    labels = {t: str(q.get_raw_formula()) for t, q in zip(texts[1:], parsed[1:])}
-    return parsed, Job(p.name, op, frag, labels)
+    return [text, *atoms(frag, op.path)], op, frag
 
 
 def explain(engine: BatchedStormEngine, *, model: Path, properties: Sequence[NamedProperty],
             constants: Mapping[str, object]) -> list[Explained]:
     """Per property: batched, or why Storm checks it per property (without building)."""
-    stormpy = stormpy_module()
-    prog = instantiate(load_program(Path(model)), constants=constants, path=Path(model), properties=properties)
-    ints = {k: v for k, v in {**constant_values(prog), **constants}.items()
+    prog = instantiate(_program(Path(model)), constants=constants, path=Path(model), properties=properties)
+    ints = _ints(prog, constants)
+    out = []
+    for p in properties:
+        try:
+            _read(p, ints)
+            out.append(Explained(p.name, True, "batched"))
+        except NotBatched as exc:
+            out.append(Explained(p.name, False, str(exc)))
+    return out
+
+
+def _ints(prog: Any, constants: Mapping[str, object]) -> dict[str, int]:
+    return {k: v for k, v in {**constant_values(prog), **constants}.items()
             if isinstance(v, int) and not isinstance(v, bool)}
-    _, why = engine._jobs(stormpy, prog, properties, ints)
-    return [Explained(p.name, p.name not in why, why.get(p.name, "batched")) for p in properties]
+
+
+def explain_on_fast_path(p: NamedProperty, full_text: str) -> str:
+    """How the sweep runner answers ``p`` on a model of this toolkit (the full DTMC's text):
+    on the compact form, batched or by Storm per property, or on the full model -- and why
+    (``hrc check --explain``). Read from the texts alone; nothing is built."""
+    text = expand_property_text(p, constants={}) if p.declarations else p.text
+    try:
+        facts = model_facts(full_text)
+    except Untranslatable as exc:
+        return f"full model ({exc}); {_batched_text(p, text, {})}"
+    t = explain_property(text, facts)
+    if isinstance(t, str):
+        return f"full model, not the compact form: {t}; {_batched_text(p, text, {'N': facts.rounds})}"
+    try:
+        value_complement = t.complement and read(t.text, {})[0].bound is None   # a bound is flipped instead
+    except Untranslatable:
+        value_complement = t.complement
+    head = f"compact form as {'1 - ' if value_complement else ''}{t.text} ({t.rule})"
+    return f"{head}; {_batched_text(p, t.text, {'N': facts.rounds})}"
+
+
+def _batched_text(p: NamedProperty, text: str, ints: Mapping[str, int]) -> str:
+    try:
+        _read(dataclasses.replace(p, text=text, declarations=()), ints)
+    except NotBatched as exc:
+        return f"Storm per property: {exc}"
+    return "batched (one forward pass)"
 
 
 def _against(res: PropertyResult, ref: PropertyResult) -> PropertyResult:

@@ -72,8 +72,13 @@ def layers(a: ModelArrays, horizon: int) -> Layers | None:
         sets.append(cur)
         order.append(len(sets) - 1)
         rows = m[cur]
-        cur, inv = np.unique(rows.indices, return_inverse=True)
-        block = sp.csr_matrix((rows.data, inv.ravel(), rows.indptr), shape=(len(sets[-1]), len(cur)))
+        hit = np.zeros(a.states, dtype=bool)
+        hit[rows.indices] = True
+        cur = np.flatnonzero(hit)
+        position = np.empty(a.states, dtype=np.int64)
+        position[cur] = np.arange(len(cur))
+        block = sp.csr_matrix((rows.data, position[rows.indices], rows.indptr),
+                              shape=(len(sets[-1]), len(cur)))
         blocks.append(block.T.tocsr())
     return Layers(sets, order, blocks)
 
@@ -109,12 +114,34 @@ def forward(a: ModelArrays, batch: Batch) -> dict[str, np.ndarray]:
     for i, (k, _) in enumerate(batch.instant):
         inst_by_step.setdefault(k, []).append(i)
     layer_rewards = {j: full_rewards[sets[j]] for j in set(order)} if full_rewards is not None else {}
-    masks: dict[int, tuple[np.ndarray, ...]] = {}
-    mults: dict[tuple[int, bytes], np.ndarray] = {}
-    mass = np.zeros((len(sets[order[0]]), 1 + q))
-    mass[np.searchsorted(sets[order[0]], a.initial), :] = 1.0    # column 0: the distribution d_t
+    # a column whose left side is true everywhere carries the distribution itself until its
+    # window opens: it joins the pass at lo (a copy of d_lo); every column leaves after hi.
+    # Between these events the columns' masks depend on the step's layer only.
+    start = [0] + [c.lo if c.left.all() else 0 for c in batch.columns]
+    events = sorted({0} | {int(x) for j in range(1, q + 1) for x in (start[j], lo[j], hi[j])})
+    active = [0]                              # column 0: the distribution d_t
+    mults: dict[tuple[int, int], tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+    mass = np.zeros((len(sets[order[0]]), 1))
+    mass[np.searchsorted(sets[order[0]], a.initial), 0] = 1.0
+    epoch, live_any = -1, False
+    live = absorbed = np.zeros(1)
+    event_set = set(events)
     for t in range(horizon + 1):
         S = sets[order[t]]
+        if t in event_set:
+            if epoch >= 0:
+                until[active] += absorbed
+            joining = [j for j in range(1, q + 1) if start[j] == t]
+            if joining:
+                active = active + joining
+                mass = np.hstack([mass] + [mass[:, :1]] * len(joining))
+            epoch += 1
+            cols = np.array(active)
+            live = ((lo[cols] <= t) & (t <= hi[cols])).astype(float)
+            live[0] = 0.0
+            live_any = bool(live.any())
+            status = np.where(lo[cols] > t, 0, np.where(t < hi[cols], 1, 2))   # before, in, at the end
+            absorbed = np.zeros(len(active))
         d = mass[:, 0]
         for i in by_step.get(t, ()):
             points[i] = d[batch.points[i][1][S]].sum()
@@ -122,20 +149,26 @@ def forward(a: ModelArrays, batch: Batch) -> dict[str, np.ndarray]:
             instant[i] = d @ a.state_rewards[batch.instant[i][1]][S]
         if names:
             per_step[t] = d @ layer_rewards[order[t]]
-        if q:
-            if order[t] not in masks:
-                masks[order[t]] = (L[S], K[S], R[S], np.ones(len(S)))
-            Ls, Ks, Rs, ones = masks[order[t]]
-            live = (lo <= t) & (t <= hi)
-            if live[1:].any():
-                until += np.where(live, ones @ (mass * Rs), 0.0)
-            status = np.where(lo > t, 0, np.where(t < hi, 1, 2))    # before, in, past the window
-            mkey = (order[t], status.tobytes())
-            if mkey not in mults:
-                mults[mkey] = np.where(status == 0, Ls, np.where(status == 1, Ks, 0.0))
-            mass *= mults[mkey]
+        if len(active) > 1:
+            key = (order[t], epoch)
+            if key not in mults:
+                Rs = R[S][:, cols]
+                mults[key] = (Rs, np.where(status == 0, L[S][:, cols], np.where(status == 1, K[S][:, cols], 0.0)),
+                              np.ones(len(S)))
+            Rs, mult, ones = mults[key]
+            if live_any:
+                absorbed += live * (ones @ (mass * Rs))
+            mass *= mult
+            if (status == 2).any():          # windows that closed at this step leave
+                until[active] += absorbed
+                keep = status != 2
+                active = [j for j, k in zip(active, keep) if k]
+                mass = np.ascontiguousarray(mass[:, keep])
+                cols, status, live = np.array(active), status[keep], live[keep]
+                live_any, absorbed, epoch = bool(live.any()), np.zeros(len(active)), epoch + 1
         if t < horizon:
             mass = lay.steps[order[t]] @ mass
+    until[active] += absorbed
     cum_index = {r: j for j, r in enumerate(names)}
     cumulative = np.array([per_step[:k, cum_index[r]].sum() for k, r in batch.cumulative])
     return {"points": points, "instant": instant, "columns": until[1:], "cumulative": cumulative}

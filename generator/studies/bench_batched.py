@@ -1,0 +1,91 @@
+"""`make bench`, part 1d: the batched Storm engine (engines/batched/, issue 28), every number
+measured in this run, every point recomputed:
+
+* the paper sweep (levels, 1 job, all its properties) against the bare stormpy build of the
+  same compact models (parse, set constants, build with the same translated properties; no
+  check): the floor of any engine that answers from Storm's model;
+* the same sweep with a held-out property file added (properties/held_out/safety.props),
+  1 job: the cost of a user's questions;
+* the paper sweep with ``fatigue.model = "spells"`` and the paper's own property files (no
+  questions), 2 jobs.
+
+Measurements only, nothing asserted.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import tempfile
+import time
+from pathlib import Path
+
+import pandas as pd
+
+from generator.model.game import build_tables
+from generator.paths import PROPERTIES
+from generator.pipeline.sweep import (SweepSpec, compact_model_for, load_sweep, model_text_for, params_for, points,
+                                      run_sweep, value_properties)
+from generator.props.files import read_properties
+from generator.studies.fastpath import compact_text
+
+HELD_OUT = PROPERTIES / "held_out" / "safety.props"
+PAPER_FILES = ("trust.props", "efficiency.props", "fatigue.props", "accuracy.props", "requirements.props")
+
+
+def _bare_build(spec: SweepSpec) -> float:
+    """Seconds to parse, instantiate and build every point's compact model with stormpy,
+    with the point's translated properties (so that Storm builds their labels and rewards)."""
+    # stormpy: heavy, and only this measurement needs it directly
+    import stormpy
+
+    stormpy.developer.set_log_level(stormpy.developer.LogLevel.OFF)
+    props = [p for f in spec.property_files for p in read_properties(path=f)]
+    texts = [p.text for p in props + value_properties(props)]
+    total = 0.0
+    for pt in points(spec):
+        tables = build_tables(params_for(spec, pt), pt.robot)
+        _, full_text = model_text_for(spec, pt, tables)
+        compact = compact_model_for(pt, tables)
+        ctexts = [compact_text(t, compact.horizon, full_text) for t in texts]
+        t0 = time.perf_counter()
+        prog = stormpy.parse_prism_program(str(compact.path))
+        prog, _ = stormpy.instantiate_constants(prog, f"x={pt.x},p={pt.p}")
+        stormpy.build_model(prog, stormpy.parse_properties(";\n".join(ctexts), prog))
+        total += time.perf_counter() - t0
+    return total
+
+
+def _sweep(spec: SweepSpec, jobs: int) -> dict[str, float]:
+    with tempfile.TemporaryDirectory() as d:
+        t0 = time.perf_counter()
+        recs = run_sweep(spec, results=Path(d), jobs=jobs, force=True, progress=False)
+        seconds = time.perf_counter() - t0
+    runs = [r.run for r in recs if r.ok]
+    results = [x for run in runs for x in run.results]
+    return {"points": len(recs), "jobs": jobs, "seconds": seconds,
+            "properties": len(runs[0].results) if runs else 0,
+            "errors": sum(not r.ok for r in recs) + sum(x.error is not None for x in results),
+            "batched": sum("batched" in (x.note or "") and "per property" not in (x.note or "")
+                           for x in results),
+            "full_model_builds": sum(any("full form" in n and "not built" not in n for n in run.notes)
+                                     for run in runs)}
+
+
+def batched_cost(*, quick: bool = False, spells: bool = True) -> pd.DataFrame:
+    spec = load_sweep(None)
+    if quick:
+        spec = dataclasses.replace(spec, robots=spec.robots[:1], design_mixes=spec.design_mixes[:1])
+    held = dataclasses.replace(spec, property_files=spec.property_files + (HELD_OUT,))
+    rows = [{"run": "bare stormpy build (compact models)", "points": len(points(spec)), "jobs": 1,
+             "seconds": _bare_build(spec)}]
+    rows.append({"run": "paper sweep (levels)", **_sweep(spec, 1)})
+    rows.append({"run": "paper sweep + held-out file", **_sweep(held, 1)})
+    if spells:
+        sp = dataclasses.replace(spec, property_files=tuple(f for f in spec.property_files
+                                                            if f.name in PAPER_FILES),
+                                 overrides=spec.overrides + (("fatigue.model", ("spells",)),))
+        rows.append({"run": "paper sweep (spells, paper properties)", **_sweep(sp, 2)})
+    df = pd.DataFrame(rows)
+    df["ratio_to_bare_build"] = df["seconds"] / df["seconds"].iloc[0]
+    df["ratio_to_paper_sweep"] = df["seconds"] / df["seconds"].iloc[1]
+    return df
