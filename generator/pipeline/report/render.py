@@ -9,6 +9,7 @@ is returned for one line of output.
 from __future__ import annotations
 
 import base64
+import functools
 import os
 import shutil
 import subprocess
@@ -29,7 +30,9 @@ CHROMIUM_FLAGS = ("--headless", "--no-sandbox", "--disable-gpu", "--no-first-run
                   "--disable-sync", "--disable-quic")
 
 
+@functools.lru_cache(maxsize=1)
 def environment() -> jinja2.Environment:
+    """One environment per process (compiled templates kept; recompiled when a file changes)."""
     env = jinja2.Environment(loader=jinja2.FileSystemLoader(REPORT_TEMPLATES),
                              autoescape=jinja2.select_autoescape(["html.j2", "svg.j2"]),
                              undefined=jinja2.StrictUndefined, trim_blocks=True,
