@@ -114,4 +114,12 @@ def run(args: argparse.Namespace) -> int:
     print(f"report: {res.report.html} and {res.report.md} ({res.wall_seconds:.0f} s): "
           f"{res.report.verdict}, report id {res.report.report_id}")
     print(res.report.pdf_message)
+    print(phase_line(res.phases, res.wall_seconds))
     return res.exit_code
+
+
+def phase_line(phases: Any, wall: float) -> str:
+    """``time: sweep 14.2 s (cpu 27.5), goldens ...; total 41 s``: where verify's time went
+    (CPU above wall: the phase used both cores; far below: the machine was busy)."""
+    parts = [f"{p.name} {p.seconds:.1f} s (cpu {p.cpu_seconds:.1f})" for p in phases]
+    return f"time: {', '.join(parts)}; total {wall:.0f} s"

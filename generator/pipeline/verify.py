@@ -19,13 +19,10 @@ from pathlib import Path
 
 import pandas as pd
 
-from generator.tolerances import CROSS_CHECK_ABS, RESULT_REL_TOL
+from generator.tolerances import CROSS_CHECK_ABS
 from generator.engines.prism import PrismEngine
-from generator.engines.storm import StormEngine, load_program, program_constants
-from generator.errors import HrcError
 from generator.model.params import load_params
-from generator.paths import MODELS, PROPERTIES, REQUIREMENTS_FILE, RESULTS
-from generator.pipeline.check import FAIL, PASS, UNSUPPORTED_STATUS, run_tests
+from generator.paths import MODELS, REQUIREMENTS_FILE, RESULTS
 from generator.pipeline.collate import (dimension_columns, paper_comparison, records_frame,
                                         sign_agreement, sweep_defaults, swept_parameters,
                                         write_tables)
@@ -33,6 +30,7 @@ from generator.errors import DiffError
 from generator.pipeline.diff import Diff, compare, read_metrics, resolve_baseline
 from generator.pipeline.evidence import (Inputs, SectionEvidence, check_folder, run_inputs,
                                          write_inputs)
+from generator.pipeline.goldens import GoldenRun, golden_files, run_goldens
 from generator.pipeline.figures import model_figures, parameter_figure, result_figures
 from generator.pipeline.game_verdicts import (GameVerdict, game_tasks, game_verdicts,
                                               assumption_text, method_text,
@@ -47,64 +45,11 @@ from generator.pipeline.validate import validate_sweep
 from generator.pipeline.verdicts import approximation_from, evaluate
 from generator.pipeline.verdicts import counts as verdict_counts
 from generator.pipeline.sweep import SweepSpec, load_sweep, run_sweep, with_engine
-from generator.props.constants import parse_constant_spec
-from generator.props.files import read_property_file
+from generator.pipeline.timing import Clock, Phase
 from generator.props.coverage import Coverage, coverage
 from generator.props.layers import read_layers
 from generator.props.requirements import read_requirement_file
 from generator.render.prism import render_all, stale
-
-
-@dataclass(frozen=True)
-class GoldenRun:
-    """The ``// RESULT`` annotations of one property file checked on one model (what
-    ``hrc check MODEL PROPS --test`` counts)."""
-
-    props: str
-    model: str
-    passed: int
-    failed: int
-    unsupported: int
-    lines: tuple[str, ...]      # why a run failed: FAIL outcomes, engine errors, bad input
-
-
-GOLDEN_CONSTANTS = "x=0,p=0:1:1"   # the RESULT lines of properties/ are for x=0, p in {0, 1}
-
-
-def _golden_files() -> list[Path]:
-    return [f for f in sorted(PROPERTIES.glob("*.props")) if "// RESULT" in f.read_text()]
-
-
-def golden_run(model: Path, props: Path, *, constants: str = GOLDEN_CONSTANTS,
-               tol: float = RESULT_REL_TOL) -> GoldenRun:
-    """Check the RESULT annotations of ``props`` on ``model`` with stormpy at ``constants``
-    (the library side of ``hrc check MODEL PROPS --test --const CONSTANTS``). An engine
-    error on a property without an annotation, or a file that cannot be read, counts as a
-    failure."""
-    try:
-        program = load_program(model)
-        properties = read_property_file(path=props).properties
-        order = [c.name for c in program_constants(program) if not c.defined]
-        bindings = parse_constant_spec(constants, order=order)
-        runs = StormEngine().check_sweep(model=model, properties=properties, bindings=bindings,
-                                         exact=False)
-    except HrcError as exc:
-        return GoldenRun(props.name, model.name, 0, 1, 0, (str(exc),))
-    outcomes = run_tests(properties=properties, runs_by_engine={"storm": runs}, tol=tol,
-                         exact=False)
-    tested = {o.property for o in outcomes if o.status != "SKIP"}
-    errors = [f"{r.name}: {r.error}" for run in runs for r in run.results
-              if r.error is not None and not r.unsupported and r.name not in tested]
-    n = {s: sum(1 for o in outcomes if o.status == s) for s in (PASS, FAIL, UNSUPPORTED_STATUS)}
-    failed = n[FAIL] or (1 if errors else 0)
-    lines = tuple(f"FAIL {o.property}:{o.line}: got {o.got}, expected {o.expected}"
-                  for o in outcomes if o.status == FAIL) + tuple(errors)
-    return GoldenRun(props.name, model.name, n[PASS], failed, n[UNSUPPORTED_STATUS], lines)
-
-
-def run_goldens(models: list[Path], prop_files: list[Path]) -> list[GoldenRun]:
-    """:func:`golden_run` for each model and property file."""
-    return [golden_run(m, p) for m in models for p in prop_files]
 
 
 @dataclass(frozen=True)
@@ -168,6 +113,8 @@ class VerifyResult:
     deviations: tuple[str, ...] = ()       # rows of the selected representation outside bound
     game: tuple[GameVerdict, ...] = ()     # the game verdicts (statistical model checking)
     smc_seconds: float = 0.0               # wall time of the game verdicts
+    phases: tuple[Phase, ...] = ()         # render check, validate, sweep, tables, goldens,
+    #                                        figures, approximation, game, report, PDF
 
     @property
     def sweep_errors(self) -> list[Record]:
@@ -260,7 +207,9 @@ def verify(*, results: Path = RESULTS, jobs: int = 2, force: bool = False,
     gate on both layers (gate.py). ``accept_inconclusive``: INCONCLUSIVE verdicts do not fail the exit
     code (they stay INCONCLUSIVE in the report, marked accepted)."""
     t0 = time.perf_counter()
+    clock = Clock()                                 # each step's time, for the summary
     problems = stale(render_all(load_params()))     # models/ is rendered from paper.toml
+    clock.lap("render check")
     spec, req_file = verify_spec(sweep_file, params_file, requirements_file)
     if budget is not None:                          # --budget: seconds per property
         spec = dataclasses.replace(spec, budget=budget)
@@ -281,8 +230,10 @@ def verify(*, results: Path = RESULTS, jobs: int = 2, force: bool = False,
         for r in req_doc.requirements))
     metrics_csv = results / "tables" / "metrics.csv"
     base_label, base_df = _baseline(baseline, metrics_csv)
+    clock.lap("validate")
     records = run_sweep(spec, results=results, jobs=jobs, force=force, progress=progress,
                         executor=executor, scheduler=scheduler)
+    clock.lap("sweep")
     defaults = sweep_defaults(spec)
     write_tables(records, results, defaults)
     df = records_frame(records, defaults)
@@ -294,7 +245,9 @@ def verify(*, results: Path = RESULTS, jobs: int = 2, force: bool = False,
                        current=str(metrics_csv))
                if base_df is not None and metrics_csv.exists() else None)
     cover = coverage(req_doc, records)
-    gold_runs = run_goldens(sorted(MODELS.glob("hrc_*_p0.5.pm")), _golden_files()) if goldens else []
+    clock.lap("tables")
+    gold_runs = run_goldens(sorted(MODELS.glob("hrc_*_p0.5.pm")), golden_files()) if goldens else []
+    clock.lap("goldens", goldens)
     notes: list[str] = []
     figs = model_figures(params, results / "figures") if figures else []
     if figures and not df.empty:
@@ -307,6 +260,7 @@ def verify(*, results: Path = RESULTS, jobs: int = 2, force: bool = False,
             figs += parameter_figure(df, swept[0], results / "figures")
     if figs:
         write_inputs(results / "figures", current)
+    clock.lap("figures", figures)
     evidence = tuple([check_folder("Beyond the paper", results / "beyond", current)]
                      if (results / "beyond").is_dir() else [])
     one_per_mix = not df.empty and not swept_parameters(df) \
@@ -315,6 +269,7 @@ def verify(*, results: Path = RESULTS, jobs: int = 2, force: bool = False,
     approx: ErrorReport | None = (write_error_tables(params, results, records)
                                   if belief and one_per_mix else None)
     berr = approx.report_frame if approx is not None else pd.DataFrame()
+    clock.lap("approximation", approx is not None)
     finite = evaluate(req_doc.requirements, records,
                       approximation_from(approx.table.to_dict("records"))
                       if approx is not None else None, accept_all=accept_inconclusive)
@@ -325,6 +280,7 @@ def verify(*, results: Path = RESULTS, jobs: int = 2, force: bool = False,
                           jobs=jobs, scheduler=scheduler) if smc else [])
     smc_seconds = time.perf_counter() - t_smc
     verdicts = gate(finite, game, layers)
+    clock.lap("game", bool(game))
     if game:
         write_game_tables(game, results, params,
                           {(v.requirement.name, v.point): (v.finite_status, v.status)
@@ -340,6 +296,7 @@ def verify(*, results: Path = RESULTS, jobs: int = 2, force: bool = False,
         write_choice_table(params, results)
         write_error_sources(params, results)
         write_belief_grid(params, results)
+    clock.lap("convergence", convergence)
     agree = sign_agreement(cmp) if not cmp.empty else (0, 0)
     wall = time.perf_counter() - t0
     report = write_report(ReportInputs(
@@ -350,7 +307,16 @@ def verify(*, results: Path = RESULTS, jobs: int = 2, force: bool = False,
         approximation=approx.failures if approx is not None else (),
         game=method_text(params) if game else "",
         game_assumption=assumption_text(params) if game else ""))
+    clock.lap("report")
+    phases = clock.phases
+    if report.pdf_seconds:   # the report step printed the PDF too: shown on its own
+        rep = phases.pop()
+        phases += [Phase("report", rep.seconds - report.pdf_seconds,
+                         max(0.0, rep.cpu_seconds - report.pdf_cpu_seconds)),
+                   Phase("PDF", report.pdf_seconds, report.pdf_cpu_seconds)]
     return VerifyResult(tuple(problems), tuple(records), tuple(verdicts), tuple(gold_runs),
-                        agree, report, wall, cover, evidence, changes, current, tuple(notes), spec.engine,
+                        agree, report, time.perf_counter() - t0, cover, evidence, changes,
+                        current, tuple(notes), spec.engine,
                         approx.failures if approx is not None else (),
-                        approx.outside if approx is not None else (), tuple(game), smc_seconds)
+                        approx.outside if approx is not None else (), tuple(game), smc_seconds,
+                        tuple(phases))

@@ -469,20 +469,26 @@ def test_property_files_with_goldens_exist():
     assert {"accuracy.props", "efficiency.props"} <= set(_GOLDEN_FILES)
 
 
-@pytest.mark.parametrize("props", _GOLDEN_FILES)
-def test_check_test_passes_on_every_property_file(props, capsys):
-    """`hrc check MODEL PROPS --test` on each file of properties/ with RESULT lines, against
-    a committed model, at the constants those lines name (x=0, p in {0, 1}: hand-derivable
-    values). Files without RESULT lines are parsed against every model in test_models."""
-    from generator.cli.main import main
+@pytest.fixture(scope="session")
+def library_goldens():
+    """The goldens of every file with RESULT lines on the committed 100-round high-robot
+    model (697k states), as `make verify` checks them: one build per binding (x=0, p in
+    {0, 1}) for all the files together, each file judged on its own."""
+    from generator.pipeline.goldens import run_goldens
 
-    code = main(["check", str(_ROOT / "models" / "hrc_high_p0.5.pm"),
-                 str(_PROPERTIES / props), "--test", "--const", "x=0,p=0:1:1"])
-    out = capsys.readouterr().out
-    summary = [l for l in out.splitlines() if l.endswith("unsupported") and "passed" in l]
-    assert code == 0, out[-2000:]
-    assert summary, out[-2000:]
-    assert " 0 failed" in summary[-1]
+    runs = run_goldens([_ROOT / "models" / "hrc_high_p0.5.pm"], [_PROPERTIES / f for f in _GOLDEN_FILES])
+    return {g.props: g for g in runs}
+
+
+@pytest.mark.parametrize("props", _GOLDEN_FILES)
+def test_check_test_passes_on_every_property_file(props, library_goldens):
+    """`hrc check MODEL PROPS --test` (its library side, golden_run) on each file of
+    properties/ with RESULT lines, against a committed model, at the constants those lines
+    name (x=0, p in {0, 1}: hand-derivable values); an engine error on a property without
+    RESULT line fails the file too. Files without RESULT lines are parsed against every
+    model in test_models."""
+    g = library_goldens[props]
+    assert g.failed == 0 and g.passed >= 1, g.lines
 
 
 def test_parametric_closed_form(tmp_path, capsys):

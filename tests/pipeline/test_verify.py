@@ -37,7 +37,7 @@ REQ = """// RATIONALE: accuracy requirement of the test
 """
 
 
-def _run(tmp: Path, bound: float) -> tuple[int, Path]:
+def _run(tmp: Path, bound: float) -> tuple[int, Path, object]:
     sweep = tmp / "sweep.toml"
     sweep.write_text(SWEEP)
     req = tmp / f"req_{bound}.props"
@@ -45,7 +45,7 @@ def _run(tmp: Path, bound: float) -> tuple[int, Path]:
     results = tmp / f"results_{bound}"
     res = verify(results=results, jobs=1, sweep_file=sweep, requirements_file=req,
                  goldens=False, belief=False, progress=False, pdf=False)
-    return res.exit_code, results
+    return res.exit_code, results, res
 
 
 @pytest.fixture(scope="module")
@@ -63,7 +63,7 @@ def _verdicts(results: Path) -> pd.DataFrame:
 
 
 def test_requirements_that_hold_exit_zero(passing):
-    code, results = passing
+    code, results, _ = passing
     assert code == 0
     v = _verdicts(results)
     assert list(v["verdict"]) == ["PASS", "PASS", "PASS"]
@@ -75,7 +75,7 @@ def test_a_tightened_bound_fails_and_the_report_shows_the_value(tmp_path, passin
     metrics = pd.read_csv(passing[1] / "tables" / "metrics.csv")
     acc = dict(zip(metrics["strategy"], metrics["accuracy"]))
     bound = round((min(acc.values()) + max(acc.values())) / 2, 6)
-    code, results = _run(tmp_path, bound)
+    code, results, _ = _run(tmp_path, bound)
     assert code != 0
     v = _verdicts(results)
     failing = v[v["verdict"] == "FAIL"]
@@ -88,7 +88,7 @@ def test_a_tightened_bound_fails_and_the_report_shows_the_value(tmp_path, passin
 
 
 def test_report_numbers_equal_the_tables(passing):
-    _, results = passing
+    _, results, _ = passing
     metrics = pd.read_csv(results / "tables" / "metrics.csv")
     md = (results / "report" / "report.md").read_text()
     block = md.split("## Results per point", 1)[1].split("\n## ", 1)[0]
@@ -105,7 +105,7 @@ def test_report_numbers_equal_the_tables(passing):
 
 
 def test_report_is_self_contained(passing):
-    _, results = passing
+    _, results, _ = passing
     page = (results / "report" / "report.html").read_text()
     assert page.count("data:image/png;base64,") >= 7      # Figs 6, 7, 8, 11-14
     assert not re.search(r"(src|href)=[\"']https?://", page)   # nothing fetched from outside
@@ -117,7 +117,7 @@ CORPUS = ROOT / "tests" / "corpus"
 def test_golden_run_counts_the_result_annotations(tmp_path):
     """golden_run is the library side of `hrc check --test`: at p=1/2 chain3.props has 13
     annotations with a value (derived by hand in chain3.pm) and one `RESULT: ?`."""
-    from generator.pipeline.verify import golden_run
+    from generator.pipeline.goldens import golden_run
 
     g = golden_run(CORPUS / "chain3.pm", CORPUS / "chain3.props", constants="p=0.5")
     assert (g.passed, g.failed, g.unsupported) == (13, 0, 1)
@@ -131,3 +131,34 @@ def test_golden_run_counts_the_result_annotations(tmp_path):
     # a file that cannot be read is a failure with its reason, not an exception
     g = golden_run(CORPUS / "chain3.pm", CORPUS / "bad_syntax.props", constants="p=0.5")
     assert g.failed == 1 and g.lines
+
+
+def test_run_goldens_checks_files_together_and_judges_each_alone(tmp_path):
+    """The files' properties are checked in one build (same names in two files), and each
+    file keeps its own counts: as golden_run of each file alone."""
+    from generator.pipeline.goldens import golden_run, run_goldens
+
+    again = tmp_path / "chain3_again.props"
+    again.write_text((CORPUS / "chain3.props").read_text())
+    bad = tmp_path / "chain3_bad.props"
+    bad.write_text((CORPUS / "chain3.props").read_text().replace(
+        "// RESULT (p=0.5): 6\n// RESULT (p=0.2): 30", "// RESULT (p=0.5): 7\n// RESULT (p=0.2): 30"))
+    files = [CORPUS / "chain3.props", CORPUS / "bad_syntax.props", again, bad]
+    joint = run_goldens([CORPUS / "chain3.pm"], files, constants="p=0.5")
+    alone = [golden_run(CORPUS / "chain3.pm", f, constants="p=0.5") for f in files]
+    assert [(g.props, g.passed, g.failed, g.unsupported) for g in joint] == [
+        ("chain3.props", 13, 0, 1), ("bad_syntax.props", 0, 1, 0), ("chain3_again.props", 13, 0, 1),
+        ("chain3_bad.props", 12, 1, 1)]
+    assert joint == alone
+
+
+def test_the_phases_are_timed_in_the_order_they_ran(passing):
+    from generator.cli.verify import phase_line
+
+    res = passing[2]
+    # goldens, approximation and the PDF were not asked for in this run
+    assert [p.name for p in res.phases] == ["render check", "sweep", "tables", "figures", "report"]
+    assert all(p.seconds >= 0 and p.cpu_seconds >= 0 for p in res.phases)
+    assert sum(p.seconds for p in res.phases) <= res.wall_seconds
+    line = phase_line(res.phases, res.wall_seconds)
+    assert line.startswith("time: render check ") and ", sweep " in line and line.endswith(" s")

@@ -14,6 +14,7 @@ reproduction.
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass, field
 from datetime import datetime, timezone
 from pathlib import Path
@@ -32,6 +33,7 @@ from generator.pipeline.report import provenance as pv
 from generator.pipeline.report import render as rd
 from generator.pipeline.report import tables as tb
 from generator.pipeline.report.gsn import assurance_case
+from generator.pipeline.timing import cpu_seconds
 from generator.pipeline.report.robustness import robustness
 from generator.pipeline.report.requirements_view import count, matrix, requirement_views
 
@@ -80,6 +82,8 @@ class ReportFiles:
     pdf_message: str
     report_id: str
     verdict: str               # PASS | INCONCLUSIVE | FAIL
+    pdf_seconds: float = 0.0   # printing the PDF (wall; 0 when not printed)
+    pdf_cpu_seconds: float = 0.0   # its CPU seconds (Chromium's included)
 
 
 @dataclass(frozen=True)
@@ -309,10 +313,13 @@ def write_report(inp: ReportInputs) -> ReportFiles:
     md_path, html_path, pdf_path = out / "report.md", out / "report.html", out / "report.pdf"
     md_path.write_text(rd.render("report.md.j2", ctx))
     html_path.write_text(rd.render("report.html.j2", ctx))
+    pdf_wall = pdf_cpu = 0.0
     if inp.pdf:
+        t, c = time.perf_counter(), cpu_seconds()
         outcome = rd.print_pdf(html_path, pdf_path)
+        pdf_wall, pdf_cpu = time.perf_counter() - t, cpu_seconds() - c
     else:   # an older PDF beside this HTML would describe another run
         pdf_path.unlink(missing_ok=True)
         outcome = rd.PdfOutcome(None, "PDF skipped: not requested")
     return ReportFiles(md_path, html_path, outcome.path, outcome.message,
-                       ctx["doc"].report_id, ctx["banner"].verdict)
+                       ctx["doc"].report_id, ctx["banner"].verdict, pdf_wall, pdf_cpu)
