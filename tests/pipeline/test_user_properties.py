@@ -1,12 +1,16 @@
-"""A user's own property file never breaks the suite or `make verify`: the repo's
-properties/ is copied into a temporary folder with an extra user file (the five questions
-of issue 15 and a golden), HRC_PROPERTIES points the toolkit at it, and the tests that read
-the property library, and `hrc verify` with the user file added to the paper sweep, pass."""
+"""A user's own property file never breaks the toolkit: the repo's properties/ is copied
+into a temporary folder with an extra user file (the five questions of issue 15, unnamed,
+a golden, and an LTL property outside the compact fragment), and
+
+- HRC_PROPERTIES points the library at the copy;
+- every file of the copy reads, the user's file is one of verify's golden files, its golden
+  passes and none of its properties errors (golden_run counts an engine error on a property
+  without RESULT line as a failure), on a 2-round model;
+- `verify` of a 2-round sweep with the user's file added exits 0 and every record answers
+  the user's questions (the paper sweep itself is `make verify`'s, not the suite's)."""
 
 from __future__ import annotations
 
-import json
-import os
 import shutil
 import subprocess
 import sys
@@ -14,7 +18,13 @@ from pathlib import Path
 
 import pytest
 
-from generator.paths import DEFAULT_PARAMS, DEFAULT_SWEEP, ROOT
+import generator.pipeline.goldens as goldens_mod
+from generator.model.game import build_tables
+from generator.paths import DEFAULT_PARAMS, ROOT
+from generator.pipeline.goldens import golden_run
+from generator.pipeline.verify import verify
+from generator.props.files import read_properties
+from generator.render.prism import render_model
 
 pytest.importorskip("stormpy")
 
@@ -27,60 +37,68 @@ R{"trust_end"}=? [ F "end" ]
 // no-trust at p=0 quits every (complex) task: no wrong pick can slip through unchecked
 // RESULT (x=0,p=0): 0
 "user_errors": R{"errors"}=? [ C<=80 ];
+"user_ltl": P=? [ F (trust>=6 & F trust<3) ];
 """
-# outside the compact fragment: checked on the full model (in the suite test only; in the
-# verify test it would build the 700k-state model at each of the 30 points)
-LTL = '"user_ltl": P=? [ F (trust>=6 & F trust<3) ];\n'
 
-
-# the tests that read the property library
-RELEVANT = ["tests/engines/test_compact.py", "tests/pipeline/test_check.py",
-            "tests/pipeline/test_sweep.py", "tests/props"]
+SWEEP = """
+[sweep]
+name = "user"
+engine = "storm"
+params = "{params}"
+properties = ["efficiency.props", "{user}"]
+[grid]
+robot = ["high"]
+design_mix = [0.5]
+x = [0, 1, 2]
+p = "design_mix"
+[grid.params]
+"game.rounds" = [2]
+"""
+REQ = """// RATIONALE: accuracy requirement of the test
+// SCOPE: x=0,1,2 robot=high
+"req_acc": R{"c_rate"}>=0.9 [ F "end" ];
+"""
 
 
 @pytest.fixture
-def user_library(tmp_path):
+def user_library(tmp_path: Path) -> Path:
     lib = tmp_path / "properties"
     shutil.copytree(ROOT / "properties", lib)
     (lib / "newuser.props").write_text(USER_FILE)
     return lib
 
 
-def _with_ltl(lib: Path) -> None:
-    (lib / "newuser.props").write_text(USER_FILE + LTL)
+def test_hrc_properties_points_the_library_at_the_copy(user_library):
+    # read when generator.paths is imported: only a fresh interpreter shows it
+    out = subprocess.run([sys.executable, "-c", "from generator.paths import PROPERTIES; print(PROPERTIES)"],
+                         env={"HRC_PROPERTIES": str(user_library), "PATH": "/usr/bin:/bin"},
+                         capture_output=True, text=True, cwd=ROOT, check=True).stdout
+    assert out.strip() == str(user_library)
 
 
-@pytest.mark.slow
-def test_the_suite_passes_with_a_user_property_file(user_library):
-    _with_ltl(user_library)
-    env = {**os.environ, "HRC_PROPERTIES": str(user_library)}
-    proc = subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider",
-                           "-m", "not slow", *RELEVANT], cwd=ROOT, env=env,
-                          capture_output=True, text=True, timeout=1800)
-    assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-2000:]
-    # the golden in the user's file was collected and checked
-    assert "newuser.props" in subprocess.run(
-        [sys.executable, "-m", "pytest", "--collect-only", "-q", "-p", "no:cacheprovider",
-         "tests/pipeline/test_check.py"], cwd=ROOT, env=env, capture_output=True,
-        text=True).stdout
+def test_the_user_file_is_a_golden_that_passes(user_library, monkeypatch, params, tmp_path):
+    for f in sorted(user_library.glob("*.props")):
+        assert read_properties(path=f), f
+    monkeypatch.setattr(goldens_mod, "PROPERTIES", user_library)
+    goldens = [f.name for f in goldens_mod.golden_files()]
+    shipped = [f.name for f in sorted((ROOT / "properties").glob("*.props")) if "// RESULT" in f.read_text()]
+    assert goldens == sorted(shipped + ["newuser.props"])
+    model = tmp_path / "hrc_high_p0.5.pm"
+    model.write_text(render_model(build_tables(params.replace("game.rounds", 2), "high"), "dtmc", 0.5).text)
+    g = golden_run(model, user_library / "newuser.props")
+    assert (g.passed, g.failed) == (1, 0), g.lines
 
 
-@pytest.mark.slow
-def test_verify_passes_with_the_user_file_in_the_paper_sweep(user_library, tmp_path):
-    sweep = tmp_path / "sweep_paper.toml"
-    text = DEFAULT_SWEEP.read_text().replace('params = "paper.toml"',
-                                             f'params = "{DEFAULT_PARAMS}"')
-    sweep.write_text(text.replace('"questions.props"]', '"questions.props", "newuser.props"]'))
-    assert "newuser.props" in sweep.read_text()
-    env = {**os.environ, "HRC_PROPERTIES": str(user_library)}
-    hrc = Path(sys.executable).parent / "hrc"
-    proc = subprocess.run([str(hrc), "verify", str(sweep), "--results", str(tmp_path / "res"),
-                           "--jobs", "2"], cwd=ROOT, env=env, capture_output=True, text=True,
-                          timeout=3600)
-    assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-2000:]
-    recs = [json.loads(f.read_text()) for f in (tmp_path / "res" / "records").glob("*/*.json")]
-    assert len(recs) == 30 and all(r["status"] == "ok" for r in recs)
-    for r in recs:                            # the user's questions were answered
-        got = {res["name"]: res for res in r["runs"][0]["results"]}
-        assert got["user_errors"]["error"] is None
-        assert 'P=? [ F (r<10 & ah=2 & out=2) ]' in r["properties"].values()
+def test_verify_answers_the_users_questions(user_library, tmp_path):
+    sweep = tmp_path / "user.toml"
+    sweep.write_text(SWEEP.format(params=DEFAULT_PARAMS, user=user_library / "newuser.props"))
+    req = tmp_path / "req.props"
+    req.write_text(REQ)
+    res = verify(results=tmp_path / "res", jobs=1, sweep_file=sweep, requirements_file=req,
+                 goldens=False, belief=False, progress=False, figures=False, pdf=False)
+    assert res.exit_code == 0, [r.error for r in res.sweep_errors]
+    assert len(res.records) == 3 and all(r.status == "ok" for r in res.records)
+    for r in res.records:                     # the user's questions were answered
+        got = {x.name: x for x in r.runs[0].results}
+        assert got["user_errors"].error is None and got["user_ltl"].error is None
+        assert 'P=? [ F (r<10 & ah=2 & out=2) ]' in r.properties.values()
