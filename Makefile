@@ -7,7 +7,7 @@ HRC    := $(BIN)/hrc
 STAMP  := $(VENV)/.installed
 
 .DEFAULT_GOAL := help
-.PHONY: help setup test verify models docs check-models sweep tables figures bench beyond clean
+.PHONY: help setup test test-all coverage verify models docs check-models sweep tables figures bench beyond clean
 
 help:  ## list the targets
 	@grep -E '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | awk -F':.*## ' '{printf "  make %-13s %s\n", $$1, $$2}'
@@ -19,8 +19,22 @@ $(STAMP): pyproject.toml requirements.lock
 
 setup: $(STAMP)  ## create .venv with the pinned dependencies and the hrc command
 
-test: $(STAMP)  ## run the test suite (pytest)
-	$(BIN)/pytest -q
+# Two tiers (docs/development.md): the fast one for the edit loop, both in CI. Which tests
+# are slow, and why, is said once in tests/conftest.py (SLOW_TIER). Two xdist workers, one
+# module per worker at a time (module fixtures are built once).
+PYTEST := $(BIN)/pytest -q --durations=15 -n 2 --dist loadscope
+
+test: $(STAMP)  ## the fast tier: every behaviour on small models (~2 min on 2 cores)
+	$(PYTEST)
+
+test-all: $(STAMP)  ## both tiers (CI): adds 100-round models, real sweeps, PRISM, Dask, Chromium
+	$(PYTEST) --runslow
+
+coverage: $(STAMP)  ## coverage of generator/ by the fast tier, as % of the lines the full tier covers
+	rm -f .coverage.fast .coverage.full
+	COVERAGE_FILE=.coverage.full $(BIN)/pytest -q -n 2 --dist loadscope --runslow --cov=generator --cov-report=
+	COVERAGE_FILE=.coverage.fast $(BIN)/pytest -q -n 2 --dist loadscope --cov=generator --cov-report=
+	$(BIN)/python tests/tier_coverage.py .coverage.fast .coverage.full --min 85
 
 models: $(STAMP)  ## render templates/ into models/ (hrc render) and the model reference
 	$(HRC) render
@@ -53,4 +67,4 @@ bench: $(STAMP)  ## print speed and memory figures (no asserts), write results/b
 	$(HRC) bench
 
 clean:  ## remove the venv and caches (not committed results)
-	rm -rf $(VENV) results/cache .pytest_cache
+	rm -rf $(VENV) results/cache .pytest_cache .coverage.fast .coverage.full

@@ -1,4 +1,9 @@
-"""Shared fixtures and independent reference computations for the test suite.
+"""Shared fixtures, independent reference computations and the test tiers.
+
+Tiers (docs/development.md): `make test` runs the fast tier, every test not named in
+SLOW_TIER below; `make test-all` (`pytest --runslow`) runs both. Each slow-tier test is named
+here once, with the one marker that says why it is slow (TIER_MARKERS); no test file
+applies a tier marker itself.
 
 `propagate` is a second implementation of the game's semantics: it pushes the exact joint
 distribution over (task, hidden trust, trust estimate, fatigue level) forward round by
@@ -202,3 +207,118 @@ def fake_prism(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Callable[[dic
         return script
 
     return make
+
+
+# --- tiers: the one place that says which tests are slow and why -----------------------------
+
+TIER_MARKERS = {
+    "slow": "builds full 100-round models (697k states), checks larger models in exact "
+            "arithmetic, or runs a real sweep",
+    "prism": "runs the real PRISM CLI, a JVM per call (the fast tier reads PRISM's output "
+             "from recorded runs and a stand-in executable, and runs the real one once)",
+    "dask": "starts Dask LocalClusters (seconds of process start-up per cluster)",
+    "browser": "prints and probes the report in headless Chromium",
+}
+"""One marker per reason a test is in the slow tier (``pytest --runslow -m dask`` runs one
+reason's tests)."""
+
+_PRISM_PARAMS = ("dtmc_exact_fractions", "sweep_returns_one_run_per_binding",
+                 "property_file_constants_and_labels", "ctmc_rates", "mdp_optimum",
+                 "pomdp_gives_bounds_not_the_mdp_relaxation", "one_failing_property_keeps_the_others")
+
+SLOW_TIER: dict[str, str] = {
+    # full 100-round models
+    "tests/engines/test_compact.py::test_compact_equals_full_at_100_rounds": "slow",
+    "tests/pipeline/test_check.py::test_check_test_passes_on_every_property_file": "slow",
+    # exact arithmetic on 4-round models, beyond the one point per rule of the fast tier
+    "tests/engines/test_compact.py::test_compact_equals_full_exactly": "slow",
+    "tests/engines/test_compact.py::test_every_rule_equals_the_full_model_exactly_other_points": "slow",
+    "tests/render/test_spells.py::test_compact_spells_equal_the_full_dtmc_exactly": "slow",
+    "tests/engines/test_qualitative_bounds.py::test_a_reward_bound_at_the_value_is_decided_exactly_on_the_compact_path": "slow",
+    "tests/engines/test_qualitative_bounds.py::test_compact_path_gives_the_full_models_answer[True]": "slow",
+    # the spells fatigue chain (1,252 fatigue states) through two engines; levels stays fast
+    "tests/engines/test_forward.py::test_forward_gives_storms_values[spells]": "slow",
+    # real sweeps (the fast tier has the same assertions on tiny ones)
+    "tests/cli/test_sweep_folders.py::test_the_sensitivity_recipe_leaves_the_paper_tables_byte_identical": "slow",
+    # the real PRISM CLI (test_dtmc_closed_forms[prism] stays in the fast tier)
+    **{f"tests/engines/test_engines.py::test_{name}[prism]": "prism" for name in _PRISM_PARAMS},
+    "tests/engines/test_engines.py::test_cross_check_storm_against_prism_on_the_corpus": "prism",
+    "tests/engines/test_prism_at_bound.py::test_a_verdict_at_the_bound_is_decided_exactly": "prism",
+    "tests/engines/test_prism_at_bound.py::test_a_verdict_at_the_bound_prism_cannot_decide_exactly_is_withdrawn": "prism",
+    "tests/engines/test_prism_at_bound.py::test_an_mdp_bound_is_judged_on_every_scheduler": "prism",
+    "tests/engines/test_prism_at_bound.py::test_trivial_bounds_are_decided_whatever_prisms_float": "prism",
+    "tests/engines/test_qualitative_bounds.py::test_prism_agrees_on_the_unbounded_bounds": "prism",
+    "tests/engines/test_qualitative_bounds.py::test_prism_withdraws_a_step_bounded_verdict_at_the_bound": "prism",
+    "tests/engines/test_qualitative_bounds.py::test_prism_on_the_fast_path_uses_the_full_model_for_a_bound_of_0_or_1": "prism",
+    "tests/engines/test_qualitative_bounds.py::test_prism_agrees_on_the_reward_bounds_at_the_value": "prism",
+    "tests/engines/test_qualitative_bounds.py::test_prism_on_the_compact_path_at_the_bound_asks_the_full_model": "prism",
+    "tests/engines/test_prism_isolation.py::test_real_prism_syntax_error_in_one_property_keeps_the_others": "prism",
+    "tests/render/test_spells.py::test_prism_parses_every_spell_form_and_agrees_with_stormpy": "prism",
+    "tests/pipeline/test_records.py::test_both_engines_reach_the_record_and_the_tables": "prism",
+    "tests/pipeline/test_report.py::test_a_run_on_both_engines_names_prism_and_the_cross_check": "prism",
+    "tests/pipeline/test_verify_prism.py::test_verify_against_the_real_prism": "prism",
+    "tests/studies/test_fastpath.py::test_a_bound_of_0_or_1_on_the_fast_path": "prism",
+    # Ctrl-C with one local worker (two workers stay in the fast tier): a sweep of 30-round
+    # full models, interrupted and run again
+    "tests/pipeline/test_interrupt.py::test_sigint_ends_the_sweep_and_keeps_the_records[1-job]": "slow",
+    # Dask clusters
+    "tests/pipeline/test_executors.py::test_dask_local_cluster_gives_the_local_records": "dask",
+    "tests/pipeline/test_executors.py::test_killed_worker_is_retried_and_nothing_is_lost": "dask",
+    "tests/pipeline/test_executors.py::test_a_point_that_keeps_killing_its_worker_is_reported_missing": "dask",
+    "tests/pipeline/test_interrupt.py::test_sigint_ends_the_sweep_and_keeps_the_records[dask]": "dask",
+    # headless Chromium
+    "tests/pipeline/test_report.py::test_the_report_reads_in_a_browser_at_1280_px": "browser",
+    "tests/pipeline/test_report.py::test_a_pdf_of_at_least_three_pages_is_printed_beside_the_html": "browser",
+}
+"""Node id -> marker. A key names one test (with its ``[parameters]``), a test with all its
+parameters (no ``[...]``), or a whole module (a path ending in ``.py``)."""
+
+
+def pytest_addoption(parser: pytest.Parser) -> None:
+    parser.addoption("--runslow", action="store_true", default=False,
+                     help="run the slow tier too (make test-all); default: the fast tier only")
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    for name, reason in TIER_MARKERS.items():
+        config.addinivalue_line("markers", f"{name}: slow tier: {reason}")
+
+
+def _tier_marker(nodeid: str) -> str | None:
+    module, _, rest = nodeid.partition("::")
+    function = rest.split("[", 1)[0]
+    for key in (nodeid, f"{module}::{function}", module):
+        if key in SLOW_TIER:
+            return SLOW_TIER[key]
+    return None
+
+
+def _names_a_test(root: Path, key: str) -> bool:
+    module, _, rest = key.partition("::")
+    path = root / module
+    if not path.is_file():
+        return False
+    function = rest.split("[", 1)[0]
+    return not function or f"def {function}(" in path.read_text()
+
+
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    fast, slow = [], []
+    for item in items:
+        marker = _tier_marker(item.nodeid)
+        if marker is None:
+            fast.append(item)
+            continue
+        item.add_marker(getattr(pytest.mark, marker))
+        slow.append(item)
+    # an entry that names no test is stale (a renamed test would silently move to the fast tier)
+    root = Path(str(config.rootpath))
+    stale = [k for k in SLOW_TIER if not _names_a_test(root, k)]
+    if stale:
+        raise pytest.UsageError(f"tests/conftest.py SLOW_TIER names no test: {', '.join(stale)}")
+    unknown = sorted({m for m in SLOW_TIER.values() if m not in TIER_MARKERS})
+    if unknown:
+        raise pytest.UsageError(f"tests/conftest.py SLOW_TIER: unknown marker(s) {', '.join(unknown)}")
+    if not config.getoption("--runslow") and slow:
+        config.hook.pytest_deselected(items=slow)
+        items[:] = fast

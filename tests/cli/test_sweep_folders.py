@@ -75,7 +75,6 @@ def test_another_sweep_leaves_the_paper_tables_alone(fake_results, tmp_path, cap
     assert "results" in capsys.readouterr().out
 
 
-@pytest.mark.slow
 def test_the_sensitivity_recipe_leaves_the_paper_tables_byte_identical(fake_results):
     before = _paper_tables(fake_results)
     assert main(["sweep", str(SENSITIVITY_SWEEP), "--jobs", "2"]) == 0

@@ -127,7 +127,6 @@ def test_every_rule_equals_the_full_model_exactly(tiny):
     _assert_equal_exactly(full, comp, RULE_CASES, [{"x": 2, "p": stormpy.Rational("1/2")}])
 
 
-@pytest.mark.slow
 @pytest.mark.parametrize("x,p", [(0, "7/10"), (1, "3/10")])
 def test_every_rule_equals_the_full_model_exactly_other_points(tiny, x, p):
     full, comp, _ = tiny
@@ -215,7 +214,6 @@ def test_translation_rules():
     assert g is not None and g.text == "P<=0.1 [ F<=301 !(trust>=2) ]"
 
 
-@pytest.mark.slow
 def test_compact_equals_full_at_100_rounds(params, tmp_path):
     full_path = MODELS / "hrc_high_p0.5.pm"
     full_text = full_path.read_text()

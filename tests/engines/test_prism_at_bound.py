@@ -72,7 +72,6 @@ def test_a_companion_never_takes_a_users_name():
     assert c.index == 1 and c.value.name not in {p.name for p in props}
 
 
-@pytest.mark.prism
 @needs_prism
 def test_a_verdict_at_the_bound_is_decided_exactly(tmp_path):
     texts = ['P=? [ F "t" ]', 'P<=0.3 [ F "t" ]', 'P>0.3 [ F "t" ]', 'P>0.31 [ F "t" ]']
@@ -85,7 +84,6 @@ def test_a_verdict_at_the_bound_is_decided_exactly(tmp_path):
     assert [r.name for r in (value, le, gt, clear)] == ["q0", "q1", "q2", "q3"]
 
 
-@pytest.mark.prism
 @needs_prism
 def test_a_verdict_at_the_bound_prism_cannot_decide_exactly_is_withdrawn(tmp_path):
     """F<=5: the same 3/10 (s=0 moves once); PRISM's exact engine has no bounded until."""
@@ -94,7 +92,6 @@ def test_a_verdict_at_the_bound_prism_cannot_decide_exactly_is_withdrawn(tmp_pat
     assert AT_BOUND in r.error and "0.3" in r.error and "Bounded until" in r.error
 
 
-@pytest.mark.prism
 @needs_prism
 def test_an_mdp_bound_is_judged_on_every_scheduler(tmp_path):
     """P>0.3 on the MDP: Pmin = 3/10 (action a), so not every scheduler exceeds 0.3 (PRISM's
@@ -104,7 +101,6 @@ def test_an_mdp_bound_is_judged_on_every_scheduler(tmp_path):
     assert (le.value, le.kind) == (False, "numeric")
 
 
-@pytest.mark.prism
 @needs_prism
 def test_trivial_bounds_are_decided_whatever_prisms_float(tmp_path):
     """Ten 0.1s into "t" sum to 1.0000000000000007 in PRISM's bounded until: P>1 would be

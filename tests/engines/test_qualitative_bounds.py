@@ -112,7 +112,6 @@ def test_a_quantitative_bound_is_not_decided_by_graph(tenths):
     assert r.value is True and "graph" not in (r.note or "")
 
 
-@pytest.mark.prism
 @pytest.mark.skipif(not PrismEngine().available(), reason="PRISM not installed (set PRISM=)")
 def test_prism_agrees_on_the_unbounded_bounds(tenths):
     """PRISM decides unbounded until by its prob0/prob1 precomputation: the same answers."""
@@ -123,7 +122,6 @@ def test_prism_agrees_on_the_unbounded_bounds(tenths):
         == [dict(HAND)[t] for t in texts]
 
 
-@pytest.mark.prism
 @pytest.mark.skipif(not PrismEngine().available(), reason="PRISM not installed (set PRISM=)")
 def test_prism_withdraws_a_step_bounded_verdict_at_the_bound(tenths):
     """P>=1 [ F<2 x>=1 ] is 1 exactly, PRISM's float 1.0000000000000007 (ten 0.1s): it has no
@@ -211,7 +209,6 @@ def test_the_compact_forms_float_is_below_one(paper):
     assert r.value != 1.0 and abs(r.value - 1.0) < 1e-12
 
 
-@pytest.mark.prism
 @pytest.mark.skipif(not PrismEngine().available(), reason="PRISM not installed (set PRISM=)")
 def test_prism_on_the_fast_path_uses_the_full_model_for_a_bound_of_0_or_1(paper):
     """PRISM compares a step-bounded value with the bound as a float (the compact form gave
@@ -263,7 +260,6 @@ def test_a_reward_bound_at_the_value_is_decided_exactly_on_the_compact_path(pape
         assert "decided in exact arithmetic" in r.note and "C<=7" in r.note, r
 
 
-@pytest.mark.prism
 @pytest.mark.skipif(not PrismEngine().available(), reason="PRISM not installed (set PRISM=)")
 def test_prism_agrees_on_the_reward_bounds_at_the_value(paper2):
     full, _, _ = paper2
@@ -272,7 +268,6 @@ def test_prism_agrees_on_the_reward_bounds_at_the_value(paper2):
     assert [r.value for r in run.results] == [want for _, want in REQUIREMENT_FORM]
 
 
-@pytest.mark.prism
 @pytest.mark.skipif(not PrismEngine().available(), reason="PRISM not installed (set PRISM=)")
 def test_prism_on_the_compact_path_at_the_bound_asks_the_full_model(paper2):
     """On the compact form PRISM's C<=7 values are 0.9999999999999999 and 0.03649999999999999,

@@ -54,7 +54,6 @@ def _records(d: Path) -> list[Path]:
     return sorted(d.glob("records/interrupt/*.json")) if d.exists() else []
 
 
-@pytest.mark.slow
 @pytest.mark.parametrize("args", [["--jobs", "1"], ["--jobs", "2"],
                                   ["--jobs", "2", "--executor", "dask"]],
                          ids=["1-job", "2-jobs", "dask"])

@@ -279,7 +279,6 @@ def test_prism_and_the_cross_check_are_read_from_the_records():
     assert bad.crosscheck.disagreements == 1 and "DISAGREE" in bad.crosscheck.statement
 
 
-@pytest.mark.prism
 def test_a_run_on_both_engines_names_prism_and_the_cross_check(tmp_path):
     from generator.engines.prism import PrismEngine
 
