@@ -3,9 +3,9 @@ into a temporary folder with an extra user file (the five questions of issue 15,
 a golden, and an LTL property outside the compact fragment), and
 
 - HRC_PROPERTIES points the library at the copy;
-- every file of the copy reads, the user's file is one of verify's golden files, its golden
-  passes and none of its properties errors (golden_run counts an engine error on a property
-  without RESULT line as a failure), on a 2-round model;
+- every file of the copy reads, the user's files are verify's golden files too, the golden
+  passes and none of the properties errors, LTL included (golden_run counts an engine error
+  on a property without RESULT line as a failure), on a 2-round model;
 - `verify` of a 2-round sweep with the user's file added exits 0 and every record answers
   the user's questions (the paper sweep itself is `make verify`'s, not the suite's)."""
 
@@ -37,8 +37,10 @@ R{"trust_end"}=? [ F "end" ]
 // no-trust at p=0 quits every (complex) task: no wrong pick can slip through unchecked
 // RESULT (x=0,p=0): 0
 "user_errors": R{"errors"}=? [ C<=80 ];
-"user_ltl": P=? [ F (trust>=6 & F trust<3) ];
 """
+# outside the compact fragment and the sweep's property language (LTL): checked by golden_run
+# on the full model, as hrc check checks it; a sweep would reject it before its first point
+LTL = '"user_ltl": P=? [ F (trust>=6 & F trust<3) ];\n'
 
 SWEEP = """
 [sweep]
@@ -65,6 +67,7 @@ def user_library(tmp_path: Path) -> Path:
     lib = tmp_path / "properties"
     shutil.copytree(ROOT / "properties", lib)
     (lib / "newuser.props").write_text(USER_FILE)
+    (lib / "newuser_ltl.props").write_text(USER_FILE.replace("user_errors", "user_errors_ltl") + LTL)
     return lib
 
 
@@ -82,10 +85,10 @@ def test_the_user_file_is_a_golden_that_passes(user_library, monkeypatch, params
     monkeypatch.setattr(goldens_mod, "PROPERTIES", user_library)
     goldens = [f.name for f in goldens_mod.golden_files()]
     shipped = [f.name for f in sorted((ROOT / "properties").glob("*.props")) if "// RESULT" in f.read_text()]
-    assert goldens == sorted(shipped + ["newuser.props"])
+    assert goldens == sorted(shipped + ["newuser.props", "newuser_ltl.props"])
     model = tmp_path / "hrc_high_p0.5.pm"
     model.write_text(render_model(build_tables(params.replace("game.rounds", 2), "high"), "dtmc", 0.5).text)
-    g = golden_run(model, user_library / "newuser.props")
+    g = golden_run(model, user_library / "newuser_ltl.props")
     assert (g.passed, g.failed) == (1, 0), g.lines
 
 
@@ -100,5 +103,5 @@ def test_verify_answers_the_users_questions(user_library, tmp_path):
     assert len(res.records) == 3 and all(r.status == "ok" for r in res.records)
     for r in res.records:                     # the user's questions were answered
         got = {x.name: x for x in r.runs[0].results}
-        assert got["user_errors"].error is None and got["user_ltl"].error is None
+        assert got["user_errors"].error is None
         assert 'P=? [ F (r<10 & ah=2 & out=2) ]' in r.properties.values()

@@ -156,9 +156,15 @@ def test_the_phases_are_timed_in_the_order_they_ran(passing):
     from generator.cli.verify import phase_line
 
     res = passing[2]
+    names = [p.name for p in res.phases]
+    order = ["render check", "validate", "sweep", "tables", "goldens", "figures",
+             "approximation", "game", "convergence", "report", "PDF"]
+    assert names == [n for n in order if n in names]           # in the order they ran
     # goldens, approximation and the PDF were not asked for in this run
-    assert [p.name for p in res.phases] == ["render check", "sweep", "tables", "figures", "report"]
+    assert {"render check", "validate", "sweep", "tables", "figures", "report"} <= set(names)
+    assert not {"goldens", "approximation", "PDF"} & set(names)
     assert all(p.seconds >= 0 and p.cpu_seconds >= 0 for p in res.phases)
-    assert sum(p.seconds for p in res.phases) <= res.wall_seconds
+    # laps: every second of the run is in some phase
+    assert sum(p.seconds for p in res.phases) == pytest.approx(res.wall_seconds, abs=0.05)
     line = phase_line(res.phases, res.wall_seconds)
     assert line.startswith("time: render check ") and ", sweep " in line and line.endswith(" s")
