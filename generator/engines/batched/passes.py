@@ -48,17 +48,19 @@ class Layers:
 
     sets: list[np.ndarray]
     order: list[int]
-    steps: list[sp.csr_matrix]
+    steps: list[sp.spmatrix]
 
 
 def layers(a: ModelArrays, horizon: int) -> Layers | None:
     """:class:`Layers` up to ``horizon`` (None: more than MAX_LAYERS distinct sets)."""
     m = a.matrix
     sets: list[np.ndarray] = []
-    blocks: list[sp.csr_matrix] = []
+    blocks: list[sp.spmatrix] = []
     seen: dict[bytes, int] = {}
     order: list[int] = []
     cur = np.array([a.initial])
+    hit = np.zeros(a.states, dtype=bool)
+    position = np.empty(a.states, dtype=np.int64)
     for t in range(horizon + 1):
         key = cur.tobytes()
         if key in seen:
@@ -71,15 +73,17 @@ def layers(a: ModelArrays, horizon: int) -> Layers | None:
         seen[key] = len(sets)
         sets.append(cur)
         order.append(len(sets) - 1)
-        rows = m[cur]
-        hit = np.zeros(a.states, dtype=bool)
-        hit[rows.indices] = True
+        # the rows of the layer (CSR slicing by hand: scipy's fancy indexing costs more)
+        first, lens = m.indptr[cur], m.indptr[cur + 1] - m.indptr[cur]
+        ptr = np.concatenate([[0], np.cumsum(lens)])
+        flat = np.arange(ptr[-1]) - np.repeat(ptr[:-1] - first, lens)
+        targets = m.indices[flat]
+        hit[:] = False
+        hit[targets] = True
         cur = np.flatnonzero(hit)
-        position = np.empty(a.states, dtype=np.int64)
         position[cur] = np.arange(len(cur))
-        block = sp.csr_matrix((rows.data, position[rows.indices], rows.indptr),
-                              shape=(len(sets[-1]), len(cur)))
-        blocks.append(block.T.tocsr())
+        block = sp.csr_matrix((m.data[flat], position[targets], ptr), shape=(len(sets[-1]), len(cur)))
+        blocks.append(block.T)             # CSC: a step is block.T @ mass
     return Layers(sets, order, blocks)
 
 
