@@ -38,13 +38,21 @@ EXPECTED = {
     "mdps/multi-pareto/test2.nm.props": (1, 0),
     "mdps/multi-pareto/simple2.nm.props": (3, 0),
     # PRISM 4.10 itself fails this one (it keeps the dominated point (12.99995, 3.99999))
-    "mdps/multi-pareto/multiobj_dominated_point.prism.props": (1, 0),  # a label in the property file used as a state filter
+    "mdps/multi-pareto/multiobj_dominated_point.prism.props": (1, 0),
+    # co-safe LTL rewards by a DFA product (3 RESULT: Error:co-safe in each robot file)
+    "dtmcs/rewards/dtmc_rewards.pm.cosafety.props": (81, 0),
+    "dtmcs/rewards/cosafe/robot.pm.cosafe.props": (11, 0),
+    "ctmcs/rewards/cosafe/robot.sm.cosafe.props": (11, 0),
+    "mdps/rewards/cosafe/robot.nm.cosafe.props": (12, 0),  # a label in the property file used as a state filter
     "mdps/decl.nm.props": (28, 0),  # label/const declarations, func(...), filter(forall, ...), model constants
 }
 # files whose RESULT lines were written here from PRISM's output, and PRISM's files whose new
 # capability (Pareto curves) is checked against PRISM 4.10 itself -> PRISM's switches for them
+COUNTED_DIFFERENTLY = {"dtmcs/herman.pctl", "mdps/decl.nm.props"}  # PRISM runs a property only for the constants it uses
 WRITTEN_HERE = {"mdps/multi-pareto/test1.nm.props": [], "mdps/multi-pareto/test2.nm.props": [],
-                "mdps/multi-pareto/simple2.nm.props": [],"ctmcs/deadlock_rewards.sm.props": [], "dtmcs/deadlock_rewards.pm.props": [],
+                "mdps/multi-pareto/simple2.nm.props": [], "dtmcs/rewards/dtmc_rewards.pm.cosafety.props": [],
+                "dtmcs/rewards/cosafe/robot.pm.cosafe.props": [], "ctmcs/rewards/cosafe/robot.sm.cosafe.props": [],
+                "mdps/rewards/cosafe/robot.nm.cosafe.props": [],"ctmcs/deadlock_rewards.sm.props": [], "dtmcs/deadlock_rewards.pm.props": [],
                 "dtmcs/herman.pctl": ["-const", "k=1:2:3,K=1:1:4"], "mdps/decl.nm.props": ["-const", "k=0:1"]}
 
 
@@ -54,8 +62,13 @@ def _files() -> list[str]:
 
 
 def _model(rel: str) -> Path:
+    """PRISM's harness: PROPS names its model up to the model's extension (robot.pm.cosafe.props)."""
     if rel in MODEL_OF:
         return CORPUS / MODEL_OF[rel]
+    path = CORPUS / rel
+    for ext in (".pm", ".nm", ".sm", ".prism"):
+        if ext + "." in path.name:
+            return path.with_name(path.name.split(ext + ".")[0] + ext)
     return CORPUS / rel.rsplit(".", 1)[0]
 
 
@@ -86,4 +99,5 @@ def test_prism_passes_its_own_annotations(rel: str) -> None:
         pytest.skip("PRISM not installed (set PRISM=/path/to/prism)")
     out = subprocess.run([exe, str(_model(rel)), str(CORPUS / rel), "-test", *WRITTEN_HERE[rel]], capture_output=True,
                          text=True, timeout=600).stdout
-    assert "Testing result: FAIL" not in out and "Error" not in out and "Testing result: PASS" in out, out[-2000:]
+    assert "Testing result: FAIL" not in out and "Error: Testing failed" not in out, out[-2000:]
+    assert out.count("Testing result: PASS") == EXPECTED[rel][0] or rel in COUNTED_DIFFERENTLY, out[-2000:]

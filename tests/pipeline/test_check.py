@@ -532,7 +532,7 @@ def test_problem_properties_are_their_own_errors(hrc, tmp_path: Path) -> None:
 
 
 def test_engine_errors_are_unsupported_and_bad_results_fail(hrc, tmp_path: Path) -> None:
-    props = _write(tmp_path, "u.props", "// RESULT: 0.5\nR{\"steps\"}=? [ (F \"goal\") & (F s=1) ]\n// RESULT: banana\nP=? [ F s=2 ]\n")
+    props = _write(tmp_path, "u.props", "// RESULT: 0.5\n1 + multi(Pmax=? [ F \"goal\" ], Pmax=? [ F s=1 ])\n// RESULT: banana\nP=? [ F s=2 ]\n")
     rc, out, _ = hrc(c("chain3.pm"), props, "--const", "p=0.5", "--test")
     assert rc == 1 and re.search(r"^UNSUPPORTED \S+u\.props:1 prop1 .* - unsupported, because ", out, re.M), out
     assert re.search(r"^FAIL \S+u\.props:3 prop2 .*invalid RESULT specification 'banana': unknown constant", out, re.M), out
@@ -577,6 +577,15 @@ def test_pareto_results_compare_as_prisms_harness() -> None:
     assert evaluate_annotation(res((0.0, 1.0)), annot, tol=1e-5)[0] == "FAIL"
     assert evaluate_annotation(res((0.0, 1.0), (0.0, 1.0000001)), annot, tol=1e-5)[0] == "FAIL"  # a point unmatched
     assert evaluate_annotation(_res(value=0.6), annot, tol=1e-5)[0] == "FAIL"
+
+
+def test_cosafe_reward_is_prisms_value(hrc, tmp_path: Path) -> None:
+    """R=? [ (F "goal") & (F s=1) ] on chain3.pm, p=0.5: PRISM 4.10 gives 5.999990463256836; a
+    bounded operator inside is PRISM's error ('Time-bounded operators not supported in LTL')."""
+    props = _write(tmp_path, "c.props", '// RESULT: 5.999990463256836\nR{"steps"}=? [ (F "goal") & (F s=1) ]\n'
+                   '// RESULT: Error:not supported\nR{"steps"}=? [ (F<=3 "goal") & (F s=1) ]\n')
+    rc, out, _ = hrc(c("chain3.pm"), props, "--const", "p=0.5", "--test")
+    assert rc == 0 and out.strip().splitlines()[-1] == "2 passed, 0 failed, 0 unsupported", out
 
 
 def test_pareto_front_drops_dominated_vertices() -> None:

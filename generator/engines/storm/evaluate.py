@@ -17,7 +17,7 @@ from collections.abc import Mapping
 from fractions import Fraction
 from typing import Any, Callable
 
-from generator.engines.storm import ctl, ctmc, qualitative
+from generator.engines.storm import cosafe, ctl, ctmc, qualitative
 from generator.props.prism_lang import (Binary, Filter, Func, Ident, Ite, Label, Lit, Node, PathQuant, Query, Unary,
                                         parse_property, strip_parens, to_text)
 from generator.props.results import _binary, _function
@@ -78,6 +78,25 @@ class Evaluator:
         self._cache[text] = vals
         return vals
 
+    def cosafe(self, q: Query, planned_atoms: tuple[Node, ...]) -> Values:
+        """A co-safe LTL reward query in every state, by a DFA product (cosafe.py); the
+        atoms come planned as state trees, in the order nnf numbers them."""
+        if self.exact:
+            raise EvaluationError("UNSUPPORTED: co-safe LTL rewards in exact arithmetic")
+        atoms: dict[str, int] = {}
+        try:
+            formula = cosafe.nnf(q.path, atoms)
+            order = sorted(atoms, key=atoms.get)
+            vals = {a: [bool(v) for v in self.vector(t)] for a, t in zip(order, planned_atoms)}
+            values = cosafe.reward_vector(self.stormpy, self.built, q, vals, atoms, formula, self.env)
+        except cosafe.NotCoSafe as exc:
+            raise EvaluationError(str(exc) if exc.rejected else f"UNSUPPORTED: {exc}") from None
+        if q.bound is None:
+            return values
+        c = float(self.value(q.bound))
+        rel = q.rel.removeprefix("min").removeprefix("max")
+        return [_binary(rel, v, c) for v in values]
+
     def successors(self) -> list[list[int]]:
         if self._succ is None:
             m = self.built.transition_matrix
@@ -107,6 +126,8 @@ class Evaluator:
             return self.storm(to_text(node))
         if isinstance(node, Func) and node.name == "__storm__":
             return self.storm(to_text(node.args[0]))
+        if isinstance(node, Func) and node.name == "__cosafe__":
+            return self.cosafe(node.args[0], node.args[1:])  # type: ignore[arg-type]
         if isinstance(node, Unary):
             a = self.value(node.arg)
             if node.op == "()":

@@ -19,6 +19,7 @@ from dataclasses import dataclass, replace
 from typing import Any
 
 from generator.engines.base import UNSUPPORTED
+from generator.engines.storm import cosafe
 from generator.props.files import NamedProperty, expand_property_text
 from generator.props.prism_ast import Bound
 from generator.props.prism_lang import (Binary, Filter, Func, Ident, Ite, Label, Lit, Node, PathQuant,
@@ -68,6 +69,7 @@ class _Planner:
                  variables: set[str]) -> None:
         self.program = program
         self.discrete = model_type in ("DTMC", "MDP", "POMDP")
+        self.model_type = model_type
         self.constants = constants
         self.rewards = reward_names
         self.variables = variables
@@ -177,6 +179,17 @@ class _Planner:
             else:
                 op = "range" if sf.want_min and sf.want_max else "min" if sf.want_min else "max" if sf.want_max else "state"
             return Filter(op, inner, self.state(sf.expr))
+        if cosafe.is_cosafe_reward(q):  # R=? [ LTL ]: a DFA product (cosafe.py)
+            atoms: dict[str, int] = {}
+            try:
+                cosafe.check_cosafe(cosafe.nnf(q.path, atoms), to_text(q.path))
+            except cosafe.NotCoSafe as exc:
+                raise (_Rejected(str(exc)) if exc.rejected else _Unsupported(str(exc))) from None
+            planned = tuple(self.state(parse_property(a)) for a in sorted(atoms, key=atoms.get))
+            opt = "min" if self.model_type in ("MDP", "POMDP", "MA") else ""
+            reward = f'{{"{q.reward}"}}' if isinstance(q.reward, str) else ""
+            self.leaves.append(f"R{reward}{opt}=? [ F true ]")  # so that the build has the reward structure
+            return Func("__cosafe__", (q, *planned))
         if q.kind == "P" and not self.native_path(q.path):
             comp = complemented_query(q)
             if comp is not None:
@@ -246,6 +259,10 @@ class _Planner:
 
 class _Unsupported(Exception):
     pass
+
+
+class _Rejected(Exception):
+    """A property PRISM rejects (its error, not 'unsupported')."""
 
 
 def _reference_problem(node: Node, program: Any) -> str | None:
@@ -359,12 +376,14 @@ def prepare(prop: NamedProperty, program: Any, constants: Mapping[str, object], 
     try:
         if isinstance(top, Func) and top.name == "multi":
             return Prepared(prop, text, direct=text)
-        if isinstance(top, Query) and planner.native_query(planner.rewrite_reward(top)):
+        if isinstance(top, Query) and not cosafe.is_cosafe_reward(top) and planner.native_query(planner.rewrite_reward(top)):
             rewritten = planner.rewrite_reward(top)
             return Prepared(prop, text, direct=text if rewritten is top else to_text(rewritten))
         planned = planner.state(top)
     except _Unsupported as exc:
         return Prepared(prop, text, error=f"{UNSUPPORTED}{exc}")
+    except _Rejected as exc:
+        return Prepared(prop, text, error=str(exc))
     except (ValueError, KeyError, ZeroDivisionError) as exc:
         return Prepared(prop, text, error=f"{UNSUPPORTED}{exc}")
     if isinstance(planned, Query):  # a rewritten query that is one Storm query again
