@@ -263,6 +263,7 @@ SLOW_TIER: dict[str, str] = {
     "tests/pipeline/test_interrupt.py::test_sigint_ends_the_sweep_and_keeps_the_records[1-job]": "slow",
     # Dask clusters
     "tests/pipeline/test_executors.py::test_dask_local_cluster_gives_the_local_records": "dask",
+    "tests/pipeline/test_game_verdicts.py::test_dask_gives_the_same_table": "dask",
     "tests/pipeline/test_executors.py::test_killed_worker_is_retried_and_nothing_is_lost": "dask",
     "tests/pipeline/test_executors.py::test_a_point_that_keeps_killing_its_worker_is_reported_missing": "dask",
     "tests/pipeline/test_interrupt.py::test_sigint_ends_the_sweep_and_keeps_the_records[dask]": "dask",
