@@ -59,7 +59,10 @@ def _assert_same(batched, storm, props, *, all_batched: bool = True):
     assert len(batched.results) == len(props)
     for b, s in zip(batched.results, storm.results):
         assert b.error is None and s.error is None, (b.name, b.error, s.error)
-        assert same_value(b.value, s.value), (b.name, b.value, s.value)
+        if _complement(b) and _complement(s):     # both 1 - (the same compact value): compare that
+            assert same_value(1 - b.value, 1 - s.value), (b.name, b.value, s.value)
+        else:
+            assert same_value(b.value, s.value), (b.name, b.value, s.value)
         if all_batched and "compact form" in (b.note or ""):
             assert "per property" not in (b.note or ""), (b.name, b.note)
 
@@ -153,8 +156,10 @@ def test_batched_equals_storm_at_100_rounds(params, tmp_path, fatigue):
         for p in props], constants={"x": 2, "p": 0.5})
     for rb, rs in zip(b.results, s.results):
         assert rb.error is None, (rb.name, rb.error)
-        v = rs.value if isinstance(rs.value, bool) or not _complement(rb) else 1 - rs.value
-        assert same_value(rb.value, v), (rb.name, rb.value, v)
+        # a complement (G as 1 - F) is compared on the compact value both engines computed:
+        # 1 - x loses the relative precision of x near 1 alike for both
+        v = rb.value if isinstance(rb.value, bool) or not _complement(rb) else 1 - rb.value
+        assert same_value(v, rs.value), (rb.name, v, rs.value)
 
 
 def _compact_text(p: NamedProperty, full_text: str, k: int) -> str:
