@@ -24,7 +24,7 @@ SUMMARY = re.compile(r"^(\d+) passed, (\d+) failed, (\d+) unsupported$")
 MODEL_OF = {"dtmcs/herman.pctl": "dtmcs/herman3.pm"}
 # (passed, unsupported) per file, over all runs of its .args files
 EXPECTED = {
-    "ctmcs/ctmc_rewards.sm.props": (17, 1),  # R[C<=0]: Storm rejects the bound 0
+    "ctmcs/ctmc_rewards.sm.props": (18, 0),  # R[C<=0] is 0 here (Storm rejects the bound 0)
     "ctmcs/ctmc_rewards2.sm.props": (17, 0),
     "ctmcs/ctmc_rewards_bsccs.sm.props": (14, 0),
     "ctmcs/deadlock_rewards.sm.props": (5, 0),

@@ -20,6 +20,7 @@ from typing import Any
 
 from generator.engines.base import UNSUPPORTED
 from generator.engines.storm import cosafe
+from generator.engines.storm.bounds import bound_problem
 from generator.props.files import NamedProperty, expand_property_text
 from generator.props.prism_ast import Bound
 from generator.props.prism_lang import (Binary, Filter, Func, Ident, Ite, Label, Lit, Node, PathQuant,
@@ -83,6 +84,12 @@ class _Planner:
         if isinstance(value, bool) or int(value) != value:
             raise ValueError(f"step bound {to_text(node)} is not an integer")
         return int(value)
+
+    def _is_zero(self, node: Node) -> bool:
+        try:
+            return evaluate_constant_expression(node, self.constants) == 0
+        except (KeyError, ValueError, ZeroDivisionError):
+            return False
 
     def rewrite_path(self, p: Node) -> Node:
         """Storm-native path formulas for discrete lower bounds (F>=k ≡ X^k F)."""
@@ -179,6 +186,11 @@ class _Planner:
             else:
                 op = "range" if sf.want_min and sf.want_max else "min" if sf.want_min else "max" if sf.want_max else "state"
             return Filter(op, inner, self.state(sf.expr))
+        zero = strip_parens(q.path)
+        if (q.kind == "R" and q.bound is None and q.state_filter is None and isinstance(zero, Temporal)
+                and zero.op == "C" and zero.bound is not None and zero.bound.upper is not None
+                and not zero.bound.upper_strict and self._is_zero(zero.bound.upper)):
+            return Lit(0, "0")  # R[C<=0] is 0 (PRISM); Storm rejects the bound 0 on CTMCs
         if cosafe.is_cosafe_reward(q):  # R=? [ LTL ]: a DFA product (cosafe.py)
             atoms: dict[str, int] = {}
             try:
@@ -292,29 +304,10 @@ def _reference_problem(node: Node, program: Any) -> str | None:
     return None
 
 
-def _bound_problem(node: Node, constants: Mapping[str, object], *, discrete: bool) -> str | None:
-    """PRISM's checks of time bounds: ``Negative bound in ...``, ``Empty bound in ...`` (F[1,0])."""
-    found: list[str] = []
-
-    def visit(n: Node) -> Node:
-        if isinstance(n, Temporal) and n.bound is not None and n.op in ("F", "G", "U", "W", "R") and not found:
-            try:
-                lo = evaluate_constant_expression(n.bound.lower, constants) if n.bound.lower is not None else None
-                hi = evaluate_constant_expression(n.bound.upper, constants) if n.bound.upper is not None else None
-            except (KeyError, ValueError, ZeroDivisionError):
-                return n  # a bound that is not constant here: Storm reports it
-            if any(isinstance(v, bool) for v in (lo, hi)):
-                return n
-            shift = 1 if discrete else 0
-            if (lo is not None and lo < 0) or (hi is not None and (hi < 0 or (n.bound.upper_strict and hi - shift < 0))):
-                found.append(f"Negative bound in {to_text(n)}")
-            elif lo is not None and hi is not None and (
-                    lo + (shift if n.bound.lower_strict else 0) > hi - (shift if n.bound.upper_strict else 0)):
-                found.append(f"Empty bound in {to_text(n)}")
-        return n
-
-    _map_tree(node, visit)
-    return found[0] if found else None
+def _zero_cumulative(q: Query) -> bool:
+    p = strip_parens(q.path)
+    return (q.kind == "R" and isinstance(p, Temporal) and p.op == "C" and p.bound is not None
+            and isinstance(strip_parens(p.bound.upper), Lit) and strip_parens(p.bound.upper).value == 0)
 
 
 def _map_tree(n: Node, fn: Any) -> Node:
@@ -362,7 +355,7 @@ def prepare(prop: NamedProperty, program: Any, constants: Mapping[str, object], 
         tree = parse_property(text)
     except PrismSyntaxError as exc:  # Storm's grammar is more lenient in places (LTL inside parentheses)
         return Prepared(prop, text, direct=text, syntax_error=f"parse error at column {exc.column + 1}: {exc}")
-    problem = _reference_problem(tree, program) or _bound_problem(tree, {**model_constants, **constants},
+    problem = _reference_problem(tree, program) or bound_problem(tree, {**model_constants, **constants},
                                                                    discrete=model_type in ("DTMC", "MDP", "POMDP"))
     if problem:
         return Prepared(prop, text, error=problem)
@@ -376,7 +369,8 @@ def prepare(prop: NamedProperty, program: Any, constants: Mapping[str, object], 
     try:
         if isinstance(top, Func) and top.name == "multi":
             return Prepared(prop, text, direct=text)
-        if isinstance(top, Query) and not cosafe.is_cosafe_reward(top) and planner.native_query(planner.rewrite_reward(top)):
+        if (isinstance(top, Query) and not cosafe.is_cosafe_reward(top) and not _zero_cumulative(top)
+                and planner.native_query(planner.rewrite_reward(top))):
             rewritten = planner.rewrite_reward(top)
             return Prepared(prop, text, direct=text if rewritten is top else to_text(rewritten))
         planned = planner.state(top)
