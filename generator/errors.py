@@ -27,6 +27,11 @@ class EngineUnavailable(EngineError):
     """The engine is not installed here; the message says how to get it."""
 
 
+class InvalidModel(EngineError):
+    """The model is one PRISM rejects (an undeclared identifier, probabilities not summing
+    to one, negative rates): bad input, exit 2, with PRISM's words whatever the engine."""
+
+
 class CrossCheckMismatch(EngineError):
     """Two engines disagree beyond the stated tolerance."""
 

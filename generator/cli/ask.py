@@ -23,13 +23,15 @@ def register(sub: Any) -> None:
     s.add_argument("--rounds", type=int, default=None, help="rounds N (default the paper's 100)")
     s.add_argument("--sweep", type=Path, default=None,
                    help="sweep file whose grid and parameters to use (default the paper's)")
+    s.add_argument("--engine", choices=("storm", "prism", "both"), default="storm",
+                   help="model checker (both: run both and cross-check, as elsewhere)")
     s.add_argument("--json", action="store_true", help="print JSON instead of the table")
     s.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
     res = ask(args.question, robots=args.robot, strategies=args.strategy, mixes=args.mix,
-              rounds=args.rounds, sweep_file=args.sweep)
+              rounds=args.rounds, sweep_file=args.sweep, engine=args.engine)
     if args.json:
         print(json.dumps(res.to_json(), indent=1))
     else:
@@ -49,8 +51,10 @@ def _cell(a: Any) -> str:
 def table(res: AskResult) -> str:
     mixes = sorted({a.design_mix for a in res.answers}, reverse=True)
     rows: dict[tuple[str, str], dict[float, str]] = {}
+    several = len({a.engine for a in res.answers}) > 1
     for a in res.answers:
-        rows.setdefault((a.robot, a.strategy), {})[a.design_mix] = _cell(a)
+        strategy = f"{a.strategy} [{a.engine}]" if several else a.strategy
+        rows.setdefault((a.robot, strategy), {})[a.design_mix] = _cell(a)
     head = ["robot", "strategy"] + [f"p={m:g}" for m in mixes]
     body = [[r, s] + [cells.get(m, "") for m in mixes] for (r, s), cells in rows.items()]
     widths = [max(len(row[i]) for row in [head] + body) for i in range(len(head))]
@@ -63,6 +67,6 @@ def table(res: AskResult) -> str:
     lines += [fmt.format(*row) for row in body]
     lines.append(f"{len(res.answers)} points, checked on the {' and '.join(forms)} model"
                  f"{'s' if len(forms) > 1 else ''} ({cached} cached) in {res.seconds:.1f} s")
-    lines += [f"  ERROR {a.robot} {a.strategy} p={a.design_mix:g}: {a.result.error}"
+    lines += [f"  ERROR {a.robot} {a.strategy} p={a.design_mix:g} [{a.engine}]: {a.result.error}"
               for a in errors[:3]]
     return "\n".join(lines)

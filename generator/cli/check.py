@@ -17,10 +17,11 @@ and the others still run.
 answers it on this model -- on the compact form (the translation and its rule) or on the full
 model (the reason), batched in one pass or by Storm per property (the reason).
 
-Exit codes: 0 nothing failed; 1 a test FAILed, the engines disagree, or (without ``--test``) a
-property errored; ``--strict`` also 1 on any unsupported property; 2 bad input (one
-``hrc check: error: ...`` line on stderr), including models PRISM rejects (probabilities that
-do not sum to one).
+Exit codes: 0 nothing failed; 1 a test FAILed, the engines disagree, or a property errored
+(with ``--test`` too: an unexpected error such as a misspelt label is a failure, only an
+engine's ``UNSUPPORTED`` is not); ``--strict`` also 1 on any unsupported property; 2 bad input
+(one ``hrc check: error: ...`` line on stderr), including models PRISM rejects (undeclared
+identifiers, probabilities that do not sum to one), in PRISM's words whatever the engine.
 """
 
 from __future__ import annotations

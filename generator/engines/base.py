@@ -139,6 +139,20 @@ def error_result(prop: NamedProperty, message: str, *, seconds: float = 0.0) -> 
     )
 
 
+def undeclared_label(prop: NamedProperty, name: str) -> str:
+    """PRISM's words for a label the model lacks, at its place in the property's own file:
+    ``Undeclared label (""dnoe"", line 1, column 9)`` (PRISM doubles the quotes). Both
+    engines say it so (PRISM's own line would count in the file hrc writes for it)."""
+    at = prop.text.find(f'"{name}"')
+    where = ""
+    if at >= 0:
+        before = prop.text[:at]
+        line = prop.line + before.count("\n")
+        column = prop.column + at if "\n" not in before else at - before.rfind("\n")
+        where = f", line {line}, column {column}"
+    return f'Undeclared label (""{name}""{where})'
+
+
 TIMED_OUT = "timed out: "
 
 

@@ -20,8 +20,9 @@ from pathlib import Path
 from typing import Sequence
 
 from generator import code_digest
-from generator.engines.base import PropertyResult, format_result, result_to_json
+from generator.engines.base import CheckRun, PropertyResult, format_result, result_to_json
 from generator.engines.compact import check_with_compact, plan
+from generator.engines.crosscheck import compare_runs
 from generator.errors import SweepError
 from generator.model.game import build_tables
 from generator.model.params import load_params
@@ -42,6 +43,7 @@ class Answer:
     result: PropertyResult
     form: str            # "compact" or "full": where it was checked
     cached: bool
+    engine: str = "storm"
 
     @property
     def shown(self) -> str:
@@ -59,7 +61,7 @@ class AskResult:
         return {"question": self.question, "rounds": self.rounds, "seconds": self.seconds,
                 "answers": [{"robot": a.robot, "strategy": a.strategy, "x": a.x,
                              "design_mix": a.design_mix, "p": a.p, "form": a.form,
-                             "cached": a.cached, **result_to_json(a.result)}
+                             "cached": a.cached, "engine": a.engine, **result_to_json(a.result)}
                             for a in self.answers]}
 
 
@@ -74,8 +76,11 @@ def strategy_x(name: str) -> int:
 
 def ask(question: str, *, robots: Sequence[str] = (), strategies: Sequence[str] = (),
         mixes: Sequence[float] = (), rounds: int | None = None,
-        sweep_file: Path | None = None, cache: Path | None = None) -> AskResult:
-    """Check ``question`` at every selected point of the paper sweep's grid."""
+        sweep_file: Path | None = None, cache: Path | None = None,
+        engine: str = "storm") -> AskResult:
+    """Check ``question`` at every selected point of the paper sweep's grid with ``engine``
+    (storm, prism, or both: each point by both, cross-checked as a sweep does; a
+    disagreement is the second engine's answer's error)."""
     t0 = time.perf_counter()
     q = classify(question)
     if not q.is_operator:
@@ -93,7 +98,7 @@ def ask(question: str, *, robots: Sequence[str] = (), strategies: Sequence[str] 
         params = params.replace("game.rounds", rounds)
     xs = [strategy_x(s) for s in strategies] or list(spec.xs)
     prop = NamedProperty(name="question", text=q.text, line=1)
-    engine = _storm()
+    engines = _engines(engine)
     cache_dir = (cache or CACHE) / "ask"
     answers = []
     for robot in robots or spec.robots:
@@ -106,31 +111,53 @@ def ask(question: str, *, robots: Sequence[str] = (), strategies: Sequence[str] 
                 comp_path, comp_text, horizon = compact.path, compact.text, compact.horizon
                 constants = {"x": x, "p": float(mix)}
                 form = "compact" if plan(q.text, full_text, comp_text) is not None else "full"
-                key = hashlib.sha256(json.dumps(
-                    {"full": hashlib.sha256(full_text.encode()).hexdigest(),
-                     "compact": hashlib.sha256(comp_text.encode()).hexdigest(),
-                     "question": q.text, "engine": engine.version(), "constants": constants,
-                     "code": code_digest()},
-                    sort_keys=True).encode()).hexdigest()
-                result, cached = _cached(cache_dir / f"{key[:24]}.json"), True
-                if result is None:
-                    cached = False
-                    run = check_with_compact(engine, full_path=full_path, full_text=full_text,
-                                             compact_path=comp_path, compact_text=comp_text,
-                                             horizon=horizon, properties=[prop],
-                                             constants=constants)
-                    result = run.result("question")
-                    if result.error is None:
-                        _store(cache_dir / f"{key[:24]}.json", result)
-                answers.append(Answer(robot, strategy_name(x), x, float(mix), float(mix),
-                                      result, form, cached))
+                runs: dict[str, CheckRun] = {}
+                for eng in engines:
+                    key = hashlib.sha256(json.dumps(
+                        {"full": hashlib.sha256(full_text.encode()).hexdigest(),
+                         "compact": hashlib.sha256(comp_text.encode()).hexdigest(),
+                         "question": q.text, "engine": eng.version(), "constants": constants,
+                         "code": code_digest()},
+                        sort_keys=True).encode()).hexdigest()
+                    result, cached = _cached(cache_dir / f"{key[:24]}.json"), True
+                    if result is None:
+                        cached = False
+                        run = check_with_compact(eng, full_path=full_path, full_text=full_text,
+                                                 compact_path=comp_path, compact_text=comp_text,
+                                                 horizon=horizon, properties=[prop],
+                                                 constants=constants)
+                        result = run.result("question")
+                        if result.error is None:
+                            _store(cache_dir / f"{key[:24]}.json", result)
+                    runs[eng.name] = _one(eng.name, constants, result)
+                    answers.append(Answer(robot, strategy_name(x), x, float(mix), float(mix),
+                                          result, form, cached, eng.name))
+                if len(runs) > 1:
+                    answers[-1] = _cross_checked(answers[-1], runs)
     return AskResult(q.text, params.rounds, tuple(answers), time.perf_counter() - t0)
 
 
-def _storm():
-    from generator.engines.storm import StormEngine  # stormpy: loaded when a question is asked
+def _engines(choice: str) -> list:
+    # stormpy loads when a question is asked, not at hrc start-up
+    from generator.engines.registry import engines_for
 
-    return StormEngine()
+    return engines_for(choice)
+
+
+def _one(engine: str, constants: dict, result: PropertyResult) -> CheckRun:
+    return CheckRun(engine=engine, engine_version="", constants=dict(constants), states=None,
+                    transitions=None, choices=None, observations=None, build_seconds=0.0,
+                    results=(result,))
+
+
+def _cross_checked(answer: Answer, runs: dict[str, CheckRun]) -> Answer:
+    """The second engine's answer, an error when it disagrees with the first."""
+    outcome = compare_runs({k: [v] for k, v in runs.items()})
+    if outcome.ok:
+        return answer
+    return dataclasses.replace(answer, result=dataclasses.replace(
+        answer.result, value=None, exact=None, lower=None, upper=None,
+        error=outcome.message(f"{answer.robot} {answer.strategy} p={answer.design_mix:g}")))
 
 
 def _cached(path: Path) -> PropertyResult | None:

@@ -84,7 +84,8 @@ class CheckReport:
                 for r in run.results if r.error is not None and not r.unsupported]
 
     def exit_code(self, *, strict: bool = False) -> int:
-        """0 ok; 1 a FAIL, a mismatch, (without --test) a property error, or (strict) an unsupported one."""
+        """0 ok; 1 a FAIL, a mismatch, a property error (with --test too: an unexpected error
+        is a failure), a run that failed, or (strict) an unsupported one."""
         outs = self.outcomes
         if any(o.status == FAIL for o in outs) or any(c.mismatch for c in self.configs):
             return 1
@@ -93,9 +94,12 @@ class CheckReport:
         if strict and not self.request.test and any(r.unsupported for c in self.configs for runs in c.runs_by_engine.values()
                                                     for run in runs for r in run.results):
             return 1
-        if not self.request.test and self.errored():
+        # an unexpected error is a failure, with --test too (an annotation that expects the
+        # error has judged it: its outcome counts instead)
+        judged = {(o.property, o.engine) for o in outs} if self.request.test else set()
+        if any((r.name, eng) not in judged for eng, _, r in self.errored()):
             return 1
-        return 0
+        return 1 if any(c.error for c in self.configs) else 0
 
 
 def _text(path: Any) -> str:

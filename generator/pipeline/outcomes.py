@@ -1,7 +1,9 @@
 """RESULT annotations against results: PASS, FAIL or UNSUPPORTED, as ``prism -test`` decides.
 
-* an engine error is never a FAIL: it is UNSUPPORTED "because ..." unless the annotation
-  expects ``Error`` (then PASS; the message words are compared and a difference is noted);
+* an engine error is a FAIL ("unexpected error: ...") unless the annotation expects
+  ``Error`` (then PASS; the message words are compared and a difference is noted); an
+  engine that says it lacks the feature (``UNSUPPORTED:``) or ran out of its time budget
+  makes it UNSUPPORTED "because ...";
 * numbers compare with relative tolerance ``tol`` (PRISM's 1e-5), or inside Storm's sound
   bounds; ``0`` compares absolutely; ``~v`` never exactly; in exact mode fractions must be
   equal (a float within tolerance passes with a note);
@@ -58,7 +60,11 @@ def _error_outcome(result: PropertyResult, annot: ResultAnnotation) -> tuple[str
             return PASS, "error as expected"
         return PASS, f"error as expected (message differs from {annot.error!r})"
     reason = result.error.removeprefix("UNSUPPORTED: ")
-    return UNSUPPORTED_STATUS, f"unsupported, because {reason}"
+    if result.unsupported or result.timed_out:
+        return UNSUPPORTED_STATUS, f"unsupported, because {reason}"
+    # an error the engine did not declare as a missing feature (a misspelt label, a
+    # reward structure the model lacks): the test fails, as the property cannot be right
+    return FAIL, f"unexpected error: {reason}"
 
 
 def evaluate_annotation(result: PropertyResult, annot: ResultAnnotation, *, tol: float, exact: bool = False,

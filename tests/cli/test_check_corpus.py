@@ -35,6 +35,9 @@ EXPECTED = {
 }
 
 
+BROKEN = {"bad_syntax.props", "unknown_label.props", "unknown_reward.props"}
+
+
 def _model(props: Path) -> Path:
     return CORPUS / MODEL_OF.get(props.name, props.name.removesuffix(".props"))
 
@@ -53,7 +56,8 @@ def test_every_corpus_file_passes_or_is_unsupported(props: str, capsys: pytest.C
     m = SUMMARY.match(lines[-1])
     assert m, out[-2000:]
     passed, failed, unsupported = (int(x) for x in m.groups())
-    assert failed == 0 and code == 0, out[-3000:]
+    # a broken file: its unexpected errors fail the run (exit 1), as under prism -test
+    assert failed == 0 and code == (1 if props in BROKEN else 0), out[-3000:]
     assert not [ln for ln in lines if ln.startswith(("FAIL", "SKIP"))], out[-3000:]
     # every annotation is counted in every run it applies to (no SKIP lines above)
     assert (passed, unsupported) == EXPECTED[props], out[-3000:]

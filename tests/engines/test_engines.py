@@ -248,7 +248,7 @@ def test_storm_unknown_label_and_reward_are_per_property_errors() -> None:
     ps = [base, replace(base, name="lab", text='P=? [ F "nolabel" ]'), replace(base, name="rew", text='R{"nope"}=? [ F "goal" ]')]
     r = by_name(STORM.check(model=CORPUS / "chain3.pm", properties=ps, constants={"p": 0.5}))
     assert value(r["reach"]) == pytest.approx(1.0)
-    assert 'unknown label "nolabel"' in r["lab"].error
+    assert r["lab"].error.startswith('Undeclared label (""nolabel""')   # PRISM's words
     assert 'unknown reward structure "nope"' in r["rew"].error
 
 
@@ -457,7 +457,7 @@ def test_prism_property_file_keeps_only_used_declarations(tmp_path: Path) -> Non
 def test_storm_joint_build_failure_is_isolated_to_the_culprit(monkeypatch: pytest.MonkeyPatch) -> None:
     import generator.engines.storm.plan as plan_mod
 
-    monkeypatch.setattr(plan_mod, "_reference_problem", lambda tree, program: None)  # let the builder see it
+    monkeypatch.setattr(plan_mod, "_reference_problem", lambda tree, program, prop: None)  # let the builder see it
     base = props("chain3.props")[1]
     ps = [base, replace(base, name="bad", text='R{"nope"}=? [ F "goal" ]')]
     run = STORM.check(model=CORPUS / "chain3.pm", properties=ps, constants={"p": 0.5})

@@ -17,7 +17,7 @@ PROP = [NamedProperty(name="p", text="P=? [ F true ]", line=1)]
 
 
 def test_sum_above_one_names_module_command_and_line() -> None:
-    with pytest.raises(InvalidModel, match=r'sum11\.pm:10:3: probabilities in command 3 of module "die" sum to more '
+    with pytest.raises(InvalidModel, match=r'sum11\.pm:10:3: Probabilities in command 3 of module "die" sum to more '
                                            r"than one \(e\.g\. 1\.1\)"):
         StormEngine().check(model=BAD / "sum11.pm", properties=PROP, constants={})
 

@@ -253,7 +253,9 @@ def _res(**kw: object) -> PropertyResult:
     (_res(kind="pomdp-lower", lower=0.9), "0.85", "FAIL"),
     (_res(value=5.99999, kind="sound-bounds", lower=5.9999, upper=6.00001), "6", "PASS"),
     (_res(error="UNSUPPORTED: POMDP: thresholds"), "true", "UNSUPPORTED"),
-    (_res(error="InvalidPropertyException: boom"), "1", "UNSUPPORTED"),  # an engine error is never a FAIL
+    # an unexpected engine error fails the test; an engine's UNSUPPORTED does not
+    (_res(error="InvalidPropertyException: boom"), "1", "FAIL"),
+    (_res(error="UNSUPPORTED: Storm: not implemented"), "1", "UNSUPPORTED"),
     (_res(error="Target for reachability is not observable."), "Error:not observable", "PASS"),
     (_res(error="anything"), "Error", "PASS"),
     (_res(value=0.5), "Error", "FAIL"),
@@ -526,9 +528,12 @@ def test_problem_properties_are_their_own_errors(hrc, tmp_path: Path) -> None:
     lines = err.strip().splitlines()
     assert len(lines) == 3 and all(line.startswith("hrc check: error: ") for line in lines)
     assert "prop2" in lines[0] and "column 18" in lines[0]
-    assert 'unknown label "nolabel"' in lines[1] and 'unknown reward structure "nope"' in lines[2]
+    # PRISM's words and place (line 4, column 9 of mixed.props, by hand)
+    assert 'Undeclared label (""nolabel"", line 4, column 9)' in lines[1]
+    assert 'unknown reward structure "nope"' in lines[2]
+    # with --test the annotated ones pass, and the unexpected errors still fail the run
     rc, out, err = hrc(c("chain3.pm"), props, "--const", "p=0.5", "--test")
-    assert rc == 0 and out.strip().splitlines()[-1] == "2 passed, 0 failed, 0 unsupported"
+    assert rc == 1 and out.strip().splitlines()[-1] == "2 passed, 0 failed, 0 unsupported"
 
 
 def test_engine_errors_are_unsupported_and_bad_results_fail(hrc, tmp_path: Path) -> None:
@@ -544,8 +549,9 @@ def test_multi_line_properties_and_model_formulas(hrc, tmp_path: Path) -> None:
     props = _write(tmp_path, "f.props", "// RESULT: 6 (hand: E0 = 2 + E0/2 + E1/2... = 6)\nR=? [ F fin ]\n"
                    "// RESULT: 2\nfilter(count,\n   !fin)\n")
     rc, out, _ = hrc(model, props, "--test")
-    assert out.strip().splitlines()[-1] == "1 passed, 0 failed, 1 unsupported", out  # no reward structure: unsupported
-    assert rc == 0 and re.search(r"^PASS \S+f\.props:3 prop2 .*got 2, expected 2", out, re.M), out
+    # no reward structure: an unexpected error, so the test fails
+    assert out.strip().splitlines()[-1] == "1 passed, 1 failed, 0 unsupported", out
+    assert rc == 1 and re.search(r"^PASS \S+f\.props:3 prop2 .*got 2, expected 2", out, re.M), out
 
 
 def test_model_args_combine_with_props_args() -> None:

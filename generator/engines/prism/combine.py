@@ -6,7 +6,7 @@ import re
 from collections.abc import Mapping, Sequence
 from dataclasses import replace
 
-from generator.engines.base import UNSUPPORTED, CheckRun, PropertyResult
+from generator.engines.base import UNSUPPORTED, CheckRun, PropertyResult, undeclared_label
 from generator.engines.prism.results import PrismValue, ResultTable, parse_prism_value
 from generator.engines.prism.stdout import PrismStdout, StdoutBlock, _close, _matches, _norm
 from generator.props.files import NamedProperty
@@ -17,6 +17,14 @@ _UNSUPPORTED = re.compile(r"not supported|not yet (handle|supported)|not impleme
 
 
 NO_RESULT = "PRISM reported no result for this property"
+_UNDECLARED_LABEL = re.compile(r'Undeclared label \(""(.+?)"", line \d+, column \d+\)\.?$')
+
+
+def located(prop: NamedProperty, error: str) -> str:
+    """PRISM's "Undeclared label" at the label's place in the user's file (PRISM counts
+    lines in the property file hrc wrote for it)."""
+    label = _UNDECLARED_LABEL.match(error)
+    return undeclared_label(prop, label.group(1)) if label is not None else error
 
 
 def unsupported_message(error: str) -> str:
@@ -119,6 +127,7 @@ def _one_result(
     seconds = block.seconds if block is not None and block.seconds is not None else 0.0
     base = {"name": prop.name, "text": prop.text, "seconds": seconds}
     if error is not None and (pv is None or pv.error is not None):
+        error = located(prop, error)
         return PropertyResult(value=None, exact=None, lower=None, upper=None, kind="numeric",
                               error=unsupported_message(error), **base)
     if pv is None:

@@ -34,7 +34,7 @@ from typing import ClassVar
 
 from generator.engines.base import CheckRun, PropertyResult, timed_out_result
 from generator.engines.prism import at_bound, process
-from generator.engines.prism.combine import NO_RESULT, combine_prism_output, unsupported_message
+from generator.engines.prism.combine import NO_RESULT, combine_prism_output, located, unsupported_message
 from generator.engines.prism.commands import (
     model_type_keyword,
     precision_args,
@@ -44,7 +44,7 @@ from generator.engines.prism.commands import (
 )
 from generator.engines.prism.results import parse_results_csv
 from generator.engines.prism.stdout import PrismStdout, parse_prism_stdout
-from generator.errors import EngineError, EngineUnavailable
+from generator.errors import EngineError, EngineUnavailable, InvalidModel
 from generator.props.files import NamedProperty
 from generator.tolerances import ENGINE_TIME_BUDGET, SOLVER_PRECISION
 
@@ -60,6 +60,16 @@ class PrismRunError(EngineError):
         self.stdout = stdout
         self.stderr = stderr
         self.returncode = returncode
+
+
+class PrismModelError(PrismRunError, InvalidModel):
+    """PRISM rejects the model itself (its words): bad input, exit 2, as with Storm."""
+
+
+# PRISM's messages about the model itself (not one property): probabilities that do not sum
+# to one, negative ones, undeclared identifiers or syntax errors in the model file
+MODEL_FAULT = re.compile(r"^(Probabilities (sum to|in command)|Negative (probability|rate)|"
+                         r"Undeclared identifier|Syntax error)")
 
 
 @functools.lru_cache(maxsize=8)
@@ -86,6 +96,15 @@ class _Proc:
 def _model_was_read(stdout: str) -> bool:
     """PRISM got as far as the property file (so a fatal error is the properties' fault)."""
     return "Parsing properties file" in stdout
+
+
+def _model_fault(runs: Sequence[CheckRun]) -> str | None:
+    """PRISM's message when every property failed on the model itself (not on a property)."""
+    errors = {r.error for run in runs for r in run.results}
+    if len(errors) != 1:
+        return None
+    (error,) = errors
+    return error.rstrip(".") if error is not None and MODEL_FAULT.match(error) else None
 
 
 @dataclass(frozen=True)
@@ -250,6 +269,9 @@ class PrismEngine:
 
     def _fatal(self, model: Path, p: _Proc) -> PrismRunError:
         first = p.parsed.errors[0] if p.parsed.errors else (p.stderr.strip().splitlines() or ["no message"])[0]
+        if not _model_was_read(p.stdout) and MODEL_FAULT.match(first):
+            return PrismModelError(f"{model}: {first.rstrip('.')}", command=p.command, stdout=p.stdout,
+                                   stderr=p.stderr, returncode=p.returncode)
         return PrismRunError(f"{model}: PRISM failed (exit {p.returncode}): {first}", command=p.command,
                              stdout=p.stdout, stderr=p.stderr, returncode=p.returncode)
 
@@ -264,11 +286,16 @@ class PrismEngine:
         if failed and not (_model_was_read(p.stdout) and properties):
             raise self._fatal(model, p)
         runs = self._combine(p, properties, bindings, exact, version)
+        fault = _model_fault(runs)
+        if fault is not None:
+            raise PrismModelError(f"{model}: {fault}", command=p.command, stdout=p.stdout,
+                                  stderr=p.stderr, returncode=p.returncode)
         if not failed:
             return runs
         fatal = p.parsed.errors[0] if p.parsed.errors else f"PRISM exited with code {p.returncode}"
         redo = [k for k, prop in enumerate(properties) if any(not run.results[k].ok for run in runs)]
         if len(properties) == 1:  # this property alone stops PRISM: it is its error
+            fatal = located(properties[0], fatal)
             return [replace(run, results=tuple(self._mark(r, fatal) if not r.ok else r for r in run.results))
                     for run in runs]
         results = [list(run.results) for run in runs]

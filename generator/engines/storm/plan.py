@@ -19,6 +19,7 @@ from dataclasses import dataclass, replace
 from typing import Any
 
 from generator.engines.base import UNSUPPORTED
+from generator.engines.base import undeclared_label as base_undeclared_label
 from generator.engines.storm import cosafe
 from generator.engines.storm.bounds import bound_problem
 from generator.props.files import NamedProperty, expand_property_text
@@ -277,7 +278,12 @@ class _Rejected(Exception):
     """A property PRISM rejects (its error, not 'unsupported')."""
 
 
-def _reference_problem(node: Node, program: Any) -> str | None:
+def undeclared_label(prop: NamedProperty, name: str, known: str) -> str:
+    """PRISM's words for a label the model lacks (base.undeclared_label), and what it has."""
+    return f'{base_undeclared_label(prop, name)}; the model has {known}, plus "init" and "deadlock"'
+
+
+def _reference_problem(node: Node, program: Any, prop: NamedProperty) -> str | None:
     """Unknown reward structure or label (cheap, before building)."""
     stack = [node]
     while stack:
@@ -294,7 +300,7 @@ def _reference_problem(node: Node, program: Any) -> str | None:
         elif isinstance(n, Label):
             if n.name not in BUILTIN_LABELS and not program.has_label(n.name):
                 known = ", ".join(f'"{lab.name}"' for lab in program.labels) or "none"
-                return f'unknown label "{n.name}" (the model has {known}, plus "init" and "deadlock")'
+                return undeclared_label(prop, n.name, known)
         elif isinstance(n, Filter):
             stack += [n.expr] + ([n.states] if n.states is not None else [])
         elif isinstance(n, PathQuant):
@@ -355,7 +361,7 @@ def prepare(prop: NamedProperty, program: Any, constants: Mapping[str, object], 
         tree = parse_property(text)
     except PrismSyntaxError as exc:  # Storm's grammar is more lenient in places (LTL inside parentheses)
         return Prepared(prop, text, direct=text, syntax_error=f"parse error at column {exc.column + 1}: {exc}")
-    problem = _reference_problem(tree, program) or bound_problem(tree, {**model_constants, **constants},
+    problem = _reference_problem(tree, program, prop) or bound_problem(tree, {**model_constants, **constants},
                                                                    discrete=model_type in ("DTMC", "MDP", "POMDP"))
     if problem:
         return Prepared(prop, text, error=problem)

@@ -11,7 +11,7 @@ from pathlib import Path
 from typing import Any
 
 from generator.engines.base import UNSUPPORTED
-from generator.errors import EngineError, EngineUnavailable
+from generator.errors import EngineError, EngineUnavailable, InvalidModel
 from generator.props.constants import format_binding
 from generator.props.files import NamedProperty
 from generator.render.normalise import ModelTextError, normalise_model_text
@@ -43,10 +43,53 @@ def property_error(exc: BaseException) -> str:
     return text
 
 
-def _model_error(path: Path, exc: BaseException) -> EngineError:
+# words of PRISM's model language that are not identifiers a model declares
+_KEYWORDS = frozenset("""A bool clock const ctmc ctmdp double dtmc E endinit endinvariant endmodule
+    endobservables endrewards endsystem false formula filter func global init invariant int label
+    max mdp min module nondeterministic observable observables pomdp popta probabilistic prob pta
+    rate rewards stochastic system true floor ceil round pow mod log multi""".split())
+
+
+def _declared(model_text: str) -> set[str]:
+    """Names a PRISM model declares: variables, constants, formulas, modules (and renamings)."""
+    body = re.sub(r"//[^\n]*", "", model_text)
+    names = set(re.findall(r"\b([A-Za-z_]\w*)\s*:\s*(?:\[|bool\b|int\b|double\b|clock\b)", body))
+    names |= set(re.findall(r"\bconst\s+(?:int\s+|double\s+|bool\s+)?([A-Za-z_]\w*)", body))
+    names |= set(re.findall(r"\b(?:formula|module)\s+([A-Za-z_]\w*)", body))
+    for renaming in re.findall(r"\bmodule\s+\w+\s*=\s*\w+\s*\[([^\]]*)\]", body):
+        names |= set(re.findall(r"=\s*([A-Za-z_]\w*)", renaming))
+    return names
+
+
+def undeclared_identifier(model_text: str, line: int, column: int) -> tuple[str, int, int] | None:
+    """(name, line, column) of the undeclared identifier where Storm's parser stopped (it
+    reports the position before the word, often its leading blank), else None."""
+    lines = model_text.splitlines()
+    if not 1 <= line <= len(lines):
+        return None
+    row, col = line, max(1, column)
+    while row <= len(lines):
+        rest = lines[row - 1][col - 1:]
+        if rest.strip():
+            col += len(rest) - len(rest.lstrip())
+            break
+        row, col = row + 1, 1
+    else:
+        return None
+    m = re.match(r"[A-Za-z_]\w*", lines[row - 1][col - 1:])
+    if m is None or m.group(0) in _KEYWORDS or m.group(0) in _declared(model_text):
+        return None
+    return m.group(0), row, col
+
+
+def _model_error(path: Path, exc: BaseException, model_text: str = "") -> EngineError:
     text = str(exc)
     m = re.search(r"Parsing error at (\d+):(\d+):\s*(.*)", text)
     if m:
+        word = undeclared_identifier(model_text, int(m.group(1)), int(m.group(2)))
+        if word is not None:                 # PRISM's words for it, whatever the engine
+            return InvalidModel(f'{path}: Undeclared identifier ("{word[0]}", line {word[1]}, '
+                                f'column {word[2]})')
         detail = " ".join(m.group(3).split()).removesuffix(", here:").removesuffix("here:").rstrip(", ")
         return EngineError(f"{path}:{m.group(1)}:{m.group(2)}: {detail} (Storm parse error)")
     if "FileIoException" in text or "Could not open file" in text:
@@ -90,7 +133,7 @@ def load_program(path: Path | str, *, model_type: str | None = None) -> Any:
             copy.write_text(norm.text, encoding="utf-8")
             return stormpy.parse_prism_program(str(copy), prism_compatibility=True)
     except Exception as exc:  # RuntimeError from C++, StormError from the wrapper
-        raise _model_error(path, exc) from None
+        raise _model_error(path, exc, text) from None
 
 
 def _type_name(storm_type: Any) -> str:

@@ -26,7 +26,7 @@ from fractions import Fraction
 from pathlib import Path
 from typing import Any
 
-from generator.errors import EngineError
+from generator import errors
 from generator.props.prism_lang import Binary, Func, Ident, Ite, Lit, Node, PrismSyntaxError, Unary, parse_expression
 from generator.render.normalise import _mask
 from generator.tolerances import PRISM_SUM_ROUNDOFF
@@ -36,9 +36,7 @@ GRID_LIMIT = 2_000_000
 ROW_LIMIT = 200_000
 
 
-class InvalidModel(EngineError):
-    """The model is one PRISM rejects (probabilities not summing to one, negative rates)."""
-
+InvalidModel = errors.InvalidModel   # (defined in errors.py: the PRISM engine raises it too)
 
 @dataclass(frozen=True)
 class CommandCheck:
@@ -80,7 +78,7 @@ def _where(path: Path, module: str, index: int) -> str:
 
 def _message(path: Path, module: str, index: int, total: float) -> str:
     side = "more" if total > 1 else "less"
-    return (f'{_where(path, module, index)}: probabilities in command {index + 1} of module "{module}" sum to {side} '
+    return (f'{_where(path, module, index)}: Probabilities in command {index + 1} of module "{module}" sum to {side} '
             f"than one (e.g. {total:.12g}) for some states, which PRISM rejects")
 
 
