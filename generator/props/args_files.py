@@ -27,7 +27,7 @@ from generator.errors import PropertyFileError
 
 _IGNORED_WITH_VALUE = {
     "-epsilon", "-e", "-maxiters", "-precision", "-sumroundoff", "-heuristic", "-cuddmaxmem", "-javamaxmem",
-    "-javastack", "-timeout", "-sbmax", "-gsmax", "-sbl", "-gsl", "-omega", "-gridresolution", "-exportresults",
+    "-javastack", "-engine", "-timeout", "-sbmax", "-gsmax", "-sbl", "-gsl", "-omega", "-gridresolution", "-exportresults",
     "-exportstrat", "-exportadv", "-exportmodel", "-exporttrans", "-exportstates", "-exportlabels", "-exportprism",
     "-simsamples", "-simconf", "-simwidth", "-simapprox", "-simmaxpath", "-simpathlen", "-simmethod",
     "-multimaxpoints", "-paretoepsilon", "-cuddepsilon", "-lpsolver", "-ddextrareachvars",
@@ -43,6 +43,7 @@ _IGNORED = {
     "-ssdetect", "-zerorewardcheck", "-nozerorewardcheck", "-dd", "-nodd",
     "-pathviaautomata",  # PRISM computes every path formula through an automaton: the same values
     "-pareto",  # multi(...) with two numerical objectives is a Pareto curve here anyway
+    "-buildall", "-pgs",
 }
 _UNSUPPORTED = {"-fair": "PRISM's fairness option for MDPs (-fair)", "-param": "PRISM's parametric mode (-param)"}
 _MODEL_TYPES = {"-dtmc": "dtmc", "-ctmc": "ctmc", "-mdp": "mdp"}

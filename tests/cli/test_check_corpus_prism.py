@@ -43,7 +43,11 @@ EXPECTED = {
     "dtmcs/rewards/dtmc_rewards.pm.cosafety.props": (81, 0),
     "dtmcs/rewards/cosafe/robot.pm.cosafe.props": (11, 0),
     "ctmcs/rewards/cosafe/robot.sm.cosafe.props": (11, 0),
-    "mdps/rewards/cosafe/robot.nm.cosafe.props": (12, 0),  # a label in the property file used as a state filter
+    "mdps/rewards/cosafe/robot.nm.cosafe.props": (12, 0),
+    "dtmcs/pctl/pctl-until.prism.props": (5, 0),
+    "dtmcs/dtmc_pctl.pm.props": (30, 0),  # 61 .args lines: float and -exact runs
+    "mdps/reach/mdp_simple.nm.props": (3, 0),
+    "mdps/ltl/robot.nm.props": (4, 0),  # float and -exact  # a label in the property file used as a state filter
     "mdps/decl.nm.props": (28, 0),  # label/const declarations, func(...), filter(forall, ...), model constants
 }
 # files whose RESULT lines were written here from PRISM's output, and PRISM's files whose new
