@@ -143,7 +143,7 @@ def test_a_failing_requirement_turns_the_banner_fail_and_its_cell_red(failing):
     for strategy, (cls, colour, text) in zip(order, acc_cells):
         rgb = tuple(int(v) for v in re.findall(r"\d+", colour)[:3])
         margin = acc[strategy] - bound
-        assert text == f"{margin:+.3g}"
+        assert text.split("g:")[0] == f"{margin:+.3g}"   # then "g:<game verdict>"
         if acc[strategy] < bound:
             assert "fail" in cls.split()
             assert rgb[0] >= 200 and rgb[1] <= 90 and rgb[2] <= 90, colour   # red
