@@ -257,6 +257,7 @@ SLOW_TIER: dict[str, str] = {
     "tests/pipeline/test_records.py::test_both_engines_reach_the_record_and_the_tables": "prism",
     "tests/pipeline/test_report.py::test_a_run_on_both_engines_names_prism_and_the_cross_check": "prism",
     "tests/pipeline/test_verify_prism.py::test_verify_against_the_real_prism": "prism",
+    "tests/engines/test_prism_batch.py::test_verify_asks_prism_once_per_model_file": "prism",
     "tests/studies/test_fastpath.py::test_a_bound_of_0_or_1_on_the_fast_path": "prism",
     # Ctrl-C with one local worker (two workers stay in the fast tier): a sweep of 30-round
     # full models, interrupted and run again

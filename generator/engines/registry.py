@@ -29,6 +29,7 @@ from generator.engines.batched import BatchedStormEngine
 from generator.engines.compact import check_with_compact
 from generator.engines.forward import ForwardEngine
 from generator.engines.prism import PrismEngine
+from generator.engines.prism.batch import PrefetchedPrismEngine
 from generator.engines.sim import SimulationEngine
 from generator.engines.storm import StormEngine
 from generator.errors import EngineUnavailable, UnknownEngine
@@ -156,7 +157,9 @@ def with_budget(engine: Engine, budget: float | None) -> Engine:
 
 _POINT_CHECKERS: dict[str, Callable[[], PointChecker]] = {
     "storm": lambda: FastPathChecker(BatchedStormEngine()),
-    "prism": lambda: FastPathChecker(PrismEngine()),
+    # PrismEngine that first reads the runs verify asked PRISM for ahead, one call per model
+    # file (engines/prism/batch.py); the same engine otherwise
+    "prism": lambda: FastPathChecker(PrefetchedPrismEngine()),
     "sim": SimulationEngine,
     "forward": ForwardEngine,
 }

@@ -32,7 +32,7 @@ from typing import Any, Sequence
 
 from tqdm import tqdm
 
-from generator import __version__, code_digest
+from generator import __version__
 from generator.engines.crosscheck import compare_runs
 from generator.engines.registry import CHOICES, CompactForm, PointModel, point_checkers
 from generator.errors import HrcError, SweepError
@@ -42,9 +42,10 @@ from generator.model.vocabulary import STRATEGIES
 from generator.paths import DEFAULT_PARAMS, DEFAULT_SWEEP, MODELS, PROPERTIES, RESULTS, ROOT
 from generator.pipeline.executors import DEFAULT_RETRIES, execute
 from generator.pipeline.records import (ERROR, OK, ModelRef, Point, Record, atomic_write_text,
-                                        load_records as _load_records, now, read_record, write_record)
+                                        load_records as _load_records, now, write_record)
 from generator.props.files import read_properties
 from generator.props.pctl import bound_of
+from generator.pipeline.point_key import cached_record, record_key
 from generator.pipeline.progress import reporting, watching
 from generator.tolerances import ENGINE_TIME_BUDGET
 from generator.render.prism import COMPACT, horizon_steps, model_filename, render_model
@@ -291,25 +292,13 @@ def run_point(spec: SweepSpec, point: Point, out_dir: Path, force: bool = False)
         # exact and tested on its own), so that a cross-check compares engines on one model
         compact = (compact_model_for(point, tables)
                    if any(c.uses_compact for c in checkers) else None)
-        key_src = json.dumps({"code": code_digest(), "sim": [spec.sim_paths, spec.sim_seed]
-                              if any(c.statistical for c in checkers) else None,
-                              "exact": spec.exact, "model": _sha(text),
-                              "compact": compact and _sha(compact.text),
-                              "props": [p.text for p in props], "names": [p.name for p in props],
-                              "engines": [(c.name, c.version()) for c in checkers],
-                              "constants": constants}, sort_keys=True)
-        key = _sha(key_src)
+        key = record_key(spec, text, compact, props, checkers, constants)
         rec_path = out_dir / f"{key[:24]}.json"
-        if not force and rec_path.exists():
-            try:
-                old = read_record(rec_path)
-                if old.key == key and old.ok and not _timed_out(old):
-                    # same answers; the record now belongs to this sweep's parameter file
-                    # (a copy with equal values has the same key but another name)
-                    return dataclasses.replace(old, cached=True,
-                                               params_file=str(spec.params_file.name))
-            except HrcError:
-                pass  # corrupted: recompute
+        old = None if force else cached_record(rec_path, key)
+        if old is not None:
+            # same answers; the record now belongs to this sweep's parameter file
+            # (a copy with equal values has the same key but another name)
+            return dataclasses.replace(old, cached=True, params_file=str(spec.params_file.name))
         task = PointModel(model=path, model_text=text, properties=tuple(props),
                           constants=constants, exact=spec.exact, tables=tables,
                           strategy=point.strategy, design_mix=point.design_mix, task_mix=point.p,
@@ -340,11 +329,6 @@ def run_point(spec: SweepSpec, point: Point, out_dir: Path, force: bool = False)
     if record.ok:  # a stale error record of this point is obsolete now
         _error_path(out_dir, spec, point).unlink(missing_ok=True)
     return record
-
-
-def _timed_out(record: Record) -> bool:
-    """A record with a property that ran out of its time budget is recomputed, not reused."""
-    return any(r.timed_out for run in record.runs for r in run.results)
 
 
 def run_sweep(spec: SweepSpec, *, results: Path = RESULTS, jobs: int = 1, force: bool = False,

@@ -12,8 +12,12 @@ the metrics with a baseline (what moved).
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
+import os
+import tempfile
 import time
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -21,6 +25,7 @@ import pandas as pd
 
 from generator.tolerances import CROSS_CHECK_ABS
 from generator.engines.prism import PrismEngine
+from generator.engines.prism.batch import BATCH_ENV
 from generator.model.params import load_params
 from generator.paths import MODELS, REQUIREMENTS_FILE, RESULTS
 from generator.pipeline.collate import (dimension_columns, paper_comparison, records_frame,
@@ -31,6 +36,7 @@ from generator.pipeline.diff import Diff, compare, read_metrics, resolve_baselin
 from generator.pipeline.evidence import (Inputs, SectionEvidence, check_folder, run_inputs,
                                          write_inputs)
 from generator.pipeline.goldens import GoldenRun, golden_files, run_goldens
+from generator.pipeline.prism_batch import Prefetched, prefetch_sweep
 from generator.pipeline.figures import model_figures, parameter_figure, result_figures
 from generator.pipeline.game_verdicts import (GameVerdict, game_tasks, game_verdicts,
                                               assumption_text, method_text,
@@ -173,6 +179,29 @@ def _baseline(baseline: str | None, metrics_csv: Path) -> tuple[str, pd.DataFram
         return "", None
 
 
+@contextlib.contextmanager
+def _prism_ahead(spec: SweepSpec, results: Path, jobs: int, force: bool,
+                 executor: str) -> Iterator[Prefetched | None]:
+    """For a sweep with PRISM in it (``both``: the cross-check), PRISM's runs of every point
+    to compute, one call per model file and ``jobs`` at a time, in a folder the sweep's
+    workers read for the length of the sweep (engines/prism/batch.py). Not for a remote
+    Dask cluster (its workers do not see this machine's temporary folder)."""
+    if spec.engine not in ("both", "prism") or executor != "local":
+        yield None
+        return
+    with tempfile.TemporaryDirectory(prefix="hrc-prism-ahead-") as folder:
+        before = os.environ.get(BATCH_ENV)
+        os.environ[BATCH_ENV] = folder       # inherited by the sweep's worker processes
+        try:
+            yield prefetch_sweep(spec, Path(folder), results / "records" / spec.name,
+                                 jobs=jobs, force=force)
+        finally:
+            if before is None:
+                os.environ.pop(BATCH_ENV, None)
+            else:
+                os.environ[BATCH_ENV] = before
+
+
 def verify_spec(sweep_file: Path | None, params_file: Path | None = None,
                 requirements_file: Path | None = None) -> tuple[SweepSpec, Path]:
     """The sweep verify runs (``params_file`` replaces the sweep file's, the requirements
@@ -231,8 +260,10 @@ def verify(*, results: Path = RESULTS, jobs: int = 2, force: bool = False,
     metrics_csv = results / "tables" / "metrics.csv"
     base_label, base_df = _baseline(baseline, metrics_csv)
     clock.lap("validate")
-    records = run_sweep(spec, results=results, jobs=jobs, force=force, progress=progress,
-                        executor=executor, scheduler=scheduler)
+    with _prism_ahead(spec, results, jobs, force, executor) as ahead:
+        clock.lap("cross-check", ahead is not None)    # PRISM, one call per model file
+        records = run_sweep(spec, results=results, jobs=jobs, force=force, progress=progress,
+                            executor=executor, scheduler=scheduler)
     clock.lap("sweep")
     defaults = sweep_defaults(spec)
     write_tables(records, results, defaults)
@@ -248,7 +279,7 @@ def verify(*, results: Path = RESULTS, jobs: int = 2, force: bool = False,
     clock.lap("tables")
     gold_runs = run_goldens(sorted(MODELS.glob("hrc_*_p0.5.pm")), golden_files()) if goldens else []
     clock.lap("goldens", goldens)
-    notes: list[str] = []
+    notes: list[str] = [ahead.line()] if ahead is not None else []
     figs = model_figures(params, results / "figures") if figures else []
     if figures and not df.empty:
         try:

@@ -182,12 +182,12 @@ def test_exact_sweep_gives_fractions_equal_to_the_float_values(tmp_path):
 def test_records_of_other_code_are_recomputed(tmp_path, monkeypatch):
     # the code digest is part of the key: a record written by another version of the
     # package (a checkout before a bug fix) is never reused
-    import generator.pipeline.sweep as sweep_module   # the module whose key is patched
+    import generator.pipeline.point_key as key_module   # the module whose key is patched
     spec = _spec(tmp_path)
     res = tmp_path / "res"
     first = run_sweep(spec, results=res, jobs=1, progress=False)
     assert all(r.cached for r in run_sweep(spec, results=res, jobs=1, progress=False))
-    monkeypatch.setattr(sweep_module, "code_digest", lambda: "0123456789abcdef")
+    monkeypatch.setattr(key_module, "code_digest", lambda: "0123456789abcdef")
     other = run_sweep(spec, results=res, jobs=1, progress=False)
     assert not any(r.cached for r in other)
     assert _values(other) == _values(first)

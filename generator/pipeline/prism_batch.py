@@ -1,0 +1,143 @@
+"""verify's cross-check step: PRISM's runs of a ``both`` sweep, one JVM per model file.
+
+For every point the sweep will compute (no cached record), the point is planned exactly as
+the sweep checks it -- the registry's PRISM checker on the point's model, so the compact
+form, the translated properties and any full-model remainder are the sweep's own -- with a
+PRISM stand-in that notes each call instead of running it. The calls are grouped by model
+file and properties, each group is one PRISM call over all its points' constants
+(``-const x=0:2,p=0.5``), ``jobs`` groups at a time, and the runs are stored for the sweep
+(:mod:`generator.engines.prism.batch`); the sweep then compares Storm with them point by
+point as before. Anything not planned here (a retry on the full model after a withdrawn
+verdict) the sweep asks PRISM itself.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import dataclasses
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from generator.engines.prism.batch import PrefetchedPrismEngine, prefetch
+from generator.engines.registry import FastPathChecker, PointModel, point_checkers
+from generator.errors import HrcError
+from generator.model.game import build_tables
+from generator.pipeline.point_key import cached_record, record_key
+from generator.pipeline.sweep import (SweepSpec, compact_model_for, model_text_for, params_for,
+                                      points, value_properties)
+from generator.props.files import NamedProperty, read_properties
+
+
+class _Noted(Exception):
+    """Raised by the stand-in after it noted a call (nothing downstream needs an answer)."""
+
+
+@dataclass(frozen=True)
+class _Call:
+    engine: PrefetchedPrismEngine        # the sweep's PRISM, with the point's settings
+    model: Path
+    properties: tuple[NamedProperty, ...]
+    constants: Mapping[str, object]
+    exact: bool
+
+
+_SETTINGS = [f.name for f in dataclasses.fields(PrefetchedPrismEngine)]
+
+
+@dataclass(frozen=True)
+class _NotingPrism(PrefetchedPrismEngine):
+    calls: list[_Call] = dataclasses.field(default_factory=list, compare=False)
+
+    def check(self, *, model: Path, properties: Sequence[NamedProperty],
+              constants: Mapping[str, object], exact: bool = False) -> Any:
+        engine = PrefetchedPrismEngine(**{k: getattr(self, k) for k in _SETTINGS})
+        self.calls.append(_Call(engine, Path(model), tuple(properties), dict(constants), exact))
+        raise _Noted
+
+
+@dataclass(frozen=True)
+class Plan:
+    """The PRISM calls of a sweep: (model, properties, exact) -> the bindings to run."""
+
+    groups: tuple[tuple[PrefetchedPrismEngine, Path, tuple[NamedProperty, ...], bool,
+                        tuple[Mapping[str, object], ...]], ...]
+    points: int                      # points the sweep will compute (no cached record)
+
+
+def plan(spec: SweepSpec, out_dir: Path, force: bool = False) -> Plan:
+    """The first PRISM call of every point of ``spec`` that has no cached record in ``out_dir``."""
+    checkers = point_checkers(spec.engine)
+    if not any(c.name == "prism" for c in checkers):
+        return Plan((), 0)
+    groups: dict[tuple[Any, ...], tuple[_Call, list[Mapping[str, object]]]] = {}
+    n = 0
+    for point in points(spec):
+        try:
+            params = params_for(spec, point)
+            tables = build_tables(params, point.robot)
+            path, text = model_text_for(spec, point, tables)
+            props = [p for f in spec.property_files for p in read_properties(path=f)]
+            props += value_properties(props)
+            constants = {"x": point.x, "p": point.p}
+            compact = (compact_model_for(point, tables)
+                       if any(c.uses_compact for c in checkers) else None)
+            key = record_key(spec, text, compact, props, checkers, constants)
+        except HrcError:
+            continue                 # the sweep reports it as that point's error
+        if not force and cached_record(out_dir / f"{key[:24]}.json", key) is not None:
+            continue
+        n += 1
+        task = PointModel(model=path, model_text=text, properties=tuple(props),
+                          constants=constants, exact=spec.exact, tables=tables,
+                          strategy=point.strategy, design_mix=point.design_mix, task_mix=point.p,
+                          compact=compact, sim_paths=spec.sim_paths, sim_seed=spec.sim_seed,
+                          budget=spec.budget)
+        noting = _NotingPrism()
+        try:
+            FastPathChecker(noting).check_point(task)
+        except _Noted:
+            pass
+        except HrcError:
+            continue
+        for call in noting.calls:
+            gkey = (call.engine, call.model, call.exact,
+                    tuple((p.name, p.text, repr(p.declarations)) for p in call.properties))
+            groups.setdefault(gkey, (call, []))[1].append(call.constants)
+    return Plan(tuple((c.engine, c.model, c.properties, c.exact, tuple(bindings))
+                      for c, bindings in groups.values()), n)
+
+
+def _run_group(folder: Path, engine: PrefetchedPrismEngine, model: Path,
+               properties: tuple[NamedProperty, ...], exact: bool,
+               bindings: tuple[Mapping[str, object], ...]) -> int:
+    try:
+        return prefetch(folder, model, properties, bindings, exact=exact, engine=engine)
+    except HrcError:
+        return 0                     # the sweep asks PRISM point by point and records why
+
+
+@dataclass(frozen=True)
+class Prefetched:
+    calls: int                       # PRISM calls made (one per model file and properties)
+    runs: int                        # point runs stored for the sweep
+    points: int                      # points the sweep will compute
+
+    def line(self) -> str:
+        return (f"PRISM ahead of the sweep: {self.calls} calls for {self.points} points "
+                f"({self.runs} runs stored)")
+
+
+def prefetch_sweep(spec: SweepSpec, folder: Path, out_dir: Path, *, jobs: int = 1,
+                   force: bool = False) -> Prefetched:
+    """Plan the sweep's PRISM calls and run them, ``jobs`` model files at a time, into ``folder``."""
+    p = plan(spec, out_dir, force)
+    if not p.groups:
+        return Prefetched(0, 0, p.points)
+    if jobs <= 1 or len(p.groups) == 1:
+        runs = [_run_group(folder, *g) for g in p.groups]
+    else:
+        with cf.ThreadPoolExecutor(max_workers=jobs) as pool:   # each call is its own JVM
+            runs = list(pool.map(lambda g: _run_group(folder, *g), p.groups))
+    return Prefetched(len(p.groups), sum(runs), p.points)
