@@ -29,6 +29,7 @@ EXPECTED = {
     "ctmcs/ctmc_rewards_bsccs.sm.props": (14, 0),
     "ctmcs/deadlock_rewards.sm.props": (5, 0),
     "dtmcs/deadlock_rewards.pm.props": (3, 0),
+    "mdps/deadlock_rewards.nm.props": (3, 0),
     "dtmcs/herman.pctl": (10, 0),
     "dtmcs/bounded-reach/bounded-reach-1.pm.props": (150, 0),  # 6 RESULT: Error (negative, empty bounds)
     "dtmcs/bounded-reach/bounded-reach-2.pm.props": (9, 0),
@@ -53,7 +54,7 @@ EXPECTED = {
 # files whose RESULT lines were written here from PRISM's output, and PRISM's files whose new
 # capability (Pareto curves) is checked against PRISM 4.10 itself -> PRISM's switches for them
 COUNTED_DIFFERENTLY = {"dtmcs/herman.pctl", "mdps/decl.nm.props"}  # PRISM runs a property only for the constants it uses
-WRITTEN_HERE = {"mdps/multi-pareto/test1.nm.props": [], "mdps/multi-pareto/test2.nm.props": [],
+WRITTEN_HERE = {"mdps/deadlock_rewards.nm.props": [], "mdps/multi-pareto/test1.nm.props": [], "mdps/multi-pareto/test2.nm.props": [],
                 "mdps/multi-pareto/simple2.nm.props": [], "dtmcs/rewards/dtmc_rewards.pm.cosafety.props": [],
                 "dtmcs/rewards/cosafe/robot.pm.cosafe.props": [], "ctmcs/rewards/cosafe/robot.sm.cosafe.props": [],
                 "mdps/rewards/cosafe/robot.nm.cosafe.props": [],"ctmcs/deadlock_rewards.sm.props": [], "dtmcs/deadlock_rewards.pm.props": [],
