@@ -60,6 +60,17 @@ def _seconds(text: str) -> float:
     return v
 
 
+def timed_out(records: Any) -> dict[str, list[str]]:
+    """Property name -> labels of the points where it ran out of its time budget."""
+    out: dict[str, list[str]] = {}
+    for rec in records:
+        for run in rec.runs[:1]:
+            for r in run.results:
+                if r.timed_out:
+                    out.setdefault(r.name.removesuffix("__value"), []).append(rec.label)
+    return out
+
+
 def register(sub: Any) -> None:
     s = sub.add_parser("sweep", help="run a sweep (default: the paper's)")
     add_sweep_arguments(s)
@@ -105,6 +116,11 @@ def run(args: argparse.Namespace) -> int:
     for name, where_ in errored.items():
         print(f"  ERROR property {name} at {len(where_)} point(s), e.g. {where_[0][0]}: "
               f"{where_[0][1]}")
+    late = timed_out(records)
+    for name, labels in late.items():
+        print(f"  TIMED OUT property {name} at {len(labels)} point(s), e.g. {labels[0]} "
+              f"(budget {spec.budget:g} s per property; undecided: a rerun with a larger "
+              "--budget recomputes these points only)")
     defaults = sweep_defaults(spec)
     paths = write_tables(records, results, defaults)
     inputs = run_inputs(spec.params_file, params.digest(), records,

@@ -32,7 +32,7 @@ p = [0.5]
 
 # outside the compact fragment (LTL): checked by Storm one property at a time on the full
 # model, where the budget is checked between properties
-PROPS = '"a": P=? [ F (trust>=6 & F trust<3) ];\n"b": P=? [ F (trust<3 & F trust>=6) ];\n'
+PROPS = '"a": P=? [ G F trust>=6 ];\n"b": P=? [ F G trust>=6 ];\n'
 
 
 def _sweep(tmp_path, budget=""):

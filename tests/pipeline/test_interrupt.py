@@ -39,7 +39,7 @@ p = [0.1, 0.5, 0.9]
 [grid.params]
 "game.rounds" = [30]
 """
-PROPS = '"slow": P=? [ F (trust>=6 & F trust<3) ];\n"fast": R{"checks"}=? [ F "end" ];\n'
+PROPS = '"slow": P=? [ G F trust>=6 ];\n"fast": R{"checks"}=? [ F "end" ];\n'
 
 
 def _default_sigint() -> None:
