@@ -21,13 +21,14 @@ from generator.engines.prism import PrismEngine
 
 CORPUS = Path(__file__).resolve().parents[1] / "corpus_prism"
 SUMMARY = re.compile(r"^(\d+) passed, (\d+) failed, (\d+) unsupported$")
-MODEL_OF = {"dtmcs/herman.pctl": "dtmcs/herman3.pm"}
+MODEL_OF = {"dtmcs/herman.pctl": "dtmcs/herman3.pm", "ctmcs/peer2peer.csl": "ctmcs/peer2peer4_4.sm"}
 # (passed, unsupported) per file, over all runs of its .args files
 EXPECTED = {
     "ctmcs/ctmc_rewards.sm.props": (18, 0),  # R[C<=0] is 0 here (Storm rejects the bound 0)
     "ctmcs/ctmc_rewards2.sm.props": (17, 0),
     "ctmcs/ctmc_rewards_bsccs.sm.props": (14, 0),
     "ctmcs/deadlock_rewards.sm.props": (5, 0),
+    "ctmcs/peer2peer.csl": (2, 0),  # R=? [ I=T ]: hrc gave 0.0292 before (issue 30)
     "dtmcs/deadlock_rewards.pm.props": (3, 0),
     "mdps/deadlock_rewards.nm.props": (3, 0),
     "dtmcs/herman.pctl": (10, 0),
