@@ -117,7 +117,11 @@ def forward(a: ModelArrays, batch: Batch) -> dict[str, np.ndarray]:
     inst_by_step: dict[int, list[int]] = {}
     for i, (k, _) in enumerate(batch.instant):
         inst_by_step.setdefault(k, []).append(i)
-    layer_rewards = {j: full_rewards[sets[j]] for j in set(order)} if full_rewards is not None else {}
+    # rewards per layer; on a large layer as a sparse (reward x state) matrix: most states
+    # collect none in a step (dense is faster below about 50,000 states)
+    layer_rewards = ({j: (sp.csr_matrix(full_rewards[sets[j]].T) if len(sets[j]) > 50_000
+                          else full_rewards[sets[j]]) for j in set(order)}
+                     if full_rewards is not None else {})
     # a column whose left side is true everywhere carries the distribution itself until its
     # window opens: it joins the pass at lo (a copy of d_lo); every column leaves after hi.
     # Between these events the columns' masks depend on the step's layer only.
@@ -152,7 +156,8 @@ def forward(a: ModelArrays, batch: Batch) -> dict[str, np.ndarray]:
         for i in inst_by_step.get(t, ()):
             instant[i] = d @ a.state_rewards[batch.instant[i][1]][S]
         if names:
-            per_step[t] = d @ layer_rewards[order[t]]
+            rw = layer_rewards[order[t]]
+            per_step[t] = rw @ d if sp.issparse(rw) else d @ rw
         if len(active) > 1:
             key = (order[t], epoch)
             if key not in mults:
