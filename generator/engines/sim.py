@@ -11,7 +11,6 @@ UNSUPPORTED, never guessed.
 
 from __future__ import annotations
 
-import re
 import time
 from dataclasses import dataclass
 from typing import Any, Sequence
@@ -23,13 +22,12 @@ from generator.engines.base import UNSUPPORTED, CheckRun, PropertyResult
 from generator.model.game import GameTables
 from generator.model.simulate import simulate
 from generator.model.strategies import StrategyTable, strategy
-from generator.engines.shapes import REWARD_METRIC, end_query
+from generator.engines.shapes import REWARD_METRIC, end_query, level_atom
 from generator.props.pctl import Query, classify
+from generator.props.prism_lang import Node
 
-_LEVEL = re.compile(r"^(trust|fa)\s*=\s*(\d+)$")  # a conjunct `trust=n` / `fa=n` (state formula)
 
-
-def _end_query(q: Query, operator: str) -> tuple[str, ...] | None:
+def _end_query(q: Query, operator: str) -> tuple[Node, ...] | None:
     """The target's conjuncts after "end" of `<op>=? [ F "end" & ... ]` (None: other shapes)."""
     return end_query(q, operator) if q.is_value_query else None
 
@@ -52,9 +50,9 @@ def simulate_properties(tables: GameTables, table: StrategyTable, *, task_mix: f
         if _end_query(q, "R") == () and q.reward in REWARD_METRIC:
             est = sim.estimates[REWARD_METRIC[q.reward]]
         rest = _end_query(q, "P")
-        m = _LEVEL.match(rest[0]) if rest and len(rest) == 1 else None
-        if m:
-            key = f"{'trust' if m.group(1) == 'trust' else 'fatigue'}_end_{m.group(2)}"
+        atom = level_atom(rest) if rest else None
+        if atom is not None and atom[1] == "=":   # `trust=n` / `fa=n`: the end distribution
+            key = f"{'trust' if atom[0] == 'trust' else 'fatigue'}_end_{atom[2]}"
             est = sim.distribution.get(key)
         if rest == ():
             out.append(PropertyResult(name=name, text=text, value=1.0, exact=None, lower=1.0,

@@ -31,7 +31,8 @@ from generator.model.vocabulary import STRATEGIES, STRATEGY_CODE, strategy_name
 from generator.pipeline.records import Point
 from generator.pipeline.sweep import compact_model_for, load_sweep, model_text_for
 from generator.props.files import NamedProperty
-from generator.props.pctl import classify
+from generator.props.pctl import OPERATOR_HEADS, classify
+from generator.props.prism_lang import PrismSyntaxError, parse_property, tokenize
 
 @dataclass(frozen=True)
 class Answer:
@@ -74,6 +75,14 @@ def strategy_x(name: str) -> int:
     raise SweepError(f"strategy {name!r}: expected one of {', '.join(STRATEGIES)} (or 0, 1, 2)")
 
 
+def _parses(text: str) -> bool:
+    try:
+        parse_property(text)
+    except PrismSyntaxError:
+        return False
+    return True
+
+
 def ask(question: str, *, robots: Sequence[str] = (), strategies: Sequence[str] = (),
         mixes: Sequence[float] = (), rounds: int | None = None,
         sweep_file: Path | None = None, cache: Path | None = None,
@@ -83,7 +92,11 @@ def ask(question: str, *, robots: Sequence[str] = (), strategies: Sequence[str] 
     disagreement is the second engine's answer's error)."""
     t0 = time.perf_counter()
     q = classify(question)
-    if not q.is_operator:
+    # PRISM's grammar reads the question; one it cannot read (Storm's LTL such as
+    # `P=? [ F (a & F b) ]`) still goes to the full model if it is a P or R operator
+    head = tokenize(q.text, strict=False)[0]
+    if not q.is_operator and not (q.kind == "other" and head[0] == "ident" and head[1] in OPERATOR_HEADS
+                                  and not _parses(q.text)):
         raise SweepError(f"question {question!r}: expected a P or R operator, e.g. "
                          "'P=? [ F (r<10 & ah=2 & out=2) ]'")
     spec = load_sweep(sweep_file or DEFAULT_SWEEP)

@@ -30,6 +30,7 @@ from typing import Any
 
 from generator.props.constants import format_constant_value
 from generator.props.pctl import split_name
+from generator.props.prism_lexer import identifiers, tokenize
 from generator.errors import PropertyFileError
 from generator.props.results import RESULT_KINDS, ResultAnnotation, parse_result_value, results_in_comment
 
@@ -41,7 +42,6 @@ _CONST_DECL = re.compile(
 )
 _LABEL_DECL = re.compile(r'^label\s+"(?P<name>[^"]+)"\s*=\s*(?P<expr>.+?)\s*;?\s*$')
 _FORMULA_DECL = re.compile(r"^formula\s+(?P<name>[A-Za-z_][A-Za-z0-9_]*)\s*=\s*(?P<expr>.+?)\s*;?\s*$")
-_IDENT = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
 _NAMED_START = re.compile(r'^\s*"[^"]+"\s*:')
 
 
@@ -71,10 +71,10 @@ class NamedProperty:
 
     def undefined_constants(self) -> list[Declaration]:
         """Property-file constants without a value that this property uses."""
-        used = set(_identifiers(self.text))
+        used = set(identifiers(self.text))
         for d in self.declarations:  # labels may use constants too
             if d.kind == "label" and f'"{d.name}"' in self.text and d.value:
-                used |= set(_identifiers(d.value))
+                used |= set(identifiers(d.value))
         return [d for d in self.declarations if d.kind == "const" and d.value is None and d.name in used]
 
 
@@ -158,63 +158,22 @@ def _split_top_level(text: str, sep: str) -> list[tuple[int, str]]:
     return pieces
 
 
-def _identifiers(text: str) -> list[str]:
-    out: list[str] = []
-    in_str = False
-    i = 0
-    while i < len(text):
-        ch = text[i]
-        if ch == '"':
-            in_str = not in_str
-            i += 1
-            continue
-        if not in_str:
-            m = _IDENT.match(text, i)
-            if m and (i == 0 or not (text[i - 1].isalnum() or text[i - 1] == "_")):
-                out.append(m.group(0))
-                i = m.end()
-                continue
-        i += 1
-    return out
-
-
-def _is_reward_name(text: str, quote: int) -> bool:
-    """The string at ``quote`` is a reward structure's name (``R{"r"}``), not a label: a state
-    filter ``{"lab"}`` after a path formula is a label."""
-    before = text[:quote].rstrip()
-    if not before.endswith("{"):
-        return False
-    return re.search(r"(?:^|[^A-Za-z0-9_])R\s*$", before[:-1]) is not None
-
-
 def _substitute(text: str, labels: Mapping[str, str], consts: Mapping[str, str]) -> str:
-    """Replace ``"label"`` (not ``{"reward"}``) by ``(expr)`` and constant names by values."""
+    """Replace ``"label"`` by ``(expr)`` and constant names by values; a reward structure's
+    name (``R{"r"}``) is not a label, a state filter ``{"lab"}`` after a path formula is."""
     out: list[str] = []
-    i = 0
-    n = len(text)
-    while i < n:
-        ch = text[i]
-        if ch == '"':
-            j = text.find('"', i + 1)
-            if j < 0:
-                out.append(text[i:])
-                break
-            name = text[i + 1 : j]
-            if name in labels and not _is_reward_name(text, i):
-                out.append("(" + _substitute(labels[name], {}, consts) + ")")
-            else:
-                out.append(text[i : j + 1])
-            i = j + 1
-            continue
-        m = _IDENT.match(text, i)
-        if m and (i == 0 or not (text[i - 1].isalnum() or text[i - 1] == "_")):
-            word = m.group(0)
-            out.append(f"({consts[word]})" if word in consts else word)
-            i = m.end()
-            continue
-        out.append(ch)
-        i += 1
-    return "".join(out)
+    pos = 0
+    before: list[str] = ["", ""]  # the two tokens before the current one
+    for kind, value, at in tokenize(text, strict=False):
+        reward_name = before == ["R", "{"]
+        if kind == "str" and value[1:-1] in labels and not reward_name:
+            out += [text[pos:at], "(" + _substitute(labels[value[1:-1]], {}, consts) + ")"]
+            pos = at + len(value)
+        elif kind == "ident" and value in consts:
+            out += [text[pos:at], f"({consts[value]})"]
+            pos = at + len(value)
+        before = [before[1], value]
+    return "".join(out) + text[pos:]
 
 
 def expand_property_text(prop: NamedProperty, *, constants: Mapping[str, object] | None = None) -> str:

@@ -1,14 +1,14 @@
 """The one classifier of a property's *shape*: every room that asks "is this an
 ``R{"r"}=? [ F "end" ]``?" asks :func:`classify` instead of keeping its own regex.
 
-It reads PRISM/Storm property text (optionally ``"name":``-prefixed) far enough to say
-what kind of query it is, never what it means: the operator (``P`` or ``R``), the reward
+The property is parsed by PRISM's grammar (:mod:`generator.props.prism_lang`, the one
+reader), and the shape is read off its tree, as PRISM asks ``ExpressionTemporal.hasBounds()``
+or collects labels with a ``GetAllLabels`` visitor: the operator (``P`` or ``R``), the reward
 structure, ``min``/``max``, ``=?`` or a threshold, the path formula (``F G U W X C I`` and
-``LRA``/``S`` with their step/time bounds), its target and left state formulas as text,
-and ``multi(...)`` / ``filter(...)`` with their arguments. Anything else is kind
-``other`` (state formulas, arithmetic over queries, ``S=?``, ...). Nothing is evaluated
-and no engine is needed; whether the text is *valid* is the engine's business (a
-malformed text classifies as ``other`` or with ``path.kind == "other"``).
+``LRA``/``S`` with their step/time bounds), its target and left state formulas (as written,
+from the parser's spans, and as tree nodes), and ``multi(...)`` / ``filter(...)`` with their
+arguments. Anything else is kind ``other`` (state formulas, arithmetic over queries,
+``S=?``, text that does not parse, ...). Nothing is evaluated and no engine is needed.
 
     >>> q = classify('"acc": R{"c_rate"}>=0.9 [ F "end" ]')
     >>> (q.name, q.kind, q.reward, q.comparison, q.threshold, q.path.kind, q.path.target)
@@ -20,80 +20,24 @@ malformed text classifies as ``other`` or with ``path.kind == "other"``).
 from __future__ import annotations
 
 import re
-from collections.abc import Collection
+from collections.abc import Collection, Iterator
 from dataclasses import dataclass, field
+
+from generator.props.prism_lang import (Binary, Filter, Func, Ident, Ite, Label, Node, PathQuant, PrismSyntaxError,
+                                        Query as Operator, Spans, Temporal, Unary, identifiers, parse_property,
+                                        parse_property_spans)
+
+__all__ = ["COMPARISONS", "KINDS", "OPERATOR_HEADS", "PATH_KINDS", "PathFormula", "Query", "bound_of", "children", "classify",
+           "has_reward_operator", "has_unnamed_reward", "identifiers", "labels", "reward_names", "split_name",
+           "with_default_reward"]
 
 KINDS = ("P", "R", "multi", "filter", "other")
 PATH_KINDS = ("F", "G", "U", "W", "X", "C", "I", "LRA", "S", "other")
 COMPARISONS = ("=?", "<=", "<", ">=", ">")
+OPERATOR_HEADS = ("P", "Pmin", "Pmax", "R", "Rmin", "Rmax")
 
-_TOKEN = re.compile(
-    r"""\s*(?:(?P<str>"[^"]*")
-    |(?P<num>(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?)
-    |(?P<id>[A-Za-z_][A-Za-z0-9_]*)
-    |(?P<op>=\?|<=>|=>|<=|>=|!=|\S))""",
-    re.X,
-)
-_OPERATOR_HEADS = {"P": ("P", None), "Pmin": ("P", "min"), "Pmax": ("P", "max"),
-                   "R": ("R", None), "Rmin": ("R", "min"), "Rmax": ("R", "max")}
-_OPEN = {"(": ")", "[": "]", "{": "}"}
 _NAME_PREFIX = re.compile(r'^\s*"(?P<name>[^"]+)"\s*:\s*')
-
-
-@dataclass(frozen=True)
-class _Tok:
-    kind: str  # "str" | "num" | "id" | "op"
-    text: str
-    start: int
-    end: int
-
-
-def _tokens(text: str) -> list[_Tok]:
-    out = []
-    pos = 0
-    while True:
-        m = _TOKEN.match(text, pos)
-        if not m or m.lastgroup is None:
-            return out
-        out.append(_Tok(m.lastgroup, m.group(m.lastgroup), m.start(m.lastgroup), m.end()))
-        pos = m.end()
-
-
-def _close(toks: list[_Tok], i: int) -> int | None:
-    """Index of the bracket closing the one at ``toks[i]`` (None when unbalanced)."""
-    stack = []
-    for j in range(i, len(toks)):
-        t = toks[j]
-        if t.kind != "op":
-            continue
-        if t.text in _OPEN:
-            stack.append(_OPEN[t.text])
-        elif t.text in (")", "]", "}"):
-            if not stack or stack.pop() != t.text:
-                return None
-            if not stack:
-                return j
-    return None
-
-
-def _split(toks: list[_Tok], sep: str) -> list[list[_Tok]]:
-    """Split a token run at ``sep`` outside brackets."""
-    parts: list[list[_Tok]] = [[]]
-    depth = 0
-    for t in toks:
-        if t.kind == "op" and t.text in _OPEN:
-            depth += 1
-        elif t.kind == "op" and t.text in (")", "]", "}"):
-            depth -= 1
-        elif depth == 0 and t.kind == "op" and t.text == sep:
-            parts.append([])
-            continue
-        parts[-1].append(t)
-    return parts
-
-
-def _span(text: str, toks: list[_Tok]) -> str:
-    return text[toks[0].start:toks[-1].end] if toks else ""
+_NUMBER_LITERAL = re.compile(r"[0-9.eE+-]+")
 
 
 # --- the records ------------------------------------------------------------------------
@@ -106,7 +50,8 @@ class PathFormula:
     ``bound`` is the step/time bound as written (``"<=10"``, ``"[3,3]"``, ``"=100"``;
     None when unbounded); ``lower``/``upper`` are its ends as text (None when open).
     ``left`` is the left operand of ``U``/``W``; ``target`` the (right) state formula of
-    ``F G U W X`` (None for ``C I LRA S``).
+    ``F G U W X`` (None for ``C I LRA S``); ``terms`` are its top-level ``&`` operands as
+    tree nodes and ``conjuncts`` the same as written.
     """
 
     kind: str  # one of PATH_KINDS
@@ -116,6 +61,8 @@ class PathFormula:
     upper: str | None = None
     left: str | None = None
     target: str | None = None
+    terms: tuple[Node, ...] = field(default=(), repr=False, compare=False)
+    conjuncts: tuple[str, ...] = field(default=(), repr=False, compare=False)
 
     @property
     def unbounded(self) -> bool:
@@ -153,7 +100,7 @@ class Query:
     @property
     def threshold_value(self) -> float | None:
         """The threshold as a float when it is a number literal (not a constant)."""
-        if self.threshold is None or not re.fullmatch(r"[0-9.eE+-]+", self.threshold):
+        if self.threshold is None or not _NUMBER_LITERAL.fullmatch(self.threshold):
             return None
         try:
             return float(self.threshold)
@@ -171,19 +118,68 @@ class Query:
         add = direction if direction is not None and self.direction is None else ""
         return f"{self._head}{add}=? {self._bracket}"
 
+    def target_terms(self) -> tuple[Node, ...]:
+        """The top-level ``&`` operands of the path target, as tree nodes."""
+        return self.path.terms if self.path is not None else ()
+
     def target_conjuncts(self) -> tuple[str, ...]:
-        """The top-level ``&`` operands of the path target (``'"end" & fa=2'`` → 2 parts)."""
-        if self.path is None or self.path.target is None:
-            return ()
-        target = self.path.target
-        return tuple(_span(target, part) for part in _split(_tokens(target), "&"))
+        """The top-level ``&`` operands of the path target as written (``'"end" & fa=2'`` → 2 parts)."""
+        return self.path.conjuncts if self.path is not None else ()
 
     def mentions(self, names: Collection[str]) -> bool:
         """True when a variable/constant in ``names`` occurs (outside quoted labels)."""
         return any(word in names for word in identifiers(self.text))
 
 
-# --- text facts ---------------------------------------------------------------------------
+# --- questions asked of the tree -------------------------------------------------------------
+
+
+def children(n: Node) -> Iterator[Node]:
+    """The direct sub-nodes of ``n`` (bounds, reward indices and state filters included)."""
+    if isinstance(n, Unary):
+        yield n.arg
+    elif isinstance(n, Binary):
+        yield from (n.left, n.right)
+    elif isinstance(n, Func):
+        yield from n.args
+    elif isinstance(n, Temporal):
+        if n.left is not None:
+            yield n.left
+        if n.bound is not None:
+            yield from (b for b in (n.bound.lower, n.bound.upper) if b is not None)
+        if n.right is not None:
+            yield n.right
+    elif isinstance(n, Operator):
+        if not isinstance(n.reward, (str, type(None))):
+            yield n.reward
+        if n.bound is not None:
+            yield n.bound
+        yield n.path
+        if n.state_filter is not None:
+            yield n.state_filter.expr
+    elif isinstance(n, Filter):
+        yield n.expr
+        if n.states is not None:
+            yield n.states
+    elif isinstance(n, Ite):
+        yield from (n.cond, n.then, n.other)
+    elif isinstance(n, PathQuant):
+        yield n.path
+
+
+def _walk(n: Node) -> Iterator[Node]:
+    """``n`` and every node below it, in the order of the text (pre-order)."""
+    stack = [n]
+    while stack:
+        node = stack.pop()
+        yield node
+        stack.extend(reversed(list(children(node))))
+
+
+def _conjuncts(n: Node) -> list[Node]:
+    if isinstance(n, Binary) and n.op == "&":
+        return _conjuncts(n.left) + _conjuncts(n.right)
+    return [n]
 
 
 def split_name(text: str) -> tuple[str | None, str, int]:
@@ -194,55 +190,39 @@ def split_name(text: str) -> tuple[str | None, str, int]:
     return m.group("name"), text[m.end():], m.end()
 
 
-def identifiers(text: str) -> list[str]:
-    """Identifiers outside quotes, in order (keywords such as ``F`` included)."""
-    return [t.text for t in _tokens(text) if t.kind == "id"]
-
-
 def reward_names(text: str) -> list[str]:
-    """Reward structures named as ``{"r"}`` anywhere in the text."""
-    toks = _tokens(text)
-    return [toks[i + 1].text[1:-1] for i in range(len(toks) - 2)
-            if toks[i].text == "{" and toks[i + 1].kind == "str" and toks[i + 2].text == "}"
-            and toks[i + 1].text != '""']
+    """Reward structures named as ``R{"r"}`` anywhere in the property (PrismSyntaxError when
+    it does not parse)."""
+    return [n.reward for n in _walk(parse_property(text))
+            if isinstance(n, Operator) and isinstance(n.reward, str) and n.reward]
 
 
 def labels(text: str) -> list[str]:
-    """Quoted labels (``"end"``), not reward names (``{"r"}``)."""
-    toks = _tokens(text)
-    return [t.text[1:-1] for i, t in enumerate(toks)
-            if t.kind == "str" and t.text != '""' and not (i and toks[i - 1].text == "{")]
+    """Quoted labels (``"end"``), not reward names (``{"r"}``): PRISM's GetAllLabels."""
+    return [n.name for n in _walk(parse_property(text)) if isinstance(n, Label) and n.name]
 
 
-def _unnamed_reward_heads(toks: list[_Tok]) -> list[_Tok]:
-    out = []
-    for i, t in enumerate(toks):
-        if t.kind == "id" and t.text in ("R", "Rmin", "Rmax"):
-            nxt = toks[i + 1] if i + 1 < len(toks) else None
-            if nxt is None:
-                continue
-            if t.text == "R" and nxt.kind == "id" and nxt.text in ("min", "max"):
-                nxt = toks[i + 2] if i + 2 < len(toks) else None
-            if nxt is not None and nxt.kind == "op" and nxt.text[0] in "=<>[":
-                out.append(t)
-    return out
+def _unnamed_reward_heads(text: str) -> list[int]:
+    """Where the ``R`` operators without a reward name start."""
+    node, spans = parse_property_spans(text)
+    heads = [spans.span(n) for n in _walk(node) if isinstance(n, Operator) and n.kind == "R" and n.reward is None]
+    return [at[0] for at in heads if at is not None]
 
 
 def has_reward_operator(text: str) -> bool:
     """True when an ``R`` operator occurs (named or not)."""
-    return bool(reward_names(text)) or bool(_unnamed_reward_heads(_tokens(text)))
+    return any(isinstance(n, Operator) and n.kind == "R" for n in _walk(parse_property(text)))
 
 
 def with_default_reward(text: str, reward: str) -> str:
     """``R`` operators without a reward name get ``{"reward"}`` (PRISM's first-structure rule)."""
-    heads = _unnamed_reward_heads(_tokens(text))
-    for t in reversed(heads):
-        text = f'{text[:t.start]}R{{"{reward}"}}{text[t.start + 1:]}'
+    for start in sorted(_unnamed_reward_heads(text), reverse=True):
+        text = f'{text[:start]}R{{"{reward}"}}{text[start + 1:]}'
     return text
 
 
 def has_unnamed_reward(text: str) -> bool:
-    return bool(_unnamed_reward_heads(_tokens(text)))
+    return bool(_unnamed_reward_heads(text))
 
 
 def bound_of(text: str) -> tuple[str, float, str] | None:
@@ -260,127 +240,66 @@ def bound_of(text: str) -> tuple[str, float, str] | None:
 def classify(text: str) -> Query:
     """The shape of a property (``"name":`` prefix allowed); never raises."""
     name, body, _ = split_name(text)
-    return _classify(body, name)
+    try:
+        node, spans = parse_property_spans(body)
+    except (PrismSyntaxError, RecursionError):
+        return Query(text=body, name=name)
+    return _shape(node, spans, name, (0, len(body)))
 
 
-def _classify(text: str, name: str | None) -> Query:
-    toks = _tokens(text)
-    other = Query(text=text, name=name)
-    if not toks:
-        return other
-    head = toks[0]
-    if head.kind == "id" and head.text in ("filter", "multi") and len(toks) > 1 and toks[1].text == "(":
-        end = _close(toks, 1)
-        if end != len(toks) - 1:
-            return other
-        args = [_span(text, part) for part in _split(toks[2:end], ",")]
-        if head.text == "multi":
-            return Query(text=text, name=name, kind="multi", arguments_text=tuple(args),
-                         arguments=tuple(_classify(a, None) for a in args))
-        return Query(text=text, name=name, kind="filter", filter_op=args[0] or None,
-                     filter_states=args[2] if len(args) == 3 else None, arguments_text=tuple(args),
-                     arguments=(_classify(args[1], None),) if len(args) > 1 else ())
-    if head.kind != "id" or head.text not in _OPERATOR_HEADS:
-        return other
-    kind, direction = _OPERATOR_HEADS[head.text]
-    i = 1
-    reward = None
-    if kind == "R" and i < len(toks) and toks[i].text == "{":
-        end = _close(toks, i)
-        if end is None:
-            return other
-        inner = _span(text, toks[i + 1:end])
-        reward = inner[1:-1] if len(toks[i + 1:end]) == 1 and toks[i + 1].kind == "str" else inner
-        i = end + 1
-    if direction is None and i < len(toks) and toks[i].kind == "id" and toks[i].text in ("min", "max"):
-        direction = toks[i].text
-        i += 1
-    if i >= len(toks):
-        return other
-    head_end = toks[i - 1].end
-    comparison, threshold = None, None
-    if toks[i].text == "=?":
-        comparison = "=?"
-        i += 1
-    elif toks[i].text in COMPARISONS:
-        comparison = toks[i].text
-        j = i + 1
-        while j < len(toks) and toks[j].text != "[":
-            j += 1
-        threshold = _span(text, toks[i + 1:j]) or None
-        i = j
-    else:
-        return other
-    if i >= len(toks) or toks[i].text != "[":
-        return other
-    end = _close(toks, i)
-    if end != len(toks) - 1:
-        return other  # arithmetic over queries, or unbalanced
-    path = _path(text, toks[i + 1:end], kind)
-    return Query(text=text, name=name, kind=kind, reward=reward, direction=direction,
-                 comparison=comparison, threshold=threshold, path=path,
-                 _head=text[:head_end], _bracket=text[toks[i].start:])
+def _shape(node: Node, spans: Spans, name: str | None, at: tuple[int, int]) -> Query:
+    """The shape of ``node``, written at ``spans.text[at[0]:at[1]]``."""
+    full, src = spans.text, spans.source
+    text = full[at[0]:at[1]]
+
+    def part(n: Node) -> Query:
+        return _shape(n, spans, None, spans.span(n) or (0, 0))
+
+    if isinstance(node, Func) and node.name == "multi":
+        return Query(text=text, name=name, kind="multi", arguments_text=tuple(src(a) or "" for a in node.args),
+                     arguments=tuple(part(a) for a in node.args))
+    if isinstance(node, Filter):
+        states = src(node.states) if node.states is not None else None
+        args = (node.op, src(node.expr) or "") + ((states or "",) if node.states is not None else ())
+        return Query(text=text, name=name, kind="filter", filter_op=node.op, filter_states=states,
+                     arguments_text=args, arguments=(part(node.expr),))
+    m = re.fullmatch(r"(min|max)?(=\?|<=|<|>=|>)", node.rel) if isinstance(node, Operator) else None
+    if not isinstance(node, Operator) or node.kind not in ("P", "R") or m is None:
+        return Query(text=text, name=name)
+    direction, comparison = m.group(1), m.group(2)
+    reward = node.reward if isinstance(node.reward, str) or node.reward is None else src(node.reward)
+    threshold, head, bracket = None, "", ""
+    bound_at = spans.span(node.bound) if node.bound is not None else None
+    if bound_at is not None:  # head: up to the comparison; bracket: from "[" to the end
+        threshold = full[bound_at[0]:bound_at[1]]
+        head = full[at[0]:bound_at[0]].rstrip()
+        head = head[:-len(comparison)].rstrip() if head.endswith(comparison) else head
+        bracket = full[full.index("[", bound_at[1]):at[1]]
+    return Query(text=text, name=name, kind=node.kind, reward=reward, direction=direction,
+                 comparison=comparison, threshold=threshold, path=_path(node, spans),
+                 _head=head, _bracket=bracket)
 
 
-def _bound(text: str, toks: list[_Tok], k: int) -> tuple[str | None, str | None, str | None, int] | None:
-    """(bound text, lower, upper, index after) of a bound starting at ``toks[k]``."""
-    if k >= len(toks) or toks[k].kind != "op":
-        return None, None, None, k
-    t = toks[k]
-    if t.text == "[":
-        end = _close(toks, k)
-        if end is None:
-            return None
-        ends = _split(toks[k + 1:end], ",")
-        if len(ends) != 2:
-            return None
-        return _span(text, toks[k:end + 1]), _span(text, ends[0]), _span(text, ends[1]), end + 1
-    if t.text not in ("<=", "<", ">=", ">", "="):
-        return None, None, None, k
-    j = k + 1
-    if j >= len(toks):
-        return None
-    if toks[j].text == "(":
-        close = _close(toks, j)
-        if close is None:
-            return None
-        stop = close + 1
-    else:
-        stop = j + 1
-    value = _span(text, toks[j:stop])
-    lower = value if t.text in (">=", ">", "=") else None
-    upper = value if t.text in ("<=", "<", "=") else None
-    return _span(text, toks[k:stop]), lower, upper, stop
-
-
-def _path(text: str, toks: list[_Tok], operator: str) -> PathFormula:
-    whole = _span(text, toks)
-    other = PathFormula(kind="other", text=whole)
-    if not toks:
-        return other
-    first = toks[0]
-    word = first.text if first.kind == "id" else ""
-    if word in ("F", "G", "X"):
-        b = _bound(text, toks, 1) if word != "X" else (None, None, None, 1)
-        if b is None or b[3] >= len(toks):
-            return other
-        return PathFormula(kind=word, text=whole, bound=b[0], lower=b[1], upper=b[2],
-                           target=_span(text, toks[b[3]:]))
-    if operator == "R" and word in ("C", "I", "LRA", "S"):
-        b = _bound(text, toks, 1) if word in ("C", "I") else (None, None, None, 1)
-        if b is None or b[3] != len(toks) or (word == "I" and b[0] is None):
-            return other
-        return PathFormula(kind=word, text=whole, bound=b[0], lower=b[1], upper=b[2])
-    depth = 0
-    for k, t in enumerate(toks):
-        if t.kind == "op" and t.text in _OPEN:
-            depth += 1
-        elif t.kind == "op" and t.text in (")", "]", "}"):
-            depth -= 1
-        elif depth == 0 and t.kind == "id" and t.text in ("U", "W") and k > 0:
-            b = _bound(text, toks, k + 1)
-            if b is None or b[3] >= len(toks):
-                return other
-            return PathFormula(kind=t.text, text=whole, bound=b[0], lower=b[1], upper=b[2],
-                               left=_span(text, toks[:k]), target=_span(text, toks[b[3]:]))
-    return other
+def _path(op: Operator, spans: Spans) -> PathFormula:
+    src = spans.source
+    p = op.path
+    whole = src(p) or ""
+    if op.kind == "R" and isinstance(p, Ident) and p.name == "LRA":  # Storm's long-run average
+        return PathFormula(kind="LRA", text=whole)
+    if not isinstance(p, Temporal) or p.op == "R" or (p.op in ("C", "I", "S") and op.kind != "R"):
+        return PathFormula(kind="other", text=whole)
+    bound = lower = upper = None
+    if p.bound is not None:
+        bound = src(p.bound)
+        at = spans.span(p)
+        if bound is None and p.op in ("C", "I") and at is not None:  # C<=k, I=k: the rest of "C<=k"
+            bound = spans.text[at[0] + len(p.op):at[1]].strip()
+        lower = src(p.bound.lower) if p.bound.lower is not None else None
+        upper = src(p.bound.upper) if p.bound.upper is not None else None
+    if p.op in ("C", "I", "S"):
+        return PathFormula(kind=p.op, text=whole, bound=bound, lower=lower, upper=upper)
+    terms = tuple(_conjuncts(p.right)) if p.right is not None else ()
+    return PathFormula(kind=p.op, text=whole, bound=bound, lower=lower, upper=upper,
+                       left=src(p.left) if p.left is not None else None,
+                       target=src(p.right) if p.right is not None else None,
+                       terms=terms, conjuncts=tuple(src(t) or "" for t in terms))

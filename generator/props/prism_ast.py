@@ -7,7 +7,7 @@ from __future__ import annotations
 import re
 from dataclasses import dataclass, replace
 from fractions import Fraction
-from typing import Union
+from typing import Any, Union
 
 
 # --- AST -------------------------------------------------------------------------------------
@@ -103,6 +103,27 @@ class Filter:
 
 
 Node = Union[Lit, Ident, Label, Unary, Binary, Ite, Func, Temporal, Query, PathQuant, Filter]
+
+
+class Spans:
+    """Where each node of one parse was written: ``source(node)`` is its text as written
+    (spacing, parentheses), ``span(node)`` its (start, end); None for any other node. Filled
+    by the parser itself (:func:`generator.props.prism_lang.parse_property_spans`)."""
+
+    def __init__(self, text: str) -> None:
+        self.text = text
+        self._at: dict[int, tuple[Any, int, int]] = {}  # id -> (node kept alive, start, end)
+
+    def add(self, node: Any, start: int, end: int) -> None:
+        self._at.setdefault(id(node), (node, start, end))  # innermost rule first: same text
+
+    def span(self, node: Any) -> tuple[int, int] | None:
+        hit = self._at.get(id(node))
+        return (hit[1], hit[2]) if hit is not None and hit[0] is node else None
+
+    def source(self, node: Any) -> str | None:
+        at = self.span(node)
+        return self.text[at[0]:at[1]] if at is not None else None
 
 # --- rendering ---------------------------------------------------------------------------------
 

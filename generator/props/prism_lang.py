@@ -13,69 +13,56 @@ PRISM-only path operators Storm lacks by exact complements (``G``, ``W``, ``R``)
 
 from __future__ import annotations
 
+import functools
 import re
 import sys
 import threading
 from contextlib import contextmanager
 from fractions import Fraction
-from typing import Iterator
+from typing import Any, Callable, Iterator, TypeVar
 
-from generator.errors import PropertyFileError
+from generator.props.prism_lexer import PrismSyntaxError, identifiers, tokenize
 from generator.props.prism_ast import (Binary, Bound, Filter, Func, Ident, Ite, Label, Lit, Node, PathQuant, Query,
-                                       StateFilter, Temporal, Unary, complement_path, complemented_query, is_temporal,
-                                       strip_parens, to_text)
+                                       Spans, StateFilter, Temporal, Unary, complement_path, complemented_query,
+                                       is_temporal, strip_parens, to_text)
 
 __all__ = ["Binary", "Bound", "Filter", "Func", "Ident", "Ite", "Label", "Lit", "Node", "PathQuant", "PrismSyntaxError",
-           "Query", "StateFilter", "Temporal", "Unary", "complement_path", "complemented_query", "is_temporal",
-           "parse_expression", "parse_property", "strip_parens", "to_text", "tokenize"]
+           "Query", "Spans", "StateFilter", "Temporal", "Unary", "complement_path", "complemented_query", "identifiers",
+           "is_temporal", "parse_expression", "parse_property", "parse_property_spans", "strip_parens", "to_text",
+           "tokenize"]
 
-
-class PrismSyntaxError(PropertyFileError):
-    """A property that does not parse; ``column`` is 0-based within the property text."""
-
-    def __init__(self, message: str, column: int) -> None:
-        super().__init__(message)
-        self.column = column
-
-
-# --- tokenizer -------------------------------------------------------------------------------
-
-_TOKEN = re.compile(r"""
-    (?P<ws>\s+)
-  | (?P<num>(?:\d+\.\d*|\.\d+|\d+)(?:[eE][+-]?\d+)?)
-  | (?P<str>"[^"]*")
-  | (?P<ident>[A-Za-z_][A-Za-z0-9_]*)
-  | (?P<op><=>|=>|<=|>=|!=|[-+*/!&|=<>?:,()\[\]{}])
-""", re.X)
-
-_KEYWORDS_PATH = {"X", "F", "G", "U", "W", "R"}
 FILTER_OPS = ("min", "max", "argmin", "argmax", "count", "sum", "+", "avg", "first", "range", "forall", "&",
               "exists", "|", "state", "print", "printall")
+_R = TypeVar("_R")
 
 
-def tokenize(text: str) -> list[tuple[str, str, int]]:
-    out: list[tuple[str, str, int]] = []
-    pos = 0
-    while pos < len(text):
-        m = _TOKEN.match(text, pos)
-        if not m:
-            raise PrismSyntaxError(f"unexpected character {text[pos]!r}", pos)
-        kind = m.lastgroup or ""
-        if kind != "ws":
-            out.append((kind, m.group(0), pos))
-        pos = m.end()
-    out.append(("eof", "", len(text)))
-    return out
+def _rule(method: Callable[..., _R]) -> Callable[..., _R]:
+    """A grammar rule: with ``spans`` given to the parser, the text the rule consumed is
+    recorded for the node it returns (the innermost rule's, for a node passed up)."""
+
+    @functools.wraps(method)
+    def rule(self: "_Parser", *args: Any) -> _R:
+        if self.spans is None:
+            return method(self, *args)
+        start = self.peek()[2]
+        node = method(self, *args)
+        if node is not None and self.i > 0:
+            _, value, pos = self.toks[self.i - 1]
+            self.spans.add(node, start, pos + len(value))
+        return node
+
+    return rule
 
 
 # --- parser ----------------------------------------------------------------------------------
 
 
 class _Parser:
-    def __init__(self, text: str) -> None:
+    def __init__(self, text: str, spans: Spans | None = None) -> None:
         self.text = text
         self.toks = tokenize(text)
         self.i = 0
+        self.spans = spans
 
     def peek(self, k: int = 0) -> tuple[str, str, int]:
         return self.toks[min(self.i + k, len(self.toks) - 1)]
@@ -100,6 +87,7 @@ class _Parser:
         raise PrismSyntaxError(f"{msg}, found {found}", pos)
 
     # Expression = TemporalBinary
+    @_rule
     def expression(self, path: bool) -> Node:
         left = self.temporal_unary(path)
         if path and self.peek()[0] == "ident" and self.peek()[1] in ("U", "W", "R"):
@@ -109,6 +97,7 @@ class _Parser:
             return Temporal(op, left, right, bound)
         return left
 
+    @_rule
     def temporal_unary(self, path: bool) -> Node:
         if path and self.peek()[0] == "ident" and self.peek()[1] in ("X", "F", "G"):
             op = self.take()[1]
@@ -116,6 +105,7 @@ class _Parser:
             return Temporal(op, None, self.temporal_unary(path), bound)
         return self.ite(path)
 
+    @_rule
     def time_bound(self) -> Bound | None:
         t = self.peek()
         if t[0] != "op":
@@ -139,12 +129,14 @@ class _Parser:
             return Bound(lower=lo, upper=hi)
         return None
 
+    @_rule
     def bound_value(self) -> Node:
         # PRISM: "F<=t (b)" is the bound t followed by (b), not a call t(b)
         if self.peek()[0] == "ident" and self.at("(", 1):
             return Ident(self.take()[1])
         return self.plus_minus(False)
 
+    @_rule
     def ite(self, path: bool) -> Node:
         cond = self.binary_chain(path, 0)
         if self.at("?"):
@@ -156,6 +148,7 @@ class _Parser:
 
     _LEVELS: tuple[tuple[str, ...], ...] = (("=>",), ("<=>",), ("|",), ("&",))
 
+    @_rule
     def binary_chain(self, path: bool, level: int) -> Node:
         if level == len(self._LEVELS):
             return self.negation(path)
@@ -167,12 +160,14 @@ class _Parser:
             left = Binary(op, left, self.binary_chain(path, level + 1))
         return left
 
+    @_rule
     def negation(self, path: bool) -> Node:
         if self.at("!"):
             self.take()
             return Unary("!", self.negation(path))
         return self.equality(path)
 
+    @_rule
     def equality(self, path: bool) -> Node:
         left = self.relop(path)
         while self.peek()[0] == "op" and self.peek()[1] in ("=", "!="):
@@ -180,6 +175,7 @@ class _Parser:
             left = Binary(op, left, self.relop(path))
         return left
 
+    @_rule
     def relop(self, path: bool) -> Node:
         left = self.plus_minus(path)
         while self.peek()[0] == "op" and self.peek()[1] in ("<", "<=", ">", ">="):
@@ -187,6 +183,7 @@ class _Parser:
             left = Binary(op, left, self.plus_minus(path))
         return left
 
+    @_rule
     def plus_minus(self, path: bool) -> Node:
         left = self.times(path)
         while self.peek()[0] == "op" and self.peek()[1] in ("+", "-"):
@@ -194,6 +191,7 @@ class _Parser:
             left = Binary(op, left, self.times(path))
         return left
 
+    @_rule
     def times(self, path: bool) -> Node:
         left = self.unary_minus(path)
         while self.peek()[0] == "op" and self.peek()[1] in ("*", "/"):
@@ -201,12 +199,14 @@ class _Parser:
             left = Binary(op, left, self.unary_minus(path))
         return left
 
+    @_rule
     def unary_minus(self, path: bool) -> Node:
         if self.at("-"):
             self.take()
             return Unary("-", self.unary_minus(path))
         return self.basic(path)
 
+    @_rule
     def basic(self, path: bool) -> Node:
         kind, val, pos = self.peek()
         if kind == "num":
@@ -255,6 +255,7 @@ class _Parser:
         return nxt[0] == "op" and nxt[1] in ("=", "<", "<=", ">", ">=", "{") or (
             nxt[0] == "ident" and nxt[1] in ("min", "max"))
 
+    @_rule
     def filter_expr(self, path: bool) -> Node:
         self.take()
         self.expect("(")
@@ -270,6 +271,7 @@ class _Parser:
         self.expect(")")
         return Filter({"+": "sum", "&": "forall", "|": "exists"}.get(op, op), expr, states)
 
+    @_rule
     def query(self) -> Node:
         head = self.take()[1]
         kind = head[0]
@@ -322,6 +324,7 @@ class _Parser:
         self.expect("]")
         return Query(kind, rel, bound, path, reward, sf)
 
+    @_rule
     def reward_contents(self) -> Node:
         kind, val, _ = self.peek()
         if kind == "ident" and val == "C" and self.at("<=", 1):
@@ -342,12 +345,13 @@ class _Parser:
         return self.expression(True)
 
 
-# Recursive descent spends about 15 Python frames per nesting level, and rendered models
+# Recursive descent spends about 30 Python frames per nesting level (15 rules, each through
+# its `_rule` wrapper), and rendered models
 # nest `c ? a : (c' ? b : ...)` 70 deep and more (the spells' curve tables), past CPython's
 # default limit of 1000 frames. Python >= 3.11 runs Python-to-Python calls without growing
 # the C stack, so a higher limit while parsing is safe; it is raised once for all threads
 # that parse at the same time and restored when the last one is done.
-PARSE_RECURSION_LIMIT = 30_000      # ~2000 nesting levels
+PARSE_RECURSION_LIMIT = 60_000      # ~2000 nesting levels
 _limit_lock = threading.Lock()
 _limit_users = 0
 _limit_saved = 0
@@ -375,13 +379,19 @@ def parse_property(text: str) -> Node:
     return _parse(_Parser(text))
 
 
+def parse_property_spans(text: str) -> tuple[Node, Spans]:
+    """:func:`parse_property`, and where each node was written (``spans.source(node)``), for
+    code that prints parts of a property back as the user wrote them."""
+    spans = Spans(text)
+    return _parse(_Parser(text, spans)), spans
+
+
 def _parse(p: _Parser) -> Node:
-    """The property of parser ``p`` (also used by :mod:`generator.props.prism_spans`)."""
     with _room_to_recurse():
         try:
             node = p.expression(False)
         except RecursionError:
-            p.fail(f"expression nested more than ~{PARSE_RECURSION_LIMIT // 15} levels deep")
+            p.fail(f"expression nested more than ~{PARSE_RECURSION_LIMIT // 30} levels deep")
     if p.peek()[0] != "eof":
         p.fail("unexpected text after the property")
     return node

@@ -34,6 +34,10 @@ FORMS = ("dtmc", "mdp", "pomdp")          # committed in models/
 COMPACT = "dtmc_compact"                   # rendered on demand by the sweep runner
 _EXT = {"dtmc": "pm", "mdp": "nm", "pomdp": "pomdp", COMPACT: "compact.pm"}
 STEPS_PER_ROUND = 3                        # ph=1 act, ph=2 trust, ph=3 update
+ROUND_VAR = "r"                            # the full forms' round counter (not in the compact form)
+# rewards collected once, at the end of the game (the last round's ph=3 in the full forms, a
+# state reward asked with I=K in the compact form)
+INSTANT_REWARDS = frozenset({"trust_end", "fatigue_end"})
 
 
 def horizon_steps(rounds: int) -> int:

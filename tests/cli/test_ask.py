@@ -87,3 +87,5 @@ def test_bad_input_is_one_clear_line(kwargs, match):
 def test_not_a_question():
     with pytest.raises(SweepError, match="expected a P or R operator"):
         ask("trust=1")
+    with pytest.raises(SweepError, match="expected a P or R operator"):
+        ask('trust=1 & (P=? [ F "a" ])')  # parses, but is not an operator

@@ -1,4 +1,5 @@
-"""The one query-shape classifier (generator/props/pctl.py).
+"""The one query-shape classifier (generator/props/pctl.py), read off the tree of PRISM's
+grammar (generator/props/prism_lang.py).
 
 Expected shapes are read off the property texts by hand (PRISM manual, "Property
 specification"); the regexes it replaced are kept here to show that, on the shapes they
@@ -9,6 +10,7 @@ from __future__ import annotations
 
 import doctest
 import re
+from pathlib import Path
 
 import pytest
 
@@ -166,3 +168,43 @@ def test_same_answers_as_the_regexes_it_replaced(text):
 def test_module_examples_run():
     result = doctest.testmod(pctl)
     assert result.attempted >= 3 and result.failed == 0
+
+
+# --- read off PRISM's tree (generator/props/prism_lang.py), not a second tokenizer ----------
+
+@pytest.mark.parametrize("text, kind, bound, left, target, conjuncts", [
+    # PrismParser.jj: U binds looser than F, so `F "a" U "b"` is `(F "a") U "b"`
+    ('P=? [ F "a" U "b" ]', "U", None, 'F "a"', '"b"', ('"b"',)),
+    # a state filter belongs to the operator, not to the path's target
+    ('P=? [ F "six" {s<7}{max} ]', "F", None, None, '"six"', ('"six"',)),
+    # X takes a step bound like F
+    ('P>=0.5 [ X<=2 "a" ]', "X", "<=2", None, '"a"', ('"a"',)),
+    # & binds tighter than |: one conjunct, not two
+    ('P=? [ F "end" | x=1 & y=2 ]', "F", None, None, '"end" | x=1 & y=2', ('"end" | x=1 & y=2',)),
+    ('P=? [ F ("end" & trust=1) ]', "F", None, None, '("end" & trust=1)', ('("end" & trust=1)',)),
+])
+def test_shapes_follow_prisms_grammar(text, kind, bound, left, target, conjuncts):
+    q = classify(text)
+    assert (q.path.kind, q.path.bound, q.path.left, q.path.target) == (kind, bound, left, target)
+    assert q.target_conjuncts() == conjuncts
+
+
+def test_text_that_does_not_parse_is_other():
+    for text in ('P=? [ F "goal" & ]', 'P=? [ F "a" & G "b" ]', 'P=? [ F "a" ] ;'):
+        assert classify(text).kind == "other"
+    assert classify('P=? [ F "a" & (G "b") ]').path.kind == "F"  # LTL as PRISM writes it
+
+
+def test_target_terms_are_tree_nodes():
+    from generator.props.prism_lang import Binary, Ident, Label, Lit
+    q = classify('P<0.25 [ F "end" & trust>=4 ]')
+    assert q.target_terms() == (Label("end"), Binary(">=", Ident("trust"), Lit(4, "4")))
+    assert q.target_conjuncts() == ('"end"', "trust>=4")
+
+
+def test_one_tokenizer_of_the_property_language():
+    # the lexer is generator/props/prism_lexer.py; no other module keeps a token regex or a scanner
+    root = Path(__file__).resolve().parents[2] / "generator"
+    pattern = re.compile(r"^\s*(?:_?TOKENS?\s*=\s*re\.compile|def _?tokens?\(|def _?tokenize\(|def _identifiers\()", re.M)
+    found = sorted(str(p.relative_to(root)) for p in root.rglob("*.py") if pattern.search(p.read_text()))
+    assert found == ["props/prism_lexer.py"]

@@ -13,7 +13,7 @@ from generator.props.args_files import parse_args_line
 from generator.props.prism_lang import (Binary, Filter, Func, Label, PathQuant, PrismSyntaxError, Query, Temporal,
                                         complemented_query, parse_property, strip_parens, to_text)
 from generator.props.prism_ast import Ite
-from generator.props.prism_spans import parse_property_spans
+from generator.props.prism_lang import parse_property_spans
 from generator.props.results import parse_result_value, results_in_comment
 
 

@@ -26,15 +26,17 @@ draws the next) and with ``r = N``. Hence, for state formulas over any model var
 Anything else (LTL, filters, a reward to a target that is not reached on every path, a
 target whose rounds form several windows, ...) returns ``None``: the caller checks it on the
 full model. The rules are tested property by property against the full model in exact
-arithmetic (tests/engines/test_compact.py). The package: ``syntax`` (the round counter,
-the instant rewards, the exception), ``fragment`` (the property read by PRISM's grammar,
-:mod:`generator.props.prism_lang`, normalised into the fragment, and printed back),
-``facts`` (what is read from the model texts), ``translate`` (the rules).
+arithmetic (tests/engines/test_compact.py). The package: ``fragment`` (the property read
+by PRISM's grammar, :mod:`generator.props.prism_lang`, normalised into the fragment, and
+printed back; :class:`Untranslatable` outside it), ``facts`` (what is read from the model
+texts), ``translate`` (the rules); the round counter and the instant rewards are facts of
+the template (:mod:`generator.render.prism`).
 """
 
 from __future__ import annotations
 
-from generator.engines.compact_translate.syntax import INSTANT_REWARDS, ROUND_VAR, Untranslatable
+from generator.engines.compact_translate.fragment import Untranslatable
+from generator.render.prism import INSTANT_REWARDS, ROUND_VAR
 from generator.engines.compact_translate.facts import ModelFacts, model_facts, reward_blocks
 from generator.engines.compact_translate.translate import Translation, explain_property, translate_property
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import re
 from dataclasses import dataclass
 
-from generator.engines.compact_translate.syntax import Untranslatable
+from generator.engines.compact_translate.fragment import Untranslatable
 
 
 # ---------------------------------------------------------------------------- model facts

@@ -9,7 +9,7 @@ nodes:
   ``G``, ``C`` or ``I`` with integer step bounds (:func:`until`, :func:`window`, :func:`steps`);
 * a state formula is ``true``/``false``, a label, ``!``, ``& | => <=>``, a nested operator or
   an *atom*: any other expression (a comparison, a Boolean variable or formula), kept as
-  parsed and printed as written (:meth:`Fragment.show`, from :mod:`generator.props.prism_spans`).
+  parsed and printed as written (:meth:`Fragment.show`, from :func:`generator.props.prism_lang.parse_property_spans`).
 
 Anything else (LTL, filters, a state filter, a conditional, label or function inside an
 expression, a bound that is not a constant integer, ...) raises :class:`Untranslatable`.
@@ -23,17 +23,21 @@ from dataclasses import dataclass, replace
 from fractions import Fraction
 from typing import Mapping
 
-from generator.engines.compact_translate.syntax import ROUND_VAR, Untranslatable
+from generator.render.prism import ROUND_VAR
 from generator.props.pctl import split_name
 from generator.props.prism_lang import (Binary, Bound, Ident, Label, Lit, Node, PrismSyntaxError, Query, Temporal,
                                         Unary, strip_parens, to_text)
-from generator.props.prism_spans import Spans, parse_property_spans
+from generator.props.prism_lang import Spans, parse_property_spans
 
 BOOL_OPS = frozenset({"&", "|", "=>", "<=>"})
 _CMP_FLIP = {"<": ">", "<=": ">=", ">": "<", ">=": "<=", "=": "=", "!=": "!="}
 _NUMBER = re.compile(r"[0-9.eE+-]+")
 _PLAIN_ATOM = re.compile(r"[\w.]+\s*(?:<=|>=|!=|=|<|>)\s*[\w.]+")
 TRUE, FALSE = Lit(True, "true"), Lit(False, "false")
+
+
+class Untranslatable(Exception):
+    """The property is outside the translated fragment (check it on the full model)."""
 
 
 def boolean(value: bool) -> Lit:

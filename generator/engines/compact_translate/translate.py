@@ -11,7 +11,8 @@ from generator.engines.compact_translate.facts import ModelFacts
 from generator.engines.compact_translate.fragment import (FALSE, TRUE, Fragment, boolean, cumulative,
                                                           instant, is_bool, read, shape, state_parts,
                                                           steps, until, window)
-from generator.engines.compact_translate.syntax import INSTANT_REWARDS, ROUND_VAR, Untranslatable
+from generator.engines.compact_translate.fragment import Untranslatable
+from generator.render.prism import INSTANT_REWARDS, ROUND_VAR
 from generator.props.prism_ast import (Binary, Label, Lit, Node, Query, Temporal, Unary, flip_relation,
                                        to_text)
 

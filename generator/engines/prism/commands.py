@@ -11,7 +11,8 @@ from pathlib import Path
 from generator.engines.prism.stdout import _close
 from generator.props import pctl
 from generator.props.constants import format_constant_value
-from generator.props.files import Declaration, NamedProperty, _identifiers
+from generator.props.files import Declaration, NamedProperty
+from generator.props.prism_lexer import identifiers
 
 # --- constants → -const ----------------------------------------------------------------------------
 
@@ -70,7 +71,7 @@ def _used_declarations(properties: Sequence[NamedProperty]) -> list[Declaration]
     while changed:
         changed = False
         pool = " ".join(texts + [decls[k].value or "" for k in needed])
-        words = set(_identifiers(pool))
+        words = set(identifiers(pool))
         for key, d in decls.items():
             if key in needed:
                 continue
