@@ -7,7 +7,7 @@ HRC    := $(BIN)/hrc
 STAMP  := $(VENV)/.installed
 
 .DEFAULT_GOAL := help
-.PHONY: help setup test test-all coverage verify models docs check-models sweep tables figures bench beyond clean
+.PHONY: help setup test test-all coverage lint verify models docs check-models sweep tables figures bench beyond clean
 
 help:  ## list the targets
 	@grep -E '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | awk -F':.*## ' '{printf "  make %-13s %s\n", $$1, $$2}'
@@ -35,6 +35,10 @@ coverage: $(STAMP)  ## coverage of generator/ by the fast tier, as % of the line
 	COVERAGE_FILE=.coverage.full $(BIN)/pytest -q -n 2 --dist loadscope --runslow --cov=generator --cov-report=
 	COVERAGE_FILE=.coverage.fast $(BIN)/pytest -q -n 2 --dist loadscope --cov=generator --cov-report=
 	$(BIN)/python tests/tier_coverage.py .coverage.fast .coverage.full --min 85
+
+lint: $(STAMP)  ## ruff check and ruff format --check (rules and line length: pyproject.toml)
+	$(BIN)/ruff check .
+	$(BIN)/ruff format --check .
 
 models: $(STAMP)  ## render templates/ into models/ (hrc render) and the model reference
 	$(HRC) render

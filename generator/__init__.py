@@ -5,6 +5,8 @@ Data flows one way: parameters (params) -> game tables (game) -> strategies
 (sweep) -> tables and figures (collate, figures) -> certification report (report).
 """
 
+__all__ = ["__version__", "code_digest"]
+
 import functools
 import hashlib
 from pathlib import Path

@@ -2,6 +2,10 @@
 
 from __future__ import annotations
 
+__all__ = ["CollationError", "CrossCheckMismatch", "DiffError", "EngineError", "EngineUnavailable", "GameUnsupported",
+           "HrcError", "Interrupted", "InvalidModel", "ModelError", "ParameterError", "PropertyFileError",
+           "RecordError", "SweepError", "UnknownEngine"]
+
 
 class HrcError(Exception):
     """Base class: every message is one line naming the file/parameter and what was expected."""

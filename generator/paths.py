@@ -7,6 +7,10 @@ writes in ``results/``. Parameter and sweep files ship in ``generator/config/``.
 
 from __future__ import annotations
 
+__all__ = ["CACHE", "CONFIG", "DEFAULT_PARAMS", "DEFAULT_SWEEP", "MODELS", "PACKAGE", "PROPERTIES",
+           "REQUIREMENTS_FILE", "RESERVED_SWEEP_NAMES", "RESULTS", "ROOT", "SENSITIVITY_SWEEP", "TEMPLATES",
+           "sweep_results"]
+
 import os
 from pathlib import Path
 

@@ -7,6 +7,12 @@ exact, which are up to float rounding and which are statistical or solver tolera
 
 from __future__ import annotations
 
+__all__ = ["BATCHED_REL", "CI_SLACK", "CROSS_CHECK_ABS", "CROSS_CHECK_REL", "CTMC_THRESHOLD_MARGIN",
+           "CTMC_TRANSIENT_EPS", "ENGINE_TIME_BUDGET", "MULTI_PRECISION", "PARETO_POINT_TOL", "PARETO_SAME",
+           "POMDP_COINCIDE_REL", "PRISM_SUM_ROUNDOFF", "QUANTISE_GUARD", "RESULT_REL_TOL", "ROUNDING_GUARD",
+           "SAME_FLOAT", "SMC_ALPHA", "SMC_BETA", "SMC_LOOKS", "SOLVER_PRECISION", "STRATEGY_FEASIBLE", "STRATEGY_TIE",
+           "THRESHOLD_GUARD", "WORKED_EXAMPLE_CHECK_TOL", "WORKED_EXAMPLE_EXEC_TOL", "same_float"]
+
 # --- float rounding: the same number written or computed two ways -----------------------
 SAME_FLOAT = 1e-9
 """Two floats that stand for the same decimal (a parameter written in a file and its value

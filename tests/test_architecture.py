@@ -6,7 +6,9 @@
    props -> engines -> pipeline -> studies -> cli (annotation-only imports may look up);
 3. no module over 400 lines;
 4. ``argparse``, ``print(`` and ``sys.exit`` only under generator/cli/;
-5. a function-local import says why it is local (a comment on its line or just above it).
+5. a function-local import says why it is local (a comment on its line or just above it);
+6. no module imports another module's private (``_name``) names, and a module others import
+   from lists what they take in its ``__all__``.
 """
 
 from __future__ import annotations
@@ -197,3 +199,50 @@ def _silent_local_imports(path: Path) -> list[str]:
 def test_function_local_imports_say_why():
     silent = [s for path in MODULES.values() for s in _silent_local_imports(path)]
     assert silent == []
+
+
+def _private_imports(name: str) -> list[str]:
+    """``from generator.x import _y`` of another module's private name (line: text)."""
+    tree = ast.parse(MODULES[name].read_text())
+    out = []
+    for node in ast.walk(tree):
+        if isinstance(node, ast.ImportFrom) and (node.module or "").startswith("generator") and not node.level:
+            for a in node.names:
+                if a.name.startswith("_") and not a.name.startswith("__") and node.module != name:
+                    out.append(f"{MODULES[name].relative_to(PACKAGE.parent)}:{node.lineno}: {a.name} from {node.module}")
+    return out
+
+
+def test_no_module_imports_another_modules_private_names():
+    # a leading underscore says "not part of this module's interface": a name another module
+    # needs is public (and listed in the defining module's __all__ where it has one)
+    found = [hit for name in MODULES for hit in _private_imports(name)]
+    assert found == [], "\n".join(found)
+
+
+def _all_names(name: str) -> set[str] | None:
+    tree = ast.parse(MODULES[name].read_text())
+    for node in tree.body:
+        if isinstance(node, ast.Assign) and any(getattr(x, "id", None) == "__all__" for x in node.targets):
+            return set(ast.literal_eval(node.value))
+    return None
+
+
+def test_names_imported_from_a_module_are_in_its_all():
+    # a module others import from states its interface: `__all__` lists every name they take
+    taken: dict[str, set[str]] = {}
+    for name, path in MODULES.items():
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.ImportFrom) and node.module in MODULES and node.module != name and not node.level:
+                taken.setdefault(node.module, set()).update(
+                    a.name for a in node.names if f"{node.module}.{a.name}" not in MODULES)
+    problems = []
+    for module, names in sorted(taken.items()):
+        if not names:  # only submodules were imported from the package
+            continue
+        listed = _all_names(module)
+        if listed is None:
+            problems.append(f"{MODULES[module].relative_to(PACKAGE.parent)}: no __all__ (others import {sorted(names)})")
+        elif names - listed:
+            problems.append(f"{MODULES[module].relative_to(PACKAGE.parent)}: __all__ lacks {sorted(names - listed)}")
+    assert problems == [], "\n".join(problems)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+__all__ = ["params_arg", "report_missing", "run_folder", "warn"]
+
 import argparse
 import sys
 from pathlib import Path

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+__all__ = ["add_sweep_arguments", "budget_arg", "register", "run"]
+
 import argparse
 import dataclasses
 import time

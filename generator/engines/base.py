@@ -9,6 +9,10 @@ Errors that start with ``UNSUPPORTED:`` mean "this engine cannot answer this que
 
 from __future__ import annotations
 
+__all__ = ["AT_BOUND", "CheckRun", "Engine", "PropertyResult", "RESULT_KINDS", "TIMED_OUT", "UNSUPPORTED",
+           "error_result", "format_bounds", "format_number", "format_result", "result_to_json", "run_to_json",
+           "timed_out_result", "undeclared_label", "withdrawn_at_bound"]
+
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace

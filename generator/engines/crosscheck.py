@@ -20,6 +20,9 @@ semantics, not in the solvers' rounding.
 
 from __future__ import annotations
 
+__all__ = ["Comparison", "CrossCheckOutcome", "STATUSES", "TOLERANCE", "Tolerance", "assert_runs_agree",
+           "compare_results", "compare_runs", "cross_check", "raise_on_mismatch"]
+
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field

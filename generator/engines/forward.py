@@ -22,6 +22,8 @@ storm, which decides such bounds exactly).
 
 from __future__ import annotations
 
+__all__ = ["ForwardEngine", "NOTE", "SHAPES", "forward_properties"]
+
 import time
 from dataclasses import dataclass
 from typing import Any, Sequence

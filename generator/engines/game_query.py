@@ -19,6 +19,8 @@ counterpart for, min/max, a filter -- raises GameUnsupported with the reason.
 
 from __future__ import annotations
 
+__all__ = ["END", "FINAL_VARIABLES", "GameQuery", "game_query", "reward_ranges"]
+
 from dataclasses import dataclass
 from fractions import Fraction
 from typing import Any

@@ -19,6 +19,9 @@ checked by each.
 
 from __future__ import annotations
 
+__all__ = ["CHOICES", "CompactForm", "ENGINES", "FastPathChecker", "FullModelChecker", "PointChecker", "PointModel",
+           "engines_for", "get_engine", "point_checkers", "with_budget"]
+
 import dataclasses
 from dataclasses import dataclass
 from pathlib import Path

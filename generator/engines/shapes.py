@@ -7,6 +7,8 @@ UNSUPPORTED by those engines, never guessed."""
 
 from __future__ import annotations
 
+__all__ = ["COMPARE", "COMPARE_FLOAT", "LEVEL_VARIABLES", "REWARD_METRIC", "end_query", "level_atom", "level_condition"]
+
 import operator
 from typing import Callable
 

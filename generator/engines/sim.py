@@ -11,6 +11,8 @@ UNSUPPORTED, never guessed.
 
 from __future__ import annotations
 
+__all__ = ["SimulationEngine", "simulate_properties"]
+
 import time
 from dataclasses import dataclass
 from typing import Any, Sequence

@@ -18,6 +18,9 @@ early the test stops.
 
 from __future__ import annotations
 
+__all__ = ["Bounds", "CLOPPER_PEARSON", "Decision", "EMPIRICAL_BERNSTEIN", "FAIL", "PASS", "PROBABILITY", "REWARD",
+           "UNDECIDED", "bounds", "cp_lower", "cp_upper", "decide", "eb_half_width"]
+
 import math
 from dataclasses import dataclass
 from typing import Callable

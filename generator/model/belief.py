@@ -22,6 +22,9 @@ measured by simulate.py (mode "exact") and reported.
 
 from __future__ import annotations
 
+__all__ = ["bayes_update", "canonical_belief", "estimate_grid", "estimator_table", "likelihood", "nearest_index",
+           "project"]
+
 from fractions import Fraction
 from functools import lru_cache
 

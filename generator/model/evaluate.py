@@ -17,6 +17,8 @@ expected numbers of checks, re-executions and unchecked failures.
 
 from __future__ import annotations
 
+__all__ = ["Evaluation", "METRICS", "evaluate"]
+
 from dataclasses import dataclass
 
 import numpy as np
@@ -66,7 +68,6 @@ def _evaluate(tables: GameTables, table: StrategyTable, *, task_mix: float,
     mats = {m: sparse.csr_matrix(ch.dense(m)).T.tocsr() for m in ("work", "rest")}  # (s', s)
     strat = table.as_float()[:, :, lvl]                              # (task, est, s)
     q = np.array([tables.check_true[t] for t in TASKS], dtype=float)  # (task, h)
-    ps = np.array([float(tables.p_success[t]) for t in TASKS])
     mix = np.array([task_mix, 1.0 - task_mix])
     b0 = np.array(tables.b0, dtype=float)
     D = np.zeros((2, 7, tables.n_est, ch.n))

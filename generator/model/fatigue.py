@@ -32,6 +32,10 @@ the continuous curve with anchors, which measures this approximation.
 
 from __future__ import annotations
 
+__all__ = ["FatigueChain", "continuous_curve", "equivalent_time", "expected_level", "fatigue_chain", "level_chain",
+           "level_of", "level_tables", "level_value", "levels_of", "rest_curve", "rest_step", "spell_caps",
+           "spell_chain", "work_ceiling", "work_curve", "work_step"]
+
 import math
 from dataclasses import dataclass
 from fractions import Fraction

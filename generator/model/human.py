@@ -6,6 +6,8 @@ When the robot quits, the human re-executes with probability 1.
 
 from __future__ import annotations
 
+__all__ = ["check_probability", "check_table", "sigmoid"]
+
 from fractions import Fraction
 
 import numpy as np

@@ -17,6 +17,8 @@ this reader did not (unusual syntax), and the calibration refuses to free those 
 
 from __future__ import annotations
 
+__all__ = ["Source", "TAG", "paper_stated", "sources", "unread_keys"]
+
 import re
 import tomllib
 from dataclasses import dataclass

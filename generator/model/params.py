@@ -7,6 +7,10 @@ silently to a default.
 
 from __future__ import annotations
 
+__all__ = ["AccuracyRewards", "Estimator", "FATIGUE_MODELS", "Fatigue", "Human", "Numerics", "Params", "Robot",
+           "SCENARIO_KINDS", "Strategy", "TASKS", "TRUST_LEVELS", "TimeRewards", "Trust", "TrustScenario",
+           "load_params", "parse_params"]
+
 import dataclasses
 import hashlib
 import json

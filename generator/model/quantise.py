@@ -9,6 +9,8 @@ so the PRISM model and the Python strategies see identical numbers.
 
 from __future__ import annotations
 
+__all__ = ["fmt", "quantise_prob", "quantise_row", "split_between"]
+
 from generator.tolerances import QUANTISE_GUARD, ROUNDING_GUARD
 from decimal import Decimal, localcontext
 from fractions import Fraction

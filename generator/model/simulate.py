@@ -30,6 +30,9 @@ Estimates carry normal-approximation confidence intervals (default 95 %).
 
 from __future__ import annotations
 
+__all__ = ["BELIEF_MODES", "Estimate", "FATIGUE_MODES", "METRICS", "PathSamples", "SimulationResult", "simulate",
+           "simulate_paths"]
+
 from dataclasses import dataclass, field
 from numbers import Integral
 from statistics import NormalDist

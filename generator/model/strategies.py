@@ -23,6 +23,9 @@ happens for the single-round model, where x = 0 has accuracy 1).
 
 from __future__ import annotations
 
+__all__ = ["MODELS", "MODEL_CODE", "StrategyTable", "istsg", "multi_round", "no_trust", "single_round",
+           "single_round_point", "strategy"]
+
 from dataclasses import dataclass
 from fractions import Fraction
 from typing import Any

@@ -8,6 +8,8 @@ quantised to exact multiples of 1/probability_denominator.
 
 from __future__ import annotations
 
+__all__ = ["LEVELS", "all_matrices", "gaussian_row", "transition_matrix", "transition_matrix_float"]
+
 from fractions import Fraction
 
 import numpy as np

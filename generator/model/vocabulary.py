@@ -7,6 +7,8 @@ re-export them: params, game, strategies).
 
 from __future__ import annotations
 
+__all__ = ["SCENARIO_KINDS", "STRATEGIES", "STRATEGY_CODE", "TASKS", "TRUST_LEVELS", "WORK_STATES", "strategy_name"]
+
 TASKS: tuple[str, ...] = ("nrm", "cpx")
 """Task types: normal and complex."""
 

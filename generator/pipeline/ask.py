@@ -10,6 +10,8 @@ version and the constants, so asking again is instant and a changed model is rec
 
 from __future__ import annotations
 
+__all__ = ["Answer", "AskResult", "ask", "strategy_x"]
+
 import dataclasses
 import hashlib
 import json

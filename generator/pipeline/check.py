@@ -33,8 +33,8 @@ from generator.props.files import NamedProperty, PropertyFile, read_property_fil
 from generator.render.normalise import normalise_model_text
 from generator.tolerances import RESULT_REL_TOL
 
-__all__ = ["CheckReport", "CheckRequest", "ConfigResult", "FAIL", "PASS", "UNSUPPORTED_STATUS", "TestOutcome",
-           "run_request", "run_tests", "summary_line"]
+__all__ = ["CheckReport", "CheckRequest", "ConfigResult", "FAIL", "PASS", "TestOutcome", "UNSUPPORTED_STATUS",
+           "explain_request", "run_request", "run_tests", "summary_line"]
 
 
 @dataclass(frozen=True)

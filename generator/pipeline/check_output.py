@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+__all__ = ["error_lines", "format_json", "format_text", "outcome_line", "results_csv"]
+
 import csv
 import io
 import json

@@ -12,6 +12,10 @@
 
 from __future__ import annotations
 
+__all__ = ["FILE_VALUE", "METRIC_PROPERTY", "METRIC_TABLES", "PAPER", "PAPER_MEAN", "PAPER_MIXES", "PARAM_PREFIX",
+           "dimension_columns", "metric_table", "paper_comparison", "records_frame", "sign_agreement",
+           "sweep_defaults", "swept_parameters", "write_tables"]
+
 import json
 from pathlib import Path
 from typing import Any, Sequence

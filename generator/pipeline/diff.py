@@ -17,6 +17,9 @@ committed paper results (``HEAD:results/tables/metrics.csv``).
 
 from __future__ import annotations
 
+__all__ = ["ABS_TOL", "Diff", "KEY_COLUMNS", "MetricChange", "PROVENANCE", "REL_TOL", "committed_metrics", "compare",
+           "diff_metrics", "read_metrics", "resolve_baseline"]
+
 import io
 import math
 import subprocess

@@ -11,6 +11,8 @@ representations.write_error_sources; same settings and cache as the approximatio
 
 from __future__ import annotations
 
+__all__ = ["ERROR_SOURCES", "SIMPLEX_DENOMINATORS", "belief_grid_table", "error_sources_summary", "error_sources_table"]
+
 from typing import Any, Sequence
 
 import numpy as np

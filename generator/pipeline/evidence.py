@@ -18,6 +18,9 @@ current run's:
 
 from __future__ import annotations
 
+__all__ = ["INPUTS_FILE", "Inputs", "STATUSES", "SectionEvidence", "check_folder", "current_section", "read_inputs",
+           "record_folder", "results_folder", "run_inputs", "sha256_file", "write_inputs"]
+
 import hashlib
 import json
 import os

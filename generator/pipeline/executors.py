@@ -40,6 +40,8 @@ raises is retried ``retries`` times (``submit(..., retries=)``).
 
 from __future__ import annotations
 
+__all__ = ["DEFAULT_RETRIES", "EXECUTORS", "Outcome", "PointFn", "dask_client", "execute", "run_dask", "run_local"]
+
 import asyncio
 import concurrent.futures as cf
 import contextlib

@@ -15,6 +15,9 @@ which points finish.
 
 from __future__ import annotations
 
+__all__ = ["COLUMNS", "GameTask", "GameVerdict", "REFERENCE", "SMC_SEED", "assumption_text", "check_point",
+           "game_frame", "game_tasks", "game_verdicts", "method_text", "reference_text", "write_game_tables"]
+
 import hashlib
 import json
 from dataclasses import dataclass

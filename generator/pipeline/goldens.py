@@ -4,6 +4,8 @@ file on the command line)."""
 
 from __future__ import annotations
 
+__all__ = ["GOLDEN_CONSTANTS", "GoldenRun", "golden_files", "golden_run", "run_goldens"]
+
 import dataclasses
 from collections.abc import Sequence
 from dataclasses import dataclass

@@ -11,6 +11,8 @@ CSV files keep every column; only the Markdown view is split.
 
 from __future__ import annotations
 
+__all__ = ["KEY_COLUMNS", "MAX_COLUMNS", "markdown_table", "widest_table"]
+
 import math
 from typing import Mapping, Sequence
 

@@ -16,6 +16,11 @@ so `make verify` recomputes only what a change touched.
 
 from __future__ import annotations
 
+__all__ = ["CONVERGENCE_GRIDS", "ErrorReport", "ErrorSettings", "LEVEL_BOUND", "LEVEL_METRICS", "METRICS",
+           "RECORD_PROPERTY", "REL_BOUND", "REPORT_COLUMNS", "REPRESENTATIONS", "STORM_AGREEMENT", "bound",
+           "convergence_table", "error_table", "exact_game", "finite_model", "paper_tables", "simulated",
+           "storm_disagreements", "summary", "write_convergence_table", "write_error_tables"]
+
 import hashlib
 import json
 from dataclasses import dataclass

@@ -15,6 +15,9 @@ rule); annotations no run used are SKIP lines, listed and not counted.
 
 from __future__ import annotations
 
+__all__ = ["FAIL", "PASS", "TestOutcome", "UNSUPPORTED_STATUS", "evaluate_annotation", "first_matching", "run_tests",
+           "skipped", "summary_line"]
+
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass

@@ -8,6 +8,8 @@ dates or software stamps, so the same data give byte-identical files.
 
 from __future__ import annotations
 
+__all__ = ["DPI", "FONT_SIZE", "SVG_HASHSALT", "save", "style"]
+
 import sys
 from collections.abc import Iterator
 from contextlib import contextmanager

@@ -3,6 +3,8 @@ cross-check's planning in verify, which must know which points the sweep will co
 
 from __future__ import annotations
 
+__all__ = ["cached_record", "record_key"]
+
 import hashlib
 import json
 from collections.abc import Mapping, Sequence

@@ -13,6 +13,8 @@ verdict) the sweep asks PRISM itself.
 
 from __future__ import annotations
 
+__all__ = ["Plan", "Prefetched", "plan", "prefetch_sweep"]
+
 import concurrent.futures as cf
 import dataclasses
 from collections.abc import Mapping, Sequence

@@ -12,6 +12,8 @@ In a log (stderr not a terminal) the line is written at most every ``LOG_EVERY``
 
 from __future__ import annotations
 
+__all__ = ["LOG_EVERY", "activity_folder", "current_line", "reporting", "watching"]
+
 import contextlib
 import json
 import os

@@ -18,6 +18,10 @@ property compared).
 
 from __future__ import annotations
 
+__all__ = ["ERROR", "ModelRef", "OK", "Point", "Record", "atomic_write_text", "checksum_of", "comparison_from_json",
+           "comparison_to_json", "load_records", "newest", "now", "property_error_line", "property_errors",
+           "read_record", "read_records", "result_from_json", "run_from_json", "write_record"]
+
 import dataclasses
 import hashlib
 import json

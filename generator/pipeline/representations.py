@@ -16,6 +16,9 @@ results/tables/representations.{csv,md}.
 
 from __future__ import annotations
 
+__all__ = ["BELIEF_GRID_CANDIDATE", "CANDIDATES", "COST_POINT", "Candidate", "SOURCE_CANDIDATES", "choice_table",
+           "errors", "storm_cost", "write_belief_grid", "write_choice_table", "write_error_sources"]
+
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path

@@ -17,6 +17,10 @@ parameter, each point checked by an engine and written as one self-describing JS
 
 from __future__ import annotations
 
+__all__ = ["DESIGNS", "ENGINES", "SweepSpec", "compact_model_for", "load_records", "load_sweep", "missing_labels",
+           "model_text_for", "parameter_defaults", "params_for", "points", "run_point", "run_sweep",
+           "value_properties", "with_engine"]
+
 import contextlib
 import dataclasses
 import hashlib

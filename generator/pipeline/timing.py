@@ -3,6 +3,8 @@ measurements only, nothing asserts them."""
 
 from __future__ import annotations
 
+__all__ = ["Clock", "Phase", "cpu_seconds"]
+
 import contextlib
 import resource
 import time

@@ -19,6 +19,8 @@ as ERROR verdicts (:func:`property_problems` returns them).
 
 from __future__ import annotations
 
+__all__ = ["BUILTIN_LABELS", "ModelNames", "SWEEP_CONSTANTS", "problem", "property_problems", "validate_sweep"]
+
 import dataclasses
 import re
 from pathlib import Path

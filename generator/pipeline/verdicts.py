@@ -20,6 +20,10 @@ INCONCLUSIVE in every table and banner; it only does not fail the exit code.
 
 from __future__ import annotations
 
+__all__ = ["ACCEPT_FLAG", "Approximation", "ApproximationError", "DECISIONS", "Decision", "ERROR", "FAIL",
+           "INCONCLUSIVE", "PASS", "STATUSES", "Verdict", "XFAIL", "XPASS", "approximation_from", "counts", "evaluate",
+           "model_decision"]
+
 from dataclasses import dataclass
 from typing import Any, Callable, Mapping, Sequence
 

@@ -12,12 +12,15 @@ the metrics with a baseline (what moved).
 
 from __future__ import annotations
 
+__all__ = ["CrossCheckSummary", "VerifyResult", "cross_check_summary", "verify", "verify_spec"]
+
 import contextlib
 import dataclasses
 import os
 import tempfile
 import time
 from collections.abc import Iterator
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 

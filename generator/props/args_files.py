@@ -19,6 +19,8 @@ with every line of the ``PROPS.args`` (:func:`combine`).
 
 from __future__ import annotations
 
+__all__ = ["RunOptions", "args_file_for", "combine", "parse_args_line", "read_args_file"]
+
 import shlex
 from dataclasses import dataclass
 from pathlib import Path

@@ -18,6 +18,10 @@ property file), not by their order in the switch; pass ``order=`` to reproduce t
 
 from __future__ import annotations
 
+__all__ = ["ConstantRange", "ConstantValue", "SYNTAX_HINT", "binding_matches", "format_binding",
+           "format_constant_value", "parse_constant_ranges", "parse_constant_spec", "parse_value", "suggest_value",
+           "values_equal"]
+
 import re
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass

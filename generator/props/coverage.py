@@ -5,6 +5,8 @@ the requirements file, :mod:`generator.props.requirements`)."""
 
 from __future__ import annotations
 
+__all__ = ["Configuration", "ConfigurationCoverage", "Coverage", "coverage"]
+
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, Sequence
 

@@ -24,9 +24,7 @@ from __future__ import annotations
 import re
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from fractions import Fraction
 from pathlib import Path
-from typing import Any
 
 from generator.props.constants import format_constant_value
 from generator.props.pctl import split_name
@@ -34,8 +32,8 @@ from generator.props.prism_lexer import identifiers, tokenize
 from generator.errors import PropertyFileError
 from generator.props.results import RESULT_KINDS, ResultAnnotation, parse_result_value, results_in_comment
 
-__all__ = ["RESULT_KINDS", "Declaration", "NamedProperty", "PropertyFile", "ResultAnnotation", "expand_property_text",
-           "parse_result_value", "read_properties", "read_property_file", "select_properties"]
+__all__ = ["Declaration", "NamedProperty", "PropertyFile", "RESULT_KINDS", "ResultAnnotation", "expand_property_text",
+           "parse_result_value", "read_properties", "read_property_file", "select_properties", "storm_message_location"]
 
 _CONST_DECL = re.compile(
     r"^const\s+(?:(?P<type>int|double|bool)\s+)?(?P<name>[A-Za-z_][A-Za-z0-9_]*)\s*(?:=\s*(?P<value>[^;]+?))?\s*;?\s*$"

@@ -19,6 +19,8 @@ Expected failures (XFAIL) apply to the combined verdict.
 
 from __future__ import annotations
 
+__all__ = ["GameEvidence", "LAYERS", "combine", "read_layers"]
+
 import re
 from dataclasses import dataclass
 from pathlib import Path

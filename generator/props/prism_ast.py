@@ -4,6 +4,10 @@ rewrite PRISM's G, W and R for Storm. Parsed by :mod:`generator.props.prism_lang
 
 from __future__ import annotations
 
+__all__ = ["Binary", "Bound", "Filter", "Func", "Ident", "Ite", "Label", "Lit", "Node", "PathQuant", "Query", "Spans",
+           "StateFilter", "Temporal", "Unary", "complement_path", "complemented_query", "flip_relation", "is_temporal",
+           "strip_parens", "to_text"]
+
 import re
 from dataclasses import dataclass, replace
 from fractions import Fraction

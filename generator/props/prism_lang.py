@@ -37,8 +37,7 @@ _R = TypeVar("_R")
 
 
 def _rule(method: Callable[..., _R]) -> Callable[..., _R]:
-    """A grammar rule: with ``spans`` given to the parser, the text the rule consumed is
-    recorded for the node it returns (the innermost rule's, for a node passed up)."""
+    """A grammar rule; with ``spans`` given, the text it consumed is recorded for its node."""
 
     @functools.wraps(method)
     def rule(self: "_Parser", *args: Any) -> _R:
@@ -346,9 +345,8 @@ class _Parser:
 
 
 # Recursive descent spends about 30 Python frames per nesting level (15 rules, each through
-# its `_rule` wrapper), and rendered models
-# nest `c ? a : (c' ? b : ...)` 70 deep and more (the spells' curve tables), past CPython's
-# default limit of 1000 frames. Python >= 3.11 runs Python-to-Python calls without growing
+# `_rule`), and rendered models nest `c ? a : (c' ? b : ...)` 70 deep and more (the spells'
+# curve tables), past CPython's default limit of 1000 frames. Python >= 3.11 runs Python-to-Python calls without growing
 # the C stack, so a higher limit while parsing is safe; it is raised once for all threads
 # that parse at the same time and restored when the last one is done.
 PARSE_RECURSION_LIMIT = 60_000      # ~2000 nesting levels

@@ -24,6 +24,9 @@ and verify fails on it naming the XFAIL line (its reason no longer describes the
 
 from __future__ import annotations
 
+__all__ = ["AcceptInconclusive", "Condition", "ExpectedFailure", "OutOfScope", "PARAMS_KEY", "POINT_KEYS",
+           "Requirement", "RequirementFile", "read_requirement_file", "read_requirements"]
+
 import re
 from dataclasses import dataclass
 from pathlib import Path

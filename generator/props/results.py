@@ -13,6 +13,9 @@ the run's constants (``3+2/5+7+5/7``, ``1-1/N``), evaluated when the run is know
 
 from __future__ import annotations
 
+__all__ = ["RESULT_KINDS", "RESULT_PATTERN", "ResultAnnotation", "apply_binary", "apply_function",
+           "evaluate_constant_expression", "parse_result_constants", "parse_result_value", "results_in_comment"]
+
 import math
 import re
 from collections.abc import Mapping
@@ -188,14 +191,14 @@ def evaluate_constant_expression(node: Node, constants: Mapping[str, object]) ->
         return ev(node.then) if ev(node.cond) else ev(node.other)
     if isinstance(node, Binary):
         a, b = ev(node.left), ev(node.right)
-        return _binary(node.op, a, b)
+        return apply_binary(node.op, a, b)
     if isinstance(node, Func):
         args = [ev(a) for a in node.args]
-        return _function(node.name, args)
+        return apply_function(node.name, args)
     raise ValueError(f"not a constant expression: {type(node).__name__}")
 
 
-def _binary(op: str, a: Any, b: Any) -> Any:
+def apply_binary(op: str, a: Any, b: Any) -> Any:
     if op == "+":
         return a + b
     if op == "-":
@@ -215,7 +218,7 @@ def _binary(op: str, a: Any, b: Any) -> Any:
     return {"=": a == b, "!=": a != b, "<": a < b, "<=": a <= b, ">": a > b, ">=": a >= b}[op]
 
 
-def _function(name: str, args: list[Any]) -> Any:
+def apply_function(name: str, args: list[Any]) -> Any:
     if name == "min":
         return min(args)
     if name == "max":

@@ -15,6 +15,8 @@ text in place or pad with spaces), so Storm's error positions still point into t
 
 from __future__ import annotations
 
+__all__ = ["MODEL_TYPES", "ModelTextError", "Normalised", "mask_comments_and_strings", "normalise_model_text"]
+
 import re
 from dataclasses import dataclass
 
@@ -36,7 +38,7 @@ class Normalised:
     changes: tuple[str, ...]  # what was rewritten, one phrase each (empty: unchanged)
 
 
-def _mask(text: str) -> str:
+def mask_comments_and_strings(text: str) -> str:
     """The text with comments and string literals blanked (same length, newlines kept)."""
     out = list(text)
     i, n = 0, len(text)
@@ -70,7 +72,7 @@ def _first_statement(masked: str) -> int:
 
 
 def _fix_keyword(text: str, model_type: str | None, changes: list[str]) -> str:
-    masked = _mask(text)
+    masked = mask_comments_and_strings(text)
     module = re.search(r"\bmodule\b", masked)
     limit = module.start() if module else len(masked)
     found = None
@@ -101,7 +103,7 @@ _CONST = re.compile(r"\bconst\s+(?:(?:int|double|bool)\s+)?(?P<name>[A-Za-z_][A-
 
 
 def _order_constants(text: str, changes: list[str], path: str) -> str:
-    masked = _mask(text)
+    masked = mask_comments_and_strings(text)
     module = re.search(r"\bmodule\b", masked)
     limit = module.start() if module else len(masked)
     stmts = [m for m in _CONST.finditer(masked) if m.start() < limit]
@@ -147,7 +149,7 @@ def _order_constants(text: str, changes: list[str], path: str) -> str:
 
 def _move_observables(text: str, changes: list[str]) -> str:
     """Storm reads ``observables`` only before the first module (PRISM: anywhere)."""
-    masked = _mask(text)
+    masked = mask_comments_and_strings(text)
     block = re.search(r"\bobservables\b.*?\bendobservables\b", masked, re.S)
     first_module = re.search(r"\bmodule\b", masked)
     if block is None or first_module is None or block.start() < first_module.start():

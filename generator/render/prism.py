@@ -13,6 +13,9 @@ the robustness question.
 
 from __future__ import annotations
 
+__all__ = ["COMPACT", "FORMS", "INSTANT_REWARDS", "MODELS", "ROUND_VAR", "RenderedModel", "STEPS_PER_ROUND", "context",
+           "environment", "horizon_steps", "model_filename", "render_all", "render_model", "stale", "write"]
+
 import difflib
 import functools
 import hashlib
@@ -29,7 +32,7 @@ from generator.model.params import SCENARIO_KINDS, TASKS, TRUST_LEVELS, Params
 from generator.model.quantise import fmt
 from generator.model.strategies import StrategyTable, multi_round, no_trust, single_round
 
-from generator.paths import MODELS, ROOT, TEMPLATES  # noqa: E402  (re-exported)
+from generator.paths import MODELS, TEMPLATES  # noqa: E402  (re-exported)
 FORMS = ("dtmc", "mdp", "pomdp")          # committed in models/
 COMPACT = "dtmc_compact"                   # rendered on demand by the sweep runner
 _EXT = {"dtmc": "pm", "mdp": "nm", "pomdp": "pomdp", COMPACT: "compact.pm"}

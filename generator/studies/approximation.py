@@ -9,6 +9,8 @@ estimator's error. Writes results/beyond/estimator.{csv,md,png,svg}.
 
 from __future__ import annotations
 
+__all__ = ["METRICS", "estimator_tradeoff", "statistical_check", "write_estimator_study", "write_statistical_check"]
+
 import tempfile
 from pathlib import Path
 from typing import Any, Sequence

@@ -23,6 +23,8 @@ Measurements only -- nothing here asserts a time.
 
 from __future__ import annotations
 
+__all__ = ["QUESTIONS", "bench", "questions_cost"]
+
 import dataclasses
 import multiprocessing as mp
 import resource

@@ -14,6 +14,8 @@ Measurements only, nothing asserted.
 
 from __future__ import annotations
 
+__all__ = ["HELD_OUT", "PAPER_FILES", "batched_cost"]
+
 import dataclasses
 import tempfile
 import time

@@ -7,6 +7,8 @@ results/tables/representations.md (`hrc verify --convergence`)."""
 
 from __future__ import annotations
 
+__all__ = ["REPRESENTATIONS", "forward_cost"]
+
 import dataclasses
 import tempfile
 import time

@@ -17,6 +17,8 @@ explicit engine, -relative -epsilon 1e-10), so the numbers are those the cross-c
 
 from __future__ import annotations
 
+__all__ = ["ONE_POINT", "PAPER_QUERIES", "SIM_PATHS", "prism_bench", "prism_lines"]
+
 import dataclasses
 import tempfile
 import time

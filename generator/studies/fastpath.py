@@ -4,6 +4,8 @@ form (engines/compact.py); one that does not is an error, never a value from the
 
 from __future__ import annotations
 
+__all__ = ["NO_TRANSLATION", "QUALITATIVE_ON_FULL", "check_compact_only", "compact_text"]
+
 import dataclasses
 from pathlib import Path
 from typing import Any, Mapping, Sequence

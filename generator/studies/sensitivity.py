@@ -25,6 +25,9 @@ generator/config/sweep_sensitivity.toml --results results/sensitivity``.
 
 from __future__ import annotations
 
+__all__ = ["BAR_COLOUR", "FONT_SIZE", "HIGH_COLOUR", "LOW_COLOUR", "METRICS", "METRIC_TITLES", "SensitivityRun",
+           "Swing", "sensitivity_from_sweep", "swings", "tornado"]
+
 import csv
 import math
 from dataclasses import asdict, dataclass

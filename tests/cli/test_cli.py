@@ -4,9 +4,7 @@ subcommands that moved out of the library modules still run end to end."""
 from __future__ import annotations
 
 import json
-from pathlib import Path
 
-import pytest
 
 from generator.cli.main import COMMANDS, build_parser, main
 from generator.model.params import DEFAULT_PARAMS

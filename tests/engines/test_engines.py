@@ -48,7 +48,8 @@ def engine(request: pytest.FixtureRequest) -> Engine:
 
 
 def props(name: str, model: str | None = None) -> list[NamedProperty]:
-    program = load_program(CORPUS / model) if model else None
+    if model:
+        load_program(CORPUS / model)  # the model must load before its properties are read
     return read_properties(path=CORPUS / name)
 
 

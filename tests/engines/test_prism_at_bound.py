@@ -5,7 +5,6 @@ has no procedure (bounded until). Expected values derived by hand (comments)."""
 
 from __future__ import annotations
 
-from pathlib import Path
 
 import pytest
 

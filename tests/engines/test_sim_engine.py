@@ -6,7 +6,6 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-import pytest
 
 from generator.model.params import DEFAULT_PARAMS
 from generator.pipeline.sweep import load_sweep, run_sweep

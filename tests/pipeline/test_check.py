@@ -21,7 +21,6 @@ from generator.pipeline.outcomes import evaluate_annotation, summary_line
 from generator.props.constants import format_binding, format_constant_value, parse_constant_spec, parse_value
 from generator.engines.base import PropertyResult
 from generator.engines.prism import PRISM_HINT, parse_results_csv
-from generator.engines.storm import load_program
 from generator.errors import HrcError, PropertyFileError
 from generator.props.files import expand_property_text, parse_result_value, read_property_file, read_properties, select_properties
 

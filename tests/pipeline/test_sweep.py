@@ -10,7 +10,7 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from generator.pipeline.collate import paper_comparison, records_frame, sign_agreement, write_tables
+from generator.pipeline.collate import paper_comparison, sign_agreement
 from generator.errors import SweepError
 from generator.model.params import DEFAULT_PARAMS
 from generator.pipeline.sweep import bound_of, load_sweep, points, run_sweep

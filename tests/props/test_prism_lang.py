@@ -10,7 +10,7 @@ from fractions import Fraction
 import pytest
 
 from generator.props.args_files import parse_args_line
-from generator.props.prism_lang import (Binary, Filter, Func, Label, PathQuant, PrismSyntaxError, Query, Temporal,
+from generator.props.prism_lang import (Binary, Filter, Func, PathQuant, PrismSyntaxError, Query, Temporal,
                                         complemented_query, parse_property, strip_parens, to_text)
 from generator.props.prism_ast import Ite
 from generator.props.prism_lang import parse_property_spans

@@ -10,12 +10,10 @@ from pathlib import Path
 import pytest
 
 stormpy = pytest.importorskip("stormpy")
-import stormpy.pomdp  # noqa: E402,F401
+import stormpy.pomdp  # noqa: E402,F401,F811
 
 from generator.model.game import build_tables  # noqa: E402
-from generator.model.params import load_params  # noqa: E402
 from generator.render.prism import FORMS, MODELS, model_filename, render_all, render_model, stale  # noqa: E402
-from generator.model.simulate import simulate  # noqa: E402
 from generator.model.strategies import multi_round, no_trust, single_round  # noqa: E402
 
 stormpy.developer.set_log_level(stormpy.developer.LogLevel.OFF)

@@ -3,7 +3,6 @@ and on a short horizon the DTMC and the exact-filter simulation are close."""
 
 from __future__ import annotations
 
-import pytest
 
 from generator.studies.approximation import estimator_tradeoff
 

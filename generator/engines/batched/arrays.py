@@ -9,6 +9,8 @@ at a million transitions. What is read is exactly the model Storm checks.
 
 from __future__ import annotations
 
+__all__ = ["ModelArrays", "ModelFormatError", "from_storm"]
+
 import json
 import tempfile
 from dataclasses import dataclass

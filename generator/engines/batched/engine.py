@@ -14,6 +14,8 @@ verdict); a difference makes that property an error naming both values (``hrc ve
 
 from __future__ import annotations
 
+__all__ = ["BatchedStormEngine", "Explained", "NOTE", "explain", "explain_on_fast_path", "same_value"]
+
 import dataclasses
 import time
 from dataclasses import dataclass, field

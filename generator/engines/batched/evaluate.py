@@ -22,6 +22,9 @@ reason: the caller checks such a property with Storm's per-property engine.
 
 from __future__ import annotations
 
+__all__ = ["COMPARE", "Job", "NotBatched", "UNIT_ROUNDOFF", "Value", "atoms", "check_shape", "evaluate",
+           "rounding_bound"]
+
 import operator
 from dataclasses import dataclass
 from fractions import Fraction

@@ -9,6 +9,8 @@ with the step, that is about a third of the matrix per step.
 
 from __future__ import annotations
 
+__all__ = ["Batch", "Column", "Layers", "MAX_LAYERS", "forward", "layers"]
+
 from dataclasses import dataclass, field
 
 import numpy as np

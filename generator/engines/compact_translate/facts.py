@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+__all__ = ["ModelFacts", "model_facts", "reward_blocks"]
+
 import re
 from dataclasses import dataclass
 

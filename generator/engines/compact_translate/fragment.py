@@ -17,6 +17,9 @@ expression, a bound that is not a constant integer, ...) raises :class:`Untransl
 
 from __future__ import annotations
 
+__all__ = ["BOOL_OPS", "FALSE", "Fragment", "TRUE", "Untranslatable", "boolean", "cumulative", "globally", "instant",
+           "is_bool", "read", "shape", "state_parts", "steps", "until", "window"]
+
 import functools
 import re
 from dataclasses import dataclass, replace

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+__all__ = ["Translation", "explain_property", "translate_property"]
+
 import re
 from dataclasses import dataclass, replace
 from decimal import Decimal, InvalidOperation

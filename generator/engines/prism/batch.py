@@ -13,6 +13,8 @@ run (a temporary directory), so a stored run never outlives the inputs it was co
 
 from __future__ import annotations
 
+__all__ = ["BATCH_ENV", "PrefetchedPrismEngine", "Request", "prefetch", "run_key", "stored"]
+
 import dataclasses
 import hashlib
 import json

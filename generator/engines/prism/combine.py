@@ -2,13 +2,15 @@
 
 from __future__ import annotations
 
+__all__ = ["NO_RESULT", "combine_prism_output", "located", "unsupported_message"]
+
 import re
 from collections.abc import Mapping, Sequence
 from dataclasses import replace
 
 from generator.engines.base import UNSUPPORTED, CheckRun, PropertyResult, undeclared_label
 from generator.engines.prism.results import PrismValue, ResultTable, parse_prism_value
-from generator.engines.prism.stdout import PrismStdout, StdoutBlock, _close, _matches, _norm
+from generator.engines.prism.stdout import PrismStdout, StdoutBlock, constants_close, constants_match, normalised_text
 from generator.props.files import NamedProperty
 
 # PRISM's own words for "this engine cannot do that" (e.g. -exact has no bounded until, no
@@ -50,10 +52,10 @@ def _table_index(table: ResultTable, stdout: PrismStdout, checked: Sequence[int]
     if table.property is None:
         return checked[0] if len(checked) == 1 else None
     m = re.fullmatch(r"Property_(\d+)", table.property)
-    if m and not any(_norm(p) == _norm(table.property) for p in stdout.properties):
+    if m and not any(normalised_text(p) == normalised_text(table.property) for p in stdout.properties):
         return int(m.group(1))
     for j, p in enumerate(stdout.properties, start=1):
-        if j not in used and _norm(p) == _norm(table.property):
+        if j not in used and normalised_text(p) == normalised_text(table.property):
             return j
     return None
 
@@ -88,7 +90,7 @@ def combine_prism_output(
         for prop, j in zip(properties, idx):
             results.append(_one_result(prop, j, pos, binding, by_index.get(j), blocks_of.get(j, []), len(bindings),
                                        exact=exact, is_pomdp=is_pomdp, fatal=stdout.errors))
-        info = next((m for m in stdout.models if _matches(m.model_constants, binding)), None)
+        info = next((m for m in stdout.models if constants_match(m.model_constants, binding)), None)
         if info is None and len(stdout.models) == 1:
             info = stdout.models[0]
         runs.append(CheckRun(
@@ -110,14 +112,14 @@ def _one_result(
     if table is not None:
         names = table.constant_names()
         for row in table.rows:
-            if all(n in binding and _close(v, binding[n]) for n, v in zip(names, row[:-1])) and (
+            if all(n in binding and constants_close(v, binding[n]) for n, v in zip(names, row[:-1])) and (
                 set(names) <= set(binding) or not names
             ):
                 cell = parse_prism_value(row[-1])
                 break
     block = None
     for b in blocks:
-        if b.model_constants is not None and _matches(b.model_constants + b.property_constants, binding):
+        if b.model_constants is not None and constants_match(b.model_constants + b.property_constants, binding):
             block = b
             break
     if block is None and len(blocks) == n_bindings:  # position fallback (header-less errors)

@@ -2,13 +2,16 @@
 
 from __future__ import annotations
 
+__all__ = ["CTMC_EPSILON", "model_type_keyword", "precision_args", "prism_const_specs", "prism_text",
+           "write_property_file"]
+
 import math
 import re
 from collections.abc import Mapping, Sequence
 from fractions import Fraction
 from pathlib import Path
 
-from generator.engines.prism.stdout import _close
+from generator.engines.prism.stdout import constants_close
 from generator.props import pctl
 from generator.props.constants import format_constant_value
 from generator.props.files import Declaration, NamedProperty
@@ -37,7 +40,7 @@ def prism_const_specs(bindings: Sequence[Mapping[str, object]]) -> list[tuple[st
 
 
 def _same(a: object, b: object) -> bool:
-    return type(a) is type(b) and a == b if isinstance(a, bool) or isinstance(b, bool) else _close(a, b)
+    return type(a) is type(b) and a == b if isinstance(a, bool) or isinstance(b, bool) else constants_close(a, b)
 
 
 def _progression(name: str, values: list[object]) -> str | None:

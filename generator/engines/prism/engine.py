@@ -21,6 +21,8 @@ and a cross-check at 1e-6 relative compares the models, not the solvers.
 
 from __future__ import annotations
 
+__all__ = ["PRISM_HINT", "PrismEngine", "PrismRunError"]
+
 import functools
 import os
 import re

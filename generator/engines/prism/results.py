@@ -4,6 +4,9 @@ Pure functions, tested on recorded PRISM output (tests/engines/test_prism_parser
 
 from __future__ import annotations
 
+__all__ = ["PrismValue", "ResultTable", "parse_prism_value", "parse_results_comment", "parse_results_csv",
+           "parse_results_dataframe", "parse_results_matrix", "parse_results_text"]
+
 import csv
 import io
 import math

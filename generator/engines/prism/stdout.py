@@ -4,6 +4,9 @@ PRISM output."""
 
 from __future__ import annotations
 
+__all__ = ["ModelInfo", "PrismStdout", "StdoutBlock", "constants_close", "constants_match", "normalised_text",
+           "parse_prism_stdout"]
+
 import re
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
@@ -56,7 +59,7 @@ class PrismStdout:
     warnings: tuple[str, ...]
 
 
-def _norm(text: str) -> str:
+def normalised_text(text: str) -> str:
     return re.sub(r"\s+", "", pctl.split_name(text.strip())[1])
 
 
@@ -127,7 +130,7 @@ def parse_prism_stdout(text: str, *, exit_code: int = 0) -> PrismStdout:
         n = len(properties)
         for k in range(n):
             j = (last_done + k) % n  # start after the last finished property, cyclically
-            if _norm(properties[j]) == _norm(header):
+            if normalised_text(properties[j]) == normalised_text(header):
                 return j + 1
         return None
 
@@ -222,7 +225,7 @@ def parse_prism_stdout(text: str, *, exit_code: int = 0) -> PrismStdout:
 # --- constant values as PRISM prints them ---------------------------------------------------
 
 
-def _close(a: object, b: object) -> bool:
+def constants_close(a: object, b: object) -> bool:
     """Constant values as PRISM prints them (doubles such as 0.30000000000000004) vs ours."""
     try:
         va = parse_value(a) if isinstance(a, str) else a
@@ -235,5 +238,5 @@ def _close(a: object, b: object) -> bool:
     return same_float(fa, fb)
 
 
-def _matches(pairs: Sequence[tuple[str, str]], binding: Mapping[str, object]) -> bool:
-    return all(name in binding and _close(value, binding[name]) for name, value in pairs)
+def constants_match(pairs: Sequence[tuple[str, str]], binding: Mapping[str, object]) -> bool:
+    return all(name in binding and constants_close(value, binding[name]) for name, value in pairs)

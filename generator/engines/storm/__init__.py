@@ -34,7 +34,7 @@ from generator.engines.base import UNSUPPORTED, CheckRun, PropertyResult, error_
 from generator.engines.storm import ctmc, deadlocks, multi, qualitative, studies_api, validity
 from generator.engines.storm.evaluate import EvaluationError, Evaluator
 from generator.engines.storm.parametric import check_parametric
-from generator.engines.storm.plain import _check_plain, _check_threshold, _with_seconds, check_pomdp
+from generator.engines.storm.plain import check_plain, check_threshold, with_seconds, check_pomdp
 from generator.engines.storm.plan import Prepared, prepare
 from generator.engines.storm.program import (ConstantInfo, constant_values, instantiate, load_program, model_kind,
                                              program_constants, property_error, storm_error_text, stormpy_module,
@@ -240,7 +240,7 @@ class StormEngine:
             except Exception as exc:  # one failing property must not lose the others
                 res = error_result(p.prop, property_error(exc))
             took = time.perf_counter() - start
-            results.append(_with_seconds(res, took))
+            results.append(with_seconds(res, took))
             if took > self.budget:
                 over = (f"not started: {name} before it took {took:.1f} s (stormpy cannot stop "
                         "a property once it runs)")
@@ -271,10 +271,10 @@ class StormEngine:
             if decided is not None:
                 return decided
             if not exact:
-                decided = _check_threshold(stormpy, prog, built, p, prop, env=env)
+                decided = check_threshold(stormpy, prog, built, p, prop, env=env)
                 if decided is not None:
                     return decided
-            return _check_plain(stormpy, built, p, prop, env=env, exact=exact)
+            return check_plain(stormpy, built, p, prop, env=env, exact=exact)
         if is_pomdp:
             return error_result(p.prop, f"{UNSUPPORTED}POMDP: only single P/R queries (Pmax/Pmin/Rmax/Rmin=? [F ...])")
         assert p.tree is not None

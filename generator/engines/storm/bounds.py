@@ -3,6 +3,8 @@
 
 from __future__ import annotations
 
+__all__ = ["bound_problem"]
+
 import dataclasses
 from collections.abc import Mapping
 

@@ -25,7 +25,7 @@ from typing import Any
 
 from generator.props.prism_lang import Node, PrismSyntaxError, parse_expression
 from generator.props.results import evaluate_constant_expression
-from generator.render.normalise import _mask
+from generator.render.normalise import mask_comments_and_strings
 
 
 class DeadlockRewardError(Exception):
@@ -48,7 +48,7 @@ def _items(body: str) -> list[tuple[str, str]]:
 
 def reward_items(text: str) -> dict[str, list[tuple[Node, Node]]]:
     """Reward structure name ("" when unnamed) -> its state-reward items, parsed."""
-    masked = _mask(text)
+    masked = mask_comments_and_strings(text)
     out: dict[str, list[tuple[Node, Node]]] = {}
     for m in re.finditer(r"\brewards\b(\s*\"[^\"]*\")?(.*?)\bendrewards\b", masked, re.S):
         name = text[m.start(1):m.end(1)].strip().strip('"') if m.group(1) else ""
@@ -60,7 +60,7 @@ def reward_items(text: str) -> dict[str, list[tuple[Node, Node]]]:
 
 
 def formulas(text: str) -> dict[str, Node]:
-    masked = _mask(text)
+    masked = mask_comments_and_strings(text)
     out: dict[str, Node] = {}
     for m in re.finditer(r"\bformula\s+([A-Za-z_][A-Za-z0-9_]*)\s*=(.*?);", masked, re.S):
         try:

@@ -11,6 +11,8 @@ CTL ``E``/``A`` are graph algorithms on the model's transition relation (ctl.py)
 
 from __future__ import annotations
 
+__all__ = ["EvaluationError", "Evaluator", "Values"]
+
 import math
 from dataclasses import replace
 from collections.abc import Mapping
@@ -20,7 +22,7 @@ from typing import Any, Callable
 from generator.engines.storm import cosafe, ctl, ctmc, qualitative
 from generator.props.prism_lang import (Binary, Filter, Func, Ident, Ite, Label, Lit, Node, PathQuant, Query, Unary,
                                         parse_property, strip_parens, to_text)
-from generator.props.results import _binary, _function
+from generator.props.results import apply_binary, apply_function
 
 Values = list  # one value per state (bool, float or Fraction)
 
@@ -95,7 +97,7 @@ class Evaluator:
             return values
         c = float(self.value(q.bound))
         rel = q.rel.removeprefix("min").removeprefix("max")
-        return [_binary(rel, v, c) for v in values]
+        return [apply_binary(rel, v, c) for v in values]
 
     def successors(self) -> list[list[int]]:
         if self._succ is None:
@@ -134,15 +136,15 @@ class Evaluator:
                 return a
             return _map(lambda x: (not x) if node.op == "!" else -x, a)
         if isinstance(node, Binary):
-            return _map2(lambda x, y: _binary(node.op, x, y), self.value(node.left), self.value(node.right))
+            return _map2(lambda x, y: apply_binary(node.op, x, y), self.value(node.left), self.value(node.right))
         if isinstance(node, Ite):
             c, t, o = self.value(node.cond), self.value(node.then), self.value(node.other)
             return [(_at(t, s) if _at(c, s) else _at(o, s)) for s in range(self.n)] if _any_list(c, t, o) else (t if c else o)
         if isinstance(node, Func):
             args = [self.value(a) for a in node.args]
             if not _any_list(*args):
-                return _function(node.name, args)
-            return [_function(node.name, [_at(a, s) for a in args]) for s in range(self.n)]
+                return apply_function(node.name, args)
+            return [apply_function(node.name, [_at(a, s) for a in args]) for s in range(self.n)]
         if isinstance(node, Filter):
             return self.filter(node)
         if isinstance(node, PathQuant):

@@ -2,13 +2,15 @@
 
 from __future__ import annotations
 
+__all__ = ["check_parametric"]
+
 import time
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
 from generator.engines.base import UNSUPPORTED, CheckRun, PropertyResult, error_result
-from generator.engines.storm.plain import _with_seconds
+from generator.engines.storm.plain import with_seconds
 from generator.engines.storm import deadlocks
 from generator.engines.storm.plan import Prepared, prepare
 from generator.engines.storm.program import (constant_values, instantiate, load_program, model_kind, program_constants,
@@ -90,7 +92,7 @@ def check_parametric(
                                      upper=None, kind="parametric", error=None, seconds=0.0)
         except Exception as exc:
             res = error_result(p.prop, property_error(exc))
-        results.append(_with_seconds(res, time.perf_counter() - start))
+        results.append(with_seconds(res, time.perf_counter() - start))
     return CheckRun(
         engine=engine.name, engine_version=engine.version(), constants=dict(constants),
         states=int(built.nr_states), transitions=int(built.nr_transitions),

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+__all__ = ["check_plain", "check_pomdp", "check_threshold", "single_init", "to_float", "with_seconds"]
+
 import math
 from dataclasses import replace
 import time
@@ -80,8 +82,8 @@ def check_pomdp(engine: Any, stormpy: Any, built: Any, canonic: Any, p: Prepared
     lower_raw, upper_raw = (under, over) if maximise else (over, under)
     if lower_raw is None and upper_raw is None:
         return error_result(p.prop, "; ".join(notes) or "POMDP analysis failed")
-    lower = _to_float(lower_raw) if lower_raw is not None else None
-    upper = _to_float(upper_raw) if upper_raw is not None else None
+    lower = to_float(lower_raw) if lower_raw is not None else None
+    upper = to_float(upper_raw) if upper_raw is not None else None
     if lower is not None and upper is not None:
         kind = "pomdp-bounds"
         exact_txt = None
@@ -112,9 +114,9 @@ def _discretised(engine: Any, stormpy: Any, canonic: Any, prop: Any, under: Any,
         except Exception as exc:
             notes.append(f"belief discretisation (resolution {res}) failed: {storm_error_text(exc)}")
             break
-        if best is None or (_to_float(v) < _to_float(best) if maximise else _to_float(v) > _to_float(best)):
+        if best is None or (to_float(v) < to_float(best) if maximise else to_float(v) > to_float(best)):
             best = v
-        close = under is not None and math.isclose(_to_float(best), _to_float(under), rel_tol=engine.pomdp_coincide_rel_tol,
+        close = under is not None and math.isclose(to_float(best), to_float(under), rel_tol=engine.pomdp_coincide_rel_tol,
                                                    abs_tol=ROUNDING_GUARD)
         if close or res * 2 > top or time.perf_counter() - start > engine.pomdp_refine_seconds:
             break
@@ -124,11 +126,11 @@ def _discretised(engine: Any, stormpy: Any, canonic: Any, prop: Any, under: Any,
     return best
 
 
-def _with_seconds(res: PropertyResult, seconds: float) -> PropertyResult:
+def with_seconds(res: PropertyResult, seconds: float) -> PropertyResult:
     return replace(res, seconds=seconds)
 
 
-def _to_float(v: Any) -> float:
+def to_float(v: Any) -> float:
     """Float of a Storm number; Rationals go through their exact text (float(Rational) rounds badly)."""
     if isinstance(v, (float, int)):
         return float(v)
@@ -143,7 +145,7 @@ def _exact_text(v: Any) -> tuple[str, float]:
     return text, float(Fraction(text))
 
 
-def _single_init(built: Any) -> int:
+def single_init(built: Any) -> int:
     inits = list(built.initial_states)
     if len(inits) != 1:
         raise EngineError(f"the model has {len(inits)} initial states; wrap the property in filter(...) to say which value is wanted")
@@ -154,7 +156,7 @@ _COMPARE = {"LESS": lambda v, t: v < t, "LEQ": lambda v, t: v <= t,
             "GREATER": lambda v, t: v > t, "GEQ": lambda v, t: v >= t}
 
 
-def _check_threshold(stormpy: Any, prog: Any, built: Any, p: Prepared, prop: Any, *, env: Any) -> PropertyResult | None:
+def check_threshold(stormpy: Any, prog: Any, built: Any, p: Prepared, prop: Any, *, env: Any) -> PropertyResult | None:
     """A top-level ``P⋈p``/``R⋈r`` on a float build, decided from the value and its bounds.
 
     Storm compares its float value with the bound, so a value *at* the bound (``Pmin=0.9``
@@ -196,7 +198,7 @@ def _check_threshold(stormpy: Any, prog: Any, built: Any, p: Prepared, prop: Any
                           note=f"the value is at the bound {threshold:g}: decided in exact arithmetic", **base)
 
 
-def _check_plain(stormpy: Any, built: Any, p: Prepared, prop: Any, *, env: Any, exact: bool) -> PropertyResult:
+def check_plain(stormpy: Any, built: Any, p: Prepared, prop: Any, *, env: Any, exact: bool) -> PropertyResult:
     res = stormpy.model_checking(built, prop, only_initial_states=True, environment=env)
     if res is None:
         return error_result(p.prop, f"{UNSUPPORTED}Storm has no {'exact ' if exact else ''}procedure for this property on a {built.model_type}")
@@ -204,7 +206,7 @@ def _check_plain(stormpy: Any, built: Any, p: Prepared, prop: Any, *, env: Any, 
     if res.is_qualitative():  # Boolean: all initial states, as PRISM
         return PropertyResult(value=all(bool(res[int(s)]) for s in built.initial_states), exact=None, lower=None,
                               upper=None, kind="exact" if exact else "numeric", **base)
-    init = _single_init(built)
+    init = single_init(built)
     if exact:
         text, value = _exact_text(res.get_value(init))
         return PropertyResult(value=value, exact=text, lower=value, upper=value, kind="exact", **base)

@@ -14,6 +14,8 @@ discrete time, ``F>=k φ ≡ X…X F φ`` (k times X; Storm has no lower step bo
 
 from __future__ import annotations
 
+__all__ = ["BUILTIN_LABELS", "Prepared", "prepare"]
+
 from collections.abc import Mapping
 from dataclasses import dataclass, replace
 from typing import Any
@@ -25,7 +27,7 @@ from generator.engines.storm.bounds import bound_problem
 from generator.props.files import NamedProperty, expand_property_text
 from generator.props.prism_ast import Bound
 from generator.props.prism_lang import (Binary, Filter, Func, Ident, Ite, Label, Lit, Node, PathQuant,
-                                        PrismSyntaxError, Query, Temporal, Unary, complement_path, complemented_query,
+                                        PrismSyntaxError, Query, Temporal, Unary, complemented_query,
                                         is_temporal, parse_property, strip_parens, to_text)
 from generator.props.results import evaluate_constant_expression
 

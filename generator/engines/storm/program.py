@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+__all__ = ["ConstantInfo", "constant_values", "instantiate", "load_program", "model_kind", "program_constants",
+           "property_error", "storm_error_text", "stormpy_module", "undefined_constants"]
+
 import re
 import tempfile
 from collections.abc import Mapping, Sequence

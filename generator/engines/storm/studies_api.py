@@ -3,6 +3,8 @@ engine, kept as it was when engines/storm.py became this package)."""
 
 from __future__ import annotations
 
+__all__ = ["POMDP_METHODS", "PomdpBound", "check_under_scheduler", "pomdp_bound"]
+
 import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, replace
@@ -10,7 +12,7 @@ from pathlib import Path
 from typing import Any
 
 from generator.engines.base import UNSUPPORTED, CheckRun, PropertyResult, error_result
-from generator.engines.storm.plain import _single_init, _to_float, _with_seconds
+from generator.engines.storm.plain import single_init, to_float, with_seconds
 from generator.engines.storm import deadlocks
 from generator.engines.storm.plan import prepare
 from generator.engines.storm.program import (constant_values, instantiate, load_program, model_kind, property_error,
@@ -95,7 +97,7 @@ def check_under_scheduler(engine: Any, *, model: Path, constants: Mapping[str, o
     res = stormpy.model_checking(built, parsed[optimise.name], extract_scheduler=True, environment=env)
     if res is None or not res.has_scheduler:
         raise EngineError(f"{model}: {optimise.name}: Storm gives no scheduler for {optimise.text}")
-    results = [_with_seconds(_float_result(optimise, res, _single_init(built)), time.perf_counter() - start)]
+    results = [with_seconds(_float_result(optimise, res, single_init(built)), time.perf_counter() - start)]
     dtmc = built.apply_scheduler(res.get_scheduler(), True)
     for prop in evaluate:
         start = time.perf_counter()
@@ -104,10 +106,10 @@ def check_under_scheduler(engine: Any, *, model: Path, constants: Mapping[str, o
                 one = error_result(prop, errors[prop.name])
             else:
                 r = stormpy.model_checking(dtmc, parsed[prop.name], only_initial_states=True, environment=env)
-                one = replace(_float_result(prop, r, _single_init(dtmc)), note=f"under the optimal scheduler of {optimise.name}")
+                one = replace(_float_result(prop, r, single_init(dtmc)), note=f"under the optimal scheduler of {optimise.name}")
         except Exception as exc:  # one failing property must not lose the others
             one = error_result(prop, property_error(exc))
-        results.append(_with_seconds(one, time.perf_counter() - start))
+        results.append(with_seconds(one, time.perf_counter() - start))
     return CheckRun(
         engine=engine.name, engine_version=engine.version(), constants=dict(constants),
         states=int(built.nr_states), transitions=int(built.nr_transitions), choices=int(built.nr_choices),
@@ -148,7 +150,7 @@ def pomdp_bound(engine: Any, *, model: Path, constants: Mapping[str, object], pr
         raise EngineError(f"{model}: {prop.name}: {property_error(exc)}") from None
     st = r.statistics
     return PomdpBound(
-        method=method, value=_to_float(r.value), bound="lower" if (method == "unfolding") == maximise else "upper",
+        method=method, value=to_float(r.value), bound="lower" if (method == "unfolding") == maximise else "upper",
         completed=bool(r.completed_exploration), explored_beliefs=int(st.explored_beliefs),
         discovered_beliefs=int(st.discovered_beliefs), belief_mdp_states=int(st.belief_mdp_states),
         states=int(canonic.nr_states), observations=int(canonic.nr_observations),

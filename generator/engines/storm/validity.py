@@ -20,6 +20,9 @@ record in a sweep.
 
 from __future__ import annotations
 
+__all__ = ["CommandCheck", "GRID_LIMIT", "InvalidModel", "ROW_LIMIT", "SUM_TOLERANCE", "check_built_model",
+           "check_commands", "command_positions"]
+
 import re
 from dataclasses import dataclass
 from fractions import Fraction
@@ -28,7 +31,7 @@ from typing import Any
 
 from generator import errors
 from generator.props.prism_lang import Binary, Func, Ident, Ite, Lit, Node, PrismSyntaxError, Unary, parse_expression
-from generator.render.normalise import _mask
+from generator.render.normalise import mask_comments_and_strings
 from generator.tolerances import PRISM_SUM_ROUNDOFF
 
 SUM_TOLERANCE = PRISM_SUM_ROUNDOFF
@@ -51,7 +54,7 @@ class CommandCheck:
 
 def command_positions(text: str) -> dict[str, list[tuple[int, int]]]:
     """(line, column) of each command ``[...] guard -> ...;`` per module, in file order."""
-    masked = _mask(text)
+    masked = mask_comments_and_strings(text)
     out: dict[str, list[tuple[int, int]]] = {}
     for m in re.finditer(r"\bmodule\s+([A-Za-z_][A-Za-z0-9_]*)(.*?)\bendmodule\b", masked, re.S):
         body_start = m.start(2)

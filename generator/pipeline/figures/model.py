@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+__all__ = ["build_fig6", "build_fig7", "build_fig8", "expand_pattern", "fatigue_series", "fig6_fatigue",
+           "fig7_trust_matrices", "fig8_intervention", "intervention_series", "model_figures", "trust_series"]
+
 from pathlib import Path
 from typing import Sequence
 
@@ -13,7 +16,7 @@ from generator.model.game import build_tables
 from generator.model.human import check_probability
 from generator.model.params import SCENARIO_KINDS, TASKS, TRUST_LEVELS, Params
 from generator.pipeline.figures.common import (DEFAULT_FATIGUE_PATTERN, TASK_COLOURS, TASK_NAMES,
-                                               _KIND_TITLES, _new_figure, _save, _style)
+                                               KIND_TITLES, new_figure, save, style)
 
 
 def expand_pattern(spells: Sequence[tuple[bool, int]]) -> list[bool]:
@@ -78,8 +81,8 @@ def _spells(pattern: np.ndarray) -> list[tuple[bool, int, int]]:
 def build_fig6(params: Params, pattern: Sequence[bool] | None = None) -> Figure:
     s = fatigue_series(params, pattern)
     f = params.fatigue
-    with _style():
-        fig = _new_figure(figsize=(7.0, 4.0))
+    with style():
+        fig = new_figure(figsize=(7.0, 4.0))
         ax = fig.add_subplot()
         rest_label = "rest spell"
         for work, a, b in _spells(s["work"]):
@@ -108,7 +111,7 @@ def build_fig6(params: Params, pattern: Sequence[bool] | None = None) -> Figure:
 def fig6_fatigue(params: Params, out_dir: str | Path,
                  pattern: Sequence[bool] | None = None) -> list[Path]:
     """Continuous fatigue curve vs the expected level of the discretised chain."""
-    return _save(build_fig6(params, pattern), out_dir, "fig6_fatigue")
+    return save(build_fig6(params, pattern), out_dir, "fig6_fatigue")
 
 
 # --------------------------------------------------------------------------- Fig. 7
@@ -124,8 +127,8 @@ def trust_series(params: Params) -> dict[str, dict[str, np.ndarray]]:
 def build_fig7(params: Params) -> Figure:
     series = trust_series(params)
     lo, hi = TRUST_LEVELS[0], TRUST_LEVELS[-1]
-    with _style():
-        fig = _new_figure(figsize=(12.0, 6.4))
+    with style():
+        fig = new_figure(figsize=(12.0, 6.4))
         axes = fig.subplots(len(TASKS), len(SCENARIO_KINDS), sharex=True, sharey=True,
                             squeeze=False)
         image = None
@@ -142,7 +145,7 @@ def build_fig7(params: Params) -> Figure:
                         label="expected next trust")
                 ax.plot([lo, hi], [lo, hi], color="0.5", lw=0.6, ls=":", label="h' = h")
                 sc = params.trust.scenarios[name]
-                ax.set_title(f"{task}: {_KIND_TITLES.get(kind, kind)}\n"
+                ax.set_title(f"{task}: {KIND_TITLES.get(kind, kind)}\n"
                              f"\u03b1={sc.alpha:g}, \u03b2={sc.beta:g}, \u03c3={sc.sigma:g}",
                              fontsize=8)
                 ax.set_xticks(TRUST_LEVELS)
@@ -164,7 +167,7 @@ def build_fig7(params: Params) -> Figure:
 
 def fig7_trust_matrices(params: Params, out_dir: str | Path) -> list[Path]:
     """Heatmap per trust scenario, initial (x) vs next (y) trust, expected value in red."""
-    return _save(build_fig7(params), out_dir, "fig7_trust_matrices")
+    return save(build_fig7(params), out_dir, "fig7_trust_matrices")
 
 
 # --------------------------------------------------------------------------- Fig. 8
@@ -185,8 +188,8 @@ def intervention_series(params: Params, n: int = 601) -> dict[str, dict[str, np.
 def build_fig8(params: Params) -> Figure:
     series = intervention_series(params)
     hu = params.human
-    with _style():
-        fig = _new_figure(figsize=(6.4, 4.2))
+    with style():
+        fig = new_figure(figsize=(6.4, 4.2))
         ax = fig.add_subplot()
         for t in TASKS:
             s = series[t]
@@ -209,7 +212,7 @@ def build_fig8(params: Params) -> Figure:
 
 def fig8_intervention(params: Params, out_dir: str | Path) -> list[Path]:
     """P(check | task, trust): continuous curves and the quantised points at 1..7."""
-    return _save(build_fig8(params), out_dir, "fig8_intervention")
+    return save(build_fig8(params), out_dir, "fig8_intervention")
 
 
 def model_figures(params: Params, out_dir: str | Path) -> list[Path]:

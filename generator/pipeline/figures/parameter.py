@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+__all__ = ["PARAMETER_METRICS", "build_parameter_figure", "parameter_figure", "parameter_series"]
+
 from pathlib import Path
 
 from matplotlib.figure import Figure
 
-from generator.pipeline.figures.common import ROBOT_STYLES, STRATEGY_COLOURS, _new_figure, _save, _style
+from generator.pipeline.figures.common import ROBOT_STYLES, STRATEGY_COLOURS, new_figure, save, style
 
 PARAMETER_METRICS: tuple[tuple[str, str], ...] = (
     ("efficiency", "efficiency"), ("accuracy", "accuracy"),
@@ -39,8 +41,8 @@ def build_parameter_figure(df, param: str) -> Figure:
                          f"{[m for m, _ in PARAMETER_METRICS]} is in the data frame")
     ps = sorted({float(p) for p in df["p"]}, reverse=True)
     markers = ["o", "s", "^", "v", "D", "x"]
-    with _style():
-        fig = _new_figure(figsize=(8.8, 6.4))
+    with style():
+        fig = new_figure(figsize=(8.8, 6.4))
         for i, (metric, label) in enumerate(metrics):
             ax = fig.add_subplot(2, 2, i + 1)
             for (robot, strat, p), (xs, ys) in parameter_series(df, param, metric).items():
@@ -61,4 +63,4 @@ def build_parameter_figure(df, param: str) -> Figure:
 def parameter_figure(df, param: str, out_dir: str | Path) -> list[Path]:
     """Value vs the swept parameter per strategy (robot by line style, P(nrm) by marker):
     ``sweep_<param>.png`` / ``.svg``."""
-    return _save(build_parameter_figure(df, param), out_dir, f"sweep_{param}")
+    return save(build_parameter_figure(df, param), out_dir, f"sweep_{param}")

@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+__all__ = ["build_fig11", "build_fig12", "build_fig13", "build_fig14", "fig11_trust", "fig12_efficiency",
+           "fig13_fatigue", "fig14_accuracy", "mix_label", "pick_robot", "result_figures", "result_table"]
+
 import math
 from pathlib import Path
 from typing import Sequence
@@ -12,7 +15,7 @@ from matplotlib.figure import Figure
 from generator.model.params import TRUST_LEVELS
 from generator.model.strategies import MODELS
 from generator.pipeline.figures.common import (ROBOT_STYLES, STRATEGY_COLOURS,
-                                               _new_figure, _save, _style)
+                                               new_figure, save, style)
 
 
 def mix_label(p: float) -> str:
@@ -70,8 +73,8 @@ def build_fig11(df) -> Figure:
     extra_styles = [":", "-."]
     mixes_all = sorted({float(p) for p in df["p"]}, reverse=True)
     xpos = {m: i for i, m in enumerate(mixes_all)}
-    with _style():
-        fig = _new_figure(figsize=(6.8, 4.4))
+    with style():
+        fig = new_figure(figsize=(6.8, 4.4))
         ax = fig.add_subplot()
         for r_i, robot in enumerate(robots):
             ls = ROBOT_STYLES.get(robot, extra_styles[r_i % len(extra_styles)])
@@ -94,7 +97,7 @@ def build_fig11(df) -> Figure:
 
 def fig11_trust(df, out_dir: str | Path) -> list[Path]:
     """Expected final trust per task mix and strategy; solid = "high", dashed = "low"."""
-    return _save(build_fig11(df), out_dir, "fig11_trust")
+    return save(build_fig11(df), out_dir, "fig11_trust")
 
 
 def _build_bars(df, metric: str, ylabel: str, title: str, e_p: float | None = None
@@ -103,8 +106,8 @@ def _build_bars(df, metric: str, ylabel: str, title: str, e_p: float | None = No
     mixes, table = result_table(df, metric, robot)
     n = max(len(table), 1)
     width = 0.8 / n
-    with _style():
-        fig = _new_figure(figsize=(6.8, 4.4))
+    with style():
+        fig = new_figure(figsize=(6.8, 4.4))
         ax = fig.add_subplot()
         x = np.arange(len(mixes), dtype=float)
         for i, (strat, vals) in enumerate(table.items()):
@@ -146,17 +149,17 @@ def build_fig14(df, e_p: float) -> Figure:
 
 def fig12_efficiency(df, out_dir: str | Path) -> list[Path]:
     """Efficiency per task mix, one bar per strategy ("high" robot, else the first)."""
-    return _save(build_fig12(df), out_dir, "fig12_efficiency")
+    return save(build_fig12(df), out_dir, "fig12_efficiency")
 
 
 def fig13_fatigue(df, out_dir: str | Path) -> list[Path]:
     """Expected final fatigue level per task mix, one bar per strategy."""
-    return _save(build_fig13(df), out_dir, "fig13_fatigue")
+    return save(build_fig13(df), out_dir, "fig13_fatigue")
 
 
 def fig14_accuracy(df, out_dir: str | Path, e_p: float) -> list[Path]:
     """Accuracy per task mix and strategy, E_P as a black dashed line."""
-    return _save(build_fig14(df, e_p), out_dir, "fig14_accuracy")
+    return save(build_fig14(df, e_p), out_dir, "fig14_accuracy")
 
 
 def result_figures(df, out_dir: str | Path, e_p: float) -> list[Path]:

@@ -14,6 +14,9 @@ reproduction.
 
 from __future__ import annotations
 
+__all__ = ["Banner", "GROUPS", "MODEL_FIGURES", "RESULT_COLUMNS", "ReportFiles", "ReportInputs", "TITLE", "context",
+           "write_report"]
+
 import time
 from dataclasses import dataclass, field
 from datetime import datetime, timezone

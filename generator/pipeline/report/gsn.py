@@ -12,6 +12,8 @@ Only geometry and wrapped text are computed here; templates/report/gsn.svg.j2 dr
 
 from __future__ import annotations
 
+__all__ = ["COL", "Diagram", "Edge", "GOAL_H", "GOAL_W", "LINE", "Node", "SIDE_W", "assurance_case"]
+
 import textwrap
 from dataclasses import dataclass
 from typing import Sequence

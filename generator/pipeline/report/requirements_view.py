@@ -4,6 +4,9 @@ read from the sweep record the verdict was computed from."""
 
 from __future__ import annotations
 
+__all__ = ["Cell", "Counts", "Evidence", "Matrix", "MatrixRow", "RequirementView", "STATUSES", "anchor", "count",
+           "fmt", "matrix", "requirement_views", "signed"]
+
 import re
 from dataclasses import dataclass
 from pathlib import Path

@@ -7,6 +7,8 @@ from the records, never from a list of names."""
 
 from __future__ import annotations
 
+__all__ = ["Robustness", "robustness"]
+
 from dataclasses import dataclass
 from typing import Sequence
 

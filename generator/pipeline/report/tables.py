@@ -4,6 +4,10 @@ approximation error, the paper comparison as a sign matrix, and Markdown files o
 
 from __future__ import annotations
 
+__all__ = ["ApproxRow", "Block", "SignCell", "SignMatrix", "SignRow", "Table", "approximation_claim",
+           "approximation_sentence", "approximation_summary", "markdown_blocks", "parameter_frame", "sign_matrix",
+           "table"]
+
 import math
 import re
 from dataclasses import dataclass

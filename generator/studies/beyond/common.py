@@ -3,7 +3,6 @@ records and one DTMC point check."""
 
 from __future__ import annotations
 
-import json
 import time
 from fractions import Fraction
 from pathlib import Path
@@ -16,9 +15,11 @@ from generator.model.params import Params
 from generator.model.vocabulary import STRATEGIES
 from generator.pipeline.records import read_records
 from generator.props.files import NamedProperty
-from generator.render.prism import MODELS, ROOT, RenderedModel, render_model
+from generator.paths import ROOT
+from generator.render.prism import MODELS, RenderedModel, render_model
 
-__all__ = ["ACCURACY", "EFFICIENCY", "ENGINE", "STRATEGY_COLUMNS", "STRATEGY_NAMES", "dtmc_point", "exact", "named"]
+__all__ = ["ACCURACY", "EFFICIENCY", "ENGINE", "STRATEGY_COLUMNS", "STRATEGY_NAMES", "dtmc_point", "exact", "named",
+           "record_index", "strategy_values", "study_model"]
 
 STRATEGY_NAMES = dict(enumerate(STRATEGIES))           # x -> strategy name (model/vocabulary)
 STRATEGY_COLUMNS = ((0, "nt"), (1, "sr"), (2, "istsg"))  # x and its column prefix in the gap table

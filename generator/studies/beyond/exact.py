@@ -9,6 +9,8 @@ sub-intervals where it is at least a level.
 
 from __future__ import annotations
 
+__all__ = ["RationalFunction"]
+
 import ast
 from dataclasses import dataclass
 from fractions import Fraction

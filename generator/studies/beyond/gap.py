@@ -22,6 +22,9 @@ process with a wall-clock timeout.
 
 from __future__ import annotations
 
+__all__ = ["GAP_MIXES", "GAP_POMDP_ENGINE", "POMDP_TIMEOUT", "SMALL_HORIZON", "derived_gap_columns", "mdp_optimum",
+           "optimality_gap", "pomdp_bound", "pomdp_bound_isolated", "pomdp_limits"]
+
 import math
 import multiprocessing as mp
 import tempfile

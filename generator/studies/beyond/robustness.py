@@ -10,6 +10,9 @@ A parametric DTMC build took 21.7 s at 15 rounds, 25.3 s at 16 and 32.2 s at 17 
 
 from __future__ import annotations
 
+__all__ = ["PARAMETRIC_ROUNDS", "SWEEP_PS", "accuracy_ranges", "fmt_intervals", "parametric_functions",
+           "parametric_robustness", "robustness"]
+
 import math
 import tempfile
 import time

@@ -6,6 +6,8 @@ Every row carries provenance: model sha256, engine version, rounds used and the 
 
 from __future__ import annotations
 
+__all__ = ["gap_figure", "render_beyond", "robustness_figure", "write_beyond"]
+
 import json
 import math
 import time

@@ -14,7 +14,6 @@ conflict analysis, sensitivity, trace figure, README).
 
 from __future__ import annotations
 
-import math
 import time
 from dataclasses import dataclass
 from pathlib import Path

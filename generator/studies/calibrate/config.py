@@ -5,6 +5,9 @@ Every error is one :class:`CalibrationError` line naming the file and the key.""
 
 from __future__ import annotations
 
+__all__ = ["Budget", "CalibrationConfig", "CalibrationError", "DEFAULT_CALIBRATED_PARAMS", "DEFAULT_CALIBRATION",
+           "DEFAULT_OUT", "FreeParameter", "MAGNITUDES", "OTHERS", "Objective", "TABLES", "load_calibration"]
+
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path

@@ -25,6 +25,9 @@ square weighs a few far-off cells most; the median ignores how far off the worst
 
 from __future__ import annotations
 
+__all__ = ["Cell", "CellScore", "Score", "cell_name", "log_ratio", "ours_from_comparison", "paper_value", "score",
+           "score_cell"]
+
 import math
 import statistics
 from dataclasses import dataclass

@@ -4,6 +4,8 @@ the optimiser's trace (figure) and the README that ties them together."""
 
 from __future__ import annotations
 
+__all__ = ["PHASE_COLOURS", "trace_figure", "write_cells", "write_conflicts", "write_evaluations", "write_influences"]
+
 import csv
 import math
 from pathlib import Path

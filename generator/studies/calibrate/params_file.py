@@ -5,6 +5,8 @@ candidate's parameters (same digest) and pass the admissibility checks."""
 
 from __future__ import annotations
 
+__all__ = ["TEMPLATE_DIR", "environment", "set_value", "toml_value", "write_calibrated"]
+
 import json
 import re
 from pathlib import Path

@@ -20,6 +20,8 @@ evaluated twice.
 
 from __future__ import annotations
 
+__all__ = ["Evaluation", "STAND_IN", "Search", "Values"]
+
 import math
 import time
 from dataclasses import dataclass, field
