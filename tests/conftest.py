@@ -238,6 +238,8 @@ SLOW_TIER: dict[str, str] = {
     "tests/engines/test_qualitative_bounds.py::test_compact_path_gives_the_full_models_answer[True]": "slow",
     # the spells fatigue chain (1,252 fatigue states) through two engines; levels stays fast
     "tests/engines/test_forward.py::test_forward_gives_storms_values[spells]": "slow",
+    # the approximation table of 30 points twice (2 rounds), once from verify's warmed cache
+    "tests/pipeline/test_model_error.py::test_the_warmed_cache_gives_the_serial_table": "slow",
     # real sweeps (the fast tier has the same assertions on tiny ones)
     "tests/cli/test_sweep_folders.py::test_the_sensitivity_recipe_leaves_the_paper_tables_byte_identical": "slow",
     # the real PRISM CLI (test_dtmc_closed_forms[prism] stays in the fast tier)

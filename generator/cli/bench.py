@@ -17,6 +17,7 @@ def register(sub: Any) -> None:
 def run(args: argparse.Namespace) -> int:
     from generator.studies.bench import bench  # pandas, stormpy: only for this subcommand
     from generator.studies.bench_prism import prism_lines  # pandas, as above
+    from generator.studies.bench_verify import verify_lines  # pandas, as above
 
     out_dir = RESULTS / "bench"
     frames = bench(quick=args.quick, out_dir=out_dir)
@@ -70,5 +71,8 @@ def run(args: argparse.Namespace) -> int:
     print("4. ISTSG solve time (whole table):")
     for _, r in frames["istsg"].iterrows():
         print(f"   grid step {r['grid_step']:<5g} depth {int(r['depth']):2d}: {r['seconds'] * 1000:.1f} ms")
+    print("5. make verify's phases (paper sweep, fresh results folder; wall and CPU seconds):")
+    for line in verify_lines(frames["verify"]):
+        print(line)
     print(f"written to {out_dir}")
     return 0

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 __all__ = ["GOLDEN_CONSTANTS", "GoldenRun", "golden_files", "golden_run", "run_goldens"]
 
+import concurrent.futures as cf
 import dataclasses
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -70,38 +71,45 @@ def _failed(props: Path, model: Path, why: str) -> GoldenRun:
 
 
 def run_goldens(models: list[Path], prop_files: list[Path], *, constants: str = GOLDEN_CONSTANTS,
-                tol: float = RESULT_REL_TOL) -> list[GoldenRun]:
+                tol: float = RESULT_REL_TOL, jobs: int = 1) -> list[GoldenRun]:
     """:func:`golden_run` for each model and property file, in that order. Each model is
     built once per constant binding for the properties of all the files together (the 100-
     round model has 697k states: one build per file and binding was most of the goldens'
-    time); each file's annotations are still judged on their own."""
-    out: list[GoldenRun] = []
-    for model in models:
-        files: list[tuple[Path, list[NamedProperty]]] = []
-        unread: dict[Path, str] = {}
-        for f in prop_files:
-            try:
-                files.append((f, list(read_property_file(path=f).properties)))
-            except HrcError as exc:
-                unread[f] = str(exc)
-        # one name space for the joint check: g<file>_<name>, renamed back per file
-        joint = [dataclasses.replace(p, name=f"g{k}_{p.name}")
-                 for k, (_, props) in enumerate(files) for p in props]
+    time); each file's annotations are still judged on their own. ``jobs`` > 1: the models
+    in that many processes."""
+    if jobs > 1 and len(models) > 1:
+        with cf.ProcessPoolExecutor(max_workers=min(jobs, len(models))) as pool:
+            per_model = list(pool.map(_model_goldens, models, [prop_files] * len(models),
+                                      [constants] * len(models), [tol] * len(models)))
+    else:
+        per_model = [_model_goldens(m, prop_files, constants, tol) for m in models]
+    return [g for runs in per_model for g in runs]
+
+
+def _model_goldens(model: Path, prop_files: list[Path], constants: str, tol: float) -> list[GoldenRun]:
+    files: list[tuple[Path, list[NamedProperty]]] = []
+    unread: dict[Path, str] = {}
+    for f in prop_files:
         try:
-            program = load_program(model)
-            order = [c.name for c in program_constants(program) if not c.defined]
-            bindings = parse_constant_spec(constants, order=order)
-            runs = StormEngine().check_sweep(model=model, properties=joint, bindings=bindings,
-                                             exact=False) if joint else []
+            files.append((f, list(read_property_file(path=f).properties)))
         except HrcError as exc:
-            out += [_failed(f, model, unread.get(f, str(exc))) for f in prop_files]
-            continue
-        by_file: dict[Path, GoldenRun] = {f: _failed(f, model, why) for f, why in unread.items()}
-        for k, (f, props) in enumerate(files):
-            prefix = f"g{k}_"
-            mine = [dataclasses.replace(run, results=tuple(
-                dataclasses.replace(r, name=r.name[len(prefix):]) for r in run.results
-                if r.name.startswith(prefix))) for run in runs]
-            by_file[f] = _golden_outcome(f, model, props, mine, tol)
-        out += [by_file[f] for f in prop_files]
-    return out
+            unread[f] = str(exc)
+    # one name space for the joint check: g<file>_<name>, renamed back per file
+    joint = [dataclasses.replace(p, name=f"g{k}_{p.name}")
+             for k, (_, props) in enumerate(files) for p in props]
+    try:
+        program = load_program(model)
+        order = [c.name for c in program_constants(program) if not c.defined]
+        bindings = parse_constant_spec(constants, order=order)
+        runs = StormEngine().check_sweep(model=model, properties=joint, bindings=bindings,
+                                         exact=False) if joint else []
+    except HrcError as exc:
+        return [_failed(f, model, unread.get(f, str(exc))) for f in prop_files]
+    by_file: dict[Path, GoldenRun] = {f: _failed(f, model, why) for f, why in unread.items()}
+    for k, (f, props) in enumerate(files):
+        prefix = f"g{k}_"
+        mine = [dataclasses.replace(run, results=tuple(
+            dataclasses.replace(r, name=r.name[len(prefix):]) for r in run.results
+            if r.name.startswith(prefix))) for run in runs]
+        by_file[f] = _golden_outcome(f, model, props, mine, tol)
+    return [by_file[f] for f in prop_files]

@@ -12,8 +12,10 @@ the metrics with a baseline (what moved).
 
 from __future__ import annotations
 
-__all__ = ["CrossCheckSummary", "VerifyResult", "cross_check_summary", "verify", "verify_spec"]
+__all__ = ["CrossCheckSummary", "VerifyResult", "cross_check_summary", "verify", "verify_spec",
+           "warm_approximation"]
 
+import concurrent.futures as cf
 import contextlib
 import dataclasses
 import os
@@ -29,7 +31,7 @@ import pandas as pd
 from generator.tolerances import CROSS_CHECK_ABS
 from generator.engines.prism import PrismEngine
 from generator.engines.prism.batch import BATCH_ENV
-from generator.model.params import load_params
+from generator.model.params import Params, load_params
 from generator.paths import MODELS, REQUIREMENTS_FILE, RESULTS
 from generator.pipeline.collate import (dimension_columns, paper_comparison, records_frame,
                                         sign_agreement, sweep_defaults, swept_parameters,
@@ -45,7 +47,9 @@ from generator.pipeline.game_verdicts import (GameVerdict, game_tasks, game_verd
                                               assumption_text, method_text,
                                               write_game_tables)
 from generator.pipeline.gate import GatedVerdict, gate
-from generator.pipeline.model_error import ErrorReport, write_convergence_table, write_error_tables
+from generator.pipeline.model_error import (ErrorReport, ErrorSettings, error_table,
+                                            write_convergence_table,
+                                            write_error_tables)
 from generator.pipeline.representations import (write_belief_grid, write_choice_table,
                                                write_error_sources)
 from generator.pipeline.report import ReportFiles, ReportInputs, write_report
@@ -182,6 +186,23 @@ def _baseline(baseline: str | None, metrics_csv: Path) -> tuple[str, pd.DataFram
         return "", None
 
 
+def _approximation_cell(params: Params, robot: str, mix: float, settings: ErrorSettings) -> None:
+    error_table(params, robots=[robot], mixes=[mix], settings=settings)   # fills the cache
+
+
+def warm_approximation(params: Params, jobs: int, settings: ErrorSettings = ErrorSettings()) -> None:
+    """The approximation table's game simulations and model evaluations (one process did all
+    30 points), one (robot, design mix) per process and ``jobs`` at a time: each computes
+    its cells through error_table itself, which caches them (pipeline/model_error.py), so
+    the table that follows is read from the cache."""
+    cells = [(robot, mix) for robot in params.robots for mix in params.design_task_mixes]
+    if jobs <= 1 or len(cells) <= 1 or settings.cache is None:
+        return
+    with cf.ProcessPoolExecutor(max_workers=jobs) as pool:
+        list(pool.map(_approximation_cell, [params] * len(cells), *zip(*cells),
+                      [settings] * len(cells)))
+
+
 @contextlib.contextmanager
 def _prism_ahead(spec: SweepSpec, results: Path, jobs: int, force: bool,
                  executor: str) -> Iterator[Prefetched | None]:
@@ -280,7 +301,8 @@ def verify(*, results: Path = RESULTS, jobs: int = 2, force: bool = False,
                if base_df is not None and metrics_csv.exists() else None)
     cover = coverage(req_doc, records)
     clock.lap("tables")
-    gold_runs = run_goldens(sorted(MODELS.glob("hrc_*_p0.5.pm")), golden_files()) if goldens else []
+    gold_runs = run_goldens(sorted(MODELS.glob("hrc_*_p0.5.pm")), golden_files(),
+                                        jobs=jobs if executor == "local" else 1) if goldens else []
     clock.lap("goldens", goldens)
     notes: list[str] = [ahead.line()] if ahead is not None else []
     figs = model_figures(params, results / "figures") if figures else []
@@ -300,6 +322,8 @@ def verify(*, results: Path = RESULTS, jobs: int = 2, force: bool = False,
     one_per_mix = not df.empty and not swept_parameters(df) \
         and "design_mix" not in dimension_columns(df)     # Tables 3-5: one value per (strategy, p)
     cmp = paper_comparison(df) if one_per_mix else pd.DataFrame()
+    if belief and one_per_mix and executor == "local":
+        warm_approximation(params, jobs)
     approx: ErrorReport | None = (write_error_tables(params, results, records)
                                   if belief and one_per_mix else None)
     berr = approx.report_frame if approx is not None else pd.DataFrame()

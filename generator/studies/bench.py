@@ -18,7 +18,9 @@ Measurements only -- nothing here asserts a time.
    (generator/studies/bench_prism.py);
 3. scaling of build and check time and peak memory with the rounds N, with the fitted
    growth exponent (log-log least squares);
-4. ISTSG solve time (the whole strategy table) vs look-ahead depth and grid step.
+4. ISTSG solve time (the whole strategy table) vs look-ahead depth and grid step;
+5. ``make verify``'s phases, fresh, with the PRISM cross-check when PRISM is installed
+   (generator/studies/bench_verify.py).
 """
 
 from __future__ import annotations
@@ -52,6 +54,7 @@ from generator.render.prism import COMPACT, horizon_steps, render_model
 from generator.studies.bench_batched import batched_cost
 from generator.studies.bench_forward import forward_cost
 from generator.studies.bench_prism import prism_bench
+from generator.studies.bench_verify import verify_phases
 from generator.studies.fastpath import compact_text
 
 
@@ -220,6 +223,9 @@ def bench(*, quick: bool = False, out_dir: Path = RESULTS / "bench") -> dict[str
             sc.loc[sc["form"] == form, f"exponent_{col}"] = _fit_exponent(
                 list(sub["rounds"]), list(sub[col])) if len(sub) > 1 else float("nan")
     frames["scaling"] = sc
+
+    # 5. make verify's phases, fresh (with the PRISM cross-check when installed)
+    frames["verify"] = verify_phases(quick=quick)
 
     # 4. ISTSG
     params = load_params()

@@ -45,9 +45,11 @@ def _properties(spec: SweepSpec) -> list[NamedProperty]:
     return props + value_properties(props)
 
 
-def _prism_sweep(spec: SweepSpec, prism: PrismEngine, props: list[NamedProperty]) -> tuple[float, int, int, int]:
+def _prism_sweep(spec: SweepSpec, prism: PrismEngine, props: list[NamedProperty], *,
+                 per_point: bool = False) -> tuple[float, int, int, int]:
     """(seconds, PRISM calls, points, properties per point): every point of ``spec`` on its
-    compact model file."""
+    compact model file, one call per model file (``-const x=0:2``, what verify's cross-check
+    does) or, ``per_point``, one call per point (what a sweep did before)."""
     groups: dict[Path, tuple[list[dict[str, Any]], list[NamedProperty]]] = {}
     for pt in points(spec):
         tables = build_tables(params_for(spec, pt), pt.robot)
@@ -60,11 +62,13 @@ def _prism_sweep(spec: SweepSpec, prism: PrismEngine, props: list[NamedProperty]
         bindings.append({"x": pt.x, "p": pt.p})
     t0 = time.perf_counter()
     n = 0
+    calls = 0
     for path, (bindings, translated) in groups.items():
-        runs = prism.check_sweep(model=path, properties=translated, bindings=bindings)
-        n += len(runs)
-    per_point = min((len(t) for _, t in groups.values()), default=0)
-    return time.perf_counter() - t0, len(groups), n, per_point
+        for group in ([[b] for b in bindings] if per_point else [bindings]):
+            n += len(prism.check_sweep(model=path, properties=translated, bindings=group))
+            calls += 1
+    per_prop = min((len(t) for _, t in groups.values()), default=0)
+    return time.perf_counter() - t0, calls, n, per_prop
 
 
 def _runner_point(spec: SweepSpec) -> float:
@@ -92,6 +96,11 @@ def prism_bench(spec: SweepSpec, *, runner_seconds: float, runner_points: int, q
     rows.append({"what": "sweep", "prism_s": seconds, "runner_s": runner_seconds, "ratio": seconds / runner_seconds,
                  "note": f"{n} points in {calls} PRISM calls, compact models, {translated} of {len(props)} properties, "
                          f"{prism.version()}; runner: {runner_points} points, 1 job"})
+    if not quick:
+        one, calls1, n1, _ = _prism_sweep(spec, prism, props, per_point=True)
+        rows.append({"what": "sweep per point", "prism_s": one, "runner_s": seconds, "ratio": one / seconds,
+                     "note": f"{n1} points in {calls1} PRISM calls (one per point) vs {calls} calls (one per "
+                             f"model file, verify's cross-check): ratio = per point / per model file"})
     runner_one = _runner_point(spec)
     model = Path(model_text_for(spec, ONE_POINT, build_tables(params_for(spec, ONE_POINT), ONE_POINT.robot))[0])
     consts = {"x": ONE_POINT.x, "p": ONE_POINT.p}
@@ -121,11 +130,16 @@ def prism_bench(spec: SweepSpec, *, runner_seconds: float, runner_points: int, q
 def prism_lines(frame: pd.DataFrame) -> list[str]:
     """The printed lines of :func:`prism_bench` (cli/bench prints them)."""
     out = []
-    titles = {"sweep": "paper sweep, PRISM CLI vs runner", "full model": "PRISM on the full 100-round DTMC vs runner",
+    titles = {"sweep": "paper sweep, PRISM CLI vs runner",
+              "sweep per point": "PRISM, one call per point vs one per model file",
+              "full model": "PRISM on the full 100-round DTMC vs runner",
               "simulation": "PRISM simulation vs runner", "PRISM": "PRISM"}
     for _, r in frame.iterrows():
         if r["ratio"] is None or pd.isna(r["ratio"]):
             out.append(f"   {titles[r['what']]}: {r['note']}")
+        elif r["what"] == "sweep per point":
+            out.append(f"   {titles[r['what']]}: ratio {r['ratio']:.1f} ({r['prism_s']:.1f} s vs "
+                       f"{r['runner_s']:.1f} s; {r['note']})")
         else:
             out.append(f"   {titles[r['what']]}: ratio {r['ratio']:.1f} (PRISM {r['prism_s']:.1f} s, runner "
                        f"{r['runner_s']:.1f} s; {r['note']})")

@@ -146,6 +146,9 @@ def test_run_goldens_checks_files_together_and_judges_each_alone(tmp_path):
     files = [CORPUS / "chain3.props", CORPUS / "bad_syntax.props", again, bad]
     joint = run_goldens([CORPUS / "chain3.pm"], files, constants="p=0.5")
     alone = [golden_run(CORPUS / "chain3.pm", f, constants="p=0.5") for f in files]
+    # two models in two processes: each model's runs, in order
+    two = run_goldens([CORPUS / "chain3.pm", CORPUS / "chain3.pm"], files, constants="p=0.5", jobs=2)
+    assert two == joint + joint
     assert [(g.props, g.passed, g.failed, g.unsupported) for g in joint] == [
         ("chain3.props", 13, 0, 1), ("bad_syntax.props", 0, 1, 0), ("chain3_again.props", 13, 0, 1),
         ("chain3_bad.props", 12, 1, 1)]
