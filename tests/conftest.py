@@ -227,7 +227,9 @@ _PRISM_PARAMS = ("dtmc_exact_fractions", "sweep_returns_one_run_per_binding",
                  "pomdp_gives_bounds_not_the_mdp_relaxation", "one_failing_property_keeps_the_others")
 
 SLOW_TIER: dict[str, str] = {
-    # full 100-round models
+    # full 100-round models (and the spells' 655k-state compact model)
+    "tests/engines/test_storm_validity.py::test_the_project_models_are_valid": "slow",
+    "tests/pipeline/test_representations.py::test_cost_is_a_storm_build_the_evaluator_reproduces": "slow",
     "tests/engines/test_compact.py::test_compact_equals_full_at_100_rounds": "slow",
     "tests/pipeline/test_check.py::test_check_test_passes_on_every_property_file": "slow",
     # exact arithmetic on 4-round models, beyond the one point per rule of the fast tier
