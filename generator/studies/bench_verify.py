@@ -7,6 +7,8 @@ PRISM cross-check when PRISM is installed: each phase's wall and CPU seconds
 
 from __future__ import annotations
 
+__all__ = ["verify_lines", "verify_phases"]
+
 import tempfile
 from pathlib import Path
 
