@@ -142,13 +142,13 @@ def _check(params: Params, tables: Any, table: Any, pt: Point, name: str, text: 
                         q.reads)
 
 
-def game_tasks(requirements: Sequence[Requirement], records: Sequence[Record],
-               skip: frozenset[str] = frozenset()) -> list[GameTask]:
+def game_tasks(requirements: Sequence[Requirement], records: Sequence[Record]
+               ) -> list[GameTask]:
     """One task per swept point with the requirements in its scope (grid order)."""
     tasks = []
     for rec in records:
         reqs = tuple((r.name, r.text) for r in requirements
-                     if r.name not in skip and r.in_scope(rec.point, rec.params_file))
+                     if r.in_scope(rec.point, rec.params_file))
         if reqs:
             tasks.append(GameTask(rec.point, reqs))
     return tasks

@@ -16,7 +16,7 @@ from generator.pipeline.game_verdicts import GameVerdict
 from generator.pipeline.records import Point
 from generator.props.layers import GameEvidence, combine
 from generator.pipeline.verdicts import Verdict
-from generator.props.requirements import AcceptInconclusive, ExpectedFailure, Requirement
+from generator.props.requirements import AcceptInconclusive, ExpectedFailure
 
 
 @dataclass(frozen=True)
@@ -101,6 +101,3 @@ def gate(verdicts: Sequence[Verdict], game: Sequence[GameVerdict],
     return [GatedVerdict(v, index.get((v.requirement.name, v.point)),
                          layers.get(v.requirement.name, "both")) for v in verdicts]
 
-
-def game_only(requirements: Sequence[Requirement], layers: dict[str, str]) -> frozenset[str]:
-    return frozenset(r.name for r in requirements if layers.get(r.name) == "game")
