@@ -30,11 +30,14 @@ test: $(STAMP)  ## the fast tier: every behaviour on small models (~2 min on 2 c
 test-all: $(STAMP)  ## both tiers (CI): adds 100-round models, real sweeps, PRISM, Dask, Chromium
 	$(PYTEST) --runslow
 
-coverage: $(STAMP)  ## coverage of generator/ by the fast tier, as % of the lines the full tier covers
-	rm -f .coverage.fast .coverage.full
-	COVERAGE_FILE=.coverage.full $(BIN)/pytest -q -n 2 --dist loadscope --runslow --cov=generator --cov-report=
+# coverage: the fast tier, then the slow tier alone (together: the full suite, run once)
+SLOW_ONLY := -m "slow or prism or dask or browser"
+
+coverage: $(STAMP)  ## coverage of generator/ by the fast tier, as % of the lines the full suite covers
+	rm -f .coverage.fast .coverage.slow
 	COVERAGE_FILE=.coverage.fast $(BIN)/pytest -q -n 2 --dist loadscope --cov=generator --cov-report=
-	$(BIN)/python tests/tier_coverage.py .coverage.fast .coverage.full --min 85
+	COVERAGE_FILE=.coverage.slow $(BIN)/pytest -q -n 2 --dist loadscope --runslow $(SLOW_ONLY) --cov=generator --cov-report=
+	$(BIN)/python tests/tier_coverage.py .coverage.fast .coverage.fast .coverage.slow --min 85
 
 lint: $(STAMP)  ## ruff check and ruff format --check (rules and line length: pyproject.toml)
 	$(BIN)/ruff check .
@@ -71,4 +74,4 @@ bench: $(STAMP)  ## print speed and memory figures (no asserts), write results/b
 	$(HRC) bench
 
 clean:  ## remove the venv and caches (not committed results)
-	rm -rf $(VENV) results/cache .pytest_cache .coverage.fast .coverage.full
+	rm -rf $(VENV) results/cache .pytest_cache .coverage.fast .coverage.slow

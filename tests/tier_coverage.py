@@ -1,7 +1,8 @@
 """`make coverage`: how much of what the full test suite covers in generator/ the fast tier
-covers too. Reads two coverage data files (fast tier, both tiers), prints the share of the
-full tier's covered lines that the fast tier also covers, and the files that lose most; exits
-1 below --min percent. Not a test module (no test_ prefix): run by the Makefile."""
+covers too. Reads the fast tier's coverage data file and those of the full suite (the fast
+and the slow tier's files: their union is what the full suite covers), prints the share of
+the full suite's covered lines that the fast tier also covers, and the files that lose
+most; exits 1 below --min percent. Not a test module (no test_ prefix): run by the Makefile."""
 
 from __future__ import annotations
 
@@ -21,13 +22,17 @@ def covered(path: str) -> dict[str, set[int]]:
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("fast")
-    ap.add_argument("full")
+    ap.add_argument("full", nargs="+", help="the full suite's data files (lines: their union)")
     ap.add_argument("--min", type=float, default=85.0)
     args = ap.parse_args()
-    fast, full = covered(args.fast), covered(args.full)
+    fast = covered(args.fast)
+    full: dict[str, set[int]] = {}
+    for path in args.full:
+        for f, lines in covered(path).items():
+            full.setdefault(f, set()).update(lines)
     total = sum(len(lines) for lines in full.values())
     if not total:
-        print(f"{args.full}: no lines of generator/ covered (did the full tier run?)")
+        print(f"{' '.join(args.full)}: no lines of generator/ covered (did the suite run?)")
         return 1
     both = {f: lines & fast.get(f, set()) for f, lines in full.items()}
     shared = sum(len(lines) for lines in both.values())
