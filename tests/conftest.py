@@ -229,6 +229,9 @@ _PRISM_PARAMS = ("dtmc_exact_fractions", "sweep_returns_one_run_per_binding",
 SLOW_TIER: dict[str, str] = {
     # full 100-round models (and the spells' 655k-state compact model)
     "tests/engines/test_storm_validity.py::test_the_project_models_are_valid": "slow",
+    "tests/engines/test_batched.py::test_batched_equals_storm_at_100_rounds": "slow",
+    # every runnable block of README.md and docs/ (seconds each, minutes together)
+    "tests/test_docs.py::test_every_runnable_block_runs": "slow",
     "tests/pipeline/test_representations.py::test_cost_is_a_storm_build_the_evaluator_reproduces": "slow",
     "tests/engines/test_compact.py::test_compact_equals_full_at_100_rounds": "slow",
     "tests/pipeline/test_check.py::test_check_test_passes_on_every_property_file": "slow",
@@ -262,6 +265,10 @@ SLOW_TIER: dict[str, str] = {
     "tests/pipeline/test_report.py::test_a_run_on_both_engines_names_prism_and_the_cross_check": "prism",
     "tests/pipeline/test_verify_prism.py::test_verify_against_the_real_prism": "prism",
     "tests/engines/test_prism_batch.py::test_verify_asks_prism_once_per_model_file": "prism",
+    "tests/engines/test_ctmc_instantaneous.py::test_instantaneous_rewards_agree_with_prism": "prism",
+    "tests/cli/test_check_corpus_prism.py::test_prism_passes_its_own_annotations": "prism",
+    "tests/pipeline/test_interrupt.py::test_signal_to_a_background_sweep_ends_its_whole_tree[sigint-nohup-prism]": "prism",
+    "tests/pipeline/test_interrupt.py::test_signal_to_a_background_sweep_ends_its_whole_tree[sigterm-prism]": "prism",
     "tests/studies/test_fastpath.py::test_a_bound_of_0_or_1_on_the_fast_path": "prism",
     # Ctrl-C with one local worker (two workers stay in the fast tier): a sweep of 30-round
     # full models, interrupted and run again
@@ -310,6 +317,11 @@ def _names_a_test(root: Path, key: str) -> bool:
 
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
     fast, slow = [], []
+    elsewhere = [item.nodeid for item in items
+                 if any(mark.name in TIER_MARKERS for mark in item.iter_markers())]
+    if elsewhere:   # a tier marker in a test file would be a second place that says "slow"
+        raise pytest.UsageError(f"tier markers belong in tests/conftest.py SLOW_TIER, not in the test "
+                                f"file: {', '.join(elsewhere[:5])}")
     for item in items:
         marker = _tier_marker(item.nodeid)
         if marker is None:

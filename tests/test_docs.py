@@ -59,7 +59,6 @@ def run_block(block: Block, tmp: Path) -> str | None:
     return f"{block.where}: exit {proc.returncode}: " + " | ".join(tail)
 
 
-@pytest.mark.slow
 def test_every_runnable_block_runs(tmp_path, capsys):
     blocks = all_blocks()
     failures = []

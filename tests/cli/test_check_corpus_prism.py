@@ -97,7 +97,6 @@ def test_prism_corpus_file(rel: str, capsys: pytest.CaptureFixture[str]) -> None
             assert " - " in ln and ln.split(" - ", 1)[1].strip(), ln
 
 
-@pytest.mark.prism
 @pytest.mark.parametrize("rel", sorted(WRITTEN_HERE))
 def test_prism_passes_its_own_annotations(rel: str) -> None:
     exe = PrismEngine()._resolve()

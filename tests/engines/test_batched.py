@@ -140,7 +140,6 @@ def test_reference_mode_flags_a_difference(params, tmp_path, monkeypatch):
     assert f"{BATCHED_REL:g}" in bad.results[0].error
 
 
-@pytest.mark.slow
 @pytest.mark.parametrize("fatigue", ["levels", "spells"])
 def test_batched_equals_storm_at_100_rounds(params, tmp_path, fatigue):
     """The paper's 100 rounds, both representations (the spells' compact form has about

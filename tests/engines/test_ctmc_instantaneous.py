@@ -114,8 +114,8 @@ def _prism_values(model: Path, texts: list[str], consts: dict[str, object]) -> l
 # (model, R[I=t] queries, constants): PRISM's own examples and tests, the corpus CTMCs, and a
 # CTMC with a deadlock state (its reward is the one Storm's builder drops)
 PRISM_CASES = [
-    pytest.param(PRISM_CORPUS / "ctmcs" / "peer2peer4_4.sm", ["R=? [ I=1.1 ]", "R=? [ I=0.3 ]"], {},
-                 marks=pytest.mark.slow),  # PRISM's explicit engine takes ~50 s on its 65536 states
+    # PRISM's explicit engine takes ~50 s on its 65536 states (the prism tier, tests/conftest.py)
+    pytest.param(PRISM_CORPUS / "ctmcs" / "peer2peer4_4.sm", ["R=? [ I=1.1 ]", "R=? [ I=0.3 ]"], {}),
     (PRISM_CORPUS / "ctmcs" / "ctmc_rewards.sm", [f'R{{"a"}}=? [ I={t} ]' for t in (0, 0.1, 0.5, 1, 3)], {}),
     (PRISM_CORPUS / "ctmcs" / "ctmc_rewards2.sm", [f'R{{"{r}"}}=? [ I={t} ]' for r in ("r", "s", "s3") for t in (0.4, 2)], {}),
     (PRISM_CORPUS / "ctmcs" / "deadlock_rewards.sm", [f'R{{"s"}}=? [ I={t} ]' for t in (0.3, 5, 40)], {}),
@@ -125,7 +125,6 @@ PRISM_CASES = [
 ]
 
 
-@pytest.mark.prism
 @pytest.mark.parametrize("model, texts, consts", PRISM_CASES,
                          ids=[(c.values[0] if hasattr(c, "values") else c[0]).name for c in PRISM_CASES])
 def test_instantaneous_rewards_agree_with_prism(model: Path, texts: list[str], consts: dict[str, object]) -> None:

@@ -136,8 +136,8 @@ def _leftover_prism_dirs(tmp: Path) -> list[str]:
     pytest.param(signal.SIGINT, "storm", id="sigint-nohup"),
     pytest.param(signal.SIGTERM, "storm", id="sigterm"),
     # a PRISM point takes several JVM starts (~10 s each on a loaded machine)
-    pytest.param(signal.SIGINT, "prism", id="sigint-nohup-prism", marks=pytest.mark.slow),
-    pytest.param(signal.SIGTERM, "prism", id="sigterm-prism", marks=pytest.mark.slow)])
+    pytest.param(signal.SIGINT, "prism", id="sigint-nohup-prism"),    # prism tier (conftest)
+    pytest.param(signal.SIGTERM, "prism", id="sigterm-prism")])
 def test_signal_to_a_background_sweep_ends_its_whole_tree(tmp_path, sig, engine):
     if engine == "prism" and not os.environ.get("PRISM"):
         pytest.skip("PRISM not installed: set PRISM=/path/to/bin/prism")
