@@ -2,7 +2,7 @@
 ``<!-- runnable -->`` is executed from the repository root (``bash -euo pipefail``, a fresh
 TMPDIR), so a documented command that breaks fails the suite. The blocks are kept to
 seconds each (``--rounds 5``, docs/examples/tutorial.toml); together they take longer than
-the fast tier's budget, hence ``slow``."""
+the fast tier's budget, hence in the slow tier (tests/conftest.py SLOW_TIER)."""
 
 from __future__ import annotations
 
