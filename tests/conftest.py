@@ -282,8 +282,6 @@ SLOW_TIER: dict[str, str] = {
     # headless Chromium
     "tests/pipeline/test_report.py::test_the_report_reads_in_a_browser_at_1280_px": "browser",
     "tests/pipeline/test_report.py::test_a_pdf_of_at_least_three_pages_is_printed_beside_the_html": "browser",
-    # every runnable block of README.md and docs/ (7 commands: sweeps, hrc ask, hrc check)
-    "tests/test_docs.py::test_every_runnable_block_runs": "slow",
 }
 """Node id -> marker. A key names one test (with its ``[parameters]``), a test with all its
 parameters (no ``[...]``), or a whole module (a path ending in ``.py``)."""

@@ -7,7 +7,7 @@ value, margin, xfail, error, status, message), so it stands wherever a Verdict d
 
 from __future__ import annotations
 
-__all__ = ["GatedVerdict", "game_only", "gate"]
+__all__ = ["GatedVerdict", "gate"]
 
 from dataclasses import dataclass
 from typing import Sequence
