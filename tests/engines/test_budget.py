@@ -59,14 +59,16 @@ def test_prism_is_killed_at_its_budget_and_leaves_nothing(tmp_path, monkeypatch)
     monkeypatch.setenv("TMPDIR", str(tmp))
     import tempfile
     monkeypatch.setattr(tempfile, "tempdir", None)      # re-read TMPDIR
+    me = psutil.Process()
+    # children of this process from earlier tests (one xdist worker runs many) are not the call's
+    before = {p.pid for p in me.children(recursive=True)}
     # a JVM does not even start in 0.05 s per property: the call is killed
     run = PrismEngine(budget=0.05).check(model=model, properties=props, constants={})
     assert [r.timed_out for r in run.results] == [True, True, True]
     assert "PRISM was stopped after" in run.results[0].error
     assert list(tmp.iterdir()) == []                       # its folder is removed
-    me = psutil.Process()
     time.sleep(0.2)
-    assert [p for p in me.children(recursive=True) if p.is_running()
+    assert [p for p in me.children(recursive=True) if p.pid not in before and p.is_running()
             and p.status() != psutil.STATUS_ZOMBIE] == []
     left = [p for p in psutil.process_iter(["cmdline"])
             if any(str(tmp) in a for a in (p.info["cmdline"] or []))]
