@@ -7,7 +7,7 @@ exact, which are up to float rounding and which are statistical or solver tolera
 
 from __future__ import annotations
 
-__all__ = ["BATCHED_REL", "CI_SLACK", "CROSS_CHECK_ABS", "CROSS_CHECK_REL", "CTMC_THRESHOLD_MARGIN",
+__all__ = ["BATCHED_ABS", "BATCHED_REL", "CI_SLACK", "CROSS_CHECK_ABS", "CROSS_CHECK_REL", "CTMC_THRESHOLD_MARGIN",
            "CTMC_TRANSIENT_EPS", "ENGINE_TIME_BUDGET", "MULTI_PRECISION", "PARETO_POINT_TOL", "PARETO_SAME",
            "POMDP_COINCIDE_REL", "PRISM_SUM_ROUNDOFF", "QUANTISE_GUARD", "RESULT_REL_TOL", "ROUNDING_GUARD",
            "SAME_FLOAT", "SMC_ALPHA", "SMC_BETA", "SMC_LOOKS", "SOLVER_PRECISION", "STRATEGY_FEASIBLE", "STRATEGY_TIE",
@@ -91,9 +91,14 @@ CROSS_CHECK_ABS): Storm's sound bounds and PRISM's convergence criterion are bot
 inside this."""
 
 BATCHED_REL = 1e-12
+BATCHED_ABS = 1e-13
 """The batched engine (engines/batched/) and Storm's per-property check of the same built
-model agree on a value when |a - b| <= BATCHED_REL * max(|a|, |b|): both are finite sums of
-the same products, summed in another order (no iteration, no convergence criterion)."""
+model agree on a value when |a - b| <= max(BATCHED_REL * max(|a|, |b|), BATCHED_ABS): both
+are finite sums of the same products, summed in another order (no iteration, no convergence
+criterion). The absolute floor is the rounding that summing a distribution of mass at most 1
+accumulates over a 100-round (301-step) horizon, n * 2**-53 with n up to ~900 terms a state:
+a small probability (5.4e-05 at 100 rounds) differs by 2.2e-17 between the two orders,
+4e-12 of its own size but far inside the floor."""
 
 # --- statistics -------------------------------------------------------------------------------
 CI_SLACK = 1e-9

@@ -199,3 +199,13 @@ def test_check_explain_cli(tmp_path, capsys):
     out = capsys.readouterr().out.splitlines()
     assert out[0].startswith("t50: compact form as") and out[0].endswith("batched (one forward pass)")
     assert out[1].startswith("two: full model, not the compact form: target holds in several round windows")
+
+
+def test_same_value_has_the_absolute_floor_of_a_sum_over_a_distribution():
+    """The 100-round levels pair of q_never_check_then_likely_check (a G computed as a
+    complement near 1): 2.2e-17 apart, 4e-12 relative, within BATCHED_ABS; a difference of
+    1e-12 at that size is not, nor is a relative 1e-11 on a value of order 1."""
+    assert same_value(5.387928248745677e-05, 5.3879282487234725e-05)
+    assert not same_value(5.4e-05, 5.4e-05 + 1e-12)
+    assert not same_value(0.5, 0.5 * (1 + 1e-11))
+    assert same_value(0.5, 0.5 * (1 + 1e-13))

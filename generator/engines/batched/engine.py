@@ -34,16 +34,17 @@ from generator.engines.storm import StormEngine, instantiate, load_program
 from generator.engines.storm import validity
 from generator.engines.storm.program import constant_values, model_kind, stormpy_module
 from generator.props.files import NamedProperty, expand_property_text
-from generator.tolerances import BATCHED_REL
+from generator.tolerances import BATCHED_ABS, BATCHED_REL
 
 NOTE = "batched: one forward pass on Storm's built model (floating point)"
 
 
 def same_value(a: float | bool, b: float | bool | None) -> bool:
-    """A batched value equals Storm's per-property one (BATCHED_REL, relative)."""
+    """A batched value equals Storm's per-property one (BATCHED_REL relative, with the
+    absolute floor BATCHED_ABS of summing a probability distribution)."""
     if isinstance(a, bool) or isinstance(b, bool) or b is None or a == b:
         return a == b
-    return abs(a - b) <= BATCHED_REL * max(abs(a), abs(b))
+    return abs(a - b) <= max(BATCHED_REL * max(abs(a), abs(b)), BATCHED_ABS)
 
 
 @dataclass(frozen=True)
@@ -133,7 +134,7 @@ class BatchedStormEngine:
             run_notes.append(f"{len(rest)} properties checked by Storm per property")
         if run_ref is not None:
             run_notes.append(f"{len(done)} batched values cross-checked against Storm's per-property check "
-                             f"(BATCHED_REL {BATCHED_REL:g})")
+                             f"(BATCHED_REL {BATCHED_REL:g}, BATCHED_ABS {BATCHED_ABS:g})")
         base = run_s or run_ref
         return CheckRun(engine=self.name, engine_version=self.version(), constants=dict(constants),
                         states=states, transitions=transitions, choices=None, observations=None,
@@ -279,6 +280,6 @@ def _against(res: PropertyResult, ref: PropertyResult) -> PropertyResult:
                                  f"{res.value!r}: {ref.error}")
     if same_value(res.value, ref.value):     # type: ignore[arg-type]
         return dataclasses.replace(res, note=f"{res.note}; equals Storm's per-property value "
-                                             f"(BATCHED_REL {BATCHED_REL:g})")
+                                             f"(BATCHED_REL {BATCHED_REL:g}, BATCHED_ABS {BATCHED_ABS:g})")
     return error_result(res, f"batched value {res.value!r} differs from Storm's per-property value "
-                             f"{ref.value!r} by more than BATCHED_REL {BATCHED_REL:g}")
+                             f"{ref.value!r} by more than BATCHED_REL {BATCHED_REL:g} (BATCHED_ABS {BATCHED_ABS:g})")
