@@ -2,9 +2,23 @@
 
 from __future__ import annotations
 
-__all__ = ["CollationError", "CrossCheckMismatch", "DiffError", "EngineError", "EngineUnavailable", "GameUnsupported",
-           "HrcError", "Interrupted", "InvalidModel", "ModelError", "ParameterError", "PropertyFileError",
-           "RecordError", "SweepError", "UnknownEngine"]
+__all__ = [
+    "CollationError",
+    "CrossCheckMismatch",
+    "DiffError",
+    "EngineError",
+    "EngineUnavailable",
+    "GameUnsupported",
+    "HrcError",
+    "Interrupted",
+    "InvalidModel",
+    "ModelError",
+    "ParameterError",
+    "PropertyFileError",
+    "RecordError",
+    "SweepError",
+    "UnknownEngine",
+]
 
 
 class HrcError(Exception):

@@ -7,9 +7,22 @@ writes in ``results/``. Parameter and sweep files ship in ``generator/config/``.
 
 from __future__ import annotations
 
-__all__ = ["CACHE", "CONFIG", "DEFAULT_PARAMS", "DEFAULT_SWEEP", "MODELS", "PACKAGE", "PROPERTIES",
-           "REQUIREMENTS_FILE", "RESERVED_SWEEP_NAMES", "RESULTS", "ROOT", "SENSITIVITY_SWEEP", "TEMPLATES",
-           "sweep_results"]
+__all__ = [
+    "CACHE",
+    "CONFIG",
+    "DEFAULT_PARAMS",
+    "DEFAULT_SWEEP",
+    "MODELS",
+    "PACKAGE",
+    "PROPERTIES",
+    "REQUIREMENTS_FILE",
+    "RESERVED_SWEEP_NAMES",
+    "RESULTS",
+    "ROOT",
+    "SENSITIVITY_SWEEP",
+    "TEMPLATES",
+    "sweep_results",
+]
 
 import os
 from pathlib import Path
@@ -23,8 +36,7 @@ MODELS = ROOT / "models"
 TEMPLATES = ROOT / "templates"
 # the property library; HRC_PROPERTIES points every default reader at another folder (a
 # user's own library, or a test's copy)
-PROPERTIES = Path(os.environ["HRC_PROPERTIES"]) if os.environ.get("HRC_PROPERTIES") \
-    else ROOT / "properties"
+PROPERTIES = Path(os.environ["HRC_PROPERTIES"]) if os.environ.get("HRC_PROPERTIES") else ROOT / "properties"
 RESULTS = ROOT / "results"
 CACHE = RESULTS / "cache"
 
@@ -34,8 +46,9 @@ SENSITIVITY_SWEEP = CONFIG / "sweep_sensitivity.toml"
 REQUIREMENTS_FILE = PROPERTIES / "requirements.props"
 
 # results/ sub-folders that belong to the paper sweep and the studies: no sweep is named so
-RESERVED_SWEEP_NAMES = frozenset({"records", "tables", "figures", "cache", "report", "bench",
-                                  "beyond", "models", "calibration"})
+RESERVED_SWEEP_NAMES = frozenset(
+    {"records", "tables", "figures", "cache", "report", "bench", "beyond", "models", "calibration"}
+)
 
 
 def sweep_results(name: str, source: Path, results: Path | None = None) -> Path:
@@ -49,13 +62,17 @@ def sweep_results(name: str, source: Path, results: Path | None = None) -> Path:
     paper = Path(source).resolve() == DEFAULT_SWEEP.resolve()
     if results is not None:
         if not paper and Path(results).resolve() == RESULTS.resolve():
-            raise SweepError(f"{source}: --results {results} is the paper sweep's folder; "
-                             f"omit --results (default {RESULTS / name}) or choose another")
+            raise SweepError(
+                f"{source}: --results {results} is the paper sweep's folder; "
+                f"omit --results (default {RESULTS / name}) or choose another"
+            )
         return Path(results)
     if paper:
         return RESULTS
     if name in RESERVED_SWEEP_NAMES or not name or "/" in name or name.startswith("."):
-        raise SweepError(f"{source}: sweep name {name!r} cannot be a folder of results/ "
-                         f"(reserved: {', '.join(sorted(RESERVED_SWEEP_NAMES))}); rename it "
-                         "in [sweep] name")
+        raise SweepError(
+            f"{source}: sweep name {name!r} cannot be a folder of results/ "
+            f"(reserved: {', '.join(sorted(RESERVED_SWEEP_NAMES))}); rename it "
+            "in [sweep] name"
+        )
     return RESULTS / name

@@ -7,11 +7,35 @@ exact, which are up to float rounding and which are statistical or solver tolera
 
 from __future__ import annotations
 
-__all__ = ["BATCHED_ABS", "BATCHED_REL", "CI_SLACK", "CROSS_CHECK_ABS", "CROSS_CHECK_REL", "CTMC_THRESHOLD_MARGIN",
-           "CTMC_TRANSIENT_EPS", "ENGINE_TIME_BUDGET", "MULTI_PRECISION", "PARETO_POINT_TOL", "PARETO_SAME",
-           "POMDP_COINCIDE_REL", "PRISM_SUM_ROUNDOFF", "QUANTISE_GUARD", "RESULT_REL_TOL", "ROUNDING_GUARD",
-           "SAME_FLOAT", "SMC_ALPHA", "SMC_BETA", "SMC_LOOKS", "SOLVER_PRECISION", "STRATEGY_FEASIBLE", "STRATEGY_TIE",
-           "THRESHOLD_GUARD", "WORKED_EXAMPLE_CHECK_TOL", "WORKED_EXAMPLE_EXEC_TOL", "same_float"]
+__all__ = [
+    "BATCHED_ABS",
+    "BATCHED_REL",
+    "CI_SLACK",
+    "CROSS_CHECK_ABS",
+    "CROSS_CHECK_REL",
+    "CTMC_THRESHOLD_MARGIN",
+    "CTMC_TRANSIENT_EPS",
+    "ENGINE_TIME_BUDGET",
+    "MULTI_PRECISION",
+    "PARETO_POINT_TOL",
+    "PARETO_SAME",
+    "POMDP_COINCIDE_REL",
+    "PRISM_SUM_ROUNDOFF",
+    "QUANTISE_GUARD",
+    "RESULT_REL_TOL",
+    "ROUNDING_GUARD",
+    "SAME_FLOAT",
+    "SMC_ALPHA",
+    "SMC_BETA",
+    "SMC_LOOKS",
+    "SOLVER_PRECISION",
+    "STRATEGY_FEASIBLE",
+    "STRATEGY_TIE",
+    "THRESHOLD_GUARD",
+    "WORKED_EXAMPLE_CHECK_TOL",
+    "WORKED_EXAMPLE_EXEC_TOL",
+    "same_float",
+]
 
 # --- float rounding: the same number written or computed two ways -----------------------
 SAME_FLOAT = 1e-9
@@ -109,6 +133,7 @@ upper + CI_SLACK (the interval's ends are themselves floats)."""
 def same_float(a: float, b: float) -> bool:
     """``a`` and ``b`` are the same decimal up to float rounding (:data:`SAME_FLOAT`)."""
     return abs(a - b) <= SAME_FLOAT * max(1.0, abs(a), abs(b))
+
 
 # --- calibration (issue 17) ---------------------------------------------------------------
 WORKED_EXAMPLE_EXEC_TOL = 0.01

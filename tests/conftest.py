@@ -55,8 +55,7 @@ def _dec(x: float) -> Fraction:
     return Fraction(repr(float(x)))
 
 
-def propagate(tables: GameTables, table: Any, p: Fraction | float | str, *,
-              exact: bool = True) -> dict[str, Any]:
+def propagate(tables: GameTables, table: Any, p: Fraction | float | str, *, exact: bool = True) -> dict[str, Any]:
     """Exact expected values of the N-round game by forward propagation.
 
     Returns Fractions when exact (tables are exact Fractions, p is read as a decimal),
@@ -84,8 +83,7 @@ def propagate(tables: GameTables, table: Any, p: Fraction | float | str, *,
         return _dec(v) if exact else float(v)
 
     zero = Fraction(0) if exact else 0.0
-    out = {k: zero for k in ("time", "c_rate", "trust_mean", "fatigue_mean", "checks",
-                             "rexec", "errors")}
+    out = {k: zero for k in ("time", "c_rate", "trust_mean", "fatigue_mean", "checks", "rexec", "errors")}
     dist: dict[tuple, Any] = defaultdict(lambda: zero)
     e0, f0 = tables.initial_estimate, fat.initial_level
     for t in TASK_NAMES:
@@ -100,9 +98,13 @@ def propagate(tables: GameTables, table: Any, p: Fraction | float | str, *,
             x = conv(table.p_exec(t, e, f))
             q = conv(tables.check_true[t][h - 1])
             ps = conv(tables.p_success[t])
-            pws = {"check_success": x * q * ps, "check_failure": x * q * (1 - ps),
-                   "unchecked_success": x * (1 - q) * ps,
-                   "unchecked_failure": x * (1 - q) * (1 - ps), "quit": 1 - x}
+            pws = {
+                "check_success": x * q * ps,
+                "check_failure": x * q * (1 - ps),
+                "unchecked_success": x * (1 - q) * ps,
+                "unchecked_failure": x * (1 - q) * (1 - ps),
+                "quit": 1 - x,
+            }
             out["fatigue_mean"] += pi * f / N
             for ws, kind, works, tcol, acol in WORK_STATES:
                 pw = pws[ws]
@@ -129,12 +131,10 @@ def propagate(tables: GameTables, table: Any, p: Fraction | float | str, *,
                                 if pt2:
                                     new[(t2, h2, e2, f2)] += w * th * conv(pe2) * conv(pf2) * pt2
         dist = new
-    out["trust_end_dist"] = tuple(sum((v for k, v in dist.items() if k[1] == h), zero)
-                                  for h in range(1, 8))
+    out["trust_end_dist"] = tuple(sum((v for k, v in dist.items() if k[1] == h), zero) for h in range(1, 8))
     out["trust_end"] = sum((k[1] * v for k, v in dist.items()), zero)
     out["fatigue_end"] = sum((k[3] * v for k, v in dist.items()), zero)
-    out["fatigue_end_dist"] = tuple(sum((v for k, v in dist.items() if k[3] == f), zero)
-                                    for f in range(fat.levels + 1))
+    out["fatigue_end_dist"] = tuple(sum((v for k, v in dist.items() if k[3] == f), zero) for f in range(fat.levels + 1))
     out["mass"] = sum(dist.values(), zero)
     return out
 
@@ -213,18 +213,24 @@ def fake_prism(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Callable[[dic
 
 TIER_MARKERS = {
     "slow": "builds full 100-round models (697k states), checks larger models in exact "
-            "arithmetic, or runs a real sweep",
+    "arithmetic, or runs a real sweep",
     "prism": "runs the real PRISM CLI, a JVM per call (the fast tier reads PRISM's output "
-             "from recorded runs and a stand-in executable, and runs the real one once)",
+    "from recorded runs and a stand-in executable, and runs the real one once)",
     "dask": "starts Dask LocalClusters (seconds of process start-up per cluster)",
     "browser": "prints and probes the report in headless Chromium",
 }
 """One marker per reason a test is in the slow tier (``pytest --runslow -m dask`` runs one
 reason's tests)."""
 
-_PRISM_PARAMS = ("dtmc_exact_fractions", "sweep_returns_one_run_per_binding",
-                 "property_file_constants_and_labels", "ctmc_rates", "mdp_optimum",
-                 "pomdp_gives_bounds_not_the_mdp_relaxation", "one_failing_property_keeps_the_others")
+_PRISM_PARAMS = (
+    "dtmc_exact_fractions",
+    "sweep_returns_one_run_per_binding",
+    "property_file_constants_and_labels",
+    "ctmc_rates",
+    "mdp_optimum",
+    "pomdp_gives_bounds_not_the_mdp_relaxation",
+    "one_failing_property_keeps_the_others",
+)
 
 SLOW_TIER: dict[str, str] = {
     # full 100-round models (and the spells' 655k-state compact model)
@@ -288,8 +294,12 @@ parameters (no ``[...]``), or a whole module (a path ending in ``.py``)."""
 
 
 def pytest_addoption(parser: pytest.Parser) -> None:
-    parser.addoption("--runslow", action="store_true", default=False,
-                     help="run the slow tier too (make test-all); default: the fast tier only")
+    parser.addoption(
+        "--runslow",
+        action="store_true",
+        default=False,
+        help="run the slow tier too (make test-all); default: the fast tier only",
+    )
 
 
 def pytest_configure(config: pytest.Config) -> None:
@@ -317,11 +327,11 @@ def _names_a_test(root: Path, key: str) -> bool:
 
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
     fast, slow = [], []
-    elsewhere = [item.nodeid for item in items
-                 if any(mark.name in TIER_MARKERS for mark in item.iter_markers())]
-    if elsewhere:   # a tier marker in a test file would be a second place that says "slow"
-        raise pytest.UsageError(f"tier markers belong in tests/conftest.py SLOW_TIER, not in the test "
-                                f"file: {', '.join(elsewhere[:5])}")
+    elsewhere = [item.nodeid for item in items if any(mark.name in TIER_MARKERS for mark in item.iter_markers())]
+    if elsewhere:  # a tier marker in a test file would be a second place that says "slow"
+        raise pytest.UsageError(
+            f"tier markers belong in tests/conftest.py SLOW_TIER, not in the test file: {', '.join(elsewhere[:5])}"
+        )
     for item in items:
         marker = _tier_marker(item.nodeid)
         if marker is None:

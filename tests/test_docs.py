@@ -39,7 +39,7 @@ def runnable_blocks(path: Path) -> list[Block]:
         end = next((j for j in range(i + 2, len(lines)) if lines[j].startswith("```")), None)
         if end is None:
             raise AssertionError(f"{path}:{i + 2}: unclosed runnable block")
-        out.append(Block(f"{path.relative_to(ROOT)}:{i + 2}", "\n".join(lines[i + 2:end])))
+        out.append(Block(f"{path.relative_to(ROOT)}:{i + 2}", "\n".join(lines[i + 2 : end])))
     return out
 
 
@@ -51,8 +51,9 @@ def all_blocks() -> list[Block]:
 def run_block(block: Block, tmp: Path) -> str | None:
     """None when the block succeeds, else what went wrong (exit code and the output's tail)."""
     env = dict(os.environ, TMPDIR=str(tmp))
-    proc = subprocess.run(["bash", "-euo", "pipefail", "-c", block.code], cwd=ROOT, env=env,
-                          capture_output=True, text=True, timeout=300)
+    proc = subprocess.run(
+        ["bash", "-euo", "pipefail", "-c", block.code], cwd=ROOT, env=env, capture_output=True, text=True, timeout=300
+    )
     if proc.returncode == 0:
         return None
     tail = (proc.stdout + proc.stderr).strip().splitlines()[-5:]
@@ -69,8 +70,10 @@ def test_every_runnable_block_runs(tmp_path, capsys):
         if problem:
             failures.append(problem)
     with capsys.disabled():
-        print(f"\nrunnable docs blocks: {len(blocks)} run, {len(failures)} failed "
-              f"({len({b.where.split(':')[0] for b in blocks})} files)")
+        print(
+            f"\nrunnable docs blocks: {len(blocks)} run, {len(failures)} failed "
+            f"({len({b.where.split(':')[0] for b in blocks})} files)"
+        )
     assert len(blocks) >= 5, "the README's tutorial alone has three runnable blocks"
     assert not failures, "\n".join(failures)
 

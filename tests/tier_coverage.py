@@ -38,11 +38,15 @@ def main() -> int:
     shared = sum(len(lines) for lines in both.values())
     share = 100.0 * shared / total
     losses = sorted(((len(full[f]) - len(both[f]), f) for f in full), reverse=True)[:8]
-    print(f"fast tier covers {shared} of the {total} lines of generator/ that the full tier "
-          f"covers: {share:.1f} % (minimum {args.min:g} %)")
+    print(
+        f"fast tier covers {shared} of the {total} lines of generator/ that the full tier "
+        f"covers: {share:.1f} % (minimum {args.min:g} %)"
+    )
     for lost, f in losses:
         if lost:
-            print(f"  {lost:5d} lines only in the slow tier: {Path(f).relative_to(Path.cwd()) if Path(f).is_relative_to(Path.cwd()) else f}")
+            print(
+                f"  {lost:5d} lines only in the slow tier: {Path(f).relative_to(Path.cwd()) if Path(f).is_relative_to(Path.cwd()) else f}"
+            )
     return 0 if share >= args.min else 1
 
 

@@ -12,26 +12,46 @@ from generator.pipeline.ask import AskResult, ask
 
 
 def register(sub: Any) -> None:
-    s = sub.add_parser("ask", help="check one PCTL question on the paper's models",
-                       description=__doc__)
+    s = sub.add_parser("ask", help="check one PCTL question on the paper's models", description=__doc__)
     s.add_argument("question", help="a P or R query, e.g. 'P=? [ F (r<10 & ah=2 & out=2) ]'")
     s.add_argument("--robot", action="append", default=[], help="robot (repeatable; default all)")
-    s.add_argument("--strategy", action="append", default=[],
-                   help="no-trust, single-round, multi-round or 0/1/2 (repeatable; default all)")
-    s.add_argument("--mix", action="append", type=float, default=[],
-                   help="design task mix P(nrm) (repeatable; default the paper's five)")
+    s.add_argument(
+        "--strategy",
+        action="append",
+        default=[],
+        help="no-trust, single-round, multi-round or 0/1/2 (repeatable; default all)",
+    )
+    s.add_argument(
+        "--mix",
+        action="append",
+        type=float,
+        default=[],
+        help="design task mix P(nrm) (repeatable; default the paper's five)",
+    )
     s.add_argument("--rounds", type=int, default=None, help="rounds N (default the paper's 100)")
-    s.add_argument("--sweep", type=Path, default=None,
-                   help="sweep file whose grid and parameters to use (default the paper's)")
-    s.add_argument("--engine", choices=("storm", "prism", "both"), default="storm",
-                   help="model checker (both: run both and cross-check, as elsewhere)")
+    s.add_argument(
+        "--sweep", type=Path, default=None, help="sweep file whose grid and parameters to use (default the paper's)"
+    )
+    s.add_argument(
+        "--engine",
+        choices=("storm", "prism", "both"),
+        default="storm",
+        help="model checker (both: run both and cross-check, as elsewhere)",
+    )
     s.add_argument("--json", action="store_true", help="print JSON instead of the table")
     s.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
-    res = ask(args.question, robots=args.robot, strategies=args.strategy, mixes=args.mix,
-              rounds=args.rounds, sweep_file=args.sweep, engine=args.engine)
+    res = ask(
+        args.question,
+        robots=args.robot,
+        strategies=args.strategy,
+        mixes=args.mix,
+        rounds=args.rounds,
+        sweep_file=args.sweep,
+        engine=args.engine,
+    )
     if args.json:
         print(json.dumps(res.to_json(), indent=1))
     else:
@@ -62,11 +82,15 @@ def table(res: AskResult) -> str:
     forms = sorted({a.form for a in res.answers})
     cached = sum(a.cached for a in res.answers)
     errors = [a for a in res.answers if a.result.error]
-    lines = [f"{res.question}   (N = {res.rounds} rounds; each model at its design mix p)",
-             fmt.format(*head), fmt.format(*["-" * w for w in widths])]
+    lines = [
+        f"{res.question}   (N = {res.rounds} rounds; each model at its design mix p)",
+        fmt.format(*head),
+        fmt.format(*["-" * w for w in widths]),
+    ]
     lines += [fmt.format(*row) for row in body]
-    lines.append(f"{len(res.answers)} points, checked on the {' and '.join(forms)} model"
-                 f"{'s' if len(forms) > 1 else ''} ({cached} cached) in {res.seconds:.1f} s")
-    lines += [f"  ERROR {a.robot} {a.strategy} p={a.design_mix:g} [{a.engine}]: {a.result.error}"
-              for a in errors[:3]]
+    lines.append(
+        f"{len(res.answers)} points, checked on the {' and '.join(forms)} model"
+        f"{'s' if len(forms) > 1 else ''} ({cached} cached) in {res.seconds:.1f} s"
+    )
+    lines += [f"  ERROR {a.robot} {a.strategy} p={a.design_mix:g} [{a.engine}]: {a.result.error}" for a in errors[:3]]
     return "\n".join(lines)

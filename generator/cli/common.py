@@ -16,8 +16,9 @@ from generator.pipeline.sweep import SweepSpec
 
 
 def params_arg(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--params", type=Path, default=DEFAULT_PARAMS,
-                   help=f"parameter file (default {DEFAULT_PARAMS.name})")
+    p.add_argument(
+        "--params", type=Path, default=DEFAULT_PARAMS, help=f"parameter file (default {DEFAULT_PARAMS.name})"
+    )
 
 
 def warn(message: str) -> None:
@@ -29,9 +30,11 @@ def report_missing(name: str, records: Sequence[Record], out_dir: Path) -> None:
     missing = [r for r in records if r.missing]
     if not missing:
         return
-    warn(f"sweep {name}: {len(missing)} of {len(records)} point(s) missing (their task "
-         f"failed permanently; the {len(records) - len(missing)} finished records are "
-         f"kept in {out_dir}):")
+    warn(
+        f"sweep {name}: {len(missing)} of {len(records)} point(s) missing (their task "
+        f"failed permanently; the {len(records) - len(missing)} finished records are "
+        f"kept in {out_dir}):"
+    )
     for r in missing:
         warn(f"  MISSING {r.label}: {r.error}")
 
@@ -45,6 +48,7 @@ def run_folder(spec: SweepSpec, results: Path | None) -> tuple[Path, str]:
     from generator.pipeline.evidence import results_folder, run_inputs
 
     default = sweep_results(spec.name, spec.source, results)
-    inputs = run_inputs(spec.params_file, load_params(spec.params_file).digest(), (),
-                        files=(spec.source, *spec.property_files))
+    inputs = run_inputs(
+        spec.params_file, load_params(spec.params_file).digest(), (), files=(spec.source, *spec.property_files)
+    )
     return results_folder(default, inputs, spec.name, results)

@@ -15,8 +15,7 @@ from generator.render.reference import REFERENCE, reference_stale, render_refere
 def register(sub: Any) -> None:
     s = sub.add_parser("docs", help="write docs/model-reference.md from the rendered models")
     params_arg(s)
-    s.add_argument("--check", action="store_true",
-                   help="fail if docs/model-reference.md differs from a fresh render")
+    s.add_argument("--check", action="store_true", help="fail if docs/model-reference.md differs from a fresh render")
     s.set_defaults(func=run)
 
 

@@ -15,10 +15,12 @@ from generator.pipeline.sweep import load_records, load_sweep
 
 def register(sub: Any) -> None:
     s = sub.add_parser("figures", help="draw results/figures")
-    s.add_argument("sweep_file", nargs="?", type=Path, default=None,
-                   help="the sweep whose records to read (default: the paper's)")
-    s.add_argument("--results", type=Path, default=None,
-                   help="default: the sweep's folder (results/, results/<sweep name>/)")
+    s.add_argument(
+        "sweep_file", nargs="?", type=Path, default=None, help="the sweep whose records to read (default: the paper's)"
+    )
+    s.add_argument(
+        "--results", type=Path, default=None, help="default: the sweep's folder (results/, results/<sweep name>/)"
+    )
     params_arg(s)
     s.set_defaults(func=run)
 

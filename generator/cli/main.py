@@ -11,8 +11,23 @@ import sys
 import threading
 from typing import Any, Callable, Sequence
 
-from generator.cli import (ask, beyond, bench, calibrate, check, diff, docs, figures, render,
-                           sensitivity, simulate, strategy, sweep, tables, verify)
+from generator.cli import (
+    ask,
+    beyond,
+    bench,
+    calibrate,
+    check,
+    diff,
+    docs,
+    figures,
+    render,
+    sensitivity,
+    simulate,
+    strategy,
+    sweep,
+    tables,
+    verify,
+)
 from generator.errors import HrcError, Interrupted
 
 
@@ -89,11 +104,13 @@ def _run(args: argparse.Namespace) -> int:
         # the reader went away (`hrc strategy --json | head`): stop quietly, and point
         # stdout at devnull so that the interpreter's final flush does not complain either
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
-        return 141                               # 128 + SIGPIPE, as a shell tool would
+        return 141  # 128 + SIGPIPE, as a shell tool would
     except KeyboardInterrupt as exc:
         signum = exc.signum if isinstance(exc, Interrupted) else int(signal.SIGINT)
-        print(f"hrc: interrupted ({signal.Signals(signum).name}); finished records are kept, "
-              "a rerun resumes", file=sys.stderr)
+        print(
+            f"hrc: interrupted ({signal.Signals(signum).name}); finished records are kept, a rerun resumes",
+            file=sys.stderr,
+        )
         return 128 + signum
 
 

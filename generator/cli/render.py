@@ -27,8 +27,7 @@ def run(args: argparse.Namespace) -> int:
         for p in problems:
             print(p, file=sys.stderr)
         if problems:
-            print(f"models/ is stale: {len(problems)} file(s); run `make models` and commit",
-                  file=sys.stderr)
+            print(f"models/ is stale: {len(problems)} file(s); run `make models` and commit", file=sys.stderr)
             return 1
         print(f"models/ matches a fresh render ({len(models)} files)")
         return 0

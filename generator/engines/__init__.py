@@ -8,5 +8,14 @@ from generator.engines.prism import PrismEngine
 from generator.engines.registry import engines_for, get_engine, point_checkers
 from generator.engines.storm import StormEngine
 
-__all__ = ["UNSUPPORTED", "CheckRun", "Engine", "PropertyResult", "PrismEngine", "StormEngine",
-           "engines_for", "get_engine", "point_checkers"]
+__all__ = [
+    "UNSUPPORTED",
+    "CheckRun",
+    "Engine",
+    "PropertyResult",
+    "PrismEngine",
+    "StormEngine",
+    "engines_for",
+    "get_engine",
+    "point_checkers",
+]

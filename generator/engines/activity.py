@@ -20,11 +20,11 @@ QUIET_SECONDS = 3.0
 
 @dataclass(frozen=True)
 class Activity:
-    engine: str              # "storm", "prism", ...
-    model: str               # the model file's name
-    phase: str               # "building", "property trust_end", "PRISM -exact at bound", ...
-    states: int | None       # model size, once known
-    started: float           # time.time() when the step began
+    engine: str  # "storm", "prism", ...
+    model: str  # the model file's name
+    phase: str  # "building", "property trust_end", "PRISM -exact at bound", ...
+    states: int | None  # model size, once known
+    started: float  # time.time() when the step began
 
     def line(self, now: float | None = None) -> str:
         """``prism: PRISM -exact at bound, 611,024 states, hrc_high_p0.5.pm, 42 s``."""

@@ -9,9 +9,24 @@ Errors that start with ``UNSUPPORTED:`` mean "this engine cannot answer this que
 
 from __future__ import annotations
 
-__all__ = ["AT_BOUND", "CheckRun", "Engine", "PropertyResult", "RESULT_KINDS", "TIMED_OUT", "UNSUPPORTED",
-           "error_result", "format_bounds", "format_number", "format_result", "result_to_json", "run_to_json",
-           "timed_out_result", "undeclared_label", "withdrawn_at_bound"]
+__all__ = [
+    "AT_BOUND",
+    "CheckRun",
+    "Engine",
+    "PropertyResult",
+    "RESULT_KINDS",
+    "TIMED_OUT",
+    "UNSUPPORTED",
+    "error_result",
+    "format_bounds",
+    "format_number",
+    "format_result",
+    "result_to_json",
+    "run_to_json",
+    "timed_out_result",
+    "undeclared_label",
+    "withdrawn_at_bound",
+]
 
 import math
 from collections.abc import Mapping, Sequence
@@ -138,8 +153,15 @@ def withdrawn_at_bound(r: "PropertyResult") -> bool:
 def error_result(prop: NamedProperty, message: str, *, seconds: float = 0.0) -> PropertyResult:
     """A result that carries an error instead of a value."""
     return PropertyResult(
-        name=prop.name, text=prop.text, value=None, exact=None, lower=None, upper=None,
-        kind="numeric", error=message, seconds=seconds,
+        name=prop.name,
+        text=prop.text,
+        value=None,
+        exact=None,
+        lower=None,
+        upper=None,
+        kind="numeric",
+        error=message,
+        seconds=seconds,
     )
 
 
@@ -162,8 +184,12 @@ TIMED_OUT = "timed out: "
 
 def timed_out_result(prop: NamedProperty, budget: float, why: str, *, seconds: float = 0.0) -> PropertyResult:
     """A result for a property the engine did not decide within its time budget."""
-    return replace(error_result(prop, f"{TIMED_OUT}{why} (time budget {budget:g} s per property; "
-                                      "--budget raises it)", seconds=seconds), timed_out=True)
+    return replace(
+        error_result(
+            prop, f"{TIMED_OUT}{why} (time budget {budget:g} s per property; --budget raises it)", seconds=seconds
+        ),
+        timed_out=True,
+    )
 
 
 def format_number(x: float) -> str:
@@ -217,20 +243,33 @@ def _json_value(v: object) -> object:
 
 def result_to_json(result: PropertyResult) -> dict[str, object]:
     return {
-        "name": result.name, "text": result.text, "value": _json_value(result.value), "exact": result.exact,
-        "lower": _json_value(result.lower), "upper": _json_value(result.upper), "kind": result.kind,
-        "error": result.error, "seconds": result.seconds, "note": result.note,
+        "name": result.name,
+        "text": result.text,
+        "value": _json_value(result.value),
+        "exact": result.exact,
+        "lower": _json_value(result.lower),
+        "upper": _json_value(result.upper),
+        "kind": result.kind,
+        "error": result.error,
+        "seconds": result.seconds,
+        "note": result.note,
         "timed_out": result.timed_out,
     }
 
 
 def run_to_json(run: CheckRun) -> dict[str, object]:
     return {
-        "engine": run.engine, "engine_version": run.engine_version,
+        "engine": run.engine,
+        "engine_version": run.engine_version,
         "constants": {k: _json_value(v) for k, v in run.constants.items()},
-        "constants_text": format_binding(run.constants), "model_type": run.model_type,
-        "states": run.states, "transitions": run.transitions, "choices": run.choices,
-        "observations": run.observations, "build_seconds": run.build_seconds,
-        "results": [result_to_json(r) for r in run.results], "notes": list(run.notes),
+        "constants_text": format_binding(run.constants),
+        "model_type": run.model_type,
+        "states": run.states,
+        "transitions": run.transitions,
+        "choices": run.choices,
+        "observations": run.observations,
+        "build_seconds": run.build_seconds,
+        "results": [result_to_json(r) for r in run.results],
+        "notes": list(run.notes),
         "precision": run.precision,
     }

@@ -20,19 +20,22 @@ from pathlib import Path
 from typing import Any, Mapping, Sequence
 
 from generator.engines.base import CheckRun, PropertyResult, withdrawn_at_bound
-from generator.engines.compact_translate import (INSTANT_REWARDS, Translation, Untranslatable,
-                                                 model_facts, reward_blocks,
-                                                 translate_property)
+from generator.engines.compact_translate import (
+    INSTANT_REWARDS,
+    Translation,
+    Untranslatable,
+    model_facts,
+    reward_blocks,
+    translate_property,
+)
 from generator.errors import EngineError
 from generator.props.files import expand_property_text
 from generator.props.pctl import classify
 
-__all__ = ["INSTANT_REWARDS", "Translation", "check_with_compact", "plan", "reward_blocks",
-           "translate"]
+__all__ = ["INSTANT_REWARDS", "Translation", "check_with_compact", "plan", "reward_blocks", "translate"]
 
 
-def translate(text: str, horizon: int, full_model_text: str,
-              compact_model_text: str | None = None) -> str | None:
+def translate(text: str, horizon: int, full_model_text: str, compact_model_text: str | None = None) -> str | None:
     """The compact-form text of a property whose value is the same number, or None (a
     property that needs the full model, or whose compact value is a complement: see
     :func:`plan`)."""
@@ -40,8 +43,9 @@ def translate(text: str, horizon: int, full_model_text: str,
     return t.text if t is not None and not t.complement else None
 
 
-def plan(text: str, full_model_text: str, compact_model_text: str | None = None, *,
-         horizon: int | None = None) -> Translation | None:
+def plan(
+    text: str, full_model_text: str, compact_model_text: str | None = None, *, horizon: int | None = None
+) -> Translation | None:
     """How a property of the full model is checked on the compact one (None: full model)."""
     try:
         facts = model_facts(full_model_text, compact_model_text)
@@ -59,15 +63,20 @@ def _complement(r: PropertyResult) -> PropertyResult:
     exact = r.exact
     if exact is not None and r.kind == "exact":
         exact = str(1 - Fraction(exact))
-    return dataclasses.replace(r, value=1 - r.value, exact=exact,
-                               lower=None if r.upper is None else 1 - r.upper,
-                               upper=None if r.lower is None else 1 - r.lower)
+    return dataclasses.replace(
+        r,
+        value=1 - r.value,
+        exact=exact,
+        lower=None if r.upper is None else 1 - r.upper,
+        upper=None if r.lower is None else 1 - r.lower,
+    )
 
 
 _FULL_FOR_QUALITATIVE = (
     "checked on the full model: a bound of 0 or 1 on an unbounded path, which the full model "
     "decides by prob0/prob1 precomputation; on the compact form the path is step-bounded and "
-    "this engine would compare a float with the bound")
+    "this engine would compare a float with the bound"
+)
 
 
 _FULL_AT_BOUND = "checked on the full model"
@@ -80,9 +89,18 @@ def _unbounded(text: str) -> bool:
     return q.path is not None and q.path.unbounded
 
 
-def check_with_compact(engine: Any, *, full_path: Path, full_text: str, compact_path: Path,
-                       horizon: int, properties: Sequence[Any], constants: Mapping[str, Any],
-                       exact: bool = False, compact_text: str | None = None) -> CheckRun:
+def check_with_compact(
+    engine: Any,
+    *,
+    full_path: Path,
+    full_text: str,
+    compact_path: Path,
+    horizon: int,
+    properties: Sequence[Any],
+    constants: Mapping[str, Any],
+    exact: bool = False,
+    compact_text: str | None = None,
+) -> CheckRun:
     """Check every property, translated ones on the compact model and the rest on the full
     one (one build for all of them), and merge the answers in the original order under
     their original texts. A bound of 0 or 1 on an unbounded path goes to the full model unless
@@ -96,31 +114,32 @@ def check_with_compact(engine: Any, *, full_path: Path, full_text: str, compact_
     except Untranslatable:
         facts = None
     plans = []
-    to_full: set[str] = set()   # translatable, but a bound of 0 or 1 this engine would compare as a float
+    to_full: set[str] = set()  # translatable, but a bound of 0 or 1 this engine would compare as a float
     by_graph = getattr(engine, "qualitative_by_graph", False)
     for p in properties:
         t = None
         if facts is not None:
             t = translate_property(expand_property_text(p, constants=constants), facts)
             if t is not None and t.qualitative_unbounded and not by_graph:
-                t = None     # see Translation.qualitative_unbounded: the full model decides it
+                t = None  # see Translation.qualitative_unbounded: the full model decides it
                 to_full.add(p.name)
         plans.append((p, t))
     cprops = [dataclasses.replace(p, text=t.text, declarations=()) for p, t in plans if t]
     fprops = [p for p, t in plans if t is None]
-    run_c = (engine.check(model=compact_path, properties=cprops, constants=constants, exact=exact)
-             if cprops else None)
-    run_f = (engine.check(model=full_path, properties=fprops, constants=constants, exact=exact)
-             if fprops else None)
+    run_c = engine.check(model=compact_path, properties=cprops, constants=constants, exact=exact) if cprops else None
+    run_f = engine.check(model=full_path, properties=fprops, constants=constants, exact=exact) if fprops else None
     # a verdict PRISM withdrew on the compact form (value at the bound; its exact engine has no
     # bounded until) is asked again on the full model, where the path is unbounded
-    retry = [p for p, t in plans if t and run_c is not None
-             and withdrawn_at_bound(run_c.result(p.name)) and _unbounded(p.text)]
+    retry = [
+        p
+        for p, t in plans
+        if t and run_c is not None and withdrawn_at_bound(run_c.result(p.name)) and _unbounded(p.text)
+    ]
     run_r = None
     if retry:
         try:
             run_r = engine.check(model=full_path, properties=retry, constants=constants, exact=exact)
-        except EngineError:     # the withdrawn verdicts stand
+        except EngineError:  # the withdrawn verdicts stand
             retry = []
     retried = {p.name for p in retry}
     results = []
@@ -135,30 +154,43 @@ def check_with_compact(engine: Any, *, full_path: Path, full_text: str, compact_
             if t.complement:
                 r = _complement(r)
             value_complement = t.complement and not isinstance(r.value, bool)  # a bound: flipped in t.text
-            note = (f"checked on the compact form as {'1 - ' if value_complement else ''}{t.text} "
-                    f"({t.rule})")
-            results.append(dataclasses.replace(r, text=p.text,
-                                               note=f"{r.note}; {note}" if r.note else note))
+            note = f"checked on the compact form as {'1 - ' if value_complement else ''}{t.text} ({t.rule})"
+            results.append(dataclasses.replace(r, text=p.text, note=f"{r.note}; {note}" if r.note else note))
         else:
             assert run_f is not None
             r = run_f.result(p.name)
             if p.name in to_full:
-                r = dataclasses.replace(r, note=f"{r.note}; {_FULL_FOR_QUALITATIVE}" if r.note
-                                        else _FULL_FOR_QUALITATIVE)
+                r = dataclasses.replace(
+                    r, note=f"{r.note}; {_FULL_FOR_QUALITATIVE}" if r.note else _FULL_FOR_QUALITATIVE
+                )
             results.append(r)
     built = run_c or run_f
     assert built is not None
-    notes = [f"compact form {compact_path.name}: {run_c.states} states, {run_c.transitions} "
-             f"transitions, {len(cprops)} properties" if run_c else "compact form: not used",
-             f"full form {full_path.name}: {run_f.states} states, {run_f.transitions} "
-             f"transitions, {len(fprops)} properties" if run_f else "full form: not built"]
+    notes = [
+        f"compact form {compact_path.name}: {run_c.states} states, {run_c.transitions} "
+        f"transitions, {len(cprops)} properties"
+        if run_c
+        else "compact form: not used",
+        f"full form {full_path.name}: {run_f.states} states, {run_f.transitions} transitions, {len(fprops)} properties"
+        if run_f
+        else "full form: not built",
+    ]
     if run_r is not None:
-        notes.append(f"full form {full_path.name}: {run_r.states} states, {len(retry)} "
-                     "properties at their bound on the compact form asked again")
-    return CheckRun(engine=built.engine, engine_version=built.engine_version,
-                    constants=dict(built.constants), states=built.states,
-                    transitions=built.transitions, choices=built.choices,
-                    observations=built.observations,
-                    build_seconds=sum(r.build_seconds for r in (run_c, run_f, run_r) if r),
-                    results=tuple(results), model_type=built.model_type, precision=built.precision,
-                    notes=tuple(notes) + tuple(n for r in (run_c, run_f, run_r) if r for n in r.notes))
+        notes.append(
+            f"full form {full_path.name}: {run_r.states} states, {len(retry)} "
+            "properties at their bound on the compact form asked again"
+        )
+    return CheckRun(
+        engine=built.engine,
+        engine_version=built.engine_version,
+        constants=dict(built.constants),
+        states=built.states,
+        transitions=built.transitions,
+        choices=built.choices,
+        observations=built.observations,
+        build_seconds=sum(r.build_seconds for r in (run_c, run_f, run_r) if r),
+        results=tuple(results),
+        model_type=built.model_type,
+        precision=built.precision,
+        notes=tuple(notes) + tuple(n for r in (run_c, run_f, run_r) if r for n in r.notes),
+    )

@@ -20,8 +20,18 @@ semantics, not in the solvers' rounding.
 
 from __future__ import annotations
 
-__all__ = ["Comparison", "CrossCheckOutcome", "STATUSES", "TOLERANCE", "Tolerance", "assert_runs_agree",
-           "compare_results", "compare_runs", "cross_check", "raise_on_mismatch"]
+__all__ = [
+    "Comparison",
+    "CrossCheckOutcome",
+    "STATUSES",
+    "TOLERANCE",
+    "Tolerance",
+    "assert_runs_agree",
+    "compare_results",
+    "compare_runs",
+    "cross_check",
+    "raise_on_mismatch",
+]
 
 import math
 from collections.abc import Mapping, Sequence
@@ -58,7 +68,9 @@ class Comparison:
     values: tuple[tuple[str, str], ...]  # (engine, formatted value)
     status: str  # one of STATUSES
     reason: str = ""
-    rel_diff: float | None = None  # |a - b| / max(|a|, |b|) of two numbers (0 when they overlap as ranges; None when both are within the absolute tolerance of 0)
+    rel_diff: float | None = (
+        None  # |a - b| / max(|a|, |b|) of two numbers (0 when they overlap as ranges; None when both are within the absolute tolerance of 0)
+    )
 
     def describe(self) -> str:
         where = format_binding(self.constants) or "no constants"
@@ -66,9 +78,14 @@ class Comparison:
         return f"{self.property} at {where}: {vals}" + (f"; {self.reason}" if self.reason else "")
 
     def to_json(self) -> dict[str, Any]:
-        return {"property": self.property, "constants": format_binding(self.constants),
-                "values": dict(self.values), "status": self.status, "reason": self.reason,
-                "rel_diff": self.rel_diff}
+        return {
+            "property": self.property,
+            "constants": format_binding(self.constants),
+            "values": dict(self.values),
+            "status": self.status,
+            "reason": self.reason,
+            "rel_diff": self.rel_diff,
+        }
 
 
 @dataclass(frozen=True)
@@ -100,12 +117,17 @@ class CrossCheckOutcome:
         return max(diffs, default=0.0)
 
     def to_json(self) -> dict[str, Any]:
-        return {"engines": list(self.engines), "tolerance": {"rel": self.tolerance.rel, "abs": self.tolerance.abs},
-                "status": "agree" if self.ok else "mismatch", "compared": len(self.comparisons),
-                "agree": len(self.of("agree")), "max_rel_diff": self.max_rel_diff,
-                "mismatches": [c.to_json() for c in self.mismatches],
-                "unsupported": [c.to_json() for c in self.of("unsupported")],
-                "both_error": [c.to_json() for c in self.of("both-error")]}
+        return {
+            "engines": list(self.engines),
+            "tolerance": {"rel": self.tolerance.rel, "abs": self.tolerance.abs},
+            "status": "agree" if self.ok else "mismatch",
+            "compared": len(self.comparisons),
+            "agree": len(self.of("agree")),
+            "max_rel_diff": self.max_rel_diff,
+            "mismatches": [c.to_json() for c in self.mismatches],
+            "unsupported": [c.to_json() for c in self.of("unsupported")],
+            "both_error": [c.to_json() for c in self.of("both-error")],
+        }
 
     def message(self, model: Path | str) -> str:
         bad = self.mismatches
@@ -126,8 +148,9 @@ def _range(r: PropertyResult) -> tuple[float, float] | None:
     return (lo if lo is not None else -math.inf), (hi if hi is not None else math.inf)
 
 
-def compare_results(a: PropertyResult, b: PropertyResult, *, rel_tol: float = TOLERANCE.rel,
-                    abs_tol: float = TOLERANCE.abs) -> tuple[str, str, float | None]:
+def compare_results(
+    a: PropertyResult, b: PropertyResult, *, rel_tol: float = TOLERANCE.rel, abs_tol: float = TOLERANCE.abs
+) -> tuple[str, str, float | None]:
     """(status, reason, relative difference) of two engines' results for one property."""
     if a.error is not None or b.error is not None:
         if a.error is not None and b.error is not None:
@@ -165,8 +188,9 @@ def compare_results(a: PropertyResult, b: PropertyResult, *, rel_tol: float = TO
     return "mismatch", f"differ by {gap:.3g} (tolerance {tol:.3g})", rel
 
 
-def compare_runs(runs_by_engine: Mapping[str, Sequence[CheckRun]], *, tolerance: Tolerance = TOLERANCE
-                 ) -> CrossCheckOutcome:
+def compare_runs(
+    runs_by_engine: Mapping[str, Sequence[CheckRun]], *, tolerance: Tolerance = TOLERANCE
+) -> CrossCheckOutcome:
     """Compare the first engine's runs with every other engine's, binding by binding and
     property by property (the union of both sides' property names)."""
     names = list(runs_by_engine)
@@ -185,17 +209,26 @@ def compare_runs(runs_by_engine: Mapping[str, Sequence[CheckRun]], *, tolerance:
                 if ra is None or rb is None:
                     have, lacking = (ref, other) if ra is not None else (other, ref)
                     shown = format_result(ra if ra is not None else rb)  # type: ignore[arg-type]
-                    out.append(Comparison(name, consts, ((have, shown), (lacking, "(missing)")), "mismatch",
-                                          f"{lacking} has no result for it"))
+                    out.append(
+                        Comparison(
+                            name,
+                            consts,
+                            ((have, shown), (lacking, "(missing)")),
+                            "mismatch",
+                            f"{lacking} has no result for it",
+                        )
+                    )
                     continue
                 status, reason, rel = compare_results(ra, rb, rel_tol=tolerance.rel, abs_tol=tolerance.abs)
-                out.append(Comparison(name, consts, ((ref, format_result(ra)), (other, format_result(rb))),
-                                      status, reason, rel))
+                out.append(
+                    Comparison(
+                        name, consts, ((ref, format_result(ra)), (other, format_result(rb))), status, reason, rel
+                    )
+                )
     return CrossCheckOutcome(tuple(names), tolerance, tuple(out))
 
 
-def raise_on_mismatch(model: Path | str, outcome: CrossCheckOutcome,
-                      runs: Mapping[str, Sequence[CheckRun]]) -> None:
+def raise_on_mismatch(model: Path | str, outcome: CrossCheckOutcome, runs: Mapping[str, Sequence[CheckRun]]) -> None:
     """Raise :class:`CrossCheckMismatch` (with ``.outcome``, ``.mismatches``, ``.runs``)."""
     if outcome.ok:
         return
@@ -207,8 +240,9 @@ def raise_on_mismatch(model: Path | str, outcome: CrossCheckOutcome,
     raise exc
 
 
-def assert_runs_agree(a: CheckRun, b: CheckRun, *, model: Path | str = "model",
-                      tolerance: Tolerance = TOLERANCE) -> CrossCheckOutcome:
+def assert_runs_agree(
+    a: CheckRun, b: CheckRun, *, model: Path | str = "model", tolerance: Tolerance = TOLERANCE
+) -> CrossCheckOutcome:
     """Compare two runs of the same binding (different engines); raise on a difference."""
     runs = {a.engine: [a], b.engine if b.engine != a.engine else f"{b.engine}#2": [b]}
     outcome = compare_runs(runs, tolerance=tolerance)

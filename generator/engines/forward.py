@@ -39,8 +39,10 @@ from generator.props.pctl import classify
 from generator.tolerances import THRESHOLD_GUARD
 
 NOTE = "forward propagation of the finite chain (floating point, no guaranteed bounds)"
-SHAPES = ('R{r}=? [ F "end" ] of the library\'s rewards, P=? [ F "end" ] and '
-          'P=? [ F "end" & trust op n | fa op n ] (or their threshold forms)')
+SHAPES = (
+    'R{r}=? [ F "end" ] of the library\'s rewards, P=? [ F "end" ] and '
+    'P=? [ F "end" & trust op n | fa op n ] (or their threshold forms)'
+)
 
 
 def _value(ev: Evaluation, text: str) -> float | None:
@@ -50,14 +52,13 @@ def _value(ev: Evaluation, text: str) -> float | None:
         return float(ev.values[REWARD_METRIC[q.reward]])
     rest = end_query(q, "P")
     if rest == ():
-        return 1.0          # every path of the finite model plays N rounds and ends
+        return 1.0  # every path of the finite model plays N rounds and ends
     cond = level_condition(rest) if rest else None
     if cond is None:
         return None
     var, holds = cond
     if var == "trust":
-        return float(sum(pr for h, pr in zip(TRUST_LEVELS, ev.trust_end_distribution)
-                         if holds(h)))
+        return float(sum(pr for h, pr in zip(TRUST_LEVELS, ev.trust_end_distribution) if holds(h)))
     return float(sum(pr for n, pr in enumerate(ev.fatigue_end_distribution) if holds(n)))
 
 
@@ -65,8 +66,7 @@ def _unsupported(prop: Any, why: str) -> PropertyResult:
     return error_result(prop, f"{UNSUPPORTED}{why}")
 
 
-def forward_properties(ev: Evaluation, properties: Sequence[Any], seconds: float
-                       ) -> list[PropertyResult]:
+def forward_properties(ev: Evaluation, properties: Sequence[Any], seconds: float) -> list[PropertyResult]:
     out = []
     for prop in properties:
         q = classify(prop.text)
@@ -77,18 +77,34 @@ def forward_properties(ev: Evaluation, properties: Sequence[Any], seconds: float
             v = _value(ev, q.value_text() or "")
             b = q.threshold_value
             if v is not None and abs(v - b) <= THRESHOLD_GUARD * max(1.0, abs(b)):
-                out.append(_unsupported(prop, f"the value {v:.12g} lies within "
-                                              f"{THRESHOLD_GUARD:g} of the bound {b:g}: {AT_BOUND} "
-                                              f"(--engine storm "
-                                              f"decides it exactly)"))
+                out.append(
+                    _unsupported(
+                        prop,
+                        f"the value {v:.12g} lies within "
+                        f"{THRESHOLD_GUARD:g} of the bound {b:g}: {AT_BOUND} "
+                        f"(--engine storm "
+                        f"decides it exactly)",
+                    )
+                )
                 continue
             value = None if v is None else bool(COMPARE_FLOAT[q.comparison](v, b))
         if value is None:
             out.append(_unsupported(prop, f"the forward engine answers only {SHAPES}"))
             continue
-        out.append(PropertyResult(name=prop.name, text=prop.text, value=value, exact=None,
-                                  lower=None, upper=None, kind="numeric", error=None,
-                                  seconds=seconds / max(1, len(properties)), note=NOTE))
+        out.append(
+            PropertyResult(
+                name=prop.name,
+                text=prop.text,
+                value=value,
+                exact=None,
+                lower=None,
+                upper=None,
+                kind="numeric",
+                error=None,
+                seconds=seconds / max(1, len(properties)),
+                note=NOTE,
+            )
+        )
     return out
 
 
@@ -98,8 +114,8 @@ class ForwardEngine:
     engine, it reads the point's tables and strategy, not the model file)."""
 
     name: str = "forward"
-    uses_compact = False      # it needs no PRISM text at all
-    statistical = False       # deterministic: same point, same numbers
+    uses_compact = False  # it needs no PRISM text at all
+    statistical = False  # deterministic: same point, same numbers
 
     def available(self) -> bool:
         return True
@@ -114,20 +130,29 @@ class ForwardEngine:
         # a function-local import: model.strategies is heavy (scipy.optimize) and only the
         # point's strategy table needs it
         from generator.model.strategies import strategy
+
         t0 = time.perf_counter()
         if point.exact:
-            results = tuple(_unsupported(p, "forward propagation is floating point; exact "
-                                            "arithmetic needs --engine storm")
-                            for p in point.properties)
+            results = tuple(
+                _unsupported(p, "forward propagation is floating point; exact arithmetic needs --engine storm")
+                for p in point.properties
+            )
             states = None
         else:
             table = strategy(point.tables, point.strategy, point.design_mix)
             ev = evaluate(point.tables, table, task_mix=point.task_mix)
             results = tuple(forward_properties(ev, point.properties, time.perf_counter() - t0))
             states = 2 * len(TRUST_LEVELS) * point.tables.n_est * ev.fatigue_states
-        return CheckRun(engine=self.name, engine_version=self.version(),
-                        constants=dict(point.constants), states=states, transitions=None,
-                        choices=None, observations=None, build_seconds=0.0, results=results,
-                        model_type="DTMC (forward propagation)",
-                        notes=(f"{NOTE}; states = (task, trust, estimate, fatigue) per round; "
-                               f"{time.perf_counter() - t0:.2f} s",))
+        return CheckRun(
+            engine=self.name,
+            engine_version=self.version(),
+            constants=dict(point.constants),
+            states=states,
+            transitions=None,
+            choices=None,
+            observations=None,
+            build_seconds=0.0,
+            results=results,
+            model_type="DTMC (forward propagation)",
+            notes=(f"{NOTE}; states = (task, trust, estimate, fatigue) per round; {time.perf_counter() - t0:.2f} s",),
+        )

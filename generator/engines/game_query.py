@@ -51,9 +51,9 @@ class GameQuery:
     bound: float
     lo: float
     hi: float
-    metric: str | None          # reward: the PathSamples metric
-    condition: Node | None      # probability: the state formula at the final state
-    reads: str                  # one line: what the formula is read as on the game
+    metric: str | None  # reward: the PathSamples metric
+    condition: Node | None  # probability: the state formula at the final state
+    reads: str  # one line: what the formula is read as on the game
 
     def quantity(self, s: PathSamples, rounds: int) -> np.ndarray:
         if self.kind == "reward":
@@ -72,10 +72,17 @@ def reward_ranges(tables: GameTables) -> dict[str, tuple[float, float]]:
             per_round += [base, base * (1 - f.lam * f.F_max) if human_works(ws) else base]
     acc = [tables.accuracy_reward(ws) for ws in PLAYED]
     levels = float(f.levels)
-    return {"time": (n * min(0.0, *per_round), n * max(per_round)),
-            "c_rate": (min(0.0, *acc), max(acc)), "trust": (1.0, 7.0), "trust_end": (1.0, 7.0),
-            "fatigue": (0.0, levels), "fatigue_end": (0.0, levels),
-            "checks": (0.0, float(n)), "rexec": (0.0, float(n)), "errors": (0.0, float(n))}
+    return {
+        "time": (n * min(0.0, *per_round), n * max(per_round)),
+        "c_rate": (min(0.0, *acc), max(acc)),
+        "trust": (1.0, 7.0),
+        "trust_end": (1.0, 7.0),
+        "fatigue": (0.0, levels),
+        "fatigue_end": (0.0, levels),
+        "checks": (0.0, float(n)),
+        "rexec": (0.0, float(n)),
+        "errors": (0.0, float(n)),
+    }
 
 
 def game_query(text: str, tables: GameTables) -> GameQuery:
@@ -85,8 +92,9 @@ def game_query(text: str, tables: GameTables) -> GameQuery:
     except PropertyFileError as exc:
         raise GameUnsupported(f"the formula does not parse: {exc}") from None
     if not isinstance(q, Query) or q.kind not in ("P", "R") or q.rel not in (">=", ">", "<=", "<"):
-        raise GameUnsupported("only a bounded P or R query (P>=b [...], R{\"r\"}<=b [...]) is a "
-                              "requirement the game can test")
+        raise GameUnsupported(
+            'only a bounded P or R query (P>=b [...], R{"r"}<=b [...]) is a requirement the game can test'
+        )
     if q.state_filter is not None:
         raise GameUnsupported("a state filter {...} in the query: the game starts in one state")
     try:
@@ -96,37 +104,52 @@ def game_query(text: str, tables: GameTables) -> GameQuery:
     path = q.path
     while isinstance(path, Unary) and path.op == "()":
         path = path.arg
-    if not isinstance(path, Temporal) or path.op != "F" or path.bound is not None \
-            or path.left is not None:
-        raise GameUnsupported(f"path formula {to_text(path)!r}: the game's paths keep their final "
-                              "state only, so only an unbounded F \"end\" or F \"end\" & phi "
-                              "is read on them")
+    if not isinstance(path, Temporal) or path.op != "F" or path.bound is not None or path.left is not None:
+        raise GameUnsupported(
+            f"path formula {to_text(path)!r}: the game's paths keep their final "
+            'state only, so only an unbounded F "end" or F "end" & phi '
+            "is read on them"
+        )
     conjuncts = _conjuncts(path.right)
     if Label(END) not in conjuncts:
-        raise GameUnsupported(f"target {to_text(path.right)!r} is not conjoined with \"end\": "
-                              "F phi would need phi at every state of the path, the game's "
-                              "paths keep their final state only")
+        raise GameUnsupported(
+            f'target {to_text(path.right)!r} is not conjoined with "end": '
+            "F phi would need phi at every state of the path, the game's "
+            "paths keep their final state only"
+        )
     rest = [c for c in conjuncts if c != Label(END)]
     if q.kind == "R":
         if rest:
-            raise GameUnsupported("a reward to F \"end\" & phi: a path may never reach phi "
-                                  "(infinite reward); the game reads R[F \"end\"] only")
+            raise GameUnsupported(
+                'a reward to F "end" & phi: a path may never reach phi '
+                '(infinite reward); the game reads R[F "end"] only'
+            )
         if not isinstance(q.reward, str):
-            raise GameUnsupported("an unnamed reward structure: name it, R{\"name\"}")
+            raise GameUnsupported('an unnamed reward structure: name it, R{"name"}')
         if q.reward not in REWARD_METRIC:
-            raise GameUnsupported(f"reward structure {q.reward!r} has no counterpart on the "
-                                  f"game's paths (known: {', '.join(REWARD_METRIC)})")
+            raise GameUnsupported(
+                f"reward structure {q.reward!r} has no counterpart on the "
+                f"game's paths (known: {', '.join(REWARD_METRIC)})"
+            )
         lo, hi = reward_ranges(tables)[q.reward]
         metric = REWARD_METRIC[q.reward]
-        return GameQuery("reward", q.rel, bound, lo, hi, metric, None,
-                         f"mean of the path's {metric} (reward {q.reward!r}), range "
-                         f"[{lo:g}, {hi:g}]")
+        return GameQuery(
+            "reward",
+            q.rel,
+            bound,
+            lo,
+            hi,
+            metric,
+            None,
+            f"mean of the path's {metric} (reward {q.reward!r}), range [{lo:g}, {hi:g}]",
+        )
     cond: Node = Lit(True, "true")
     for c in rest:
         cond = c if cond == Lit(True, "true") else Binary("&", cond, c)
     _check_state(cond)
-    return GameQuery("probability", q.rel, bound, 0.0, 1.0, None, cond,
-                     f"fraction of paths whose final state has {to_text(cond)}")
+    return GameQuery(
+        "probability", q.rel, bound, 0.0, 1.0, None, cond, f"fraction of paths whose final state has {to_text(cond)}"
+    )
 
 
 def _conjuncts(n: Node | None) -> list[Node]:
@@ -143,8 +166,10 @@ def _check_state(n: Node) -> None:
         return
     if isinstance(n, Ident):
         if n.name not in FINAL_VARIABLES + ("N",):
-            raise GameUnsupported(f"variable or formula {n.name!r}: the game's final state "
-                                  f"carries only {', '.join(FINAL_VARIABLES)} (and N)")
+            raise GameUnsupported(
+                f"variable or formula {n.name!r}: the game's final state "
+                f"carries only {', '.join(FINAL_VARIABLES)} (and N)"
+            )
         return
     if isinstance(n, Label):
         if n.name != END:
@@ -160,15 +185,28 @@ def _check_state(n: Node) -> None:
         for a in (n.cond, n.then, n.other):
             _check_state(a)
         return
-    raise GameUnsupported(f"{to_text(n)!r} in the target: only arithmetic, comparisons and "
-                          "Boolean connectives over the final state are read on the game")
+    raise GameUnsupported(
+        f"{to_text(n)!r} in the target: only arithmetic, comparisons and "
+        "Boolean connectives over the final state are read on the game"
+    )
 
 
 _OPS: dict[str, Any] = {
-    "+": np.add, "-": np.subtract, "*": np.multiply, "/": np.true_divide,
-    "&": np.logical_and, "|": np.logical_or, "=>": lambda a, b: np.logical_or(np.logical_not(a), b),
-    "<=>": np.equal, "=": np.equal, "!=": np.not_equal, "<": np.less, "<=": np.less_equal,
-    ">": np.greater, ">=": np.greater_equal}
+    "+": np.add,
+    "-": np.subtract,
+    "*": np.multiply,
+    "/": np.true_divide,
+    "&": np.logical_and,
+    "|": np.logical_or,
+    "=>": lambda a, b: np.logical_or(np.logical_not(a), b),
+    "<=>": np.equal,
+    "=": np.equal,
+    "!=": np.not_equal,
+    "<": np.less,
+    "<=": np.less_equal,
+    ">": np.greater,
+    ">=": np.greater_equal,
+}
 
 
 def _state(n: Node, s: PathSamples, rounds: int) -> Any:
@@ -178,12 +216,11 @@ def _state(n: Node, s: PathSamples, rounds: int) -> Any:
     if isinstance(n, Ident):
         return rounds if n.name in ("r", "N") else s.final[n.name]
     if isinstance(n, Label):
-        return True                     # "end": every path ends in it
+        return True  # "end": every path ends in it
     if isinstance(n, Unary):
         a = _state(n.arg, s, rounds)
         return a if n.op == "()" else (np.logical_not(a) if n.op == "!" else -a)
     if isinstance(n, Ite):
-        return np.where(_state(n.cond, s, rounds), _state(n.then, s, rounds),
-                        _state(n.other, s, rounds))
+        return np.where(_state(n.cond, s, rounds), _state(n.then, s, rounds), _state(n.other, s, rounds))
     assert isinstance(n, Binary)
     return _OPS[n.op](np.asarray(_state(n.left, s, rounds)), np.asarray(_state(n.right, s, rounds)))

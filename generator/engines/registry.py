@@ -19,8 +19,19 @@ checked by each.
 
 from __future__ import annotations
 
-__all__ = ["CHOICES", "CompactForm", "ENGINES", "FastPathChecker", "FullModelChecker", "PointChecker", "PointModel",
-           "engines_for", "get_engine", "point_checkers", "with_budget"]
+__all__ = [
+    "CHOICES",
+    "CompactForm",
+    "ENGINES",
+    "FastPathChecker",
+    "FullModelChecker",
+    "PointChecker",
+    "PointModel",
+    "engines_for",
+    "get_engine",
+    "point_checkers",
+    "with_budget",
+]
 
 import dataclasses
 from dataclasses import dataclass
@@ -43,11 +54,11 @@ ENGINES: dict[str, Callable[[], Engine]] = {"storm": StormEngine, "prism": Prism
 """Engines that check any PRISM model file."""
 
 CHOICES: dict[str, tuple[str, ...]] = {
-    "storm": ("storm",),            # stormpy: exact numerics or sound bounds (default)
-    "prism": ("prism",),            # the PRISM CLI
-    "both": ("storm", "prism"),     # both, cross-checked
-    "sim": ("sim",),                # statistical estimates (sweeps only)
-    "forward": ("forward",),        # forward propagation of the finite chain (sweeps only)
+    "storm": ("storm",),  # stormpy: exact numerics or sound bounds (default)
+    "prism": ("prism",),  # the PRISM CLI
+    "both": ("storm", "prism"),  # both, cross-checked
+    "sim": ("sim",),  # statistical estimates (sweeps only)
+    "forward": ("forward",),  # forward propagation of the finite chain (sweeps only)
 }
 """``--engine`` / ``[sweep] engine`` values and the engines each runs, first = primary."""
 
@@ -58,32 +69,32 @@ class CompactForm:
 
     path: Path
     text: str
-    horizon: int              # steps until "end"
+    horizon: int  # steps until "end"
 
 
 @dataclass(frozen=True)
 class PointModel:
     """Everything an engine may need to check one sweep point."""
 
-    model: Path                          # the full DTMC
+    model: Path  # the full DTMC
     model_text: str
     properties: tuple[NamedProperty, ...]
-    constants: Mapping[str, Any]         # x, p
+    constants: Mapping[str, Any]  # x, p
     exact: bool
-    tables: GameTables                   # the point's game (the simulator needs no model)
-    strategy: str                        # strategy model name
+    tables: GameTables  # the point's game (the simulator needs no model)
+    strategy: str  # strategy model name
     design_mix: float
     task_mix: float
-    compact: CompactForm | None = None   # rendered when a checker uses_compact
+    compact: CompactForm | None = None  # rendered when a checker uses_compact
     sim_paths: int = 10000
     sim_seed: int = 1
-    budget: float | None = None          # seconds per property (None: the engine's default)
+    budget: float | None = None  # seconds per property (None: the engine's default)
 
 
 class PointChecker(Protocol):
     name: str
-    uses_compact: bool        # the sweep renders the compact form for it
-    statistical: bool         # its answers depend on the sweep's paths and seed (record key)
+    uses_compact: bool  # the sweep renders the compact form for it
+    statistical: bool  # its answers depend on the sweep's paths and seed (record key)
 
     def available(self) -> bool: ...
 
@@ -125,12 +136,19 @@ class FastPathChecker(_OnEngine):
     def check_point(self, point: PointModel) -> CheckRun:
         engine = with_budget(self.engine, point.budget)
         if point.compact is None:
-            return engine.check(model=point.model, properties=point.properties,
-                                     constants=point.constants, exact=point.exact)
-        return check_with_compact(engine, full_path=point.model, full_text=point.model_text,
-                                  compact_path=point.compact.path, horizon=point.compact.horizon,
-                                  properties=point.properties, constants=point.constants,
-                                  exact=point.exact)
+            return engine.check(
+                model=point.model, properties=point.properties, constants=point.constants, exact=point.exact
+            )
+        return check_with_compact(
+            engine,
+            full_path=point.model,
+            full_text=point.model_text,
+            compact_path=point.compact.path,
+            horizon=point.compact.horizon,
+            properties=point.properties,
+            constants=point.constants,
+            exact=point.exact,
+        )
 
 
 @dataclass(frozen=True)
@@ -141,8 +159,9 @@ class FullModelChecker(_OnEngine):
     statistical = False
 
     def check_point(self, point: PointModel) -> CheckRun:
-        return with_budget(self.engine, point.budget).check(model=point.model, properties=point.properties,
-                                 constants=point.constants, exact=point.exact)
+        return with_budget(self.engine, point.budget).check(
+            model=point.model, properties=point.properties, constants=point.constants, exact=point.exact
+        )
 
 
 def with_budget(engine: Engine, budget: float | None) -> Engine:
@@ -191,8 +210,10 @@ def engines_for(choice: str) -> list[Engine]:
     """The model-file engines of ``choice`` (storm, prism, both), each available here."""
     names = _names(choice)
     if any(n not in ENGINES for n in names):
-        raise UnknownEngine(f"--engine {choice}: checks a sweep point's game, not a model file; "
-                            f"expected one of {', '.join(ENGINES)} or both")
+        raise UnknownEngine(
+            f"--engine {choice}: checks a sweep point's game, not a model file; "
+            f"expected one of {', '.join(ENGINES)} or both"
+        )
     engines = [get_engine(n) for n in names]
     _available(engines, choice)
     return engines

@@ -34,43 +34,84 @@ def _end_query(q: Query, operator: str) -> tuple[Node, ...] | None:
     return end_query(q, operator) if q.is_value_query else None
 
 
-def simulate_properties(tables: GameTables, table: StrategyTable, *, task_mix: float,
-                        properties: Sequence[object], paths: int = 10000, seed: int = 1,
-                        confidence: float = 0.95, belief: str = "finite",
-                        fatigue: str = "levels") -> list[PropertyResult]:
+def simulate_properties(
+    tables: GameTables,
+    table: StrategyTable,
+    *,
+    task_mix: float,
+    properties: Sequence[object],
+    paths: int = 10000,
+    seed: int = 1,
+    confidence: float = 0.95,
+    belief: str = "finite",
+    fatigue: str = "levels",
+) -> list[PropertyResult]:
     t0 = time.perf_counter()
-    sim = simulate(tables, table, task_mix=task_mix, paths=paths, seed=seed, belief=belief,
-                   fatigue=fatigue, confidence=confidence)
+    sim = simulate(
+        tables, table, task_mix=task_mix, paths=paths, seed=seed, belief=belief, fatigue=fatigue, confidence=confidence
+    )
     secs = time.perf_counter() - t0
-    note = (f"estimate: {paths} paths, seed {seed}, {confidence:.0%} CI, belief={belief}, "
-            f"fatigue={fatigue}")
+    note = f"estimate: {paths} paths, seed {seed}, {confidence:.0%} CI, belief={belief}, fatigue={fatigue}"
     out = []
     for prop in properties:
-        name, text = prop.name, prop.text   # type: ignore[attr-defined]
+        name, text = prop.name, prop.text  # type: ignore[attr-defined]
         est = None
         q = classify(text)
         if _end_query(q, "R") == () and q.reward in REWARD_METRIC:
             est = sim.estimates[REWARD_METRIC[q.reward]]
         rest = _end_query(q, "P")
         atom = level_atom(rest) if rest else None
-        if atom is not None and atom[1] == "=":   # `trust=n` / `fa=n`: the end distribution
+        if atom is not None and atom[1] == "=":  # `trust=n` / `fa=n`: the end distribution
             key = f"{'trust' if atom[0] == 'trust' else 'fatigue'}_end_{atom[2]}"
             est = sim.distribution.get(key)
         if rest == ():
-            out.append(PropertyResult(name=name, text=text, value=1.0, exact=None, lower=1.0,
-                                      upper=1.0, kind="estimate", error=None, seconds=0.0,
-                                      note=note + "; every simulated path plays N rounds"))
+            out.append(
+                PropertyResult(
+                    name=name,
+                    text=text,
+                    value=1.0,
+                    exact=None,
+                    lower=1.0,
+                    upper=1.0,
+                    kind="estimate",
+                    error=None,
+                    seconds=0.0,
+                    note=note + "; every simulated path plays N rounds",
+                )
+            )
             continue
         if est is None:
-            out.append(PropertyResult(name=name, text=text, value=None, exact=None, lower=None,
-                                      upper=None, kind="estimate", seconds=0.0, note=None,
-                                      error=f"{UNSUPPORTED}the simulation engine answers only "
-                                            f"R{{r}}=? [ F \"end\" ] and P=? [ F \"end\" & "
-                                            f"trust=n | fa=n ] of the library's rewards"))
+            out.append(
+                PropertyResult(
+                    name=name,
+                    text=text,
+                    value=None,
+                    exact=None,
+                    lower=None,
+                    upper=None,
+                    kind="estimate",
+                    seconds=0.0,
+                    note=None,
+                    error=f"{UNSUPPORTED}the simulation engine answers only "
+                    f'R{{r}}=? [ F "end" ] and P=? [ F "end" & '
+                    f"trust=n | fa=n ] of the library's rewards",
+                )
+            )
             continue
-        out.append(PropertyResult(name=name, text=text, value=est.mean, exact=None,
-                                  lower=est.lower, upper=est.upper, kind="estimate", error=None,
-                                  seconds=secs / max(1, len(properties)), note=note))
+        out.append(
+            PropertyResult(
+                name=name,
+                text=text,
+                value=est.mean,
+                exact=None,
+                lower=est.lower,
+                upper=est.upper,
+                kind="estimate",
+                error=None,
+                seconds=secs / max(1, len(properties)),
+                note=note,
+            )
+        )
     return out
 
 
@@ -81,8 +122,8 @@ class SimulationEngine:
     instead of reading the model file, ``paths`` paths with seed ``seed`` per point."""
 
     name: str = "sim"
-    uses_compact = False      # it needs no PRISM text at all
-    statistical = True        # its answers depend on the sweep's paths and seed
+    uses_compact = False  # it needs no PRISM text at all
+    statistical = True  # its answers depend on the sweep's paths and seed
 
     def available(self) -> bool:
         return True
@@ -96,12 +137,24 @@ class SimulationEngine:
     def check_point(self, point: Any) -> CheckRun:
         table = strategy(point.tables, point.strategy, point.design_mix)
         t0 = time.perf_counter()
-        results = simulate_properties(point.tables, table, task_mix=point.task_mix,
-                                      properties=point.properties, paths=point.sim_paths,
-                                      seed=point.sim_seed)
-        return CheckRun(engine=self.name, engine_version=self.version(),
-                        constants=dict(point.constants), states=None, transitions=None,
-                        choices=None, observations=None, build_seconds=0.0,
-                        results=tuple(results), model_type="DTMC (simulated)",
-                        notes=(f"statistical: {point.sim_paths} paths, seed {point.sim_seed}, "
-                               f"{time.perf_counter() - t0:.2f} s",))
+        results = simulate_properties(
+            point.tables,
+            table,
+            task_mix=point.task_mix,
+            properties=point.properties,
+            paths=point.sim_paths,
+            seed=point.sim_seed,
+        )
+        return CheckRun(
+            engine=self.name,
+            engine_version=self.version(),
+            constants=dict(point.constants),
+            states=None,
+            transitions=None,
+            choices=None,
+            observations=None,
+            build_seconds=0.0,
+            results=tuple(results),
+            model_type="DTMC (simulated)",
+            notes=(f"statistical: {point.sim_paths} paths, seed {point.sim_seed}, {time.perf_counter() - t0:.2f} s",),
+        )

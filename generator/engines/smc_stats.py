@@ -18,8 +18,22 @@ early the test stops.
 
 from __future__ import annotations
 
-__all__ = ["Bounds", "CLOPPER_PEARSON", "Decision", "EMPIRICAL_BERNSTEIN", "FAIL", "PASS", "PROBABILITY", "REWARD",
-           "UNDECIDED", "bounds", "cp_lower", "cp_upper", "decide", "eb_half_width"]
+__all__ = [
+    "Bounds",
+    "CLOPPER_PEARSON",
+    "Decision",
+    "EMPIRICAL_BERNSTEIN",
+    "FAIL",
+    "PASS",
+    "PROBABILITY",
+    "REWARD",
+    "UNDECIDED",
+    "bounds",
+    "cp_lower",
+    "cp_upper",
+    "decide",
+    "eb_half_width",
+]
 
 import math
 from dataclasses import dataclass
@@ -51,40 +65,42 @@ def eb_half_width(samples: np.ndarray, span: float, level: float) -> float:
     """One side of the empirical Bernstein bound at ``level`` for samples of range ``span``."""
     n = len(samples)
     log = math.log(2 / level)
-    var = float(samples.var(ddof=1)) if n > 1 else span ** 2
+    var = float(samples.var(ddof=1)) if n > 1 else span**2
     return math.sqrt(2 * var * log / n) + 7 * span * log / (3 * (n - 1))
 
 
 @dataclass(frozen=True)
 class Bounds:
     estimate: float
-    lower: float          # P(true < lower) <= lower_level
-    upper: float          # P(true > upper) <= upper_level
+    lower: float  # P(true < lower) <= lower_level
+    upper: float  # P(true > upper) <= upper_level
     lower_level: float
     upper_level: float
 
 
-def bounds(samples: np.ndarray, kind: str, lo: float, hi: float, lower_level: float,
-           upper_level: float) -> Bounds:
+def bounds(samples: np.ndarray, kind: str, lo: float, hi: float, lower_level: float, upper_level: float) -> Bounds:
     n = len(samples)
     if kind == PROBABILITY:
         k = int(np.count_nonzero(samples))
-        return Bounds(k / n, cp_lower(k, n, lower_level), cp_upper(k, n, upper_level),
-                      lower_level, upper_level)
+        return Bounds(k / n, cp_lower(k, n, lower_level), cp_upper(k, n, upper_level), lower_level, upper_level)
     m = float(samples.mean())
     span = hi - lo
-    return Bounds(m, max(lo, m - eb_half_width(samples, span, lower_level)),
-                  min(hi, m + eb_half_width(samples, span, upper_level)),
-                  lower_level, upper_level)
+    return Bounds(
+        m,
+        max(lo, m - eb_half_width(samples, span, lower_level)),
+        min(hi, m + eb_half_width(samples, span, upper_level)),
+        lower_level,
+        upper_level,
+    )
 
 
 @dataclass(frozen=True)
 class Decision:
-    status: str           # PASS | FAIL | UNDECIDED
+    status: str  # PASS | FAIL | UNDECIDED
     paths: int
     bounds: Bounds
     method: str
-    looks: int            # looks taken
+    looks: int  # looks taken
 
     @property
     def confidence(self) -> float:
@@ -92,9 +108,17 @@ class Decision:
         return 1 - SMC_ALPHA - SMC_BETA
 
 
-def decide(draw: Callable[[int, int], np.ndarray], kind: str, op: str, bound: float,
-           lo: float, hi: float, looks: tuple[int, ...] = SMC_LOOKS,
-           alpha: float = SMC_ALPHA, beta: float = SMC_BETA) -> Decision:
+def decide(
+    draw: Callable[[int, int], np.ndarray],
+    kind: str,
+    op: str,
+    bound: float,
+    lo: float,
+    hi: float,
+    looks: tuple[int, ...] = SMC_LOOKS,
+    alpha: float = SMC_ALPHA,
+    beta: float = SMC_BETA,
+) -> Decision:
     """The sequential test of ``mean op bound``: ``draw(batch_index, n)`` gives n new i.i.d.
     samples (batch i always the same for a given seed); at each look the passing side's bound
     is at level beta/K and the failing side's at alpha/K."""
@@ -103,7 +127,7 @@ def decide(draw: Callable[[int, int], np.ndarray], kind: str, op: str, bound: fl
     if not looks or any(b <= a for a, b in zip(looks, looks[1:])) or looks[0] < 2:
         raise ParameterError(f"smc: looks must be increasing path counts >= 2, got {looks}")
     K = len(looks)
-    upward = op in (">=", ">")          # the requirement is a lower bound on the mean
+    upward = op in (">=", ">")  # the requirement is a lower bound on the mean
     pass_level, fail_level = beta / K, alpha / K
     parts: list[np.ndarray] = []
     have = 0

@@ -22,8 +22,15 @@ measured by simulate.py (mode "exact") and reported.
 
 from __future__ import annotations
 
-__all__ = ["bayes_update", "canonical_belief", "estimate_grid", "estimator_table", "likelihood", "nearest_index",
-           "project"]
+__all__ = [
+    "bayes_update",
+    "canonical_belief",
+    "estimate_grid",
+    "estimator_table",
+    "likelihood",
+    "nearest_index",
+    "project",
+]
 
 from fractions import Fraction
 from functools import lru_cache
@@ -68,8 +75,7 @@ def likelihood(check_true: np.ndarray, kind: str) -> np.ndarray:
     raise ValueError(f"unknown observation kind {kind!r}")
 
 
-def bayes_update(belief: np.ndarray, check_true: np.ndarray, kind: str,
-                 matrix: np.ndarray) -> np.ndarray:
+def bayes_update(belief: np.ndarray, check_true: np.ndarray, kind: str, matrix: np.ndarray) -> np.ndarray:
     """Exact one-round filter step; works on a single belief (7,) or a batch (n, 7)."""
     post = belief * likelihood(check_true, kind)
     norm = post.sum(axis=-1, keepdims=True)
@@ -77,9 +83,9 @@ def bayes_update(belief: np.ndarray, check_true: np.ndarray, kind: str,
     return post @ matrix
 
 
-def estimator_table(params: Params, check_true: dict[str, np.ndarray],
-                    matrices: dict[str, np.ndarray]
-                    ) -> dict[tuple[str, str], tuple[dict[int, Fraction], ...]]:
+def estimator_table(
+    params: Params, check_true: dict[str, np.ndarray], matrices: dict[str, np.ndarray]
+) -> dict[tuple[str, str], tuple[dict[int, Fraction], ...]]:
     """(task, kind) -> for each estimate index e, the distribution of the next index."""
     grid = estimate_grid(params)
     den, sd = params.numerics.rounding_denominator, params.estimator.belief_sd

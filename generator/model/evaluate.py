@@ -31,10 +31,23 @@ from generator.model.params import TASKS
 from generator.model.strategies import StrategyTable
 from generator.model.trust import LEVELS
 
-METRICS = ("efficiency", "accuracy", "trust_end", "trust_mean", "fatigue_end", "fatigue_mean",
-           "checks", "rexec", "errors")
-_COUNTS = {"check_success": "checks", "check_failure": "checks", "quit": "rexec",
-           "unchecked_failure": "errors"}     # the model's rewards "checks", "rexec", "errors"
+METRICS = (
+    "efficiency",
+    "accuracy",
+    "trust_end",
+    "trust_mean",
+    "fatigue_end",
+    "fatigue_mean",
+    "checks",
+    "rexec",
+    "errors",
+)
+_COUNTS = {
+    "check_success": "checks",
+    "check_failure": "checks",
+    "quit": "rexec",
+    "unchecked_failure": "errors",
+}  # the model's rewards "checks", "rexec", "errors"
 
 
 @dataclass(frozen=True)
@@ -44,11 +57,17 @@ class Evaluation:
     fatigue_states: int
     values: dict[str, float]
     trust_end_distribution: tuple[float, ...]
-    fatigue_end_distribution: tuple[float, ...]   # P(level = n) after the last round
+    fatigue_end_distribution: tuple[float, ...]  # P(level = n) after the last round
 
 
-def evaluate(tables: GameTables, table: StrategyTable, *, task_mix: float,
-             chain: FatigueChain | None = None, rounds: int | None = None) -> Evaluation:
+def evaluate(
+    tables: GameTables,
+    table: StrategyTable,
+    *,
+    task_mix: float,
+    chain: FatigueChain | None = None,
+    rounds: int | None = None,
+) -> Evaluation:
     # One BLAS thread: the contractions are thin (7..25 x up to ~10^4), so OpenBLAS's
     # threads only contend, with each other and with the sweep's other jobs (measured on the
     # 2-core machine with spells, r = 2: 13.2 s with its default threads, 3.4 s with one).
@@ -56,17 +75,18 @@ def evaluate(tables: GameTables, table: StrategyTable, *, task_mix: float,
         return _evaluate(tables, table, task_mix=task_mix, chain=chain, rounds=rounds)
 
 
-def _evaluate(tables: GameTables, table: StrategyTable, *, task_mix: float,
-              chain: FatigueChain | None, rounds: int | None) -> Evaluation:
+def _evaluate(
+    tables: GameTables, table: StrategyTable, *, task_mix: float, chain: FatigueChain | None, rounds: int | None
+) -> Evaluation:
     p = tables.params
     n_rounds = rounds or p.rounds
     ch = chain or tables.fatigue_chain
     f = p.fatigue
     unit = f.F_max / f.levels
-    val = np.array([float(v) for v in ch.value]) / unit              # in levels
+    val = np.array([float(v) for v in ch.value]) / unit  # in levels
     lvl = np.array(ch.level)
     mats = {m: sparse.csr_matrix(ch.dense(m)).T.tocsr() for m in ("work", "rest")}  # (s', s)
-    strat = table.as_float()[:, :, lvl]                              # (task, est, s)
+    strat = table.as_float()[:, :, lvl]  # (task, est, s)
     q = np.array([tables.check_true[t] for t in TASKS], dtype=float)  # (task, h)
     mix = np.array([task_mix, 1.0 - task_mix])
     b0 = np.array(tables.b0, dtype=float)
@@ -76,8 +96,8 @@ def _evaluate(tables: GameTables, table: StrategyTable, *, task_mix: float,
     for _ in range(n_rounds):
         acc = {"work": np.zeros((7 * tables.n_est, ch.n)), "rest": np.zeros((7 * tables.n_est, ch.n))}
         for ti, task in enumerate(TASKS):
-            pe = strat[ti][None, :, :]                                # (1, e, s)
-            qq = q[ti][:, None, None]                                 # (h, 1, 1)
+            pe = strat[ti][None, :, :]  # (1, e, s)
+            qq = q[ti][:, None, None]  # (h, 1, 1)
             probs = tables.ws_probabilities(task, pe, qq)
             r0 = p.time_rewards[task]
             for ws in PLAYED:
@@ -85,9 +105,13 @@ def _evaluate(tables: GameTables, table: StrategyTable, *, task_mix: float,
                 mass = W.sum()
                 if mass == 0.0:
                     continue
-                base = {"check_success": r0.exec_check, "check_failure": r0.exec_check,
-                        "unchecked_success": r0.exec_quit, "unchecked_failure": r0.exec_quit,
-                        "quit": r0.quit_rexec}[ws]
+                base = {
+                    "check_success": r0.exec_check,
+                    "check_failure": r0.exec_check,
+                    "unchecked_success": r0.exec_quit,
+                    "unchecked_failure": r0.exec_quit,
+                    "quit": r0.quit_rexec,
+                }[ws]
                 if human_works(ws):
                     tot["efficiency"] += base * (mass - f.lam * unit * float(W.sum((0, 1)) @ val))
                 else:
@@ -99,10 +123,9 @@ def _evaluate(tables: GameTables, table: StrategyTable, *, task_mix: float,
                 kind = scenario_kind(ws)
                 T = tables.trust_np[f"{task}_{kind}"]
                 E = tables.estimator_np[(task, kind)]
-                W = np.tensordot(T, W, axes=(0, 0))                   # (h', e, s)
-                W = np.tensordot(E, W, axes=(0, 1))                   # (e', h', s)
-                acc["work" if human_works(ws) else "rest"] += (
-                    W.transpose(1, 0, 2).reshape(7 * tables.n_est, ch.n))
+                W = np.tensordot(T, W, axes=(0, 0))  # (h', e, s)
+                W = np.tensordot(E, W, axes=(0, 1))  # (e', h', s)
+                acc["work" if human_works(ws) else "rest"] += W.transpose(1, 0, 2).reshape(7 * tables.n_est, ch.n)
         new = sum((mats[m] @ acc[m].T).T for m in acc).reshape(7, tables.n_est, ch.n)
         D = mix[:, None, None, None] * new[None]
         tot["trust_mean"] += float(new.sum((1, 2)) @ LEVELS) / n_rounds
@@ -111,5 +134,11 @@ def _evaluate(tables: GameTables, table: StrategyTable, *, task_mix: float,
     fs = last.sum((0, 1))
     tot["fatigue_end"] = float(fs @ val)
     fdist = np.bincount(lvl, weights=fs, minlength=f.levels + 1)
-    return Evaluation(task_mix, ch.model, ch.n, {k: float(v) for k, v in tot.items()}, tuple(float(v) for v in last.sum((1, 2))),
-                      tuple(float(v) for v in fdist))
+    return Evaluation(
+        task_mix,
+        ch.model,
+        ch.n,
+        {k: float(v) for k, v in tot.items()},
+        tuple(float(v) for v in last.sum((1, 2))),
+        tuple(float(v) for v in fdist),
+    )

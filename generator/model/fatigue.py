@@ -32,9 +32,25 @@ the continuous curve with anchors, which measures this approximation.
 
 from __future__ import annotations
 
-__all__ = ["FatigueChain", "continuous_curve", "equivalent_time", "expected_level", "fatigue_chain", "level_chain",
-           "level_of", "level_tables", "level_value", "levels_of", "rest_curve", "rest_step", "spell_caps",
-           "spell_chain", "work_ceiling", "work_curve", "work_step"]
+__all__ = [
+    "FatigueChain",
+    "continuous_curve",
+    "equivalent_time",
+    "expected_level",
+    "fatigue_chain",
+    "level_chain",
+    "level_of",
+    "level_tables",
+    "level_value",
+    "levels_of",
+    "rest_curve",
+    "rest_step",
+    "spell_caps",
+    "spell_chain",
+    "work_ceiling",
+    "work_curve",
+    "work_step",
+]
 
 import math
 from dataclasses import dataclass
@@ -80,8 +96,8 @@ def equivalent_time(f: Fatigue, value: float) -> float:
     if value >= top:
         return math.inf
     base = _s(-f.k_work * f.t_half)
-    y = value / f.F_max + base          # = S(k_w (u - t_half))
-    if y >= 1.0:                        # rounding at the ceiling
+    y = value / f.F_max + base  # = S(k_w (u - t_half))
+    if y >= 1.0:  # rounding at the ceiling
         return math.inf
     return f.t_half + math.log(y / (1.0 - y)) / f.k_work
 
@@ -167,7 +183,7 @@ class FatigueChain:
     initial: int
     spells: tuple[tuple[int, int, int], ...] = ()
     anchor_step: Fraction = Fraction(0)
-    caps: tuple[tuple[int, ...], tuple[int, ...]] = ((), ())   # U(rest, z), U(work, z)
+    caps: tuple[tuple[int, ...], tuple[int, ...]] = ((), ())  # U(rest, z), U(work, z)
     curves: tuple[tuple[Fraction, ...], tuple[Fraction, ...]] = ((), ())  # d(u), g(u)
 
     @property
@@ -187,8 +203,14 @@ def level_chain(params: Params) -> FatigueChain:
     f = params.fatigue
     t = level_tables(params)
     unit = Fraction(repr(f.F_max)) / f.levels
-    return FatigueChain("levels", tuple(unit * l for l in range(f.levels + 1)),
-                        tuple(range(f.levels + 1)), t["work"], t["rest"], f.initial_level)
+    return FatigueChain(
+        "levels",
+        tuple(unit * l for l in range(f.levels + 1)),
+        tuple(range(f.levels + 1)),
+        t["work"],
+        t["rest"],
+        f.initial_level,
+    )
 
 
 def spell_caps(f: Fatigue, anchors: Sequence[float]) -> tuple[tuple[int, ...], tuple[int, ...]]:
@@ -248,14 +270,24 @@ def spell_chain(params: Params) -> FatigueChain:
         return out
 
     work_rows, rest_rows = [], []
-    for (m, z, u) in states:
+    for m, z, u in states:
         stay = {index[(m, z, min(u + 1, caps[m][z]))]: Fraction(1)}
         work_rows.append(stay if m == 1 else switch(m, z, u))
         rest_rows.append(stay if m == 0 else switch(m, z, u))
     vals = tuple(value(*s) for s in states)
     z0 = f.initial_level * f.anchors_per_level
-    return FatigueChain("spells", vals, tuple(level_of(f, v) for v in vals), tuple(work_rows),
-                        tuple(rest_rows), index[(0, z0, 0)], tuple(states), step, caps, (d, g))
+    return FatigueChain(
+        "spells",
+        vals,
+        tuple(level_of(f, v) for v in vals),
+        tuple(work_rows),
+        tuple(rest_rows),
+        index[(0, z0, 0)],
+        tuple(states),
+        step,
+        caps,
+        (d, g),
+    )
 
 
 def fatigue_chain(params: Params) -> FatigueChain:

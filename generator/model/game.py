@@ -28,6 +28,7 @@ from generator.model.quantise import quantise_prob
 from generator.model.trust import LEVELS, all_matrices
 
 from generator.model.vocabulary import WORK_STATES  # noqa: E402  (index = PRISM's `ws`)
+
 WS_CODE = {w: i for i, w in enumerate(WORK_STATES)}
 PLAYED = WORK_STATES[1:]
 
@@ -81,8 +82,9 @@ class GameTables:
     def check_pred(self) -> dict[str, tuple[Fraction, ...]]:
         """The robot's prediction S(f(task, h_pre)) * P0 at each estimate (exact)."""
         den = self.params.numerics.probability_denominator
-        return {t: tuple(quantise_prob(float(check_probability(self.params, t, m)), den)
-                         for m in self.grid) for t in TASKS}
+        return {
+            t: tuple(quantise_prob(float(check_probability(self.params, t, m)), den) for m in self.grid) for t in TASKS
+        }
 
     @cached_property
     def trust(self) -> dict[str, tuple[tuple[Fraction, ...], ...]]:
@@ -128,29 +130,39 @@ class GameTables:
     def time_reward(self, task: str, ws: str, level: int) -> float:
         """R_time = R_t0 + R_tf with R_tf = -R_t0 * lambda * F when the human works."""
         r0 = self.params.time_rewards[task]
-        base = {"check_success": r0.exec_check, "check_failure": r0.exec_check,
-                "unchecked_success": r0.exec_quit, "unchecked_failure": r0.exec_quit,
-                "quit": r0.quit_rexec}[ws]
+        base = {
+            "check_success": r0.exec_check,
+            "check_failure": r0.exec_check,
+            "unchecked_success": r0.exec_quit,
+            "unchecked_failure": r0.exec_quit,
+            "quit": r0.quit_rexec,
+        }[ws]
         if human_works(ws):
-            return base * (1.0 - self.params.fatigue.lam * fat.level_value(self.params.fatigue,
-                                                                             level))
+            return base * (1.0 - self.params.fatigue.lam * fat.level_value(self.params.fatigue, level))
         return base
 
     def accuracy_reward(self, ws: str) -> float:
         a = self.params.accuracy_rewards
-        return {"check_success": a.exec_check, "check_failure": a.exec_check,
-                "unchecked_success": a.exec_quit_success,
-                "unchecked_failure": a.exec_quit_failure, "quit": a.quit_rexec}[ws]
+        return {
+            "check_success": a.exec_check,
+            "check_failure": a.exec_check,
+            "unchecked_success": a.exec_quit_success,
+            "unchecked_failure": a.exec_quit_failure,
+            "quit": a.quit_rexec,
+        }[ws]
 
-    def ws_probabilities(self, task: str, x: np.ndarray | float, q: np.ndarray | float
-                         ) -> dict[str, np.ndarray]:
+    def ws_probabilities(self, task: str, x: np.ndarray | float, q: np.ndarray | float) -> dict[str, np.ndarray]:
         """P(work state) given P(exec)=x and P(check)=q (arrays broadcast)."""
         ps = float(self.p_success[task])
         x = np.asarray(x, dtype=float)
         q = np.asarray(q, dtype=float)
-        return {"check_success": x * q * ps, "check_failure": x * q * (1 - ps),
-                "unchecked_success": x * (1 - q) * ps,
-                "unchecked_failure": x * (1 - q) * (1 - ps), "quit": 1 - x}
+        return {
+            "check_success": x * q * ps,
+            "check_failure": x * q * (1 - ps),
+            "unchecked_success": x * (1 - q) * ps,
+            "unchecked_failure": x * (1 - q) * (1 - ps),
+            "quit": 1 - x,
+        }
 
 
 def _dense(rows: tuple[dict[int, Fraction], ...], n: int) -> np.ndarray:
@@ -166,5 +178,14 @@ def build_tables(params: Params, robot: str) -> GameTables:
     return GameTables(params, params.robot(robot))
 
 
-__all__ = ["GameTables", "build_tables", "WORK_STATES", "WS_CODE", "PLAYED", "scenario_kind",
-           "human_works", "robot_executes", "TRUST_LEVELS"]
+__all__ = [
+    "GameTables",
+    "build_tables",
+    "WORK_STATES",
+    "WS_CODE",
+    "PLAYED",
+    "scenario_kind",
+    "human_works",
+    "robot_executes",
+    "TRUST_LEVELS",
+]

@@ -29,5 +29,4 @@ def check_probability(params: Params, task: str, h: np.ndarray | float) -> np.nd
 def check_table(params: Params) -> dict[str, tuple[Fraction, ...]]:
     """Exact P(check) per task for true trust 1..7 (what the hidden human does)."""
     den = params.numerics.probability_denominator
-    return {t: tuple(quantise_prob(float(check_probability(params, t, h)), den)
-                     for h in TRUST_LEVELS) for t in TASKS}
+    return {t: tuple(quantise_prob(float(check_probability(params, t, h)), den) for h in TRUST_LEVELS) for t in TASKS}

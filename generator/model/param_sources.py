@@ -35,8 +35,8 @@ class Source:
     line: int
     tags: frozenset[str]
     comment: str
-    value: str = ""         # the value as written (a multi-line array joined on one line)
-    entry: bool = False     # an entry of an inline table (its table's key has its own Source)
+    value: str = ""  # the value as written (a multi-line array joined on one line)
+    entry: bool = False  # an entry of an inline table (its table's key has its own Source)
 
 
 def _split_comment(text: str) -> tuple[str, str]:
@@ -49,7 +49,7 @@ def _split_comment(text: str) -> tuple[str, str]:
         elif ch in "\"'":
             quote = ch
         elif ch == "#":
-            return text[:i].rstrip(), text[i + 1:].strip()
+            return text[:i].rstrip(), text[i + 1 :].strip()
     return text.rstrip(), ""
 
 
@@ -72,7 +72,7 @@ def sources(params_file: Path) -> dict[str, Source]:
     out: dict[str, Source] = {}
     lines = params_file.read_text().splitlines()
     section, section_tags, block = "", frozenset(), []
-    siblings: dict[str, frozenset[str]] = {}       # parent section -> its children's tags
+    siblings: dict[str, frozenset[str]] = {}  # parent section -> its children's tags
     i = 0
     while i < len(lines):
         n, line = i + 1, lines[i].strip()
@@ -89,7 +89,7 @@ def sources(params_file: Path) -> dict[str, Source]:
                 section_tags = frozenset(own)
                 if parent:
                     siblings[parent] = section_tags
-            else:   # no comment of its own: continue its siblings' (a dotted section)
+            else:  # no comment of its own: continue its siblings' (a dotted section)
                 section_tags = siblings.get(parent, frozenset())
             section, block = name, []
             continue
@@ -99,7 +99,7 @@ def sources(params_file: Path) -> dict[str, Source]:
             continue
         key, (value, comment) = m.group(1), _split_comment(m.group(2))
         comments = [comment]
-        while _balance(value) > 0 and i < len(lines):      # a multi-line array or table
+        while _balance(value) > 0 and i < len(lines):  # a multi-line array or table
             more, c = _split_comment(lines[i].strip())
             value, i = value + " " + more, i + 1
             comments.append(c)

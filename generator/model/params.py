@@ -7,9 +7,25 @@ silently to a default.
 
 from __future__ import annotations
 
-__all__ = ["AccuracyRewards", "Estimator", "FATIGUE_MODELS", "Fatigue", "Human", "Numerics", "Params", "Robot",
-           "SCENARIO_KINDS", "Strategy", "TASKS", "TRUST_LEVELS", "TimeRewards", "Trust", "TrustScenario",
-           "load_params", "parse_params"]
+__all__ = [
+    "AccuracyRewards",
+    "Estimator",
+    "FATIGUE_MODELS",
+    "Fatigue",
+    "Human",
+    "Numerics",
+    "Params",
+    "Robot",
+    "SCENARIO_KINDS",
+    "Strategy",
+    "TASKS",
+    "TRUST_LEVELS",
+    "TimeRewards",
+    "Trust",
+    "TrustScenario",
+    "load_params",
+    "parse_params",
+]
 
 import dataclasses
 import hashlib
@@ -88,9 +104,9 @@ class Fatigue:
     k_rest: float
     lam: float
     initial_level: int
-    model: str = "levels"          # "levels" | "spells" (generator/model/fatigue.py)
-    anchors_per_level: int = 1     # spells: grid points of F(t0) per level
-    saturation: float = 0.01       # spells: u stops counting within this of the limit
+    model: str = "levels"  # "levels" | "spells" (generator/model/fatigue.py)
+    anchors_per_level: int = 1  # spells: grid points of F(t0) per level
+    saturation: float = 0.01  # spells: u stops counting within this of the limit
 
 
 @dataclass(frozen=True)
@@ -205,8 +221,9 @@ class _Reader:
     def sub(self, key: str) -> "_Reader":
         return _Reader(self.source, self.get(key), self._name(key))
 
-    def number(self, key: str, lo: float = -math.inf, hi: float = math.inf,
-               lo_open: bool = False, what: str | None = None) -> float:
+    def number(
+        self, key: str, lo: float = -math.inf, hi: float = math.inf, lo_open: bool = False, what: str | None = None
+    ) -> float:
         v = self.get(key)
         if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
             raise self.fail(key, what or "a finite number", v)
@@ -242,8 +259,7 @@ class _Reader:
         extra = sorted(set(self.table) - self.used)
         if extra:
             raise ParameterError(
-                f"{self.source}: unknown key '{self._name(extra[0])}'; "
-                f"expected only {sorted(self.used)}"
+                f"{self.source}: unknown key '{self._name(extra[0])}'; expected only {sorted(self.used)}"
             )
 
 
@@ -266,14 +282,16 @@ def parse_params(raw: Mapping[str, Any], *, source: str = "<params>") -> Params:
     time_rewards: dict[str, TimeRewards] = {}
     for t in TASKS:
         r = tr.sub(t)
-        time_rewards[t] = TimeRewards(r.number("exec_check", 0), r.number("exec_quit", 0),
-                                      r.number("quit_rexec", 0))
+        time_rewards[t] = TimeRewards(r.number("exec_check", 0), r.number("exec_quit", 0), r.number("quit_rexec", 0))
         r.done()
     tr.done()
     ar = rew.sub("accuracy")
-    acc = AccuracyRewards(*(ar.number(k, 0, 1, what="0 or 1 (or a credit in [0, 1])")
-                            for k in ("exec_check", "quit_rexec", "exec_quit_success",
-                                      "exec_quit_failure")))
+    acc = AccuracyRewards(
+        *(
+            ar.number(k, 0, 1, what="0 or 1 (or a credit in [0, 1])")
+            for k in ("exec_check", "quit_rexec", "exec_quit_success", "exec_quit_failure")
+        )
+    )
     ar.done()
     rew.done()
 
@@ -293,9 +311,11 @@ def parse_params(raw: Mapping[str, Any], *, source: str = "<params>") -> Params:
 
     tru = top.sub("trust")
     b0 = tru.get("initial_belief")
-    if (not isinstance(b0, list) or len(b0) != 7
-            or any(isinstance(v, bool) or not isinstance(v, (int, float)) or not 0 <= v <= 1
-                   for v in b0)):
+    if (
+        not isinstance(b0, list)
+        or len(b0) != 7
+        or any(isinstance(v, bool) or not isinstance(v, (int, float)) or not 0 <= v <= 1 for v in b0)
+    ):
         raise tru.fail("initial_belief", "a list of 7 probabilities (trust 1..7)", b0)
     if abs(sum(b0) - 1.0) > SAME_FLOAT:
         raise tru.fail("initial_belief", f"probabilities summing to 1 (they sum to {sum(b0)!r})")
@@ -310,37 +330,43 @@ def parse_params(raw: Mapping[str, Any], *, source: str = "<params>") -> Params:
                 s.number("alpha", -10, 10, what="a trust persistence in [-10, 10]"),
                 s.number("beta", -100, 100, what="a trust offset in [-100, 100] levels"),
                 s.number("sigma", 0.01, 100, what="a standard deviation in [0.01, 100] levels"),
-                s.string("source"))
+                s.string("source"),
+            )
             s.done()
     sc.done()
     tru.done()
     trust = Trust(tuple(float(v) for v in b0), scenarios)
 
     es = top.sub("estimator")
-    estimator = Estimator(es.integer("resolution", 1, 20),
-                          es.number("belief_sd", 0.01, 100,
-                                    what="a belief width in [0.01, 100] trust levels"))
+    estimator = Estimator(
+        es.integer("resolution", 1, 20),
+        es.number("belief_sd", 0.01, 100, what="a belief width in [0.01, 100] trust levels"),
+    )
     es.done()
 
     fa = top.sub("fatigue")
     # rates are per round: above 10 a curve saturates within a tenth of a round
-    fatigue = Fatigue(fa.number("F_max", 0, 1e6, lo_open=True, what="a maximum in (0, 1e6]"),
-                      fa.integer("levels", 1, 200),
-                      fa.number("k_work", 0, 10, lo_open=True, what="a rate per round in (0, 10]"),
-                      fa.number("t_half", 0, 1e6, what="a number of rounds in [0, 1e6]"),
-                      fa.number("k_rest", 0, 10, lo_open=True, what="a rate per round in (0, 10]"),
-                      fa.number("lambda", 0), 0)
-    fatigue = dataclasses.replace(fatigue, initial_level=fa.integer("initial_level", 0,
-                                                                     fatigue.levels))
+    fatigue = Fatigue(
+        fa.number("F_max", 0, 1e6, lo_open=True, what="a maximum in (0, 1e6]"),
+        fa.integer("levels", 1, 200),
+        fa.number("k_work", 0, 10, lo_open=True, what="a rate per round in (0, 10]"),
+        fa.number("t_half", 0, 1e6, what="a number of rounds in [0, 1e6]"),
+        fa.number("k_rest", 0, 10, lo_open=True, what="a rate per round in (0, 10]"),
+        fa.number("lambda", 0),
+        0,
+    )
+    fatigue = dataclasses.replace(fatigue, initial_level=fa.integer("initial_level", 0, fatigue.levels))
     model = fa.string("model")
     if model not in FATIGUE_MODELS:
         raise fa.fail("model", f"one of {list(FATIGUE_MODELS)}", model)
-    fatigue = dataclasses.replace(fatigue, model=model,
-                                  anchors_per_level=fa.integer("anchors_per_level", 1, 100),
-                                  saturation=fa.positive("saturation"))
+    fatigue = dataclasses.replace(
+        fatigue,
+        model=model,
+        anchors_per_level=fa.integer("anchors_per_level", 1, 100),
+        saturation=fa.positive("saturation"),
+    )
     if fatigue.lam * fatigue.F_max >= 1:
-        raise fa.fail("lambda", f"lambda*F_max < 1 so that rewards stay positive "
-                                f"(F_max={fatigue.F_max})", fatigue.lam)
+        raise fa.fail("lambda", f"lambda*F_max < 1 so that rewards stay positive (F_max={fatigue.F_max})", fatigue.lam)
     fa.done()
 
     st = top.sub("strategy")
@@ -351,38 +377,60 @@ def parse_params(raw: Mapping[str, Any], *, source: str = "<params>") -> Params:
     st.done()
 
     nu = top.sub("numerics")
-    numerics = Numerics(nu.integer("probability_denominator", 10, 10**12),
-                        nu.integer("rounding_denominator", 10, 10**12))
+    numerics = Numerics(
+        nu.integer("probability_denominator", 10, 10**12), nu.integer("rounding_denominator", 10, 10**12)
+    )
     nu.done()
     top.done()
 
-    return Params(source, rounds, e_p, tuple(float(m) for m in mixes_raw), time_rewards, acc,
-                  robots, human, trust, estimator, fatigue, strategy, numerics)
+    return Params(
+        source,
+        rounds,
+        e_p,
+        tuple(float(m) for m in mixes_raw),
+        time_rewards,
+        acc,
+        robots,
+        human,
+        trust,
+        estimator,
+        fatigue,
+        strategy,
+        numerics,
+    )
 
 
 def _to_raw(params: Params) -> dict[str, Any]:
     """Inverse of parse_params (same layout as the TOML file)."""
     return {
-        "game": {"rounds": params.rounds, "accuracy_requirement": params.accuracy_requirement,
-                 "design_task_mixes": list(params.design_task_mixes)},
+        "game": {
+            "rounds": params.rounds,
+            "accuracy_requirement": params.accuracy_requirement,
+            "design_task_mixes": list(params.design_task_mixes),
+        },
         "rewards": {
             "time": {t: dataclasses.asdict(r) for t, r in params.time_rewards.items()},
             "accuracy": dataclasses.asdict(params.accuracy_rewards),
         },
-        "robots": {n: {"description": r.description, "p_success": dict(r.p_success)}
-                   for n, r in params.robots.items()},
+        "robots": {n: {"description": r.description, "p_success": dict(r.p_success)} for n, r in params.robots.items()},
         "human": {"k": params.human.k, "c": dict(params.human.c), "P0": dict(params.human.P0)},
-        "trust": {"initial_belief": list(params.trust.initial_belief),
-                  "scenarios": {k: dataclasses.asdict(s)
-                                for k, s in params.trust.scenarios.items()}},
+        "trust": {
+            "initial_belief": list(params.trust.initial_belief),
+            "scenarios": {k: dataclasses.asdict(s) for k, s in params.trust.scenarios.items()},
+        },
         "estimator": dataclasses.asdict(params.estimator),
-        "fatigue": {"F_max": params.fatigue.F_max, "levels": params.fatigue.levels,
-                    "k_work": params.fatigue.k_work, "t_half": params.fatigue.t_half,
-                    "k_rest": params.fatigue.k_rest, "lambda": params.fatigue.lam,
-                    "initial_level": params.fatigue.initial_level,
-                    "model": params.fatigue.model,
-                    "anchors_per_level": params.fatigue.anchors_per_level,
-                    "saturation": params.fatigue.saturation},
+        "fatigue": {
+            "F_max": params.fatigue.F_max,
+            "levels": params.fatigue.levels,
+            "k_work": params.fatigue.k_work,
+            "t_half": params.fatigue.t_half,
+            "k_rest": params.fatigue.k_rest,
+            "lambda": params.fatigue.lam,
+            "initial_level": params.fatigue.initial_level,
+            "model": params.fatigue.model,
+            "anchors_per_level": params.fatigue.anchors_per_level,
+            "saturation": params.fatigue.saturation,
+        },
         "strategy": dataclasses.asdict(params.strategy),
         "numerics": dataclasses.asdict(params.numerics),
     }

@@ -40,7 +40,7 @@ def quantise_row(row: Sequence[float], denominator: int) -> tuple[Fraction, ...]
     for i in order[:missing]:
         base[i] += 1
     if missing < 0:  # only through the QUANTISE_GUARD; take units back from the smallest remainders
-        for i in sorted(range(arr.size), key=lambda i: (rema[i], i))[: -missing]:
+        for i in sorted(range(arr.size), key=lambda i: (rema[i], i))[:-missing]:
             base[i] -= 1
     return tuple(Fraction(int(b), denominator) for b in base)
 

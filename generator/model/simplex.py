@@ -29,7 +29,7 @@ import numpy as np
 
 from generator.model.belief import bayes_update
 
-ZERO_WEIGHT = 1e-12   # a barycentric weight below this is a vertex the belief does not reach
+ZERO_WEIGHT = 1e-12  # a barycentric weight below this is a vertex the belief does not reach
 
 
 def _cumulative(belief: np.ndarray, denominator: int) -> np.ndarray:
@@ -47,24 +47,24 @@ def vertices(belief: np.ndarray, denominator: int) -> tuple[np.ndarray, np.ndarr
     b = np.atleast_2d(np.asarray(belief, dtype=float))
     n, k = b.shape
     y = _cumulative(b, denominator)
-    y[:, 0] = denominator                     # exact: the tail sum of all of b
-    y[:, 1:] = np.minimum(y[:, 1:], denominator)   # a belief summing to 1 + 1 ulp
+    y[:, 0] = denominator  # exact: the tail sum of all of b
+    y[:, 1:] = np.minimum(y[:, 1:], denominator)  # a belief summing to 1 + 1 ulp
     v = np.floor(y + 1e-12)
     d = np.clip(y - v, 0.0, 1.0)
     d[:, 0] = 0.0
     key = d.copy()
-    key[:, 0] = -1.0                                     # y_1 = D is never stepped: last
-    order = np.argsort(-key, axis=1, kind="stable")      # p(1), p(2), ...: decreasing d
-    ds = np.take_along_axis(d, order, axis=1)            # sorted, ds[:, -1] == d_1 == 0
+    key[:, 0] = -1.0  # y_1 = D is never stepped: last
+    order = np.argsort(-key, axis=1, kind="stable")  # p(1), p(2), ...: decreasing d
+    ds = np.take_along_axis(d, order, axis=1)  # sorted, ds[:, -1] == d_1 == 0
     weights = np.empty((n, k))
     weights[:, 0] = 1.0 - ds[:, 0]
     weights[:, 1:] = ds[:, :-1] - ds[:, 1:]
     steps = np.zeros((n, k, k))
     rows = np.arange(n)
-    for j in range(1, k):                                # vertex j = vertex j-1 + e_p(j)
+    for j in range(1, k):  # vertex j = vertex j-1 + e_p(j)
         steps[:, j] = steps[:, j - 1]
         steps[rows, j, order[:, j - 1]] += 1.0
-    ys = v[:, None, :] + steps                           # (n, vertex, coordinate)
+    ys = v[:, None, :] + steps  # (n, vertex, coordinate)
     counts = ys - np.concatenate([ys[:, :, 1:], np.zeros((n, k, 1))], axis=2)
     return np.rint(counts).astype(np.int64), weights
 
@@ -84,7 +84,7 @@ def sample(rng: np.random.Generator, belief: np.ndarray, denominator: int) -> np
     """One grid belief per row, drawn with the split's weights: E[result] = belief."""
     counts, weights = vertices(belief, denominator)
     cum = np.cumsum(weights, axis=1)
-    cum /= cum[:, -1:]          # ends at 1 exactly: u < 1 never lands past the last weight
+    cum /= cum[:, -1:]  # ends at 1 exactly: u < 1 never lands past the last weight
     u = rng.random(len(cum))[:, None]
     pick = np.minimum((u >= cum).sum(axis=1), cum.shape[1] - 1)
     return counts[np.arange(len(pick)), pick] / denominator
@@ -97,12 +97,12 @@ def _encode(counts: np.ndarray, denominator: int) -> np.ndarray:
 
 def _decode(codes: np.ndarray, denominator: int, k: int = 7) -> np.ndarray:
     base = denominator + 1
-    return np.stack([(codes // base ** i) % base for i in range(k)], axis=1)
+    return np.stack([(codes // base**i) % base for i in range(k)], axis=1)
 
 
-def reachable(initial: Iterable[float], denominator: int,
-              updates: Mapping[str, tuple[np.ndarray, str, np.ndarray]], rounds: int
-              ) -> int:
+def reachable(
+    initial: Iterable[float], denominator: int, updates: Mapping[str, tuple[np.ndarray, str, np.ndarray]], rounds: int
+) -> int:
     """How many grid beliefs any strategy can reach within `rounds` rounds: the split of the
     initial belief, then every update (name -> (P(check | h), kind, trust matrix)) applied
     to every belief reached so far, each result split again (breadth first)."""
@@ -117,6 +117,6 @@ def reachable(initial: Iterable[float], denominator: int,
         for check_true, kind, matrix in updates.values():
             counts, weights = vertices(bayes_update(b, check_true, kind, matrix), denominator)
             found.append(_encode(counts[weights > ZERO_WEIGHT], denominator))
-        frontier = np.setdiff1d(np.concatenate(found), seen)     # unique, sorted
+        frontier = np.setdiff1d(np.concatenate(found), seen)  # unique, sorted
         seen = np.union1d(seen, frontier)
     return len(seen)

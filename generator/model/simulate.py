@@ -30,8 +30,16 @@ Estimates carry normal-approximation confidence intervals (default 95 %).
 
 from __future__ import annotations
 
-__all__ = ["BELIEF_MODES", "Estimate", "FATIGUE_MODES", "METRICS", "PathSamples", "SimulationResult", "simulate",
-           "simulate_paths"]
+__all__ = [
+    "BELIEF_MODES",
+    "Estimate",
+    "FATIGUE_MODES",
+    "METRICS",
+    "PathSamples",
+    "SimulationResult",
+    "simulate",
+    "simulate_paths",
+]
 
 from dataclasses import dataclass, field
 from numbers import Integral
@@ -50,8 +58,17 @@ from generator.model.trust import LEVELS
 
 BELIEF_MODES = ("finite", "exact", "exact-split", "simplex")
 FATIGUE_MODES = ("levels", "spells", "continuous")
-METRICS = ("efficiency", "accuracy", "trust_end", "trust_mean", "fatigue_end", "fatigue_mean",
-           "checks", "rexec", "errors")
+METRICS = (
+    "efficiency",
+    "accuracy",
+    "trust_end",
+    "trust_mean",
+    "fatigue_end",
+    "fatigue_mean",
+    "checks",
+    "rexec",
+    "errors",
+)
 
 
 @dataclass(frozen=True)
@@ -86,11 +103,18 @@ class SimulationResult:
     distribution: dict[str, Estimate] = field(default_factory=dict)
 
     def to_json(self) -> dict:
-        return {"paths": self.paths, "seed": self.seed, "belief": self.belief,
-                "fatigue": self.fatigue, "task_mix": self.task_mix,
-                "estimates": {k: {"mean": e.mean, "half_width": e.half_width,
-                                  "confidence": e.confidence} for k, e in self.estimates.items()},
-                "trust_end_distribution": list(self.trust_end_distribution)}
+        return {
+            "paths": self.paths,
+            "seed": self.seed,
+            "belief": self.belief,
+            "fatigue": self.fatigue,
+            "task_mix": self.task_mix,
+            "estimates": {
+                k: {"mean": e.mean, "half_width": e.half_width, "confidence": e.confidence}
+                for k, e in self.estimates.items()
+            },
+            "trust_end_distribution": list(self.trust_end_distribution),
+        }
 
 
 def _sample_rows(rng: np.random.Generator, cum: np.ndarray) -> np.ndarray:
@@ -123,48 +147,76 @@ class PathSamples:
         return len(next(iter(self.metrics.values())))
 
 
-def simulate(tables: GameTables, table: StrategyTable, *, task_mix: float, paths: int = 10000,
-             seed: int = 1, belief: str = "finite", fatigue: str = "levels",
-             confidence: float = 0.95, rounds: int | None = None,
-             simplex_denominator: int | None = None) -> SimulationResult:
-    s = simulate_paths(tables, table, task_mix=task_mix, paths=paths, seed=seed, belief=belief,
-                       fatigue=fatigue, rounds=rounds, simplex_denominator=simplex_denominator)
+def simulate(
+    tables: GameTables,
+    table: StrategyTable,
+    *,
+    task_mix: float,
+    paths: int = 10000,
+    seed: int = 1,
+    belief: str = "finite",
+    fatigue: str = "levels",
+    confidence: float = 0.95,
+    rounds: int | None = None,
+    simplex_denominator: int | None = None,
+) -> SimulationResult:
+    s = simulate_paths(
+        tables,
+        table,
+        task_mix=task_mix,
+        paths=paths,
+        seed=seed,
+        belief=belief,
+        fatigue=fatigue,
+        rounds=rounds,
+        simplex_denominator=simplex_denominator,
+    )
     M, f = s.paths, tables.params.fatigue
     h, lvl = s.final["trust"] - 1, s.final["fa"]
     z = NormalDist().inv_cdf(0.5 + confidence / 2)
-    est_out = {k: Estimate(float(v.mean()), float(z * v.std(ddof=1) / np.sqrt(M)), confidence)
-               for k, v in s.metrics.items()}
+    est_out = {
+        k: Estimate(float(v.mean()), float(z * v.std(ddof=1) / np.sqrt(M)), confidence) for k, v in s.metrics.items()
+    }
     dist = tuple(float((h == i).mean()) for i in range(7))
     indicators = {f"trust_end_{n}": (h + 1 == n) for n in range(1, 8)}
     indicators.update({f"fatigue_end_{n}": (lvl == n) for n in range(f.levels + 1)})
-    dist_est = {k: Estimate(float(v.mean()), float(z * v.std(ddof=1) / np.sqrt(M)), confidence)
-                for k, v in indicators.items()}
-    return SimulationResult(M, seed, belief, fatigue, task_mix,
-                            {k: est_out[k] for k in METRICS}, dist, dist_est)
+    dist_est = {
+        k: Estimate(float(v.mean()), float(z * v.std(ddof=1) / np.sqrt(M)), confidence) for k, v in indicators.items()
+    }
+    return SimulationResult(M, seed, belief, fatigue, task_mix, {k: est_out[k] for k in METRICS}, dist, dist_est)
 
 
-def simulate_paths(tables: GameTables, table: StrategyTable, *, task_mix: float,
-                   paths: int = 10000, seed: int | np.random.SeedSequence = 1,
-                   belief: str = "finite", fatigue: str = "levels", rounds: int | None = None,
-                   simplex_denominator: int | None = None) -> PathSamples:
+def simulate_paths(
+    tables: GameTables,
+    table: StrategyTable,
+    *,
+    task_mix: float,
+    paths: int = 10000,
+    seed: int | np.random.SeedSequence = 1,
+    belief: str = "finite",
+    fatigue: str = "levels",
+    rounds: int | None = None,
+    simplex_denominator: int | None = None,
+) -> PathSamples:
     """The paths of :func:`simulate` themselves (``seed``: an int or a SeedSequence)."""
     if belief not in BELIEF_MODES:
-        raise ParameterError(f"simulate: belief must be one of {list(BELIEF_MODES)}, "
-                             f"got {belief!r}")
+        raise ParameterError(f"simulate: belief must be one of {list(BELIEF_MODES)}, got {belief!r}")
     if fatigue not in FATIGUE_MODES:
-        raise ParameterError(f"simulate: fatigue must be one of {list(FATIGUE_MODES)}, "
-                             f"got {fatigue!r}")
+        raise ParameterError(f"simulate: fatigue must be one of {list(FATIGUE_MODES)}, got {fatigue!r}")
     if not 0 <= task_mix <= 1:
         raise ParameterError(f"simulate: task mix P(nrm) must be in [0, 1], got {task_mix}")
     if (belief == "simplex") != (simplex_denominator is not None):
-        raise ParameterError("simulate: simplex_denominator is given exactly when belief is "
-                             f"'simplex' (belief {belief!r}, simplex_denominator "
-                             f"{simplex_denominator!r})")
-    if simplex_denominator is not None and (isinstance(simplex_denominator, bool)
-                                            or not isinstance(simplex_denominator, Integral)
-                                            or simplex_denominator < 1):
-        raise ParameterError("simulate: simplex_denominator must be a positive integer, got "
-                             f"{simplex_denominator!r}")
+        raise ParameterError(
+            "simulate: simplex_denominator is given exactly when belief is "
+            f"'simplex' (belief {belief!r}, simplex_denominator "
+            f"{simplex_denominator!r})"
+        )
+    if simplex_denominator is not None and (
+        isinstance(simplex_denominator, bool)
+        or not isinstance(simplex_denominator, Integral)
+        or simplex_denominator < 1
+    ):
+        raise ParameterError(f"simulate: simplex_denominator must be a positive integer, got {simplex_denominator!r}")
     if paths < 2:
         raise ParameterError(f"simulate: paths must be >= 2, got {paths}")
     p = tables.params
@@ -174,20 +226,19 @@ def simulate_paths(tables: GameTables, table: StrategyTable, *, task_mix: float,
     f = p.fatigue
     unit = f.F_max / f.levels
     strat = table.as_float()
-    check_true = np.array([tables.check_true[t] for t in TASKS], dtype=float)   # (2, 7)
+    check_true = np.array([tables.check_true[t] for t in TASKS], dtype=float)  # (2, 7)
     ps = np.array([float(tables.p_success[t]) for t in TASKS])
     trust_cum = {k: np.cumsum(v, axis=1) for k, v in tables.trust_np.items()}
     est_cum = {k: np.cumsum(v, axis=1) for k, v in tables.estimator_np.items()}
-    chain = None if fatigue == "continuous" else (
-        fat.level_chain(p) if fatigue == "levels" else fat.spell_chain(p))
+    chain = None if fatigue == "continuous" else (fat.level_chain(p) if fatigue == "levels" else fat.spell_chain(p))
     if chain is not None:
         fat_cum = {m: np.cumsum(chain.dense(m), axis=1) for m in ("work", "rest")}
         ch_val = np.array([float(v) for v in chain.value])
         ch_lvl = np.array(chain.level)
     b0 = np.array(tables.b0, dtype=float)
 
-    task = (rng.random(M) >= task_mix).astype(int)                 # 0 nrm, 1 cpx
-    h = _sample_rows(rng, np.tile(np.cumsum(b0), (M, 1)))          # trust index 0..6
+    task = (rng.random(M) >= task_mix).astype(int)  # 0 nrm, 1 cpx
+    h = _sample_rows(rng, np.tile(np.cumsum(b0), (M, 1)))  # trust index 0..6
     est = np.full(M, tables.initial_estimate)
     bel = np.tile(b0, (M, 1))
     if simplex_denominator is not None:
@@ -197,8 +248,9 @@ def simulate_paths(tables: GameTables, table: StrategyTable, *, task_mix: float,
     anchor, since, mode = F.copy(), np.zeros(M), np.full(M, -1)
     base_w = fat._s(-f.k_work * f.t_half)
 
-    tot = {k: np.zeros(M) for k in ("efficiency", "accuracy", "trust_mean", "fatigue_mean",
-                                     "checks", "rexec", "errors")}
+    tot = {
+        k: np.zeros(M) for k in ("efficiency", "accuracy", "trust_mean", "fatigue_mean", "checks", "rexec", "errors")
+    }
     for _ in range(n_rounds):
         if belief in ("exact", "simplex"):
             h_pre = bel @ LEVELS
@@ -230,7 +282,7 @@ def simulate_paths(tables: GameTables, table: StrategyTable, *, task_mix: float,
                 base = tables.time_reward(t, name, 0)
                 pen = base * f.lam * Fval[s2] if human_works(name) else 0.0
                 tot["efficiency"][s2] += base - pen
-            tot["accuracy"][sel] += tables.accuracy_reward(name)   # divided by N at the end
+            tot["accuracy"][sel] += tables.accuracy_reward(name)  # divided by N at the end
         tot["fatigue_mean"] += F / unit / n_rounds
         tot["checks"] += chk
         tot["rexec"] += ~ex
@@ -244,7 +296,7 @@ def simulate_paths(tables: GameTables, table: StrategyTable, *, task_mix: float,
                 sel = (task == ti) & (ws == wi)
                 if not sel.any():
                     continue
-                kind = scenario_kind(name)      # unchecked success/failure share a scenario
+                kind = scenario_kind(name)  # unchecked success/failure share a scenario
                 key = f"{t}_{kind}"
                 new_h[sel] = _sample_rows(rng, trust_cum[key][h[sel]])
                 if belief != "finite":
@@ -268,9 +320,9 @@ def simulate_paths(tables: GameTables, table: StrategyTable, *, task_mix: float,
             anchor = np.where(switch, F, anchor)
             since = np.where(switch, 0, since) + 1
             mode = m_now
-            g = 1.0 / (1.0 + np.exp(-f.k_work * (since - f.t_half))) - base_w   # eq. 8
+            g = 1.0 / (1.0 + np.exp(-f.k_work * (since - f.t_half))) - base_w  # eq. 8
             Fw = g * (f.F_max - anchor) + anchor
-            Fr = anchor * np.exp(-f.k_rest * since)                             # eq. 9
+            Fr = anchor * np.exp(-f.k_rest * since)  # eq. 9
             F = np.where(works, Fw, Fr)
         task = (rng.random(M) >= task_mix).astype(int)
     fatigue_end = F / unit

@@ -23,8 +23,17 @@ happens for the single-round model, where x = 0 has accuracy 1).
 
 from __future__ import annotations
 
-__all__ = ["MODELS", "MODEL_CODE", "StrategyTable", "istsg", "multi_round", "no_trust", "single_round",
-           "single_round_point", "strategy"]
+__all__ = [
+    "MODELS",
+    "MODEL_CODE",
+    "StrategyTable",
+    "istsg",
+    "multi_round",
+    "no_trust",
+    "single_round",
+    "single_round_point",
+    "strategy",
+]
 
 from dataclasses import dataclass
 from fractions import Fraction
@@ -39,8 +48,8 @@ from generator.model.human import check_probability
 from generator.model.params import TASKS
 from generator.model.vocabulary import STRATEGIES, STRATEGY_CODE
 
-MODELS = STRATEGIES                 # the strategy models (re-exported; x = index)
-MODEL_CODE = STRATEGY_CODE          # the paper's `const int x`
+MODELS = STRATEGIES  # the strategy models (re-exported; x = index)
+MODEL_CODE = STRATEGY_CODE  # the paper's `const int x`
 _TIE = STRATEGY_TIE
 _FEAS = STRATEGY_FEASIBLE
 
@@ -51,11 +60,11 @@ class StrategyTable:
 
     model: str
     robot: str
-    task_mix: float | None          # design P(nrm) (multi-round only)
+    task_mix: float | None  # design P(nrm) (multi-round only)
     denominator: int
-    numerators: np.ndarray          # shape (2, n_est, n_fat), int
-    grid: np.ndarray                # estimate values
-    value: np.ndarray | None = None     # stage objective at the chosen x (multi/single)
+    numerators: np.ndarray  # shape (2, n_est, n_fat), int
+    grid: np.ndarray  # estimate values
+    value: np.ndarray | None = None  # stage objective at the chosen x (multi/single)
     accuracy: np.ndarray | None = None  # constraint LHS (averaged accuracy) at chosen x
 
     def p_exec(self, task: str, est: int, fat: int) -> Fraction:
@@ -70,10 +79,22 @@ class StrategyTable:
             for e, m in enumerate(self.grid):
                 for f in range(self.numerators.shape[2]):
                     pe = float(Fraction(int(self.numerators[ti, e, f]), self.denominator))
-                    rows.append({"task": task, "trust_estimate": float(m), "fatigue_level": f,
-                                 "p_exec": pe, "p_quit": round(1.0 - pe, 12)})
-        return {"model": self.model, "robot": self.robot, "design_task_mix": self.task_mix,
-                "grid_denominator": self.denominator, "entries": rows}
+                    rows.append(
+                        {
+                            "task": task,
+                            "trust_estimate": float(m),
+                            "fatigue_level": f,
+                            "p_exec": pe,
+                            "p_quit": round(1.0 - pe, 12),
+                        }
+                    )
+        return {
+            "model": self.model,
+            "robot": self.robot,
+            "design_task_mix": self.task_mix,
+            "grid_denominator": self.denominator,
+            "entries": rows,
+        }
 
 
 def _grid(tables: GameTables) -> tuple[int, np.ndarray]:
@@ -114,7 +135,7 @@ def _ws_prob(tables: GameTables, xs: np.ndarray) -> np.ndarray:
 
 def _continuation(tables: GameTables, V: np.ndarray, mix: np.ndarray) -> np.ndarray:
     """E[V(next) | ws, task, est, fat] per (ws, task, est, fat)."""
-    vmix = np.tensordot(mix, V, axes=(0, 0))            # (est', fat')
+    vmix = np.tensordot(mix, V, axes=(0, 0))  # (est', fat')
     out = np.zeros((len(PLAYED), 2, tables.n_est, tables.n_fat))
     for wi, ws in enumerate(PLAYED):
         fm = tables.fatigue_np["work" if human_works(ws) else "rest"]
@@ -140,8 +161,9 @@ def _solve_stage(Qx: np.ndarray, Ax: np.ndarray, bound: float) -> tuple[np.ndarr
     return idx, np.take_along_axis(Qx, take, -1)[..., 0], np.take_along_axis(Ax, take, -1)[..., 0]
 
 
-def istsg(tables: GameTables, *, depth: int | None = None, task_mix: float | None = None,
-          model: str = "multi-round") -> StrategyTable:
+def istsg(
+    tables: GameTables, *, depth: int | None = None, task_mix: float | None = None, model: str = "multi-round"
+) -> StrategyTable:
     """ISTSG by dynamic programming; depth 0 is the single-round Stackelberg strategy."""
     st = tables.params.strategy
     n = st.depth if depth is None else depth
@@ -153,8 +175,8 @@ def istsg(tables: GameTables, *, depth: int | None = None, task_mix: float | Non
         raise ParameterError(f"task mix P(nrm): expected a probability in [0, 1], got {task_mix}")
     k, xs = _grid(tables)
     mix = np.array([task_mix, 1 - task_mix]) if task_mix is not None else np.array([0.5, 0.5])
-    R, A = _stage_terms(tables)                  # (ws, task, est, fat)
-    P = _ws_prob(tables, xs)                     # (ws, task, est, x)
+    R, A = _stage_terms(tables)  # (ws, task, est, fat)
+    P = _ws_prob(tables, xs)  # (ws, task, est, x)
     e_p = tables.params.accuracy_requirement
     V = np.zeros((2, tables.n_est, tables.n_fat))
     G = np.zeros_like(V)
@@ -174,8 +196,16 @@ def istsg(tables: GameTables, *, depth: int | None = None, task_mix: float | Non
         idx, V, G = _solve_stage(Qx, Ax, e_p * weight)
     assert idx is not None
     name = model if n > 0 else "single-round"
-    return StrategyTable(name, tables.robot.name, task_mix if n > 0 else None, k,
-                         idx.astype(np.int64), tables.grid, value=V, accuracy=G / weight)
+    return StrategyTable(
+        name,
+        tables.robot.name,
+        task_mix if n > 0 else None,
+        k,
+        idx.astype(np.int64),
+        tables.grid,
+        value=V,
+        accuracy=G / weight,
+    )
 
 
 def single_round(tables: GameTables) -> StrategyTable:
@@ -198,8 +228,7 @@ def strategy(tables: GameTables, model: str, task_mix: float | None = None) -> S
     raise ParameterError(f"unknown strategy model '{model}'; expected one of {list(MODELS)}")
 
 
-def single_round_point(tables: GameTables, task: str, h_pre: float, level: int
-                       ) -> tuple[float, float]:
+def single_round_point(tables: GameTables, task: str, h_pre: float, level: int) -> tuple[float, float]:
     """Single-round optimum at an arbitrary estimate h_pre: (p_exec, predicted P(check))."""
     k, xs = _grid(tables)
     q = float(check_probability(tables.params, task, h_pre))

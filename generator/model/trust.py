@@ -23,7 +23,7 @@ LEVELS = np.array(TRUST_LEVELS, dtype=float)
 def gaussian_row(mean: float, sigma: float, support: np.ndarray = LEVELS) -> np.ndarray:
     """exp(-(x - mean)^2 / (2 sigma^2)) over the support, normalised (float)."""
     logw = -((support - mean) ** 2) / (2.0 * sigma**2)
-    w = np.exp(logw - logw.max())       # stable far outside 1..7
+    w = np.exp(logw - logw.max())  # stable far outside 1..7
     return w / w.sum()
 
 

@@ -19,8 +19,14 @@ SCENARIO_KINDS: tuple[str, ...] = ("unchecked", "check_success", "check_failure"
 """Joint work state + observed outcome of a round, as the robot sees it (the trust and
 estimator scenarios: an unchecked success and an unchecked failure look alike)."""
 
-WORK_STATES: tuple[str, ...] = ("none", "check_success", "check_failure", "unchecked_success",
-                                "unchecked_failure", "quit")
+WORK_STATES: tuple[str, ...] = (
+    "none",
+    "check_success",
+    "check_failure",
+    "unchecked_success",
+    "unchecked_failure",
+    "quit",
+)
 """Joint work state and outcome of a round; index 0 is "no round played yet". The PRISM
 variable ``ws`` holds the index."""
 

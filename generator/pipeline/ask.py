@@ -36,6 +36,7 @@ from generator.props.files import NamedProperty
 from generator.props.pctl import OPERATOR_HEADS, classify
 from generator.props.prism_lang import PrismSyntaxError, parse_property, tokenize
 
+
 @dataclass(frozen=True)
 class Answer:
     robot: str
@@ -44,7 +45,7 @@ class Answer:
     design_mix: float
     p: float
     result: PropertyResult
-    form: str            # "compact" or "full": where it was checked
+    form: str  # "compact" or "full": where it was checked
     cached: bool
     engine: str = "storm"
 
@@ -61,11 +62,25 @@ class AskResult:
     seconds: float
 
     def to_json(self) -> dict[str, object]:
-        return {"question": self.question, "rounds": self.rounds, "seconds": self.seconds,
-                "answers": [{"robot": a.robot, "strategy": a.strategy, "x": a.x,
-                             "design_mix": a.design_mix, "p": a.p, "form": a.form,
-                             "cached": a.cached, "engine": a.engine, **result_to_json(a.result)}
-                            for a in self.answers]}
+        return {
+            "question": self.question,
+            "rounds": self.rounds,
+            "seconds": self.seconds,
+            "answers": [
+                {
+                    "robot": a.robot,
+                    "strategy": a.strategy,
+                    "x": a.x,
+                    "design_mix": a.design_mix,
+                    "p": a.p,
+                    "form": a.form,
+                    "cached": a.cached,
+                    "engine": a.engine,
+                    **result_to_json(a.result),
+                }
+                for a in self.answers
+            ],
+        }
 
 
 def strategy_x(name: str) -> int:
@@ -85,10 +100,17 @@ def _parses(text: str) -> bool:
     return True
 
 
-def ask(question: str, *, robots: Sequence[str] = (), strategies: Sequence[str] = (),
-        mixes: Sequence[float] = (), rounds: int | None = None,
-        sweep_file: Path | None = None, cache: Path | None = None,
-        engine: str = "storm") -> AskResult:
+def ask(
+    question: str,
+    *,
+    robots: Sequence[str] = (),
+    strategies: Sequence[str] = (),
+    mixes: Sequence[float] = (),
+    rounds: int | None = None,
+    sweep_file: Path | None = None,
+    cache: Path | None = None,
+    engine: str = "storm",
+) -> AskResult:
     """Check ``question`` at every selected point of the paper sweep's grid with ``engine``
     (storm, prism, or both: each point by both, cross-checked as a sweep does; a
     disagreement is the second engine's answer's error)."""
@@ -97,10 +119,10 @@ def ask(question: str, *, robots: Sequence[str] = (), strategies: Sequence[str] 
     # PRISM's grammar reads the question; one it cannot read (Storm's LTL such as
     # `P=? [ F (a & F b) ]`) still goes to the full model if it is a P or R operator
     head = tokenize(q.text, strict=False)[0]
-    if not q.is_operator and not (q.kind == "other" and head[0] == "ident" and head[1] in OPERATOR_HEADS
-                                  and not _parses(q.text)):
-        raise SweepError(f"question {question!r}: expected a P or R operator, e.g. "
-                         "'P=? [ F (r<10 & ah=2 & out=2) ]'")
+    if not q.is_operator and not (
+        q.kind == "other" and head[0] == "ident" and head[1] in OPERATOR_HEADS and not _parses(q.text)
+    ):
+        raise SweepError(f"question {question!r}: expected a P or R operator, e.g. 'P=? [ F (r<10 & ah=2 & out=2) ]'")
     spec = load_sweep(sweep_file or DEFAULT_SWEEP)
     params = load_params(spec.params_file)
     for r in robots:
@@ -128,25 +150,39 @@ def ask(question: str, *, robots: Sequence[str] = (), strategies: Sequence[str] 
                 form = "compact" if plan(q.text, full_text, comp_text) is not None else "full"
                 runs: dict[str, CheckRun] = {}
                 for eng in engines:
-                    key = hashlib.sha256(json.dumps(
-                        {"full": hashlib.sha256(full_text.encode()).hexdigest(),
-                         "compact": hashlib.sha256(comp_text.encode()).hexdigest(),
-                         "question": q.text, "engine": eng.version(), "constants": constants,
-                         "code": code_digest()},
-                        sort_keys=True).encode()).hexdigest()
+                    key = hashlib.sha256(
+                        json.dumps(
+                            {
+                                "full": hashlib.sha256(full_text.encode()).hexdigest(),
+                                "compact": hashlib.sha256(comp_text.encode()).hexdigest(),
+                                "question": q.text,
+                                "engine": eng.version(),
+                                "constants": constants,
+                                "code": code_digest(),
+                            },
+                            sort_keys=True,
+                        ).encode()
+                    ).hexdigest()
                     result, cached = _cached(cache_dir / f"{key[:24]}.json"), True
                     if result is None:
                         cached = False
-                        run = check_with_compact(eng, full_path=full_path, full_text=full_text,
-                                                 compact_path=comp_path, compact_text=comp_text,
-                                                 horizon=horizon, properties=[prop],
-                                                 constants=constants)
+                        run = check_with_compact(
+                            eng,
+                            full_path=full_path,
+                            full_text=full_text,
+                            compact_path=comp_path,
+                            compact_text=comp_text,
+                            horizon=horizon,
+                            properties=[prop],
+                            constants=constants,
+                        )
                         result = run.result("question")
                         if result.error is None:
                             _store(cache_dir / f"{key[:24]}.json", result)
                     runs[eng.name] = _one(eng.name, constants, result)
-                    answers.append(Answer(robot, strategy_name(x), x, float(mix), float(mix),
-                                          result, form, cached, eng.name))
+                    answers.append(
+                        Answer(robot, strategy_name(x), x, float(mix), float(mix), result, form, cached, eng.name)
+                    )
                 if len(runs) > 1:
                     answers[-1] = _cross_checked(answers[-1], runs)
     return AskResult(q.text, params.rounds, tuple(answers), time.perf_counter() - t0)
@@ -160,9 +196,17 @@ def _engines(choice: str) -> list:
 
 
 def _one(engine: str, constants: dict, result: PropertyResult) -> CheckRun:
-    return CheckRun(engine=engine, engine_version="", constants=dict(constants), states=None,
-                    transitions=None, choices=None, observations=None, build_seconds=0.0,
-                    results=(result,))
+    return CheckRun(
+        engine=engine,
+        engine_version="",
+        constants=dict(constants),
+        states=None,
+        transitions=None,
+        choices=None,
+        observations=None,
+        build_seconds=0.0,
+        results=(result,),
+    )
 
 
 def _cross_checked(answer: Answer, runs: dict[str, CheckRun]) -> Answer:
@@ -170,9 +214,17 @@ def _cross_checked(answer: Answer, runs: dict[str, CheckRun]) -> Answer:
     outcome = compare_runs({k: [v] for k, v in runs.items()})
     if outcome.ok:
         return answer
-    return dataclasses.replace(answer, result=dataclasses.replace(
-        answer.result, value=None, exact=None, lower=None, upper=None,
-        error=outcome.message(f"{answer.robot} {answer.strategy} p={answer.design_mix:g}")))
+    return dataclasses.replace(
+        answer,
+        result=dataclasses.replace(
+            answer.result,
+            value=None,
+            exact=None,
+            lower=None,
+            upper=None,
+            error=outcome.message(f"{answer.robot} {answer.strategy} p={answer.design_mix:g}"),
+        ),
+    )
 
 
 def _cached(path: Path) -> PropertyResult | None:

@@ -33,8 +33,19 @@ from generator.props.files import NamedProperty, PropertyFile, read_property_fil
 from generator.render.normalise import normalise_model_text
 from generator.tolerances import RESULT_REL_TOL
 
-__all__ = ["CheckReport", "CheckRequest", "ConfigResult", "FAIL", "PASS", "TestOutcome", "UNSUPPORTED_STATUS",
-           "explain_request", "run_request", "run_tests", "summary_line"]
+__all__ = [
+    "CheckReport",
+    "CheckRequest",
+    "ConfigResult",
+    "FAIL",
+    "PASS",
+    "TestOutcome",
+    "UNSUPPORTED_STATUS",
+    "explain_request",
+    "run_request",
+    "run_tests",
+    "summary_line",
+]
 
 
 @dataclass(frozen=True)
@@ -80,8 +91,14 @@ class CheckReport:
 
     def errored(self) -> list[tuple[str, CheckRun, PropertyResult]]:
         """(engine, run, result) of every property error that is not 'unsupported'."""
-        return [(eng, run, r) for c in self.configs for eng, runs in c.runs_by_engine.items() for run in runs
-                for r in run.results if r.error is not None and not r.unsupported]
+        return [
+            (eng, run, r)
+            for c in self.configs
+            for eng, runs in c.runs_by_engine.items()
+            for run in runs
+            for r in run.results
+            if r.error is not None and not r.unsupported
+        ]
 
     def exit_code(self, *, strict: bool = False) -> int:
         """0 ok; 1 a FAIL, a mismatch, a property error (with --test too: an unexpected error
@@ -91,8 +108,17 @@ class CheckReport:
             return 1
         if strict and any(o.status == UNSUPPORTED_STATUS for o in outs):
             return 1
-        if strict and not self.request.test and any(r.unsupported for c in self.configs for runs in c.runs_by_engine.values()
-                                                    for run in runs for r in run.results):
+        if (
+            strict
+            and not self.request.test
+            and any(
+                r.unsupported
+                for c in self.configs
+                for runs in c.runs_by_engine.values()
+                for run in runs
+                for r in run.results
+            )
+        ):
             return 1
         # an unexpected error is a failure, with --test too (an annotation that expects the
         # error has judged it: its outcome counts instead)
@@ -109,7 +135,9 @@ def _text(path: Any) -> str:
         return ""
 
 
-def _constant_bindings(req: CheckRequest, spec: str, program: Any, properties: Sequence[NamedProperty]) -> list[dict[str, Any]]:
+def _constant_bindings(
+    req: CheckRequest, spec: str, program: Any, properties: Sequence[NamedProperty]
+) -> list[dict[str, Any]]:
     ranges = parse_constant_ranges(spec)  # HrcError with the syntax on bad input
     infos = program_constants(program)
     undefined_model = [c for c in infos if not c.defined]
@@ -122,9 +150,13 @@ def _constant_bindings(req: CheckRequest, spec: str, program: Any, properties: S
     decls = {d.name: d for p in properties for d in p.declarations if d.kind == "const"}
     for r in ranges:
         if r.name in defined_model:
-            raise HrcError(f"--const {r.text}: constant {r.name} is already defined in {req.model}; only undefined constants can be set")
+            raise HrcError(
+                f"--const {r.text}: constant {r.name} is already defined in {req.model}; only undefined constants can be set"
+            )
         if r.name in decls and decls[r.name].value is not None:
-            raise HrcError(f"--const {r.text}: constant {r.name} is already defined in {req.props}:{decls[r.name].line}; only undefined constants can be set")
+            raise HrcError(
+                f"--const {r.text}: constant {r.name} is already defined in {req.props}:{decls[r.name].line}; only undefined constants can be set"
+            )
         if r.name not in known and r.name not in decls:
             listing = ", ".join(f"{n} ({t})" for n, t in known.items()) or "none"
             raise HrcError(f"--const {r.text}: unknown constant {r.name!r}; the undefined constants are: {listing}")
@@ -135,7 +167,9 @@ def _constant_bindings(req: CheckRequest, spec: str, program: Any, properties: S
         where = req.model if n in {c.name for c in undefined_model} else req.props
         others = f" (also undefined: {', '.join(m for m, _ in missing[1:])})" if len(missing) > 1 else ""
         example = suggest_value(n, t, _text(where))  # inside the range the model uses (h19)
-        raise HrcError(f"{where}: undefined constant {n} ({t}) needs a value: --const {n}={example}{others}; {SYNTAX_HINT}")
+        raise HrcError(
+            f"{where}: undefined constant {n} ({t}) needs a value: --const {n}={example}{others}; {SYNTAX_HINT}"
+        )
     order = [c.name for c in undefined_model if c.name not in req.parametric] + list(prop_consts)
     return parse_constant_spec(spec, order=order)
 
@@ -149,8 +183,17 @@ def _configurations(req: CheckRequest) -> tuple[list[RunOptions], list[str]]:
         return [cli], []
     merged = []
     for o in from_file:
-        merged.append(RunOptions(const=o.const, exact=o.exact or req.exact, model_type=o.model_type, props=o.props,
-                                 unsupported=o.unsupported, ignored=o.ignored, source=o.source))
+        merged.append(
+            RunOptions(
+                const=o.const,
+                exact=o.exact or req.exact,
+                model_type=o.model_type,
+                props=o.props,
+                unsupported=o.unsupported,
+                ignored=o.ignored,
+                source=o.source,
+            )
+        )
     files = [str(f) for f in (args_file_for(req.model), args_file_for(req.props)) if f.is_file()]
     return merged, [f"{' and '.join(files)}: {len(merged)} run(s)"]
 
@@ -163,12 +206,26 @@ def _model_copy(model: Path, model_type: str, tmp: Path) -> Path:
     return copy
 
 
-def _unsupported_runs(engines: Sequence[Engine], properties: Sequence[NamedProperty], bindings: Sequence[Mapping[str, Any]],
-                      reason: str) -> dict[str, list[CheckRun]]:
-    return {e.name: [CheckRun(engine=e.name, engine_version="-", constants=dict(b), states=None, transitions=None,
-                              choices=None, observations=None, build_seconds=0.0,
-                              results=tuple(error_result(p, f"UNSUPPORTED: {reason}") for p in properties))
-                     for b in bindings] for e in engines}
+def _unsupported_runs(
+    engines: Sequence[Engine], properties: Sequence[NamedProperty], bindings: Sequence[Mapping[str, Any]], reason: str
+) -> dict[str, list[CheckRun]]:
+    return {
+        e.name: [
+            CheckRun(
+                engine=e.name,
+                engine_version="-",
+                constants=dict(b),
+                states=None,
+                transitions=None,
+                choices=None,
+                observations=None,
+                build_seconds=0.0,
+                results=tuple(error_result(p, f"UNSUPPORTED: {reason}") for p in properties),
+            )
+            for b in bindings
+        ]
+        for e in engines
+    }
 
 
 def _run_config(req: CheckRequest, opts: RunOptions, pfile: PropertyFile, engines: Sequence[Engine]) -> ConfigResult:
@@ -178,35 +235,60 @@ def _run_config(req: CheckRequest, opts: RunOptions, pfile: PropertyFile, engine
     bindings = _constant_bindings(req, opts.const, program, properties)
     if opts.unsupported:
         runs = _unsupported_runs(engines, properties, bindings, opts.unsupported)
-        return ConfigResult(opts, properties, runs, tuple(run_tests(properties=properties, runs_by_engine=runs,
-                                                                     tol=req.tol, exact=opts.exact, source=opts.source)))
+        return ConfigResult(
+            opts,
+            properties,
+            runs,
+            tuple(
+                run_tests(properties=properties, runs_by_engine=runs, tol=req.tol, exact=opts.exact, source=opts.source)
+            ),
+        )
     with tempfile.TemporaryDirectory(prefix="hrc-check-") as tmp:
         model = req.model if opts.model_type is None else _model_copy(req.model, opts.model_type, Path(tmp))
         mismatch = None
         try:
             if len(engines) > 1:
                 try:
-                    runs_by_engine = cross_check(engines=list(engines), model=model, properties=properties,
-                                                 bindings=bindings, exact=opts.exact,
-                                                 tolerance=Tolerance(rel=req.tol, abs=req.tol * 1e-3))
+                    runs_by_engine = cross_check(
+                        engines=list(engines),
+                        model=model,
+                        properties=properties,
+                        bindings=bindings,
+                        exact=opts.exact,
+                        tolerance=Tolerance(rel=req.tol, abs=req.tol * 1e-3),
+                    )
                 except CrossCheckMismatch as exc:
                     mismatch = str(exc)
                     runs_by_engine = exc.runs  # type: ignore[attr-defined]
             else:
                 e = engines[0]
-                runs_by_engine = {e.name: e.check_sweep(model=model, properties=properties, bindings=bindings,
-                                                        exact=opts.exact)}
+                runs_by_engine = {
+                    e.name: e.check_sweep(model=model, properties=properties, bindings=bindings, exact=opts.exact)
+                }
         except InvalidModel:
             raise
         except EngineError as exc:
             if not req.test:
                 raise
             runs = _unsupported_runs(engines, properties, bindings, f"the run failed: {exc}")
-            return ConfigResult(opts, properties, runs, tuple(run_tests(properties=properties, runs_by_engine=runs,
-                                                                         tol=req.tol, exact=opts.exact, source=opts.source)),
-                                error=str(exc))
-    outcomes = run_tests(properties=properties, runs_by_engine=runs_by_engine, tol=req.tol, exact=opts.exact,
-                         source=opts.source) if req.test else []
+            return ConfigResult(
+                opts,
+                properties,
+                runs,
+                tuple(
+                    run_tests(
+                        properties=properties, runs_by_engine=runs, tol=req.tol, exact=opts.exact, source=opts.source
+                    )
+                ),
+                error=str(exc),
+            )
+    outcomes = (
+        run_tests(
+            properties=properties, runs_by_engine=runs_by_engine, tol=req.tol, exact=opts.exact, source=opts.source
+        )
+        if req.test
+        else []
+    )
     return ConfigResult(opts, properties, runs_by_engine, tuple(outcomes), mismatch=mismatch)
 
 
@@ -222,8 +304,7 @@ def explain_request(req: CheckRequest) -> list[tuple[str, str]]:
         raise HrcError(f"{req.model}: model file not found")
     pfile = read_property_file(path=req.props)
     text = req.model.read_text()
-    return [(p.name, explain_on_fast_path(p, text))
-            for p in select_properties(pfile.properties, list(req.prop_names))]
+    return [(p.name, explain_on_fast_path(p, text)) for p in select_properties(pfile.properties, list(req.prop_names))]
 
 
 def run_request(req: CheckRequest) -> CheckReport:
@@ -248,7 +329,13 @@ def _run_parametric(req: CheckRequest, pfile: PropertyFile) -> CheckReport:
     opts = RunOptions(const=",".join(s for s in req.const if s.strip()), exact=True)
     bindings = _constant_bindings(req, opts.const, program, properties)
     eng = StormEngine()
-    runs = [eng.check_parametric(model=req.model, properties=properties, constants=b, parameters=list(req.parametric))
-            for b in bindings]
-    return CheckReport(request=req, property_file=pfile, configs=(ConfigResult(opts, properties, {eng.name: runs}),),
-                       notes=tuple(pfile.notes))
+    runs = [
+        eng.check_parametric(model=req.model, properties=properties, constants=b, parameters=list(req.parametric))
+        for b in bindings
+    ]
+    return CheckReport(
+        request=req,
+        property_file=pfile,
+        configs=(ConfigResult(opts, properties, {eng.name: runs}),),
+        notes=tuple(pfile.notes),
+    )

@@ -31,7 +31,9 @@ def outcome_line(o: TestOutcome, props_file: Path) -> str:
     reason = f" - {o.reason}" if o.reason else ""
     if o.status == "SKIP":
         return f"SKIP {props_file}:{o.line} {o.property}{where}: RESULT {o.expected}{reason}"
-    if o.status == UNSUPPORTED_STATUS and (o.got.startswith("UNSUPPORTED") or o.reason.startswith("unsupported, because")):
+    if o.status == UNSUPPORTED_STATUS and (
+        o.got.startswith("UNSUPPORTED") or o.reason.startswith("unsupported, because")
+    ):
         return f"{o.status} {props_file}:{o.line} {o.property}{where}{eng}: expected {o.expected} - {o.reason}"
     return f"{o.status} {props_file}:{o.line} {o.property}{where}{eng}: got {o.got}, expected {o.expected}{reason}"
 
@@ -67,7 +69,10 @@ def results_csv(*, properties: Sequence[NamedProperty], runs: Sequence[CheckRun]
             csv.writer(buf, lineterminator="\n", quoting=csv.QUOTE_ALL).writerow([prop.text])
         w.writerow(names + ["Result"])
         for run in runs:
-            w.writerow([format_constant_value(run.constants[n]) for n in names] + [_export_value(run.result(prop.name), exact=exact)])
+            w.writerow(
+                [format_constant_value(run.constants[n]) for n in names]
+                + [_export_value(run.result(prop.name), exact=exact)]
+            )
         blocks.append(buf.getvalue().rstrip("\n"))
     return "\n\n".join(blocks) + "\n"
 
@@ -84,7 +89,11 @@ def _table(properties: Sequence[NamedProperty], runs_by_engine: Mapping[str, Seq
             row = [prop.name, *(format_constant_value(run.constants[n]) for n in names)]
             if single:
                 r = run.result(prop.name)
-                row += [format_result(r, exact=exact), format_bounds(r) if r.kind != "exact" else "", r.kind if r.error is None else ""]
+                row += [
+                    format_result(r, exact=exact),
+                    format_bounds(r) if r.kind != "exact" else "",
+                    r.kind if r.error is None else "",
+                ]
             else:
                 row += [format_result(runs_by_engine[e][i].result(prop.name), exact=exact) for e in engines]
             rows.append(row)
@@ -107,8 +116,6 @@ def _run_header(runs_by_engine: Mapping[str, Sequence[CheckRun]]) -> list[str]:
     return lines
 
 
-
-
 def format_text(report: CheckReport) -> str:
     req = report.request
     lines: list[str] = []
@@ -116,8 +123,10 @@ def format_text(report: CheckReport) -> str:
         lines.append(f"note: {note}")
     for c in report.configs:
         if len(report.configs) > 1 or c.options.source:
-            lines.append(f"== run {c.options.source or 'command line'}: {c.options.describe()}"
-                         + (f" (ignored: {' '.join(c.options.ignored)})" if c.options.ignored else ""))
+            lines.append(
+                f"== run {c.options.source or 'command line'}: {c.options.describe()}"
+                + (f" (ignored: {' '.join(c.options.ignored)})" if c.options.ignored else "")
+            )
         if c.error:
             lines.append(f"note: the run failed: {c.error}")
         lines.extend(_run_header(c.runs_by_engine))
@@ -149,16 +158,35 @@ def format_json(report: CheckReport) -> str:
     if first is not None:
         doc["runs"] = {eng: [run_to_json(r) for r in runs] for eng, runs in first.runs_by_engine.items()}
         if len(first.runs_by_engine) > 1:
-            doc["cross_check"] = [cc.to_json() for cc in compare_runs(
-                first.runs_by_engine, tolerance=Tolerance(rel=req.tol, abs=req.tol * 1e-3)).comparisons]
+            doc["cross_check"] = [
+                cc.to_json()
+                for cc in compare_runs(
+                    first.runs_by_engine, tolerance=Tolerance(rel=req.tol, abs=req.tol * 1e-3)
+                ).comparisons
+            ]
     if len(report.configs) > 1:
-        doc["configurations"] = [{"source": c.options.source, "options": c.options.describe(), "error": c.error,
-                                  "runs": {eng: [run_to_json(r) for r in runs] for eng, runs in c.runs_by_engine.items()}}
-                                 for c in report.configs]
+        doc["configurations"] = [
+            {
+                "source": c.options.source,
+                "options": c.options.describe(),
+                "error": c.error,
+                "runs": {eng: [run_to_json(r) for r in runs] for eng, runs in c.runs_by_engine.items()},
+            }
+            for c in report.configs
+        ]
     if req.test:
         doc["tests"] = [
-            {"status": o.status, "property": o.property, "line": o.line, "engine": o.engine, "source": o.source,
-             "constants": format_binding(o.constants), "expected": o.expected, "got": o.got, "reason": o.reason}
+            {
+                "status": o.status,
+                "property": o.property,
+                "line": o.line,
+                "engine": o.engine,
+                "source": o.source,
+                "constants": format_binding(o.constants),
+                "expected": o.expected,
+                "got": o.got,
+                "reason": o.reason,
+            }
             for o in report.outcomes + report.skipped()
         ]
         doc["summary"] = summary_line(report.outcomes)

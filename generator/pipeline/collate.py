@@ -12,9 +12,23 @@
 
 from __future__ import annotations
 
-__all__ = ["FILE_VALUE", "METRIC_PROPERTY", "METRIC_TABLES", "PAPER", "PAPER_MEAN", "PAPER_MIXES", "PARAM_PREFIX",
-           "dimension_columns", "metric_table", "paper_comparison", "records_frame", "sign_agreement",
-           "sweep_defaults", "swept_parameters", "write_tables"]
+__all__ = [
+    "FILE_VALUE",
+    "METRIC_PROPERTY",
+    "METRIC_TABLES",
+    "PAPER",
+    "PAPER_MEAN",
+    "PAPER_MIXES",
+    "PARAM_PREFIX",
+    "dimension_columns",
+    "metric_table",
+    "paper_comparison",
+    "records_frame",
+    "sign_agreement",
+    "sweep_defaults",
+    "swept_parameters",
+    "write_tables",
+]
 
 import json
 from pathlib import Path
@@ -41,19 +55,27 @@ PAPER = {
     ("accuracy", "no-trust"): (0.23, -1.52, -3.04, -4.36, -5.18),
     ("accuracy", "single-round"): (-0.09, -0.12, -0.10, -0.11, 0.09),
 }
-PAPER_MEAN = {("efficiency", "no-trust"): 20.24, ("fatigue", "no-trust"): -59.40,
-              ("accuracy", "no-trust"): -2.77, ("efficiency", "single-round"): 1.05,
-              ("fatigue", "single-round"): -29.10, ("accuracy", "single-round"): -0.06}
+PAPER_MEAN = {
+    ("efficiency", "no-trust"): 20.24,
+    ("fatigue", "no-trust"): -59.40,
+    ("accuracy", "no-trust"): -2.77,
+    ("efficiency", "single-round"): 1.05,
+    ("fatigue", "single-round"): -29.10,
+    ("accuracy", "single-round"): -0.06,
+}
 # which property carries each paper metric: fatigue = expected final fatigue level
 # (the paper's sum_n n * P(F end & fa=n)), efficiency = R{"time"}, accuracy = R{"c_rate"}
 METRIC_PROPERTY = {"efficiency": "efficiency", "fatigue": "fatigue_end", "accuracy": "accuracy"}
-METRIC_TABLES = {"efficiency": ["efficiency"], "accuracy": ["accuracy", "errors"],
-                 "fatigue": ["fatigue_end", "fatigue_mean"],
-                 "trust": ["trust_end", "trust_mean"] + [f"trust_end_{n}" for n in range(1, 8)]}
+METRIC_TABLES = {
+    "efficiency": ["efficiency"],
+    "accuracy": ["accuracy", "errors"],
+    "fatigue": ["fatigue_end", "fatigue_mean"],
+    "trust": ["trust_end", "trust_mean"] + [f"trust_end_{n}" for n in range(1, 8)],
+}
 
 
 PARAM_PREFIX = "param:"
-FILE_VALUE = "(file value)"   # a one-at-a-time point that leaves a swept parameter alone
+FILE_VALUE = "(file value)"  # a one-at-a-time point that leaves a swept parameter alone
 
 
 def _value(res: PropertyResult) -> Any:
@@ -63,12 +85,12 @@ def _value(res: PropertyResult) -> Any:
     return float(v) if isinstance(v, (int, float)) and not isinstance(v, bool) else v
 
 
-ERROR_CELL = "ERROR"        # a written table's cell whose property errored at that point
+ERROR_CELL = "ERROR"  # a written table's cell whose property errored at that point
 
 
-def records_frame(records: Sequence[Record],
-                  defaults: dict[str, Any] | None = None,
-                  errors_as: str | None = None) -> pd.DataFrame:
+def records_frame(
+    records: Sequence[Record], defaults: dict[str, Any] | None = None, errors_as: str | None = None
+) -> pd.DataFrame:
     """One row per ok point, a column per property value plus provenance columns; a
     ``param:<key>`` column per swept parameter (a point that leaves the key at the file's
     value gets ``defaults[key]`` when given, else an empty cell).
@@ -85,14 +107,20 @@ def records_frame(records: Sequence[Record],
         pt, run = rec.point, rec.run
         assert rec.model is not None
         row: dict[str, Any] = {
-            "robot": pt.robot, "strategy": pt.strategy, "x": pt.x, "p": pt.p,
+            "robot": pt.robot,
+            "strategy": pt.strategy,
+            "x": pt.x,
+            "p": pt.p,
             "design_mix": pt.design_mix,
             **{f"{PARAM_PREFIX}{k}": v for k, v in pt.overrides},
-            "engine": run.engine, "engine_version": run.engine_version,
-            "model": rec.model.path, "model_sha256": rec.model.sha256,
-            "params_digest": rec.params_digest, "states": run.states,
+            "engine": run.engine,
+            "engine_version": run.engine_version,
+            "model": rec.model.path,
+            "model_sha256": rec.model.sha256,
+            "params_digest": rec.params_digest,
+            "states": run.states,
             "transitions": run.transitions,
-        }   # times stay in the records: tables are byte-reproducible
+        }  # times stay in the records: tables are byte-reproducible
         errored = {r.name for r in rec.property_errors()} if errors_as else set()
         for res in run.results:
             row[res.name] = errors_as if res.name in errored else _value(res)
@@ -109,12 +137,11 @@ def records_frame(records: Sequence[Record],
     swept = sorted({k for r in rows for k in r if k.startswith(PARAM_PREFIX)})
     for row in rows:
         for k in swept:
-            if k not in row and defaults and k[len(PARAM_PREFIX):] in defaults:
-                row[k] = defaults[k[len(PARAM_PREFIX):]]
+            if k not in row and defaults and k[len(PARAM_PREFIX) :] in defaults:
+                row[k] = defaults[k[len(PARAM_PREFIX) :]]
     df = pd.DataFrame(rows)
     if not df.empty:
-        df = df.sort_values(["robot", "x", "p"], ascending=[True, True, False],
-                            kind="stable").reset_index(drop=True)
+        df = df.sort_values(["robot", "x", "p"], ascending=[True, True, False], kind="stable").reset_index(drop=True)
     return df
 
 
@@ -144,18 +171,42 @@ def paper_comparison(df: pd.DataFrame, robot: str = "high") -> pd.DataFrame:
                 ours.append(_rel(float(mr[prop].iloc[0]), float(ot[prop].iloc[0])))
         mr_all = sub[sub["strategy"] == "multi-round"].set_index("p")[prop] if prop in sub else None
         ot_all = sub[sub["strategy"] == other].set_index("p")[prop] if prop in sub else None
-        ratio = (_rel(float(mr_all.mean()), float(ot_all.mean()))
-                 if mr_all is not None and len(mr_all) and len(ot_all) else float("nan"))
+        ratio = (
+            _rel(float(mr_all.mean()), float(ot_all.mean()))
+            if mr_all is not None and len(mr_all) and len(ot_all)
+            else float("nan")
+        )
         for mix, o, pv in zip(PAPER_MIXES, ours, paper_vals):
-            rows.append({"metric": metric, "vs": other, "task_mix": f"{mix:g}/{1 - mix:.1g}",
-                         "ours_%": o, "paper_%": pv,
-                         "sign_agrees": (bool((o > 0) == (pv > 0)) if o == o else None)})
-        rows.append({"metric": metric, "vs": other, "task_mix": "row mean",
-                     "ours_%": sum(ours) / len(ours), "paper_%": sum(paper_vals) / len(paper_vals),
-                     "sign_agrees": None})
-        rows.append({"metric": metric, "vs": other, "task_mix": "ratio of means",
-                     "ours_%": ratio, "paper_%": PAPER_MEAN[(metric, other)],
-                     "sign_agrees": None})
+            rows.append(
+                {
+                    "metric": metric,
+                    "vs": other,
+                    "task_mix": f"{mix:g}/{1 - mix:.1g}",
+                    "ours_%": o,
+                    "paper_%": pv,
+                    "sign_agrees": (bool((o > 0) == (pv > 0)) if o == o else None),
+                }
+            )
+        rows.append(
+            {
+                "metric": metric,
+                "vs": other,
+                "task_mix": "row mean",
+                "ours_%": sum(ours) / len(ours),
+                "paper_%": sum(paper_vals) / len(paper_vals),
+                "sign_agrees": None,
+            }
+        )
+        rows.append(
+            {
+                "metric": metric,
+                "vs": other,
+                "task_mix": "ratio of means",
+                "ours_%": ratio,
+                "paper_%": PAPER_MEAN[(metric, other)],
+                "sign_agrees": None,
+            }
+        )
     return pd.DataFrame(rows)
 
 
@@ -169,7 +220,7 @@ def _write(df: pd.DataFrame, base: Path, floatfmt: str = ".6g") -> list[Path]:
     csv = base.with_suffix(".csv")
     md = base.with_suffix(".md")
     df.to_csv(csv, index=False, float_format="%.10g")
-    md.write_text(markdown_table(df, floatfmt=floatfmt) + "\n")   # <= 12 columns per table
+    md.write_text(markdown_table(df, floatfmt=floatfmt) + "\n")  # <= 12 columns per table
     return [csv, md]
 
 
@@ -195,8 +246,12 @@ def metric_table(df: pd.DataFrame, metric: str) -> pd.DataFrame:
     frame = df[dims + ["strategy", metric]].copy()
     for c in dims:
         if c.startswith(PARAM_PREFIX):
-            frame[c] = frame[c].astype(object).where(frame[c].notna(), FILE_VALUE).map(
-                lambda v: json.dumps(v) if isinstance(v, (list, dict)) else v)
+            frame[c] = (
+                frame[c]
+                .astype(object)
+                .where(frame[c].notna(), FILE_VALUE)
+                .map(lambda v: json.dumps(v) if isinstance(v, (list, dict)) else v)
+            )
     dup = frame.duplicated(subset=dims + ["strategy"], keep=False)
     if dup.any():
         row = frame[dup].iloc[0]
@@ -204,22 +259,22 @@ def metric_table(df: pd.DataFrame, metric: str) -> pd.DataFrame:
         raise CollationError(
             f"table {metric}: {int(dup.sum())} points share the coordinates ({where}); a "
             f"table with one row per ({', '.join(dims)}) cannot show them all (were records "
-            f"of different sweeps or engines mixed?)")
+            f"of different sweeps or engines mixed?)"
+        )
     t = frame.pivot(index=dims, columns="strategy", values=metric)
     cols = [c for c in STRATEGIES if c in t.columns]
     cols += sorted(c for c in t.columns if c not in cols)
     t = t[cols].reset_index()
     t.columns.name = None
     shown = int(t[cols].notna().sum().sum())
-    if shown != int(frame[metric].notna().sum()):   # pivot never drops a value (guard)
-        raise CollationError(f"table {metric}: shows {shown} of "
-                             f"{int(frame[metric].notna().sum())} values")
+    if shown != int(frame[metric].notna().sum()):  # pivot never drops a value (guard)
+        raise CollationError(f"table {metric}: shows {shown} of {int(frame[metric].notna().sum())} values")
     order = [c for c in dims]
     asc = [c not in ("design_mix", "p") for c in order]
     key = {c: (lambda s: s.map(_sort_key)) for c in order if c.startswith(PARAM_PREFIX)}
-    t = t.sort_values(order, ascending=asc,
-                      key=lambda s: key[s.name](s) if s.name in key else s,
-                      kind="stable").reset_index(drop=True)
+    t = t.sort_values(
+        order, ascending=asc, key=lambda s: key[s.name](s) if s.name in key else s, kind="stable"
+    ).reset_index(drop=True)
     return t
 
 
@@ -232,8 +287,9 @@ def _sort_key(v: Any) -> tuple[int, Any]:
 
 def swept_parameters(df: pd.DataFrame) -> list[str]:
     """Swept parameters (dotted names) with more than one value in ``df``."""
-    return [c[len(PARAM_PREFIX):] for c in df.columns if str(c).startswith(PARAM_PREFIX)
-            and df[c].dropna().nunique() > 1]
+    return [
+        c[len(PARAM_PREFIX) :] for c in df.columns if str(c).startswith(PARAM_PREFIX) and df[c].dropna().nunique() > 1
+    ]
 
 
 def sweep_defaults(spec: Any) -> dict[str, Any]:
@@ -242,12 +298,13 @@ def sweep_defaults(spec: Any) -> dict[str, Any]:
     return parameter_defaults(spec)
 
 
-def write_tables(records: Sequence[Record], results: Path = RESULTS,
-                 defaults: dict[str, Any] | None = None) -> list[Path]:
+def write_tables(
+    records: Sequence[Record], results: Path = RESULTS, defaults: dict[str, Any] | None = None
+) -> list[Path]:
     """metrics, the per-metric tables and the paper tables. ``defaults`` (see
     :func:`sweep_defaults`) fills the swept parameters a point did not override."""
     df = records_frame(records, defaults)
-    shown = records_frame(records, defaults, errors_as=ERROR_CELL)   # what the tables show
+    shown = records_frame(records, defaults, errors_as=ERROR_CELL)  # what the tables show
     out_dir = results / "tables"
     paths: list[Path] = []
     if df.empty:
@@ -262,8 +319,11 @@ def write_tables(records: Sequence[Record], results: Path = RESULTS,
                 frames.append(t)
         if frames:
             paths += _write(pd.concat(frames, ignore_index=True), out_dir / group)
-    if set(STRATEGIES) <= set(df["strategy"]) \
-            and not swept_parameters(df) and "design_mix" not in dimension_columns(df):
+    if (
+        set(STRATEGIES) <= set(df["strategy"])
+        and not swept_parameters(df)
+        and "design_mix" not in dimension_columns(df)
+    ):
         # Tables 3-5 compare one value per (strategy, p): only without other dimensions
         cmp = paper_comparison(df)
         paths += _write(cmp, out_dir / "paper_tables", floatfmt=".2f")

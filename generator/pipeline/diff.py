@@ -17,8 +17,19 @@ committed paper results (``HEAD:results/tables/metrics.csv``).
 
 from __future__ import annotations
 
-__all__ = ["ABS_TOL", "Diff", "KEY_COLUMNS", "MetricChange", "PROVENANCE", "REL_TOL", "committed_metrics", "compare",
-           "diff_metrics", "read_metrics", "resolve_baseline"]
+__all__ = [
+    "ABS_TOL",
+    "Diff",
+    "KEY_COLUMNS",
+    "MetricChange",
+    "PROVENANCE",
+    "REL_TOL",
+    "committed_metrics",
+    "compare",
+    "diff_metrics",
+    "read_metrics",
+    "resolve_baseline",
+]
 
 import io
 import math
@@ -33,106 +44,121 @@ from generator.errors import DiffError
 from generator.paths import RESULTS, ROOT
 from generator.tolerances import ROUNDING_GUARD, SAME_FLOAT
 
-ABS_TOL = ROUNDING_GUARD   # two table values are the same number up to float rounding
+ABS_TOL = ROUNDING_GUARD  # two table values are the same number up to float rounding
 REL_TOL = SAME_FLOAT
 KEY_COLUMNS = ("robot", "design_mix", "strategy", "p")
-PROVENANCE = {"x", "engine", "engine_version", "model", "model_sha256", "params_digest",
-              "states", "transitions"}
+PROVENANCE = {"x", "engine", "engine_version", "model", "model_sha256", "params_digest", "states", "transitions"}
 
 
 @dataclass(frozen=True)
 class MetricChange:
-    point: str                 # "robot=high strategy=no-trust p=0.5 param:fatigue.k_work=0.2"
+    point: str  # "robot=high strategy=no-trust p=0.5 param:fatigue.k_work=0.2"
     metric: str
-    old: float | None          # None: the point (or the metric) is new
-    new: float | None          # None: the point (or the metric) is gone
-    relative: float            # (new - old) / |old|; inf when old == 0; nan when one is missing
+    old: float | None  # None: the point (or the metric) is new
+    new: float | None  # None: the point (or the metric) is gone
+    relative: float  # (new - old) / |old|; inf when old == 0; nan when one is missing
 
     @property
     def absolute(self) -> float:
-        return (self.new - self.old) if self.old is not None and self.new is not None \
-            else math.nan
+        return (self.new - self.old) if self.old is not None and self.new is not None else math.nan
 
     def line(self) -> str:
         old = "-" if self.old is None else f"{self.old:.6g}"
         new = "-" if self.new is None else f"{self.new:.6g}"
-        rel = ("new" if self.old is None else "removed" if self.new is None
-               else f"{100 * self.relative:+.3g} %" if math.isfinite(self.relative)
-               else "from 0")
+        rel = (
+            "new"
+            if self.old is None
+            else "removed"
+            if self.new is None
+            else f"{100 * self.relative:+.3g} %"
+            if math.isfinite(self.relative)
+            else "from 0"
+        )
         return f"{self.metric:22s} {self.point}: {old} -> {new} ({rel})"
 
 
 @dataclass(frozen=True)
 class Diff:
-    baseline: str              # where the old values came from
+    baseline: str  # where the old values came from
     current: str
     points_compared: int
-    changes: tuple[MetricChange, ...]      # largest relative change first
+    changes: tuple[MetricChange, ...]  # largest relative change first
     added_points: tuple[str, ...]
     removed_points: tuple[str, ...]
-    input_changes: tuple[str, ...]         # provenance that moved (params digest, model hashes)
-    added_metrics: tuple[str, ...] = ()    # metric columns only the current table has
+    input_changes: tuple[str, ...]  # provenance that moved (params digest, model hashes)
+    added_metrics: tuple[str, ...] = ()  # metric columns only the current table has
     removed_metrics: tuple[str, ...] = ()  # metric columns only the baseline has
 
     @property
     def moved(self) -> bool:
-        return bool(self.changes or self.added_points or self.removed_points
-                    or self.added_metrics or self.removed_metrics)
+        return bool(
+            self.changes or self.added_points or self.removed_points or self.added_metrics or self.removed_metrics
+        )
 
     def frame(self) -> pd.DataFrame:
         """The change table (as the report shows it)."""
-        return pd.DataFrame([{"metric": c.metric, "point": c.point, "old": c.old, "new": c.new,
-                              "change": c.absolute,
-                              "relative_%": 100 * c.relative if math.isfinite(c.relative)
-                              else c.relative} for c in self.changes],
-                            columns=["metric", "point", "old", "new", "change", "relative_%"])
+        return pd.DataFrame(
+            [
+                {
+                    "metric": c.metric,
+                    "point": c.point,
+                    "old": c.old,
+                    "new": c.new,
+                    "change": c.absolute,
+                    "relative_%": 100 * c.relative if math.isfinite(c.relative) else c.relative,
+                }
+                for c in self.changes
+            ],
+            columns=["metric", "point", "old", "new", "change", "relative_%"],
+        )
 
     def summary(self) -> str:
         if not self.moved:
-            return (f"no change: {self.points_compared} points, every metric equal to "
-                    f"{self.baseline}")
-        return (f"{len(self.changes)} metric value(s) changed over {self.points_compared} "
-                f"points compared with {self.baseline}"
-                + (f"; {len(self.added_points)} new point(s)" if self.added_points else "")
-                + (f"; {len(self.removed_points)} point(s) gone" if self.removed_points else "")
-                + (f"; {len(self.added_metrics)} new metric(s)" if self.added_metrics else "")
-                + (f"; {len(self.removed_metrics)} metric(s) gone" if self.removed_metrics
-                   else ""))
+            return f"no change: {self.points_compared} points, every metric equal to {self.baseline}"
+        return (
+            f"{len(self.changes)} metric value(s) changed over {self.points_compared} "
+            f"points compared with {self.baseline}"
+            + (f"; {len(self.added_points)} new point(s)" if self.added_points else "")
+            + (f"; {len(self.removed_points)} point(s) gone" if self.removed_points else "")
+            + (f"; {len(self.added_metrics)} new metric(s)" if self.added_metrics else "")
+            + (f"; {len(self.removed_metrics)} metric(s) gone" if self.removed_metrics else "")
+        )
 
     def lines(self, top: int | None = None) -> list[str]:
         out = [self.summary()]
         out += [f"  inputs: {c}" for c in self.input_changes]
-        for what, names in (("new metrics", self.added_metrics),
-                            ("metrics gone", self.removed_metrics)):
+        for what, names in (("new metrics", self.added_metrics), ("metrics gone", self.removed_metrics)):
             if names:
-                shown_names = ", ".join(names[:8]) + (f" and {len(names) - 8} more"
-                                                      if len(names) > 8 else "")
+                shown_names = ", ".join(names[:8]) + (f" and {len(names) - 8} more" if len(names) > 8 else "")
                 out.append(f"  {what}: {shown_names}")
         shown = self.changes if top is None else self.changes[:top]
         out += [f"  {c.line()}" for c in shown]
         if top is not None and len(self.changes) > top:
             out.append(f"  ... {len(self.changes) - top} more (hrc diff lists them all)")
-        out += [f"  new point {p}" for p in self.added_points[:top or None]]
-        out += [f"  point gone {p}" for p in self.removed_points[:top or None]]
+        out += [f"  new point {p}" for p in self.added_points[: top or None]]
+        out += [f"  point gone {p}" for p in self.removed_points[: top or None]]
         return out
 
 
 def _keys(df: pd.DataFrame) -> list[str]:
-    return [c for c in KEY_COLUMNS if c in df] + sorted(c for c in df
-                                                        if str(c).startswith("param:"))
+    return [c for c in KEY_COLUMNS if c in df] + sorted(c for c in df if str(c).startswith("param:"))
 
 
 def _metrics(df: pd.DataFrame) -> list[str]:
-    return [c for c in df.columns if c not in PROVENANCE and c not in KEY_COLUMNS
-            and not str(c).startswith(("param:", "kind:", "exact:"))
-            and (pd.api.types.is_numeric_dtype(df[c]) or _errored_numbers(df[c]))]
+    return [
+        c
+        for c in df.columns
+        if c not in PROVENANCE
+        and c not in KEY_COLUMNS
+        and not str(c).startswith(("param:", "kind:", "exact:"))
+        and (pd.api.types.is_numeric_dtype(df[c]) or _errored_numbers(df[c]))
+    ]
 
 
 def _errored_numbers(col: pd.Series) -> bool:
     """A value column where a property errored at some points (``ERROR`` cells)."""
     vals = col.dropna()
-    return bool(len(vals)) and (vals == "ERROR").any() and all(
-        v == "ERROR" or _num(v) is not None for v in vals)
+    return bool(len(vals)) and (vals == "ERROR").any() and all(v == "ERROR" or _num(v) is not None for v in vals)
 
 
 def _label(key_cols: list[str], values: tuple[Any, ...]) -> str:
@@ -166,17 +192,16 @@ def _num(v: Any) -> float | None:
     return None if math.isnan(f) else f
 
 
-def compare(old: pd.DataFrame, new: pd.DataFrame, *, baseline: str = "baseline",
-            current: str = "current") -> Diff:
+def compare(old: pd.DataFrame, new: pd.DataFrame, *, baseline: str = "baseline", current: str = "current") -> Diff:
     keys = [k for k in dict.fromkeys(_keys(old) + _keys(new))]
     old, new = old.copy(), new.copy()
     for df in (old, new):
         for k in keys:
             if k not in df:
-                df[k] = math.nan          # a parameter swept only on one side
+                df[k] = math.nan  # a parameter swept only on one side
     a, b = _index(old, keys), _index(new, keys)
     old_m, new_m = _metrics(old), _metrics(new)
-    metrics = [m for m in new_m if m in old_m]      # per point: metrics both tables have
+    metrics = [m for m in new_m if m in old_m]  # per point: metrics both tables have
     changes = []
     inputs: list[str] = []
     for label in a.keys() & b.keys():
@@ -192,26 +217,33 @@ def compare(old: pd.DataFrame, new: pd.DataFrame, *, baseline: str = "baseline",
                 changes.append(MetricChange(label, m, vo, vn, rel))
     for col, what in (("params_digest", "parameters sha256"), ("model_sha256", "model sha256")):
         if col in old and col in new:
-            moved = sorted(l for l in a.keys() & b.keys()
-                           if str(a[l].get(col)) != str(b[l].get(col)))
+            moved = sorted(l for l in a.keys() & b.keys() if str(a[l].get(col)) != str(b[l].get(col)))
             if moved:
                 olds = sorted({str(a[l][col])[:12] for l in moved})
                 news = sorted({str(b[l][col])[:12] for l in moved})
-                inputs.append(f"{what} changed at {len(moved)} of {len(a.keys() & b.keys())} "
-                              f"points ({', '.join(olds[:3])}{'...' if len(olds) > 3 else ''}"
-                              f" -> {', '.join(news[:3])}{'...' if len(news) > 3 else ''})")
+                inputs.append(
+                    f"{what} changed at {len(moved)} of {len(a.keys() & b.keys())} "
+                    f"points ({', '.join(olds[:3])}{'...' if len(olds) > 3 else ''}"
+                    f" -> {', '.join(news[:3])}{'...' if len(news) > 3 else ''})"
+                )
 
     def size(c: MetricChange) -> tuple[int, float, str, str]:
         r = c.relative
         # missing values and changes from 0 first, then by |relative change|
-        return (0 if math.isnan(r) or math.isinf(r) else 1, -abs(r) if math.isfinite(r) else 0.0,
-                c.metric, c.point)
+        return (0 if math.isnan(r) or math.isinf(r) else 1, -abs(r) if math.isfinite(r) else 0.0, c.metric, c.point)
 
     changes.sort(key=size)
-    return Diff(baseline, current, len(a.keys() & b.keys()), tuple(changes),
-                tuple(sorted(b.keys() - a.keys())), tuple(sorted(a.keys() - b.keys())),
-                tuple(inputs), tuple(m for m in new_m if m not in old_m),
-                tuple(m for m in old_m if m not in new_m))
+    return Diff(
+        baseline,
+        current,
+        len(a.keys() & b.keys()),
+        tuple(changes),
+        tuple(sorted(b.keys() - a.keys())),
+        tuple(sorted(a.keys() - b.keys())),
+        tuple(inputs),
+        tuple(m for m in new_m if m not in old_m),
+        tuple(m for m in old_m if m not in new_m),
+    )
 
 
 # --- baselines ---------------------------------------------------------------------
@@ -252,8 +284,10 @@ def resolve_baseline(baseline: str | None, current: Path) -> tuple[str, pd.DataF
         rev = baseline or "HEAD"
         df = committed_metrics(current, rev)
         if df is None:
-            raise DiffError(f"{current}: no committed version in git ({rev}); pass a baseline "
-                            f"(a metrics CSV, a results folder or a git revision)")
+            raise DiffError(
+                f"{current}: no committed version in git ({rev}); pass a baseline "
+                f"(a metrics CSV, a results folder or a git revision)"
+            )
         return f"{rev}:{current.name} (committed)", df
     p = Path(baseline)
     if p.is_dir():
@@ -265,8 +299,9 @@ def resolve_baseline(baseline: str | None, current: Path) -> tuple[str, pd.DataF
         return str(p), read_metrics(p)
     df = committed_metrics(current, baseline)
     if df is None:
-        raise DiffError(f"baseline {baseline!r}: not a file, a results folder or a git "
-                        f"revision with {current.name} committed")
+        raise DiffError(
+            f"baseline {baseline!r}: not a file, a results folder or a git revision with {current.name} committed"
+        )
     return f"{baseline}:{current.name}", df
 
 
@@ -274,8 +309,7 @@ def diff_metrics(baseline: str | None, current: Path) -> Diff:
     if not current.exists():
         raise DiffError(f"{current}: no current metrics table (run hrc sweep or hrc verify)")
     paper = RESULTS / "tables" / "metrics.csv"
-    if baseline is None and committed_metrics(current) is None \
-            and (old := committed_metrics(paper)) is not None:
+    if baseline is None and committed_metrics(current) is None and (old := committed_metrics(paper)) is not None:
         # a results folder git does not hold (results/runs/..., any other folder): against
         # the committed paper results
         label = f"HEAD:{paper.relative_to(ROOT)} (the committed paper results)"

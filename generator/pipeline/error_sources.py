@@ -22,23 +22,26 @@ from generator.model import simplex as sx
 from generator.model.game import build_tables
 from generator.model.params import SCENARIO_KINDS, TASKS, Params
 from generator.model.strategies import strategy
-from generator.pipeline.model_error import (METRICS, ErrorSettings, bound, exact_game,
-                                            finite_model, simulated)
+from generator.pipeline.model_error import METRICS, ErrorSettings, bound, exact_game, finite_model, simulated
 
 # Each source is the game with ONE ingredient of the finite model put back (simulated):
 # (label, belief mode, fatigue mode; None = the candidate's own fatigue representation).
 ERROR_SOURCES: tuple[tuple[str, str, str | None], ...] = (
-    ("read_split", "exact-split", "continuous"),   # exact filter, strategy read at a random
-                                                   # neighbour (the projection's rounding)
-    ("estimator", "finite", "continuous"),         # the finite estimator (shape + rounding)
-    ("fatigue_grid", "exact", None),               # the finite fatigue representation
+    ("read_split", "exact-split", "continuous"),  # exact filter, strategy read at a random
+    # neighbour (the projection's rounding)
+    ("estimator", "finite", "continuous"),  # the finite estimator (shape + rounding)
+    ("fatigue_grid", "exact", None),  # the finite fatigue representation
 )
 
 
-def error_sources_table(params: Params, *, robots: Sequence[str] | None = None,
-                        mixes: Sequence[float] | None = None,
-                        strategies: Sequence[str] = ("single-round", "multi-round"),
-                        settings: ErrorSettings = ErrorSettings()) -> pd.DataFrame:
+def error_sources_table(
+    params: Params,
+    *,
+    robots: Sequence[str] | None = None,
+    mixes: Sequence[float] | None = None,
+    strategies: Sequence[str] = ("single-round", "multi-round"),
+    settings: ErrorSettings = ErrorSettings(),
+) -> pd.DataFrame:
     """Per point and metric of the trust-aware robots: the finite model's error against the
     game (exact), and the error of the game with one ingredient of the finite model put back
     (ERROR_SOURCES, each simulated). A source's difference is between two simulations, so it
@@ -53,15 +56,24 @@ def error_sources_table(params: Params, *, robots: Sequence[str] | None = None,
                 table = strategy(tabs, model, mix)
                 game = exact_game(tabs, table, mix, settings)
                 fin = finite_model(tabs, table, mix, settings)
-                parts = {label: simulated(tabs, table, mix, settings, belief, fatigue or rep)
-                         for label, belief, fatigue in ERROR_SOURCES}
+                parts = {
+                    label: simulated(tabs, table, mix, settings, belief, fatigue or rep)
+                    for label, belief, fatigue in ERROR_SOURCES
+                }
                 for metric in METRICS:
                     g, ci = game[metric]
                     b = bound(metric, g, ci)
-                    row: dict[str, Any] = {"robot": robot, "strategy": model, "p": mix,
-                                           "metric": metric, "game": g, "ci95": ci,
-                                           "bound": b, "model_diff": fin[metric] - g,
-                                           "model_within": abs(fin[metric] - g) <= b + 1e-12}
+                    row: dict[str, Any] = {
+                        "robot": robot,
+                        "strategy": model,
+                        "p": mix,
+                        "metric": metric,
+                        "game": g,
+                        "ci95": ci,
+                        "bound": b,
+                        "model_diff": fin[metric] - g,
+                        "model_within": abs(fin[metric] - g) <= b + 1e-12,
+                    }
                     for label, part in parts.items():
                         v = part[metric][0]
                         row[f"{label}_diff"] = v - g
@@ -83,21 +95,39 @@ def error_sources_summary(df: pd.DataFrame) -> pd.DataFrame:
     out = []
     for col in ["model"] + [label for label, _, _ in ERROR_SOURCES]:
         for metric, g in df.groupby("metric", sort=False):
-            out.append({"error": col, "metric": metric, "rows": len(g),
-                        "within": int(g[f"{col}_within"].sum()),
-                        "max_abs_diff": float(g[f"{col}_diff"].abs().max())})
-        out.append({"error": col, "metric": "all", "rows": len(df),
-                    "within": int(df[f"{col}_within"].sum()), "max_abs_diff": float("nan")})
+            out.append(
+                {
+                    "error": col,
+                    "metric": metric,
+                    "rows": len(g),
+                    "within": int(g[f"{col}_within"].sum()),
+                    "max_abs_diff": float(g[f"{col}_diff"].abs().max()),
+                }
+            )
+        out.append(
+            {
+                "error": col,
+                "metric": "all",
+                "rows": len(df),
+                "within": int(df[f"{col}_within"].sum()),
+                "max_abs_diff": float("nan"),
+            }
+        )
     return pd.DataFrame(out)
 
 
-SIMPLEX_DENOMINATORS = (10, 20, 40, 80)     # the belief grids of belief_grid_table (1/D)
+SIMPLEX_DENOMINATORS = (10, 20, 40, 80)  # the belief grids of belief_grid_table (1/D)
 
 
-def belief_grid_table(params: Params, *, denominators: Sequence[int] = SIMPLEX_DENOMINATORS,
-                      robots: Sequence[str] | None = None, mixes: Sequence[float] | None = None,
-                      strategies: Sequence[str] = ("single-round", "multi-round"),
-                      settings: ErrorSettings = ErrorSettings()) -> pd.DataFrame:
+def belief_grid_table(
+    params: Params,
+    *,
+    denominators: Sequence[int] = SIMPLEX_DENOMINATORS,
+    robots: Sequence[str] | None = None,
+    mixes: Sequence[float] | None = None,
+    strategies: Sequence[str] = ("single-round", "multi-round"),
+    settings: ErrorSettings = ErrorSettings(),
+) -> pd.DataFrame:
     """How large a finite belief must be for the estimator to follow the game: one row per
     belief representation of the trust-aware points, the canonical estimator of the models
     ("estimate", params' resolution) and the whole belief quantised on the simplex grid 1/D
@@ -111,13 +141,16 @@ def belief_grid_table(params: Params, *, denominators: Sequence[int] = SIMPLEX_D
     count: dict[str, int] = {}
     for robot in robots or list(params.robots):
         tabs = build_tables(params, robot)
-        if not count:       # the human's checks, the trust dynamics, b0: none is the robot's
-            updates = {f"{t}_{kind}": (np.array(tabs.check_true[t], dtype=float), kind,
-                                       tabs.trust_np[f"{t}_{kind}"])
-                       for t in TASKS for kind in SCENARIO_KINDS}
-            count = {label: tabs.n_est if d is None else
-                     sx.reachable([float(v) for v in tabs.b0], d, updates, params.rounds)
-                     for label, _, d in reps}
+        if not count:  # the human's checks, the trust dynamics, b0: none is the robot's
+            updates = {
+                f"{t}_{kind}": (np.array(tabs.check_true[t], dtype=float), kind, tabs.trust_np[f"{t}_{kind}"])
+                for t in TASKS
+                for kind in SCENARIO_KINDS
+            }
+            count = {
+                label: tabs.n_est if d is None else sx.reachable([float(v) for v in tabs.b0], d, updates, params.rounds)
+                for label, _, d in reps
+            }
         for mix in mixes or params.design_task_mixes:
             for model in strategies:
                 table = strategy(tabs, model, mix)
@@ -126,13 +159,15 @@ def belief_grid_table(params: Params, *, denominators: Sequence[int] = SIMPLEX_D
                     part = simulated(tabs, table, mix, settings, belief, "continuous", d)
                     for metric in METRICS:
                         diff = part[metric][0] - game[metric][0]
-                        diffs[label].append((metric, diff,
-                                             _within(metric, game[metric], part[metric])))
+                        diffs[label].append((metric, diff, _within(metric, game[metric], part[metric])))
     out = []
     for label, _, d in reps:
         rows = diffs[label]
-        row: dict[str, Any] = {"belief": label, "beliefs": count[label],
-                               "within": f"{sum(ok for _, _, ok in rows)}/{len(rows)}"}
+        row: dict[str, Any] = {
+            "belief": label,
+            "beliefs": count[label],
+            "within": f"{sum(ok for _, _, ok in rows)}/{len(rows)}",
+        }
         for metric in METRICS:
             row[f"{metric}_max_abs_diff"] = max(abs(x) for m, x, _ in rows if m == metric)
         out.append(row)

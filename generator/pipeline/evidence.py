@@ -18,8 +18,20 @@ current run's:
 
 from __future__ import annotations
 
-__all__ = ["INPUTS_FILE", "Inputs", "STATUSES", "SectionEvidence", "check_folder", "current_section", "read_inputs",
-           "record_folder", "results_folder", "run_inputs", "sha256_file", "write_inputs"]
+__all__ = [
+    "INPUTS_FILE",
+    "Inputs",
+    "STATUSES",
+    "SectionEvidence",
+    "check_folder",
+    "current_section",
+    "read_inputs",
+    "record_folder",
+    "results_folder",
+    "run_inputs",
+    "sha256_file",
+    "write_inputs",
+]
 
 import hashlib
 import json
@@ -41,21 +53,26 @@ STATUSES = ("CURRENT", "STALE", "UNKNOWN")
 class Inputs:
     params_file: str
     params_digest: str | None
-    models: tuple[tuple[str, str], ...]        # (path, sha256), sorted
-    files: tuple[tuple[str, str], ...] = ()    # sweep and property files: (path, sha256)
+    models: tuple[tuple[str, str], ...]  # (path, sha256), sorted
+    files: tuple[tuple[str, str], ...] = ()  # sweep and property files: (path, sha256)
 
     def describe(self) -> str:
-        params = (f"parameters {Path(self.params_file).name} sha256 {self.params_digest[:12]}"
-                  if self.params_digest else "parameters not recorded")
-        names = ", ".join(f"{Path(p).name} {h[:12]}" for p, h in self.models[:3]
-                          if p.startswith("models/") or "/" in p)
+        params = (
+            f"parameters {Path(self.params_file).name} sha256 {self.params_digest[:12]}"
+            if self.params_digest
+            else "parameters not recorded"
+        )
+        names = ", ".join(f"{Path(p).name} {h[:12]}" for p, h in self.models[:3] if p.startswith("models/") or "/" in p)
         more = f" and {len(self.models) - 3} more" if len(self.models) > 3 and names else ""
-        return (f"{params}; {len(self.models)} model file(s)"
-                + (f": {names}{more}" if names else ""))
+        return f"{params}; {len(self.models)} model file(s)" + (f": {names}{more}" if names else "")
 
     def to_json(self) -> dict[str, Any]:
-        out = {"params_file": self.params_file, "params_digest": self.params_digest,
-               "models": dict(self.models), "toolkit_version": __version__}
+        out = {
+            "params_file": self.params_file,
+            "params_digest": self.params_digest,
+            "models": dict(self.models),
+            "toolkit_version": __version__,
+        }
         if self.files:
             out["files"] = dict(self.files)
         return out
@@ -71,8 +88,9 @@ class Inputs:
             out.append(f"parameter values of {other.params_file} changed")
         if self.files:
             mine, theirs = dict(self.files), dict(other.files)
-            out += [f"{f} {'is new' if f not in mine else 'changed'}" for f in sorted(theirs)
-                    if mine.get(f) != theirs[f]]
+            out += [
+                f"{f} {'is new' if f not in mine else 'changed'}" for f in sorted(theirs) if mine.get(f) != theirs[f]
+            ]
             out += [f"{f} is not read" for f in sorted(mine) if f not in theirs]
         return out
 
@@ -85,8 +103,8 @@ class Inputs:
 @dataclass(frozen=True)
 class SectionEvidence:
     section: str
-    status: str                        # one of STATUSES
-    inputs: Inputs | None              # what the section was computed from (None: unknown)
+    status: str  # one of STATUSES
+    inputs: Inputs | None  # what the section was computed from (None: unknown)
     reasons: tuple[str, ...] = field(default=())
 
     @property
@@ -119,20 +137,21 @@ def input_files(paths: Sequence[Path]) -> tuple[tuple[str, str], ...]:
     return tuple(sorted({(_rel(p), sha256_file(Path(p)) or "missing") for p in paths}))
 
 
-def run_inputs(params_file: str | Path, params_digest: str,
-               records: Sequence[Any], files: Sequence[Path] = ()) -> Inputs:
+def run_inputs(
+    params_file: str | Path, params_digest: str, records: Sequence[Any], files: Sequence[Path] = ()
+) -> Inputs:
     """The inputs of artefacts computed from these sweep records (``files``: the sweep
     file and the property files it read)."""
-    models = sorted({(r.model.path, r.model.sha256) for r in records
-                     if r.ok and r.model is not None})
+    models = sorted({(r.model.path, r.model.sha256) for r in records if r.ok and r.model is not None})
     return Inputs(_rel(params_file), params_digest, tuple(models), input_files(files))
 
 
-RUNS = "runs"      # results/runs/<sweep>-<digest>/: a run whose inputs are not the committed ones
+RUNS = "runs"  # results/runs/<sweep>-<digest>/: a run whose inputs are not the committed ones
 
 
-def results_folder(default: Path, inputs: Inputs, name: str, results: Path | None = None,
-                   runs: Path = ROOT / "results" / RUNS) -> tuple[Path, str]:
+def results_folder(
+    default: Path, inputs: Inputs, name: str, results: Path | None = None, runs: Path = ROOT / "results" / RUNS
+) -> tuple[Path, str]:
     """Where a run writes, and why (one line; "" for the default folder).
 
     ``results`` given: that folder. Otherwise ``default`` (the sweep's folder, e.g. results/)
@@ -148,8 +167,10 @@ def results_folder(default: Path, inputs: Inputs, name: str, results: Path | Non
     if not why:
         return default, ""
     folder = runs / f"{name}-{inputs.digest()}"
-    return folder, (f"results: {_rel(folder)} (inputs differ from {_rel(default)}: "
-                    f"{'; '.join(why)}; --results DIR chooses the folder)")
+    return folder, (
+        f"results: {_rel(folder)} (inputs differ from {_rel(default)}: "
+        f"{'; '.join(why)}; --results DIR chooses the folder)"
+    )
 
 
 def write_inputs(folder: Path, inputs: Inputs) -> Path:
@@ -164,9 +185,12 @@ def write_inputs(folder: Path, inputs: Inputs) -> Path:
 def read_inputs(folder: Path) -> Inputs | None:
     try:
         raw = json.loads((folder / INPUTS_FILE).read_text())
-        return Inputs(str(raw["params_file"]), raw.get("params_digest"),
-                      tuple(sorted((str(k), str(v)) for k, v in raw.get("models", {}).items())),
-                      tuple(sorted((str(k), str(v)) for k, v in raw.get("files", {}).items())))
+        return Inputs(
+            str(raw["params_file"]),
+            raw.get("params_digest"),
+            tuple(sorted((str(k), str(v)) for k, v in raw.get("models", {}).items())),
+            tuple(sorted((str(k), str(v)) for k, v in raw.get("files", {}).items())),
+        )
     except (OSError, json.JSONDecodeError, KeyError, TypeError, AttributeError):
         return None
 
@@ -177,14 +201,15 @@ def _csv_models(folder: Path) -> list[tuple[str, str]]:
     for f in sorted(folder.glob("*.csv")):
         try:
             df = pd.read_csv(f)
-        except Exception:   # an unreadable table names no model (reported elsewhere)
+        except Exception:  # an unreadable table names no model (reported elsewhere)
             continue
         for col in df.columns:
             if col == "model" or col.endswith("_model"):
-                sha = "model_sha256" if col == "model" else col[:-len("model")] + "sha256"
+                sha = "model_sha256" if col == "model" else col[: -len("model")] + "sha256"
                 if sha in df:
-                    pairs |= {(str(m), str(h)) for m, h in zip(df[col], df[sha])
-                              if isinstance(m, str) and isinstance(h, str)}
+                    pairs |= {
+                        (str(m), str(h)) for m, h in zip(df[col], df[sha]) if isinstance(m, str) and isinstance(h, str)
+                    }
     return sorted(pairs)
 
 
@@ -194,7 +219,7 @@ def _model_changes(models: Sequence[tuple[str, str]]) -> list[str]:
     for path, sha in models:
         p = ROOT / path
         if not path.startswith("models/"):
-            continue    # content-addressed cache renders: their name carries their hash
+            continue  # content-addressed cache renders: their name carries their hash
         now = sha256_file(p)
         if now is None:
             out.append(f"{path} is gone")
@@ -212,13 +237,19 @@ def check_folder(section: str, folder: Path, current: Inputs) -> SectionEvidence
         inputs = Inputs("not recorded", None, tuple(models)) if models else None
         if reasons:
             return SectionEvidence(section, "STALE", inputs, tuple(reasons))
-        return SectionEvidence(section, "UNKNOWN", inputs, (
-            f"no {INPUTS_FILE}: the parameter digest it was computed from is not recorded; "
-            f"re-run it to record it",))
+        return SectionEvidence(
+            section,
+            "UNKNOWN",
+            inputs,
+            (f"no {INPUTS_FILE}: the parameter digest it was computed from is not recorded; re-run it to record it",),
+        )
     if recorded.params_digest != current.params_digest:
-        reasons.insert(0, f"parameters sha256 {str(recorded.params_digest)[:12]} "
-                          f"({Path(recorded.params_file).name}), current "
-                          f"{str(current.params_digest)[:12]} ({Path(current.params_file).name})")
+        reasons.insert(
+            0,
+            f"parameters sha256 {str(recorded.params_digest)[:12]} "
+            f"({Path(recorded.params_file).name}), current "
+            f"{str(current.params_digest)[:12]} ({Path(current.params_file).name})",
+        )
     return SectionEvidence(section, "STALE" if reasons else "CURRENT", recorded, tuple(reasons))
 
 
@@ -230,5 +261,4 @@ def current_section(section: str, current: Inputs) -> SectionEvidence:
 def record_folder(folder: Path, params_file: str | Path, params_digest: str) -> Path:
     """Write ``folder``'s inputs.json after a study wrote its tables there: the parameter
     file's digest and the models its CSV tables name (with the hashes they name)."""
-    return write_inputs(folder, Inputs(_rel(params_file), params_digest,
-                                       tuple(_csv_models(folder))))
+    return write_inputs(folder, Inputs(_rel(params_file), params_digest, tuple(_csv_models(folder))))

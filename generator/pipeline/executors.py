@@ -62,7 +62,7 @@ from generator.pipeline.records import Record
 EXECUTORS = ("local", "dask")
 DEFAULT_RETRIES = 2
 PointFn = Callable[..., Record]
-STOP_GRACE = 1.5        # seconds a terminated worker has to clean up before SIGKILL
+STOP_GRACE = 1.5  # seconds a terminated worker has to clean up before SIGKILL
 _PR_SET_PDEATHSIG = 1
 
 
@@ -75,17 +75,25 @@ class Outcome:
     failure: str | None = None
 
 
-def execute(executor: str, fn: PointFn, spec: Any, pts: Sequence[Any], out_dir: Path,
-            force: bool, *, jobs: int = 1, scheduler: str | None = None,
-            retries: int = DEFAULT_RETRIES) -> Iterator[Outcome]:
+def execute(
+    executor: str,
+    fn: PointFn,
+    spec: Any,
+    pts: Sequence[Any],
+    out_dir: Path,
+    force: bool,
+    *,
+    jobs: int = 1,
+    scheduler: str | None = None,
+    retries: int = DEFAULT_RETRIES,
+) -> Iterator[Outcome]:
     """Run ``fn(spec, point, out_dir, force)`` for every point; yield outcomes as they finish."""
     if executor == "local":
         if scheduler:
             raise SweepError(f"--scheduler {scheduler}: only with --executor dask")
         return run_local(fn, spec, pts, out_dir, force, jobs=jobs)
     if executor == "dask":
-        return run_dask(fn, spec, pts, out_dir, force, jobs=jobs, scheduler=scheduler,
-                        retries=retries)
+        return run_dask(fn, spec, pts, out_dir, force, jobs=jobs, scheduler=scheduler, retries=retries)
     raise SweepError(f"executor {executor!r}: expected one of {', '.join(EXECUTORS)}")
 
 
@@ -98,7 +106,7 @@ def _worker_init(parent: int) -> None:
     if sys.platform.startswith("linux"):
         with contextlib.suppress(OSError, AttributeError):
             ctypes.CDLL(None, use_errno=True).prctl(_PR_SET_PDEATHSIG, signal.SIGTERM)
-    if os.getppid() != parent:       # the parent died before the line above
+    if os.getppid() != parent:  # the parent died before the line above
         os._exit(128 + int(signal.SIGTERM))
 
 
@@ -107,13 +115,13 @@ def _worker_stop(signum: int, frame: object) -> None:
     os._exit(128 + signum)
 
 
-def run_local(fn: PointFn, spec: Any, pts: Sequence[Any], out_dir: Path, force: bool, *,
-              jobs: int = 1) -> Iterator[Outcome]:
+def run_local(
+    fn: PointFn, spec: Any, pts: Sequence[Any], out_dir: Path, force: bool, *, jobs: int = 1
+) -> Iterator[Outcome]:
     """Points in ``max(1, jobs)`` worker processes, also for one job: a long stormpy call
     cannot be interrupted inside the calling process, a worker process can be terminated
     (Ctrl-C: the workers are terminated at once, the finished records stay on disk)."""
-    pool = cf.ProcessPoolExecutor(max_workers=max(1, int(jobs)), initializer=_worker_init,
-                                  initargs=(os.getpid(),))
+    pool = cf.ProcessPoolExecutor(max_workers=max(1, int(jobs)), initializer=_worker_init, initargs=(os.getpid(),))
     interrupted = True
     try:
         futs = {pool.submit(fn, spec, pt, out_dir, force): pt for pt in pts}
@@ -125,7 +133,7 @@ def run_local(fn: PointFn, spec: Any, pts: Sequence[Any], out_dir: Path, force: 
             yield outcome
         interrupted = False
     finally:
-        if interrupted:       # KeyboardInterrupt, or the consumer stopped early
+        if interrupted:  # KeyboardInterrupt, or the consumer stopped early
             _terminate(pool)
         else:
             pool.shutdown(wait=True)
@@ -160,18 +168,21 @@ def _stop(procs: Sequence[Any], *, grace: float = STOP_GRACE) -> None:
 
 
 def _import_dask() -> tuple[Any, Any, Any, Any]:
-    try:   # optional: the [cluster] extra; local sweeps never import it
+    try:  # optional: the [cluster] extra; local sweeps never import it
         import dask
         from distributed import Client, LocalCluster, as_completed
     except ImportError as exc:
-        raise SweepError(f"--executor dask needs dask and distributed ({exc}); install them "
-                         "with: pip install -c requirements.lock -e '.[cluster]'") from None
+        raise SweepError(
+            f"--executor dask needs dask and distributed ({exc}); install them "
+            "with: pip install -c requirements.lock -e '.[cluster]'"
+        ) from None
     return dask, Client, LocalCluster, as_completed
 
 
 @contextlib.contextmanager
-def dask_client(*, jobs: int = 1, scheduler: str | None = None,
-                retries: int = DEFAULT_RETRIES, timeout: float = 30.0) -> Iterator[Any]:
+def dask_client(
+    *, jobs: int = 1, scheduler: str | None = None, retries: int = DEFAULT_RETRIES, timeout: float = 30.0
+) -> Iterator[Any]:
     """A connected :class:`distributed.Client`: to ``scheduler``, or to a new LocalCluster."""
     dask, Client, LocalCluster, _ = _import_dask()
     cluster: Any = None
@@ -180,22 +191,26 @@ def dask_client(*, jobs: int = 1, scheduler: str | None = None,
             try:
                 client = stack.enter_context(Client(scheduler, timeout=timeout))
             except (OSError, TimeoutError) as exc:
-                raise SweepError(f"--scheduler {scheduler}: cannot reach the Dask scheduler "
-                                 f"({type(exc).__name__}: {exc})") from None
+                raise SweepError(
+                    f"--scheduler {scheduler}: cannot reach the Dask scheduler ({type(exc).__name__}: {exc})"
+                ) from None
         else:
             # read by the scheduler when it starts (in this process): a task whose worker
             # dies is rescheduled `retries` times; one task per worker at a time, so a dying
             # worker takes no queued innocent point with it
-            with dask.config.set({"distributed.scheduler.allowed-failures": int(retries),
-                                  "distributed.scheduler.worker-saturation": 1.0}):
-                cluster = stack.enter_context(LocalCluster(
-                    n_workers=max(1, int(jobs)), threads_per_worker=1, processes=True,
-                    dashboard_address=None))
+            with dask.config.set(
+                {"distributed.scheduler.allowed-failures": int(retries), "distributed.scheduler.worker-saturation": 1.0}
+            ):
+                cluster = stack.enter_context(
+                    LocalCluster(
+                        n_workers=max(1, int(jobs)), threads_per_worker=1, processes=True, dashboard_address=None
+                    )
+                )
                 client = stack.enter_context(Client(cluster))
         try:
             yield client
         except BaseException:
-            if not scheduler:    # interrupted: the local workers stop now, not after their point
+            if not scheduler:  # interrupted: the local workers stop now, not after their point
                 from distributed.core import Status  # dask is optional (see _import_dask)
 
                 for nanny in cluster.workers.values():
@@ -210,11 +225,19 @@ def _kill_children() -> None:
     _stop(multiprocessing.active_children())
 
 
-def run_dask(fn: PointFn, spec: Any, pts: Sequence[Any], out_dir: Path, force: bool, *,
-             jobs: int = 1, scheduler: str | None = None,
-             retries: int = DEFAULT_RETRIES) -> Iterator[Outcome]:
+def run_dask(
+    fn: PointFn,
+    spec: Any,
+    pts: Sequence[Any],
+    out_dir: Path,
+    force: bool,
+    *,
+    jobs: int = 1,
+    scheduler: str | None = None,
+    retries: int = DEFAULT_RETRIES,
+) -> Iterator[Outcome]:
     _, _, _, as_completed = _import_dask()
-    out_dir = Path(out_dir).absolute()        # workers may run elsewhere (shared FS)
+    out_dir = Path(out_dir).absolute()  # workers may run elsewhere (shared FS)
     with dask_client(jobs=jobs, scheduler=scheduler, retries=retries) as client:
         pending = list(pts)
         futs: dict[Any, Any] = {}
@@ -243,14 +266,13 @@ def run_dask(fn: PointFn, spec: Any, pts: Sequence[Any], out_dir: Path, force: b
                     done.add(new)
                 yield outcome
         finally:
-            if futs:                          # interrupted: do not leave work on the cluster
+            if futs:  # interrupted: do not leave work on the cluster
                 client.cancel(list(futs))
 
 
 def _threads(client: Any) -> int:
     """Worker threads the cluster has now (0 while no worker is connected)."""
     try:
-        return sum(int(w.get("nthreads", 1))
-                   for w in client.scheduler_info()["workers"].values())
+        return sum(int(w.get("nthreads", 1)) for w in client.scheduler_info()["workers"].values())
     except (KeyError, TypeError, AttributeError, OSError):
         return 1

@@ -15,8 +15,21 @@ which points finish.
 
 from __future__ import annotations
 
-__all__ = ["COLUMNS", "GameTask", "GameVerdict", "REFERENCE", "SMC_SEED", "assumption_text", "check_point",
-           "game_frame", "game_tasks", "game_verdicts", "method_text", "reference_text", "write_game_tables"]
+__all__ = [
+    "COLUMNS",
+    "GameTask",
+    "GameVerdict",
+    "REFERENCE",
+    "SMC_SEED",
+    "assumption_text",
+    "check_point",
+    "game_frame",
+    "game_tasks",
+    "game_verdicts",
+    "method_text",
+    "reference_text",
+    "write_game_tables",
+]
 
 import hashlib
 import json
@@ -54,36 +67,43 @@ REFERENCE = {"belief": "exact-split", "fatigue": "continuous"}
 
 def reference_text(params: Params) -> str:
     r = params.estimator.resolution
-    return (f"reference robot: exact Bayes filter; the finite model's strategy table on its "
-            f"estimate grid (resolution r = {r}, step {1 / r:g} trust level), read by the "
-            f"finite model's rule (a mean-preserving random split between the two grid "
-            f"estimates around the posterior mean; simulate belief={REFERENCE['belief']}); "
-            f"continuous fatigue (eqs. 8-9), read at the nearest level")
+    return (
+        f"reference robot: exact Bayes filter; the finite model's strategy table on its "
+        f"estimate grid (resolution r = {r}, step {1 / r:g} trust level), read by the "
+        f"finite model's rule (a mean-preserving random split between the two grid "
+        f"estimates around the posterior mean; simulate belief={REFERENCE['belief']}); "
+        f"continuous fatigue (eqs. 8-9), read at the nearest level"
+    )
 
 
 def method_text(params: Params) -> str:
     """The game layer's method and assumptions in one paragraph (report, GSN)."""
-    return (f"{reference_text(params)}; i.i.d. seeded paths of model/simulate.py; probabilities "
-            f"by Clopper-Pearson, expected rewards by empirical Bernstein bounds (range from "
-            f"the model); looks after {', '.join(map(str, SMC_LOOKS))} paths; P(FAIL | holds) "
-            f"<= alpha = {SMC_ALPHA:g}, P(PASS | fails) <= beta = {SMC_BETA:g} per requirement "
-            f"and point")
+    return (
+        f"{reference_text(params)}; i.i.d. seeded paths of model/simulate.py; probabilities "
+        f"by Clopper-Pearson, expected rewards by empirical Bernstein bounds (range from "
+        f"the model); looks after {', '.join(map(str, SMC_LOOKS))} paths; P(FAIL | holds) "
+        f"<= alpha = {SMC_ALPHA:g}, P(PASS | fails) <= beta = {SMC_BETA:g} per requirement "
+        f"and point"
+    )
 
 
 def assumption_text(params: Params) -> str:
     """The same, short (the GSN's assumption node)."""
-    return (f"the paper's game (exact filter, continuous fatigue); reference robot: the finite "
-            f"model's table (r = {params.estimator.resolution}), split read; i.i.d. paths; "
-            f"alpha = beta = {SMC_ALPHA:g} per verdict" if SMC_ALPHA == SMC_BETA else
-            f"the paper's game; reference robot r = {params.estimator.resolution}, split read; "
-            f"alpha = {SMC_ALPHA:g}, beta = {SMC_BETA:g} per verdict")
+    return (
+        f"the paper's game (exact filter, continuous fatigue); reference robot: the finite "
+        f"model's table (r = {params.estimator.resolution}), split read; i.i.d. paths; "
+        f"alpha = beta = {SMC_ALPHA:g} per verdict"
+        if SMC_ALPHA == SMC_BETA
+        else f"the paper's game; reference robot r = {params.estimator.resolution}, split read; "
+        f"alpha = {SMC_ALPHA:g}, beta = {SMC_BETA:g} per verdict"
+    )
 
 
 @dataclass(frozen=True)
 class GameTask:
     point: Point
-    requirements: tuple[tuple[str, str], ...]     # (name, formula text) in scope
-    seed: int = SMC_SEED                           # the SeedSequence's first word
+    requirements: tuple[tuple[str, str], ...]  # (name, formula text) in scope
+    seed: int = SMC_SEED  # the SeedSequence's first word
 
 
 @dataclass(frozen=True)
@@ -97,11 +117,12 @@ class GameVerdict:
 def _seed(seed: int, params: Params, point: Point, name: str, text: str) -> list[int]:
     blob = json.dumps([params.digest(), point.to_json(), name, text], sort_keys=True)
     digest = hashlib.sha256(blob.encode()).digest()
-    return [seed] + [int.from_bytes(digest[i:i + 4], "little") for i in range(0, 32, 4)]
+    return [seed] + [int.from_bytes(digest[i : i + 4], "little") for i in range(0, 32, 4)]
 
 
-def check_point(spec: SweepSpec, task: GameTask, out_dir: Path | None = None,
-                force: bool = False) -> tuple[GameVerdict, ...]:
+def check_point(
+    spec: SweepSpec, task: GameTask, out_dir: Path | None = None, force: bool = False
+) -> tuple[GameVerdict, ...]:
     """The game verdicts of one point (the executors' point function; out_dir and force are
     the sweep signature's and unused: nothing is written)."""
     pt = task.point
@@ -110,18 +131,17 @@ def check_point(spec: SweepSpec, task: GameTask, out_dir: Path | None = None,
         tables = build_tables(params, pt.robot)
         table = strategy(tables, pt.strategy, pt.design_mix)
     except HrcError as exc:
-        return tuple(GameVerdict(n, t, pt, GameEvidence("ERROR", 0, None, None, None, None, "",
-                                                        f"the point's game: {exc}"))
-                     for n, t in task.requirements)
+        return tuple(
+            GameVerdict(n, t, pt, GameEvidence("ERROR", 0, None, None, None, None, "", f"the point's game: {exc}"))
+            for n, t in task.requirements
+        )
     out = []
     for name, text in task.requirements:
-        out.append(GameVerdict(name, text, pt, _check(params, tables, table, pt, name, text,
-                                                            task.seed)))
+        out.append(GameVerdict(name, text, pt, _check(params, tables, table, pt, name, text, task.seed)))
     return tuple(out)
 
 
-def _check(params: Params, tables: Any, table: Any, pt: Point, name: str, text: str,
-           seed: int) -> GameEvidence:
+def _check(params: Params, tables: Any, table: Any, pt: Point, name: str, text: str, seed: int) -> GameEvidence:
     try:
         q = game_query(text, tables)
     except GameUnsupported as exc:
@@ -129,8 +149,9 @@ def _check(params: Params, tables: Any, table: Any, pt: Point, name: str, text: 
     entropy = _seed(seed, params, pt, name, text)
 
     def draw(i: int, n: int) -> np.ndarray:
-        s = simulate_paths(tables, table, task_mix=pt.p, paths=n,
-                           seed=np.random.SeedSequence(entropy, spawn_key=(i,)), **REFERENCE)
+        s = simulate_paths(
+            tables, table, task_mix=pt.p, paths=n, seed=np.random.SeedSequence(entropy, spawn_key=(i,)), **REFERENCE
+        )
         return q.quantity(s, params.rounds)
 
     try:
@@ -138,84 +159,117 @@ def _check(params: Params, tables: Any, table: Any, pt: Point, name: str, text: 
     except HrcError as exc:
         return GameEvidence("ERROR", 0, None, None, None, None, "", f"simulation: {exc}")
     b = d.bounds
-    return GameEvidence(d.status, d.paths, b.estimate, b.lower, b.upper, d.confidence, d.method,
-                        q.reads)
+    return GameEvidence(d.status, d.paths, b.estimate, b.lower, b.upper, d.confidence, d.method, q.reads)
 
 
-def game_tasks(requirements: Sequence[Requirement], records: Sequence[Record]
-               ) -> list[GameTask]:
+def game_tasks(requirements: Sequence[Requirement], records: Sequence[Record]) -> list[GameTask]:
     """One task per swept point with the requirements in its scope (grid order)."""
     tasks = []
     for rec in records:
-        reqs = tuple((r.name, r.text) for r in requirements
-                     if r.in_scope(rec.point, rec.params_file))
+        reqs = tuple((r.name, r.text) for r in requirements if r.in_scope(rec.point, rec.params_file))
         if reqs:
             tasks.append(GameTask(rec.point, reqs))
     return tasks
 
 
-def game_verdicts(spec: SweepSpec, tasks: Sequence[GameTask], *, executor: str = "local",
-                  jobs: int = 2, scheduler: str | None = None) -> list[GameVerdict]:
+def game_verdicts(
+    spec: SweepSpec, tasks: Sequence[GameTask], *, executor: str = "local", jobs: int = 2, scheduler: str | None = None
+) -> list[GameVerdict]:
     """The tasks on the sweep's executor; verdicts in task order, whatever finished first."""
     by_point: dict[Point, tuple[GameVerdict, ...]] = {}
-    for outcome in execute(executor, check_point, spec, list(tasks), Path("."), False,
-                           jobs=jobs, scheduler=scheduler):
+    for outcome in execute(executor, check_point, spec, list(tasks), Path("."), False, jobs=jobs, scheduler=scheduler):
         task = outcome.point
         if outcome.record is None:
             by_point[task.point] = tuple(
-                GameVerdict(n, t, task.point, GameEvidence("ERROR", 0, None, None, None, None,
-                                                           "", outcome.failure or "no result"))
-                for n, t in task.requirements)
+                GameVerdict(
+                    n,
+                    t,
+                    task.point,
+                    GameEvidence("ERROR", 0, None, None, None, None, "", outcome.failure or "no result"),
+                )
+                for n, t in task.requirements
+            )
         else:
             by_point[task.point] = outcome.record
     return [v for t in tasks for v in by_point[t.point]]
 
 
-COLUMNS = ("requirement", "robot", "strategy", "design_mix", "p", "overrides", "status",
-           "paths", "estimate", "lower", "upper", "confidence", "method", "reads")
+COLUMNS = (
+    "requirement",
+    "robot",
+    "strategy",
+    "design_mix",
+    "p",
+    "overrides",
+    "status",
+    "paths",
+    "estimate",
+    "lower",
+    "upper",
+    "confidence",
+    "method",
+    "reads",
+)
 
 
-def game_frame(verdicts: Sequence[GameVerdict], combined: dict[tuple[str, Point], tuple[str, str]]
-               | None = None) -> pd.DataFrame:
+def game_frame(
+    verdicts: Sequence[GameVerdict], combined: dict[tuple[str, Point], tuple[str, str]] | None = None
+) -> pd.DataFrame:
     """One row per game verdict; with ``combined`` {(requirement, point): (finite status,
     verdict)} the finite model's status and the combined verdict beside it."""
     rows = []
     for v in verdicts:
         e, pt = v.evidence, v.point
         row: dict[str, Any] = {
-            "requirement": v.requirement, "robot": pt.robot, "strategy": pt.strategy,
-            "design_mix": pt.design_mix, "p": pt.p,
-            "overrides": " ".join(f"{k}={x}" for k, x in pt.overrides), "status": e.status,
-            "paths": e.paths, "estimate": e.estimate, "lower": e.lower, "upper": e.upper,
-            "confidence": e.confidence, "method": e.method, "reads": e.reason}
+            "requirement": v.requirement,
+            "robot": pt.robot,
+            "strategy": pt.strategy,
+            "design_mix": pt.design_mix,
+            "p": pt.p,
+            "overrides": " ".join(f"{k}={x}" for k, x in pt.overrides),
+            "status": e.status,
+            "paths": e.paths,
+            "estimate": e.estimate,
+            "lower": e.lower,
+            "upper": e.upper,
+            "confidence": e.confidence,
+            "method": e.method,
+            "reads": e.reason,
+        }
         if combined is not None:
             finite, verdict = combined.get((v.requirement, pt), ("", ""))
             row["finite_model"], row["verdict"] = finite, verdict
         rows.append(row)
-    return pd.DataFrame(rows, columns=list(COLUMNS) + (["finite_model", "verdict"]
-                                                       if combined is not None else []))
+    return pd.DataFrame(rows, columns=list(COLUMNS) + (["finite_model", "verdict"] if combined is not None else []))
 
 
-def write_game_tables(verdicts: Sequence[GameVerdict], results: Path, params: Params,
-                      combined: dict[tuple[str, Point], tuple[str, str]] | None = None
-                      ) -> list[Path]:
+def write_game_tables(
+    verdicts: Sequence[GameVerdict],
+    results: Path,
+    params: Params,
+    combined: dict[tuple[str, Point], tuple[str, str]] | None = None,
+) -> list[Path]:
     """results/tables/game_verdicts.{csv,md}: nothing in them depends on time or jobs."""
     df = game_frame(verdicts, combined)
     out = results / "tables"
     out.mkdir(parents=True, exist_ok=True)
     counts = df["status"].value_counts().to_dict() if len(df) else {}
-    head = ("# Game verdicts: the requirements tested on the paper's game\n\n"
-            f"Statistical model checking (docs/game-verdicts.md) of every requirement in scope "
-            f"at every point: {len(df)} verdicts ("
-            + ", ".join(f"{counts[k]} {k}" for k in sorted(counts)) + "). "
-            + reference_text(params) + ". Probabilities: Clopper-Pearson bounds; expected "
-            "rewards: empirical Bernstein bounds (Maurer-Pontil), the range from the model. "
-            f"Looks after {', '.join(map(str, SMC_LOOKS))} paths; FAIL of a requirement that "
-            f"holds on the game with probability <= alpha = {SMC_ALPHA:g}, PASS of one that "
-            f"does not <= beta = {SMC_BETA:g} (union bound over the looks); `confidence` is "
-            f"that of [lower, upper]. Seed: SeedSequence({SMC_SEED}, parameter digest, point, "
-            f"requirement).\n\nProvenance: parameters {Path(params.source).name} (digest "
-            f"{params.digest()[:16]}); toolkit {__version__}, code digest {code_digest()}.\n\n")
+    head = (
+        "# Game verdicts: the requirements tested on the paper's game\n\n"
+        f"Statistical model checking (docs/game-verdicts.md) of every requirement in scope "
+        f"at every point: {len(df)} verdicts ("
+        + ", ".join(f"{counts[k]} {k}" for k in sorted(counts))
+        + "). "
+        + reference_text(params)
+        + ". Probabilities: Clopper-Pearson bounds; expected "
+        "rewards: empirical Bernstein bounds (Maurer-Pontil), the range from the model. "
+        f"Looks after {', '.join(map(str, SMC_LOOKS))} paths; FAIL of a requirement that "
+        f"holds on the game with probability <= alpha = {SMC_ALPHA:g}, PASS of one that "
+        f"does not <= beta = {SMC_BETA:g} (union bound over the looks); `confidence` is "
+        f"that of [lower, upper]. Seed: SeedSequence({SMC_SEED}, parameter digest, point, "
+        f"requirement).\n\nProvenance: parameters {Path(params.source).name} (digest "
+        f"{params.digest()[:16]}); toolkit {__version__}, code digest {code_digest()}.\n\n"
+    )
     df.to_csv(out / "game_verdicts.csv", index=False, float_format="%.10g")
     (out / "game_verdicts.md").write_text(head + markdown_table(df) + "\n")
     return [out / "game_verdicts.csv", out / "game_verdicts.md"]

@@ -79,25 +79,23 @@ class GatedVerdict:
 
     @property
     def fails_gate(self) -> bool:
-        return self.status in ("FAIL", "ERROR", "XPASS") or (
-            self.status == "INCONCLUSIVE" and not self.is_accepted)
+        return self.status in ("FAIL", "ERROR", "XPASS") or (self.status == "INCONCLUSIVE" and not self.is_accepted)
 
     def acceptance(self) -> str:
         return self.finite.acceptance() if self.is_accepted else ""
 
     def message(self) -> str:
-        if self.point is None:              # a broken requirement: its file:line and why
+        if self.point is None:  # a broken requirement: its file:line and why
             return self.finite.message()
         head = self.finite.message(acceptance=False).split(" ", 1)[1]
         tail = f"; {self.acceptance()}" if self.is_accepted else ""
         return f"{self.status} {head}; {self.reason}{tail}"
 
 
-def gate(verdicts: Sequence[Verdict], game: Sequence[GameVerdict],
-         layers: dict[str, str]) -> list[GatedVerdict]:
+def gate(verdicts: Sequence[Verdict], game: Sequence[GameVerdict], layers: dict[str, str]) -> list[GatedVerdict]:
     """Each finite verdict with its game verdict (by requirement and point)."""
-    index: dict[tuple[str, Point], GameEvidence] = {(g.requirement, g.point): g.evidence
-                                                     for g in game}
-    return [GatedVerdict(v, index.get((v.requirement.name, v.point)),
-                         layers.get(v.requirement.name, "both")) for v in verdicts]
-
+    index: dict[tuple[str, Point], GameEvidence] = {(g.requirement, g.point): g.evidence for g in game}
+    return [
+        GatedVerdict(v, index.get((v.requirement.name, v.point)), layers.get(v.requirement.name, "both"))
+        for v in verdicts
+    ]

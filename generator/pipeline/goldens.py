@@ -32,10 +32,10 @@ class GoldenRun:
     passed: int
     failed: int
     unsupported: int
-    lines: tuple[str, ...]      # why a run failed: FAIL outcomes, engine errors, bad input
+    lines: tuple[str, ...]  # why a run failed: FAIL outcomes, engine errors, bad input
 
 
-GOLDEN_CONSTANTS = "x=0,p=0:1:1"   # the RESULT lines of properties/ are for x=0, p in {0, 1}
+GOLDEN_CONSTANTS = "x=0,p=0:1:1"  # the RESULT lines of properties/ are for x=0, p in {0, 1}
 
 
 def golden_files() -> list[Path]:
@@ -43,8 +43,9 @@ def golden_files() -> list[Path]:
     return [f for f in sorted(PROPERTIES.glob("*.props")) if "// RESULT" in f.read_text()]
 
 
-def golden_run(model: Path, props: Path, *, constants: str = GOLDEN_CONSTANTS,
-               tol: float = RESULT_REL_TOL) -> GoldenRun:
+def golden_run(
+    model: Path, props: Path, *, constants: str = GOLDEN_CONSTANTS, tol: float = RESULT_REL_TOL
+) -> GoldenRun:
     """Check the RESULT annotations of ``props`` on ``model`` with stormpy at ``constants``
     (the library side of ``hrc check MODEL PROPS --test --const CONSTANTS``). An engine
     error on a property without an annotation, or a file that cannot be read, counts as a
@@ -52,17 +53,22 @@ def golden_run(model: Path, props: Path, *, constants: str = GOLDEN_CONSTANTS,
     return run_goldens([model], [props], constants=constants, tol=tol)[0]
 
 
-def _golden_outcome(props: Path, model: Path, properties: Sequence[NamedProperty],
-                    runs: Sequence[CheckRun], tol: float) -> GoldenRun:
-    outcomes = run_tests(properties=properties, runs_by_engine={"storm": list(runs)}, tol=tol,
-                         exact=False)
+def _golden_outcome(
+    props: Path, model: Path, properties: Sequence[NamedProperty], runs: Sequence[CheckRun], tol: float
+) -> GoldenRun:
+    outcomes = run_tests(properties=properties, runs_by_engine={"storm": list(runs)}, tol=tol, exact=False)
     tested = {o.property for o in outcomes if o.status != "SKIP"}
-    errors = [f"{r.name}: {r.error}" for run in runs for r in run.results
-              if r.error is not None and not r.unsupported and r.name not in tested]
+    errors = [
+        f"{r.name}: {r.error}"
+        for run in runs
+        for r in run.results
+        if r.error is not None and not r.unsupported and r.name not in tested
+    ]
     n = {s: sum(1 for o in outcomes if o.status == s) for s in (PASS, FAIL, UNSUPPORTED_STATUS)}
     failed = n[FAIL] or (1 if errors else 0)
-    lines = tuple(f"FAIL {o.property}:{o.line}: got {o.got}, expected {o.expected}"
-                  for o in outcomes if o.status == FAIL) + tuple(errors)
+    lines = tuple(
+        f"FAIL {o.property}:{o.line}: got {o.got}, expected {o.expected}" for o in outcomes if o.status == FAIL
+    ) + tuple(errors)
     return GoldenRun(props.name, model.name, n[PASS], failed, n[UNSUPPORTED_STATUS], lines)
 
 
@@ -70,8 +76,14 @@ def _failed(props: Path, model: Path, why: str) -> GoldenRun:
     return GoldenRun(props.name, model.name, 0, 1, 0, (why,))
 
 
-def run_goldens(models: list[Path], prop_files: list[Path], *, constants: str = GOLDEN_CONSTANTS,
-                tol: float = RESULT_REL_TOL, jobs: int = 1) -> list[GoldenRun]:
+def run_goldens(
+    models: list[Path],
+    prop_files: list[Path],
+    *,
+    constants: str = GOLDEN_CONSTANTS,
+    tol: float = RESULT_REL_TOL,
+    jobs: int = 1,
+) -> list[GoldenRun]:
     """:func:`golden_run` for each model and property file, in that order. Each model is
     built once per constant binding for the properties of all the files together (the 100-
     round model has 697k states: one build per file and binding was most of the goldens'
@@ -79,8 +91,11 @@ def run_goldens(models: list[Path], prop_files: list[Path], *, constants: str = 
     in that many processes."""
     if jobs > 1 and len(models) > 1:
         with cf.ProcessPoolExecutor(max_workers=min(jobs, len(models))) as pool:
-            per_model = list(pool.map(_model_goldens, models, [prop_files] * len(models),
-                                      [constants] * len(models), [tol] * len(models)))
+            per_model = list(
+                pool.map(
+                    _model_goldens, models, [prop_files] * len(models), [constants] * len(models), [tol] * len(models)
+                )
+            )
     else:
         per_model = [_model_goldens(m, prop_files, constants, tol) for m in models]
     return [g for runs in per_model for g in runs]
@@ -95,21 +110,25 @@ def _model_goldens(model: Path, prop_files: list[Path], constants: str, tol: flo
         except HrcError as exc:
             unread[f] = str(exc)
     # one name space for the joint check: g<file>_<name>, renamed back per file
-    joint = [dataclasses.replace(p, name=f"g{k}_{p.name}")
-             for k, (_, props) in enumerate(files) for p in props]
+    joint = [dataclasses.replace(p, name=f"g{k}_{p.name}") for k, (_, props) in enumerate(files) for p in props]
     try:
         program = load_program(model)
         order = [c.name for c in program_constants(program) if not c.defined]
         bindings = parse_constant_spec(constants, order=order)
-        runs = StormEngine().check_sweep(model=model, properties=joint, bindings=bindings,
-                                         exact=False) if joint else []
+        runs = StormEngine().check_sweep(model=model, properties=joint, bindings=bindings, exact=False) if joint else []
     except HrcError as exc:
         return [_failed(f, model, unread.get(f, str(exc))) for f in prop_files]
     by_file: dict[Path, GoldenRun] = {f: _failed(f, model, why) for f, why in unread.items()}
     for k, (f, props) in enumerate(files):
         prefix = f"g{k}_"
-        mine = [dataclasses.replace(run, results=tuple(
-            dataclasses.replace(r, name=r.name[len(prefix):]) for r in run.results
-            if r.name.startswith(prefix))) for run in runs]
+        mine = [
+            dataclasses.replace(
+                run,
+                results=tuple(
+                    dataclasses.replace(r, name=r.name[len(prefix) :]) for r in run.results if r.name.startswith(prefix)
+                ),
+            )
+            for run in runs
+        ]
         by_file[f] = _golden_outcome(f, model, props, mine, tol)
     return [by_file[f] for f in prop_files]

@@ -15,8 +15,17 @@ rule); annotations no run used are SKIP lines, listed and not counted.
 
 from __future__ import annotations
 
-__all__ = ["FAIL", "PASS", "TestOutcome", "UNSUPPORTED_STATUS", "evaluate_annotation", "first_matching", "run_tests",
-           "skipped", "summary_line"]
+__all__ = [
+    "FAIL",
+    "PASS",
+    "TestOutcome",
+    "UNSUPPORTED_STATUS",
+    "evaluate_annotation",
+    "first_matching",
+    "run_tests",
+    "skipped",
+    "summary_line",
+]
 
 import math
 from collections.abc import Mapping, Sequence
@@ -70,8 +79,14 @@ def _error_outcome(result: PropertyResult, annot: ResultAnnotation) -> tuple[str
     return FAIL, f"unexpected error: {reason}"
 
 
-def evaluate_annotation(result: PropertyResult, annot: ResultAnnotation, *, tol: float, exact: bool = False,
-                        constants: Mapping[str, object] | None = None) -> tuple[str, str]:
+def evaluate_annotation(
+    result: PropertyResult,
+    annot: ResultAnnotation,
+    *,
+    tol: float,
+    exact: bool = False,
+    constants: Mapping[str, object] | None = None,
+) -> tuple[str, str]:
     """(status, reason) of one RESULT annotation against one result."""
     annot = annot.resolved(constants or {})
     if annot.kind == "unknown":
@@ -97,15 +112,27 @@ def evaluate_annotation(result: PropertyResult, annot: ResultAnnotation, *, tol:
         elo, ehi = float(annot.lower), float(annot.upper)
         slack = tol * max(abs(elo), abs(ehi), 1e-300)
         pomdp = result.kind.startswith("pomdp")
-        points = [x for x in ((lo, hi) if pomdp else (v if v is not None else lo, v if v is not None else hi)) if x is not None]
+        points = [
+            x
+            for x in ((lo, hi) if pomdp else (v if v is not None else lo, v if v is not None else hi))
+            if x is not None
+        ]
         if pomdp and v is None and points and any(x < elo - slack or x > ehi + slack for x in points):
             # both are sound bounds of one value: only disjoint ones contradict PRISM
             if (lo is not None and lo > ehi + slack) or (hi is not None and hi < elo - slack):
                 return FAIL, "the POMDP bounds and the interval are disjoint"
-            sides = [n for n, x, out in (("lower", lo, lo is not None and lo < elo - slack),
-                                          ("upper", hi, hi is not None and hi > ehi + slack)) if out]
-            return UNSUPPORTED_STATUS, (f"inconclusive: the POMDP bounds {format_bounds(result)} are wider than the "
-                                        f"interval on the {' and '.join(sides)} side (not tightened within the budget)")
+            sides = [
+                n
+                for n, x, out in (
+                    ("lower", lo, lo is not None and lo < elo - slack),
+                    ("upper", hi, hi is not None and hi > ehi + slack),
+                )
+                if out
+            ]
+            return UNSUPPORTED_STATUS, (
+                f"inconclusive: the POMDP bounds {format_bounds(result)} are wider than the "
+                f"interval on the {' and '.join(sides)} side (not tightened within the budget)"
+            )
         if any(x < elo - slack or x > ehi + slack for x in points):
             return FAIL, "outside the interval"
         if len(points) < 2:
@@ -133,7 +160,10 @@ def evaluate_annotation(result: PropertyResult, annot: ResultAnnotation, *, tol:
         if result.kind.startswith("pomdp") and v is None:
             if _close(lo, ef, tol) and _close(hi, ef, tol):
                 return PASS, "both POMDP bounds match"
-            return UNSUPPORTED_STATUS, f"inconclusive: POMDP bounds {format_bounds(result)} contain {annot.text} but are wider than the tolerance"
+            return (
+                UNSUPPORTED_STATUS,
+                f"inconclusive: POMDP bounds {format_bounds(result)} contain {annot.text} but are wider than the tolerance",
+            )
         if result.kind == "sound-bounds":
             return PASS, "inside Storm's sound bounds"
     if result.kind in ("pomdp-lower", "pomdp-upper") and v is None:
@@ -141,7 +171,10 @@ def evaluate_annotation(result: PropertyResult, annot: ResultAnnotation, *, tol:
         assert bound is not None
         consistent = (ef >= bound - slack) if lo is not None else (ef <= bound + slack)
         if consistent:
-            return UNSUPPORTED_STATUS, f"inconclusive: only a POMDP {'lower' if lo is not None else 'upper'} bound {bound:.6g}"
+            return (
+                UNSUPPORTED_STATUS,
+                f"inconclusive: only a POMDP {'lower' if lo is not None else 'upper'} bound {bound:.6g}",
+            )
     return FAIL, ""
 
 
@@ -166,8 +199,14 @@ def first_matching(prop: NamedProperty, constants: Mapping[str, object]) -> Resu
     return next((a for a in prop.results if a.applies_to(constants)), None)
 
 
-def run_tests(*, properties: Sequence[NamedProperty], runs_by_engine: Mapping[str, Sequence[CheckRun]], tol: float,
-              exact: bool, source: str = "") -> list[TestOutcome]:
+def run_tests(
+    *,
+    properties: Sequence[NamedProperty],
+    runs_by_engine: Mapping[str, Sequence[CheckRun]],
+    tol: float,
+    exact: bool,
+    source: str = "",
+) -> list[TestOutcome]:
     outcomes: list[TestOutcome] = []
     for engine, runs in runs_by_engine.items():
         for prop in properties:
@@ -180,18 +219,40 @@ def run_tests(*, properties: Sequence[NamedProperty], runs_by_engine: Mapping[st
                 except KeyError:
                     continue
                 status, reason = evaluate_annotation(result, a, tol=tol, exact=exact, constants=run.constants)
-                outcomes.append(TestOutcome(status=status, property=prop.name, line=a.line, engine=engine,
-                                            constants=dict(run.constants), expected=a.text,
-                                            got=format_result(result, exact=exact), reason=reason, source=source))
+                outcomes.append(
+                    TestOutcome(
+                        status=status,
+                        property=prop.name,
+                        line=a.line,
+                        engine=engine,
+                        constants=dict(run.constants),
+                        expected=a.text,
+                        got=format_result(result, exact=exact),
+                        reason=reason,
+                        source=source,
+                    )
+                )
     return outcomes
 
 
 def skipped(properties: Sequence[NamedProperty], outcomes: Sequence[TestOutcome]) -> list[TestOutcome]:
     """SKIP lines for the annotations no run used (listed, not counted)."""
     used = {(o.property, o.line) for o in outcomes}
-    return [TestOutcome(status="SKIP", property=p.name, line=a.line, engine="-", constants=dict(a.constants),
-                        expected=a.text, got="-", reason="its constants are not in this run")
-            for p in properties for a in p.results if (p.name, a.line) not in used]
+    return [
+        TestOutcome(
+            status="SKIP",
+            property=p.name,
+            line=a.line,
+            engine="-",
+            constants=dict(a.constants),
+            expected=a.text,
+            got="-",
+            reason="its constants are not in this run",
+        )
+        for p in properties
+        for a in p.results
+        if (p.name, a.line) not in used
+    ]
 
 
 def summary_line(outcomes: Sequence[TestOutcome]) -> str:

@@ -33,13 +33,14 @@ FONT_SIZE = 9
 @contextmanager
 def style(*, font_size: float = FONT_SIZE) -> Iterator[None]:
     """matplotlib's default style plus fixed SVG ids; draw and save inside it."""
-    with matplotlib.style.context("default"), matplotlib.rc_context(
-            {"svg.hashsalt": SVG_HASHSALT, "svg.fonttype": "path", "font.size": font_size}):
+    with (
+        matplotlib.style.context("default"),
+        matplotlib.rc_context({"svg.hashsalt": SVG_HASHSALT, "svg.fonttype": "path", "font.size": font_size}),
+    ):
         yield
 
 
-def save(fig: Figure, out_dir: str | Path, stem: str, *, svg: bool = True,
-         font_size: float = FONT_SIZE) -> list[Path]:
+def save(fig: Figure, out_dir: str | Path, stem: str, *, svg: bool = True, font_size: float = FONT_SIZE) -> list[Path]:
     """Write ``<stem>.png`` (and ``<stem>.svg``) into ``out_dir`` (created); the paths.
     ``font_size`` must be the one the figure was drawn with (tick labels are made at save)."""
     out = Path(out_dir)

@@ -20,17 +20,27 @@ def _sha(text: str) -> str:
     return hashlib.sha256(text.encode()).hexdigest()
 
 
-def record_key(spec: Any, text: str, compact: Any, props: Sequence[Any], checkers: Sequence[Any],
-               constants: Mapping[str, Any]) -> str:
+def record_key(
+    spec: Any, text: str, compact: Any, props: Sequence[Any], checkers: Sequence[Any], constants: Mapping[str, Any]
+) -> str:
     """Everything a point's answers depend on: code, model and compact texts, properties,
     engines and their versions, constants (and the simulation's paths and seed)."""
-    return _sha(json.dumps({"code": code_digest(), "sim": [spec.sim_paths, spec.sim_seed]
-                            if any(c.statistical for c in checkers) else None,
-                            "exact": spec.exact, "model": _sha(text),
-                            "compact": compact and _sha(compact.text),
-                            "props": [p.text for p in props], "names": [p.name for p in props],
-                            "engines": [(c.name, c.version()) for c in checkers],
-                            "constants": constants}, sort_keys=True))
+    return _sha(
+        json.dumps(
+            {
+                "code": code_digest(),
+                "sim": [spec.sim_paths, spec.sim_seed] if any(c.statistical for c in checkers) else None,
+                "exact": spec.exact,
+                "model": _sha(text),
+                "compact": compact and _sha(compact.text),
+                "props": [p.text for p in props],
+                "names": [p.name for p in props],
+                "engines": [(c.name, c.version()) for c in checkers],
+                "constants": constants,
+            },
+            sort_keys=True,
+        )
+    )
 
 
 def _timed_out(record: Record) -> bool:

@@ -27,8 +27,7 @@ from generator.engines.registry import FastPathChecker, PointModel, point_checke
 from generator.errors import HrcError
 from generator.model.game import build_tables
 from generator.pipeline.point_key import cached_record, record_key
-from generator.pipeline.sweep import (SweepSpec, compact_model_for, model_text_for, params_for,
-                                      points, value_properties)
+from generator.pipeline.sweep import SweepSpec, compact_model_for, model_text_for, params_for, points, value_properties
 from generator.props.files import NamedProperty, read_properties
 
 
@@ -38,7 +37,7 @@ class _Noted(Exception):
 
 @dataclass(frozen=True)
 class _Call:
-    engine: PrefetchedPrismEngine        # the sweep's PRISM, with the point's settings
+    engine: PrefetchedPrismEngine  # the sweep's PRISM, with the point's settings
     model: Path
     properties: tuple[NamedProperty, ...]
     constants: Mapping[str, object]
@@ -52,8 +51,9 @@ _SETTINGS = [f.name for f in dataclasses.fields(PrefetchedPrismEngine)]
 class _NotingPrism(PrefetchedPrismEngine):
     calls: list[_Call] = dataclasses.field(default_factory=list, compare=False)
 
-    def check(self, *, model: Path, properties: Sequence[NamedProperty],
-              constants: Mapping[str, object], exact: bool = False) -> Any:
+    def check(
+        self, *, model: Path, properties: Sequence[NamedProperty], constants: Mapping[str, object], exact: bool = False
+    ) -> Any:
         engine = PrefetchedPrismEngine(**{k: getattr(self, k) for k in _SETTINGS})
         self.calls.append(_Call(engine, Path(model), tuple(properties), dict(constants), exact))
         raise _Noted
@@ -63,9 +63,10 @@ class _NotingPrism(PrefetchedPrismEngine):
 class Plan:
     """The PRISM calls of a sweep: (model, properties, exact) -> the bindings to run."""
 
-    groups: tuple[tuple[PrefetchedPrismEngine, Path, tuple[NamedProperty, ...], bool,
-                        tuple[Mapping[str, object], ...]], ...]
-    points: int                      # points the sweep will compute (no cached record)
+    groups: tuple[
+        tuple[PrefetchedPrismEngine, Path, tuple[NamedProperty, ...], bool, tuple[Mapping[str, object], ...]], ...
+    ]
+    points: int  # points the sweep will compute (no cached record)
 
 
 def plan(spec: SweepSpec, out_dir: Path, force: bool = False) -> Plan:
@@ -83,19 +84,28 @@ def plan(spec: SweepSpec, out_dir: Path, force: bool = False) -> Plan:
             props = [p for f in spec.property_files for p in read_properties(path=f)]
             props += value_properties(props)
             constants = {"x": point.x, "p": point.p}
-            compact = (compact_model_for(point, tables)
-                       if any(c.uses_compact for c in checkers) else None)
+            compact = compact_model_for(point, tables) if any(c.uses_compact for c in checkers) else None
             key = record_key(spec, text, compact, props, checkers, constants)
         except HrcError:
-            continue                 # the sweep reports it as that point's error
+            continue  # the sweep reports it as that point's error
         if not force and cached_record(out_dir / f"{key[:24]}.json", key) is not None:
             continue
         n += 1
-        task = PointModel(model=path, model_text=text, properties=tuple(props),
-                          constants=constants, exact=spec.exact, tables=tables,
-                          strategy=point.strategy, design_mix=point.design_mix, task_mix=point.p,
-                          compact=compact, sim_paths=spec.sim_paths, sim_seed=spec.sim_seed,
-                          budget=spec.budget)
+        task = PointModel(
+            model=path,
+            model_text=text,
+            properties=tuple(props),
+            constants=constants,
+            exact=spec.exact,
+            tables=tables,
+            strategy=point.strategy,
+            design_mix=point.design_mix,
+            task_mix=point.p,
+            compact=compact,
+            sim_paths=spec.sim_paths,
+            sim_seed=spec.sim_seed,
+            budget=spec.budget,
+        )
         noting = _NotingPrism()
         try:
             FastPathChecker(noting).check_point(task)
@@ -104,35 +114,43 @@ def plan(spec: SweepSpec, out_dir: Path, force: bool = False) -> Plan:
         except HrcError:
             continue
         for call in noting.calls:
-            gkey = (call.engine, call.model, call.exact,
-                    tuple((p.name, p.text, repr(p.declarations)) for p in call.properties))
+            gkey = (
+                call.engine,
+                call.model,
+                call.exact,
+                tuple((p.name, p.text, repr(p.declarations)) for p in call.properties),
+            )
             groups.setdefault(gkey, (call, []))[1].append(call.constants)
-    return Plan(tuple((c.engine, c.model, c.properties, c.exact, tuple(bindings))
-                      for c, bindings in groups.values()), n)
+    return Plan(
+        tuple((c.engine, c.model, c.properties, c.exact, tuple(bindings)) for c, bindings in groups.values()), n
+    )
 
 
-def _run_group(folder: Path, engine: PrefetchedPrismEngine, model: Path,
-               properties: tuple[NamedProperty, ...], exact: bool,
-               bindings: tuple[Mapping[str, object], ...]) -> int:
+def _run_group(
+    folder: Path,
+    engine: PrefetchedPrismEngine,
+    model: Path,
+    properties: tuple[NamedProperty, ...],
+    exact: bool,
+    bindings: tuple[Mapping[str, object], ...],
+) -> int:
     try:
         return prefetch(folder, model, properties, bindings, exact=exact, engine=engine)
     except HrcError:
-        return 0                     # the sweep asks PRISM point by point and records why
+        return 0  # the sweep asks PRISM point by point and records why
 
 
 @dataclass(frozen=True)
 class Prefetched:
-    calls: int                       # PRISM calls made (one per model file and properties)
-    runs: int                        # point runs stored for the sweep
-    points: int                      # points the sweep will compute
+    calls: int  # PRISM calls made (one per model file and properties)
+    runs: int  # point runs stored for the sweep
+    points: int  # points the sweep will compute
 
     def line(self) -> str:
-        return (f"PRISM ahead of the sweep: {self.calls} calls for {self.points} points "
-                f"({self.runs} runs stored)")
+        return f"PRISM ahead of the sweep: {self.calls} calls for {self.points} points ({self.runs} runs stored)"
 
 
-def prefetch_sweep(spec: SweepSpec, folder: Path, out_dir: Path, *, jobs: int = 1,
-                   force: bool = False) -> Prefetched:
+def prefetch_sweep(spec: SweepSpec, folder: Path, out_dir: Path, *, jobs: int = 1, force: bool = False) -> Prefetched:
     """Plan the sweep's PRISM calls and run them, ``jobs`` model files at a time, into ``folder``."""
     p = plan(spec, out_dir, force)
     if not p.groups:
@@ -140,6 +158,6 @@ def prefetch_sweep(spec: SweepSpec, folder: Path, out_dir: Path, *, jobs: int = 
     if jobs <= 1 or len(p.groups) == 1:
         runs = [_run_group(folder, *g) for g in p.groups]
     else:
-        with cf.ThreadPoolExecutor(max_workers=jobs) as pool:   # each call is its own JVM
+        with cf.ThreadPoolExecutor(max_workers=jobs) as pool:  # each call is its own JVM
             runs = list(pool.map(lambda g: _run_group(folder, *g), p.groups))
     return Prefetched(len(p.groups), sum(runs), p.points)

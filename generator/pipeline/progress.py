@@ -47,12 +47,21 @@ def reporting(out_dir: Path, label: str) -> Iterator[None]:
                 return
             folder.mkdir(parents=True, exist_ok=True)
             tmp = path.with_suffix(".tmp")
-            tmp.write_text(json.dumps({"label": label, "engine": act.engine, "model": act.model,
-                                       "phase": act.phase, "states": act.states,
-                                       "started": act.started}))
+            tmp.write_text(
+                json.dumps(
+                    {
+                        "label": label,
+                        "engine": act.engine,
+                        "model": act.model,
+                        "phase": act.phase,
+                        "states": act.states,
+                        "started": act.started,
+                    }
+                )
+            )
             os.replace(tmp, path)
         except OSError:
-            pass                      # progress is a courtesy: never fail a point over it
+            pass  # progress is a courtesy: never fail a point over it
 
     activity.set_sink(sink)
     try:
@@ -67,8 +76,12 @@ def _read(folder: Path) -> list[tuple[str, activity.Activity]]:
     for f in folder.glob("*.json"):
         try:
             d = json.loads(f.read_text())
-            out.append((str(d["label"]), activity.Activity(d["engine"], d["model"], d["phase"],
-                                                           d["states"], float(d["started"]))))
+            out.append(
+                (
+                    str(d["label"]),
+                    activity.Activity(d["engine"], d["model"], d["phase"], d["states"], float(d["started"])),
+                )
+            )
         except (OSError, ValueError, KeyError, TypeError):
             continue
     return out
@@ -77,8 +90,7 @@ def _read(folder: Path) -> list[tuple[str, activity.Activity]]:
 def current_line(folder: Path, now: float | None = None) -> str:
     """The longest-running step that has run longer than QUIET_SECONDS ('' if none)."""
     now = time.time() if now is None else now
-    steps = [(label, act) for label, act in _read(folder)
-             if now - act.started >= activity.QUIET_SECONDS]
+    steps = [(label, act) for label, act in _read(folder) if now - act.started >= activity.QUIET_SECONDS]
     if not steps:
         return ""
     label, act = min(steps, key=lambda s: s[1].started)
@@ -90,7 +102,7 @@ def current_line(folder: Path, now: float | None = None) -> str:
 def watching(out_dir: Path, bar: Any, *, every: float = 1.0) -> Iterator[None]:
     """A thread that shows the workers' long steps on ``bar`` while the block runs."""
     folder = activity_folder(out_dir)
-    shutil.rmtree(folder, ignore_errors=True)      # steps of an earlier, killed sweep
+    shutil.rmtree(folder, ignore_errors=True)  # steps of an earlier, killed sweep
     stop = threading.Event()
     tty = sys.stderr.isatty()
 

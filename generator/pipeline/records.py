@@ -18,9 +18,27 @@ property compared).
 
 from __future__ import annotations
 
-__all__ = ["ERROR", "ModelRef", "OK", "Point", "Record", "atomic_write_text", "checksum_of", "comparison_from_json",
-           "comparison_to_json", "load_records", "newest", "now", "property_error_line", "property_errors",
-           "read_record", "read_records", "result_from_json", "run_from_json", "write_record"]
+__all__ = [
+    "ERROR",
+    "ModelRef",
+    "OK",
+    "Point",
+    "Record",
+    "atomic_write_text",
+    "checksum_of",
+    "comparison_from_json",
+    "comparison_to_json",
+    "load_records",
+    "newest",
+    "now",
+    "property_error_line",
+    "property_errors",
+    "read_record",
+    "read_records",
+    "result_from_json",
+    "run_from_json",
+    "write_record",
+]
 
 import dataclasses
 import hashlib
@@ -67,19 +85,23 @@ class Point:
         return dict(self.overrides)[name]
 
     def to_json(self) -> dict[str, Any]:
-        return {"robot": self.robot, "design_mix": self.design_mix, "x": self.x,
-                "strategy": strategy_name(self.x),
-                "p": self.p, "overrides": {k: v for k, v in self.overrides}}
+        return {
+            "robot": self.robot,
+            "design_mix": self.design_mix,
+            "x": self.x,
+            "strategy": strategy_name(self.x),
+            "p": self.p,
+            "overrides": {k: v for k, v in self.overrides},
+        }
 
     @classmethod
     def from_json(cls, d: Mapping[str, Any]) -> Point:
-        return cls(d["robot"], d["design_mix"], d["x"], d["p"],
-                   tuple(sorted(d.get("overrides", {}).items())))
+        return cls(d["robot"], d["design_mix"], d["x"], d["p"], tuple(sorted(d.get("overrides", {}).items())))
 
 
 @dataclass(frozen=True)
 class ModelRef:
-    path: str       # relative to the repository when inside it
+    path: str  # relative to the repository when inside it
     sha256: str
 
 
@@ -90,22 +112,22 @@ class Record:
 
     sweep: str
     point: Point
-    status: str                                   # OK | ERROR
+    status: str  # OK | ERROR
     toolkit_version: str
-    key: str | None = None                        # SHA-256 of everything the answer depends on
+    key: str | None = None  # SHA-256 of everything the answer depends on
     error: str | None = None
     runs: tuple[CheckRun, ...] = ()
     cross_check: tuple[Comparison, ...] = ()
     model: ModelRef | None = None
     params_digest: str | None = None
     params_file: str | None = None
-    properties: Mapping[str, str] = field(default_factory=dict)   # name -> text
+    properties: Mapping[str, str] = field(default_factory=dict)  # name -> text
     seconds: float | None = None
     machine: str | None = None
-    created: str | None = None                    # ISO 8601, UTC
+    created: str | None = None  # ISO 8601, UTC
     checksum: str | None = None
-    cached: bool = False                          # reused from disk (not stored)
-    missing: bool = False                         # its task never finished (not stored)
+    cached: bool = False  # reused from disk (not stored)
+    missing: bool = False  # its task never finished (not stored)
 
     @property
     def ok(self) -> bool:
@@ -147,8 +169,11 @@ class Record:
         cannot answer that query) nor undecided (at the bound, out of time budget)."""
         if not self.runs:
             return []
-        return [r for r in self.run.results if r.error is not None and not r.unsupported
-                and not withdrawn_at_bound(r) and not r.timed_out]
+        return [
+            r
+            for r in self.run.results
+            if r.error is not None and not r.unsupported and not withdrawn_at_bound(r) and not r.timed_out
+        ]
 
     def values(self, engine: str | None = None) -> dict[str, float | bool]:
         """Property name -> value of the results that have one (no error, not None)."""
@@ -167,16 +192,28 @@ class Record:
 
     def to_json(self) -> dict[str, Any]:
         """The stored JSON (without ``checksum``, ``cached`` and ``missing``)."""
-        d: dict[str, Any] = {"sweep": self.sweep, "point": self.point.to_json(),
-                             "toolkit_version": self.toolkit_version, "key": self.key,
-                             "status": self.status, "error": self.error}
+        d: dict[str, Any] = {
+            "sweep": self.sweep,
+            "point": self.point.to_json(),
+            "toolkit_version": self.toolkit_version,
+            "key": self.key,
+            "status": self.status,
+            "error": self.error,
+        }
         if self.ok:
             assert self.model is not None
-            d.update({"params_digest": self.params_digest, "params_file": self.params_file,
-                      "model": {"path": self.model.path, "sha256": self.model.sha256},
-                      "runs": [run_to_json(r) for r in self.runs],
-                      "properties": dict(self.properties), "seconds": self.seconds,
-                      "machine": self.machine, "created": self.created})
+            d.update(
+                {
+                    "params_digest": self.params_digest,
+                    "params_file": self.params_file,
+                    "model": {"path": self.model.path, "sha256": self.model.sha256},
+                    "runs": [run_to_json(r) for r in self.runs],
+                    "properties": dict(self.properties),
+                    "seconds": self.seconds,
+                    "machine": self.machine,
+                    "created": self.created,
+                }
+            )
             if self.cross_check:
                 d["cross_check"] = [comparison_to_json(c) for c in self.cross_check]
         else:
@@ -193,19 +230,29 @@ class Record:
         try:
             model = d.get("model")
             return cls(
-                sweep=d["sweep"], point=Point.from_json(d["point"]), status=d["status"],
-                toolkit_version=d.get("toolkit_version", ""), key=d.get("key"),
-                error=d.get("error"), runs=tuple(run_from_json(r) for r in d.get("runs", ())),
+                sweep=d["sweep"],
+                point=Point.from_json(d["point"]),
+                status=d["status"],
+                toolkit_version=d.get("toolkit_version", ""),
+                key=d.get("key"),
+                error=d.get("error"),
+                runs=tuple(run_from_json(r) for r in d.get("runs", ())),
                 cross_check=tuple(comparison_from_json(c) for c in d.get("cross_check", ())),
                 model=ModelRef(model["path"], model["sha256"]) if model else None,
-                params_digest=d.get("params_digest"), params_file=d.get("params_file"),
-                properties=dict(d.get("properties", {})), seconds=d.get("seconds"),
-                machine=d.get("machine"), created=d.get("created"), checksum=d.get("checksum"))
+                params_digest=d.get("params_digest"),
+                params_file=d.get("params_file"),
+                properties=dict(d.get("properties", {})),
+                seconds=d.get("seconds"),
+                machine=d.get("machine"),
+                created=d.get("created"),
+                checksum=d.get("checksum"),
+            )
         except (KeyError, TypeError, AttributeError, ValueError) as exc:
             raise RecordError(f"not a sweep record ({type(exc).__name__}: {exc})") from None
 
 
 # --------------------------------------------------------------------------- JSON of runs
+
 
 def _float(v: Any) -> Any:
     """Inverse of engines.base._json_value for numbers: "Infinity", "-Infinity", "NaN"."""
@@ -219,49 +266,74 @@ def _float(v: Any) -> Any:
 
 
 def result_from_json(d: Mapping[str, Any]) -> PropertyResult:
-    return PropertyResult(name=d["name"], text=d["text"], value=_float(d["value"]),
-                          exact=d.get("exact"), lower=_float(d.get("lower")),
-                          upper=_float(d.get("upper")), kind=d["kind"], error=d.get("error"),
-                          seconds=d.get("seconds", 0.0), note=d.get("note"),
-                          timed_out=bool(d.get("timed_out", False)),
-                          points=tuple(tuple(float(x) for x in pt) for pt in d.get("points", ())))
+    return PropertyResult(
+        name=d["name"],
+        text=d["text"],
+        value=_float(d["value"]),
+        exact=d.get("exact"),
+        lower=_float(d.get("lower")),
+        upper=_float(d.get("upper")),
+        kind=d["kind"],
+        error=d.get("error"),
+        seconds=d.get("seconds", 0.0),
+        note=d.get("note"),
+        timed_out=bool(d.get("timed_out", False)),
+        points=tuple(tuple(float(x) for x in pt) for pt in d.get("points", ())),
+    )
 
 
 def _constants(d: Mapping[str, Any]) -> dict[str, Any]:
     """A run's constants in their original order: the JSON object is stored with sorted
     keys, ``constants_text`` ("x=2,p=0.5") keeps the order."""
     consts = dict(d.get("constants", {}))
-    order = [part.split("=", 1)[0] for part in (d.get("constants_text") or "").split(",")
-             if "=" in part]
+    order = [part.split("=", 1)[0] for part in (d.get("constants_text") or "").split(",") if "=" in part]
     return {**{n: consts[n] for n in order if n in consts}, **consts}
 
 
 def run_from_json(d: Mapping[str, Any]) -> CheckRun:
     """Inverse of :func:`generator.engines.base.run_to_json`."""
-    return CheckRun(engine=d["engine"], engine_version=d["engine_version"],
-                    constants=_constants(d), states=d.get("states"),
-                    transitions=d.get("transitions"), choices=d.get("choices"),
-                    observations=d.get("observations"), build_seconds=d.get("build_seconds", 0.0),
-                    results=tuple(result_from_json(r) for r in d["results"]),
-                    model_type=d.get("model_type"), notes=tuple(d.get("notes", ())),
-                    precision=d.get("precision"))
+    return CheckRun(
+        engine=d["engine"],
+        engine_version=d["engine_version"],
+        constants=_constants(d),
+        states=d.get("states"),
+        transitions=d.get("transitions"),
+        choices=d.get("choices"),
+        observations=d.get("observations"),
+        build_seconds=d.get("build_seconds", 0.0),
+        results=tuple(result_from_json(r) for r in d["results"]),
+        model_type=d.get("model_type"),
+        notes=tuple(d.get("notes", ())),
+        precision=d.get("precision"),
+    )
 
 
 def comparison_to_json(c: Comparison) -> dict[str, Any]:
     """Pairs, not objects: records are stored with sorted keys, and the order matters
     (constants as given, the primary engine first)."""
-    return {"property": c.property, "constants": [[k, v] for k, v in c.constants.items()],
-            "values": [[e, v] for e, v in c.values], "status": c.status, "reason": c.reason,
-            "rel_diff": c.rel_diff}
+    return {
+        "property": c.property,
+        "constants": [[k, v] for k, v in c.constants.items()],
+        "values": [[e, v] for e, v in c.values],
+        "status": c.status,
+        "reason": c.reason,
+        "rel_diff": c.rel_diff,
+    }
 
 
 def comparison_from_json(d: Mapping[str, Any]) -> Comparison:
-    return Comparison(property=d["property"], constants={k: v for k, v in d.get("constants", ())},
-                      values=tuple((e, v) for e, v in d.get("values", ())), status=d["status"],
-                      reason=d.get("reason", ""), rel_diff=d.get("rel_diff"))
+    return Comparison(
+        property=d["property"],
+        constants={k: v for k, v in d.get("constants", ())},
+        values=tuple((e, v) for e, v in d.get("values", ())),
+        status=d["status"],
+        reason=d.get("reason", ""),
+        rel_diff=d.get("rel_diff"),
+    )
 
 
 # --------------------------------------------------------------------------- files
+
 
 def checksum_of(d: Mapping[str, Any]) -> str:
     """SHA-256 of a record's JSON without its ``checksum`` field."""
@@ -345,7 +417,7 @@ def property_errors(records: Iterable[Record]) -> dict[str, list[tuple[str, str]
         if rec.ok:
             for r in rec.property_errors():
                 seen = out.setdefault(r.name.removesuffix("__value"), [])
-                if not seen or seen[-1][0] != rec.label:    # a requirement and its value
+                if not seen or seen[-1][0] != rec.label:  # a requirement and its value
                     seen.append((rec.label, str(r.error)))
     return out
 
@@ -355,5 +427,7 @@ def property_error_line(errors: Mapping[str, Sequence[tuple[str, str]]]) -> str:
     if not errors:
         return ""
     pts = {label for v in errors.values() for label, _ in v}
-    return (f", {len(errors)} propert{'y' if len(errors) == 1 else 'ies'} errored at "
-            f"{len(pts)} point{'' if len(pts) == 1 else 's'}")
+    return (
+        f", {len(errors)} propert{'y' if len(errors) == 1 else 'ies'} errored at "
+        f"{len(pts)} point{'' if len(pts) == 1 else 's'}"
+    )

@@ -16,8 +16,19 @@ results/tables/representations.{csv,md}.
 
 from __future__ import annotations
 
-__all__ = ["BELIEF_GRID_CANDIDATE", "CANDIDATES", "COST_POINT", "Candidate", "SOURCE_CANDIDATES", "choice_table",
-           "errors", "storm_cost", "write_belief_grid", "write_choice_table", "write_error_sources"]
+__all__ = [
+    "BELIEF_GRID_CANDIDATE",
+    "CANDIDATES",
+    "COST_POINT",
+    "Candidate",
+    "SOURCE_CANDIDATES",
+    "choice_table",
+    "errors",
+    "storm_cost",
+    "write_belief_grid",
+    "write_choice_table",
+    "write_error_sources",
+]
 
 import tempfile
 from dataclasses import dataclass
@@ -33,8 +44,12 @@ from generator.model.game import build_tables
 from generator.model.params import Params
 from generator.model.vocabulary import STRATEGY_CODE
 from generator.pipeline.markdown import markdown_table
-from generator.pipeline.error_sources import (ERROR_SOURCES, belief_grid_table,
-                                              error_sources_summary, error_sources_table)
+from generator.pipeline.error_sources import (
+    ERROR_SOURCES,
+    belief_grid_table,
+    error_sources_summary,
+    error_sources_table,
+)
 from generator.pipeline.model_error import METRICS, ErrorSettings, error_table
 from generator.props.files import NamedProperty
 from generator.render.prism import COMPACT, horizon_steps, render_model
@@ -43,7 +58,7 @@ from generator.render.prism import COMPACT, horizon_steps, render_model
 @dataclass(frozen=True)
 class Candidate:
     label: str
-    changes: tuple[tuple[str, Any], ...]     # dotted parameter -> value
+    changes: tuple[tuple[str, Any], ...]  # dotted parameter -> value
 
     def apply(self, params: Params) -> Params:
         for key, value in self.changes:
@@ -58,31 +73,47 @@ CANDIDATES: tuple[Candidate, ...] = (
     Candidate("spells, r=2", (("fatigue.model", "spells"), ("estimator.resolution", 2))),
     Candidate("spells, r=4", (("fatigue.model", "spells"), ("estimator.resolution", 4))),
     # a finer anchor grid of F(t0) (half a level): does the spells' own rounding limit it?
-    Candidate("spells, r=2, d=1/2", (("fatigue.model", "spells"), ("estimator.resolution", 2),
-                                     ("fatigue.anchors_per_level", 2))),
-    Candidate("spells, r=4, d=1/2", (("fatigue.model", "spells"), ("estimator.resolution", 4),
-                                     ("fatigue.anchors_per_level", 2))),
+    Candidate(
+        "spells, r=2, d=1/2",
+        (("fatigue.model", "spells"), ("estimator.resolution", 2), ("fatigue.anchors_per_level", 2)),
+    ),
+    Candidate(
+        "spells, r=4, d=1/2",
+        (("fatigue.model", "spells"), ("estimator.resolution", 4), ("fatigue.anchors_per_level", 2)),
+    ),
 )
-COST_POINT = ("high", 0.5, "single-round")   # the point whose compact model is built
+COST_POINT = ("high", 0.5, "single-round")  # the point whose compact model is built
 
 
-def errors(params: Params, candidate: Candidate, settings: ErrorSettings,
-           robots: Sequence[str] | None = None, mixes: Sequence[float] | None = None
-           ) -> pd.DataFrame:
+def errors(
+    params: Params,
+    candidate: Candidate,
+    settings: ErrorSettings,
+    robots: Sequence[str] | None = None,
+    mixes: Sequence[float] | None = None,
+) -> pd.DataFrame:
     """One row per (robot, strategy, mix, metric) for one candidate: the approximation
     table's rows for its representation (same game, same cached evaluations)."""
     p = candidate.apply(params)
     rep = p.fatigue.model
     df = error_table(p, robots=robots, mixes=mixes, representations=(rep,), settings=settings)
     tabs = build_tables(p, str(df["robot"].iloc[0]))
-    return pd.DataFrame({"candidate": candidate.label, "robot": df["robot"],
-                         "strategy": df["strategy"], "p": df["p"], "metric": df["metric"],
-                         "diff": df[f"{rep}_diff"], "within": df[f"{rep}_within"],
-                         "fatigue_states": tabs.fatigue_chain.n, "estimates": tabs.n_est})
+    return pd.DataFrame(
+        {
+            "candidate": candidate.label,
+            "robot": df["robot"],
+            "strategy": df["strategy"],
+            "p": df["p"],
+            "metric": df["metric"],
+            "diff": df[f"{rep}_diff"],
+            "within": df[f"{rep}_within"],
+            "fatigue_states": tabs.fatigue_chain.n,
+            "estimates": tabs.n_est,
+        }
+    )
 
 
-def storm_cost(params: Params, candidate: Candidate, engine: StormEngine | None = None
-               ) -> dict[str, Any]:
+def storm_cost(params: Params, candidate: Candidate, engine: StormEngine | None = None) -> dict[str, Any]:
     """Build the candidate's compact model at COST_POINT and time one C<=K reward."""
     robot, mix, model = COST_POINT
     p = candidate.apply(params)
@@ -93,24 +124,32 @@ def storm_cost(params: Params, candidate: Candidate, engine: StormEngine | None 
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / rendered.path.name
         path.write_text(rendered.text)
-        run = eng.check(model=path, properties=[prop],
-                        constants={"p": mix, "x": STRATEGY_CODE[model]})
+        run = eng.check(model=path, properties=[prop], constants={"p": mix, "x": STRATEGY_CODE[model]})
     res = run.result("efficiency")
-    return {"compact_states": run.states, "compact_transitions": run.transitions,
-            "build_s": run.build_seconds, "property_s": res.seconds,
-            "efficiency": res.value}
+    return {
+        "compact_states": run.states,
+        "compact_transitions": run.transitions,
+        "build_s": run.build_seconds,
+        "property_s": res.seconds,
+        "efficiency": res.value,
+    }
 
 
-def choice_table(params: Params, *, candidates: Sequence[Candidate] = CANDIDATES,
-                 settings: ErrorSettings = ErrorSettings(), n_properties: int = 49,
-                 jobs: int = 2, measure_cost: bool = True) -> tuple[pd.DataFrame, pd.DataFrame]:
+def choice_table(
+    params: Params,
+    *,
+    candidates: Sequence[Candidate] = CANDIDATES,
+    settings: ErrorSettings = ErrorSettings(),
+    n_properties: int = 49,
+    jobs: int = 2,
+    measure_cost: bool = True,
+) -> tuple[pd.DataFrame, pd.DataFrame]:
     """(summary per candidate, every row)."""
     frames, summary = [], []
     for cand in candidates:
         df = errors(params, cand, settings)
         frames.append(df)
-        row: dict[str, Any] = {"candidate": cand.label,
-                               "within_bound": f"{int(df['within'].sum())}/{len(df)}"}
+        row: dict[str, Any] = {"candidate": cand.label, "within_bound": f"{int(df['within'].sum())}/{len(df)}"}
         for metric in METRICS:
             g = df[df["metric"] == metric]
             row[f"{metric}_max_abs_diff"] = float(g["diff"].abs().max())
@@ -118,37 +157,38 @@ def choice_table(params: Params, *, candidates: Sequence[Candidate] = CANDIDATES
         row["estimates"] = int(df["estimates"].iloc[0])
         if measure_cost:
             cost = storm_cost(params, cand)
-            row.update({k: cost[k] for k in ("compact_states", "compact_transitions",
-                                             "build_s", "property_s")})
+            row.update({k: cost[k] for k in ("compact_states", "compact_transitions", "build_s", "property_s")})
             n_points = len(df) // len(METRICS)
-            row["sweep_s_estimate"] = n_points * (cost["build_s"]
-                                                  + n_properties * cost["property_s"]) / jobs
+            row["sweep_s_estimate"] = n_points * (cost["build_s"] + n_properties * cost["property_s"]) / jobs
         summary.append(row)
     return pd.DataFrame(summary), pd.concat(frames, ignore_index=True)
 
 
-def write_choice_table(params: Params, results: Path,
-                       settings: ErrorSettings = ErrorSettings(), **kw: Any) -> list[Path]:
+def write_choice_table(
+    params: Params, results: Path, settings: ErrorSettings = ErrorSettings(), **kw: Any
+) -> list[Path]:
     """results/tables/representations{,_rows}.{csv,md}."""
     summary, rows = choice_table(params, settings=settings, **kw)
     out = results / "tables"
     out.mkdir(parents=True, exist_ok=True)
     robot, mix, model = COST_POINT
-    head = ("# Candidate finite models: error against the paper's game and cost to Storm\n\n"
-            f"Error: all points of the paper's sweep x {len(METRICS)} metrics, finite model "
-            f"(exact, forward propagation) vs the game (exact Bayes filter, continuous curves, "
-            f"{settings.paths} paths, seed {settings.seed}); bound as in approximation.md. "
-            f"Cost: the compact model of {robot}, P(nrm) = {mix:g}, {model}, built by Storm "
-            "(states, transitions, build seconds) and one `R{\"time\"}=? [ C<=K ]` (seconds); "
-            "`sweep_s_estimate` = points x (build + 49 properties x that time) / 2 jobs: an "
-            "extrapolation from those two measurements, not a measured sweep, and a lower "
-            "bound (it leaves out rendering, process start-up and the full-model builds of "
-            "untranslated questions; `make bench` measures the real sweep of the committed "
-            "default). Measured on the machine that ran `hrc verify --convergence`.\n\n"
-            f"Provenance: parameters {Path(params.source).name} (digest "
-            f"{params.digest()[:16]}), each candidate = those with the changes its label "
-            f"names; engine {StormEngine().version()}; toolkit {__version__}, code digest "
-            f"{code_digest()}; regenerate with `hrc verify --convergence`.\n\n")
+    head = (
+        "# Candidate finite models: error against the paper's game and cost to Storm\n\n"
+        f"Error: all points of the paper's sweep x {len(METRICS)} metrics, finite model "
+        f"(exact, forward propagation) vs the game (exact Bayes filter, continuous curves, "
+        f"{settings.paths} paths, seed {settings.seed}); bound as in approximation.md. "
+        f"Cost: the compact model of {robot}, P(nrm) = {mix:g}, {model}, built by Storm "
+        '(states, transitions, build seconds) and one `R{"time"}=? [ C<=K ]` (seconds); '
+        "`sweep_s_estimate` = points x (build + 49 properties x that time) / 2 jobs: an "
+        "extrapolation from those two measurements, not a measured sweep, and a lower "
+        "bound (it leaves out rendering, process start-up and the full-model builds of "
+        "untranslated questions; `make bench` measures the real sweep of the committed "
+        "default). Measured on the machine that ran `hrc verify --convergence`.\n\n"
+        f"Provenance: parameters {Path(params.source).name} (digest "
+        f"{params.digest()[:16]}), each candidate = those with the changes its label "
+        f"names; engine {StormEngine().version()}; toolkit {__version__}, code digest "
+        f"{code_digest()}; regenerate with `hrc verify --convergence`.\n\n"
+    )
     return _write(out, head, {"representations": summary, "representations_rows": rows})
 
 
@@ -156,8 +196,12 @@ def write_choice_table(params: Params, results: Path,
 SOURCE_CANDIDATES = ("spells, r=1", "spells, r=4", "spells, r=4, d=1/2")
 
 
-def write_error_sources(params: Params, results: Path, settings: ErrorSettings = ErrorSettings(),
-                        candidates: Sequence[str] = SOURCE_CANDIDATES) -> list[Path]:
+def write_error_sources(
+    params: Params,
+    results: Path,
+    settings: ErrorSettings = ErrorSettings(),
+    candidates: Sequence[str] = SOURCE_CANDIDATES,
+) -> list[Path]:
     """results/tables/error_sources{,_rows}.{csv,md}: for the trust-aware points of each
     candidate, the finite model's error against the game and how much of it each
     ingredient of the finite model causes on its own (model_error.error_sources_table)."""
@@ -175,34 +219,36 @@ def write_error_sources(params: Params, results: Path, settings: ErrorSettings =
     out = results / "tables"
     out.mkdir(parents=True, exist_ok=True)
     own = "the candidate's own"
-    sources = "; ".join(f"`{label}`: belief {belief}, fatigue {fatigue or own}"
-                        for label, belief, fatigue in ERROR_SOURCES)
-    head = ("# Where the finite model's error comes from\n\n"
-            "For the trust-aware robots (single-round, multi-round) at every point of the "
-            "paper's sweep: `model` = the finite model (exact, forward propagation) minus the "
-            f"game (exact Bayes filter, nearest-estimate read, continuous curves, "
-            f"{settings.paths} paths, seed {settings.seed}); each other column = the game with "
-            f"one ingredient of the finite model put back, simulated ({sources}). "
-            "`read_split` keeps the exact filter and only draws the strategy's estimate "
-            "between the two grid points around h_pre with the projection's mean-preserving "
-            "weights; `estimator` is the finite estimator (canonical belief reset every round "
-            "plus that rounding); `fatigue_grid` is the finite fatigue chain with the exact "
-            "filter. A simulated column is within when |difference| <= the larger of the fixed "
-            "tolerance and the two 95 % half-widths combined; the model column uses the "
-            "approximation table's bound. Errors of the ingredients do not add: they interact "
-            "through the strategy's reads.\n\n"
-            f"Provenance: parameters {Path(params.source).name} (digest "
-            f"{params.digest()[:16]}), each candidate = those with the changes its label "
-            f"names; toolkit {__version__}, code digest {code_digest()}; regenerate with "
-            "`hrc verify --convergence`.\n\n")
+    sources = "; ".join(
+        f"`{label}`: belief {belief}, fatigue {fatigue or own}" for label, belief, fatigue in ERROR_SOURCES
+    )
+    head = (
+        "# Where the finite model's error comes from\n\n"
+        "For the trust-aware robots (single-round, multi-round) at every point of the "
+        "paper's sweep: `model` = the finite model (exact, forward propagation) minus the "
+        f"game (exact Bayes filter, nearest-estimate read, continuous curves, "
+        f"{settings.paths} paths, seed {settings.seed}); each other column = the game with "
+        f"one ingredient of the finite model put back, simulated ({sources}). "
+        "`read_split` keeps the exact filter and only draws the strategy's estimate "
+        "between the two grid points around h_pre with the projection's mean-preserving "
+        "weights; `estimator` is the finite estimator (canonical belief reset every round "
+        "plus that rounding); `fatigue_grid` is the finite fatigue chain with the exact "
+        "filter. A simulated column is within when |difference| <= the larger of the fixed "
+        "tolerance and the two 95 % half-widths combined; the model column uses the "
+        "approximation table's bound. Errors of the ingredients do not add: they interact "
+        "through the strategy's reads.\n\n"
+        f"Provenance: parameters {Path(params.source).name} (digest "
+        f"{params.digest()[:16]}), each candidate = those with the changes its label "
+        f"names; toolkit {__version__}, code digest {code_digest()}; regenerate with "
+        "`hrc verify --convergence`.\n\n"
+    )
     return _write(out, head, {"error_sources": summary, "error_sources_rows": rows})
 
 
-BELIEF_GRID_CANDIDATE = "spells, r=4"   # its resolution; the fatigue is continuous in every row
+BELIEF_GRID_CANDIDATE = "spells, r=4"  # its resolution; the fatigue is continuous in every row
 
 
-def write_belief_grid(params: Params, results: Path, settings: ErrorSettings = ErrorSettings()
-                      ) -> list[Path]:
+def write_belief_grid(params: Params, results: Path, settings: ErrorSettings = ErrorSettings()) -> list[Path]:
     """results/tables/belief_grid.{csv,md}: how many finite beliefs an estimator needs to
     follow the game (error_sources.belief_grid_table)."""
     cand = next(c for c in CANDIDATES if c.label == BELIEF_GRID_CANDIDATE)
@@ -210,27 +256,29 @@ def write_belief_grid(params: Params, results: Path, settings: ErrorSettings = E
     df = belief_grid_table(p, settings=settings)
     out = results / "tables"
     out.mkdir(parents=True, exist_ok=True)
-    head = ("# How large must a finite belief be?\n\n"
-            "For the trust-aware robots at every point of the paper's sweep (estimator "
-            f"resolution r = {p.estimator.resolution}): the game (exact Bayes filter, "
-            f"continuous curves, {settings.paths} paths, seed {settings.seed}) with its belief "
-            "replaced by a finite one, simulated, and nothing else changed (fatigue "
-            "continuous). `estimate`: the models' estimator (one of the grid estimates, "
-            "canonical belief reset every round, mean-preserving split of the posterior mean). "
-            "`simplex D=n`: the whole belief kept on the simplex grid of step 1/n (each "
-            "probability a multiple of 1/n), split after every Bayes step between the "
-            "vertices of its Freudenthal cell with barycentric weights, so the expected belief "
-            "is preserved (generator/model/simplex.py). `beliefs`: the finite beliefs the "
-            "representation needs, the estimates or the grid beliefs any strategy reaches in "
-            f"{p.rounds} rounds (exact count, the larger of the two robots'); a model "
-            "carrying it multiplies its state space by that number where today's carries the "
-            "estimates. `within`: rows (points x 5 metrics) whose difference to the game is "
-            "at most the larger of the fixed tolerance and the two 95 % half-widths "
-            "combined.\n\n"
-            f"Provenance: parameters {Path(params.source).name} (digest "
-            f"{params.digest()[:16]}) with the changes of candidate `{cand.label}`; toolkit "
-            f"{__version__}, code digest {code_digest()}; regenerate with "
-            "`hrc verify --convergence`.\n\n")
+    head = (
+        "# How large must a finite belief be?\n\n"
+        "For the trust-aware robots at every point of the paper's sweep (estimator "
+        f"resolution r = {p.estimator.resolution}): the game (exact Bayes filter, "
+        f"continuous curves, {settings.paths} paths, seed {settings.seed}) with its belief "
+        "replaced by a finite one, simulated, and nothing else changed (fatigue "
+        "continuous). `estimate`: the models' estimator (one of the grid estimates, "
+        "canonical belief reset every round, mean-preserving split of the posterior mean). "
+        "`simplex D=n`: the whole belief kept on the simplex grid of step 1/n (each "
+        "probability a multiple of 1/n), split after every Bayes step between the "
+        "vertices of its Freudenthal cell with barycentric weights, so the expected belief "
+        "is preserved (generator/model/simplex.py). `beliefs`: the finite beliefs the "
+        "representation needs, the estimates or the grid beliefs any strategy reaches in "
+        f"{p.rounds} rounds (exact count, the larger of the two robots'); a model "
+        "carrying it multiplies its state space by that number where today's carries the "
+        "estimates. `within`: rows (points x 5 metrics) whose difference to the game is "
+        "at most the larger of the fixed tolerance and the two 95 % half-widths "
+        "combined.\n\n"
+        f"Provenance: parameters {Path(params.source).name} (digest "
+        f"{params.digest()[:16]}) with the changes of candidate `{cand.label}`; toolkit "
+        f"{__version__}, code digest {code_digest()}; regenerate with "
+        "`hrc verify --convergence`.\n\n"
+    )
     return _write(out, head, {"belief_grid": df})
 
 

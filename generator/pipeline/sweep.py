@@ -17,9 +17,23 @@ parameter, each point checked by an engine and written as one self-describing JS
 
 from __future__ import annotations
 
-__all__ = ["DESIGNS", "ENGINES", "SweepSpec", "compact_model_for", "load_records", "load_sweep", "missing_labels",
-           "model_text_for", "parameter_defaults", "params_for", "points", "run_point", "run_sweep",
-           "value_properties", "with_engine"]
+__all__ = [
+    "DESIGNS",
+    "ENGINES",
+    "SweepSpec",
+    "compact_model_for",
+    "load_records",
+    "load_sweep",
+    "missing_labels",
+    "model_text_for",
+    "parameter_defaults",
+    "params_for",
+    "points",
+    "run_point",
+    "run_sweep",
+    "value_properties",
+    "with_engine",
+]
 
 import contextlib
 import dataclasses
@@ -45,15 +59,23 @@ from generator.model.params import Params, load_params
 from generator.model.vocabulary import STRATEGIES
 from generator.paths import DEFAULT_PARAMS, DEFAULT_SWEEP, MODELS, PROPERTIES, RESULTS, ROOT
 from generator.pipeline.executors import DEFAULT_RETRIES, execute
-from generator.pipeline.records import (ERROR, OK, ModelRef, Point, Record, atomic_write_text,
-                                        load_records as _load_records, now, write_record)
+from generator.pipeline.records import (
+    ERROR,
+    OK,
+    ModelRef,
+    Point,
+    Record,
+    atomic_write_text,
+    load_records as _load_records,
+    now,
+    write_record,
+)
 from generator.props.files import read_properties
 from generator.props.pctl import bound_of
 from generator.pipeline.point_key import cached_record, record_key
 from generator.pipeline.progress import reporting, watching
 from generator.tolerances import ENGINE_TIME_BUDGET
 from generator.render.prism import COMPACT, horizon_steps, model_filename, render_model
-
 
 
 @dataclass(frozen=True)
@@ -66,17 +88,17 @@ class SweepSpec:
     robots: tuple[str, ...]
     design_mixes: tuple[float, ...]
     xs: tuple[int, ...]
-    ps: tuple[float, ...] | None            # None: p = design mix
+    ps: tuple[float, ...] | None  # None: p = design mix
     overrides: tuple[tuple[str, tuple[Any, ...]], ...]
-    design: str = "cartesian"               # or "one-at-a-time" (see points())
-    sim_paths: int = 10000                  # engine "sim": paths per point
-    sim_seed: int = 1                       # engine "sim": seed
-    exact: bool = False                     # exact rational arithmetic (storm, prism -exact)
-    budget: float = ENGINE_TIME_BUDGET      # seconds an engine may spend on one property
+    design: str = "cartesian"  # or "one-at-a-time" (see points())
+    sim_paths: int = 10000  # engine "sim": paths per point
+    sim_seed: int = 1  # engine "sim": seed
+    exact: bool = False  # exact rational arithmetic (storm, prism -exact)
+    budget: float = ENGINE_TIME_BUDGET  # seconds an engine may spend on one property
 
 
 DESIGNS = ("cartesian", "one-at-a-time")
-ENGINES = tuple(CHOICES)    # storm, prism, both (cross-checked), sim, forward (engines/registry.py)
+ENGINES = tuple(CHOICES)  # storm, prism, both (cross-checked), sim, forward (engines/registry.py)
 
 
 def load_sweep(path: Path | None = None) -> SweepSpec:
@@ -97,16 +119,17 @@ def load_sweep(path: Path | None = None) -> SweepSpec:
         if top not in ("sweep", "grid"):
             raise SweepError(f"{src}: unknown table '{top}'; expected [sweep] and [grid]")
     sw, grid = need(raw, "sweep", "<file>"), need(raw, "grid", "<file>")
-    allowed = {"sweep": {"name", "engine", "params", "properties", "paths", "seed", "exact", "budget"},
-               "grid": {"robot", "design_mix", "x", "p", "params", "design"}}
+    allowed = {
+        "sweep": {"name", "engine", "params", "properties", "paths", "seed", "exact", "budget"},
+        "grid": {"robot", "design_mix", "x", "p", "params", "design"},
+    }
     for tname, table in (("sweep", sw), ("grid", grid)):
         for k in table:
             if k not in allowed[tname]:
                 raise SweepError(f"{src}: unknown key '{tname}.{k}'; expected {sorted(allowed[tname])}")
     engine = sw.get("engine", "storm")
     if engine not in ENGINES:
-        raise SweepError(f"{src}: key 'sweep.engine': expected one of {', '.join(ENGINES)}, "
-                         f"got {engine!r}")
+        raise SweepError(f"{src}: key 'sweep.engine': expected one of {', '.join(ENGINES)}, got {engine!r}")
     sim_paths, sim_seed = sw.get("paths", 10000), sw.get("seed", 1)
     if not isinstance(sim_paths, int) or isinstance(sim_paths, bool) or sim_paths < 2:
         raise SweepError(f"{src}: key 'sweep.paths': expected an integer >= 2, got {sim_paths!r}")
@@ -137,12 +160,24 @@ def load_sweep(path: Path | None = None) -> SweepSpec:
     overrides = tuple((k, tuple(v if isinstance(v, list) else [v])) for k, v in sorted(over.items()))
     design = grid.get("design", "cartesian")
     if design not in DESIGNS:
-        raise SweepError(f"{src}: key 'grid.design': expected \"cartesian\" or "
-                         f"\"one-at-a-time\", got {design!r}")
-    return SweepSpec(str(sw.get("name", src.stem)), src, engine, params_file, props,
-                     tuple(need(grid, "robot", "grid")),
-                     tuple(float(v) for v in need(grid, "design_mix", "grid")), xs, ps, overrides,
-                     design, sim_paths, sim_seed, exact, float(budget))
+        raise SweepError(f'{src}: key \'grid.design\': expected "cartesian" or "one-at-a-time", got {design!r}')
+    return SweepSpec(
+        str(sw.get("name", src.stem)),
+        src,
+        engine,
+        params_file,
+        props,
+        tuple(need(grid, "robot", "grid")),
+        tuple(float(v) for v in need(grid, "design_mix", "grid")),
+        xs,
+        ps,
+        overrides,
+        design,
+        sim_paths,
+        sim_seed,
+        exact,
+        float(budget),
+    )
 
 
 def with_engine(spec: SweepSpec, engine: str | None) -> SweepSpec:
@@ -162,13 +197,12 @@ def points(spec: SweepSpec) -> list[Point]:
         combos = _one_at_a_time(spec)
     else:
         keys = [k for k, _ in spec.overrides]
-        combos = [tuple(zip(keys, c)) for c in
-                  itertools.product(*[vals for _, vals in spec.overrides])] or [()]
+        combos = [tuple(zip(keys, c)) for c in itertools.product(*[vals for _, vals in spec.overrides])] or [()]
     for ov in combos:
         for robot in spec.robots:
             for dm in spec.design_mixes:
                 for x in spec.xs:
-                    for p in (spec.ps if spec.ps is not None else (dm,)):
+                    for p in spec.ps if spec.ps is not None else (dm,):
                         out.append(Point(robot, dm, x, p, ov))
     return out
 
@@ -239,7 +273,7 @@ def _cached_render(tables: GameTables, form: str, design_mix: float) -> tuple[Pa
     rendered = _RENDERED[key]
     ext = ".compact.pm" if form == COMPACT else ".pm"
     digest = hashlib.sha256(rendered.text.encode()).hexdigest()[:16]
-    path = RESULTS / "cache" / "models" / f"{rendered.path.name[:-len(ext)]}_{digest}{ext}"
+    path = RESULTS / "cache" / "models" / f"{rendered.path.name[: -len(ext)]}_{digest}{ext}"
     path.parent.mkdir(parents=True, exist_ok=True)
     if not path.exists():
         atomic_write_text(path, rendered.text)
@@ -294,8 +328,7 @@ def run_point(spec: SweepSpec, point: Point, out_dir: Path, force: bool = False)
         constants = {"x": point.x, "p": point.p}
         # storm and prism both check the compact form (the runner's model; the translation is
         # exact and tested on its own), so that a cross-check compares engines on one model
-        compact = (compact_model_for(point, tables)
-                   if any(c.uses_compact for c in checkers) else None)
+        compact = compact_model_for(point, tables) if any(c.uses_compact for c in checkers) else None
         key = record_key(spec, text, compact, props, checkers, constants)
         rec_path = out_dir / f"{key[:24]}.json"
         old = None if force else cached_record(rec_path, key)
@@ -303,11 +336,21 @@ def run_point(spec: SweepSpec, point: Point, out_dir: Path, force: bool = False)
             # same answers; the record now belongs to this sweep's parameter file
             # (a copy with equal values has the same key but another name)
             return dataclasses.replace(old, cached=True, params_file=str(spec.params_file.name))
-        task = PointModel(model=path, model_text=text, properties=tuple(props),
-                          constants=constants, exact=spec.exact, tables=tables,
-                          strategy=point.strategy, design_mix=point.design_mix, task_mix=point.p,
-                          compact=compact, sim_paths=spec.sim_paths, sim_seed=spec.sim_seed,
-                          budget=spec.budget)
+        task = PointModel(
+            model=path,
+            model_text=text,
+            properties=tuple(props),
+            constants=constants,
+            exact=spec.exact,
+            tables=tables,
+            strategy=point.strategy,
+            design_mix=point.design_mix,
+            task_mix=point.p,
+            compact=compact,
+            sim_paths=spec.sim_paths,
+            sim_seed=spec.sim_seed,
+            budget=spec.budget,
+        )
         with reporting(out_dir, point.label()):
             runs = tuple(c.check_point(task) for c in checkers)
         # every other engine against the primary; both runs and the comparisons stay in the
@@ -315,19 +358,34 @@ def run_point(spec: SweepSpec, point: Point, out_dir: Path, force: bool = False)
         outcomes = [compare_runs({runs[0].engine: [runs[0]], other.engine: [other]}) for other in runs[1:]]
         bad = next((o for o in outcomes if not o.ok), None)
         record = Record(
-            sweep=spec.name, point=point, status=OK if bad is None else ERROR,
-            toolkit_version=__version__, key=key, error=bad.message(path.name) if bad else None,
-            runs=runs, cross_check=tuple(c for o in outcomes for c in o.comparisons),
-            model=ModelRef(str(path.relative_to(ROOT)) if path.is_relative_to(ROOT) else str(path),
-                           _sha(text)),
-            params_digest=params.digest(), params_file=str(spec.params_file.name),
-            properties={p.name: p.text for p in props}, seconds=time.perf_counter() - t0,
-            machine=platform.node(), created=now())
+            sweep=spec.name,
+            point=point,
+            status=OK if bad is None else ERROR,
+            toolkit_version=__version__,
+            key=key,
+            error=bad.message(path.name) if bad else None,
+            runs=runs,
+            cross_check=tuple(c for o in outcomes for c in o.comparisons),
+            model=ModelRef(str(path.relative_to(ROOT)) if path.is_relative_to(ROOT) else str(path), _sha(text)),
+            params_digest=params.digest(),
+            params_file=str(spec.params_file.name),
+            properties={p.name: p.text for p in props},
+            seconds=time.perf_counter() - t0,
+            machine=platform.node(),
+            created=now(),
+        )
     except Exception as exc:  # a crash in one point must not lose the others
         message = str(exc) if isinstance(exc, HrcError) else f"{type(exc).__name__}: {exc}"
-        record = Record(sweep=spec.name, point=point, status=ERROR, toolkit_version=__version__,
-                        error=message, seconds=time.perf_counter() - t0, created=now(),
-                        params_file=str(spec.params_file.name))
+        record = Record(
+            sweep=spec.name,
+            point=point,
+            status=ERROR,
+            toolkit_version=__version__,
+            error=message,
+            seconds=time.perf_counter() - t0,
+            created=now(),
+            params_file=str(spec.params_file.name),
+        )
         rec_path = _error_path(out_dir, spec, point)
     record = write_record(rec_path, record)
     if record.ok:  # a stale error record of this point is obsolete now
@@ -335,9 +393,18 @@ def run_point(spec: SweepSpec, point: Point, out_dir: Path, force: bool = False)
     return record
 
 
-def run_sweep(spec: SweepSpec, *, results: Path = RESULTS, jobs: int = 1, force: bool = False,
-              progress: bool = True, executor: str = "local", scheduler: str | None = None,
-              retries: int | None = None, point_fn: Any = None) -> list[Record]:
+def run_sweep(
+    spec: SweepSpec,
+    *,
+    results: Path = RESULTS,
+    jobs: int = 1,
+    force: bool = False,
+    progress: bool = True,
+    executor: str = "local",
+    scheduler: str | None = None,
+    retries: int | None = None,
+    point_fn: Any = None,
+) -> list[Record]:
     """Run every point of ``spec``; return its records in grid order.
 
     ``executor`` "local" (``jobs`` processes) or "dask" (a LocalCluster of ``jobs`` workers,
@@ -352,17 +419,35 @@ def run_sweep(spec: SweepSpec, *, results: Path = RESULTS, jobs: int = 1, force:
     fn = point_fn or run_point
     records: list[Record] = []
     # in a log (no terminal) a few updates are enough
-    bar = tqdm(total=len(pts), desc=f"sweep {spec.name}", unit="pt", disable=not progress,
-               mininterval=0.1 if sys.stderr.isatty() else 15.0)
+    bar = tqdm(
+        total=len(pts),
+        desc=f"sweep {spec.name}",
+        unit="pt",
+        disable=not progress,
+        mininterval=0.1 if sys.stderr.isatty() else 15.0,
+    )
     try:
         # closing: an interrupt stops the workers here, not when the traceback is freed
-        with watching(out_dir, bar) if progress else contextlib.nullcontext(), \
-                contextlib.closing(execute(executor, fn, spec, pts, out_dir, force, jobs=jobs,
-                                           scheduler=scheduler, retries=DEFAULT_RETRIES
-                                           if retries is None else retries)) as outcomes:
+        with (
+            watching(out_dir, bar) if progress else contextlib.nullcontext(),
+            contextlib.closing(
+                execute(
+                    executor,
+                    fn,
+                    spec,
+                    pts,
+                    out_dir,
+                    force,
+                    jobs=jobs,
+                    scheduler=scheduler,
+                    retries=DEFAULT_RETRIES if retries is None else retries,
+                )
+            ) as outcomes,
+        ):
             for out in outcomes:
-                records.append(out.record if out.record is not None
-                               else _missing_record(spec, out.point, out.failure or "unknown"))
+                records.append(
+                    out.record if out.record is not None else _missing_record(spec, out.point, out.failure or "unknown")
+                )
                 bar.update()
     finally:
         bar.close()
@@ -372,8 +457,15 @@ def run_sweep(spec: SweepSpec, *, results: Path = RESULTS, jobs: int = 1, force:
 
 
 def _missing_record(spec: SweepSpec, pt: Point, reason: str) -> Record:
-    return Record(sweep=spec.name, point=pt, status=ERROR, toolkit_version=__version__,
-                  error=f"missing: {reason}", missing=True, params_file=str(spec.params_file.name))
+    return Record(
+        sweep=spec.name,
+        point=pt,
+        status=ERROR,
+        toolkit_version=__version__,
+        error=f"missing: {reason}",
+        missing=True,
+        params_file=str(spec.params_file.name),
+    )
 
 
 def missing_labels(records: Sequence[Record]) -> list[str]:

@@ -35,7 +35,7 @@ from generator.props.files import NamedProperty, expand_property_text, read_prop
 from generator.props.prism_lang import Ident, Label, PrismSyntaxError, Query, parse_property
 
 BUILTIN_LABELS = ("init", "deadlock")
-SWEEP_CONSTANTS = ("x", "p")        # the sweep sets these on every point
+SWEEP_CONSTANTS = ("x", "p")  # the sweep sets these on every point
 
 
 @dataclasses.dataclass(frozen=True)
@@ -45,7 +45,7 @@ class ModelNames:
     model: str
     labels: tuple[str, ...]
     rewards: tuple[str, ...]
-    identifiers: frozenset[str]      # variables, constants, formulas
+    identifiers: frozenset[str]  # variables, constants, formulas
 
     @classmethod
     def of(cls, model: str, text: str) -> "ModelNames":
@@ -82,17 +82,26 @@ def problem(prop: NamedProperty, names: ModelNames) -> str | None:
     known_labels = ", ".join(f'"{n}"' for n in names.labels) or "none"
     for n in _nodes(tree):
         if isinstance(n, Label) and n.name not in names.labels + BUILTIN_LABELS:
-            return (f'{where}: {prop.name}: unknown label "{n.name}" (the model {names.model} '
-                    f'has {known_labels}, plus "init" and "deadlock")')
-        if isinstance(n, Query) and n.kind == "R" and (
-                (isinstance(n.reward, str) and n.reward not in names.rewards) or not names.rewards):
-            return (f'{where}: {prop.name}: unknown reward structure "{n.reward}" (the model '
-                    f'{names.model} has {", ".join(repr(r) for r in names.rewards) or "none"})')
+            return (
+                f'{where}: {prop.name}: unknown label "{n.name}" (the model {names.model} '
+                f'has {known_labels}, plus "init" and "deadlock")'
+            )
+        if (
+            isinstance(n, Query)
+            and n.kind == "R"
+            and ((isinstance(n.reward, str) and n.reward not in names.rewards) or not names.rewards)
+        ):
+            return (
+                f'{where}: {prop.name}: unknown reward structure "{n.reward}" (the model '
+                f"{names.model} has {', '.join(repr(r) for r in names.rewards) or 'none'})"
+            )
         if isinstance(n, Ident) and n.name not in names.identifiers | set(SWEEP_CONSTANTS):
             undefined = [d.name for d in prop.undefined_constants()]
-            what = ("an undefined property constant: give it a value in the property file"
-                    if n.name in undefined else
-                    f"not a variable, constant or formula of the model {names.model}")
+            what = (
+                "an undefined property constant: give it a value in the property file"
+                if n.name in undefined
+                else f"not a variable, constant or formula of the model {names.model}"
+            )
             return f"{where}: {prop.name}: unknown identifier {n.name!r} ({what})"
     return None
 
@@ -119,12 +128,13 @@ def validate_sweep(spec: SweepSpec, *, requirements: Path | None = None) -> dict
     params = load_params(spec.params_file)
     unknown = [r for r in spec.robots if r not in params.robots]
     if unknown:
-        raise SweepError(f"{src}: key 'grid.robot': unknown robot {', '.join(map(repr, unknown))}; "
-                         f"{Path(spec.params_file).name} defines {', '.join(params.robots)}")
+        raise SweepError(
+            f"{src}: key 'grid.robot': unknown robot {', '.join(map(repr, unknown))}; "
+            f"{Path(spec.params_file).name} defines {', '.join(params.robots)}"
+        )
     bad_mix = [m for m in spec.design_mixes if not 0 <= m <= 1]
     if bad_mix:
-        raise SweepError(f"{src}: key 'grid.design_mix': expected probabilities in [0, 1], got "
-                         f"{bad_mix}")
+        raise SweepError(f"{src}: key 'grid.design_mix': expected probabilities in [0, 1], got {bad_mix}")
     pts = points(spec)
     for ov in dict.fromkeys(pt.overrides for pt in pts):
         p = params

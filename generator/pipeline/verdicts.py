@@ -20,9 +20,25 @@ INCONCLUSIVE in every table and banner; it only does not fail the exit code.
 
 from __future__ import annotations
 
-__all__ = ["ACCEPT_FLAG", "Approximation", "ApproximationError", "DECISIONS", "Decision", "ERROR", "FAIL",
-           "INCONCLUSIVE", "PASS", "STATUSES", "Verdict", "XFAIL", "XPASS", "approximation_from", "counts", "evaluate",
-           "model_decision"]
+__all__ = [
+    "ACCEPT_FLAG",
+    "Approximation",
+    "ApproximationError",
+    "DECISIONS",
+    "Decision",
+    "ERROR",
+    "FAIL",
+    "INCONCLUSIVE",
+    "PASS",
+    "STATUSES",
+    "Verdict",
+    "XFAIL",
+    "XPASS",
+    "approximation_from",
+    "counts",
+    "evaluate",
+    "model_decision",
+]
 
 from dataclasses import dataclass
 from typing import Any, Callable, Mapping, Sequence
@@ -31,10 +47,9 @@ from generator.engines.base import PropertyResult, withdrawn_at_bound
 from generator.pipeline.records import Point, Record
 from generator.props.requirements import AcceptInconclusive, ExpectedFailure, Requirement
 
-PASS, FAIL, XFAIL, XPASS, ERROR, INCONCLUSIVE = ("PASS", "FAIL", "XFAIL", "XPASS", "ERROR",
-                                                 "INCONCLUSIVE")
-STATUSES = (ERROR, FAIL, XPASS, INCONCLUSIVE, XFAIL, PASS)     # worst first
-DECISIONS = (PASS, FAIL, INCONCLUSIVE, ERROR)                   # of one layer
+PASS, FAIL, XFAIL, XPASS, ERROR, INCONCLUSIVE = ("PASS", "FAIL", "XFAIL", "XPASS", "ERROR", "INCONCLUSIVE")
+STATUSES = (ERROR, FAIL, XPASS, INCONCLUSIVE, XFAIL, PASS)  # worst first
+DECISIONS = (PASS, FAIL, INCONCLUSIVE, ERROR)  # of one layer
 ACCEPT_FLAG = "--accept-inconclusive"
 
 
@@ -42,9 +57,9 @@ ACCEPT_FLAG = "--accept-inconclusive"
 class ApproximationError:
     """The measured approximation error of a requirement's quantity at one point."""
 
-    metric: str            # the approximation table's metric (same formula as the requirement's)
-    difference: float      # finite model - game (the game simulated, pipeline/model_error.py)
-    ci95: float            # the game's 95 % half-width
+    metric: str  # the approximation table's metric (same formula as the requirement's)
+    difference: float  # finite model - game (the game simulated, pipeline/model_error.py)
+    ci95: float  # the game's 95 % half-width
 
     @property
     def bound(self) -> float:
@@ -60,29 +75,32 @@ class Decision:
     reason: str = ""
 
 
-def model_decision(holds: bool, margin: float | None,
-                   approx: ApproximationError | None) -> Decision:
+def model_decision(holds: bool, margin: float | None, approx: ApproximationError | None) -> Decision:
     """PASS/FAIL of a decided engine result, INCONCLUSIVE when |margin| <= the error."""
     if approx is not None and margin is not None and abs(margin) <= approx.bound:
-        return Decision(INCONCLUSIVE, (
-            f"{'passes' if holds else 'fails'} by {abs(margin):.3g}, within the measured "
-            f"approximation error of {approx.metric} here ({approx.bound:.3g} = |model - game| "
-            f"{abs(approx.difference):.3g} + 95 % half-width {approx.ci95:.3g})"))
+        return Decision(
+            INCONCLUSIVE,
+            (
+                f"{'passes' if holds else 'fails'} by {abs(margin):.3g}, within the measured "
+                f"approximation error of {approx.metric} here ({approx.bound:.3g} = |model - game| "
+                f"{abs(approx.difference):.3g} + 95 % half-width {approx.ci95:.3g})"
+            ),
+        )
     return Decision(PASS if holds else FAIL)
 
 
 @dataclass(frozen=True)
 class Verdict:
     requirement: Requirement
-    point: Point | None                      # None: the requirement itself is broken
-    holds: bool | None                       # the engine's answer on the finite model
+    point: Point | None  # None: the requirement itself is broken
+    holds: bool | None  # the engine's answer on the finite model
     value: float | None
-    margin: float | None                     # value vs bound, positive when it holds
+    margin: float | None  # value vs bound, positive when it holds
     xfail: ExpectedFailure | None
     error: str | None
-    model: Decision | None = None            # None: derived from holds/error (see decision)
+    model: Decision | None = None  # None: derived from holds/error (see decision)
     approximation: ApproximationError | None = None
-    accepted: AcceptInconclusive | str | None = None   # the line, or ACCEPT_FLAG
+    accepted: AcceptInconclusive | str | None = None  # the line, or ACCEPT_FLAG
 
     @property
     def expected_failure(self) -> str | None:
@@ -113,36 +131,35 @@ class Verdict:
 
     @property
     def fails_gate(self) -> bool:
-        return self.status in (FAIL, ERROR, XPASS) or (self.status == INCONCLUSIVE
-                                                       and self.accepted is None)
+        return self.status in (FAIL, ERROR, XPASS) or (self.status == INCONCLUSIVE and self.accepted is None)
 
     def acceptance(self) -> str:
         a = self.accepted
         if a is None:
             return ""
-        return f"accepted by {a}" if isinstance(a, str) else \
-            f"accepted by {a.location} ({a.reason})"
+        return f"accepted by {a}" if isinstance(a, str) else f"accepted by {a.location} ({a.reason})"
 
     def message(self, acceptance: bool = True) -> str:
         """One line for the summary; an XPASS names the XFAIL line to update."""
         req, pt = self.requirement, self.point
         if pt is None:
-            return f"{self.status} {self.error}"     # the error names file:line and req
-        head = (f"{self.status} {req.name} robot={pt.robot} x={pt.x} "
-                f"design_mix={pt.design_mix:g} p={pt.p:g}"
-                + "".join(f" {k}={v}" for k, v in pt.overrides))
+            return f"{self.status} {self.error}"  # the error names file:line and req
+        head = f"{self.status} {req.name} robot={pt.robot} x={pt.x} design_mix={pt.design_mix:g} p={pt.p:g}" + "".join(
+            f" {k}={v}" for k, v in pt.overrides
+        )
         if self.status == ERROR:
             return f"{head}: {req.source}:{req.line}: {self.error}"
-        val = f"value={self.value:.6g}" if isinstance(self.value, (int, float)) else \
-            f"value={self.value}"
+        val = f"value={self.value:.6g}" if isinstance(self.value, (int, float)) else f"value={self.value}"
         text = f"{head}: {val}, bound {req.op} {req.bound:g}"
         if self.reason:
             text += f": {self.reason}"
         if acceptance and self.is_accepted:
             text += f"; {self.acceptance()}"
         if self.status == XPASS:
-            text += (f"; it passes although {self.xfail.location} expects it to fail "
-                     f"({self.xfail.reason!r}): update or remove that XFAIL line")
+            text += (
+                f"; it passes although {self.xfail.location} expects it to fail "
+                f"({self.xfail.reason!r}): update or remove that XFAIL line"
+            )
         return text
 
 
@@ -157,15 +174,17 @@ def _undecided(r: PropertyResult) -> str | None:
     return None
 
 
-def evaluate(requirements: Sequence[Requirement], records: Sequence[Record],
-             approximation: Approximation | None = None,
-             accept_all: bool = False) -> list[Verdict]:
+def evaluate(
+    requirements: Sequence[Requirement],
+    records: Sequence[Record],
+    approximation: Approximation | None = None,
+    accept_all: bool = False,
+) -> list[Verdict]:
     """A broken requirement is one ERROR verdict (first); every other requirement has one
     verdict per record in its scope, from the primary engine's results. ``approximation``
     gives the measured error of a requirement's quantity at a record's point (None: not
     measured there); ``accept_all`` is ``--accept-inconclusive``."""
-    verdicts = [Verdict(req, None, None, None, None, None, req.error)
-                for req in requirements if req.error]
+    verdicts = [Verdict(req, None, None, None, None, None, req.error) for req in requirements if req.error]
     for rec in records:
         pt = rec.point
         for req in requirements:
@@ -183,18 +202,31 @@ def evaluate(requirements: Sequence[Requirement], records: Sequence[Record],
                 margin = value - req.bound if req.op in (">=", ">") else req.bound - value
             undecided = next((u for u in (_undecided(x) for x in (r, rv) if x is not None) if u), None)
             if undecided:
-                verdicts.append(Verdict(req, pt, None, value, margin, xf, None,
-                                        Decision(INCONCLUSIVE, undecided), accepted=accepted))
+                verdicts.append(
+                    Verdict(
+                        req, pt, None, value, margin, xf, None, Decision(INCONCLUSIVE, undecided), accepted=accepted
+                    )
+                )
                 continue
             err = (r.error if r else None) or (rv.error if rv else None)
             if r is None or err:
-                verdicts.append(Verdict(req, pt, None, None, None, None,
-                                        err or f"{req.name} not checked"))
+                verdicts.append(Verdict(req, pt, None, None, None, None, err or f"{req.name} not checked"))
                 continue
             approx = approximation(req, rec) if approximation is not None else None
-            verdicts.append(Verdict(req, pt, bool(r.value), value, margin, xf, None,
-                                    model_decision(bool(r.value), margin, approx),
-                                    approximation=approx, accepted=accepted))
+            verdicts.append(
+                Verdict(
+                    req,
+                    pt,
+                    bool(r.value),
+                    value,
+                    margin,
+                    xf,
+                    None,
+                    model_decision(bool(r.value), margin, approx),
+                    approximation=approx,
+                    accepted=accepted,
+                )
+            )
     return verdicts
 
 
@@ -214,8 +246,11 @@ def approximation_from(rows: Sequence[Mapping[str, Any]]) -> Approximation:
     quantity is the metric whose property text is the requirement's value formula (read
     from the record); the table is computed at each design mix with the sweep's parameter
     file, so a point with overrides or another task mix has no measured error (None)."""
-    index = {(r["robot"], r["strategy"], round(float(r["p"]), 9), r["metric"]):
-             (float(r["diff"]), float(r["ci95"])) for r in rows if "diff" in r}
+    index = {
+        (r["robot"], r["strategy"], round(float(r["p"]), 9), r["metric"]): (float(r["diff"]), float(r["ci95"]))
+        for r in rows
+        if "diff" in r
+    }
     metrics = sorted({m for *_, m in index})
 
     def lookup(req: Requirement, rec: Record) -> ApproximationError | None:

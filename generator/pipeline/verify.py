@@ -12,8 +12,7 @@ the metrics with a baseline (what moved).
 
 from __future__ import annotations
 
-__all__ = ["CrossCheckSummary", "VerifyResult", "cross_check_summary", "verify", "verify_spec",
-           "warm_approximation"]
+__all__ = ["CrossCheckSummary", "VerifyResult", "cross_check_summary", "verify", "verify_spec", "warm_approximation"]
 
 import concurrent.futures as cf
 import contextlib
@@ -33,25 +32,38 @@ from generator.engines.prism import PrismEngine
 from generator.engines.prism.batch import BATCH_ENV
 from generator.model.params import Params, load_params
 from generator.paths import MODELS, REQUIREMENTS_FILE, RESULTS
-from generator.pipeline.collate import (dimension_columns, paper_comparison, records_frame,
-                                        sign_agreement, sweep_defaults, swept_parameters,
-                                        write_tables)
+from generator.pipeline.collate import (
+    dimension_columns,
+    paper_comparison,
+    records_frame,
+    sign_agreement,
+    sweep_defaults,
+    swept_parameters,
+    write_tables,
+)
 from generator.errors import DiffError
 from generator.pipeline.diff import Diff, compare, read_metrics, resolve_baseline
-from generator.pipeline.evidence import (Inputs, SectionEvidence, check_folder, run_inputs,
-                                         write_inputs)
+from generator.pipeline.evidence import Inputs, SectionEvidence, check_folder, run_inputs, write_inputs
 from generator.pipeline.goldens import GoldenRun, golden_files, run_goldens
 from generator.pipeline.prism_batch import Prefetched, prefetch_sweep
 from generator.pipeline.figures import model_figures, parameter_figure, result_figures
-from generator.pipeline.game_verdicts import (GameVerdict, game_tasks, game_verdicts,
-                                              assumption_text, method_text,
-                                              write_game_tables)
+from generator.pipeline.game_verdicts import (
+    GameVerdict,
+    game_tasks,
+    game_verdicts,
+    assumption_text,
+    method_text,
+    write_game_tables,
+)
 from generator.pipeline.gate import GatedVerdict, gate
-from generator.pipeline.model_error import (ErrorReport, ErrorSettings, error_table,
-                                            write_convergence_table,
-                                            write_error_tables)
-from generator.pipeline.representations import (write_belief_grid, write_choice_table,
-                                               write_error_sources)
+from generator.pipeline.model_error import (
+    ErrorReport,
+    ErrorSettings,
+    error_table,
+    write_convergence_table,
+    write_error_tables,
+)
+from generator.pipeline.representations import write_belief_grid, write_choice_table, write_error_sources
 from generator.pipeline.report import ReportFiles, ReportInputs, write_report
 from generator.pipeline.records import Record, property_errors
 from generator.pipeline.validate import validate_sweep
@@ -69,24 +81,28 @@ from generator.render.prism import render_all, stale
 class CrossCheckSummary:
     """The cross-check over a sweep's records (their ``cross_check`` fields)."""
 
-    points: int            # records that carry a cross-check (both engines ran)
-    properties: int        # distinct properties compared
-    max_rel_diff: float    # largest relative difference among agreeing values
-    mismatches: int        # (point, property) pairs that disagree
-    unsupported: int       # (point, property) pairs one engine declared unsupported
-    failed_points: int     # points with an engine run missing (an engine failed outright)
+    points: int  # records that carry a cross-check (both engines ran)
+    properties: int  # distinct properties compared
+    max_rel_diff: float  # largest relative difference among agreeing values
+    mismatches: int  # (point, property) pairs that disagree
+    unsupported: int  # (point, property) pairs one engine declared unsupported
+    failed_points: int  # points with an engine run missing (an engine failed outright)
     engines: tuple[str, ...]
 
     def line(self) -> str:
         if not self.points and not self.failed_points:
             return "cross-check: not run (one engine per point" + (
-                "; PRISM not found: install it or set PRISM=/path/to/bin/prism)" if not PrismEngine().available()
-                else ")")
+                "; PRISM not found: install it or set PRISM=/path/to/bin/prism)"
+                if not PrismEngine().available()
+                else ")"
+            )
         extra = f", {self.unsupported} unsupported" if self.unsupported else ""
         extra += f", {self.failed_points} points without both runs" if self.failed_points else ""
-        return (f"cross-check: {self.points} points, {self.properties} properties, max rel. diff "
-                f"{self.max_rel_diff:.2g} (values above {CROSS_CHECK_ABS:g} in magnitude), "
-                f"{self.mismatches} mismatches{extra} ({' vs '.join(self.engines)})")
+        return (
+            f"cross-check: {self.points} points, {self.properties} properties, max rel. diff "
+            f"{self.max_rel_diff:.2g} (values above {CROSS_CHECK_ABS:g} in magnitude), "
+            f"{self.mismatches} mismatches{extra} ({' vs '.join(self.engines)})"
+        )
 
 
 def cross_check_summary(records: Sequence[Record], engine: str = "") -> CrossCheckSummary:
@@ -96,37 +112,38 @@ def cross_check_summary(records: Sequence[Record], engine: str = "") -> CrossChe
     failed = [r for r in records if engine == "both" and not r.cross_check and not r.ok]
     comps = [c for r in checked for c in r.cross_check]
     return CrossCheckSummary(
-        points=len(checked), properties=len({c.property for c in comps}),
-        max_rel_diff=max((c.rel_diff for c in comps if c.status == "agree" and c.rel_diff is not None),
-                         default=0.0),
+        points=len(checked),
+        properties=len({c.property for c in comps}),
+        max_rel_diff=max((c.rel_diff for c in comps if c.status == "agree" and c.rel_diff is not None), default=0.0),
         mismatches=sum(1 for c in comps if c.status == "mismatch"),
         unsupported=sum(1 for c in comps if c.status == "unsupported"),
         failed_points=len(failed),
-        engines=tuple(dict.fromkeys(e for c in comps for e, _ in c.values)))
+        engines=tuple(dict.fromkeys(e for c in comps for e, _ in c.values)),
+    )
 
 
 @dataclass(frozen=True)
 class VerifyResult:
     """Everything ``hrc verify`` found; :attr:`exit_code` is the gate."""
 
-    stale: tuple[str, ...]                 # models/ files that differ from a fresh render
-    records: tuple[Record, ...]            # the sweep's records, grid order
-    verdicts: tuple[GatedVerdict, ...]     # finite model and game, combined (pipeline/gate.py)
+    stale: tuple[str, ...]  # models/ files that differ from a fresh render
+    records: tuple[Record, ...]  # the sweep's records, grid order
+    verdicts: tuple[GatedVerdict, ...]  # finite model and game, combined (pipeline/gate.py)
     goldens: tuple[GoldenRun, ...]
-    agreement: tuple[int, int]             # paper Tables 3-5: cells whose sign agrees, cells
-    report: ReportFiles                    # html, md, pdf (or why not), report id, verdict
+    agreement: tuple[int, int]  # paper Tables 3-5: cells whose sign agrees, cells
+    report: ReportFiles  # html, md, pdf (or why not), report id, verdict
     wall_seconds: float
-    coverage: Coverage | None = None       # which requirements apply to each configuration
-    evidence: tuple[SectionEvidence, ...] = ()   # sections read from earlier runs, checked
-    changes: Diff | None = None            # results vs the baseline (None: no baseline)
-    inputs: Inputs | None = None           # what this run computed from
-    notes: tuple[str, ...] = ()            # e.g. figures not drawn for this sweep
-    engine: str = ""                       # the sweep's engine choice (storm, prism, both, sim)
-    approximation: tuple[str, ...] = ()    # gated approximation failures (model_error.py)
-    deviations: tuple[str, ...] = ()       # rows of the selected representation outside bound
-    game: tuple[GameVerdict, ...] = ()     # the game verdicts (statistical model checking)
-    smc_seconds: float = 0.0               # wall time of the game verdicts
-    phases: tuple[Phase, ...] = ()         # render check, validate, sweep, tables, goldens,
+    coverage: Coverage | None = None  # which requirements apply to each configuration
+    evidence: tuple[SectionEvidence, ...] = ()  # sections read from earlier runs, checked
+    changes: Diff | None = None  # results vs the baseline (None: no baseline)
+    inputs: Inputs | None = None  # what this run computed from
+    notes: tuple[str, ...] = ()  # e.g. figures not drawn for this sweep
+    engine: str = ""  # the sweep's engine choice (storm, prism, both, sim)
+    approximation: tuple[str, ...] = ()  # gated approximation failures (model_error.py)
+    deviations: tuple[str, ...] = ()  # rows of the selected representation outside bound
+    game: tuple[GameVerdict, ...] = ()  # the game verdicts (statistical model checking)
+    smc_seconds: float = 0.0  # wall time of the game verdicts
+    phases: tuple[Phase, ...] = ()  # render check, validate, sweep, tables, goldens,
     #                                        figures, approximation, game, report, PDF
 
     @property
@@ -135,9 +152,8 @@ class VerifyResult:
 
     @property
     def engines(self) -> list[str]:
-        """"name version" of every engine run in the ok records."""
-        return sorted({f"{run.engine} {run.engine_version}"
-                       for r in self.records if r.ok for run in r.runs})
+        """ "name version" of every engine run in the ok records."""
+        return sorted({f"{run.engine} {run.engine_version}" for r in self.records if r.ok for run in r.runs})
 
     @property
     def cross_check(self) -> CrossCheckSummary:
@@ -169,8 +185,19 @@ class VerifyResult:
         replaces the spells-only approximation gate."""
         bad = [v for v in self.verdicts if v.fails_gate]
         uncovered = self.coverage is not None and not self.coverage.ok
-        return 1 if (self.stale or self.sweep_errors or bad or uncovered or self.approximation
-                     or self.property_errors or any(g.failed for g in self.goldens)) else 0
+        return (
+            1
+            if (
+                self.stale
+                or self.sweep_errors
+                or bad
+                or uncovered
+                or self.approximation
+                or self.property_errors
+                or any(g.failed for g in self.goldens)
+            )
+            else 0
+        )
 
 
 def _baseline(baseline: str | None, metrics_csv: Path) -> tuple[str, pd.DataFrame | None]:
@@ -187,7 +214,7 @@ def _baseline(baseline: str | None, metrics_csv: Path) -> tuple[str, pd.DataFram
 
 
 def _approximation_cell(params: Params, robot: str, mix: float, settings: ErrorSettings) -> None:
-    error_table(params, robots=[robot], mixes=[mix], settings=settings)   # fills the cache
+    error_table(params, robots=[robot], mixes=[mix], settings=settings)  # fills the cache
 
 
 def warm_approximation(params: Params, jobs: int, settings: ErrorSettings = ErrorSettings()) -> None:
@@ -199,13 +226,11 @@ def warm_approximation(params: Params, jobs: int, settings: ErrorSettings = Erro
     if jobs <= 1 or len(cells) <= 1 or settings.cache is None:
         return
     with cf.ProcessPoolExecutor(max_workers=jobs) as pool:
-        list(pool.map(_approximation_cell, [params] * len(cells), *zip(*cells),
-                      [settings] * len(cells)))
+        list(pool.map(_approximation_cell, [params] * len(cells), *zip(*cells), [settings] * len(cells)))
 
 
 @contextlib.contextmanager
-def _prism_ahead(spec: SweepSpec, results: Path, jobs: int, force: bool,
-                 executor: str) -> Iterator[Prefetched | None]:
+def _prism_ahead(spec: SweepSpec, results: Path, jobs: int, force: bool, executor: str) -> Iterator[Prefetched | None]:
     """For a sweep with PRISM in it (``both``: the cross-check), PRISM's runs of every point
     to compute, one call per model file and ``jobs`` at a time, in a folder the sweep's
     workers read for the length of the sweep (engines/prism/batch.py). Not for a remote
@@ -215,10 +240,9 @@ def _prism_ahead(spec: SweepSpec, results: Path, jobs: int, force: bool,
         return
     with tempfile.TemporaryDirectory(prefix="hrc-prism-ahead-") as folder:
         before = os.environ.get(BATCH_ENV)
-        os.environ[BATCH_ENV] = folder       # inherited by the sweep's worker processes
+        os.environ[BATCH_ENV] = folder  # inherited by the sweep's worker processes
         try:
-            yield prefetch_sweep(spec, Path(folder), results / "records" / spec.name,
-                                 jobs=jobs, force=force)
+            yield prefetch_sweep(spec, Path(folder), results / "records" / spec.name, jobs=jobs, force=force)
         finally:
             if before is None:
                 os.environ.pop(BATCH_ENV, None)
@@ -226,8 +250,9 @@ def _prism_ahead(spec: SweepSpec, results: Path, jobs: int, force: bool,
                 os.environ[BATCH_ENV] = before
 
 
-def verify_spec(sweep_file: Path | None, params_file: Path | None = None,
-                requirements_file: Path | None = None) -> tuple[SweepSpec, Path]:
+def verify_spec(
+    sweep_file: Path | None, params_file: Path | None = None, requirements_file: Path | None = None
+) -> tuple[SweepSpec, Path]:
     """The sweep verify runs (``params_file`` replaces the sweep file's, the requirements
     are always among its property files) and the requirements file."""
     spec = load_sweep(sweep_file)
@@ -240,14 +265,29 @@ def verify_spec(sweep_file: Path | None, params_file: Path | None = None,
     return spec, req_file
 
 
-def verify(*, results: Path = RESULTS, jobs: int = 2, force: bool = False,
-           sweep_file: Path | None = None, requirements_file: Path | None = None,
-           goldens: bool = True, belief: bool = True, progress: bool = True,
-           executor: str = "local", scheduler: str | None = None, engine: str | None = None,
-           params_file: Path | None = None, baseline: str | None = None,
-           figures: bool = True, pdf: bool = True, prism_cross_check: bool = False,
-           convergence: bool = False, budget: float | None = None,
-           smc: bool = True, accept_inconclusive: bool = False) -> VerifyResult:
+def verify(
+    *,
+    results: Path = RESULTS,
+    jobs: int = 2,
+    force: bool = False,
+    sweep_file: Path | None = None,
+    requirements_file: Path | None = None,
+    goldens: bool = True,
+    belief: bool = True,
+    progress: bool = True,
+    executor: str = "local",
+    scheduler: str | None = None,
+    engine: str | None = None,
+    params_file: Path | None = None,
+    baseline: str | None = None,
+    figures: bool = True,
+    pdf: bool = True,
+    prism_cross_check: bool = False,
+    convergence: bool = False,
+    budget: float | None = None,
+    smc: bool = True,
+    accept_inconclusive: bool = False,
+) -> VerifyResult:
     """``prism_cross_check``: with PRISM installed, a float storm sweep (engine not given)
     runs as ``both`` (``hrc verify`` asks for it; the library default keeps the engine).
     ``params_file`` replaces the sweep file's parameter file (``--params``); models/ is
@@ -260,11 +300,11 @@ def verify(*, results: Path = RESULTS, jobs: int = 2, force: bool = False,
     gate on both layers (gate.py). ``accept_inconclusive``: INCONCLUSIVE verdicts do not fail the exit
     code (they stay INCONCLUSIVE in the report, marked accepted)."""
     t0 = time.perf_counter()
-    clock = Clock()                                 # each step's time, for the summary
-    problems = stale(render_all(load_params()))     # models/ is rendered from paper.toml
+    clock = Clock()  # each step's time, for the summary
+    problems = stale(render_all(load_params()))  # models/ is rendered from paper.toml
     clock.lap("render check")
     spec, req_file = verify_spec(sweep_file, params_file, requirements_file)
-    if budget is not None:                          # --budget: seconds per property
+    if budget is not None:  # --budget: seconds per property
         spec = dataclasses.replace(spec, budget=budget)
     params = load_params(spec.params_file)
     if engine is not None:
@@ -274,81 +314,100 @@ def verify(*, results: Path = RESULTS, jobs: int = 2, force: bool = False,
         # models, same properties); --engine storm runs Storm alone. Not for exact sweeps:
         # PRISM's exact engine has no bounded until, which every compact-form property is
         spec = dataclasses.replace(spec, engine="both")
-    req_doc = read_requirement_file(req_file)      # a malformed line fails before the sweep
+    req_doc = read_requirement_file(req_file)  # a malformed line fails before the sweep
     # robots, overrides and every property against the model, before the first point runs;
     # a requirement that cannot be checked is an ERROR verdict (the others still run)
     problems_of = validate_sweep(spec, requirements=req_file)
-    req_doc = dataclasses.replace(req_doc, requirements=tuple(
-        r if r.error or r.name not in problems_of else dataclasses.replace(r, error=problems_of[r.name])
-        for r in req_doc.requirements))
+    req_doc = dataclasses.replace(
+        req_doc,
+        requirements=tuple(
+            r if r.error or r.name not in problems_of else dataclasses.replace(r, error=problems_of[r.name])
+            for r in req_doc.requirements
+        ),
+    )
     metrics_csv = results / "tables" / "metrics.csv"
     base_label, base_df = _baseline(baseline, metrics_csv)
     clock.lap("validate")
     with _prism_ahead(spec, results, jobs, force, executor) as ahead:
-        clock.lap("cross-check", ahead is not None)    # PRISM, one call per model file
-        records = run_sweep(spec, results=results, jobs=jobs, force=force, progress=progress,
-                            executor=executor, scheduler=scheduler)
+        clock.lap("cross-check", ahead is not None)  # PRISM, one call per model file
+        records = run_sweep(
+            spec, results=results, jobs=jobs, force=force, progress=progress, executor=executor, scheduler=scheduler
+        )
     clock.lap("sweep")
     defaults = sweep_defaults(spec)
     write_tables(records, results, defaults)
     df = records_frame(records, defaults)
-    current = run_inputs(spec.params_file, params.digest(), records,
-                         files=(spec.source, *spec.property_files))
+    current = run_inputs(spec.params_file, params.digest(), records, files=(spec.source, *spec.property_files))
     if metrics_csv.exists():
         write_inputs(results / "tables", current)
-    changes = (compare(base_df, read_metrics(metrics_csv), baseline=base_label,
-                       current=str(metrics_csv))
-               if base_df is not None and metrics_csv.exists() else None)
+    changes = (
+        compare(base_df, read_metrics(metrics_csv), baseline=base_label, current=str(metrics_csv))
+        if base_df is not None and metrics_csv.exists()
+        else None
+    )
     cover = coverage(req_doc, records)
     clock.lap("tables")
-    gold_runs = run_goldens(sorted(MODELS.glob("hrc_*_p0.5.pm")), golden_files(),
-                                        jobs=jobs if executor == "local" else 1) if goldens else []
+    gold_runs = (
+        run_goldens(sorted(MODELS.glob("hrc_*_p0.5.pm")), golden_files(), jobs=jobs if executor == "local" else 1)
+        if goldens
+        else []
+    )
     clock.lap("goldens", goldens)
     notes: list[str] = [ahead.line()] if ahead is not None else []
     figs = model_figures(params, results / "figures") if figures else []
     if figures and not df.empty:
         try:
             figs += result_figures(df, results / "figures", params.accuracy_requirement)
-        except ValueError as exc:   # several points per (robot, strategy, p)
+        except ValueError as exc:  # several points per (robot, strategy, p)
             notes.append(f"figures: Figs. 11-14 not drawn for this sweep ({exc})")
         swept = swept_parameters(df)
-        if len(swept) == 1:         # value vs the swept parameter, per strategy
+        if len(swept) == 1:  # value vs the swept parameter, per strategy
             figs += parameter_figure(df, swept[0], results / "figures")
     if figs:
         write_inputs(results / "figures", current)
     clock.lap("figures", figures)
-    evidence = tuple([check_folder("Beyond the paper", results / "beyond", current)]
-                     if (results / "beyond").is_dir() else [])
-    one_per_mix = not df.empty and not swept_parameters(df) \
-        and "design_mix" not in dimension_columns(df)     # Tables 3-5: one value per (strategy, p)
+    evidence = tuple(
+        [check_folder("Beyond the paper", results / "beyond", current)] if (results / "beyond").is_dir() else []
+    )
+    one_per_mix = (
+        not df.empty and not swept_parameters(df) and "design_mix" not in dimension_columns(df)
+    )  # Tables 3-5: one value per (strategy, p)
     cmp = paper_comparison(df) if one_per_mix else pd.DataFrame()
     if belief and one_per_mix and executor == "local":
         warm_approximation(params, jobs)
-    approx: ErrorReport | None = (write_error_tables(params, results, records)
-                                  if belief and one_per_mix else None)
+    approx: ErrorReport | None = write_error_tables(params, results, records) if belief and one_per_mix else None
     berr = approx.report_frame if approx is not None else pd.DataFrame()
     clock.lap("approximation", approx is not None)
-    finite = evaluate(req_doc.requirements, records,
-                      approximation_from(approx.table.to_dict("records"))
-                      if approx is not None else None, accept_all=accept_inconclusive)
+    finite = evaluate(
+        req_doc.requirements,
+        records,
+        approximation_from(approx.table.to_dict("records")) if approx is not None else None,
+        accept_all=accept_inconclusive,
+    )
     layers = read_layers(req_file)
     t_smc = time.perf_counter()
-    checkable = [r for r in req_doc.requirements if not r.error]   # broken ones: ERROR above
-    game = (game_verdicts(spec, game_tasks(checkable, records), executor=executor,
-                          jobs=jobs, scheduler=scheduler) if smc else [])
+    checkable = [r for r in req_doc.requirements if not r.error]  # broken ones: ERROR above
+    game = (
+        game_verdicts(spec, game_tasks(checkable, records), executor=executor, jobs=jobs, scheduler=scheduler)
+        if smc
+        else []
+    )
     smc_seconds = time.perf_counter() - t_smc
     verdicts = gate(finite, game, layers)
     clock.lap("game", bool(game))
     if game:
-        write_game_tables(game, results, params,
-                          {(v.requirement.name, v.point): (v.finite_status, v.status)
-                           for v in verdicts})
+        write_game_tables(
+            game, results, params, {(v.requirement.name, v.point): (v.finite_status, v.status) for v in verdicts}
+        )
     used = {v.accepted for v in verdicts if v.is_accepted}
-    notes += [f"{a.location}: ACCEPT_INCONCLUSIVE names points of this run whose {r.name} "
-              f"verdicts are decided: it accepts nothing here (remove it when it no longer "
-              f"applies)" for r in req_doc.requirements for a in r.accept_inconclusive
-              if a not in used and any(a.condition.matches(x.point, x.params_file)
-                                       for x in records)]
+    notes += [
+        f"{a.location}: ACCEPT_INCONCLUSIVE names points of this run whose {r.name} "
+        f"verdicts are decided: it accepts nothing here (remove it when it no longer "
+        f"applies)"
+        for r in req_doc.requirements
+        for a in r.accept_inconclusive
+        if a not in used and any(a.condition.matches(x.point, x.params_file) for x in records)
+    ]
     if convergence:
         write_convergence_table(params, results)
         write_choice_table(params, results)
@@ -357,24 +416,55 @@ def verify(*, results: Path = RESULTS, jobs: int = 2, force: bool = False,
     clock.lap("convergence", convergence)
     agree = sign_agreement(cmp) if not cmp.empty else (0, 0)
     wall = time.perf_counter() - t0
-    report = write_report(ReportInputs(
-        results=results, params=params, records=records, verdicts=verdicts,
-        requirements=req_doc.requirements, requirements_file=req_file, goldens=gold_runs,
-        belief=berr, figures=figs, stale=problems, wall_seconds=wall, sweep_file=spec.source,
-        pdf=pdf, coverage=cover, evidence=evidence, changes=changes, inputs=current,
-        approximation=approx.failures if approx is not None else (),
-        game=method_text(params) if game else "",
-        game_assumption=assumption_text(params) if game else ""))
+    report = write_report(
+        ReportInputs(
+            results=results,
+            params=params,
+            records=records,
+            verdicts=verdicts,
+            requirements=req_doc.requirements,
+            requirements_file=req_file,
+            goldens=gold_runs,
+            belief=berr,
+            figures=figs,
+            stale=problems,
+            wall_seconds=wall,
+            sweep_file=spec.source,
+            pdf=pdf,
+            coverage=cover,
+            evidence=evidence,
+            changes=changes,
+            inputs=current,
+            approximation=approx.failures if approx is not None else (),
+            game=method_text(params) if game else "",
+            game_assumption=assumption_text(params) if game else "",
+        )
+    )
     clock.lap("report")
     phases = clock.phases
-    if report.pdf_seconds:   # the report step printed the PDF too: shown on its own
+    if report.pdf_seconds:  # the report step printed the PDF too: shown on its own
         rep = phases.pop()
-        phases += [Phase("report", rep.seconds - report.pdf_seconds,
-                         max(0.0, rep.cpu_seconds - report.pdf_cpu_seconds)),
-                   Phase("PDF", report.pdf_seconds, report.pdf_cpu_seconds)]
-    return VerifyResult(tuple(problems), tuple(records), tuple(verdicts), tuple(gold_runs),
-                        agree, report, time.perf_counter() - t0, cover, evidence, changes,
-                        current, tuple(notes), spec.engine,
-                        approx.failures if approx is not None else (),
-                        approx.outside if approx is not None else (), tuple(game), smc_seconds,
-                        tuple(phases))
+        phases += [
+            Phase("report", rep.seconds - report.pdf_seconds, max(0.0, rep.cpu_seconds - report.pdf_cpu_seconds)),
+            Phase("PDF", report.pdf_seconds, report.pdf_cpu_seconds),
+        ]
+    return VerifyResult(
+        tuple(problems),
+        tuple(records),
+        tuple(verdicts),
+        tuple(gold_runs),
+        agree,
+        report,
+        time.perf_counter() - t0,
+        cover,
+        evidence,
+        changes,
+        current,
+        tuple(notes),
+        spec.engine,
+        approx.failures if approx is not None else (),
+        approx.outside if approx is not None else (),
+        tuple(game),
+        smc_seconds,
+        tuple(phases),
+    )

@@ -18,9 +18,19 @@ property file), not by their order in the switch; pass ``order=`` to reproduce t
 
 from __future__ import annotations
 
-__all__ = ["ConstantRange", "ConstantValue", "SYNTAX_HINT", "binding_matches", "format_binding",
-           "format_constant_value", "parse_constant_ranges", "parse_constant_spec", "parse_value", "suggest_value",
-           "values_equal"]
+__all__ = [
+    "ConstantRange",
+    "ConstantValue",
+    "SYNTAX_HINT",
+    "binding_matches",
+    "format_binding",
+    "format_constant_value",
+    "parse_constant_ranges",
+    "parse_constant_spec",
+    "parse_value",
+    "suggest_value",
+    "values_equal",
+]
 
 import re
 from collections.abc import Mapping, Sequence
@@ -33,10 +43,7 @@ from generator.errors import HrcError
 
 ConstantValue = int | float | bool | Fraction
 
-SYNTAX_HINT = (
-    "expected NAME=VALUE, NAME=LO:HI or NAME=LO:STEP:HI separated by commas, "
-    "e.g. N=3,p=0.1:0.1:0.9"
-)
+SYNTAX_HINT = "expected NAME=VALUE, NAME=LO:HI or NAME=LO:STEP:HI separated by commas, e.g. N=3,p=0.1:0.1:0.9"
 
 _NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_]*\Z")
 _INT = re.compile(r"[+-]?\d+\Z")
@@ -233,10 +240,10 @@ def suggest_value(name: str, kind: str, model_text: str = "") -> str:
     for m in re.finditer(rf"(?<![\w.]){n}\s*{_OPS}\s*({_NUMBER})", text):
         seen.append(float(m.group(1)))
     for m in re.finditer(rf"({_NUMBER})\s*{_OPS}\s*{n}(?![\w.])", text):
-        if not re.search(r"[\w.]$", text[:m.start()]):   # a whole number, not the end of a name
+        if not re.search(r"[\w.]$", text[: m.start()]):  # a whole number, not the end of a name
             seen.append(float(m.group(1)))
     for m in re.finditer(rf"\[\s*({_NUMBER})\s*\.\.\s*{n}\s*\]", text):
-        seen.append(max(float(m.group(1)), 1.0))          # a range lo..x needs x >= lo
+        seen.append(max(float(m.group(1)), 1.0))  # a range lo..x needs x >= lo
     if seen:
         v = min(seen)
         if kind == "int":

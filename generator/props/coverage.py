@@ -12,7 +12,7 @@ from typing import TYPE_CHECKING, Any, Sequence
 
 from generator.props.requirements import OutOfScope, RequirementFile
 
-if TYPE_CHECKING:   # annotations only: records are the pipeline's (a layer above)
+if TYPE_CHECKING:  # annotations only: records are the pipeline's (a layer above)
     from generator.pipeline.records import Point, Record
 
 
@@ -25,7 +25,7 @@ class Configuration:
     strategy: str
     design_mix: float
     params: tuple[tuple[str, Any], ...]
-    params_file: str | None = None      # the sweep's parameter file (a `params=` key)
+    params_file: str | None = None  # the sweep's parameter file (a `params=` key)
 
     def label(self) -> str:
         extra = "".join(f" {k}={v}" for k, v in self.params)
@@ -35,10 +35,10 @@ class Configuration:
 @dataclass(frozen=True)
 class ConfigurationCoverage:
     configuration: Configuration
-    ps: tuple[float, ...]                    # the task mixes swept for it
-    requirements: tuple[str, ...]            # requirements in scope at some of its points
-    uncovered_ps: tuple[float, ...]          # task mixes with no requirement in scope
-    out_of_scope: OutOfScope | None          # the declaration that excuses the uncovered ps
+    ps: tuple[float, ...]  # the task mixes swept for it
+    requirements: tuple[str, ...]  # requirements in scope at some of its points
+    uncovered_ps: tuple[float, ...]  # task mixes with no requirement in scope
+    out_of_scope: OutOfScope | None  # the declaration that excuses the uncovered ps
 
     @property
     def status(self) -> str:
@@ -50,11 +50,12 @@ class ConfigurationCoverage:
         c = self.configuration.label()
         ps = ", ".join(f"{p:g}" for p in self.uncovered_ps)
         if self.status == "UNCOVERED":
-            return (f"UNCOVERED {c} (p={ps}): no requirement in scope; widen a SCOPE line or "
-                    f"declare '// OUT_OF_SCOPE ...: reason' in the requirements file")
+            return (
+                f"UNCOVERED {c} (p={ps}): no requirement in scope; widen a SCOPE line or "
+                f"declare '// OUT_OF_SCOPE ...: reason' in the requirements file"
+            )
         if self.status == "OUT_OF_SCOPE":
-            return (f"OUT_OF_SCOPE {c} (p={ps}): {self.out_of_scope.reason} "
-                    f"({self.out_of_scope.location})")
+            return f"OUT_OF_SCOPE {c} (p={ps}): {self.out_of_scope.reason} ({self.out_of_scope.location})"
         return f"COVERED {c}: {', '.join(self.requirements)}"
 
 
@@ -82,12 +83,22 @@ class Coverage:
         out = []
         for c in self.configurations:
             cf = c.configuration
-            out.append({"robot": cf.robot, "strategy": cf.strategy, "design_mix": cf.design_mix,
-                        "params": " ".join(f"{k}={v}" for k, v in cf.params),
-                        "p": " ".join(f"{p:g}" for p in c.ps), "coverage": c.status,
-                        "requirements": ", ".join(c.requirements),
-                        "note": (f"{c.out_of_scope.reason} ({c.out_of_scope.location})"
-                                 if c.out_of_scope and c.uncovered_ps else "")})
+            out.append(
+                {
+                    "robot": cf.robot,
+                    "strategy": cf.strategy,
+                    "design_mix": cf.design_mix,
+                    "params": " ".join(f"{k}={v}" for k, v in cf.params),
+                    "p": " ".join(f"{p:g}" for p in c.ps),
+                    "coverage": c.status,
+                    "requirements": ", ".join(c.requirements),
+                    "note": (
+                        f"{c.out_of_scope.reason} ({c.out_of_scope.location})"
+                        if c.out_of_scope and c.uncovered_ps
+                        else ""
+                    ),
+                }
+            )
         return out
 
 
@@ -97,25 +108,30 @@ def coverage(req_file: RequirementFile, records: Sequence[Record]) -> Coverage:
     groups: dict[Configuration, list[Point]] = {}
     for rec in records:
         pt = rec.point
-        cfg = Configuration(pt.robot, pt.strategy, float(pt.design_mix), tuple(pt.overrides),
-                            rec.params_file)
+        cfg = Configuration(pt.robot, pt.strategy, float(pt.design_mix), tuple(pt.overrides), rec.params_file)
         groups.setdefault(cfg, []).append(pt)
     out = []
     for cfg, pts in groups.items():
         names: list[str] = []
         uncovered: list[Point] = []
         for pt in pts:
-            in_scope = [r.name for r in req_file.requirements
-                        if r.in_scope(pt, cfg.params_file)]
+            in_scope = [r.name for r in req_file.requirements if r.in_scope(pt, cfg.params_file)]
             names += [n for n in in_scope if n not in names]
             if not in_scope:
                 uncovered.append(pt)
         # excused only when every uncovered point is declared out of scope
-        excuses = [next((o for o in req_file.out_of_scope
-                         if o.condition.matches(pt, cfg.params_file)), None)
-                   for pt in uncovered]
+        excuses = [
+            next((o for o in req_file.out_of_scope if o.condition.matches(pt, cfg.params_file)), None)
+            for pt in uncovered
+        ]
         excuse = excuses[0] if excuses and all(excuses) else None
-        out.append(ConfigurationCoverage(
-            cfg, tuple(sorted({float(p.p) for p in pts}, reverse=True)), tuple(names),
-            tuple(sorted({float(p.p) for p in uncovered}, reverse=True)), excuse))
+        out.append(
+            ConfigurationCoverage(
+                cfg,
+                tuple(sorted({float(p.p) for p in pts}, reverse=True)),
+                tuple(names),
+                tuple(sorted({float(p.p) for p in uncovered}, reverse=True)),
+                excuse,
+            )
+        )
     return Coverage(tuple(out))

@@ -32,8 +32,19 @@ from generator.props.prism_lexer import identifiers, tokenize
 from generator.errors import PropertyFileError
 from generator.props.results import RESULT_KINDS, ResultAnnotation, parse_result_value, results_in_comment
 
-__all__ = ["Declaration", "NamedProperty", "PropertyFile", "RESULT_KINDS", "ResultAnnotation", "expand_property_text",
-           "parse_result_value", "read_properties", "read_property_file", "select_properties", "storm_message_location"]
+__all__ = [
+    "Declaration",
+    "NamedProperty",
+    "PropertyFile",
+    "RESULT_KINDS",
+    "ResultAnnotation",
+    "expand_property_text",
+    "parse_result_value",
+    "read_properties",
+    "read_property_file",
+    "select_properties",
+    "storm_message_location",
+]
 
 _CONST_DECL = re.compile(
     r"^const\s+(?:(?P<type>int|double|bool)\s+)?(?P<name>[A-Za-z_][A-Za-z0-9_]*)\s*(?:=\s*(?P<value>[^;]+?))?\s*;?\s*$"
@@ -123,9 +134,12 @@ def _logical_lines(content: str) -> list[tuple[int, str]]:
             # a ';' ends a property whatever its brackets (PRISM has no ';' inside one), and so
             # does a line that starts the next named property: an unclosed bracket is that
             # property's syntax error, never a reason to swallow the rest of the file
-            while (_depth(_strip_comment(text)) > 0 and i + 1 < len(lines)
-                   and not _strip_comment(text).rstrip().endswith(";")
-                   and not _NAMED_START.match(lines[i + 1])):
+            while (
+                _depth(_strip_comment(text)) > 0
+                and i + 1 < len(lines)
+                and not _strip_comment(text).rstrip().endswith(";")
+                and not _NAMED_START.match(lines[i + 1])
+            ):
                 i += 1
                 nxt = lines[i]
                 text = _strip_comment(text) + " " + ("" if nxt.strip().startswith("//") else nxt.strip())
@@ -267,36 +281,54 @@ def read_property_file(*, path: Path | str) -> PropertyFile:
         if re.match(r"^const\b", body):
             m = _CONST_DECL.match(body)
             if not m or m.group("name") in ("int", "double", "bool"):
-                raise PropertyFileError(f"{path}:{lineno}: bad constant declaration {body!r}: expected const [int|double|bool] NAME [= VALUE];")
+                raise PropertyFileError(
+                    f"{path}:{lineno}: bad constant declaration {body!r}: expected const [int|double|bool] NAME [= VALUE];"
+                )
             declarations.append(
-                Declaration(kind="const", name=m.group("name"), line=lineno, raw=body.rstrip(";") + ";",
-                            type=m.group("type") or "int", value=m.group("value"))
+                Declaration(
+                    kind="const",
+                    name=m.group("name"),
+                    line=lineno,
+                    raw=body.rstrip(";") + ";",
+                    type=m.group("type") or "int",
+                    value=m.group("value"),
+                )
             )
             pending_results, pending_comment = [], []
             continue
         if re.match(r"^label\b", body):
             m = _LABEL_DECL.match(body)
             if not m:
-                raise PropertyFileError(f'{path}:{lineno}: bad label declaration {body!r}: expected label "name" = EXPRESSION;')
+                raise PropertyFileError(
+                    f'{path}:{lineno}: bad label declaration {body!r}: expected label "name" = EXPRESSION;'
+                )
             declarations.append(
-                Declaration(kind="label", name=m.group("name"), line=lineno, raw=body.rstrip(";") + ";", value=m.group("expr"))
+                Declaration(
+                    kind="label", name=m.group("name"), line=lineno, raw=body.rstrip(";") + ";", value=m.group("expr")
+                )
             )
-            notes.append(f'{path}:{lineno}: label "{m.group("name")}" declared in the property file; inlined for stormpy')
+            notes.append(
+                f'{path}:{lineno}: label "{m.group("name")}" declared in the property file; inlined for stormpy'
+            )
             pending_results, pending_comment = [], []
             continue
         if re.match(r"^formula\b", body):
             m = _FORMULA_DECL.match(body)
             if not m:
-                raise PropertyFileError(f"{path}:{lineno}: bad formula declaration {body!r}: expected formula NAME = EXPRESSION;")
+                raise PropertyFileError(
+                    f"{path}:{lineno}: bad formula declaration {body!r}: expected formula NAME = EXPRESSION;"
+                )
             declarations.append(
-                Declaration(kind="formula", name=m.group("name"), line=lineno, raw=body.rstrip(";") + ";", value=m.group("expr"))
+                Declaration(
+                    kind="formula", name=m.group("name"), line=lineno, raw=body.rstrip(";") + ";", value=m.group("expr")
+                )
             )
             pending_results, pending_comment = [], []
             continue
         pieces = [(off, p) for off, p in _split_top_level(body, ";") if p.strip()]
         for k, (offset, piece) in enumerate(pieces):
             lead = len(piece) - len(piece.lstrip())
-            piece_text = piece.strip().removesuffix(";").rstrip()   # ';' inside open brackets
+            piece_text = piece.strip().removesuffix(";").rstrip()  # ';' inside open brackets
             col = indent + offset + lead + 1
             name: str | None = None
             name, rest, rest_at = split_name(piece_text)
@@ -311,7 +343,9 @@ def read_property_file(*, path: Path | str) -> PropertyFile:
         pending_results, pending_comment = [], []
 
     if pending_results:
-        notes.append(f"{path}:{pending_results[0].line}: RESULT comment is not followed by a property (ignored, as PRISM does)")
+        notes.append(
+            f"{path}:{pending_results[0].line}: RESULT comment is not followed by a property (ignored, as PRISM does)"
+        )
     if not raw_props:
         raise PropertyFileError(f"{path}: no properties")
 
@@ -324,8 +358,17 @@ def read_property_file(*, path: Path | str) -> PropertyFile:
             raise PropertyFileError(f"{path}:{lineno}: property name {final!r} is already used on line {seen[final]}")
         seen[final] = lineno
         props.append(
-            NamedProperty(name=final, text=text, line=lineno, results=tuple(results), comment="\n".join(comment),
-                          column=col, named=name is not None, declarations=decl_tuple, source=str(path))
+            NamedProperty(
+                name=final,
+                text=text,
+                line=lineno,
+                results=tuple(results),
+                comment="\n".join(comment),
+                column=col,
+                named=name is not None,
+                declarations=decl_tuple,
+                source=str(path),
+            )
         )
     return PropertyFile(path=path, properties=tuple(props), declarations=decl_tuple, notes=tuple(notes))
 

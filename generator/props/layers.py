@@ -37,20 +37,22 @@ _LAYER = re.compile(r"^LAYER\s*:\s*(\S*)\s*$")
 class GameEvidence:
     """A requirement's game verdict at one point (what game_verdicts.csv holds)."""
 
-    status: str                 # PASS | FAIL | UNDECIDED | UNSUPPORTED | ERROR
+    status: str  # PASS | FAIL | UNDECIDED | UNSUPPORTED | ERROR
     paths: int
     estimate: float | None
     lower: float | None
     upper: float | None
-    confidence: float | None    # of [lower, upper], over every look
-    method: str                 # Clopper-Pearson | empirical Bernstein | ""
-    reason: str                 # what the formula is read as, or why it is not
+    confidence: float | None  # of [lower, upper], over every look
+    method: str  # Clopper-Pearson | empirical Bernstein | ""
+    reason: str  # what the formula is read as, or why it is not
 
     def text(self) -> str:
         if self.status in ("UNSUPPORTED", "ERROR"):
             return f"game {self.status} ({self.reason})"
-        return (f"game {self.status} (estimate {self.estimate:.6g}, [{self.lower:.6g}, "
-                f"{self.upper:.6g}] at {self.confidence:.0%}, {self.paths} paths, {self.method})")
+        return (
+            f"game {self.status} (estimate {self.estimate:.6g}, [{self.lower:.6g}, "
+            f"{self.upper:.6g}] at {self.confidence:.0%}, {self.paths} paths, {self.method})"
+        )
 
 
 def combine(finite: str, game: GameEvidence | None, layer: str = "both") -> tuple[str, str]:
@@ -92,8 +94,9 @@ def read_layers(path: Path) -> dict[str, str]:
             if body.startswith("LAYER"):
                 m = _LAYER.match(body)
                 if not m or m.group(1) not in LAYERS:
-                    raise PropertyFileError(f"{path.name}:{j}: expected '// LAYER: game' (or "
-                                            f"'both'), got {lines[j - 1].strip()!r}")
+                    raise PropertyFileError(
+                        f"{path.name}:{j}: expected '// LAYER: game' (or 'both'), got {lines[j - 1].strip()!r}"
+                    )
                 layer = m.group(1)
             j -= 1
         out[prop.name] = layer

@@ -23,13 +23,43 @@ import re
 from collections.abc import Collection, Iterator
 from dataclasses import dataclass, field
 
-from generator.props.prism_lang import (Binary, Filter, Func, Ident, Ite, Label, Node, PathQuant, PrismSyntaxError,
-                                        Query as Operator, Spans, Temporal, Unary, identifiers, parse_property,
-                                        parse_property_spans)
+from generator.props.prism_lang import (
+    Binary,
+    Filter,
+    Func,
+    Ident,
+    Ite,
+    Label,
+    Node,
+    PathQuant,
+    PrismSyntaxError,
+    Query as Operator,
+    Spans,
+    Temporal,
+    Unary,
+    identifiers,
+    parse_property,
+    parse_property_spans,
+)
 
-__all__ = ["COMPARISONS", "KINDS", "OPERATOR_HEADS", "PATH_KINDS", "PathFormula", "Query", "bound_of", "children", "classify",
-           "has_reward_operator", "has_unnamed_reward", "identifiers", "labels", "reward_names", "split_name",
-           "with_default_reward"]
+__all__ = [
+    "COMPARISONS",
+    "KINDS",
+    "OPERATOR_HEADS",
+    "PATH_KINDS",
+    "PathFormula",
+    "Query",
+    "bound_of",
+    "children",
+    "classify",
+    "has_reward_operator",
+    "has_unnamed_reward",
+    "identifiers",
+    "labels",
+    "reward_names",
+    "split_name",
+    "with_default_reward",
+]
 
 KINDS = ("P", "R", "multi", "filter", "other")
 PATH_KINDS = ("F", "G", "U", "W", "X", "C", "I", "LRA", "S", "other")
@@ -187,14 +217,17 @@ def split_name(text: str) -> tuple[str | None, str, int]:
     m = _NAME_PREFIX.match(text)
     if not m:
         return None, text, 0
-    return m.group("name"), text[m.end():], m.end()
+    return m.group("name"), text[m.end() :], m.end()
 
 
 def reward_names(text: str) -> list[str]:
     """Reward structures named as ``R{"r"}`` anywhere in the property (PrismSyntaxError when
     it does not parse)."""
-    return [n.reward for n in _walk(parse_property(text))
-            if isinstance(n, Operator) and isinstance(n.reward, str) and n.reward]
+    return [
+        n.reward
+        for n in _walk(parse_property(text))
+        if isinstance(n, Operator) and isinstance(n.reward, str) and n.reward
+    ]
 
 
 def labels(text: str) -> list[str]:
@@ -217,7 +250,7 @@ def has_reward_operator(text: str) -> bool:
 def with_default_reward(text: str, reward: str) -> str:
     """``R`` operators without a reward name get ``{"reward"}`` (PRISM's first-structure rule)."""
     for start in sorted(_unnamed_reward_heads(text), reverse=True):
-        text = f'{text[:start]}R{{"{reward}"}}{text[start + 1:]}'
+        text = f'{text[:start]}R{{"{reward}"}}{text[start + 1 :]}'
     return text
 
 
@@ -250,19 +283,31 @@ def classify(text: str) -> Query:
 def _shape(node: Node, spans: Spans, name: str | None, at: tuple[int, int]) -> Query:
     """The shape of ``node``, written at ``spans.text[at[0]:at[1]]``."""
     full, src = spans.text, spans.source
-    text = full[at[0]:at[1]]
+    text = full[at[0] : at[1]]
 
     def part(n: Node) -> Query:
         return _shape(n, spans, None, spans.span(n) or (0, 0))
 
     if isinstance(node, Func) and node.name == "multi":
-        return Query(text=text, name=name, kind="multi", arguments_text=tuple(src(a) or "" for a in node.args),
-                     arguments=tuple(part(a) for a in node.args))
+        return Query(
+            text=text,
+            name=name,
+            kind="multi",
+            arguments_text=tuple(src(a) or "" for a in node.args),
+            arguments=tuple(part(a) for a in node.args),
+        )
     if isinstance(node, Filter):
         states = src(node.states) if node.states is not None else None
         args = (node.op, src(node.expr) or "") + ((states or "",) if node.states is not None else ())
-        return Query(text=text, name=name, kind="filter", filter_op=node.op, filter_states=states,
-                     arguments_text=args, arguments=(part(node.expr),))
+        return Query(
+            text=text,
+            name=name,
+            kind="filter",
+            filter_op=node.op,
+            filter_states=states,
+            arguments_text=args,
+            arguments=(part(node.expr),),
+        )
     m = re.fullmatch(r"(min|max)?(=\?|<=|<|>=|>)", node.rel) if isinstance(node, Operator) else None
     if not isinstance(node, Operator) or node.kind not in ("P", "R") or m is None:
         return Query(text=text, name=name)
@@ -271,13 +316,22 @@ def _shape(node: Node, spans: Spans, name: str | None, at: tuple[int, int]) -> Q
     threshold, head, bracket = None, "", ""
     bound_at = spans.span(node.bound) if node.bound is not None else None
     if bound_at is not None:  # head: up to the comparison; bracket: from "[" to the end
-        threshold = full[bound_at[0]:bound_at[1]]
-        head = full[at[0]:bound_at[0]].rstrip()
-        head = head[:-len(comparison)].rstrip() if head.endswith(comparison) else head
-        bracket = full[full.index("[", bound_at[1]):at[1]]
-    return Query(text=text, name=name, kind=node.kind, reward=reward, direction=direction,
-                 comparison=comparison, threshold=threshold, path=_path(node, spans),
-                 _head=head, _bracket=bracket)
+        threshold = full[bound_at[0] : bound_at[1]]
+        head = full[at[0] : bound_at[0]].rstrip()
+        head = head[: -len(comparison)].rstrip() if head.endswith(comparison) else head
+        bracket = full[full.index("[", bound_at[1]) : at[1]]
+    return Query(
+        text=text,
+        name=name,
+        kind=node.kind,
+        reward=reward,
+        direction=direction,
+        comparison=comparison,
+        threshold=threshold,
+        path=_path(node, spans),
+        _head=head,
+        _bracket=bracket,
+    )
 
 
 def _path(op: Operator, spans: Spans) -> PathFormula:
@@ -293,13 +347,20 @@ def _path(op: Operator, spans: Spans) -> PathFormula:
         bound = src(p.bound)
         at = spans.span(p)
         if bound is None and p.op in ("C", "I") and at is not None:  # C<=k, I=k: the rest of "C<=k"
-            bound = spans.text[at[0] + len(p.op):at[1]].strip()
+            bound = spans.text[at[0] + len(p.op) : at[1]].strip()
         lower = src(p.bound.lower) if p.bound.lower is not None else None
         upper = src(p.bound.upper) if p.bound.upper is not None else None
     if p.op in ("C", "I", "S"):
         return PathFormula(kind=p.op, text=whole, bound=bound, lower=lower, upper=upper)
     terms = tuple(_conjuncts(p.right)) if p.right is not None else ()
-    return PathFormula(kind=p.op, text=whole, bound=bound, lower=lower, upper=upper,
-                       left=src(p.left) if p.left is not None else None,
-                       target=src(p.right) if p.right is not None else None,
-                       terms=terms, conjuncts=tuple(src(t) or "" for t in terms))
+    return PathFormula(
+        kind=p.op,
+        text=whole,
+        bound=bound,
+        lower=lower,
+        upper=upper,
+        left=src(p.left) if p.left is not None else None,
+        target=src(p.right) if p.right is not None else None,
+        terms=terms,
+        conjuncts=tuple(src(t) or "" for t in terms),
+    )

@@ -4,9 +4,29 @@ rewrite PRISM's G, W and R for Storm. Parsed by :mod:`generator.props.prism_lang
 
 from __future__ import annotations
 
-__all__ = ["Binary", "Bound", "Filter", "Func", "Ident", "Ite", "Label", "Lit", "Node", "PathQuant", "Query", "Spans",
-           "StateFilter", "Temporal", "Unary", "complement_path", "complemented_query", "flip_relation", "is_temporal",
-           "strip_parens", "to_text"]
+__all__ = [
+    "Binary",
+    "Bound",
+    "Filter",
+    "Func",
+    "Ident",
+    "Ite",
+    "Label",
+    "Lit",
+    "Node",
+    "PathQuant",
+    "Query",
+    "Spans",
+    "StateFilter",
+    "Temporal",
+    "Unary",
+    "complement_path",
+    "complemented_query",
+    "flip_relation",
+    "is_temporal",
+    "strip_parens",
+    "to_text",
+]
 
 import re
 from dataclasses import dataclass, replace
@@ -127,7 +147,8 @@ class Spans:
 
     def source(self, node: Any) -> str | None:
         at = self.span(node)
-        return self.text[at[0]:at[1]] if at is not None else None
+        return self.text[at[0] : at[1]] if at is not None else None
+
 
 # --- rendering ---------------------------------------------------------------------------------
 
@@ -176,8 +197,13 @@ def to_text(n: Node) -> str:
         rel = n.rel if n.bound is None else f"{n.rel}{to_text(n.bound)}"
         sf = ""
         if n.state_filter is not None:
-            sf = " {" + to_text(n.state_filter.expr) + "}" + ("{min}" if n.state_filter.want_min else "") + (
-                "{max}" if n.state_filter.want_max else "")
+            sf = (
+                " {"
+                + to_text(n.state_filter.expr)
+                + "}"
+                + ("{min}" if n.state_filter.want_min else "")
+                + ("{max}" if n.state_filter.want_max else "")
+            )
         return f"{head}{rel} [ {to_text(n.path)}{sf} ]"
     if isinstance(n, PathQuant):
         return f"{n.kind} [ {to_text(n.path)} ]"

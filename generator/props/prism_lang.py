@@ -22,17 +22,77 @@ from fractions import Fraction
 from typing import Any, Callable, Iterator, TypeVar
 
 from generator.props.prism_lexer import PrismSyntaxError, identifiers, tokenize
-from generator.props.prism_ast import (Binary, Bound, Filter, Func, Ident, Ite, Label, Lit, Node, PathQuant, Query,
-                                       Spans, StateFilter, Temporal, Unary, complement_path, complemented_query,
-                                       is_temporal, strip_parens, to_text)
+from generator.props.prism_ast import (
+    Binary,
+    Bound,
+    Filter,
+    Func,
+    Ident,
+    Ite,
+    Label,
+    Lit,
+    Node,
+    PathQuant,
+    Query,
+    Spans,
+    StateFilter,
+    Temporal,
+    Unary,
+    complement_path,
+    complemented_query,
+    is_temporal,
+    strip_parens,
+    to_text,
+)
 
-__all__ = ["Binary", "Bound", "Filter", "Func", "Ident", "Ite", "Label", "Lit", "Node", "PathQuant", "PrismSyntaxError",
-           "Query", "Spans", "StateFilter", "Temporal", "Unary", "complement_path", "complemented_query", "identifiers",
-           "is_temporal", "parse_expression", "parse_property", "parse_property_spans", "strip_parens", "to_text",
-           "tokenize"]
+__all__ = [
+    "Binary",
+    "Bound",
+    "Filter",
+    "Func",
+    "Ident",
+    "Ite",
+    "Label",
+    "Lit",
+    "Node",
+    "PathQuant",
+    "PrismSyntaxError",
+    "Query",
+    "Spans",
+    "StateFilter",
+    "Temporal",
+    "Unary",
+    "complement_path",
+    "complemented_query",
+    "identifiers",
+    "is_temporal",
+    "parse_expression",
+    "parse_property",
+    "parse_property_spans",
+    "strip_parens",
+    "to_text",
+    "tokenize",
+]
 
-FILTER_OPS = ("min", "max", "argmin", "argmax", "count", "sum", "+", "avg", "first", "range", "forall", "&",
-              "exists", "|", "state", "print", "printall")
+FILTER_OPS = (
+    "min",
+    "max",
+    "argmin",
+    "argmax",
+    "count",
+    "sum",
+    "+",
+    "avg",
+    "first",
+    "range",
+    "forall",
+    "&",
+    "exists",
+    "|",
+    "state",
+    "print",
+    "printall",
+)
 _R = TypeVar("_R")
 
 
@@ -251,8 +311,11 @@ class _Parser:
 
     def query_follows(self) -> bool:
         nxt = self.peek(1)
-        return nxt[0] == "op" and nxt[1] in ("=", "<", "<=", ">", ">=", "{") or (
-            nxt[0] == "ident" and nxt[1] in ("min", "max"))
+        return (
+            nxt[0] == "op"
+            and nxt[1] in ("=", "<", "<=", ">", ">=", "{")
+            or (nxt[0] == "ident" and nxt[1] in ("min", "max"))
+        )
 
     @_rule
     def filter_expr(self, path: bool) -> Node:
@@ -349,7 +412,7 @@ class _Parser:
 # curve tables), past CPython's default limit of 1000 frames. Python >= 3.11 runs Python-to-Python calls without growing
 # the C stack, so a higher limit while parsing is safe; it is raised once for all threads
 # that parse at the same time and restored when the last one is done.
-PARSE_RECURSION_LIMIT = 60_000      # ~2000 nesting levels
+PARSE_RECURSION_LIMIT = 60_000  # ~2000 nesting levels
 _limit_lock = threading.Lock()
 _limit_users = 0
 _limit_saved = 0

@@ -18,13 +18,16 @@ class PrismSyntaxError(PropertyFileError):
         self.column = column
 
 
-_TOKEN = re.compile(r"""
+_TOKEN = re.compile(
+    r"""
     (?P<ws>\s+)
   | (?P<num>(?:\d+\.\d*|\.\d+|\d+)(?:[eE][+-]?\d+)?)
   | (?P<str>"[^"]*")
   | (?P<ident>[A-Za-z_][A-Za-z0-9_]*)
   | (?P<op><=>|=>|<=|>=|!=|[-+*/!&|=<>?:,()\[\]{}])
-""", re.X)
+""",
+    re.X,
+)
 
 
 def tokenize(text: str, strict: bool = True) -> list[tuple[str, str, int]]:

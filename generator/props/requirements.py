@@ -24,8 +24,18 @@ and verify fails on it naming the XFAIL line (its reason no longer describes the
 
 from __future__ import annotations
 
-__all__ = ["AcceptInconclusive", "Condition", "ExpectedFailure", "OutOfScope", "PARAMS_KEY", "POINT_KEYS",
-           "Requirement", "RequirementFile", "read_requirement_file", "read_requirements"]
+__all__ = [
+    "AcceptInconclusive",
+    "Condition",
+    "ExpectedFailure",
+    "OutOfScope",
+    "PARAMS_KEY",
+    "POINT_KEYS",
+    "Requirement",
+    "RequirementFile",
+    "read_requirement_file",
+    "read_requirements",
+]
 
 import re
 from dataclasses import dataclass
@@ -39,11 +49,11 @@ from generator.props.pctl import bound_of, classify
 from generator.props.prism_lang import PrismSyntaxError, Query, parse_property
 from generator.tolerances import same_float
 
-if TYPE_CHECKING:   # annotations only: records are the pipeline's (a layer above)
+if TYPE_CHECKING:  # annotations only: records are the pipeline's (a layer above)
     from generator.pipeline.records import Point
 
 POINT_KEYS = ("robot", "x", "strategy", "design_mix", "p")
-PARAMS_KEY = "params"      # the record's parameter file (not a coordinate of the point)
+PARAMS_KEY = "params"  # the record's parameter file (not a coordinate of the point)
 _XFAIL = re.compile(r"^XFAIL\s*\(([^)]*)\)\s*:\s*(.*)$")
 _ACCEPT = re.compile(r"^ACCEPT_INCONCLUSIVE\s*(?:\(([^)]*)\))?\s*:\s*(.*)$")
 _OUT_OF_SCOPE = re.compile(r"^OUT_OF_SCOPE\b\s*(.*?)\s*:\s*(.*)$")
@@ -59,9 +69,13 @@ class Condition:
     def matches(self, point: Point, params_file: str | None = None) -> bool:
         """Whether the point (of a sweep that read ``params_file``) meets every item; a
         ``params`` item never matches a point whose parameter file is unknown."""
-        return all(any(_params_matches(params_file, a) if k == PARAMS_KEY
-                       else _matches(_point_value(point, k), a) for a in allowed)
-                   for k, allowed in self.items)
+        return all(
+            any(
+                _params_matches(params_file, a) if k == PARAMS_KEY else _matches(_point_value(point, k), a)
+                for a in allowed
+            )
+            for k, allowed in self.items
+        )
 
     def text(self) -> str:
         return " ".join(f"{k}={','.join(v)}" for k, v in self.items)
@@ -103,30 +117,27 @@ class Requirement:
     name: str
     text: str
     rationale: str
-    scope: dict[str, tuple[str, ...]]                 # {} = every point
-    xfail: tuple[tuple[dict[str, str], str], ...]     # (condition, reason) per XFAIL line
+    scope: dict[str, tuple[str, ...]]  # {} = every point
+    xfail: tuple[tuple[dict[str, str], str], ...]  # (condition, reason) per XFAIL line
     op: str
     bound: float
     source: str = ""
     line: int = 0
-    expected_failures: tuple[ExpectedFailure, ...] = ()   # the XFAIL lines, with locations
-    error: str | None = None            # "file:line[:col]: ...": does not parse, bad bound
+    expected_failures: tuple[ExpectedFailure, ...] = ()  # the XFAIL lines, with locations
+    error: str | None = None  # "file:line[:col]: ...": does not parse, bad bound
     accept_inconclusive: tuple[AcceptInconclusive, ...] = ()
 
     def in_scope(self, point: Point, params_file: str | None = None) -> bool:
         return Condition(tuple(self.scope.items())).matches(point, params_file)
 
-    def expected_failure(self, point: Point, params_file: str | None = None
-                         ) -> ExpectedFailure | None:
+    def expected_failure(self, point: Point, params_file: str | None = None) -> ExpectedFailure | None:
         for xf in self.expected_failures:
             if xf.condition.matches(point, params_file):
                 return xf
         return None
 
-    def accepted(self, point: Point, params_file: str | None = None
-                 ) -> AcceptInconclusive | None:
-        return next((a for a in self.accept_inconclusive
-                     if a.condition.matches(point, params_file)), None)
+    def accepted(self, point: Point, params_file: str | None = None) -> AcceptInconclusive | None:
+        return next((a for a in self.accept_inconclusive if a.condition.matches(point, params_file)), None)
 
 
 @dataclass(frozen=True)
@@ -139,7 +150,7 @@ class RequirementFile:
 def _point_value(point: Point, key: str) -> Any:
     try:
         return point.field(key)
-    except KeyError:        # an override the point does not have
+    except KeyError:  # an override the point does not have
         return None
 
 
@@ -165,7 +176,7 @@ def _matches(value: Any, wanted: str) -> bool:
 def _condition(text: str, where: str, sep: str = " ") -> Condition:
     """``robot=high,low x=0`` (or ``x=0,p=0.9`` inside XFAIL parentheses) as a Condition."""
     items: list[tuple[str, tuple[str, ...]]] = []
-    if sep == ",":   # XFAIL (k=v,k=v): one value per key, keys separated by commas
+    if sep == ",":  # XFAIL (k=v,k=v): one value per key, keys separated by commas
         parts = [p for p in (s.strip() for s in text.split(",")) if p]
     else:
         parts = text.split()
@@ -178,7 +189,8 @@ def _condition(text: str, where: str, sep: str = " ") -> Condition:
             raise PropertyFileError(
                 f"{where}: unknown key {k!r}; expected one of "
                 f"{', '.join(POINT_KEYS + (PARAMS_KEY,))} or a dotted parameter name "
-                f"(e.g. fatigue.k_work)")
+                f"(e.g. fatigue.k_work)"
+            )
         vals = tuple(s.strip() for s in v.split(",")) if sep == " " else (v.strip(),)
         items.append((k, vals))
     return Condition(tuple(items))
@@ -202,8 +214,9 @@ def _problem(prop: NamedProperty, source: str) -> tuple[tuple[str, float, str] |
     b, q = bound_of(text), classify(text)
     if b is None:
         if q.is_operator and q.comparison not in (None, "=?"):
-            return None, (f"{source}:{prop.line}: {prop.name}: the bound {q.threshold!r} is not "
-                          f"a number (an undefined constant?)")
+            return None, (
+                f"{source}:{prop.line}: {prop.name}: the bound {q.threshold!r} is not a number (an undefined constant?)"
+            )
         return None, None
     if isinstance(tree, Query) and tree.kind == "P" and not 0 <= b[1] <= 1:
         return None, f"{source}:{prop.line}: {prop.name}: probability bound {b[1]:g} is outside [0, 1]"
@@ -230,10 +243,10 @@ def read_requirement_file(path: Path = REQUIREMENTS_FILE) -> RequirementFile:
         if body.startswith("OUT_OF_SCOPE"):
             o = _OUT_OF_SCOPE.match(body)
             if not o or not o.group(1) or not o.group(2).strip():
-                raise PropertyFileError(f"{source}:{i}: expected "
-                                        f"'// OUT_OF_SCOPE key=value ...: reason', got {raw.strip()!r}")
-            out_of_scope.append(OutOfScope(_condition(o.group(1), f"{source}:{i}"),
-                                           o.group(2).strip(), source, i))
+                raise PropertyFileError(
+                    f"{source}:{i}: expected '// OUT_OF_SCOPE key=value ...: reason', got {raw.strip()!r}"
+                )
+            out_of_scope.append(OutOfScope(_condition(o.group(1), f"{source}:{i}"), o.group(2).strip(), source, i))
     reqs = []
     for prop in read_properties(path=path):
         b, error = _problem(prop, source)
@@ -256,16 +269,28 @@ def read_requirement_file(path: Path = REQUIREMENTS_FILE) -> RequirementFile:
                 kind = "XFAIL" if line.startswith("XFAIL") else "ACCEPT_INCONCLUSIVE"
                 m = (_XFAIL if kind == "XFAIL" else _ACCEPT).match(line)
                 if not m or not m.group(2).strip():
-                    raise PropertyFileError(f"{where}: expected '// {kind} (key=value,...): "
-                                            f"reason', got {line!r}")
+                    raise PropertyFileError(f"{where}: expected '// {kind} (key=value,...): reason', got {line!r}")
                 cls = ExpectedFailure if kind == "XFAIL" else AcceptInconclusive
                 (xfail if kind == "XFAIL" else accept).append(
-                    cls(_condition(m.group(1) or "", where, sep=","), m.group(2).strip(), source, i))
+                    cls(_condition(m.group(1) or "", where, sep=","), m.group(2).strip(), source, i)
+                )
         op, bound = (b[0], b[1]) if b is not None else ("", float("nan"))
-        reqs.append(Requirement(
-            prop.name, prop.text, rationale, dict(scope.items),
-            tuple(({k: v[0] for k, v in x.condition.items}, x.reason) for x in xfail),
-            op, bound, source, prop.line, tuple(xfail), error, tuple(accept)))
+        reqs.append(
+            Requirement(
+                prop.name,
+                prop.text,
+                rationale,
+                dict(scope.items),
+                tuple(({k: v[0] for k, v in x.condition.items}, x.reason) for x in xfail),
+                op,
+                bound,
+                source,
+                prop.line,
+                tuple(xfail),
+                error,
+                tuple(accept),
+            )
+        )
     return RequirementFile(path, tuple(reqs), tuple(out_of_scope))
 
 

@@ -13,8 +13,17 @@ the run's constants (``3+2/5+7+5/7``, ``1-1/N``), evaluated when the run is know
 
 from __future__ import annotations
 
-__all__ = ["RESULT_KINDS", "RESULT_PATTERN", "ResultAnnotation", "apply_binary", "apply_function",
-           "evaluate_constant_expression", "parse_result_constants", "parse_result_value", "results_in_comment"]
+__all__ = [
+    "RESULT_KINDS",
+    "RESULT_PATTERN",
+    "ResultAnnotation",
+    "apply_binary",
+    "apply_function",
+    "evaluate_constant_expression",
+    "parse_result_constants",
+    "parse_result_value",
+    "results_in_comment",
+]
 
 import math
 import re
@@ -69,9 +78,17 @@ class ResultAnnotation:
             why = exc.args[0] if isinstance(exc, KeyError) and exc.args else exc
             return _invalid(self, f"invalid RESULT specification {self.text!r}: {why}")
         if isinstance(value, bool):
-            return ResultAnnotation(text=self.text, line=self.line, constants=self.constants, kind="bool", boolean=value)
-        return ResultAnnotation(text=self.text, line=self.line, constants=self.constants, kind="number",
-                                number=value, approximate=self.approximate)
+            return ResultAnnotation(
+                text=self.text, line=self.line, constants=self.constants, kind="bool", boolean=value
+            )
+        return ResultAnnotation(
+            text=self.text,
+            line=self.line,
+            constants=self.constants,
+            kind="number",
+            number=value,
+            approximate=self.approximate,
+        )
 
 
 def _invalid(a: ResultAnnotation, why: str) -> ResultAnnotation:
@@ -88,14 +105,18 @@ def parse_result_value(text: str, *, line: int = 0, constants: tuple[tuple[str, 
     if s.startswith("Error"):
         rest = s[5:]
         if rest and not rest.startswith(":"):
-            return ResultAnnotation(kind="invalid", error=f"bad RESULT value {s!r}: expected Error or Error:words", **common)
+            return ResultAnnotation(
+                kind="invalid", error=f"bad RESULT value {s!r}: expected Error or Error:words", **common
+            )
         return ResultAnnotation(kind="error", error=rest[1:].strip() if rest else "", **common)
     approx = s.startswith("~")
     body = s[1:] if approx else s
     if low in ("true", "false"):
         return ResultAnnotation(kind="bool", boolean=low == "true", **common)
     if body in ("Infinity", "+Infinity", "-Infinity"):
-        return ResultAnnotation(kind="infinity", number=float("-inf") if body.startswith("-") else float("inf"), **common)
+        return ResultAnnotation(
+            kind="infinity", number=float("-inf") if body.startswith("-") else float("inf"), **common
+        )
     if body == "NaN":
         return ResultAnnotation(kind="nan", number=float("nan"), **common)
     if re.fullmatch(r"\[\s*\(.*\)\s*\]", body):  # a Pareto curve, PRISM's checkParetoAgainstExpectedResultString
@@ -104,7 +125,9 @@ def parse_result_value(text: str, *, line: int = 0, constants: tuple[tuple[str, 
         except ValueError:
             pts = ()
         if not pts:
-            return ResultAnnotation(kind="invalid", error=f"bad RESULT Pareto curve {s!r}: expected [(x,y),...]", **common)
+            return ResultAnnotation(
+                kind="invalid", error=f"bad RESULT Pareto curve {s!r}: expected [(x,y),...]", **common
+            )
         return ResultAnnotation(kind="pareto", points=pts, **common)
     m = re.fullmatch(r"\[([^,]+),([^,]+)\]", body)
     if m:

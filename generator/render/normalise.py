@@ -22,9 +22,23 @@ from dataclasses import dataclass
 
 from generator.errors import HrcError
 
-MODEL_TYPES = {"dtmc": "dtmc", "probabilistic": "dtmc", "ctmc": "ctmc", "stochastic": "ctmc",
-               "mdp": "mdp", "nondeterministic": "mdp", "pomdp": "pomdp", "pta": "pta", "ctmdp": "ctmdp",
-               "ma": "ma", "markov_automaton": "ma", "popta": "popta", "smg": "smg", "csg": "csg", "tsg": "tsg"}
+MODEL_TYPES = {
+    "dtmc": "dtmc",
+    "probabilistic": "dtmc",
+    "ctmc": "ctmc",
+    "stochastic": "ctmc",
+    "mdp": "mdp",
+    "nondeterministic": "mdp",
+    "pomdp": "pomdp",
+    "pta": "pta",
+    "ctmdp": "ctmdp",
+    "ma": "ma",
+    "markov_automaton": "ma",
+    "popta": "popta",
+    "smg": "smg",
+    "csg": "csg",
+    "tsg": "tsg",
+}
 _WORD = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
 
 
@@ -123,10 +137,12 @@ def _order_constants(text: str, changes: list[str], path: str) -> str:
         if state[i] == 2:
             return
         if state[i] == 1:
-            cycle = trail[trail.index(i):] + [i]
+            cycle = trail[trail.index(i) :] + [i]
             line = _line_of(text, stmts[i].start())
-            raise ModelTextError(f"{path}:{line}: cyclic dependency in the definitions of constants "
-                                 + " -> ".join(names[k] for k in cycle))
+            raise ModelTextError(
+                f"{path}:{line}: cyclic dependency in the definitions of constants "
+                + " -> ".join(names[k] for k in cycle)
+            )
         state[i] = 1
         for d in deps[i]:
             visit(d, trail + [i])
@@ -139,8 +155,8 @@ def _order_constants(text: str, changes: list[str], path: str) -> str:
         return text
     pieces, last = [], 0
     for slot, src in zip(stmts, order):
-        pieces.append(text[last:slot.start()])
-        pieces.append(" ".join(text[stmts[src].start():stmts[src].end()].split()))
+        pieces.append(text[last : slot.start()])
+        pieces.append(" ".join(text[stmts[src].start() : stmts[src].end()].split()))
         last = slot.end()
     pieces.append(text[last:])
     changes.append("constants put in dependency order")
@@ -154,10 +170,10 @@ def _move_observables(text: str, changes: list[str]) -> str:
     first_module = re.search(r"\bmodule\b", masked)
     if block is None or first_module is None or block.start() < first_module.start():
         return text
-    content = " ".join(text[block.start():block.end()].split())
+    content = " ".join(text[block.start() : block.end()].split())
     text = _blank(text, block.start(), block.end())
     changes.append("observables block moved before the modules")
-    return text[:first_module.start()] + content + " " + text[first_module.start():]
+    return text[: first_module.start()] + content + " " + text[first_module.start() :]
 
 
 def normalise_model_text(text: str, *, path: str = "model", model_type: str | None = None) -> Normalised:

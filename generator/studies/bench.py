@@ -46,8 +46,16 @@ from generator.model.strategies import istsg
 from generator.paths import PROPERTIES, REQUIREMENTS_FILE, RESULTS
 from generator.pipeline.game_verdicts import game_tasks, game_verdicts
 from generator.pipeline.plotting import save, style
-from generator.pipeline.sweep import (SweepSpec, compact_model_for, load_sweep, model_text_for, params_for, points,
-                                      run_sweep, value_properties)
+from generator.pipeline.sweep import (
+    SweepSpec,
+    compact_model_for,
+    load_sweep,
+    model_text_for,
+    params_for,
+    points,
+    run_sweep,
+    value_properties,
+)
 from generator.props.files import read_properties
 from generator.props.requirements import read_requirement_file
 from generator.render.prism import COMPACT, horizon_steps, render_model
@@ -70,11 +78,16 @@ def _bare_point(model: str, props_text: list[str], consts: str) -> dict[str, flo
     init = m.initial_states[0]
     for p in props:
         res = stormpy.model_checking(m, p, only_initial_states=True)
-        _ = res[init]                       # read the value (bool or number) like the runner
+        _ = res[init]  # read the value (bool or number) like the runner
     t3 = time.perf_counter()
-    return {"parse": t1 - t0, "build": t2 - t1, "check": t3 - t2, "states": m.nr_states,
-            "transitions": m.nr_transitions,
-            "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}
+    return {
+        "parse": t1 - t0,
+        "build": t2 - t1,
+        "check": t3 - t2,
+        "states": m.nr_states,
+        "transitions": m.nr_transitions,
+        "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
+    }
 
 
 def _in_fresh_process(fn: Any, *args: Any) -> Any:
@@ -85,8 +98,7 @@ def _in_fresh_process(fn: Any, *args: Any) -> Any:
 
 def _scaling_point(form: str, rounds: int, resolution: int) -> dict[str, float]:
 
-    params = load_params().replace("game.rounds", rounds).replace("estimator.resolution",
-                                                                  resolution)
+    params = load_params().replace("game.rounds", rounds).replace("estimator.resolution", resolution)
     tables = build_tables(params, "high")
     full = render_model(tables, "dtmc", 0.5)
     texts = ['R{"time"}=? [ F "end" ]', 'R{"c_rate"}=? [ F "end" ]', 'P=? [ F "end" & trust=7 ]']
@@ -117,12 +129,9 @@ def questions_cost(*, quick: bool = False) -> pd.DataFrame:
     ``quick``: the first robot and design mix only."""
     spec = load_sweep(None)
     if quick:
-        spec = dataclasses.replace(spec, robots=spec.robots[:1],
-                                   design_mixes=spec.design_mixes[:1])
-    alone = dataclasses.replace(spec, property_files=tuple(
-        f for f in spec.property_files if f.name != QUESTIONS))
-    with_q = dataclasses.replace(alone, property_files=alone.property_files
-                                 + (PROPERTIES / QUESTIONS,))
+        spec = dataclasses.replace(spec, robots=spec.robots[:1], design_mixes=spec.design_mixes[:1])
+    alone = dataclasses.replace(spec, property_files=tuple(f for f in spec.property_files if f.name != QUESTIONS))
+    with_q = dataclasses.replace(alone, property_files=alone.property_files + (PROPERTIES / QUESTIONS,))
     rows = []
     for label, s in (("paper", alone), ("paper + questions", with_q)):
         with tempfile.TemporaryDirectory() as d:
@@ -130,11 +139,16 @@ def questions_cost(*, quick: bool = False) -> pd.DataFrame:
             recs = run_sweep(s, results=Path(d), jobs=1, force=True, progress=False)
             seconds = time.perf_counter() - t0
         runs = [r.run for r in recs if r.ok]
-        rows.append({"sweep": label, "points": len(recs),
-                     "properties": sum(len(r.results) for r in runs) // max(1, len(runs)),
-                     "seconds": seconds, "errors": sum(not r.ok for r in recs),
-                     "full_model_builds": sum(any("full form" in n and "not built" not in n
-                                                  for n in r.notes) for r in runs)})
+        rows.append(
+            {
+                "sweep": label,
+                "points": len(recs),
+                "properties": sum(len(r.results) for r in runs) // max(1, len(runs)),
+                "seconds": seconds,
+                "errors": sum(not r.ok for r in recs),
+                "full_model_builds": sum(any("full form" in n and "not built" not in n for n in r.notes) for r in runs),
+            }
+        )
     df = pd.DataFrame(rows)
     df["ratio"] = df["seconds"] / df["seconds"].iloc[0]
     return df
@@ -147,11 +161,19 @@ def smc_cost(spec: SweepSpec, records: list[Any], finite_seconds: float) -> pd.D
     game = game_verdicts(spec, game_tasks(reqs, records), jobs=2)
     seconds = time.perf_counter() - t0
     st = [g.evidence.status for g in game]
-    return pd.DataFrame([{
-        "points": len({g.point for g in game}), "verdicts": len(game),
-        "paths": sum(g.evidence.paths for g in game), "smc_2jobs_s": seconds,
-        "finite_sweep_2jobs_s": finite_seconds, "ratio": seconds / finite_seconds,
-        **{k.lower(): st.count(k) for k in ("PASS", "FAIL", "UNDECIDED", "UNSUPPORTED", "ERROR")}}])
+    return pd.DataFrame(
+        [
+            {
+                "points": len({g.point for g in game}),
+                "verdicts": len(game),
+                "paths": sum(g.evidence.paths for g in game),
+                "smc_2jobs_s": seconds,
+                "finite_sweep_2jobs_s": finite_seconds,
+                "ratio": seconds / finite_seconds,
+                **{k.lower(): st.count(k) for k in ("PASS", "FAIL", "UNDECIDED", "UNSUPPORTED", "ERROR")},
+            }
+        ]
+    )
 
 
 def bench(*, quick: bool = False, out_dir: Path = RESULTS / "bench") -> dict[str, pd.DataFrame]:
@@ -170,8 +192,9 @@ def bench(*, quick: bool = False, out_dir: Path = RESULTS / "bench") -> dict[str
     with tempfile.TemporaryDirectory() as d:
         t0 = time.perf_counter()
         if quick:
-            spec = SweepSpec(**{**spec.__dict__, "robots": spec.robots[:1],
-                                "design_mixes": spec.design_mixes[:1], "xs": spec.xs[:2]})
+            spec = SweepSpec(
+                **{**spec.__dict__, "robots": spec.robots[:1], "design_mixes": spec.design_mixes[:1], "xs": spec.xs[:2]}
+            )
         run_sweep(spec, results=Path(d), jobs=1, force=True, progress=False)
         runner = time.perf_counter() - t0
         t0 = time.perf_counter()
@@ -184,13 +207,22 @@ def bench(*, quick: bool = False, out_dir: Path = RESULTS / "bench") -> dict[str
         path, full_text = model_text_for(spec, pt, tables_pt)
         compact = compact_model_for(pt, tables_pt)
         # bare stormpy on the compact form: every property must translate (no wrong-model fallback)
-        r = _bare_point(str(compact.path), [compact_text(t, compact.horizon, full_text) for t in texts],
-                        f"x={pt.x},p={pt.p}")
+        r = _bare_point(
+            str(compact.path), [compact_text(t, compact.horizon, full_text) for t in texts], f"x={pt.x},p={pt.p}"
+        )
         bare_rows.append({**r, "point": pt.label()})
     bare = time.perf_counter() - t0
-    frames["overhead"] = pd.DataFrame([{
-        "points": len(points(spec)), "runner_s": runner, "runner_2jobs_s": runner_j2,
-        "bare_stormpy_s": bare, "ratio": runner / bare}])
+    frames["overhead"] = pd.DataFrame(
+        [
+            {
+                "points": len(points(spec)),
+                "runner_s": runner,
+                "runner_2jobs_s": runner_j2,
+                "bare_stormpy_s": bare,
+                "ratio": runner / bare,
+            }
+        ]
+    )
     frames["bare_points"] = pd.DataFrame(bare_rows)
 
     # 1d. the game verdicts (SMC) vs the finite-model sweep, both on 2 jobs, this run
@@ -210,18 +242,21 @@ def bench(*, quick: bool = False, out_dir: Path = RESULTS / "bench") -> dict[str
 
     # 3. scaling with N (compact form: what the runner builds; full form: the committed
     #    models) and with the estimator resolution
-    plan = ([("compact", n, 1) for n in (50, 100, 200)] + [("full", n, 1) for n in (25, 50)]
-            if quick else
-            [("compact", n, 1) for n in (50, 100, 200, 400, 800)]
-            + [("full", n, 1) for n in (25, 50, 100, 200)]
-            + [("compact", 100, r) for r in (2, 4)])
+    plan = (
+        [("compact", n, 1) for n in (50, 100, 200)] + [("full", n, 1) for n in (25, 50)]
+        if quick
+        else [("compact", n, 1) for n in (50, 100, 200, 400, 800)]
+        + [("full", n, 1) for n in (25, 50, 100, 200)]
+        + [("compact", 100, r) for r in (2, 4)]
+    )
     rows = [_in_fresh_process(_scaling_point, *args) for args in plan]
     sc = pd.DataFrame(rows)
     for form in ("compact", "full"):
         sub = sc[(sc["form"] == form) & (sc["resolution"] == 1)]
         for col in ("build", "check", "states"):
-            sc.loc[sc["form"] == form, f"exponent_{col}"] = _fit_exponent(
-                list(sub["rounds"]), list(sub[col])) if len(sub) > 1 else float("nan")
+            sc.loc[sc["form"] == form, f"exponent_{col}"] = (
+                _fit_exponent(list(sub["rounds"]), list(sub[col])) if len(sub) > 1 else float("nan")
+            )
     frames["scaling"] = sc
 
     # 5. make verify's phases, fresh (with the PRISM cross-check when installed)
@@ -258,8 +293,9 @@ def _draw(frames: dict[str, pd.DataFrame]) -> Figure:
     sc = frames["scaling"]
     for form, mark in (("compact", "o"), ("full", "s")):
         sub = sc[(sc["form"] == form) & (sc["resolution"] == 1)]
-        ax1.loglog(sub["rounds"], sub["build"] + sub["check"], f"{mark}-",
-                   label=f"{form}: build + check (3 properties)")
+        ax1.loglog(
+            sub["rounds"], sub["build"] + sub["check"], f"{mark}-", label=f"{form}: build + check (3 properties)"
+        )
     ax1.set_xlabel("rounds N")
     ax1.set_ylabel("seconds")
     ax1.set_title("scaling with the horizon")

@@ -25,8 +25,16 @@ import pandas as pd
 
 from generator.model.game import build_tables
 from generator.paths import PROPERTIES
-from generator.pipeline.sweep import (SweepSpec, compact_model_for, load_sweep, model_text_for, params_for, points,
-                                      run_sweep, value_properties)
+from generator.pipeline.sweep import (
+    SweepSpec,
+    compact_model_for,
+    load_sweep,
+    model_text_for,
+    params_for,
+    points,
+    run_sweep,
+    value_properties,
+)
 from generator.props.files import read_properties
 from generator.studies.fastpath import compact_text
 
@@ -64,13 +72,15 @@ def _sweep(spec: SweepSpec, jobs: int) -> dict[str, float]:
         seconds = time.perf_counter() - t0
     runs = [r.run for r in recs if r.ok]
     results = [x for run in runs for x in run.results]
-    return {"points": len(recs), "jobs": jobs, "seconds": seconds,
-            "properties": len(runs[0].results) if runs else 0,
-            "errors": sum(not r.ok for r in recs) + sum(x.error is not None for x in results),
-            "batched": sum("batched" in (x.note or "") and "per property" not in (x.note or "")
-                           for x in results),
-            "full_model_builds": sum(any("full form" in n and "not built" not in n for n in run.notes)
-                                     for run in runs)}
+    return {
+        "points": len(recs),
+        "jobs": jobs,
+        "seconds": seconds,
+        "properties": len(runs[0].results) if runs else 0,
+        "errors": sum(not r.ok for r in recs) + sum(x.error is not None for x in results),
+        "batched": sum("batched" in (x.note or "") and "per property" not in (x.note or "") for x in results),
+        "full_model_builds": sum(any("full form" in n and "not built" not in n for n in run.notes) for run in runs),
+    }
 
 
 def batched_cost(*, quick: bool = False, spells: bool = True) -> pd.DataFrame:
@@ -78,14 +88,22 @@ def batched_cost(*, quick: bool = False, spells: bool = True) -> pd.DataFrame:
     if quick:
         spec = dataclasses.replace(spec, robots=spec.robots[:1], design_mixes=spec.design_mixes[:1])
     held = dataclasses.replace(spec, property_files=spec.property_files + (HELD_OUT,))
-    rows = [{"run": "bare stormpy build (compact models)", "points": len(points(spec)), "jobs": 1,
-             "seconds": _bare_build(spec)}]
+    rows = [
+        {
+            "run": "bare stormpy build (compact models)",
+            "points": len(points(spec)),
+            "jobs": 1,
+            "seconds": _bare_build(spec),
+        }
+    ]
     rows.append({"run": "paper sweep (levels)", **_sweep(spec, 1)})
     rows.append({"run": "paper sweep + held-out file", **_sweep(held, 1)})
     if spells:
-        sp = dataclasses.replace(spec, property_files=tuple(f for f in spec.property_files
-                                                            if f.name in PAPER_FILES),
-                                 overrides=spec.overrides + (("fatigue.model", ("spells",)),))
+        sp = dataclasses.replace(
+            spec,
+            property_files=tuple(f for f in spec.property_files if f.name in PAPER_FILES),
+            overrides=spec.overrides + (("fatigue.model", ("spells",)),),
+        )
         rows.append({"run": "paper sweep (spells, paper properties)", **_sweep(sp, 2)})
     df = pd.DataFrame(rows)
     df["ratio_to_bare_build"] = df["seconds"] / df["seconds"].iloc[0]

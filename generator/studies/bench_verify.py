@@ -22,17 +22,32 @@ def verify_phases(*, quick: bool = False, jobs: int = 2) -> pd.DataFrame:
     """One row per phase (``phase``, ``seconds``, ``cpu_seconds``, ``note``) and a total row;
     one row saying why with ``quick``."""
     if quick:
-        return pd.DataFrame([{"phase": "verify", "seconds": None, "cpu_seconds": None,
-                              "note": "skipped with --quick (the paper sweep, fresh: minutes)"}])
+        return pd.DataFrame(
+            [
+                {
+                    "phase": "verify",
+                    "seconds": None,
+                    "cpu_seconds": None,
+                    "note": "skipped with --quick (the paper sweep, fresh: minutes)",
+                }
+            ]
+        )
     prism = PrismEngine().available()
     with tempfile.TemporaryDirectory(prefix="hrc-bench-verify-") as d:
         res = verify(results=Path(d), jobs=jobs, progress=False, prism_cross_check=prism)
-    note = (f"{len(res.records)} points, {jobs} jobs, engine {res.engine}"
-            f"{'' if prism else ' (PRISM not installed: no cross-check)'}, exit {res.exit_code}")
-    rows = [{"phase": p.name, "seconds": p.seconds, "cpu_seconds": p.cpu_seconds, "note": ""}
-            for p in res.phases]
-    rows.append({"phase": "total", "seconds": res.wall_seconds,
-                 "cpu_seconds": sum(p.cpu_seconds for p in res.phases), "note": note})
+    note = (
+        f"{len(res.records)} points, {jobs} jobs, engine {res.engine}"
+        f"{'' if prism else ' (PRISM not installed: no cross-check)'}, exit {res.exit_code}"
+    )
+    rows = [{"phase": p.name, "seconds": p.seconds, "cpu_seconds": p.cpu_seconds, "note": ""} for p in res.phases]
+    rows.append(
+        {
+            "phase": "total",
+            "seconds": res.wall_seconds,
+            "cpu_seconds": sum(p.cpu_seconds for p in res.phases),
+            "note": note,
+        }
+    )
     return pd.DataFrame(rows)
 
 

@@ -29,8 +29,10 @@ def compact_text(text: str, horizon: int, full_text: str) -> str:
     return t.text
 
 
-QUALITATIVE_ON_FULL = (f"{UNSUPPORTED}a bound of 0 or 1 on an unbounded path: this engine would decide it "
-                       "on the compact form by comparing a float, and the full model is not built here")
+QUALITATIVE_ON_FULL = (
+    f"{UNSUPPORTED}a bound of 0 or 1 on an unbounded path: this engine would decide it "
+    "on the compact form by comparing a float, and the full model is not built here"
+)
 
 
 def _why_not_compact(engine: Any, text: str, full_text: str, horizon: int) -> str | None:
@@ -43,17 +45,33 @@ def _why_not_compact(engine: Any, text: str, full_text: str, horizon: int) -> st
     return None
 
 
-def check_compact_only(engine: Any, *, full: RenderedModel, compact_path: Path, horizon: int,
-                       properties: Sequence[NamedProperty], constants: Mapping[str, Any],
-                       exact: bool = False) -> CheckRun:
+def check_compact_only(
+    engine: Any,
+    *,
+    full: RenderedModel,
+    compact_path: Path,
+    horizon: int,
+    properties: Sequence[NamedProperty],
+    constants: Mapping[str, Any],
+    exact: bool = False,
+) -> CheckRun:
     """:func:`check_with_compact` on the translatable properties; the others get an error
     result (in their place, the rest unaffected)."""
     why_not = {p.name: _why_not_compact(engine, p.text, full.text, horizon) for p in properties}
     ok = [p for p in properties if why_not[p.name] is None]
     if not ok:
         raise EngineError(f"{compact_path}: {NO_TRANSLATION} (for every property)")
-    run = check_with_compact(engine, full_path=full.path, full_text=full.text, compact_path=compact_path,
-                             horizon=horizon, properties=ok, constants=constants, exact=exact)
-    results = tuple(run.result(p.name) if why_not[p.name] is None else error_result(p, why_not[p.name])
-                    for p in properties)
+    run = check_with_compact(
+        engine,
+        full_path=full.path,
+        full_text=full.text,
+        compact_path=compact_path,
+        horizon=horizon,
+        properties=ok,
+        constants=constants,
+        exact=exact,
+    )
+    results = tuple(
+        run.result(p.name) if why_not[p.name] is None else error_result(p, why_not[p.name]) for p in properties
+    )
     return dataclasses.replace(run, results=results)

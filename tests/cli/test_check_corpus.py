@@ -20,18 +20,40 @@ SUMMARY = re.compile(r"^(\d+) passed, (\d+) failed, (\d+) unsupported$")
 
 # property file -> model (files named MODEL.props need no entry)
 MODEL_OF = {
-    "chain3.props": "chain3.pm", "chain3_decl.props": "chain3.pm", "bad_syntax.props": "chain3.pm",
-    "unknown_label.props": "chain3.pm", "unknown_reward.props": "chain3.pm", "choice.props": "choice.nm",
-    "doors.props": "doors.pomdp", "doors_unsupported.props": "doors.pomdp", "repair.props": "repair.sm",
-    "repair_inst.props": "repair.sm", "die_lang.props": "die.pm", "queue.props": "queue.sm", "cell.props": "cell.sm",
+    "chain3.props": "chain3.pm",
+    "chain3_decl.props": "chain3.pm",
+    "bad_syntax.props": "chain3.pm",
+    "unknown_label.props": "chain3.pm",
+    "unknown_reward.props": "chain3.pm",
+    "choice.props": "choice.nm",
+    "doors.props": "doors.pomdp",
+    "doors_unsupported.props": "doors.pomdp",
+    "repair.props": "repair.sm",
+    "repair_inst.props": "repair.sm",
+    "die_lang.props": "die.pm",
+    "queue.props": "queue.sm",
+    "cell.props": "cell.sm",
 }
 # (passed, unsupported) per file, counted over all runs of its .args file
 EXPECTED = {
-    "chain3.props": (35, 4), "chain3_decl.props": (6, 0), "choice.props": (13, 0), "doors.props": (4, 0),
-    "doors_unsupported.props": (0, 5), "repair.props": (6, 0), "repair_inst.props": (4, 0), "die_lang.props": (52, 0),
-    "queue.props": (8, 0), "cell.props": (4, 0), "nokw.nm.props": (4, 0), "const_order.pm.props": (2, 0),
-    "obs_after.pomdp.props": (1, 0), "runs.nm.props": (9, 0), "multi.nm.props": (5, 1), "bad_syntax.props": (0, 0),
-    "unknown_label.props": (0, 0), "unknown_reward.props": (0, 0),
+    "chain3.props": (35, 4),
+    "chain3_decl.props": (6, 0),
+    "choice.props": (13, 0),
+    "doors.props": (4, 0),
+    "doors_unsupported.props": (0, 5),
+    "repair.props": (6, 0),
+    "repair_inst.props": (4, 0),
+    "die_lang.props": (52, 0),
+    "queue.props": (8, 0),
+    "cell.props": (4, 0),
+    "nokw.nm.props": (4, 0),
+    "const_order.pm.props": (2, 0),
+    "obs_after.pomdp.props": (1, 0),
+    "runs.nm.props": (9, 0),
+    "multi.nm.props": (5, 1),
+    "bad_syntax.props": (0, 0),
+    "unknown_label.props": (0, 0),
+    "unknown_reward.props": (0, 0),
 }
 
 
@@ -44,7 +66,9 @@ def _model(props: Path) -> Path:
 
 def _runs(props: Path) -> int:
     args = Path(str(props) + ".args")
-    return max(1, len({line.strip() for line in args.read_text().splitlines() if line.strip()})) if args.is_file() else 1
+    return (
+        max(1, len({line.strip() for line in args.read_text().splitlines() if line.strip()})) if args.is_file() else 1
+    )
 
 
 @pytest.mark.parametrize("props", sorted(p.name for p in CORPUS.glob("*.props")))
@@ -77,14 +101,22 @@ def test_strict_fails_on_unsupported(capsys: pytest.CaptureFixture[str]) -> None
     capsys.readouterr()
 
 
-@pytest.mark.parametrize("model, fragments", [
-    ("sum11.pm", ["sum11.pm:10:3:", 'command 3 of module "die"', "sum to more than one (e.g. 1.1)"]),
-    ("sum09.nm", ["sum09.nm:8:3:", 'command 2 of module "m"', "sum to less than one (e.g. 0.9)"]),
-    ("cyclic.pm", ["cyclic.pm:4:", "cyclic dependency", "b -> a -> b"]),
-    ("vardep.pm", ["vardep.pm:7:3:", 'command 1 of module "m"', "sum to less than one (e.g. 0.75)"]),
-    ("unreachable_sum.pm", ["unreachable_sum.pm:8:3:", 'command 1 of module "m"', "sum to more than one (e.g. 1.4)"]),
-])
-def test_models_prism_rejects_are_bad_input(model: str, fragments: list[str], capsys: pytest.CaptureFixture[str]) -> None:
+@pytest.mark.parametrize(
+    "model, fragments",
+    [
+        ("sum11.pm", ["sum11.pm:10:3:", 'command 3 of module "die"', "sum to more than one (e.g. 1.1)"]),
+        ("sum09.nm", ["sum09.nm:8:3:", 'command 2 of module "m"', "sum to less than one (e.g. 0.9)"]),
+        ("cyclic.pm", ["cyclic.pm:4:", "cyclic dependency", "b -> a -> b"]),
+        ("vardep.pm", ["vardep.pm:7:3:", 'command 1 of module "m"', "sum to less than one (e.g. 0.75)"]),
+        (
+            "unreachable_sum.pm",
+            ["unreachable_sum.pm:8:3:", 'command 1 of module "m"', "sum to more than one (e.g. 1.4)"],
+        ),
+    ],
+)
+def test_models_prism_rejects_are_bad_input(
+    model: str, fragments: list[str], capsys: pytest.CaptureFixture[str]
+) -> None:
     """The messages PRISM 4.10 gives are recorded in each model's comment."""
     for extra in ([], ["--test"]):
         code = main(["check", str(BAD / model), str(BAD / "any.props"), *extra])

@@ -54,17 +54,32 @@ EXPECTED = {
 }
 # files whose RESULT lines were written here from PRISM's output, and PRISM's files whose new
 # capability (Pareto curves) is checked against PRISM 4.10 itself -> PRISM's switches for them
-COUNTED_DIFFERENTLY = {"dtmcs/herman.pctl", "mdps/decl.nm.props"}  # PRISM runs a property only for the constants it uses
-WRITTEN_HERE = {"mdps/deadlock_rewards.nm.props": [], "mdps/multi-pareto/test1.nm.props": [], "mdps/multi-pareto/test2.nm.props": [],
-                "mdps/multi-pareto/simple2.nm.props": [], "dtmcs/rewards/dtmc_rewards.pm.cosafety.props": [],
-                "dtmcs/rewards/cosafe/robot.pm.cosafe.props": [], "ctmcs/rewards/cosafe/robot.sm.cosafe.props": [],
-                "mdps/rewards/cosafe/robot.nm.cosafe.props": [],"ctmcs/deadlock_rewards.sm.props": [], "dtmcs/deadlock_rewards.pm.props": [],
-                "dtmcs/herman.pctl": ["-const", "k=1:2:3,K=1:1:4"], "mdps/decl.nm.props": ["-const", "k=0:1"]}
+COUNTED_DIFFERENTLY = {
+    "dtmcs/herman.pctl",
+    "mdps/decl.nm.props",
+}  # PRISM runs a property only for the constants it uses
+WRITTEN_HERE = {
+    "mdps/deadlock_rewards.nm.props": [],
+    "mdps/multi-pareto/test1.nm.props": [],
+    "mdps/multi-pareto/test2.nm.props": [],
+    "mdps/multi-pareto/simple2.nm.props": [],
+    "dtmcs/rewards/dtmc_rewards.pm.cosafety.props": [],
+    "dtmcs/rewards/cosafe/robot.pm.cosafe.props": [],
+    "ctmcs/rewards/cosafe/robot.sm.cosafe.props": [],
+    "mdps/rewards/cosafe/robot.nm.cosafe.props": [],
+    "ctmcs/deadlock_rewards.sm.props": [],
+    "dtmcs/deadlock_rewards.pm.props": [],
+    "dtmcs/herman.pctl": ["-const", "k=1:2:3,K=1:1:4"],
+    "mdps/decl.nm.props": ["-const", "k=0:1"],
+}
 
 
 def _files() -> list[str]:
-    return sorted(str(p.relative_to(CORPUS)) for p in CORPUS.rglob("*") if p.suffix in (".props", ".pctl", ".csl")
-                  and not p.name.endswith(".args"))
+    return sorted(
+        str(p.relative_to(CORPUS))
+        for p in CORPUS.rglob("*")
+        if p.suffix in (".props", ".pctl", ".csl") and not p.name.endswith(".args")
+    )
 
 
 def _model(rel: str) -> Path:
@@ -102,7 +117,11 @@ def test_prism_passes_its_own_annotations(rel: str) -> None:
     exe = PrismEngine()._resolve()
     if exe is None:
         pytest.skip("PRISM not installed (set PRISM=/path/to/prism)")
-    out = subprocess.run([exe, str(_model(rel)), str(CORPUS / rel), "-test", *WRITTEN_HERE[rel]], capture_output=True,
-                         text=True, timeout=600).stdout
+    out = subprocess.run(
+        [exe, str(_model(rel)), str(CORPUS / rel), "-test", *WRITTEN_HERE[rel]],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    ).stdout
     assert "Testing result: FAIL" not in out and "Error: Testing failed" not in out, out[-2000:]
     assert out.count("Testing result: PASS") == EXPECTED[rel][0] or rel in COUNTED_DIFFERENTLY, out[-2000:]

@@ -9,8 +9,23 @@ import json
 from generator.cli.main import COMMANDS, build_parser, main
 from generator.model.params import DEFAULT_PARAMS
 
-SUBCOMMANDS = {"strategy", "simulate", "render", "docs", "check", "sweep", "verify", "diff", "tables",
-               "figures", "beyond", "bench", "sensitivity", "ask", "calibrate"}
+SUBCOMMANDS = {
+    "strategy",
+    "simulate",
+    "render",
+    "docs",
+    "check",
+    "sweep",
+    "verify",
+    "diff",
+    "tables",
+    "figures",
+    "beyond",
+    "bench",
+    "sensitivity",
+    "ask",
+    "calibrate",
+}
 
 OAT = f"""
 [sweep]
@@ -36,8 +51,9 @@ def test_every_subcommand_is_registered():
 
 def test_strategy_entry(capsys):
     # multi-round at full trust and no fatigue executes the normal task (P(exec) = 1)
-    assert main(["strategy", "--model", "multi-round", "--task", "nrm", "--trust", "7",
-                 "--fatigue", "0", "--json"]) == 0
+    assert (
+        main(["strategy", "--model", "multi-round", "--task", "nrm", "--trust", "7", "--fatigue", "0", "--json"]) == 0
+    )
     data = json.loads(capsys.readouterr().out)
     assert len(data["entries"]) == 1 and data["entries"][0]["task"] == "nrm"
 
@@ -61,4 +77,4 @@ def test_sweep_then_sensitivity(tmp_path, capsys):
     assert out.startswith("sensitivity: 3 of 3 points; wrote ")
     assert (res / "sensitivity_tornado.png").stat().st_size > 0
     rows = (res / "sensitivity.csv").read_text().splitlines()
-    assert len(rows) == 2 and ",human.k," in rows[1]     # header + one (strategy, metric, parameter)
+    assert len(rows) == 2 and ",human.k," in rows[1]  # header + one (strategy, metric, parameter)

@@ -47,12 +47,18 @@ def _records(results: Path) -> list[Record]:
     return read_records(results / "records" / "both")
 
 
-@pytest.mark.parametrize("wrong, shown", [("0.5", "prism=0.5"), ("Error: Iterative method did not converge",
-                                                                   "prism=Error: Iterative method did not converge")])
+@pytest.mark.parametrize(
+    "wrong, shown",
+    [
+        ("0.5", "prism=0.5"),
+        ("Error: Iterative method did not converge", "prism=Error: Iterative method did not converge"),
+    ],
+)
 def test_sweep_both_fails_on_a_wrong_prism_value(tmp_path, capsys, fake_prism, wrong, shown):
     fake_prism({"terminates": "1.0", "never": wrong})
-    code = main(["sweep", str(_sweep_file(tmp_path)), "--engine", "both", "--results", str(tmp_path / "r"),
-                 "--jobs", "1"])
+    code = main(
+        ["sweep", str(_sweep_file(tmp_path)), "--engine", "both", "--results", str(tmp_path / "r"), "--jobs", "1"]
+    )
     out = capsys.readouterr().out
     assert code == 1
     failed = [line for line in out.splitlines() if "FAILED" in line]
@@ -67,8 +73,9 @@ def test_sweep_both_fails_on_a_wrong_prism_value(tmp_path, capsys, fake_prism, w
 
 def test_sweep_both_agreeing_keeps_both_runs_and_the_outcome(tmp_path, capsys, fake_prism):
     fake_prism({"terminates": "1.0", "never": "0.0"})
-    code = main(["sweep", str(_sweep_file(tmp_path)), "--engine", "both", "--results", str(tmp_path / "r"),
-                 "--jobs", "1"])
+    code = main(
+        ["sweep", str(_sweep_file(tmp_path)), "--engine", "both", "--results", str(tmp_path / "r"), "--jobs", "1"]
+    )
     assert code == 0, capsys.readouterr().out
     [rec] = _records(tmp_path / "r")
     assert rec.ok and rec.engines == ("storm", "prism")
@@ -98,8 +105,9 @@ def _check_props(tmp_path: Path) -> Path:
 @pytest.mark.parametrize("wrong, shown", [("7.0", "prism=7"), ("Error: boom", "prism=Error: boom")])
 def test_check_both_fails_on_a_wrong_prism_value(tmp_path, capsys, fake_prism, wrong, shown):
     fake_prism({"reach": "1.0", "steps": wrong})
-    code = main(["check", str(CORPUS / "chain3.pm"), str(_check_props(tmp_path)), "--engine", "both",
-                 "--const", "p=0.5"])
+    code = main(
+        ["check", str(CORPUS / "chain3.pm"), str(_check_props(tmp_path)), "--engine", "both", "--const", "p=0.5"]
+    )
     err = capsys.readouterr().err
     assert code == 1
     line = next(x for x in err.splitlines() if "disagree" in x)
@@ -108,6 +116,7 @@ def test_check_both_fails_on_a_wrong_prism_value(tmp_path, capsys, fake_prism, w
 
 def test_check_both_agrees_with_the_right_values(tmp_path, capsys, fake_prism):
     fake_prism({"reach": "1.0", "steps": "6.000000000001"})
-    code = main(["check", str(CORPUS / "chain3.pm"), str(_check_props(tmp_path)), "--engine", "both",
-                 "--const", "p=0.5"])
+    code = main(
+        ["check", str(CORPUS / "chain3.pm"), str(_check_props(tmp_path)), "--engine", "both", "--const", "p=0.5"]
+    )
     assert code == 0, capsys.readouterr().err

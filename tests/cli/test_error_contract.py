@@ -32,15 +32,12 @@ GOOD0, GOOD1 = "[] s=0 -> 0.5:(s'=1) + 0.5:(s'=2);", "[] s>0 -> (s'=s);"
 # model -> (commands, PRISM 4.10's message)
 MODELS = {
     "update": (GOOD0, "[] s>0 -> (s'=q);", 'Undeclared identifier ("q", line 6, column 17)'),
-    "guard": ("[] s=0 & z>1 -> 0.5:(s'=1) + 0.5:(s'=2);", GOOD1,
-              'Undeclared identifier ("z", line 5, column 12)'),
-    "prob": ("[] s=0 -> pp:(s'=1) + 1-pp:(s'=2);", GOOD1,
-             'Undeclared identifier ("pp", line 5, column 13)'),
+    "guard": ("[] s=0 & z>1 -> 0.5:(s'=1) + 0.5:(s'=2);", GOOD1, 'Undeclared identifier ("z", line 5, column 12)'),
+    "prob": ("[] s=0 -> pp:(s'=1) + 1-pp:(s'=2);", GOOD1, 'Undeclared identifier ("pp", line 5, column 13)'),
 }
 SUM = ("[] s=0 -> 0.5:(s'=1) + 0.4:(s'=2);", GOOD1)
 # PRISM's default engine and its explicit engine (which hrc's PRISM engine runs) word it so
-SUM_DEFAULT = ('Probabilities in command 1 of module "m" sum to less than one (e.g. 0.9) for '
-               'some states')
+SUM_DEFAULT = 'Probabilities in command 1 of module "m" sum to less than one (e.g. 0.9) for some states'
 SUM_EXPLICIT = "Probabilities sum to 0.9 in state (s=0) (line 5, column 13)"
 LABEL_PROPS = 'const int k = 1;\n"ok": P=? [ F "done" ];\n// RESULT: true\n"bad": P>=0.5 [ F<=k "dnoe" ];\n'
 LABEL = 'Undeclared label (""dnoe"", line 4, column 22)'
@@ -59,8 +56,7 @@ def _props(tmp_path: Path, text: str = 'P=? [ F "done" ]\n') -> Path:
 
 
 def _prism_errors(*args: str) -> list[str]:
-    out = subprocess.run([os.environ.get("PRISM", "prism"), *args], capture_output=True, text=True,
-                         timeout=300).stdout
+    out = subprocess.run([os.environ.get("PRISM", "prism"), *args], capture_output=True, text=True, timeout=300).stdout
     return [ln.removeprefix("Error: ").rstrip(".") for ln in out.splitlines() if ln.startswith("Error:")]
 
 
@@ -128,9 +124,21 @@ def test_unknown_label_in_prisms_words_and_a_test_failure(tmp_path, capsys, engi
 
 @needs_prism
 def test_ask_takes_engine(capsys, tmp_path):
-    args = ["ask", 'R{"checks"}=? [ F "end" ]', "--robot", "high", "--strategy", "single-round",
-            "--mix", "0.5", "--rounds", "3", "--json"]
+    args = [
+        "ask",
+        'R{"checks"}=? [ F "end" ]',
+        "--robot",
+        "high",
+        "--strategy",
+        "single-round",
+        "--mix",
+        "0.5",
+        "--rounds",
+        "3",
+        "--json",
+    ]
     import json
+
     got = {}
     for engine in ("storm", "prism", "both"):
         assert main(args + ["--engine", engine]) == 0

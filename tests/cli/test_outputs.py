@@ -24,8 +24,9 @@ ROOT = Path(__file__).resolve().parents[2]
 def test_strategy_csv_gives_the_papers_worked_example(capsys):
     # paper Sec. 5.2: single-round at trust estimate 5, fatigue 2 on a complex task:
     # P(exec) = 0.71, P(quit) = 0.29
-    assert main(["strategy", "--model", "single-round", "--task", "cpx", "--trust", "5",
-                 "--fatigue", "2", "--csv"]) == 0
+    assert (
+        main(["strategy", "--model", "single-round", "--task", "cpx", "--trust", "5", "--fatigue", "2", "--csv"]) == 0
+    )
     rows = list(csv.DictReader(io.StringIO(capsys.readouterr().out)))
     assert len(rows) == 1
     r = rows[0]
@@ -61,9 +62,14 @@ def test_a_closed_pipe_ends_quietly():
     r, w = os.pipe()
     os.close(r)
     try:
-        proc = subprocess.run([sys.executable, "-m", "generator.cli.main", "strategy",
-                               "--model", "no-trust", "--json"], stdout=w,
-                              stderr=subprocess.PIPE, text=True, cwd=ROOT, timeout=120)
+        proc = subprocess.run(
+            [sys.executable, "-m", "generator.cli.main", "strategy", "--model", "no-trust", "--json"],
+            stdout=w,
+            stderr=subprocess.PIPE,
+            text=True,
+            cwd=ROOT,
+            timeout=120,
+        )
     finally:
         os.close(w)
     assert "Traceback" not in proc.stderr and "BrokenPipe" not in proc.stderr, proc.stderr
@@ -98,16 +104,14 @@ def test_sweep_params_replaces_the_sweep_files_parameters(tmp_path, capsys):
     other = tmp_path / "other.toml"
     other.write_text(DEFAULT_PARAMS.read_text().replace("exec_quit = 20\n", "exec_quit = 22\n", 1))
     res = tmp_path / "res"
-    assert main(["sweep", str(f), "--results", str(res), "--jobs", "1",
-                 "--params", str(other)]) == 0
+    assert main(["sweep", str(f), "--results", str(res), "--jobs", "1", "--params", str(other)]) == 0
     capsys.readouterr()
     rec = json.loads(next((res / "records" / "pp").glob("*.json")).read_text())
     assert rec["params_file"] == "other.toml"
     assert rec["params_digest"] == load_params(other).replace("game.rounds", 2).digest()
     inputs = json.loads((res / "tables" / "inputs.json").read_text())
     assert inputs["params_digest"] == load_params(other).digest()
-    assert main(["sweep", str(f), "--results", str(res), "--params",
-                 str(tmp_path / "missing.toml")]) == 2
+    assert main(["sweep", str(f), "--results", str(res), "--params", str(tmp_path / "missing.toml")]) == 2
     assert "missing.toml" in capsys.readouterr().err
 
 

@@ -26,8 +26,14 @@ from generator.props.files import NamedProperty, read_properties  # noqa: E402
 from generator.render.prism import COMPACT, horizon_steps, render_model  # noqa: E402
 from generator.tolerances import BATCHED_REL  # noqa: E402
 
-SWEEP_FILES = ("trust.props", "efficiency.props", "fatigue.props", "accuracy.props",
-               "requirements.props", "questions.props")
+SWEEP_FILES = (
+    "trust.props",
+    "efficiency.props",
+    "fatigue.props",
+    "accuracy.props",
+    "requirements.props",
+    "questions.props",
+)
 HELD_OUT = PROPERTIES / "held_out" / "safety.props"
 
 
@@ -36,10 +42,9 @@ def _props(*files: Path) -> list[NamedProperty]:
     return props + value_properties(props)
 
 
-def _render(params, d: Path, rounds: int, fatigue: str, robot: str = "high", mix: float = 0.5,
-            small: bool = False):
+def _render(params, d: Path, rounds: int, fatigue: str, robot: str = "high", mix: float = 0.5, small: bool = False):
     p = params.replace("game.rounds", rounds).replace("fatigue.model", fatigue)
-    if small and fatigue == "spells":   # a short spell chain (50 k compact states): the fast tier
+    if small and fatigue == "spells":  # a short spell chain (50 k compact states): the fast tier
         p = p.replace("fatigue.levels", 2).replace("fatigue.saturation", 2.0)
     tables = build_tables(p, robot)
     full = render_model(tables, "dtmc", mix, d)
@@ -50,8 +55,14 @@ def _render(params, d: Path, rounds: int, fatigue: str, robot: str = "high", mix
 
 
 def _both(full, comp, horizon, props, consts):
-    kw = dict(full_path=full.path, full_text=full.text, compact_path=comp.path, horizon=horizon,
-              properties=props, constants=consts)
+    kw = dict(
+        full_path=full.path,
+        full_text=full.text,
+        compact_path=comp.path,
+        horizon=horizon,
+        properties=props,
+        constants=consts,
+    )
     return check_with_compact(BatchedStormEngine(), **kw), check_with_compact(StormEngine(), **kw)
 
 
@@ -59,7 +70,7 @@ def _assert_same(batched, storm, props, *, all_batched: bool = True):
     assert len(batched.results) == len(props)
     for b, s in zip(batched.results, storm.results):
         assert b.error is None and s.error is None, (b.name, b.error, s.error)
-        if _complement(b) and _complement(s):     # both 1 - (the same compact value): compare that
+        if _complement(b) and _complement(s):  # both 1 - (the same compact value): compare that
             assert same_value(1 - b.value, 1 - s.value), (b.name, b.value, s.value)
         else:
             assert same_value(b.value, s.value), (b.name, b.value, s.value)
@@ -109,16 +120,20 @@ def test_threshold_at_bound_goes_to_storm(params, tmp_path):
     """A threshold equal to its value (P>=1 [ F<=k true ]: a bound of 1) and one within the
     guard are decided by Storm per property, and say so."""
     full, comp, k = _render(params, tmp_path, 3, "levels")
-    props = [NamedProperty("one", "P>=1 [ F<=5 true ]", 1, named=True),
-             NamedProperty("half", 'R{"checks"}<=0 [ C<=0 ]', 2, named=True),
-             NamedProperty("plain", 'R{"checks"}=? [ C<=7 ]', 3, named=True)]
+    props = [
+        NamedProperty("one", "P>=1 [ F<=5 true ]", 1, named=True),
+        NamedProperty("half", 'R{"checks"}<=0 [ C<=0 ]', 2, named=True),
+        NamedProperty("plain", 'R{"checks"}=? [ C<=7 ]', 3, named=True),
+    ]
     run = BatchedStormEngine().check(model=comp.path, properties=props, constants={"x": 2, "p": 0.5})
     one, half, plain = run.results
     assert one.value is True and "per property" in one.note and "0 or 1" in one.note
     assert half.value is True and "per property" in half.note and "bound" in half.note
     assert "per property" not in plain.note
-    ex = {e.name: e for e in explain(BatchedStormEngine(), model=comp.path, properties=props,
-                                     constants={"x": 2, "p": 0.5})}
+    ex = {
+        e.name: e
+        for e in explain(BatchedStormEngine(), model=comp.path, properties=props, constants={"x": 2, "p": 0.5})
+    }
     assert not ex["one"].batched and ex["plain"].batched
 
 
@@ -133,8 +148,11 @@ def test_reference_mode_flags_a_difference(params, tmp_path, monkeypatch):
     import generator.engines.batched.engine as eng  # noqa: PLC0415 - the module to patch
 
     real = eng.evaluate
-    monkeypatch.setattr(eng, "evaluate", lambda a, jobs: {
-        k: dataclasses.replace(v, value=v.value * 2) for k, v in real(a, jobs).items()})
+    monkeypatch.setattr(
+        eng,
+        "evaluate",
+        lambda a, jobs: {k: dataclasses.replace(v, value=v.value * 2) for k, v in real(a, jobs).items()},
+    )
     bad = BatchedStormEngine(reference=True).check(model=comp.path, properties=props, constants=consts)
     assert bad.results[0].error is not None and "differs from Storm" in bad.results[0].error
     assert f"{BATCHED_REL:g}" in bad.results[0].error
@@ -146,13 +164,23 @@ def test_batched_equals_storm_at_100_rounds(params, tmp_path, fatigue):
     0.6 M states): every sweep property batched, equal to Storm per property."""
     full, comp, k = _render(params, tmp_path, 100, fatigue)
     props = _props(*(PROPERTIES / f for f in SWEEP_FILES))
-    b = check_with_compact(BatchedStormEngine(), full_path=full.path, full_text=full.text,
-                           compact_path=comp.path, horizon=k, properties=props,
-                           constants={"x": 2, "p": 0.5})
+    b = check_with_compact(
+        BatchedStormEngine(),
+        full_path=full.path,
+        full_text=full.text,
+        compact_path=comp.path,
+        horizon=k,
+        properties=props,
+        constants={"x": 2, "p": 0.5},
+    )
     # the reference: Storm per property on the compact form (no full 100-round build)
-    s = StormEngine().check(model=comp.path, properties=[
-        p.__class__(**{**p.__dict__, "text": _compact_text(p, full.text, k), "declarations": ()})
-        for p in props], constants={"x": 2, "p": 0.5})
+    s = StormEngine().check(
+        model=comp.path,
+        properties=[
+            p.__class__(**{**p.__dict__, "text": _compact_text(p, full.text, k), "declarations": ()}) for p in props
+        ],
+        constants={"x": 2, "p": 0.5},
+    )
     for rb, rs in zip(b.results, s.results):
         assert rb.error is None, (rb.name, rb.error)
         # a complement (G as 1 - F) is compared on the compact value both engines computed:
@@ -163,6 +191,7 @@ def test_batched_equals_storm_at_100_rounds(params, tmp_path, fatigue):
 
 def _compact_text(p: NamedProperty, full_text: str, k: int) -> str:
     from generator.studies.fastpath import compact_text  # noqa: PLC0415 - studies: test-only helper
+
     return compact_text(p.text, k, full_text)
 
 
@@ -170,18 +199,28 @@ def _complement(r) -> bool:
     return "as 1 - " in (r.note or "")
 
 
-@pytest.mark.parametrize("text,expected", [
-    ('R{"time"}=? [ F r=50 ]', "compact form as R{\"time\"}=? [ C<=151 ] (target first holds at step 151); batched"),
-    ('P=? [ G (r>=10 => trust>=2) ]', "compact form as 1 - P=? [ F[31,301] !(trust>=2) ]"),
-    ('P>=0.9 [ G (r>=10 => trust>=2) ]', "compact form as P<=0.1 [ F[31,301] !(trust>=2) ]"),
-    ('R{"time"}=? [ F (r=2 & trust>=4) ]', "full model, not the compact form: reward to a target that is not "
-                                           "reached at one fixed step"),
-    ('P=? [ F (r<2 | trust>=6) ]', "full model, not the compact form: target holds in several round windows"),
-    ('P>=1 [ F<=30 trust>=4 ]', "compact form as P>=1 [ F<=30 trust>=4 ] (step window); Storm per property: "
-                                "a probability bound of 0 or 1"),
-    ('P=? [ F "end" & task=0 ]', "full model, not the compact form: formula on task at the end state; "
-                                 "Storm per property: unbounded path formula"),
-])
+@pytest.mark.parametrize(
+    "text,expected",
+    [
+        ('R{"time"}=? [ F r=50 ]', 'compact form as R{"time"}=? [ C<=151 ] (target first holds at step 151); batched'),
+        ("P=? [ G (r>=10 => trust>=2) ]", "compact form as 1 - P=? [ F[31,301] !(trust>=2) ]"),
+        ("P>=0.9 [ G (r>=10 => trust>=2) ]", "compact form as P<=0.1 [ F[31,301] !(trust>=2) ]"),
+        (
+            'R{"time"}=? [ F (r=2 & trust>=4) ]',
+            "full model, not the compact form: reward to a target that is not reached at one fixed step",
+        ),
+        ("P=? [ F (r<2 | trust>=6) ]", "full model, not the compact form: target holds in several round windows"),
+        (
+            "P>=1 [ F<=30 trust>=4 ]",
+            "compact form as P>=1 [ F<=30 trust>=4 ] (step window); Storm per property: a probability bound of 0 or 1",
+        ),
+        (
+            'P=? [ F "end" & task=0 ]',
+            "full model, not the compact form: formula on task at the end state; "
+            "Storm per property: unbounded path formula",
+        ),
+    ],
+)
 def test_explain_says_where_and_why(text, expected):
     """``hrc check --explain``: the fast path's route for a property of the paper's model."""
     model = Path(__file__).resolve().parents[2] / "models" / "hrc_high_p0.5.pm"

@@ -58,7 +58,8 @@ def test_prism_is_killed_at_its_budget_and_leaves_nothing(tmp_path, monkeypatch)
     tmp.mkdir()
     monkeypatch.setenv("TMPDIR", str(tmp))
     import tempfile
-    monkeypatch.setattr(tempfile, "tempdir", None)      # re-read TMPDIR
+
+    monkeypatch.setattr(tempfile, "tempdir", None)  # re-read TMPDIR
     me = psutil.Process()
     # children of this process from earlier tests (one xdist worker runs many) are not the call's
     before = {p.pid for p in me.children(recursive=True)}
@@ -66,13 +67,15 @@ def test_prism_is_killed_at_its_budget_and_leaves_nothing(tmp_path, monkeypatch)
     run = PrismEngine(budget=0.05).check(model=model, properties=props, constants={})
     assert [r.timed_out for r in run.results] == [True, True, True]
     assert "PRISM was stopped after" in run.results[0].error
-    assert list(tmp.iterdir()) == []                       # its folder is removed
+    assert list(tmp.iterdir()) == []  # its folder is removed
     time.sleep(0.2)
-    assert [p for p in me.children(recursive=True) if p.pid not in before and p.is_running()
-            and p.status() != psutil.STATUS_ZOMBIE] == []
-    left = [p for p in psutil.process_iter(["cmdline"])
-            if any(str(tmp) in a for a in (p.info["cmdline"] or []))]
-    assert left == []                                      # no JVM of that call anywhere
+    assert [
+        p
+        for p in me.children(recursive=True)
+        if p.pid not in before and p.is_running() and p.status() != psutil.STATUS_ZOMBIE
+    ] == []
+    left = [p for p in psutil.process_iter(["cmdline"]) if any(str(tmp) in a for a in (p.info["cmdline"] or []))]
+    assert left == []  # no JVM of that call anywhere
     # with the default budget the same call answers
     ok = PrismEngine().check(model=model, properties=props, constants={})
     assert [r.value for r in ok.results] == [pytest.approx(0.5), pytest.approx(0.5), True]
@@ -89,4 +92,4 @@ def test_progress_line_names_point_engine_size_and_elapsed(tmp_path):
             assert current_line(activity_folder(out_dir), now=d["started"] + 1) == ""
             line = current_line(activity_folder(out_dir), now=d["started"] + 42)
     assert line == "high x=1 p=0.5: prism: PRISM -exact req_trust, 611,024 states, hrc_high.pm, 42 s"
-    assert not f.exists()                                  # the step ended: nothing shown
+    assert not f.exists()  # the step ended: nothing shown

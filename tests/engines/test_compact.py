@@ -23,16 +23,21 @@ stormpy.developer.set_log_level(stormpy.developer.LogLevel.OFF)
 
 # The paper's property files and the questions, by name (a user's extra files in
 # properties/ are not fixtures of this test).
-SHIPPED = ("trust.props", "efficiency.props", "fatigue.props", "accuracy.props",
-           "requirements.props", "questions.props")
+SHIPPED = (
+    "trust.props",
+    "efficiency.props",
+    "fatigue.props",
+    "accuracy.props",
+    "requirements.props",
+    "questions.props",
+)
 
 
 def _values(path: Path, consts: dict, texts: list[str], *, exact: bool) -> list:
     prog = stormpy.parse_prism_program(str(path))
     prog, _ = stormpy.instantiate_constants(prog, consts)
     props = stormpy.parse_properties(";\n".join(texts), prog)
-    model = (stormpy.build_model[stormpy.Rational](prog, props) if exact
-             else stormpy.build_model(prog, props))
+    model = stormpy.build_model[stormpy.Rational](prog, props) if exact else stormpy.build_model(prog, props)
     init = model.initial_states[0]
     out = []
     for p in props:
@@ -91,34 +96,66 @@ def _assert_equal_exactly(full, comp, texts, bindings):
 # Every rule of compact_translate at N = 4 (K = 13): windows inside the run, at its end,
 # past it; G as a complement; U with a round window; X; nested bounded operators; rewards.
 RULE_CASES = [
-    'P=? [ F (r<2 & ah=2 & out=2) ]', 'P=? [ F (r>=2 & r<=3 & ah=1 & out=2) ]',
-    'P=? [ F (2<=r & trust>=5) ]', 'P=? [ G !(ah=3) ]', 'P=? [ G (r<3 => fa<2) ]',
-    'P>=0.5 [ G !(ah=3) ]', 'P<0.2 [ G (r<=1 => ah!=1) ]', 'P=? [ F fa>=2 ]',
-    'P=? [ F<=7 ah=3 ]', 'P=? [ F[4,9] ah=1 ]', 'P=? [ F[11,40] trust>=4 ]',
-    'P=? [ F[12,20] trust>=4 ]', 'P=? [ F<8 works ]', 'P=? [ X ah=1 ]',
-    'P=? [ !(ah=1 & out=2) U (r>=1 & r<3 & ah=1 & out=2) ]', 'P=? [ ah!=3 U<=8 trust>=5 ]',
-    'P=? [ ah!=3 U trust>=6 ]', 'P=? [ F "end" & trust=3 ]', 'P=? [ F (r=N & fa=1) ]',
-    'P=? [ F (r<2 & trust>=4 & P>=0.3 [ F<=3 trust<=3 ]) ]',
-    'P=? [ G (!(r<3 & ph=3 & ah=1) | P<0.9 [ F<=2 ah=1 ]) ]', 'P=? [ F (r<2 & qc>0.5) ]',
-    'P=? [ F (r>N & trust=1) ]',
-    'R{"checks"}=? [ C<=7 ]', 'R{"checks"}=? [ C<=40 ]', 'R{"time"}=? [ F "end" ]',
-    'R{"errors"}=? [ F r>=2 ]', 'R{"checks"}=? [ I=6 ]', 'R{"checks"}=? [ I=20 ]',
-    'R{"trust_end"}=? [ F "end" ]', 'R{"trust_end"}=? [ C<=5 ]', 'R{"trust_end"}=? [ C<=30 ]',
-    'R{"fatigue_end"}=? [ I=12 ]', 'R{"fatigue_end"}=? [ I=7 ]', 'R{"trust"}=? [ C<=13 ]',
-    'R{"c_rate"}>=0.5 [ F "end" ]', 'R{"fatigue_end"}=? [ F r>=1 ]',
+    "P=? [ F (r<2 & ah=2 & out=2) ]",
+    "P=? [ F (r>=2 & r<=3 & ah=1 & out=2) ]",
+    "P=? [ F (2<=r & trust>=5) ]",
+    "P=? [ G !(ah=3) ]",
+    "P=? [ G (r<3 => fa<2) ]",
+    "P>=0.5 [ G !(ah=3) ]",
+    "P<0.2 [ G (r<=1 => ah!=1) ]",
+    "P=? [ F fa>=2 ]",
+    "P=? [ F<=7 ah=3 ]",
+    "P=? [ F[4,9] ah=1 ]",
+    "P=? [ F[11,40] trust>=4 ]",
+    "P=? [ F[12,20] trust>=4 ]",
+    "P=? [ F<8 works ]",
+    "P=? [ X ah=1 ]",
+    "P=? [ !(ah=1 & out=2) U (r>=1 & r<3 & ah=1 & out=2) ]",
+    "P=? [ ah!=3 U<=8 trust>=5 ]",
+    "P=? [ ah!=3 U trust>=6 ]",
+    'P=? [ F "end" & trust=3 ]',
+    "P=? [ F (r=N & fa=1) ]",
+    "P=? [ F (r<2 & trust>=4 & P>=0.3 [ F<=3 trust<=3 ]) ]",
+    "P=? [ G (!(r<3 & ph=3 & ah=1) | P<0.9 [ F<=2 ah=1 ]) ]",
+    "P=? [ F (r<2 & qc>0.5) ]",
+    "P=? [ F (r>N & trust=1) ]",
+    'R{"checks"}=? [ C<=7 ]',
+    'R{"checks"}=? [ C<=40 ]',
+    'R{"time"}=? [ F "end" ]',
+    'R{"errors"}=? [ F r>=2 ]',
+    'R{"checks"}=? [ I=6 ]',
+    'R{"checks"}=? [ I=20 ]',
+    'R{"trust_end"}=? [ F "end" ]',
+    'R{"trust_end"}=? [ C<=5 ]',
+    'R{"trust_end"}=? [ C<=30 ]',
+    'R{"fatigue_end"}=? [ I=12 ]',
+    'R{"fatigue_end"}=? [ I=7 ]',
+    'R{"trust"}=? [ C<=13 ]',
+    'R{"c_rate"}>=0.5 [ F "end" ]',
+    'R{"fatigue_end"}=? [ F r>=1 ]',
     # a reward to a target reached at one fixed step, its window ending before the end (issue 28)
-    'R{"time"}=? [ F r=2 ]', 'R{"errors"}=? [ F (r=1 | r=3) ]', 'R{"checks"}=? [ F r<=1 ]',
-    'R{"trust_end"}=? [ F r=N-1 ]', 'R{"fatigue_end"}=? [ F r=N ]',
+    'R{"time"}=? [ F r=2 ]',
+    'R{"errors"}=? [ F (r=1 | r=3) ]',
+    'R{"checks"}=? [ F r<=1 ]',
+    'R{"trust_end"}=? [ F r=N-1 ]',
+    'R{"fatigue_end"}=? [ F r=N ]',
 ]
 
 # Outside the fragment: checked on the full model (never a wrong compact answer).
 FULL_ONLY = [
-    'P=? [ F ("end" & task=0) ]', 'P=? [ F (r<2 | trust>=6) ]',
-    'P=? [ F (trust>=6 & F trust<3) ]', 'P=? [ F (r>=2 & P>=0.5 [ F trust<3 ]) ]',
-    'P=? [ F (r>=3 & P>=0.5 [ F<=9 trust<3 ]) ]', 'R{"checks"}=? [ F ah=3 ]', 'R{"time"}=? [ F (r=2 & trust>=4) ]',
-    'P=? [ F mod(r,2)=0 ]', 'P=? [ F nosuchvar=1 ]', 'P=? [ F "nolabel" ]',
-    'filter(max, P=? [ F trust=1 ], ph=1)', 'R{"checks"}=? [ F<=5 ah=3 ]',
-    'P=? [ F trust=1 ] & P>0 [ F trust=2 ]',
+    'P=? [ F ("end" & task=0) ]',
+    "P=? [ F (r<2 | trust>=6) ]",
+    "P=? [ F (trust>=6 & F trust<3) ]",
+    "P=? [ F (r>=2 & P>=0.5 [ F trust<3 ]) ]",
+    "P=? [ F (r>=3 & P>=0.5 [ F<=9 trust<3 ]) ]",
+    'R{"checks"}=? [ F ah=3 ]',
+    'R{"time"}=? [ F (r=2 & trust>=4) ]',
+    "P=? [ F mod(r,2)=0 ]",
+    "P=? [ F nosuchvar=1 ]",
+    'P=? [ F "nolabel" ]',
+    "filter(max, P=? [ F trust=1 ], ph=1)",
+    'R{"checks"}=? [ F<=5 ah=3 ]',
+    "P=? [ F trust=1 ] & P>0 [ F trust=2 ]",
 ]
 
 
@@ -148,8 +185,9 @@ def test_every_question_equals_the_full_model_exactly(tiny):
     assert len(qs) >= 10
     texts = [q.text for q in qs if plan(q.text, full.text, comp.text) is not None]
     assert len(texts) >= 10
-    _assert_equal_exactly(full, comp, texts, [{"x": 2, "p": stormpy.Rational("1/2")},
-                                              {"x": 0, "p": stormpy.Rational("7/10")}])
+    _assert_equal_exactly(
+        full, comp, texts, [{"x": 2, "p": stormpy.Rational("1/2")}, {"x": 0, "p": stormpy.Rational("7/10")}]
+    )
 
 
 def test_every_shipped_property_translates_at_the_paper_horizon():
@@ -179,38 +217,37 @@ def test_compact_equals_full_exactly(small, x):
 
 def test_every_path_reaches_end_at_exactly_step_k(small):
     full, _, k = small
-    before, at = _values(full.path, {"x": 2, "p": stormpy.Rational("1/2")},
-                         [f'P=? [ F<{k} "end" ]', f'P=? [ F<={k} "end" ]'], exact=True)
+    before, at = _values(
+        full.path, {"x": 2, "p": stormpy.Rational("1/2")}, [f'P=? [ F<{k} "end" ]', f'P=? [ F<={k} "end" ]'], exact=True
+    )
     assert before == 0 and at == 1
     assert k == 1 + 3 * 2
 
 
 def test_translation_rules():
     k = 301
-    model = ('const int N = 100;\nmodule m\n  trust : [1..7] init 1;\n  ph : [0..3] init 0;\n'
-             '  r : [0..N] init 0;\nendmodule\n'
-             'rewards "a"\n  ph=3 : 1;\nendrewards\nrewards "b"\n  ph=3 & r=2 : 1;\nendrewards\n'
-             'rewards "trust_end"\n  ph=3 & r=N-1 : trust;\nendrewards\n')
-    compact = model.replace("  r : [0..N] init 0;\n", "").replace(
-        "ph=3 & r=N-1 : trust", "ph=1 : trust")
+    model = (
+        "const int N = 100;\nmodule m\n  trust : [1..7] init 1;\n  ph : [0..3] init 0;\n"
+        "  r : [0..N] init 0;\nendmodule\n"
+        'rewards "a"\n  ph=3 : 1;\nendrewards\nrewards "b"\n  ph=3 & r=2 : 1;\nendrewards\n'
+        'rewards "trust_end"\n  ph=3 & r=N-1 : trust;\nendrewards\n'
+    )
+    compact = model.replace("  r : [0..N] init 0;\n", "").replace("ph=3 & r=N-1 : trust", "ph=1 : trust")
     assert translate('R{"a"}=? [ F "end" ]', k, model, compact) == 'R{"a"}=? [ C<=301 ]'
     assert translate('R{"a"}>=0.9 [ F "end" ]', k, model, compact) == 'R{"a"}>=0.9 [ C<=301 ]'
-    assert translate('R{"b"}=? [ F "end" ]', k, model, compact) is None   # uses the counter
-    assert translate('R{"trust_end"}=? [ F "end" ]', k, model, compact) == \
-        'R{"trust_end"}=? [ I=301 ]'
+    assert translate('R{"b"}=? [ F "end" ]', k, model, compact) is None  # uses the counter
+    assert translate('R{"trust_end"}=? [ F "end" ]', k, model, compact) == 'R{"trust_end"}=? [ I=301 ]'
     assert translate('R{"nope"}=? [ F "end" ]', k, model, compact) is None
-    assert translate('P=? [ F "end" & trust=3 ]', k, model, compact) == \
-        "P=? [ F[301,301] trust=3 ]"
-    assert translate('P>=0.8 [ F "end" & trust>=4 ]', k, model, compact) == \
-        "P>=0.8 [ F[301,301] trust>=4 ]"
+    assert translate('P=? [ F "end" & trust=3 ]', k, model, compact) == "P=? [ F[301,301] trust=3 ]"
+    assert translate('P>=0.8 [ F "end" & trust>=4 ]', k, model, compact) == "P>=0.8 [ F[301,301] trust>=4 ]"
     assert translate('P=? [ F "end" ]', k, model, compact) == "P=? [ F[301,301] true ]"
     assert translate('P=? [ F "end" & r=1 ]', k, model, compact) == "P=? [ F<=0 false ]"
-    assert translate('P=? [ F (r<10 & trust=1) ]', k, model, compact) == "P=? [ F<=30 trust=1 ]"
+    assert translate("P=? [ F (r<10 & trust=1) ]", k, model, compact) == "P=? [ F<=30 trust=1 ]"
     assert translate('P=? [ F "end" & "fail" ]', k, model, compact) is None
-    assert translate('P=? [ F trust=1 ]', k, model, compact) == "P=? [ F<=301 trust=1 ]"
-    g = plan('P=? [ G trust>=2 ]', model, compact)
+    assert translate("P=? [ F trust=1 ]", k, model, compact) == "P=? [ F<=301 trust=1 ]"
+    g = plan("P=? [ G trust>=2 ]", model, compact)
     assert g is not None and g.complement and g.text == "P=? [ F<=301 !(trust>=2) ]"
-    g = plan('P>=0.9 [ G trust>=2 ]', model, compact)
+    g = plan("P>=0.9 [ G trust>=2 ]", model, compact)
     assert g is not None and g.text == "P<=0.1 [ F<=301 !(trust>=2) ]"
 
 
@@ -219,8 +256,12 @@ def test_compact_equals_full_at_100_rounds(params, tmp_path):
     full_text = full_path.read_text()
     comp = render_model(build_tables(params, "high"), COMPACT, 0.5, tmp_path)
     comp.path.write_text(comp.text)
-    texts = ['R{"time"}=? [ F "end" ]', 'R{"trust_end"}=? [ F "end" ]',
-             'R{"fatigue_end"}=? [ F "end" ]', 'P=? [ F "end" & trust=7 ]']
+    texts = [
+        'R{"time"}=? [ F "end" ]',
+        'R{"trust_end"}=? [ F "end" ]',
+        'R{"fatigue_end"}=? [ F "end" ]',
+        'P=? [ F "end" & trust=7 ]',
+    ]
     texts += [q.text for q in read_properties(path=PROPERTIES / "questions.props")]
     plans = [plan(t, full_text, comp.text) for t in texts]
     a = _values(full_path, {"x": 2, "p": 0.5}, texts, exact=False)

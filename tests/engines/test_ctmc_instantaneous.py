@@ -18,8 +18,12 @@ from generator.engines.storm.ctmc import NOTE
 from generator.props.files import NamedProperty
 
 CORPUS = Path(__file__).resolve().parents[1] / "corpus"
-CASES = [("repair.sm", "downtime", {"lam": 2}), ("queue.sm", "queue", {}), ("queue.sm", "full", {}),
-         ("cell.sm", "busy", {})]
+CASES = [
+    ("repair.sm", "downtime", {"lam": 2}),
+    ("queue.sm", "queue", {}),
+    ("queue.sm", "full", {}),
+    ("cell.sm", "busy", {}),
+]
 TIMES = (0.1, 0.5, 1.0, 2.5, 10.0)
 
 
@@ -117,16 +121,25 @@ PRISM_CASES = [
     # PRISM's explicit engine takes ~50 s on its 65536 states (the prism tier, tests/conftest.py)
     pytest.param(PRISM_CORPUS / "ctmcs" / "peer2peer4_4.sm", ["R=? [ I=1.1 ]", "R=? [ I=0.3 ]"], {}),
     (PRISM_CORPUS / "ctmcs" / "ctmc_rewards.sm", [f'R{{"a"}}=? [ I={t} ]' for t in (0, 0.1, 0.5, 1, 3)], {}),
-    (PRISM_CORPUS / "ctmcs" / "ctmc_rewards2.sm", [f'R{{"{r}"}}=? [ I={t} ]' for r in ("r", "s", "s3") for t in (0.4, 2)], {}),
+    (
+        PRISM_CORPUS / "ctmcs" / "ctmc_rewards2.sm",
+        [f'R{{"{r}"}}=? [ I={t} ]' for r in ("r", "s", "s3") for t in (0.4, 2)],
+        {},
+    ),
     (PRISM_CORPUS / "ctmcs" / "deadlock_rewards.sm", [f'R{{"s"}}=? [ I={t} ]' for t in (0.3, 5, 40)], {}),
-    (CORPUS / "repair.sm", [f'R{{"{r}"}}=? [ I={t} ]' for r in ("downtime", "uptime") for t in (0.1, 1, 2.5, 10)], {"lam": 2}),
+    (
+        CORPUS / "repair.sm",
+        [f'R{{"{r}"}}=? [ I={t} ]' for r in ("downtime", "uptime") for t in (0.1, 1, 2.5, 10)],
+        {"lam": 2},
+    ),
     (CORPUS / "queue.sm", [f'R{{"{r}"}}=? [ I={t} ]' for r in ("queue", "full") for t in (0.5, 1.5, 10)], {}),
     (CORPUS / "cell.sm", [f'R{{"busy"}}=? [ I={t} ]' for t in (0.1, 1, 10)], {}),
 ]
 
 
-@pytest.mark.parametrize("model, texts, consts", PRISM_CASES,
-                         ids=[(c.values[0] if hasattr(c, "values") else c[0]).name for c in PRISM_CASES])
+@pytest.mark.parametrize(
+    "model, texts, consts", PRISM_CASES, ids=[(c.values[0] if hasattr(c, "values") else c[0]).name for c in PRISM_CASES]
+)
 def test_instantaneous_rewards_agree_with_prism(model: Path, texts: list[str], consts: dict[str, object]) -> None:
     from generator.engines.prism import PrismEngine
 
@@ -148,8 +161,12 @@ def test_peer2peer_is_prisms_value() -> None:
 
 
 def test_threshold_and_filter_forms_use_the_same_values() -> None:
-    texts = ['R{"s"}>=2.8 [ I=5 ]', 'R{"s"}<2.8 [ I=5 ]', 'filter(min, R{"s"}=? [ I=5 ], true)',
-             'R{"s"}=? [ I=5 ] > 2.83']
+    texts = [
+        'R{"s"}>=2.8 [ I=5 ]',
+        'R{"s"}<2.8 [ I=5 ]',
+        'filter(min, R{"s"}=? [ I=5 ], true)',
+        'R{"s"}=? [ I=5 ] > 2.83',
+    ]
     props = [NamedProperty(name=f"q{i}", text=t, line=i + 1) for i, t in enumerate(texts)]
     run = StormEngine().check(model=PRISM_CORPUS / "ctmcs" / "deadlock_rewards.sm", properties=props, constants={})
     assert [r.value for r in run.results[:2]] == [True, False]

@@ -87,8 +87,9 @@ def test_dtmc_closed_forms(engine: Engine) -> None:
 
 
 def test_dtmc_exact_fractions(engine: Engine) -> None:
-    run = engine.check(model=CORPUS / "chain3.pm", properties=props("chain3.props"), constants={"p": Fraction(1, 5)},
-                       exact=True)
+    run = engine.check(
+        model=CORPUS / "chain3.pm", properties=props("chain3.props"), constants={"p": Fraction(1, 5)}, exact=True
+    )
     r = by_name(run)
     assert r["steps"].kind == "exact" and Fraction(r["steps"].exact) == 30  # (1+p)/p^2 at p=1/5
     assert Fraction(r["moves"].exact) == 60
@@ -111,8 +112,11 @@ def test_sweep_returns_one_run_per_binding(engine: Engine) -> None:
 
 def test_property_file_constants_and_labels(engine: Engine) -> None:
     ps = props("chain3_decl.props", "chain3.pm")
-    runs = engine.check_sweep(model=CORPUS / "chain3.pm", properties=ps,
-                              bindings=[{"p": Fraction(1, 2), "T": 2}, {"p": Fraction(1, 2), "T": 3}])
+    runs = engine.check_sweep(
+        model=CORPUS / "chain3.pm",
+        properties=ps,
+        bindings=[{"p": Fraction(1, 2), "T": 2}, {"p": Fraction(1, 2), "T": 3}],
+    )
     assert [value(by_name(r)["bounded"]) for r in runs] == pytest.approx([0.25, 0.375], abs=1e-12)
     assert value(by_name(runs[0])["leave"]) == pytest.approx(0.5, abs=1e-12)
     assert by_name(runs[0])["prop3"].value is True
@@ -155,8 +159,10 @@ def test_pomdp_gives_bounds_not_the_mdp_relaxation(engine: Engine) -> None:
 
 def test_one_failing_property_keeps_the_others(engine: Engine) -> None:
     good = props("doors.props")[0]
-    hidden = replace(good, name="hidden", text='Pmax=? [ F door=1 ]')  # target not observable
-    run = engine.check(model=CORPUS / "doors.pomdp", properties=[good, hidden, replace(good, name="again")], constants={})
+    hidden = replace(good, name="hidden", text="Pmax=? [ F door=1 ]")  # target not observable
+    run = engine.check(
+        model=CORPUS / "doors.pomdp", properties=[good, hidden, replace(good, name="again")], constants={}
+    )
     r = by_name(run)
     assert r["hidden"].error is not None and r["hidden"].value is None
     assert value(r["win"]) == pytest.approx(0.85, abs=1e-6)
@@ -170,19 +176,26 @@ STORM = StormEngine()
 
 
 def test_storm_reports_sound_bounds_around_the_value() -> None:
-    r = by_name(STORM.check(model=CORPUS / "chain3.pm", properties=props("chain3.props"), constants={"p": 0.5}))["steps"]
+    r = by_name(STORM.check(model=CORPUS / "chain3.pm", properties=props("chain3.props"), constants={"p": 0.5}))[
+        "steps"
+    ]
     assert r.kind == "sound-bounds"
     assert r.lower <= 6.0 <= r.upper and r.upper - r.lower <= 1e-8  # precision 1e-10 (relative) by default
     loose = StormEngine(precision=None)  # Storm's own default precision 1e-6
-    r2 = by_name(loose.check(model=CORPUS / "chain3.pm", properties=props("chain3.props"), constants={"p": 0.5}))["steps"]
+    r2 = by_name(loose.check(model=CORPUS / "chain3.pm", properties=props("chain3.props"), constants={"p": 0.5}))[
+        "steps"
+    ]
     assert r2.lower <= 6.0 <= r2.upper and r2.upper - r2.lower > 1e-7
 
 
 def test_storm_exact_pomdp_and_mdp() -> None:
     r = by_name(STORM.check(model=CORPUS / "doors.pomdp", properties=props("doors.props"), constants={}, exact=True))
     assert r["win"].exact == "17/20" and r["lose"].exact == "3/20" and r["prize"].exact == "17/2"
-    m = by_name(STORM.check(model=CORPUS / "choice.nm", properties=props("choice.props"), constants={"q": Fraction(1, 2)},
-                            exact=True))
+    m = by_name(
+        STORM.check(
+            model=CORPUS / "choice.nm", properties=props("choice.props"), constants={"q": Fraction(1, 2)}, exact=True
+        )
+    )
     assert m["pmax2"].exact == "19/20" and m["rmax"].exact == "2"
 
 
@@ -208,7 +221,9 @@ def test_storm_ctmc_instantaneous_reward_bug_is_still_there_and_avoided() -> Non
     assert at_1 == pytest.approx(0.4 * (1 - math.exp(-5)), rel=1e-12)  # the hand formula in repair.sm
     if stormpy.info.storm_version() == "2.0.0":
         assert raw == pytest.approx(at_2, rel=1e-9) and abs(raw - at_1) > 1e-3
-    r = by_name(STORM.check(model=CORPUS / "repair.sm", properties=props("repair.props"), constants={"lam": 2}))["prop4"]
+    r = by_name(STORM.check(model=CORPUS / "repair.sm", properties=props("repair.props"), constants={"lam": 2}))[
+        "prop4"
+    ]
     assert r.value == pytest.approx(at_1, rel=1e-9)
 
 
@@ -219,8 +234,9 @@ def _eval_rf(text: str, p: Fraction) -> Fraction:
 
 
 def test_storm_parametric_rational_functions() -> None:
-    run = STORM.check_parametric(model=CORPUS / "chain3.pm", properties=props("chain3.props")[:4], constants={},
-                                 parameters=["p"])
+    run = STORM.check_parametric(
+        model=CORPUS / "chain3.pm", properties=props("chain3.props")[:4], constants={}, parameters=["p"]
+    )
     r = by_name(run)
     assert all(r[n].kind == "parametric" and r[n].exact for n in ("reach", "steps", "moves"))
     assert r["within3"].unsupported  # Storm has no parametric bounded until
@@ -229,13 +245,16 @@ def test_storm_parametric_rational_functions() -> None:
         assert _eval_rf(r["moves"].exact, pv) == 2 * (1 + pv) / pv**2
         assert _eval_rf(r["reach"].exact, pv) == 1
     with pytest.raises(EngineError, match="not an undefined constant"):
-        STORM.check_parametric(model=CORPUS / "chain3.pm", properties=props("chain3.props")[:1], constants={},
-                               parameters=["s"])
+        STORM.check_parametric(
+            model=CORPUS / "chain3.pm", properties=props("chain3.props")[:1], constants={}, parameters=["s"]
+        )
 
 
 def test_storm_errors_name_the_file() -> None:
     with pytest.raises(EngineError, match=r"bad_syntax\.pm:5:34: expecting"):
-        STORM.check(model=CORPUS.parent / "corpus_bad" / "bad_syntax.pm", properties=props("chain3.props"), constants={})
+        STORM.check(
+            model=CORPUS.parent / "corpus_bad" / "bad_syntax.pm", properties=props("chain3.props"), constants={}
+        )
     with pytest.raises(EngineError, match=r"undefined constant p \(double\).*--const p="):
         STORM.check(model=CORPUS / "chain3.pm", properties=props("chain3.props"), constants={})
     with pytest.raises(EngineError, match=r"unknown constant 'M'"):
@@ -246,10 +265,14 @@ def test_storm_errors_name_the_file() -> None:
 
 def test_storm_unknown_label_and_reward_are_per_property_errors() -> None:
     base = props("chain3.props")[0]
-    ps = [base, replace(base, name="lab", text='P=? [ F "nolabel" ]'), replace(base, name="rew", text='R{"nope"}=? [ F "goal" ]')]
+    ps = [
+        base,
+        replace(base, name="lab", text='P=? [ F "nolabel" ]'),
+        replace(base, name="rew", text='R{"nope"}=? [ F "goal" ]'),
+    ]
     r = by_name(STORM.check(model=CORPUS / "chain3.pm", properties=ps, constants={"p": 0.5}))
     assert value(r["reach"]) == pytest.approx(1.0)
-    assert r["lab"].error.startswith('Undeclared label (""nolabel""')   # PRISM's words
+    assert r["lab"].error.startswith('Undeclared label (""nolabel""')  # PRISM's words
     assert 'unknown reward structure "nope"' in r["rew"].error
 
 
@@ -266,7 +289,10 @@ def test_storm_multiple_initial_states_need_a_filter(tmp_path: Path) -> None:
     model = tmp_path / "two_init.pm"
     model.write_text("dtmc\nmodule m\n  s : [0..1];\n  [] true -> true;\nendmodule\ninit true endinit\n")
     base = props("chain3.props")[0]
-    ps = [replace(base, name="plain", text="P=? [ F s=1 ]"), replace(base, name="filtered", text="filter(max, P=? [ F s=1 ], true)")]
+    ps = [
+        replace(base, name="plain", text="P=? [ F s=1 ]"),
+        replace(base, name="filtered", text="filter(max, P=? [ F s=1 ], true)"),
+    ]
     r = by_name(STORM.check(model=model, properties=ps, constants={}))
     assert "2 initial states" in r["plain"].error
     assert value(r["filtered"]) == pytest.approx(1.0)
@@ -278,7 +304,8 @@ def test_storm_multiple_initial_states_need_a_filter(tmp_path: Path) -> None:
 def _fake_prism(tmp_path: Path, *, stdout_file: Path, csv_file: Path | None, rc: int = 0, sleep: float = 0.0) -> Path:
     log = tmp_path / "argv.txt"
     script = tmp_path / "prism"
-    script.write_text(textwrap.dedent(f"""\
+    script.write_text(
+        textwrap.dedent(f"""\
         #!{sys.executable}
         import shutil, sys, time
         args = sys.argv[1:]
@@ -286,16 +313,19 @@ def _fake_prism(tmp_path: Path, *, stdout_file: Path, csv_file: Path | None, rc:
             print("PRISM version 4.10.2-dev"); sys.exit(0)
         open({str(log)!r}, "w").write("\\n".join(args))
         time.sleep({sleep})
-        if {str(csv_file) if csv_file else ''!r} and "-exportresults" in args:
-            shutil.copy({str(csv_file) if csv_file else ''!r}, args[args.index("-exportresults") + 1].rsplit(":", 1)[0])
+        if {str(csv_file) if csv_file else ""!r} and "-exportresults" in args:
+            shutil.copy({str(csv_file) if csv_file else ""!r}, args[args.index("-exportresults") + 1].rsplit(":", 1)[0])
         sys.stdout.write(open({str(stdout_file)!r}).read())
         sys.exit({rc})
-        """))
+        """)
+    )
     script.chmod(0o755)
     return script
 
 
-needs_samples = pytest.mark.skipif(not SAMPLES.is_dir(), reason=f"{SAMPLES} not present (CI keeps shared/ beside the clone)")
+needs_samples = pytest.mark.skipif(
+    not SAMPLES.is_dir(), reason=f"{SAMPLES} not present (CI keeps shared/ beside the clone)"
+)
 
 
 @needs_samples
@@ -304,7 +334,9 @@ def test_prism_engine_runs_one_jvm_and_maps_csv_and_stdout(tmp_path: Path) -> No
     eng = PrismEngine(executable=str(exe))
     assert eng.available() and eng.version() == "PRISM 4.10.2-dev"
     ps = read_properties(path=SAMPLES / "models" / "chain.pctl")
-    runs = eng.check_sweep(model=SAMPLES / "models" / "chain.pm", properties=ps, bindings=[{"N": n} for n in range(1, 6)])
+    runs = eng.check_sweep(
+        model=SAMPLES / "models" / "chain.pm", properties=ps, bindings=[{"N": n} for n in range(1, 6)]
+    )
     argv = (tmp_path / "argv.txt").read_text().splitlines()
     assert argv[argv.index("-const") + 1] == "N=1:5"
     assert argv[argv.index("-epsilon") + 1] == "1e-10" and int(argv[argv.index("-maxiters") + 1]) >= 100_000
@@ -325,11 +357,14 @@ def test_prism_engine_errors_carry_command_and_output(tmp_path: Path) -> None:
     ps = read_properties(path=SAMPLES / "models" / "chain.pctl")
     with pytest.raises(PrismRunError, match='exit 1.*Undefined constant "N"') as info:
         PrismEngine(executable=str(exe)).check(model=SAMPLES / "models" / "chain.pm", properties=ps, constants={})
-    assert info.value.returncode == 1 and "Undefined constant" in info.value.stdout and info.value.command[0] == str(exe)
+    assert (
+        info.value.returncode == 1 and "Undefined constant" in info.value.stdout and info.value.command[0] == str(exe)
+    )
     # past its budget (n properties x budget) the call is killed: every property timed out
     slow = _fake_prism(tmp_path, stdout_file=SAMPLES / "01_dtmc_N3.stdout.txt", csv_file=None, sleep=30)
     run = PrismEngine(executable=str(slow), budget=0.1).check(
-        model=SAMPLES / "models" / "chain.pm", properties=ps, constants={"N": 3})
+        model=SAMPLES / "models" / "chain.pm", properties=ps, constants={"N": 3}
+    )
     assert [r.timed_out for r in run.results] == [True] * len(ps)
     assert all(r.value is None and "timed out" in (r.error or "") for r in run.results)
 
@@ -370,17 +405,28 @@ class _Shifted:
     def version(self) -> str:
         return "shifted 0"
 
-    def check(self, *, model: Path, properties: Sequence[NamedProperty], constants: Mapping[str, object],
-              exact: bool = False) -> CheckRun:
+    def check(
+        self, *, model: Path, properties: Sequence[NamedProperty], constants: Mapping[str, object], exact: bool = False
+    ) -> CheckRun:
         return self.check_sweep(model=model, properties=properties, bindings=[constants], exact=exact)[0]
 
-    def check_sweep(self, *, model: Path, properties: Sequence[NamedProperty], bindings: Sequence[Mapping[str, object]],
-                    exact: bool = False) -> list[CheckRun]:
+    def check_sweep(
+        self,
+        *,
+        model: Path,
+        properties: Sequence[NamedProperty],
+        bindings: Sequence[Mapping[str, object]],
+        exact: bool = False,
+    ) -> list[CheckRun]:
         runs = STORM.check_sweep(model=model, properties=properties, bindings=bindings, exact=exact)
         out = []
         for run in runs:
-            res = tuple(replace(r, value=r.value * (1 + self.factor), lower=None, upper=None, kind="numeric")
-                        if isinstance(r.value, float) else r for r in run.results)
+            res = tuple(
+                replace(r, value=r.value * (1 + self.factor), lower=None, upper=None, kind="numeric")
+                if isinstance(r.value, float)
+                else r
+                for r in run.results
+            )
             out.append(replace(run, engine=self.name, results=res))
         return out
 
@@ -398,8 +444,17 @@ def test_cross_check_agrees_within_tolerance_and_names_mismatches() -> None:
 
 def test_compare_results_rules() -> None:
     def res(**kw: object) -> PropertyResult:
-        base = dict(name="x", text="P=? [F a]", value=None, exact=None, lower=None, upper=None, kind="numeric",
-                    error=None, seconds=0.0)
+        base = dict(
+            name="x",
+            text="P=? [F a]",
+            value=None,
+            exact=None,
+            lower=None,
+            upper=None,
+            kind="numeric",
+            error=None,
+            seconds=0.0,
+        )
         base.update(kw)
         return PropertyResult(**base)  # type: ignore[arg-type]
 
@@ -422,15 +477,19 @@ def test_compare_results_rules() -> None:
     assert status(res(error="boom"), res(value=1.0)) == "mismatch"
     assert status(res(value=1.0), res(value=None)) == "mismatch"
     # ... unless it declares the query unsupported (counted and reported, see CrossCheckOutcome)
-    assert status(res(value=1.0), res(error="UNSUPPORTED: PRISM: Bounded until operator not supported")) == "unsupported"
+    assert (
+        status(res(value=1.0), res(error="UNSUPPORTED: PRISM: Bounded until operator not supported")) == "unsupported"
+    )
     assert status(res(error="a"), res(error="b")) == "both-error"
 
 
 def test_cross_check_storm_against_prism_on_the_corpus() -> None:
     prism = require(PrismEngine())
-    for model, pfile, binding in (("chain3.pm", "chain3.props", {"p": Fraction(1, 2)}),
-                                  ("choice.nm", "choice.props", {"q": Fraction(1, 2)}),
-                                  ("doors.pomdp", "doors.props", {})):
+    for model, pfile, binding in (
+        ("chain3.pm", "chain3.props", {"p": Fraction(1, 2)}),
+        ("choice.nm", "choice.props", {"q": Fraction(1, 2)}),
+        ("doors.pomdp", "doors.props", {}),
+    ):
         cross_check(engines=[STORM, prism], model=CORPUS / model, properties=props(pfile), bindings=[binding])
 
 
@@ -438,8 +497,22 @@ def test_get_engine_names() -> None:
     assert isinstance(get_engine("storm"), StormEngine) and isinstance(get_engine("prism"), PrismEngine)
     with pytest.raises(ValueError):
         get_engine("mcsta")
-    assert format_result(PropertyResult(name="a", text="t", value=None, exact=None, lower=0.1, upper=0.2,
-                                        kind="pomdp-bounds", error=None, seconds=0.0)) == "[0.1, 0.2]"
+    assert (
+        format_result(
+            PropertyResult(
+                name="a",
+                text="t",
+                value=None,
+                exact=None,
+                lower=0.1,
+                upper=0.2,
+                kind="pomdp-bounds",
+                error=None,
+                seconds=0.0,
+            )
+        )
+        == "[0.1, 0.2]"
+    )
 
 
 def test_prism_property_file_keeps_only_used_declarations(tmp_path: Path) -> None:
@@ -448,7 +521,9 @@ def test_prism_property_file_keeps_only_used_declarations(tmp_path: Path) -> Non
     bounded, leave, half = props("chain3_decl.props")
     out = tmp_path / "p.props"
     write_property_file(out, [leave])
-    assert out.read_text() == 'label "start" = s=0;\n"leave": P=? [ X !"start" ]\n'  # T is unused: PRISM would demand it
+    assert (
+        out.read_text() == 'label "start" = s=0;\n"leave": P=? [ X !"start" ]\n'
+    )  # T is unused: PRISM would demand it
     write_property_file(out, [half])
     assert out.read_text() == 'const double half = 1/2;\nlabel "start" = s=0;\nP>=half [ X !"start" ]\n'
     write_property_file(out, [bounded])
@@ -490,9 +565,14 @@ def test_pomdp_discretisation_refines_into_prisms_interval() -> None:
     props = read_properties(path=corpus / "3x3grid.prism.props")
     model = corpus / "3x3grid.prism"
     coarse = StormEngine(pomdp_max_beliefs=3).check(model=model, properties=props, constants={}).results[0]
-    fine = StormEngine(pomdp_max_beliefs=3, pomdp_max_resolution=16).check(model=model, properties=props,
-                                                                          constants={}).results[0]
+    fine = (
+        StormEngine(pomdp_max_beliefs=3, pomdp_max_resolution=16)
+        .check(model=model, properties=props, constants={})
+        .results[0]
+    )
     full = StormEngine().check(model=model, properties=props, constants={}).results[0]
     assert coarse.lower == pytest.approx(2.25) and coarse.lower < 2.8496094277343733
-    assert fine.lower == pytest.approx(2.8496094277343733, rel=1e-5) and "resolution 16" in (fine.note or "")  # RESULT tol
+    assert fine.lower == pytest.approx(2.8496094277343733, rel=1e-5) and "resolution 16" in (
+        fine.note or ""
+    )  # RESULT tol
     assert full.lower == full.upper == pytest.approx(2.875, rel=1e-12)

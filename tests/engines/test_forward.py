@@ -58,8 +58,16 @@ def _run(tmp: Path, engine: str, fatigue: str, exact: bool = False) -> dict[tupl
     props = tmp / "forward.props"
     props.write_text(PROPS)
     f = tmp / f"{engine}_{fatigue}.toml"
-    f.write_text(SWEEP.format(name=f"{engine}_{fatigue}", engine=engine, params=DEFAULT_PARAMS,
-                              props=props, fatigue=fatigue, exact=str(exact).lower()))
+    f.write_text(
+        SWEEP.format(
+            name=f"{engine}_{fatigue}",
+            engine=engine,
+            params=DEFAULT_PARAMS,
+            props=props,
+            fatigue=fatigue,
+            exact=str(exact).lower(),
+        )
+    )
     out = {}
     for rec in run_sweep(load_sweep(f), results=tmp / "res", jobs=1, progress=False):
         assert rec.ok, rec.error
@@ -92,24 +100,26 @@ def test_forward_gives_storms_values(tmp_path, fatigue):
 
 def test_exact_sweeps_are_unsupported(tmp_path):
     fwd = _run(tmp_path, "forward", "levels", exact=True)
-    assert all(r.error is not None and "exact" in r.error and r.error.startswith(UNSUPPORTED)
-               for r in fwd.values())
+    assert all(r.error is not None and "exact" in r.error and r.error.startswith(UNSUPPORTED) for r in fwd.values())
 
 
 def test_a_bound_at_the_value_is_not_decided_in_floating_point(params):
     # at 1 round, no-trust: accuracy = P(correct) of the one round, a number we bound at
     # itself; Storm decides that exactly, floating point must not guess
-    from generator.engines.forward import forward_properties   # the pure function under test
+    from generator.engines.forward import forward_properties  # the pure function under test
     from generator.model.evaluate import evaluate
     from generator.model.game import build_tables
     from generator.model.strategies import strategy
     from generator.props.files import NamedProperty
+
     tables = build_tables(params.replace("game.rounds", 1), "high")
     ev = evaluate(tables, strategy(tables, "no-trust", 0.5), task_mix=0.5)
     acc = ev.values["accuracy"]
     assert type(acc) is float
-    props = [NamedProperty("at", f'R{{"c_rate"}}>={acc!r} [ F "end" ]', 1),
-             NamedProperty("below", f'R{{"c_rate"}}>={acc - 1e-6!r} [ F "end" ]', 2)]
+    props = [
+        NamedProperty("at", f'R{{"c_rate"}}>={acc!r} [ F "end" ]', 1),
+        NamedProperty("below", f'R{{"c_rate"}}>={acc - 1e-6!r} [ F "end" ]', 2),
+    ]
     at, below = forward_properties(ev, props, 0.0)
     assert at.error is not None and at.error.startswith(UNSUPPORTED) and "too close" in at.error
     assert below.error is None and below.value is True

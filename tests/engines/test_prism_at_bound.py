@@ -13,8 +13,7 @@ from generator.engines.prism import PrismEngine
 from generator.engines.prism.at_bound import COMPANION_NAME, companions, trivial
 from generator.props.files import NamedProperty
 
-needs_prism = pytest.mark.skipif(not PrismEngine().available(),
-                                 reason="PRISM not installed (set PRISM=)")
+needs_prism = pytest.mark.skipif(not PrismEngine().available(), reason="PRISM not installed (set PRISM=)")
 
 # from s=0: 0.1 and 0.2 into "t", 0.7 away; P(F "t") = 3/10 exactly
 DTMC = """dtmc
@@ -26,8 +25,7 @@ endmodule
 label "t" = s=1 | s=2;
 """
 # action a as the DTMC, action b into "t" for sure: Pmin(F "t") = 3/10, Pmax = 1
-MDP = DTMC.replace("dtmc", "mdp").replace("[] s=0", "[a] s=0").replace(
-    "  [] s>0", "  [b] s=0 -> 1:(s'=1);\n  [] s>0")
+MDP = DTMC.replace("dtmc", "mdp").replace("[] s=0", "[a] s=0").replace("  [] s>0", "  [b] s=0 -> 1:(s'=1);\n  [] s>0")
 
 
 def _props(texts):
@@ -41,32 +39,43 @@ def _check(tmp_path, text, texts):
 
 
 def test_companions_are_the_value_forms_with_prisms_meaning_on_an_mdp():
-    props = _props(['P<=0.3 [ F "t" ]', 'R{"r"}>2 [ C<=4 ]', 'P=? [ F "t" ]', 'P>=p [ F "t" ]',
-                    'Pmax<0.5 [ F "t" ]'])
+    props = _props(['P<=0.3 [ F "t" ]', 'R{"r"}>2 [ C<=4 ]', 'P=? [ F "t" ]', 'P>=p [ F "t" ]', 'Pmax<0.5 [ F "t" ]'])
     dtmc = companions(props, "DTMC")
     assert [(c.index, c.bound, c.value.text) for c in dtmc] == [
-        (0, 0.3, 'P=? [ F "t" ]'), (1, 2.0, 'R{"r"}=? [ C<=4 ]'), (4, 0.5, 'Pmax=? [ F "t" ]')]
+        (0, 0.3, 'P=? [ F "t" ]'),
+        (1, 2.0, 'R{"r"}=? [ C<=4 ]'),
+        (4, 0.5, 'Pmax=? [ F "t" ]'),
+    ]
     assert all(c.value.named and c.value.name == COMPANION_NAME.format(c.index) for c in dtmc)
     # a bound without min/max on an MDP holds for every scheduler: Pmax for <=, Rmin for >
     mdp = companions(props, "MDP")
-    assert [c.value.text for c in mdp] == ['Pmax=? [ F "t" ]', 'R{"r"}min=? [ C<=4 ]',
-                                           'Pmax=? [ F "t" ]']
+    assert [c.value.text for c in mdp] == ['Pmax=? [ F "t" ]', 'R{"r"}min=? [ C<=4 ]', 'Pmax=? [ F "t" ]']
     assert companions(props, "POMDP") == []
 
 
 def test_bounds_prism_decides_without_a_float_get_no_companion():
     """P>=1 / P<=0 on an unbounded path: PRISM's prob0/prob1 precomputation decides them;
     P>=0, P<=1, P<0, P>1 hold or fail whatever the value. A step bound keeps the guard."""
-    texts = ['P>=1 [ F "t" ]', 'P<=0 [ "a" U "t" ]', 'P>=1 [ F<=5 "t" ]', 'P>=0 [ F<=5 "t" ]',
-             'P>1 [ X "t" ]', 'P<0 [ F "t" ]', 'P<=1 [ G "t" ]', 'P>0.5 [ G "t" ]']
+    texts = [
+        'P>=1 [ F "t" ]',
+        'P<=0 [ "a" U "t" ]',
+        'P>=1 [ F<=5 "t" ]',
+        'P>=0 [ F<=5 "t" ]',
+        'P>1 [ X "t" ]',
+        'P<0 [ F "t" ]',
+        'P<=1 [ G "t" ]',
+        'P>0.5 [ G "t" ]',
+    ]
     assert [c.index for c in companions(_props(texts), "DTMC")] == [2, 7]
     assert [trivial(t) for t in texts] == [None, None, None, True, False, False, True, None]
-    assert trivial('R{"r"}>=0 [ C<=3 ]') is None          # a reward is not bounded by 1
+    assert trivial('R{"r"}>=0 [ C<=3 ]') is None  # a reward is not bounded by 1
 
 
 def test_a_companion_never_takes_a_users_name():
-    props = [NamedProperty(name=COMPANION_NAME.format(1), text='P=? [ F "t" ]', line=1),
-             NamedProperty(name="q", text='P<=0.3 [ F "t" ]', line=2)]
+    props = [
+        NamedProperty(name=COMPANION_NAME.format(1), text='P=? [ F "t" ]', line=1),
+        NamedProperty(name="q", text='P<=0.3 [ F "t" ]', line=2),
+    ]
     (c,) = companions(props, "DTMC")
     assert c.index == 1 and c.value.name not in {p.name for p in props}
 
@@ -75,11 +84,11 @@ def test_a_companion_never_takes_a_users_name():
 def test_a_verdict_at_the_bound_is_decided_exactly(tmp_path):
     texts = ['P=? [ F "t" ]', 'P<=0.3 [ F "t" ]', 'P>0.3 [ F "t" ]', 'P>0.31 [ F "t" ]']
     value, le, gt, clear = _check(tmp_path, DTMC, texts)
-    assert value.value == 0.30000000000000004          # PRISM's float, the reproduction
-    assert (le.value, le.kind) == (True, "exact")        # 3/10 <= 0.3, float said false
-    assert (gt.value, gt.kind) == (False, "exact")       # 3/10 > 0.3 is false
+    assert value.value == 0.30000000000000004  # PRISM's float, the reproduction
+    assert (le.value, le.kind) == (True, "exact")  # 3/10 <= 0.3, float said false
+    assert (gt.value, gt.kind) == (False, "exact")  # 3/10 > 0.3 is false
     assert "decided by PRISM's exact engine" in le.note
-    assert (clear.value, clear.kind, clear.note) == (False, "numeric", None)   # far from it
+    assert (clear.value, clear.kind, clear.note) == (False, "numeric", None)  # far from it
     assert [r.name for r in (value, le, gt, clear)] == ["q0", "q1", "q2", "q3"]
 
 
@@ -111,6 +120,6 @@ module m
   [] x>0 -> true;
 endmodule
 """.format(succ=" + ".join(f"0.1:(x'={i})" for i in range(1, 11)))
-    gt, le = _check(tmp_path, tenths, ['P>1 [ F<2 x>=1 ]', 'P<=1 [ F<2 x>=1 ]'])
+    gt, le = _check(tmp_path, tenths, ["P>1 [ F<2 x>=1 ]", "P<=1 [ F<2 x>=1 ]"])
     assert (gt.value, gt.kind, le.value, le.kind) == (False, "exact", True, "exact")
     assert "lies in [0, 1]" in gt.note

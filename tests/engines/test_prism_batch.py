@@ -19,12 +19,29 @@ PROPS = (NamedProperty(name="reach", text='P=? [ F "goal" ]', line=1),)
 
 
 def _run(constants, value, timed_out=False):
-    r = PropertyResult(name="reach", text=PROPS[0].text, value=value, exact=None, lower=None,
-                       upper=None, kind="numeric", error="timed out" if timed_out else None,
-                       seconds=0.0, timed_out=timed_out)
-    return CheckRun(engine="prism", engine_version="PRISM 4.10.2-dev (fake)", constants=dict(constants),
-                    states=3, transitions=5, choices=None, observations=None, build_seconds=0.0,
-                    results=(r,))
+    r = PropertyResult(
+        name="reach",
+        text=PROPS[0].text,
+        value=value,
+        exact=None,
+        lower=None,
+        upper=None,
+        kind="numeric",
+        error="timed out" if timed_out else None,
+        seconds=0.0,
+        timed_out=timed_out,
+    )
+    return CheckRun(
+        engine="prism",
+        engine_version="PRISM 4.10.2-dev (fake)",
+        constants=dict(constants),
+        states=3,
+        transitions=5,
+        choices=None,
+        observations=None,
+        build_seconds=0.0,
+        results=(r,),
+    )
 
 
 @dataclasses.dataclass(frozen=True)
@@ -41,7 +58,7 @@ class CountingPrism(PrismEngine):
 
 @pytest.fixture
 def model(tmp_path, fake_prism):
-    fake_prism({"*": "0.5"})          # PrismEngine().version() asks the stand-in
+    fake_prism({"*": "0.5"})  # PrismEngine().version() asks the stand-in
     m = tmp_path / "m.pm"
     m.write_text("dtmc\nconst int x;\nmodule m s:[0..1] init 0; [] s=0 -> (s'=1); endmodule\n")
     return m
@@ -57,28 +74,31 @@ def test_one_call_for_all_bindings_then_answers_from_the_store(tmp_path, model, 
     # one is not stored (a batch may take longer than one point may)
     assert prefetch(folder, model, PROPS, bindings, engine=counting) == 3
     assert counting.calls == [bindings]
-    assert prefetch(folder, model, PROPS, bindings, engine=counting) == 0   # nothing left to run
+    assert prefetch(folder, model, PROPS, bindings, engine=counting) == 0  # nothing left to run
     assert len(counting.calls) == 2 and counting.calls[1] == [{"x": 9}]
 
     asked = []
-    monkeypatch.setattr(PrismEngine, "check_sweep",
-                        lambda self, **kw: asked.append(kw["bindings"]) or [_run(kw["bindings"][0], -1.0)])
+    monkeypatch.setattr(
+        PrismEngine, "check_sweep", lambda self, **kw: asked.append(kw["bindings"]) or [_run(kw["bindings"][0], -1.0)]
+    )
     monkeypatch.setenv(BATCH_ENV, str(folder))
     sweep_prism = PrefetchedPrismEngine()
     assert sweep_prism.check(model=model, properties=PROPS, constants={"x": 1}).results[0].value == 0.1
     assert asked == []
     # not in the store: PRISM runs as before
-    for kw in ({"constants": {"x": 3}},
-               {"constants": {"x": 1}, "properties": (dataclasses.replace(PROPS[0], text='P=? [ F s=1 ]'),)},
-               {"constants": {"x": 9}}):
+    for kw in (
+        {"constants": {"x": 3}},
+        {"constants": {"x": 1}, "properties": (dataclasses.replace(PROPS[0], text="P=? [ F s=1 ]"),)},
+        {"constants": {"x": 9}},
+    ):
         got = sweep_prism.check(model=model, properties=kw.get("properties", PROPS), constants=kw["constants"])
         assert got.results[0].value == -1.0
-    other = dataclasses.replace(sweep_prism, epsilon=1e-6)           # other settings: other runs
+    other = dataclasses.replace(sweep_prism, epsilon=1e-6)  # other settings: other runs
     assert other.check(model=model, properties=PROPS, constants={"x": 1}).results[0].value == -1.0
-    model.write_text(model.read_text() + "\n")                      # another model text
+    model.write_text(model.read_text() + "\n")  # another model text
     assert sweep_prism.check(model=model, properties=PROPS, constants={"x": 1}).results[0].value == -1.0
     assert len(asked) == 5
-    monkeypatch.delenv(BATCH_ENV)                                   # outside verify: PRISM
+    monkeypatch.delenv(BATCH_ENV)  # outside verify: PRISM
     assert sweep_prism.check(model=model, properties=PROPS, constants={"x": 2}).results[0].value == -1.0
 
 
@@ -94,11 +114,11 @@ def test_verify_asks_prism_once_per_model_file(tmp_path, monkeypatch):
     if not real.available():
         pytest.skip(real.unavailable_reason())
     sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "pipeline"))
-    import test_verify_prism as vp       # its 2-point sweep, properties and requirement
+    import test_verify_prism as vp  # its 2-point sweep, properties and requirement
 
     log = tmp_path / "calls.txt"
     wrapper = tmp_path / "prism"
-    wrapper.write_text(f"#!/bin/sh\necho \"$@\" >> {log}\nexec {real._resolve()} \"$@\"\n")
+    wrapper.write_text(f'#!/bin/sh\necho "$@" >> {log}\nexec {real._resolve()} "$@"\n')
     wrapper.chmod(0o755)
     monkeypatch.setenv("PRISM", str(wrapper))
     res = vp._verify(tmp_path / "v", prism_cross_check=True)
@@ -106,8 +126,9 @@ def test_verify_asks_prism_once_per_model_file(tmp_path, monkeypatch):
     calls = [line for line in log.read_text().splitlines() if line != "-version"]
     assert len(calls) == 1 and "-const x=0:2:2,p=0.5" in calls[0], calls
     spec = load_sweep(tmp_path / "v" / "xcheck.toml")
-    spec = dataclasses.replace(spec, engine="prism",
-                               property_files=spec.property_files + (tmp_path / "v" / "req.props",))
+    spec = dataclasses.replace(
+        spec, engine="prism", property_files=spec.property_files + (tmp_path / "v" / "req.props",)
+    )
     alone = run_sweep(spec, results=tmp_path / "alone", jobs=1, progress=False, force=True)
     for rec, one in zip(res.records, alone):
         got = {r.name: r.value for r in rec.runs[1].results}

@@ -25,8 +25,9 @@ def _props(*names: str):
 
 def test_a_property_that_makes_prism_exit_1_is_its_own_error(fake_prism):
     fake_prism({"a": "0.25", "bad": f"FATAL: {SYNTAX}", "c": "0.375"})
-    run = PrismEngine().check(model=CORPUS / "chain3.pm", properties=_props("a", "bad", "c"),
-                              constants={"p": Fraction(1, 2)})
+    run = PrismEngine().check(
+        model=CORPUS / "chain3.pm", properties=_props("a", "bad", "c"), constants={"p": Fraction(1, 2)}
+    )
     r = {x.name: x for x in run.results}
     assert (r["a"].value, r["c"].value) == (0.25, 0.375)
     assert r["bad"].value is None and r["bad"].error == SYNTAX
@@ -34,7 +35,7 @@ def test_a_property_that_makes_prism_exit_1_is_its_own_error(fake_prism):
 
 
 def test_a_failure_every_property_shares_is_the_runs_error(fake_prism):
-    fake_prism({"*": "FATAL: Undefined constant \"q\" must be defined"})
+    fake_prism({"*": 'FATAL: Undefined constant "q" must be defined'})
     with pytest.raises(PrismRunError, match='exit 1.*Undefined constant "q"') as info:
         PrismEngine().check(model=CORPUS / "chain3.pm", properties=_props("a", "b"), constants={"p": 0.5})
     assert info.value.returncode == 1 and info.value.command and "Undefined constant" in info.value.stdout

@@ -78,12 +78,31 @@ def chain_props() -> list:
 # --- every sample ------------------------------------------------------------------------------
 
 COVERED = {
-    "01_dtmc_N3.stdout.txt", "02_sweep_csv.stdout.txt", "02_sweep.csv", "03_sweep_default.stdout.txt", "03_sweep.txt",
-    "04_sweep_single_prop_csv.stdout.txt", "04_sweep_prop4.csv", "05_sweep2d_csv.stdout.txt", "05_sweep2d.csv",
-    "06_sweep2d_matrix.stdout.txt", "06_sweep2d_matrix.csv", "07_sweep_dataframe.stdout.txt", "07_sweep_dataframe.csv",
-    "08_sweep_comment.stdout.txt", "08_sweep_comment.txt", "09_pomdp.stdout.txt", "09_pomdp.csv",
-    "10_pomdp_errors.stdout.txt", "10_pomdp_errors.csv", "11_sim_ci.stdout.txt", "12_sim_sprt.stdout.txt",
-    "13_sim_apmc.stdout.txt", "14_exact.stdout.txt", "14_exact.csv", "15_walk2d_sparse.stdout.txt",
+    "01_dtmc_N3.stdout.txt",
+    "02_sweep_csv.stdout.txt",
+    "02_sweep.csv",
+    "03_sweep_default.stdout.txt",
+    "03_sweep.txt",
+    "04_sweep_single_prop_csv.stdout.txt",
+    "04_sweep_prop4.csv",
+    "05_sweep2d_csv.stdout.txt",
+    "05_sweep2d.csv",
+    "06_sweep2d_matrix.stdout.txt",
+    "06_sweep2d_matrix.csv",
+    "07_sweep_dataframe.stdout.txt",
+    "07_sweep_dataframe.csv",
+    "08_sweep_comment.stdout.txt",
+    "08_sweep_comment.txt",
+    "09_pomdp.stdout.txt",
+    "09_pomdp.csv",
+    "10_pomdp_errors.stdout.txt",
+    "10_pomdp_errors.csv",
+    "11_sim_ci.stdout.txt",
+    "12_sim_sprt.stdout.txt",
+    "13_sim_apmc.stdout.txt",
+    "14_exact.stdout.txt",
+    "14_exact.csv",
+    "15_walk2d_sparse.stdout.txt",
     "16_walk2d_explicit_tight.stdout.txt",
 }
 
@@ -131,7 +150,9 @@ def test_02_sweep_csv_and_stdout_agree() -> None:
 def test_03_default_text_export() -> None:
     tables = parse_results_text(_read("03_sweep.txt"))
     stdout = parse_prism_stdout(_read("03_sweep_default.stdout.txt"))
-    runs = combine_prism_output(properties=chain_props(), bindings=parse_constant_spec("N=1:5"), stdout=stdout, tables=tables)
+    runs = combine_prism_output(
+        properties=chain_props(), bindings=parse_constant_spec("N=1:5"), stdout=stdout, tables=tables
+    )
     _check_chain_runs(runs, [1, 2, 3, 4, 5])
     assert tables[4].property == 'R{"cost"}=? [ F end ]'
 
@@ -142,8 +163,9 @@ def test_04_single_property_export_has_no_property_line() -> None:
     stdout = parse_prism_stdout(_read("04_sweep_single_prop_csv.stdout.txt"))
     assert {b.index for b in stdout.blocks} == {4}
     prop4 = chain_props()[3]
-    runs = combine_prism_output(properties=[prop4], indices=[4], bindings=parse_constant_spec("N=1:5"), stdout=stdout,
-                                tables=[table])
+    runs = combine_prism_output(
+        properties=[prop4], indices=[4], bindings=parse_constant_spec("N=1:5"), stdout=stdout, tables=[table]
+    )
     assert [r.results[0].value for r in runs] == pytest.approx([chain(n)[3] for n in range(1, 6)], rel=EXACT)
 
 
@@ -151,10 +173,13 @@ def _chain2_expect(n: int, t: int) -> float:
     return 1 - 0.8 ** min(t, n)
 
 
-@pytest.mark.parametrize("stdout_name, csv_name, parser", [
-    ("05_sweep2d_csv.stdout.txt", "05_sweep2d.csv", parse_results_csv),
-    ("06_sweep2d_matrix.stdout.txt", "06_sweep2d_matrix.csv", parse_results_matrix),
-])
+@pytest.mark.parametrize(
+    "stdout_name, csv_name, parser",
+    [
+        ("05_sweep2d_csv.stdout.txt", "05_sweep2d.csv", parse_results_csv),
+        ("06_sweep2d_matrix.stdout.txt", "06_sweep2d_matrix.csv", parse_results_matrix),
+    ],
+)
 def test_05_06_two_constants_with_a_property_constant(stdout_name: str, csv_name: str, parser: object) -> None:
     props = read_properties(path=MODELS / "chain2.pctl")
     assert props[0].undefined_constants()[0].name == "T"
@@ -174,14 +199,18 @@ def test_07_dataframe_export() -> None:
     tables = parse_results_dataframe(_read("07_sweep_dataframe.csv"))
     assert [t.property for t in tables] == [f"Property_{i}" for i in range(1, 8)]
     stdout = parse_prism_stdout(_read("07_sweep_dataframe.stdout.txt"))
-    runs = combine_prism_output(properties=chain_props(), bindings=parse_constant_spec("N=1:2:5"), stdout=stdout, tables=tables)
+    runs = combine_prism_output(
+        properties=chain_props(), bindings=parse_constant_spec("N=1:2:5"), stdout=stdout, tables=tables
+    )
     _check_chain_runs(runs, [1, 3, 5])
 
 
 def test_08_comment_export_is_result_syntax() -> None:
     [table] = parse_results_comment(_read("08_sweep_comment.txt"))
     assert table.columns == ("N", "Result")
-    assert [(n, float(v)) for n, v in table.rows] == [(n, pytest.approx(chain(int(n))[1], rel=EXACT)) for n in ("1", "3", "5")]
+    assert [(n, float(v)) for n, v in table.rows] == [
+        (n, pytest.approx(chain(int(n))[1], rel=EXACT)) for n in ("1", "3", "5")
+    ]
     stdout = parse_prism_stdout(_read("08_sweep_comment.stdout.txt"))
     assert {b.index for b in stdout.blocks} == {2}
 
@@ -192,10 +221,14 @@ def test_09_pomdp_bounds() -> None:
     [info] = stdout.models
     assert (info.states, info.transitions, info.choices, info.observations) == (15, 26, 23, 8)
     props = read_properties(path=MODELS / "guess.props")
-    [run] = combine_prism_output(properties=props, bindings=[{}], stdout=stdout, tables=parse_results_csv(_read("09_pomdp.csv")))
+    [run] = combine_prism_output(
+        properties=props, bindings=[{}], stdout=stdout, tables=parse_results_csv(_read("09_pomdp.csv"))
+    )
     expected = [0.8, 0.2, 8.0, 8.0, 3.0]
     for r, e in zip(run.results, expected):
-        assert r.kind == "pomdp-bounds" and r.lower <= e + 1e-12 and r.upper >= e - 1e-12 and r.value == pytest.approx(e)
+        assert (
+            r.kind == "pomdp-bounds" and r.lower <= e + 1e-12 and r.upper >= e - 1e-12 and r.value == pytest.approx(e)
+        )
     pmin = run.results[1]  # printed as [0.2,0.19999999999999996]: outer bound first
     assert (pmin.lower, pmin.upper) == (0.19999999999999996, 0.2)
     assert run.observations == 8
@@ -244,8 +277,9 @@ def test_13_apmc_errors_without_headers_go_to_the_right_properties() -> None:
 def test_14_exact_fractions() -> None:
     stdout = parse_prism_stdout(_read("14_exact.stdout.txt"))
     tables = parse_results_csv(_read("14_exact.csv"))
-    runs = combine_prism_output(properties=chain_props(), bindings=parse_constant_spec("N=1:5"), stdout=stdout,
-                                tables=tables, exact=True)
+    runs = combine_prism_output(
+        properties=chain_props(), bindings=parse_constant_spec("N=1:5"), stdout=stdout, tables=tables, exact=True
+    )
     for run in runs:
         n = run.constants["N"]
         want = chain_exact(n)
@@ -263,25 +297,49 @@ def test_15_16_error_estimates_are_not_bounds() -> None:
     assert loose.estimated and tight.estimated and tight.plus_minus < loose.plus_minus
     # The loose run's claimed error (1.1e-6) is 10x smaller than its real error (~1e-5):
     assert abs(loose.value - tight.value) > 5 * loose.plus_minus
-    [run] = combine_prism_output(properties=read_properties(path=MODELS / "walk2d.pctl"), bindings=[{}],
-                                 stdout=parse_prism_stdout(_read("15_walk2d_sparse.stdout.txt")))
+    [run] = combine_prism_output(
+        properties=read_properties(path=MODELS / "walk2d.pctl"),
+        bindings=[{}],
+        stdout=parse_prism_stdout(_read("15_walk2d_sparse.stdout.txt")),
+    )
     assert run.states == 100485 and run.transitions == 398160
     assert all(r.kind == "numeric" and r.lower is None and "estimate" in (r.note or "") for r in run.results)
 
 
-@pytest.mark.parametrize("text, value, exact, pm, conf", [
-    ("1.0 (exact floating point)", 1.0, None, None, None),
-    ("1/5 (exact) (0.2)", 0.2, "1/5", None, None),
-    ("1 (exact) (1.0)", 1.0, "1", None, None),
-    ("false (exact)", False, None, None, None),
-    ("true", True, None, None, None),
-    ("0.11110078744326175 (+/- 1.0940754898713934E-6 estimated; rel err 9.847594378483849E-6)", 0.11110078744326175, None, 1.0940754898713934e-06, None),
-    ("0.19999999999999998 (+/- -2.7755575615628914E-17; rel err -1.3877787807814457E-16)", 0.19999999999999998, None, 2.7755575615628914e-17, None),
-    ("2.4379 (+/- 0.020677477247590267 with probability 0.99; rel err 0.008481675724020784)", 2.4379, None, 0.020677477247590267, 0.99),
-    ("true (with probability 0.99)", True, None, None, 0.99),
-    ("9/5", 1.8, "9/5", None, None),
-    ("Infinity", float("inf"), None, None, None),
-])
+@pytest.mark.parametrize(
+    "text, value, exact, pm, conf",
+    [
+        ("1.0 (exact floating point)", 1.0, None, None, None),
+        ("1/5 (exact) (0.2)", 0.2, "1/5", None, None),
+        ("1 (exact) (1.0)", 1.0, "1", None, None),
+        ("false (exact)", False, None, None, None),
+        ("true", True, None, None, None),
+        (
+            "0.11110078744326175 (+/- 1.0940754898713934E-6 estimated; rel err 9.847594378483849E-6)",
+            0.11110078744326175,
+            None,
+            1.0940754898713934e-06,
+            None,
+        ),
+        (
+            "0.19999999999999998 (+/- -2.7755575615628914E-17; rel err -1.3877787807814457E-16)",
+            0.19999999999999998,
+            None,
+            2.7755575615628914e-17,
+            None,
+        ),
+        (
+            "2.4379 (+/- 0.020677477247590267 with probability 0.99; rel err 0.008481675724020784)",
+            2.4379,
+            None,
+            0.020677477247590267,
+            0.99,
+        ),
+        ("true (with probability 0.99)", True, None, None, 0.99),
+        ("9/5", 1.8, "9/5", None, None),
+        ("Infinity", float("inf"), None, None, None),
+    ],
+)
 def test_prism_value_forms(text: str, value: object, exact: str | None, pm: float | None, conf: float | None) -> None:
     v = parse_prism_value(text)
     assert v.value == value and type(v.value) is type(value)
@@ -289,7 +347,10 @@ def test_prism_value_forms(text: str, value: object, exact: str | None, pm: floa
 
 
 def test_prism_value_errors_and_junk() -> None:
-    assert parse_prism_value("Error: Target for reachability is not observable.").error == "Target for reachability is not observable."
+    assert (
+        parse_prism_value("Error: Target for reachability is not observable.").error
+        == "Target for reachability is not observable."
+    )
     with pytest.raises(ValueError):
         parse_prism_value("banana")
     with pytest.raises(ValueError, match="not a PRISM CSV"):
@@ -302,5 +363,3 @@ def test_fatal_error_with_nonzero_exit_is_global() -> None:
     assert out.errors == ('Undefined constant "N" must be defined.',) and not out.blocks
     [run] = combine_prism_output(properties=chain_props(), bindings=[{}], stdout=out)
     assert all("no result" in r.error and "Undefined constant" in r.error for r in run.results)
-
-

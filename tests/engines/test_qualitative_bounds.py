@@ -36,26 +36,35 @@ label "done" = x=11;
 
 HAND = [
     # every successor of x=0 has x>=1: P(F<=1 x>=1) = 10 * 1/10 = 1 exactly
-    ('P>=1 [ F<=1 x>=1 ]', True), ('P<1 [ F<=1 x>=1 ]', False),
-    ('P>0 [ F<=1 x>=1 ]', True), ('P<=0 [ F<=1 x>=1 ]', False),
+    ("P>=1 [ F<=1 x>=1 ]", True),
+    ("P<1 [ F<=1 x>=1 ]", False),
+    ("P>0 [ F<=1 x>=1 ]", True),
+    ("P<=0 [ F<=1 x>=1 ]", False),
     # x=11 is two steps away from x=0: no path reaches it within 1 step
-    ('P>0 [ F<=1 "done" ]', False), ('P<=0 [ F<=1 "done" ]', True),
+    ('P>0 [ F<=1 "done" ]', False),
+    ('P<=0 [ F<=1 "done" ]', True),
     # at exactly step 2: x=11 with 1/2 (positive, not 1)
-    ('P>0 [ F[2,2] "done" ]', True), ('P>=1 [ F[2,2] "done" ]', False),
+    ('P>0 [ F[2,2] "done" ]', True),
+    ('P>=1 [ F[2,2] "done" ]', False),
     # at step 1 x is in 1..10, never 11: the window [1,1] has probability 0
     ('P<=0 [ F[1,1] "done" ]', True),
     # unbounded: from x=1..10, x=11 is reached with probability 1 (1/2 per step), although
     # the path that stays at x=1 forever exists (probability 0): prob1, not "every path"
-    ('P>=1 [ F "done" ]', True), ('P<1 [ F "done" ]', False),
+    ('P>=1 [ F "done" ]', True),
+    ('P<1 [ F "done" ]', False),
     ('P>=1 [ x<11 U "done" ]', True),
     # steps 2..3: x=11 at step 2 with 1/2, by step 3 with 3/4
-    ('P>0 [ F[2,3] "done" ]', True), ('P<1 [ F[2,3] "done" ]', True),
+    ('P>0 [ F[2,3] "done" ]', True),
+    ('P<1 [ F[2,3] "done" ]', True),
     # strict step bound: <2 is <=1
-    ('P>=1 [ F<2 x>=1 ]', True),
+    ("P>=1 [ F<2 x>=1 ]", True),
     # until whose left side fails at x=0: P(x>0 U "done") = 0 from x=0
-    ('P<=0 [ x>0 U "done" ]', True), ('P>0 [ x>0 U<=5 "done" ]', False),
+    ('P<=0 [ x>0 U "done" ]', True),
+    ('P>0 [ x>0 U<=5 "done" ]', False),
     # a probability lies in [0, 1]
-    ('P>1 [ F<=1 x>=1 ]', False), ('P<=1 [ F<=1 x>=1 ]', True), ('P>=0 [ F "done" ]', True),
+    ("P>1 [ F<=1 x>=1 ]", False),
+    ("P<=1 [ F<=1 x>=1 ]", True),
+    ('P>=0 [ F "done" ]', True),
 ]
 
 
@@ -73,7 +82,7 @@ def _props(texts):
 def test_plain_storm_flips_the_bound_on_floats(tenths):
     """The reproduction: Storm's own float comparison of 0.9999999999999999 with 1."""
     prog = stormpy.parse_prism_program(str(tenths))
-    props = stormpy.parse_properties('P=? [ F<=1 x>=1 ]; P>=1 [ F<=1 x>=1 ]', prog)
+    props = stormpy.parse_properties("P=? [ F<=1 x>=1 ]; P>=1 [ F<=1 x>=1 ]", prog)
     model = stormpy.build_model(prog, props)
     value = stormpy.model_checking(model, props[0], only_initial_states=True).get_value(0)
     assert value < 1.0
@@ -92,22 +101,20 @@ def test_hand_derived_bounds(tenths, exact):
 
 TREES = [
     ('P>=1 [ F<=1 x>=1 ] & P>0 [ F "done" ]', True),
-    ('P<1 [ F<=1 x>=1 ] | false', False),
+    ("P<1 [ F<=1 x>=1 ] | false", False),
     # x=0 by its successors, x=1..11 at step 0: all 12 states
-    ('filter(count, P>=1 [ F<=1 x>=1 ])', 12.0),
+    ("filter(count, P>=1 [ F<=1 x>=1 ])", 12.0),
 ]
 
 
 @pytest.mark.parametrize("exact", [False, True])
 def test_bounds_inside_a_formula_tree_are_decided_by_graph(tenths, exact):
-    run = StormEngine().check(model=tenths, properties=_props([t for t, _ in TREES]),
-                              constants={}, exact=exact)
+    run = StormEngine().check(model=tenths, properties=_props([t for t, _ in TREES]), constants={}, exact=exact)
     assert [(r.value, r.error) for r in run.results] == [(want, None) for _, want in TREES]
 
 
 def test_a_quantitative_bound_is_not_decided_by_graph(tenths):
-    run = StormEngine().check(model=tenths, properties=_props(['P>=0.5 [ F[2,2] "done" ]']),
-                              constants={})
+    run = StormEngine().check(model=tenths, properties=_props(['P>=0.5 [ F[2,2] "done" ]']), constants={})
     r = run.results[0]
     assert r.value is True and "graph" not in (r.note or "")
 
@@ -118,8 +125,7 @@ def test_prism_agrees_on_the_unbounded_bounds(tenths):
     texts = [t for t, _ in HAND if "F<" not in t and "F[" not in t and "U<=" not in t]
     prism = PrismEngine().check(model=tenths, properties=_props(texts), constants={})
     storm = StormEngine().check(model=tenths, properties=_props(texts), constants={})
-    assert [r.value for r in prism.results] == [r.value for r in storm.results] \
-        == [dict(HAND)[t] for t in texts]
+    assert [r.value for r in prism.results] == [r.value for r in storm.results] == [dict(HAND)[t] for t in texts]
 
 
 @pytest.mark.skipif(not PrismEngine().available(), reason="PRISM not installed (set PRISM=)")
@@ -127,8 +133,7 @@ def test_prism_withdraws_a_step_bounded_verdict_at_the_bound(tenths):
     """P>=1 [ F<2 x>=1 ] is 1 exactly, PRISM's float 1.0000000000000007 (ten 0.1s): it has no
     precomputation for a step bound and its exact engine no bounded until, so the verdict is
     withdrawn, not reported from the float (engines/prism/at_bound.py)."""
-    (r,) = PrismEngine().check(model=tenths, properties=_props(['P>=1 [ F<2 x>=1 ]']),
-                               constants={}).results
+    (r,) = PrismEngine().check(model=tenths, properties=_props(["P>=1 [ F<2 x>=1 ]"]), constants={}).results
     assert r.value is None and withdrawn_at_bound(r) and "Bounded until" in r.error
 
 
@@ -144,11 +149,15 @@ endmodule
 
 HAND_MDP = [
     # Pmax(F x=1) = 1/2 (choose a once), Pmin = 0 (b forever)
-    ('Pmax>=1 [ F x=1 ]', False), ('Pmax>0 [ F x=1 ]', True),
+    ("Pmax>=1 [ F x=1 ]", False),
+    ("Pmax>0 [ F x=1 ]", True),
     # Pmax(F x>0) = 1 (a), Pmin(F x>0) = 0 (b)
-    ('Pmax>=1 [ F x>0 ]', True), ('Pmin>0 [ F x>0 ]', False), ('Pmin<=0 [ F x>0 ]', True),
+    ("Pmax>=1 [ F x>0 ]", True),
+    ("Pmin>0 [ F x>0 ]", False),
+    ("Pmin<=0 [ F x>0 ]", True),
     # PRISM's meaning of a bound on an MDP: for every scheduler (Pmin for >=, >)
-    ('P>=1 [ F x>0 ]', False), ('P>0 [ F x=2 ]', False),
+    ("P>=1 [ F x>0 ]", False),
+    ("P>0 [ F x=2 ]", False),
 ]
 
 
@@ -166,10 +175,14 @@ def test_hand_derived_mdp_bounds(tmp_path, exact):
 
 PAPER = [
     # every path of the full model reaches "end" at step K (an acyclic chain): probability 1
-    ('P>=1 [ F "end" ]', True), ('P<1 [ F "end" ]', False), ('P>0 [ F "end" ]', True),
-    ('P<=0 [ F "end" ]', False), ('P>1 [ F "end" ]', False), ('P<=1 [ F "end" ]', True),
+    ('P>=1 [ F "end" ]', True),
+    ('P<1 [ F "end" ]', False),
+    ('P>0 [ F "end" ]', True),
+    ('P<=0 [ F "end" ]', False),
+    ('P>1 [ F "end" ]', False),
+    ('P<=1 [ F "end" ]', True),
     # r never exceeds N
-    ('P>=1 [ G !(r>N) ]', True),
+    ("P>=1 [ G !(r>N) ]", True),
 ]
 
 
@@ -186,9 +199,17 @@ def paper(params, tmp_path_factory):
 
 def _fast(engine, paper, texts, *, exact=False):
     full, comp, horizon = paper
-    return check_with_compact(engine, full_path=full.path, full_text=full.text,
-                              compact_path=comp.path, compact_text=comp.text, horizon=horizon,
-                              properties=_props(texts), constants={"x": 2, "p": 0.5}, exact=exact)
+    return check_with_compact(
+        engine,
+        full_path=full.path,
+        full_text=full.text,
+        compact_path=comp.path,
+        compact_text=comp.text,
+        horizon=horizon,
+        properties=_props(texts),
+        constants={"x": 2, "p": 0.5},
+        exact=exact,
+    )
 
 
 @pytest.mark.parametrize("exact", [False, True])
@@ -196,10 +217,9 @@ def test_compact_path_gives_the_full_models_answer(paper, exact):
     texts = [t for t, _ in PAPER]
     run = _fast(StormEngine(), paper, texts, exact=exact)
     assert [r.value for r in run.results] == [want for _, want in PAPER]
-    for r in run.results:   # all on the compact form, none by a float comparison
+    for r in run.results:  # all on the compact form, none by a float comparison
         assert "checked on the compact form" in r.note and r.kind == "exact", r
-    full = StormEngine().check(model=paper[0].path, properties=_props(texts),
-                               constants={"x": 2, "p": 0.5}, exact=exact)
+    full = StormEngine().check(model=paper[0].path, properties=_props(texts), constants={"x": 2, "p": 0.5}, exact=exact)
     assert [r.value for r in full.results] == [want for _, want in PAPER]
 
 
@@ -226,6 +246,7 @@ def test_prism_on_the_fast_path_uses_the_full_model_for_a_bound_of_0_or_1(paper)
 
 # --- a quantitative bound at the value: requirements' R{..}>=b [ F "end" ] = C<=K ----------
 
+
 @pytest.fixture(scope="module")
 def paper2(params, tmp_path_factory):
     """N = 2: at x=1 (single-round) the full model's c_rate is exactly 1 and its fatigue
@@ -240,21 +261,35 @@ def paper2(params, tmp_path_factory):
     return full, comp, horizon_steps(2)
 
 
-REQUIREMENT_FORM = [('R{"c_rate"}>=1 [ F "end" ]', True), ('R{"c_rate"}<1 [ F "end" ]', False),
-                    ('R{"fatigue"}<=0.0365 [ F "end" ]', True),
-                    ('R{"fatigue"}>0.0365 [ F "end" ]', False)]
+REQUIREMENT_FORM = [
+    ('R{"c_rate"}>=1 [ F "end" ]', True),
+    ('R{"c_rate"}<1 [ F "end" ]', False),
+    ('R{"fatigue"}<=0.0365 [ F "end" ]', True),
+    ('R{"fatigue"}>0.0365 [ F "end" ]', False),
+]
 
 
 def test_a_reward_bound_at_the_value_is_decided_exactly_on_the_compact_path(paper2):
     full, _, _ = paper2
     consts = {"x": 1, "p": 0.5}
-    exact = StormEngine().check(model=full.path, constants=consts, exact=True, properties=_props(
-        ['R{"c_rate"}=? [ F "end" ]', 'R{"fatigue"}=? [ F "end" ]']))
-    assert [r.exact for r in exact.results] == ["1", "73/2000"]     # the bounds sit at the values
+    exact = StormEngine().check(
+        model=full.path,
+        constants=consts,
+        exact=True,
+        properties=_props(['R{"c_rate"}=? [ F "end" ]', 'R{"fatigue"}=? [ F "end" ]']),
+    )
+    assert [r.exact for r in exact.results] == ["1", "73/2000"]  # the bounds sit at the values
     texts = [t for t, _ in REQUIREMENT_FORM]
-    run = check_with_compact(StormEngine(), full_path=full.path, full_text=full.text,
-                             compact_path=paper2[1].path, compact_text=paper2[1].text,
-                             horizon=paper2[2], properties=_props(texts), constants=consts)
+    run = check_with_compact(
+        StormEngine(),
+        full_path=full.path,
+        full_text=full.text,
+        compact_path=paper2[1].path,
+        compact_text=paper2[1].text,
+        horizon=paper2[2],
+        properties=_props(texts),
+        constants=consts,
+    )
     assert [r.value for r in run.results] == [want for _, want in REQUIREMENT_FORM]
     for r in run.results:
         assert "decided in exact arithmetic" in r.note and "C<=7" in r.note, r
@@ -276,9 +311,16 @@ def test_prism_on_the_compact_path_at_the_bound_asks_the_full_model(paper2):
     exact engine decides it: the exact answers of the Storm test above."""
     full, comp, horizon = paper2
     texts = [t for t, _ in REQUIREMENT_FORM]
-    run = check_with_compact(PrismEngine(), full_path=full.path, full_text=full.text,
-                             compact_path=comp.path, compact_text=comp.text, horizon=horizon,
-                             properties=_props(texts), constants={"x": 1, "p": 0.5})
+    run = check_with_compact(
+        PrismEngine(),
+        full_path=full.path,
+        full_text=full.text,
+        compact_path=comp.path,
+        compact_text=comp.text,
+        horizon=horizon,
+        properties=_props(texts),
+        constants={"x": 1, "p": 0.5},
+    )
     assert [r.value for r in run.results] == [want for _, want in REQUIREMENT_FORM]
     for r in run.results:
         assert r.ok and "the compact form's value is at the bound" in r.note, r

@@ -6,8 +6,7 @@ from __future__ import annotations
 import pytest
 
 from generator.engines.prism import PrismEngine
-from generator.engines.registry import (CHOICES, FastPathChecker, engines_for,
-                                        get_engine, point_checkers)
+from generator.engines.registry import CHOICES, FastPathChecker, engines_for, get_engine, point_checkers
 from generator.engines.sim import SimulationEngine
 from generator.engines.storm import StormEngine
 from generator.errors import EngineUnavailable, HrcError, UnknownEngine
@@ -21,9 +20,9 @@ def test_names():
         get_engine("mcsta")
     assert issubclass(UnknownEngine, HrcError) and issubclass(UnknownEngine, ValueError)
     with pytest.raises(UnknownEngine, match="sweep point"):
-        engines_for("sim")                  # the simulator reads no model file
+        engines_for("sim")  # the simulator reads no model file
     with pytest.raises(UnknownEngine, match="sweep point"):
-        engines_for("forward")              # nor does forward propagation
+        engines_for("forward")  # nor does forward propagation
 
 
 def test_point_checkers():

@@ -31,8 +31,7 @@ p = [0.5]
 def _run(tmp: Path, engine: str):
     f = tmp / f"{engine}.toml"
     f.write_text(SWEEP.format(name=engine, engine=engine, params=DEFAULT_PARAMS))
-    return [r.to_json() for r in run_sweep(load_sweep(f), results=tmp / "res", jobs=1,
-                                           progress=False)]
+    return [r.to_json() for r in run_sweep(load_sweep(f), results=tmp / "res", jobs=1, progress=False)]
 
 
 def test_exact_values_lie_in_the_simulation_intervals(tmp_path):
@@ -61,8 +60,10 @@ def test_unsupported_queries_are_reported(tmp_path):
     props = tmp_path / "odd.props"
     props.write_text('"odd": P=? [ F trust=1 ];\n')
     f = tmp_path / "s.toml"
-    f.write_text(SWEEP.format(name="odd", engine="sim", params=DEFAULT_PARAMS).replace(
-        '["efficiency.props", "accuracy.props", "trust.props", "fatigue.props"]',
-        json.dumps([str(props)])))
+    f.write_text(
+        SWEEP.format(name="odd", engine="sim", params=DEFAULT_PARAMS).replace(
+            '["efficiency.props", "accuracy.props", "trust.props", "fatigue.props"]', json.dumps([str(props)])
+        )
+    )
     rec = run_sweep(load_sweep(f), results=tmp_path / "r", jobs=1, progress=False)[0]
     assert rec.run.engine == "sim" and rec.run.results[0].error.startswith("UNSUPPORTED")

@@ -8,8 +8,7 @@ import pytest
 from scipy.stats import binom
 
 from generator.engines.game_query import game_query
-from generator.engines.smc_stats import (FAIL, PASS, PROBABILITY, REWARD, UNDECIDED, cp_lower,
-                                         cp_upper, decide)
+from generator.engines.smc_stats import FAIL, PASS, PROBABILITY, REWARD, UNDECIDED, cp_lower, cp_upper, decide
 from generator.errors import GameUnsupported, ParameterError
 from generator.tolerances import SMC_ALPHA, SMC_BETA, SMC_LOOKS
 
@@ -29,12 +28,14 @@ def test_clopper_pearson_bounds_in_closed_form():
 def _bernoulli(p: float, seed: int):
     def draw(i: int, n: int) -> np.ndarray:
         return np.random.default_rng([seed, i]).random(n) < p
+
     return draw
 
 
 def _uniform(lo: float, hi: float, seed: int):
     def draw(i: int, n: int) -> np.ndarray:
         return np.random.default_rng([seed, i]).uniform(lo, hi, n)
+
     return draw
 
 
@@ -45,8 +46,7 @@ def test_error_rates_on_the_bound_stay_within_alpha_and_beta(op):
     seeds the FAIL count must stay within the binomial 99.9 % quantile of rate alpha (a plain
     one-look interval checked at all six looks would exceed it)."""
     runs = 600
-    fails = sum(decide(_bernoulli(0.3, s), PROBABILITY, op, 0.3, 0, 1).status == FAIL
-                for s in range(runs))
+    fails = sum(decide(_bernoulli(0.3, s), PROBABILITY, op, 0.3, 0, 1).status == FAIL for s in range(runs))
     assert fails <= binom.ppf(0.999, runs, SMC_ALPHA)
 
 
@@ -54,8 +54,7 @@ def test_beta_error_rate_just_past_the_bound():
     """E[U(0, 1)] = 0.5 < 0.5 + 1e-4: the requirement mean >= 0.5001 fails, so a PASS is a
     beta error; the rate stays within the binomial quantile of beta."""
     runs = 300
-    passes = sum(decide(_uniform(0, 1, s), REWARD, ">=", 0.5001, 0, 1).status == PASS
-                 for s in range(runs))
+    passes = sum(decide(_uniform(0, 1, s), REWARD, ">=", 0.5001, 0, 1).status == PASS for s in range(runs))
     assert passes <= binom.ppf(0.999, runs, SMC_BETA)
 
 
@@ -64,13 +63,15 @@ def test_the_at_bound_count_is_sensitive_to_the_level():
     interval checked at every look amounts to): the FAIL count rises far above the alpha
     quantile, so the test above can fail."""
     runs = 300
-    fails = sum(decide(_bernoulli(0.3, s), PROBABILITY, ">=", 0.3, 0, 1,
-                       alpha=0.2 * len(SMC_LOOKS)).status == FAIL for s in range(runs))
+    fails = sum(
+        decide(_bernoulli(0.3, s), PROBABILITY, ">=", 0.3, 0, 1, alpha=0.2 * len(SMC_LOOKS)).status == FAIL
+        for s in range(runs)
+    )
     assert fails > binom.ppf(0.999, runs, SMC_ALPHA)
 
 
 def test_far_bounds_decide_at_the_first_look():
-    d = decide(_uniform(2, 4, 1), REWARD, "<=", 5, 0, 10)     # mean 3, range [0, 10]
+    d = decide(_uniform(2, 4, 1), REWARD, "<=", 5, 0, 10)  # mean 3, range [0, 10]
     assert (d.status, d.paths, d.looks) == (PASS, SMC_LOOKS[0], 1)
     assert d.bounds.lower <= 3 <= d.bounds.upper
     d = decide(_bernoulli(0.9, 2), PROBABILITY, "<", 0.5, 0, 1)
@@ -94,16 +95,19 @@ def test_requirements_read_on_the_game(tables_high):
     assert q.kind == "probability"
 
 
-@pytest.mark.parametrize("text, why", [
-    ('P>=0.5 [ G trust>=2 ]', "final state only"),
-    ('P>=0.5 [ F trust>=6 ]', "not conjoined"),
-    ('P>=0.5 [ F<=10 "end" ]', "final state only"),
-    ('R{"nope"}<=3 [ F "end" ]', "no counterpart"),
-    ('P>=0.5 [ F "end" & est>=2 ]', "'est'"),
-    ('P>=0.5 [ F "end" & "high" ]', "label 'high'"),
-    ('R{"time"}=? [ F "end" ]', "bounded"),
-    ('P>=0.5 [ F "end" & ', "does not parse"),
-])
+@pytest.mark.parametrize(
+    "text, why",
+    [
+        ("P>=0.5 [ G trust>=2 ]", "final state only"),
+        ("P>=0.5 [ F trust>=6 ]", "not conjoined"),
+        ('P>=0.5 [ F<=10 "end" ]', "final state only"),
+        ('R{"nope"}<=3 [ F "end" ]', "no counterpart"),
+        ('P>=0.5 [ F "end" & est>=2 ]', "'est'"),
+        ('P>=0.5 [ F "end" & "high" ]', "label 'high'"),
+        ('R{"time"}=? [ F "end" ]', "bounded"),
+        ('P>=0.5 [ F "end" & ', "does not parse"),
+    ],
+)
 def test_what_the_game_cannot_read_is_unsupported_with_the_reason(tables_high, text, why):
     with pytest.raises(GameUnsupported, match=why):
         game_query(text, tables_high)

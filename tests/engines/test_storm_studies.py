@@ -25,8 +25,11 @@ def _p(name: str, text: str) -> NamedProperty:
 def test_values_under_the_optimal_scheduler():
     # toy_multi.nm: max gain is fast then skip (10 + 0.2 * 3 = 10.6), whose accuracy is 0.8
     run = StormEngine().check_under_scheduler(
-        model=CORPUS / "toy_multi.nm", constants={}, optimise=_p("gain", 'R{"gain"}max=? [ F "end" ]'),
-        evaluate=[_p("acc", 'R{"acc"}=? [ F "end" ]'), _p("bad", 'R{"nope"}=? [ F "end" ]')])
+        model=CORPUS / "toy_multi.nm",
+        constants={},
+        optimise=_p("gain", 'R{"gain"}max=? [ F "end" ]'),
+        evaluate=[_p("acc", 'R{"acc"}=? [ F "end" ]'), _p("bad", 'R{"nope"}=? [ F "end" ]')],
+    )
     assert run.result("gain").value == pytest.approx(10.6, abs=1e-12)
     assert run.result("acc").value == pytest.approx(0.8, abs=1e-12)
     assert run.result("acc").note == "under the optimal scheduler of gain"
@@ -35,7 +38,7 @@ def test_values_under_the_optimal_scheduler():
 
 def test_scheduler_needs_an_mdp():
     with pytest.raises(EngineError, match="needs an MDP"):
-        StormEngine().check_under_scheduler(model=CHAIN, constants={"p": 0.5}, optimise=_p("t", 'P=? [ F true ]'))
+        StormEngine().check_under_scheduler(model=CHAIN, constants={"p": 0.5}, optimise=_p("t", "P=? [ F true ]"))
 
 
 @pytest.mark.parametrize("method, bound", [("unfolding", "lower"), ("discretization", "upper")])
@@ -43,8 +46,8 @@ def test_pomdp_bound_sides(method, bound):
     # listen three times, open the majority door: 10 * (0.85^3 + 3 * 0.85^2 * 0.15)
     opt = 10 * (0.85**3 + 3 * 0.85**2 * 0.15)
     b = StormEngine(pomdp_resolution=2).pomdp_bound(
-        model=CORPUS / "toy_tiger.pomdp", constants={}, prop=_p("t", 'R{"prize"}max=? [ F "done" ]'),
-        method=method)
+        model=CORPUS / "toy_tiger.pomdp", constants={}, prop=_p("t", 'R{"prize"}max=? [ F "done" ]'), method=method
+    )
     assert b.bound == bound and b.method in POMDP_METHODS
     assert (b.value >= opt - 1e-9) if bound == "upper" else (b.value == pytest.approx(opt, abs=1e-9))
     assert b.setting.startswith("unfolding, <= 20000" if method == "unfolding" else "discretisation, resolution 2")
@@ -53,8 +56,13 @@ def test_pomdp_bound_sides(method, bound):
 def test_pomdp_bound_errors():
     e = StormEngine()
     with pytest.raises(EngineError, match="unknown POMDP method"):
-        e.pomdp_bound(model=CORPUS / "toy_tiger.pomdp", constants={}, prop=_p("t", 'R{"prize"}max=? [ F "done" ]'),
-                      method="grid")
+        e.pomdp_bound(
+            model=CORPUS / "toy_tiger.pomdp", constants={}, prop=_p("t", 'R{"prize"}max=? [ F "done" ]'), method="grid"
+        )
     with pytest.raises(EngineError, match="unknown reward"):
-        e.pomdp_bound(model=CORPUS / "toy_tiger.pomdp", constants={}, prop=_p("t", 'R{"nope"}max=? [ F "done" ]'),
-                      method="unfolding")
+        e.pomdp_bound(
+            model=CORPUS / "toy_tiger.pomdp",
+            constants={},
+            prop=_p("t", 'R{"nope"}max=? [ F "done" ]'),
+            method="unfolding",
+        )

@@ -17,12 +17,18 @@ from generator.model.strategies import MODELS, strategy  # noqa: E402
 from generator.render.prism import render_model  # noqa: E402
 
 stormpy.developer.set_log_level(stormpy.developer.LogLevel.OFF)
-QUERIES = {"efficiency": 'R{"time"}=? [ F "end" ]', "accuracy": 'R{"c_rate"}=? [ F "end" ]',
-           "trust_end": 'R{"trust_end"}=? [ F "end" ]', "trust_mean": 'R{"trust"}=? [ F "end" ]',
-           "fatigue_end": 'R{"fatigue_end"}=? [ F "end" ]',
-           "fatigue_mean": 'R{"fatigue"}=? [ F "end" ]', "checks": 'R{"checks"}=? [ F "end" ]',
-           "rexec": 'R{"rexec"}=? [ F "end" ]', "errors": 'R{"errors"}=? [ F "end" ]',
-           "fa1": 'P=? [ F "end" & fa=1 ]'}
+QUERIES = {
+    "efficiency": 'R{"time"}=? [ F "end" ]',
+    "accuracy": 'R{"c_rate"}=? [ F "end" ]',
+    "trust_end": 'R{"trust_end"}=? [ F "end" ]',
+    "trust_mean": 'R{"trust"}=? [ F "end" ]',
+    "fatigue_end": 'R{"fatigue_end"}=? [ F "end" ]',
+    "fatigue_mean": 'R{"fatigue"}=? [ F "end" ]',
+    "checks": 'R{"checks"}=? [ F "end" ]',
+    "rexec": 'R{"rexec"}=? [ F "end" ]',
+    "errors": 'R{"errors"}=? [ F "end" ]',
+    "fa1": 'P=? [ F "end" & fa=1 ]',
+}
 
 
 def storm_values(path: Path, consts: dict) -> dict[str, float]:
@@ -31,8 +37,9 @@ def storm_values(path: Path, consts: dict) -> dict[str, float]:
     props = stormpy.parse_properties(";\n".join(QUERIES.values()), prog)
     model = stormpy.build_model(prog, props)
     init = model.initial_states[0]
-    return {k: stormpy.model_checking(model, p, only_initial_states=True).get_value(init)
-            for k, p in zip(QUERIES, props)}
+    return {
+        k: stormpy.model_checking(model, p, only_initial_states=True).get_value(init) for k, p in zip(QUERIES, props)
+    }
 
 
 @pytest.mark.parametrize("representation", ["levels", "spells"])
@@ -54,7 +61,12 @@ def test_evaluate_equals_the_independent_propagation(params):
     table = strategy(tables, "multi-round", 0.3)
     ev = evaluate(tables, table, task_mix=0.3)
     ref = propagate(tables, table, 0.3, exact=False)
-    for ours, theirs in (("efficiency", "time"), ("accuracy", "c_rate"),
-                         ("trust_end", "trust_end"), ("trust_mean", "trust_mean"),
-                         ("fatigue_end", "fatigue_end"), ("fatigue_mean", "fatigue_mean")):
+    for ours, theirs in (
+        ("efficiency", "time"),
+        ("accuracy", "c_rate"),
+        ("trust_end", "trust_end"),
+        ("trust_mean", "trust_mean"),
+        ("fatigue_end", "fatigue_end"),
+        ("fatigue_mean", "fatigue_mean"),
+    ):
         assert ev.values[ours] == pytest.approx(float(ref[theirs]), rel=1e-9), ours

@@ -132,6 +132,7 @@ def test_level_tables_are_monotone_and_mean_preserving(params):
 
 # --- the spell representation (fatigue.model = "spells") -------------------------------
 
+
 def _expected_path(chain: fat.FatigueChain, pattern: list[bool]) -> np.ndarray:
     """E[F] along a fixed work/rest pattern, by pushing the chain's distribution."""
     v = np.array([float(x) for x in chain.value])
@@ -145,8 +146,7 @@ def _expected_path(chain: fat.FatigueChain, pattern: list[bool]) -> np.ndarray:
     return np.array(out)
 
 
-SPELL_PATTERNS = PATTERNS + [[True, False] * 50, [True, True, False] * 33,
-                             ([True] * 5 + [False] * 5) * 10]
+SPELL_PATTERNS = PATTERNS + [[True, False] * 50, [True, True, False] * 33, ([True] * 5 + [False] * 5) * 10]
 
 
 @pytest.mark.parametrize("apl", [1, 2])
@@ -196,13 +196,12 @@ def test_spell_chain_rows_and_levels(params):
         a = float(chain.anchor_step * z)
         curve = fat.work_curve(f, a, u) if m else fat.rest_curve(f, a, u)
         assert float(v) == pytest.approx(curve, abs=2e-5)
-        assert lv == math.floor(float(v) + 0.5)              # unit = 1: nearest level
+        assert lv == math.floor(float(v) + 0.5)  # unit = 1: nearest level
     # a switch starts the new spell at u = 1 from the current value (split between anchors)
-    i = chain.spells.index((1, 0, 30))                         # 30 rounds of work from rest
+    i = chain.spells.index((1, 0, 30))  # 30 rounds of work from rest
     row = chain.rest[i]
     assert {chain.spells[j][0] for j in row} == {0} and {chain.spells[j][2] for j in row} == {1}
-    mean_anchor = sum(float(chain.anchor_step * chain.spells[j][1]) * float(w)
-                      for j, w in row.items())
+    mean_anchor = sum(float(chain.anchor_step * chain.spells[j][1]) * float(w) for j, w in row.items())
     assert mean_anchor == pytest.approx(fat.work_curve(f, 0.0, 30), abs=1e-5)
 
 

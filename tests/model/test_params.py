@@ -36,10 +36,16 @@ def test_default_file_loads_with_paper_values():
     assert p.accuracy_requirement == 0.9
     assert p.design_task_mixes == (0.9, 0.7, 0.5, 0.3, 0.1)
     # Table 1 of the paper
-    assert (p.time_rewards["nrm"].exec_check, p.time_rewards["nrm"].exec_quit,
-            p.time_rewards["nrm"].quit_rexec) == (10, 20, 18)
-    assert (p.time_rewards["cpx"].exec_check, p.time_rewards["cpx"].exec_quit,
-            p.time_rewards["cpx"].quit_rexec) == (6, 20, 16)
+    assert (p.time_rewards["nrm"].exec_check, p.time_rewards["nrm"].exec_quit, p.time_rewards["nrm"].quit_rexec) == (
+        10,
+        20,
+        18,
+    )
+    assert (p.time_rewards["cpx"].exec_check, p.time_rewards["cpx"].exec_quit, p.time_rewards["cpx"].quit_rexec) == (
+        6,
+        20,
+        16,
+    )
     assert p.robot("high").p_success["cpx"] == 0.8
     assert sorted(p.robots) == ["high", "low"]
     assert p.trust.scenarios["nrm_quit"].sigma == 1.107577
@@ -56,8 +62,7 @@ def test_loading_the_same_text_from_another_path_gives_the_same_digest(tmp_path)
 
 
 def test_probability_above_one(tmp_path):
-    path = _edited(tmp_path, "p_success = { nrm = 0.98, cpx = 0.80 }",
-                   "p_success = { nrm = 0.98, cpx = 1.2 }")
+    path = _edited(tmp_path, "p_success = { nrm = 0.98, cpx = 0.80 }", "p_success = { nrm = 0.98, cpx = 1.2 }")
     msg = _error(path)
     assert "'robots.high.p_success.cpx'" in msg
     assert "probability in [0, 1]" in msg and "1.2" in msg
@@ -70,37 +75,36 @@ def test_negative_probability(tmp_path):
 
 
 def test_initial_belief_not_summing_to_one(tmp_path):
-    path = _edited(tmp_path, "[0.004, 0.054, 0.242, 0.400, 0.242, 0.054, 0.004]",
-                   "[0.004, 0.054, 0.242, 0.500, 0.242, 0.054, 0.004]")
+    path = _edited(
+        tmp_path,
+        "[0.004, 0.054, 0.242, 0.400, 0.242, 0.054, 0.004]",
+        "[0.004, 0.054, 0.242, 0.500, 0.242, 0.054, 0.004]",
+    )
     msg = _error(path)
     assert "'trust.initial_belief'" in msg
     assert "summing to 1" in msg and "1.1" in msg
 
 
 def test_initial_belief_wrong_length(tmp_path):
-    path = _edited(tmp_path, "[0.004, 0.054, 0.242, 0.400, 0.242, 0.054, 0.004]",
-                   "[0.5, 0.5]")
+    path = _edited(tmp_path, "[0.004, 0.054, 0.242, 0.400, 0.242, 0.054, 0.004]", "[0.5, 0.5]")
     msg = _error(path)
     assert "'trust.initial_belief'" in msg and "7 probabilities" in msg
 
 
 def test_design_task_mix_above_one(tmp_path):
-    path = _edited(tmp_path, "design_task_mixes = [0.9, 0.7, 0.5, 0.3, 0.1]",
-                   "design_task_mixes = [0.9, 1.5, 0.5]")
+    path = _edited(tmp_path, "design_task_mixes = [0.9, 0.7, 0.5, 0.3, 0.1]", "design_task_mixes = [0.9, 1.5, 0.5]")
     msg = _error(path)
     assert "'game.design_task_mixes'" in msg and "probabilities" in msg and "1.5" in msg
 
 
 def test_sigma_zero(tmp_path):
-    path = _edited(tmp_path, "beta = 1.228636\nsigma = 1.107577",
-                   "beta = 1.228636\nsigma = 0")
+    path = _edited(tmp_path, "beta = 1.228636\nsigma = 1.107577", "beta = 1.228636\nsigma = 0")
     msg = _error(path)
     assert "'trust.scenarios.nrm_quit.sigma'" in msg and "[0.01, 100]" in msg
 
 
 def test_sigma_negative(tmp_path):
-    path = _edited(tmp_path, "beta = 1.228636\nsigma = 1.107577",
-                   "beta = 1.228636\nsigma = -1.0")
+    path = _edited(tmp_path, "beta = 1.228636\nsigma = 1.107577", "beta = 1.228636\nsigma = -1.0")
     msg = _error(path)
     assert "'trust.scenarios.nrm_quit.sigma'" in msg and "[0.01, 100]" in msg
 
@@ -109,7 +113,7 @@ def test_unknown_key(tmp_path):
     path = _edited(tmp_path, "rounds = 100 ", "roundz = 3\nrounds = 100 ")
     msg = _error(path)
     assert "unknown key 'game.roundz'" in msg
-    assert "rounds" in msg.split("roundz", 1)[1]      # lists the keys that are expected
+    assert "rounds" in msg.split("roundz", 1)[1]  # lists the keys that are expected
 
 
 def test_missing_key(tmp_path):
@@ -151,11 +155,12 @@ def test_replace_changes_one_value_and_validates(params):
 
 def test_lambda_times_fmax_must_stay_below_one(params):
     with pytest.raises(ParameterError, match=r"'fatigue\.lambda'"):
-        params.replace("fatigue.lambda", 0.1)      # 0.1 * F_max(10) = 1: rewards could vanish
+        params.replace("fatigue.lambda", 0.1)  # 0.1 * F_max(10) = 1: rewards could vanish
     assert params.replace("fatigue.lambda", 0.09).fatigue.lam == 0.09
 
 
 # --- physical ranges (issue 19): no value ends in a traceback ----------------------------
+
 
 def test_a_huge_fatigue_rate_is_one_line_not_an_overflow(tmp_path):
     # fatigue.k_work = 1.5e9 used to end in a 44-line OverflowError traceback
@@ -173,8 +178,14 @@ def _numeric_keys(raw, prefix=""):
             yield key, v
 
 
-COUNTS = {"game.rounds", "fatigue.levels", "estimator.resolution", "strategy.depth",
-          "numerics.probability_denominator", "numerics.rounding_denominator"}
+COUNTS = {
+    "game.rounds",
+    "fatigue.levels",
+    "estimator.resolution",
+    "strategy.depth",
+    "numerics.probability_denominator",
+    "numerics.rounding_denominator",
+}
 
 
 def test_no_extreme_value_of_any_parameter_ends_in_a_traceback(params):
@@ -195,7 +206,7 @@ def test_no_extreme_value_of_any_parameter_ends_in_a_traceback(params):
                 assert key in str(exc) and "\n" not in str(exc)
                 continue
             if value == 10**7 and key in COUNTS:
-                continue         # a valid huge count (a 10**7 denominator): slow, not wrong
+                continue  # a valid huge count (a 10**7 denominator): slow, not wrong
             tables = build_tables(p, "high")
             for model in ("no-trust", "single-round", "multi-round"):
                 strategy(tables, model, 0.5)

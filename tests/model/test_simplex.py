@@ -34,8 +34,7 @@ def test_a_grid_belief_is_its_own_split():
 def test_two_point_split_by_hand():
     """b = (0.25, 0.75, 0...) at D = 2: between (1, 1) and (0, 2) halves (2 * 0.25 = 0.5)."""
     got = sx.split(np.array([0.25, 0.75, 0, 0, 0, 0, 0]), 2)
-    assert got == {(1, 1, 0, 0, 0, 0, 0): pytest.approx(0.5), (0, 2, 0, 0, 0, 0, 0):
-                   pytest.approx(0.5)}
+    assert got == {(1, 1, 0, 0, 0, 0, 0): pytest.approx(0.5), (0, 2, 0, 0, 0, 0, 0): pytest.approx(0.5)}
 
 
 @pytest.mark.parametrize("D", [1, 3, 10, 40])
@@ -68,8 +67,7 @@ def test_reachable_by_hand():
     spread = np.full((7, 7), 1 / 7)
     assert sx.reachable(start, 1, {"mix": (ones, "quit", spread)}, rounds=1) == 7
     # rounds = 0 counts the split of the initial belief only
-    assert sx.reachable([0.5, 0.5, 0, 0, 0, 0, 0], 1, {"mix": (ones, "quit", spread)},
-                        rounds=0) == 2
+    assert sx.reachable([0.5, 0.5, 0, 0, 0, 0, 0], 1, {"mix": (ones, "quit", spread)}, rounds=0) == 2
 
 
 def test_simplex_mode_needs_its_denominator(params):
@@ -88,10 +86,10 @@ def test_simplex_mode_leaves_a_robot_that_ignores_the_belief_alone(params):
     every metric within 4 combined 95 % half-widths (about 5.8 standard errors)."""
     tables = build_tables(params.replace("game.rounds", 30), "high")
     table = no_trust(tables)
-    a = simulate(tables, table, task_mix=0.5, paths=3000, seed=2, belief="exact",
-                 fatigue="continuous")
-    b = simulate(tables, table, task_mix=0.5, paths=3000, seed=2, belief="simplex",
-                 fatigue="continuous", simplex_denominator=10)
+    a = simulate(tables, table, task_mix=0.5, paths=3000, seed=2, belief="exact", fatigue="continuous")
+    b = simulate(
+        tables, table, task_mix=0.5, paths=3000, seed=2, belief="simplex", fatigue="continuous", simplex_denominator=10
+    )
     for m in ("efficiency", "trust_end", "fatigue_end"):
         ea, eb = a.estimates[m], b.estimates[m]
         assert abs(ea.mean - eb.mean) <= 4 * np.hypot(ea.half_width, eb.half_width) + 1e-12, m
@@ -107,7 +105,7 @@ def test_a_belief_a_rounding_past_one_never_leaves_the_grid():
     used = counts[weights > 0]
     assert len(used) and (used >= 0).all() and (used.sum(axis=1) == 10).all()
     draws = sx.sample(np.random.default_rng(0), np.tile(b, (2000, 1)), 10)
-    np.testing.assert_array_equal(draws, np.tile(b, (2000, 1)))   # a grid belief is itself
+    np.testing.assert_array_equal(draws, np.tile(b, (2000, 1)))  # a grid belief is itself
 
 
 def _cum_above(b, D):
@@ -119,6 +117,5 @@ def test_simplex_denominator_types(params):
     table = no_trust(tables)
     with pytest.raises(ParameterError, match="positive integer"):
         simulate(tables, table, task_mix=0.5, paths=10, belief="simplex", simplex_denominator=True)
-    r = simulate(tables, table, task_mix=0.5, paths=10, belief="simplex",
-                 simplex_denominator=np.int64(4))
+    r = simulate(tables, table, task_mix=0.5, paths=10, belief="simplex", simplex_denominator=np.int64(4))
     assert r.belief == "simplex"

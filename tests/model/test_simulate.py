@@ -28,8 +28,7 @@ def test_same_seed_same_numbers(small, belief, fatigue):
 
 
 def _always_quit(params, rounds=None):
-    tables = build_tables(params if rounds is None else params.replace("game.rounds", rounds),
-                          "high")
+    tables = build_tables(params if rounds is None else params.replace("game.rounds", rounds), "high")
     res = simulate(tables, no_trust(tables), task_mix=0.0, paths=200, seed=3)
     return tables, res
 
@@ -64,10 +63,17 @@ def test_finite_levels_ci_covers_forward_propagation(small, forward, model, mix)
     ref = forward(small, table, mix, exact=False)
     assert ref["mass"] == pytest.approx(1.0, abs=1e-12)
     res = simulate(small, table, task_mix=mix, paths=20000, seed=5, confidence=0.999)
-    pairs = {"efficiency": "time", "accuracy": "c_rate", "trust_end": "trust_end",
-             "trust_mean": "trust_mean", "fatigue_end": "fatigue_end",
-             "fatigue_mean": "fatigue_mean", "checks": "checks", "rexec": "rexec",
-             "errors": "errors"}
+    pairs = {
+        "efficiency": "time",
+        "accuracy": "c_rate",
+        "trust_end": "trust_end",
+        "trust_mean": "trust_mean",
+        "fatigue_end": "fatigue_end",
+        "fatigue_mean": "fatigue_mean",
+        "checks": "checks",
+        "rexec": "rexec",
+        "errors": "errors",
+    }
     for metric, key in pairs.items():
         est = res.estimates[metric]
         assert est.confidence == 0.999
@@ -111,13 +117,11 @@ def test_always_quit_continuous_fatigue_follows_the_work_curve(params):
 
     tables = build_tables(params.replace("game.rounds", 30), "high")
     f = params.fatigue
-    res = simulate(tables, no_trust(tables), task_mix=0.0, paths=50, seed=4,
-                   belief="exact", fatigue="continuous")
+    res = simulate(tables, no_trust(tables), task_mix=0.0, paths=50, seed=4, belief="exact", fatigue="continuous")
     F = [work_curve(f, 0.0, r) for r in range(31)]
     unit = f.F_max / f.levels
     e = res.estimates
-    assert e["efficiency"].mean == pytest.approx(sum(16 * (1 - f.lam * F[r]) for r in range(30)),
-                                                 abs=1e-9)
+    assert e["efficiency"].mean == pytest.approx(sum(16 * (1 - f.lam * F[r]) for r in range(30)), abs=1e-9)
     assert e["fatigue_end"].mean == pytest.approx(F[30] / unit, abs=1e-12)
     assert e["fatigue_mean"].mean == pytest.approx(sum(F[:30]) / unit / 30, abs=1e-12)
     assert e["efficiency"].half_width == pytest.approx(0.0, abs=1e-9)
@@ -132,11 +136,10 @@ def test_split_read_draws_the_two_neighbours_with_mean_preserving_weights(params
 
     from generator.model.strategies import StrategyTable
 
-    p = params.replace("game.rounds", 1).replace(
-        "trust.initial_belief", [0.0, 0.0, 0.3, 0.7, 0.0, 0.0, 0.0])
+    p = params.replace("game.rounds", 1).replace("trust.initial_belief", [0.0, 0.0, 0.3, 0.7, 0.0, 0.0, 0.0])
     tables = build_tables(p, "high")
     num = np.zeros((2, tables.n_est, tables.n_fat), dtype=np.int64)
-    num[0, 3, :] = 10                                  # P(exec | nrm, estimate 4) = 1
+    num[0, 3, :] = 10  # P(exec | nrm, estimate 4) = 1
     table = StrategyTable("test", "high", None, 10, num, tables.grid)
     nearest = simulate(tables, table, task_mix=1.0, paths=20000, seed=5, belief="exact")
     split = simulate(tables, table, task_mix=1.0, paths=20000, seed=5, belief="exact-split")

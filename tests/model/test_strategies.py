@@ -13,13 +13,13 @@ import pytest
 from generator.errors import ParameterError
 from generator.model.game import build_tables
 from generator.model.params import TASKS
-from generator.model.strategies import (istsg, multi_round, no_trust, single_round,
-                                  single_round_point, strategy)
+from generator.model.strategies import istsg, multi_round, no_trust, single_round, single_round_point, strategy
 
 from conftest import WORK_STATES
 
 
 # ---------------------------------------------------------------- paper Sec. 5.2
+
 
 def test_worked_example_strategy_table(tables_high):
     """Complex task, P_succ 0.8, E_P 0.9, fatigue level 2 (paper Sec. 5.2)."""
@@ -43,16 +43,17 @@ def test_worked_example_point_solver(tables_high):
 
 def test_worked_example_by_hand():
     """MODEL-NOTES derivation, redone here from the paper's numbers only."""
-    q5 = 1 / (1 + math.exp(-(3.65 - 0.9 * 5)))          # 0.299
-    g = q5 + (1 - q5) * 0.8                             # accuracy of exec: 0.860
-    xmax = (1 - 0.9) / (1 - g)                          # 0.714
+    q5 = 1 / (1 + math.exp(-(3.65 - 0.9 * 5)))  # 0.299
+    g = q5 + (1 - q5) * 0.8  # accuracy of exec: 0.860
+    xmax = (1 - 0.9) / (1 - g)  # 0.714
     assert math.floor(xmax * 100 + 1e-9) / 100 == 0.71
-    r_exec = q5 * 6 * (1 - 0.03 * 2) + (1 - q5) * 20    # check is work, fatigue 2
+    r_exec = q5 * 6 * (1 - 0.03 * 2) + (1 - q5) * 20  # check is work, fatigue 2
     r_quit = 16 * (1 - 0.03 * 2)
-    assert r_exec > r_quit                              # so exec as much as allowed
+    assert r_exec > r_quit  # so exec as much as allowed
 
 
 # ---------------------------------------------------------------- single round by hand
+
 
 def _hand_single_round(tables) -> np.ndarray:
     """x* per (task, est, fat), derived in exact arithmetic from the linear programme
@@ -103,6 +104,7 @@ def test_single_round_meets_the_accuracy_requirement(tables_high):
 
 # ---------------------------------------------------------------- ISTSG
 
+
 def _reference_istsg(tables, depth: int, mix: float) -> np.ndarray:
     """Independent loop implementation of the documented ISTSG dynamic programme."""
     p = tables.params
@@ -116,7 +118,7 @@ def _reference_istsg(tables, depth: int, mix: float) -> np.ndarray:
     G = dict(V)
     idx = {}
     for d in range(depth + 1):
-        weight = sum(st.lambda_P ** i for i in range(d + 1))
+        weight = sum(st.lambda_P**i for i in range(d + 1))
         newV, newG = {}, {}
         for task in TASKS:
             ps = float(tables.p_success[task])
@@ -126,10 +128,13 @@ def _reference_istsg(tables, depth: int, mix: float) -> np.ndarray:
                     Q = np.zeros_like(xs)
                     A = np.zeros_like(xs)
                     for ws, kind, works, tcol, acol in WORK_STATES:
-                        pw = {"check_success": xs * q * ps, "check_failure": xs * q * (1 - ps),
-                              "unchecked_success": xs * (1 - q) * ps,
-                              "unchecked_failure": xs * (1 - q) * (1 - ps),
-                              "quit": 1 - xs}[ws]
+                        pw = {
+                            "check_success": xs * q * ps,
+                            "check_failure": xs * q * (1 - ps),
+                            "unchecked_success": xs * (1 - q) * ps,
+                            "unchecked_failure": xs * (1 - q) * (1 - ps),
+                            "quit": 1 - xs,
+                        }[ws]
                         base = getattr(p.time_rewards[task], tcol)
                         r = base * (1 - lam * f * unit) if works else base
                         cv = cg = 0.0
@@ -203,6 +208,7 @@ def test_multi_round_meets_the_averaged_requirement(tables_high):
 
 # ---------------------------------------------------------------- no-trust and the grid
 
+
 def test_no_trust_executes_normal_and_quits_complex(tables_high):
     nt = no_trust(tables_high)
     ti_n, ti_c = TASKS.index("nrm"), TASKS.index("cpx")
@@ -242,7 +248,8 @@ def test_to_json_round_trips_the_table(tables_high):
     sr = single_round(tables_high)
     js = sr.to_json()
     assert js["grid_denominator"] == 100
-    entry = next(r for r in js["entries"]
-                 if r["task"] == "cpx" and r["trust_estimate"] == 5.0 and r["fatigue_level"] == 2)
+    entry = next(
+        r for r in js["entries"] if r["task"] == "cpx" and r["trust_estimate"] == 5.0 and r["fatigue_level"] == 2
+    )
     assert entry["p_exec"] == 0.71 and entry["p_quit"] == 0.29
     assert len(js["entries"]) == 2 * tables_high.n_est * tables_high.n_fat

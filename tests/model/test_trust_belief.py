@@ -17,11 +17,12 @@ from generator.model.quantise import fmt, quantise_prob, quantise_row
 
 # ---------------------------------------------------------------- trust matrices
 
+
 def test_nrm_quit_row_4_by_hand(params):
     s = params.trust.scenarios["nrm_quit"]
     assert (s.alpha, s.beta, s.sigma) == (0.647246, 1.228636, 1.107577)
     mean = 0.647246 * 4 + 1.228636
-    w = [math.exp(-((k - mean) ** 2) / (2 * 1.107577 ** 2)) for k in range(1, 8)]
+    w = [math.exp(-((k - mean) ** 2) / (2 * 1.107577**2)) for k in range(1, 8)]
     hand = [v / sum(w) for v in w]
     # spot value worked out on paper: the mode is at h' = 4 (mean 3.818)
     assert max(range(7), key=lambda i: hand[i]) == 3
@@ -58,13 +59,12 @@ def test_gaussian_row_far_outside_the_scale_is_a_point_mass():
 
 # ---------------------------------------------------------------- quantisation
 
+
 def test_quantise_row_largest_remainder_by_hand():
     # 1/3 each at denominator 10: floors 3,3,3, one unit missing, ties go to the lowest index
-    assert quantise_row([1 / 3, 1 / 3, 1 / 3], 10) == (Fraction(4, 10), Fraction(3, 10),
-                                                      Fraction(3, 10))
+    assert quantise_row([1 / 3, 1 / 3, 1 / 3], 10) == (Fraction(4, 10), Fraction(3, 10), Fraction(3, 10))
     # remainders .45, .35, .2 (x10: 1.45, 2.35, 6.2): floors 1,2,6 = 9, the unit goes to .45
-    assert quantise_row([0.145, 0.235, 0.62], 10) == (Fraction(2, 10), Fraction(2, 10),
-                                                     Fraction(6, 10))
+    assert quantise_row([0.145, 0.235, 0.62], 10) == (Fraction(2, 10), Fraction(2, 10), Fraction(6, 10))
     with pytest.raises(ValueError):
         quantise_row([0.5, -0.5], 10)
 
@@ -79,16 +79,15 @@ def test_quantise_prob_and_fmt():
 
 # ---------------------------------------------------------------- human
 
+
 def test_check_probability_worked_example_by_hand(params):
     # S(3.65 - 0.9 h) for cpx, S(2.65 - 0.9 h) for nrm
     tab = check_table(params)
     for h in range(1, 8):
-        assert float(tab["cpx"][h - 1]) == pytest.approx(1 / (1 + math.exp(-(3.65 - 0.9 * h))),
-                                                         abs=1e-6)
-        assert float(tab["nrm"][h - 1]) == pytest.approx(1 / (1 + math.exp(-(2.65 - 0.9 * h))),
-                                                         abs=1e-6)
-    assert float(tab["cpx"][4]) == pytest.approx(0.30, abs=0.005)    # paper Sec. 5.2, h=5
-    assert float(tab["cpx"][0]) == pytest.approx(0.94, abs=0.005)    # h=1
+        assert float(tab["cpx"][h - 1]) == pytest.approx(1 / (1 + math.exp(-(3.65 - 0.9 * h))), abs=1e-6)
+        assert float(tab["nrm"][h - 1]) == pytest.approx(1 / (1 + math.exp(-(2.65 - 0.9 * h))), abs=1e-6)
+    assert float(tab["cpx"][4]) == pytest.approx(0.30, abs=0.005)  # paper Sec. 5.2, h=5
+    assert float(tab["cpx"][0]) == pytest.approx(0.94, abs=0.005)  # h=1
 
 
 # ---------------------------------------------------------------- Bayes filter
@@ -97,15 +96,18 @@ TOY_T = np.array([[0.9, 0.1], [0.3, 0.7]])
 TOY_Q = np.array([0.8, 0.2])
 
 
-@pytest.mark.parametrize("kind, expected", [
-    # post ~ [0.5*0.8, 0.5*0.2] = [0.8, 0.2]; b' = [0.8*0.9+0.2*0.3, 0.8*0.1+0.2*0.7]
-    ("check_success", [0.78, 0.22]),
-    ("check_failure", [0.78, 0.22]),
-    # likelihood 1-q = [0.2, 0.8]: post [0.2, 0.8]; b' = [0.18+0.24, 0.02+0.56]
-    ("unchecked", [0.42, 0.58]),
-    # a quit carries no information about trust: post = prior; b' = [0.45+0.15, 0.05+0.35]
-    ("quit", [0.6, 0.4]),
-])
+@pytest.mark.parametrize(
+    "kind, expected",
+    [
+        # post ~ [0.5*0.8, 0.5*0.2] = [0.8, 0.2]; b' = [0.8*0.9+0.2*0.3, 0.8*0.1+0.2*0.7]
+        ("check_success", [0.78, 0.22]),
+        ("check_failure", [0.78, 0.22]),
+        # likelihood 1-q = [0.2, 0.8]: post [0.2, 0.8]; b' = [0.18+0.24, 0.02+0.56]
+        ("unchecked", [0.42, 0.58]),
+        # a quit carries no information about trust: post = prior; b' = [0.45+0.15, 0.05+0.35]
+        ("quit", [0.6, 0.4]),
+    ],
+)
 def test_bayes_update_two_level_toy(kind, expected):
     out = belief.bayes_update(np.array([0.5, 0.5]), TOY_Q, kind, TOY_T)
     np.testing.assert_allclose(out, expected, rtol=0, atol=1e-12)
@@ -144,10 +146,10 @@ def test_canonical_belief_at_the_centre_is_symmetric(params):
 
 def test_project_by_hand(tables_high):
     grid = tables_high.grid
-    np.testing.assert_array_equal(grid, [1, 2, 3, 4, 5, 6, 7])     # resolution 1
+    np.testing.assert_array_equal(grid, [1, 2, 3, 4, 5, 6, 7])  # resolution 1
     assert belief.project(3.0, grid, 1000) == {2: Fraction(1)}
     assert belief.project(3.25, grid, 1000) == {2: Fraction(3, 4), 3: Fraction(1, 4)}
-    assert belief.project(0.2, grid, 1000) == {0: Fraction(1)}       # clipped to the grid
+    assert belief.project(0.2, grid, 1000) == {0: Fraction(1)}  # clipped to the grid
     assert belief.project(7.0, grid, 1000) == {6: Fraction(1)}
     assert belief.nearest_index(4.4, grid) == 3
 
@@ -172,8 +174,7 @@ def test_estimator_rows_are_mean_preserving(params, robot, request):
         q = np.array([float(v) for v in tables.check_true[task]])
         for kind in SCENARIO_KINDS:
             T = np.array([[float(v) for v in row] for row in tables.trust[f"{task}_{kind}"]])
-            lik = {"check_success": q, "check_failure": q, "unchecked": 1 - q,
-                   "quit": np.ones(7)}[kind]
+            lik = {"check_success": q, "check_failure": q, "unchecked": 1 - q, "quit": np.ones(7)}[kind]
             rows = tables.estimator[(task, kind)]
             assert len(rows) == len(grid)
             for e, row in enumerate(rows):

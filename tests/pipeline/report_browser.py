@@ -12,9 +12,17 @@ from pathlib import Path
 from typing import Any
 
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
-FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-         "--disable-background-networking", "--disable-component-update", "--disable-sync",
-         "--hide-scrollbars"]
+FLAGS = [
+    "--headless",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-quic",
+    "--no-first-run",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    "--hide-scrollbars",
+]
 
 # Runs on "load" and writes what it measured into <body data-probe="...">.
 PROBE = """<script>
@@ -49,9 +57,19 @@ def probe(page: Path, *, width: int = 1280, height: int = 800) -> dict[str, Any]
     copy.write_text(page.read_text().replace("</body>", PROBE))
     try:
         with tempfile.TemporaryDirectory() as profile:
-            out = subprocess.run([CHROMIUM, *FLAGS, f"--user-data-dir={profile}",
-                                  f"--window-size={width},{height}", "--dump-dom",
-                                  copy.as_uri()], capture_output=True, text=True, timeout=120)
+            out = subprocess.run(
+                [
+                    CHROMIUM,
+                    *FLAGS,
+                    f"--user-data-dir={profile}",
+                    f"--window-size={width},{height}",
+                    "--dump-dom",
+                    copy.as_uri(),
+                ],
+                capture_output=True,
+                text=True,
+                timeout=120,
+            )
     finally:
         copy.unlink(missing_ok=True)
     m = re.search(r'data-probe="([^"]*)"', out.stdout)
@@ -61,9 +79,18 @@ def probe(page: Path, *, width: int = 1280, height: int = 800) -> dict[str, Any]
 
 def screenshot(page: Path, png: Path, *, width: int = 1280, height: int = 800) -> Path:
     with tempfile.TemporaryDirectory() as profile:
-        subprocess.run([CHROMIUM, *FLAGS, f"--user-data-dir={profile}",
-                        f"--window-size={width},{height}", f"--screenshot={png}", page.as_uri()],
-                       capture_output=True, timeout=120)
+        subprocess.run(
+            [
+                CHROMIUM,
+                *FLAGS,
+                f"--user-data-dir={profile}",
+                f"--window-size={width},{height}",
+                f"--screenshot={png}",
+                page.as_uri(),
+            ],
+            capture_output=True,
+            timeout=120,
+        )
     return png
 
 

@@ -60,9 +60,8 @@ def test_timed_out_point_is_recorded_and_recomputed_on_rerun(tmp_path):
     on_disk = json.loads(next((res / "records" / "b").glob("*.json")).read_text())
     assert any(r["timed_out"] for run in on_disk["runs"] for r in run["results"])
     # the same sweep with the default budget does not reuse the timed-out record
-    (again,) = run_sweep(dataclasses.replace(spec, budget=ENGINE_TIME_BUDGET), results=res,
-                         jobs=1, progress=False)
+    (again,) = run_sweep(dataclasses.replace(spec, budget=ENGINE_TIME_BUDGET), results=res, jobs=1, progress=False)
     assert not again.cached
     assert not any(r.timed_out for run in again.runs for r in run.results)
     (third,) = run_sweep(spec, results=res, jobs=1, progress=False)
-    assert third.cached                    # a finished record is reused whatever the budget
+    assert third.cached  # a finished record is reused whatever the budget

@@ -16,8 +16,7 @@ from generator.errors import CollationError
 from generator.model.game import build_tables
 from generator.model.params import DEFAULT_PARAMS, load_params
 from generator.model.strategies import strategy
-from generator.pipeline.collate import (metric_table, records_frame, sweep_defaults,
-                                        swept_parameters, write_tables)
+from generator.pipeline.collate import metric_table, records_frame, sweep_defaults, swept_parameters, write_tables
 from generator.pipeline.figures import parameter_figure, parameter_series
 from generator.pipeline.sweep import load_sweep, run_sweep
 
@@ -42,8 +41,11 @@ p = [0.5, 0.3]
 
 def _sweep(tmp: Path, name: str, design: str = "cartesian", k_work=K_WORK, xs=(0, 1, 2)):
     f = tmp / f"{name}.toml"
-    f.write_text(SWEEP.format(name=name, params=DEFAULT_PARAMS, design=design,
-                              k_work=json.dumps(list(k_work)), xs=json.dumps(list(xs))))
+    f.write_text(
+        SWEEP.format(
+            name=name, params=DEFAULT_PARAMS, design=design, k_work=json.dumps(list(k_work)), xs=json.dumps(list(xs))
+        )
+    )
     spec = load_sweep(f)
     results = tmp / f"res_{name}"
     return spec, results, run_sweep(spec, results=results, jobs=1, progress=False)
@@ -56,12 +58,15 @@ def three(tmp_path_factory):
     return spec, results, records
 
 
-def test_three_values_give_three_rows_per_robot_strategy_p_with_the_parameter_column(
-        three, forward):
+def test_three_values_give_three_rows_per_robot_strategy_p_with_the_parameter_column(three, forward):
     _, results, records = three
     assert all(r.ok for r in records) and len(records) == 18
-    for group, metric in (("efficiency", "efficiency"), ("fatigue", "fatigue_end"),
-                          ("accuracy", "accuracy"), ("trust", "trust_end")):
+    for group, metric in (
+        ("efficiency", "efficiency"),
+        ("fatigue", "fatigue_end"),
+        ("accuracy", "accuracy"),
+        ("trust", "trust_end"),
+    ):
         for suffix in ("csv", "md"):
             assert (results / "tables" / f"{group}.{suffix}").exists()
         table = pd.read_csv(results / "tables" / f"{group}.csv")
@@ -70,7 +75,7 @@ def test_three_values_give_three_rows_per_robot_strategy_p_with_the_parameter_co
         for strat in ("no-trust", "single-round", "multi-round"):
             for p in (0.5, 0.3):
                 rows = t[(t["robot"] == "high") & (t["p"] == p)]
-                assert len(rows) == 3                                  # three k_work values
+                assert len(rows) == 3  # three k_work values
                 assert sorted(rows["param:fatigue.k_work"]) == list(K_WORK)
                 assert rows[strat].notna().all()
         md = (results / "tables" / f"{group}.md").read_text()
@@ -96,19 +101,18 @@ def test_three_values_give_three_rows_per_robot_strategy_p_with_the_parameter_co
 
 def test_a_table_that_would_merge_points_fails_with_a_message(three):
     _, _, records = three
-    df = records_frame(records + records)          # the same points twice
+    df = records_frame(records + records)  # the same points twice
     with pytest.raises(CollationError, match=r"table efficiency: .*share the coordinates"):
         metric_table(df, "efficiency")
 
 
 def test_one_at_a_time_points_show_the_file_value(tmp_path):
-    spec, _, records = _sweep(tmp_path, "oat", design="one-at-a-time", k_work=(0.1, 0.2),
-                              xs=(0,))
-    file_k = load_params().fatigue.k_work                     # 0.15 in paper.toml
+    spec, _, records = _sweep(tmp_path, "oat", design="one-at-a-time", k_work=(0.1, 0.2), xs=(0,))
+    file_k = load_params().fatigue.k_work  # 0.15 in paper.toml
     df = records_frame(records, sweep_defaults(spec))
     t = metric_table(df, "efficiency")
     assert sorted(set(t["param:fatigue.k_work"])) == sorted({0.1, 0.2, file_k})
-    assert len(t) == 3 * 2                                    # 3 parameter sets x 2 mixes
+    assert len(t) == 3 * 2  # 3 parameter sets x 2 mixes
     assert list(t.columns[-1:]) == ["no-trust"]
     without = metric_table(records_frame(records), "efficiency")
     assert "(file value)" in set(without["param:fatigue.k_work"])
@@ -120,8 +124,7 @@ def test_a_one_parameter_sweep_draws_value_against_the_parameter(three, tmp_path
     df = records_frame(records, sweep_defaults(spec))
     assert swept_parameters(df) == ["fatigue.k_work"]
     series = parameter_series(df, "fatigue.k_work", "efficiency")
-    assert set(series) == {("high", s, p) for s in ("no-trust", "single-round", "multi-round")
-                           for p in (0.5, 0.3)}
+    assert set(series) == {("high", s, p) for s in ("no-trust", "single-round", "multi-round") for p in (0.5, 0.3)}
     for (robot, strat, p), (xs, ys) in series.items():
         assert xs == list(K_WORK)
         rows = df[(df["strategy"] == strat) & (df["p"] == p)].sort_values("param:fatigue.k_work")

@@ -62,20 +62,40 @@ def _params_with_medium(tmp: Path) -> Path:
     return f
 
 
-def _verify(tmp: Path, name: str, req: str, *, robots='["high"]', xs="[0, 1, 2]",
-            params: Path = DEFAULT_PARAMS, results: Path | None = None,
-            **kw) -> tuple[int, str, Path]:
+def _verify(
+    tmp: Path,
+    name: str,
+    req: str,
+    *,
+    robots='["high"]',
+    xs="[0, 1, 2]",
+    params: Path = DEFAULT_PARAMS,
+    results: Path | None = None,
+    **kw,
+) -> tuple[int, str, Path]:
     """verify on a tiny sweep: (exit code, the summary lines it prints, results folder)."""
     sweep = tmp / f"{name}.toml"
     sweep.write_text(SWEEP.format(name=name, params=params, robots=robots, xs=xs))
     req_file = tmp / f"{name}.props"
     req_file.write_text(req)
     results = results or tmp / f"results_{name}"
-    res = verify(results=results, jobs=1, sweep_file=sweep, requirements_file=req_file,
-                 goldens=False, belief=False, progress=False, figures=False, pdf=False, **kw)
+    res = verify(
+        results=results,
+        jobs=1,
+        sweep_file=sweep,
+        requirements_file=req_file,
+        goldens=False,
+        belief=False,
+        progress=False,
+        figures=False,
+        pdf=False,
+        **kw,
+    )
     counts = res.counts()
-    lines = [f"requirements: {counts.get('PASS', 0)} passed, {counts.get('FAIL', 0)} failed, "
-             f"{counts.get('XPASS', 0)} unexpected passes"]
+    lines = [
+        f"requirements: {counts.get('PASS', 0)} passed, {counts.get('FAIL', 0)} failed, "
+        f"{counts.get('XPASS', 0)} unexpected passes"
+    ]
     lines += [v.message() for v in res.verdicts if v.status in ("FAIL", "ERROR", "XPASS")]
     return res.exit_code, "\n".join(lines + gate_lines(res)), results
 
@@ -87,11 +107,10 @@ def _md_block(results: Path, heading: str) -> str:
 
 def test_a_robot_no_scope_covers_fails_verify_naming_its_configurations(tmp_path, capsys):
     params = _params_with_medium(tmp_path)
-    code, out, results = _verify(tmp_path, "cov", REQ, robots='["high", "medium"]',
-                                 params=params)
+    code, out, results = _verify(tmp_path, "cov", REQ, robots='["high", "medium"]', params=params)
     assert code == 1
     uncovered = [l.strip() for l in out.splitlines() if l.strip().startswith("UNCOVERED")]
-    assert len(uncovered) == 3                              # medium x three strategies
+    assert len(uncovered) == 3  # medium x three strategies
     for strat in ("no-trust", "single-round", "multi-round"):
         assert any(f"robot=medium strategy={strat} design_mix=0.5" in l for l in uncovered)
     assert not any("robot=high" in l for l in uncovered)
@@ -101,13 +120,11 @@ def test_a_robot_no_scope_covers_fails_verify_naming_its_configurations(tmp_path
     assert "UNCOVERED" in _md_block(results, "Requirement coverage")
 
     declared = REQ + "\n// OUT_OF_SCOPE robot=medium: prototype robot, certified separately\n"
-    code, out, results = _verify(tmp_path, "cov_oos", declared, robots='["high", "medium"]',
-                                 params=params)
+    code, out, results = _verify(tmp_path, "cov_oos", declared, robots='["high", "medium"]', params=params)
     assert code == 0
     notes = [l.strip() for l in out.splitlines() if l.strip().startswith("OUT_OF_SCOPE")]
     assert len(notes) == 3
-    assert all("prototype robot, certified separately" in l and "cov_oos.props:5" in l
-               for l in notes)
+    assert all("prototype robot, certified separately" in l and "cov_oos.props:5" in l for l in notes)
     assert "0 uncovered" in out
     assert "prototype robot" in _md_block(results, "Requirement coverage")
 
@@ -121,7 +138,7 @@ def test_an_xfail_point_that_passes_fails_verify_naming_the_xfail_line(tmp_path,
     assert float(metrics["req_acc__value"].iloc[0]) >= 0.9
     assert code == 1
     line = next(l for l in out.splitlines() if l.strip().startswith("XPASS"))
-    assert "xpass.props:3" in line                      # the XFAIL is on line 3 of the file
+    assert "xpass.props:3" in line  # the XFAIL is on line 3 of the file
     assert "update or remove that XFAIL line" in line
     assert "0 failed, 1 unexpected passes" in out
     req_file = read_requirement_file(Path(tmp_path / "xpass.props"))
@@ -135,7 +152,7 @@ def test_a_misspelt_scope_key_is_an_error_naming_the_line(tmp_path):
         read_requirement_file(f)
 
 
-P_NEW = 22                    # rewards.time.nrm.exec_quit (20 in paper.toml)
+P_NEW = 22  # rewards.time.nrm.exec_quit (20 in paper.toml)
 
 
 def test_diff_after_a_one_parameter_change(tmp_path, capsys, forward):
@@ -144,15 +161,13 @@ def test_diff_after_a_one_parameter_change(tmp_path, capsys, forward):
     text = DEFAULT_PARAMS.read_text()
     old_block = "[rewards.time.nrm]\nexec_check = 10\nexec_quit = 20\n"
     assert old_block in text
-    new_params.write_text(text.replace(old_block, "[rewards.time.nrm]\nexec_check = 10\n"
-                                                  f"exec_quit = {P_NEW}\n"))
+    new_params.write_text(text.replace(old_block, f"[rewards.time.nrm]\nexec_check = 10\nexec_quit = {P_NEW}\n"))
     code, out, results = _verify(tmp_path, "d", REQ, xs="[0]")
     assert code == 0
     baseline = tmp_path / "baseline"
     shutil.copytree(results, baseline)
     # the same sweep with --params: the changed file replaces the sweep file's parameters
-    code, out, _ = _verify(tmp_path, "d", REQ, xs="[0]", results=results,
-                           params_file=new_params)
+    code, out, _ = _verify(tmp_path, "d", REQ, xs="[0]", results=results, params_file=new_params)
     assert code == 0
     assert "results moved:" in out and "efficiency" in out
 
@@ -168,8 +183,11 @@ def test_diff_after_a_one_parameter_change(tmp_path, capsys, forward):
     assert lines[0].startswith("1 metric value(s) changed over 1 points")
     table = [l for l in lines if l.lstrip().startswith("efficiency")]
     assert len(table) == 1
-    m = re.search(r"efficiency\s+robot=high .*strategy=no-trust p=0\.5\b.*?: (\S+) -> (\S+) "
-                  r"\(([+-][0-9.e+-]+) %\)", table[0])
+    m = re.search(
+        r"efficiency\s+robot=high .*strategy=no-trust p=0\.5\b.*?: (\S+) -> (\S+) "
+        r"\(([+-][0-9.e+-]+) %\)",
+        table[0],
+    )
     assert m, table
     assert float(m.group(1)) == pytest.approx(refs["old"], rel=1e-5)
     assert float(m.group(2)) == pytest.approx(refs["new"], rel=1e-5)
@@ -197,10 +215,10 @@ def test_a_section_from_other_parameters_is_marked_stale(tmp_path, capsys):
     (beyond / "optimality_gap.md").write_text("| a |\n|---|\n| 1 |\n")
     write_inputs(beyond, Inputs("generator/config/paper.toml", "0" * 64, ()))
     code, out, _ = _verify(tmp_path, "s", REQ, xs="[0]", results=results)
-    assert code == 0            # stale evidence is flagged, not a failed requirement
+    assert code == 0  # stale evidence is flagged, not a failed requirement
     line = next(l for l in out.splitlines() if l.startswith("STALE: Beyond the paper"))
     assert "parameters sha256 000000000000" in line
-    assert load_params().digest()[:12] in line           # the current run's digest
+    assert load_params().digest()[:12] in line  # the current run's digest
     md = (results / "report" / "report.md").read_text()
     assert "**STALE EVIDENCE**: STALE: Beyond the paper" in md.split("\n## ", 1)[0]
     assert "## Beyond the paper (other runs) [STALE]" in md

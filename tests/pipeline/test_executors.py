@@ -68,17 +68,14 @@ def _stable(rec):
     """A record without its timing/host fields, and without the timings inside its runs."""
     rec = rec if isinstance(rec, dict) else rec.to_json()
     out = {k: v for k, v in rec.items() if k not in VOLATILE}
-    out["runs"] = [{k: v for k, v in run.items() if not k.endswith("seconds")}
-                   for run in rec.get("runs", [])]
+    out["runs"] = [{k: v for k, v in run.items() if not k.endswith("seconds")} for run in rec.get("runs", [])]
     for run in out["runs"]:
-        run["results"] = [{k: v for k, v in r.items() if not k.endswith("seconds")}
-                          for r in run["results"]]
+        run["results"] = [{k: v for k, v in r.items() if not k.endswith("seconds")} for r in run["results"]]
     return out
 
 
 def _values(records):
-    return {(r.point.x, r.point.p): {x.name: x.value for x in r.run.results}
-            for r in records if r.ok}
+    return {(r.point.x, r.point.p): {x.name: x.value for x in r.run.results} for r in records if r.ok}
 
 
 def _files(res: Path) -> set[str]:
@@ -101,14 +98,15 @@ def test_dask_local_cluster_gives_the_local_records(spec, local, tmp_path):
     recs = run_sweep(spec, results=tmp_path, jobs=2, progress=False, executor="dask")
     assert len(recs) == len(points(spec)) == 6
     assert all(r.ok for r in recs)
-    assert [r.key for r in recs] == [r.key for r in ref]          # same order, hashes
+    assert [r.key for r in recs] == [r.key for r in ref]  # same order, hashes
     assert _values(recs) == _values(ref)
-    assert [_stable(r) for r in recs] == [_stable(r) for r in ref]      # same keys and values
+    assert [_stable(r) for r in recs] == [_stable(r) for r in ref]  # same keys and values
     assert [sorted(r.to_json()) for r in recs] == [sorted(r.to_json()) for r in ref]
-    assert _files(tmp_path) == _files(ref_dir)                          # written by the workers
+    assert _files(tmp_path) == _files(ref_dir)  # written by the workers
     for f in (tmp_path / "records" / "t").glob("*.json"):
         assert _stable(json.loads(f.read_text())) == _stable(
-            json.loads((ref_dir / "records" / "t" / f.name).read_text()))
+            json.loads((ref_dir / "records" / "t" / f.name).read_text())
+        )
     # a second run on the cluster reuses every record (the cache works the same there)
     again = run_sweep(spec, results=tmp_path, jobs=2, progress=False, executor="dask")
     assert all(r.cached for r in again)
@@ -118,8 +116,7 @@ def test_killed_worker_is_retried_and_nothing_is_lost(spec, local, tmp_path, by_
     _, ref = local
     victim = points(spec)[3].label()
     fn = functools.partial(_killer, victim=victim, marker_dir=str(tmp_path))
-    recs = run_sweep(spec, results=tmp_path / "res", jobs=2, progress=False, executor="dask",
-                     point_fn=fn)
+    recs = run_sweep(spec, results=tmp_path / "res", jobs=2, progress=False, executor="dask", point_fn=fn)
     assert list(tmp_path.glob("killed-*")), "the victim's worker was never killed"
     assert missing_labels(recs) == []
     assert all(r.ok for r in recs)
@@ -128,22 +125,19 @@ def test_killed_worker_is_retried_and_nothing_is_lost(spec, local, tmp_path, by_
     assert len(_files(tmp_path / "res")) == 6
 
 
-def test_a_point_that_keeps_killing_its_worker_is_reported_missing(spec, local, tmp_path,
-                                                                   by_value, capsys):
+def test_a_point_that_keeps_killing_its_worker_is_reported_missing(spec, local, tmp_path, by_value, capsys):
     _, ref = local
     victim = points(spec)[2].label()
     fn = functools.partial(_killer, victim=victim, marker_dir=str(tmp_path), always=True)
-    recs = run_sweep(spec, results=tmp_path / "res", jobs=2, progress=False, executor="dask",
-                     point_fn=fn, retries=0)
-    assert missing_labels(recs) == [victim]                          # exactly that point
+    recs = run_sweep(spec, results=tmp_path / "res", jobs=2, progress=False, executor="dask", point_fn=fn, retries=0)
+    assert missing_labels(recs) == [victim]  # exactly that point
     miss = next(r for r in recs if r.missing)
     assert not miss.ok and "KilledWorker" in miss.error
     ok = [r for r in recs if r.ok]
-    assert len(ok) == 5                                              # the finished records
-    assert _values(ok) == {k: v for k, v in _values(ref).items()
-                           if k != (points(spec)[2].x, points(spec)[2].p)}
-    assert len(_files(tmp_path / "res")) == 5                        # and they are on disk
-    report_missing(spec.name, recs, tmp_path / "res" / "records" / spec.name)   # hrc's lines
+    assert len(ok) == 5  # the finished records
+    assert _values(ok) == {k: v for k, v in _values(ref).items() if k != (points(spec)[2].x, points(spec)[2].p)}
+    assert len(_files(tmp_path / "res")) == 5  # and they are on disk
+    report_missing(spec.name, recs, tmp_path / "res" / "records" / spec.name)  # hrc's lines
     err = capsys.readouterr().err
     assert f"MISSING {victim}" in err and "1 of 6 point(s) missing" in err
 
@@ -169,9 +163,11 @@ def test_executor_options(spec, tmp_path):
         run_sweep(spec, results=tmp_path, scheduler="tcp://127.0.0.1:1", progress=False)
     with pytest.raises(SweepError, match="cannot reach the Dask scheduler"):
         from generator.pipeline.executors import dask_client
+
         with dask_client(scheduler="tcp://127.0.0.1:9", timeout=2):
             pass
     from generator.cli.main import build_parser
+
     a = build_parser().parse_args(["sweep", "--executor", "dask", "--scheduler", "tcp://h:8786"])
     assert (a.executor, a.scheduler) == ("dask", "tcp://h:8786")
     a = build_parser().parse_args(["verify"])
@@ -208,10 +204,13 @@ def test_one_at_a_time_design(tmp_path):
     sets = {tuple(sorted(pt.overrides)) for pt in points(spec)}
     base = (("game.rounds", 20),)
     # baseline + k_work 0.1, 0.2 (0.15 is paper.toml's value: the baseline) + human.k 0.5, 1.3
-    assert sets == {base, (("fatigue.k_work", 0.1), ("game.rounds", 20)),
-                    (("fatigue.k_work", 0.2), ("game.rounds", 20)),
-                    (("game.rounds", 20), ("human.k", 0.5)),
-                    (("game.rounds", 20), ("human.k", 1.3))}
+    assert sets == {
+        base,
+        (("fatigue.k_work", 0.1), ("game.rounds", 20)),
+        (("fatigue.k_work", 0.2), ("game.rounds", 20)),
+        (("game.rounds", 20), ("human.k", 0.5)),
+        (("game.rounds", 20), ("human.k", 1.3)),
+    }
     assert len(points(spec)) == 5 * 2
     assert points(spec)[0].overrides == base
     # the default stays the full cartesian product
@@ -231,22 +230,43 @@ def test_the_sensitivity_sweep_file():
     assert all(dict(p.overrides)["game.rounds"] == 20 for p in pts)
     assert {p.x for p in pts} == {1, 2} and {p.robot for p in pts} == {"high"}
     assert {k for p in pts for k, _ in p.overrides} == {
-        "game.rounds", "trust.scenarios.nrm_quit.beta", "trust.scenarios.nrm_unchecked.beta",
-        "fatigue.k_work", "fatigue.k_rest", "fatigue.lambda", "human.k"}
+        "game.rounds",
+        "trust.scenarios.nrm_quit.beta",
+        "trust.scenarios.nrm_unchecked.beta",
+        "fatigue.k_work",
+        "fatigue.k_rest",
+        "fatigue.lambda",
+        "human.k",
+    }
 
 
 # --------------------------------------------------------------------------- tornado
 
+
 def _rec(x, overrides, eff, fat):
     def res(name, value):
-        return PropertyResult(name=name, text="", value=value, exact=None, lower=None,
-                              upper=None, kind="numeric", error=None, seconds=0.0)
+        return PropertyResult(
+            name=name, text="", value=value, exact=None, lower=None, upper=None, kind="numeric", error=None, seconds=0.0
+        )
 
-    run = CheckRun(engine="storm", engine_version="", constants={}, states=None,
-                   transitions=None, choices=None, observations=None, build_seconds=0.0,
-                   results=(res("efficiency", eff), res("fatigue_mean", fat)))
-    return Record(sweep="oat", point=Point("high", 0.5, x, 0.5, tuple(sorted(overrides.items()))),
-                  status="ok", toolkit_version="", runs=(run,))
+    run = CheckRun(
+        engine="storm",
+        engine_version="",
+        constants={},
+        states=None,
+        transitions=None,
+        choices=None,
+        observations=None,
+        build_seconds=0.0,
+        results=(res("efficiency", eff), res("fatigue_mean", fat)),
+    )
+    return Record(
+        sweep="oat",
+        point=Point("high", 0.5, x, 0.5, tuple(sorted(overrides.items()))),
+        status="ok",
+        toolkit_version="",
+        runs=(run,),
+    )
 
 
 def test_tornado_by_hand(tmp_path):
@@ -255,28 +275,37 @@ def test_tornado_by_hand(tmp_path):
     r = {"game.rounds": 20}
     recs = []
     for x, k in ((1, 1.0), (2, 2.0)):
-        recs += [_rec(x, r, 100 * k, 2.0),                          # baseline
-                 _rec(x, r | {"a": 0.5}, 90 * k, 2.0), _rec(x, r | {"a": 1.5}, 120 * k, 2.0),
-                 _rec(x, r | {"b": 1}, 101 * k, 1.0), _rec(x, r | {"b": 3}, 98 * k, 4.0)]
-    recs.append(Record(sweep="oat", point=Point("high", 0.5, 1, 0.5), status="error",
-                       toolkit_version="", error="failed"))  # ignored
+        recs += [
+            _rec(x, r, 100 * k, 2.0),  # baseline
+            _rec(x, r | {"a": 0.5}, 90 * k, 2.0),
+            _rec(x, r | {"a": 1.5}, 120 * k, 2.0),
+            _rec(x, r | {"b": 1}, 101 * k, 1.0),
+            _rec(x, r | {"b": 3}, 98 * k, 4.0),
+        ]
+    recs.append(
+        Record(sweep="oat", point=Point("high", 0.5, 1, 0.5), status="error", toolkit_version="", error="failed")
+    )  # ignored
     rows = {(s.strategy, s.metric, s.parameter): s for s in swings(recs, defaults={"a": 1.0})}
     a = rows[("single-round", "efficiency", "a")]
     assert (a.min, a.max, a.baseline, a.swing_pct) == (90, 120, 100, pytest.approx(30.0))
     assert (a.low_value, a.high_value, a.at_low, a.at_high, a.n_values) == (0.5, 1.5, 90, 120, 3)
     b = rows[("multi-round", "fatigue_mean", "b")]
     assert (b.min, b.max, b.swing_pct) == (1.0, 4.0, pytest.approx(150.0))
-    assert b.default is None and math.isnan(b.at_low) is False    # b's default is unknown
+    assert b.default is None and math.isnan(b.at_low) is False  # b's default is unknown
     assert rows[("multi-round", "efficiency", "b")].swing == pytest.approx(6.0)
-    assert ("single-round", "efficiency", "game.rounds") not in rows   # fixed, not varied
+    assert ("single-round", "efficiency", "game.rounds") not in rows  # fixed, not varied
     paths = tornado(recs, tmp_path / "fig", defaults={"a": 1.0})
     names = {p.name for p in paths}
-    assert {"sensitivity_tornado.png", "sensitivity_tornado.svg", "sensitivity_heatmap.png",
-            "sensitivity_heatmap.svg", "sensitivity.csv"} <= names
+    assert {
+        "sensitivity_tornado.png",
+        "sensitivity_tornado.svg",
+        "sensitivity_heatmap.png",
+        "sensitivity_heatmap.svg",
+        "sensitivity.csv",
+    } <= names
     assert all(p.stat().st_size > 0 for p in paths)
     # a full cartesian grid: the baseline is the middle value of each key
-    grid = [_rec(1, {"a": av, "b": bv}, 10 * av + bv, 1.0)
-            for av in (0.5, 1.0, 1.5) for bv in (1, 2, 3)]
+    grid = [_rec(1, {"a": av, "b": bv}, 10 * av + bv, 1.0) for av in (0.5, 1.0, 1.5) for bv in (1, 2, 3)]
     g = {(s.metric, s.parameter): s for s in swings(grid)}
     assert g[("efficiency", "a")].baseline == 12.0
     assert (g[("efficiency", "a")].min, g[("efficiency", "a")].max) == (7.0, 17.0)

@@ -25,12 +25,18 @@ def df():
     rows = []
     for robot, shift in (("high", 0.0), ("low", -1.0)):
         for s_i, strat in enumerate(("no-trust", "single-round", "multi-round")):
-            for p in (0.1, 0.3, 0.5, 0.7, 0.9):     # deliberately not in plot order
-                rows.append({"robot": robot, "strategy": strat, "p": p,
-                             "trust_end": 4.5 + shift + 0.3 * s_i - p,
-                             "efficiency": 1500.0 + 100 * s_i + 200 * p + 50 * shift,
-                             "fatigue_end": 2.0 + s_i - p,
-                             "accuracy": 0.95 - 0.02 * s_i + 0.01 * shift})
+            for p in (0.1, 0.3, 0.5, 0.7, 0.9):  # deliberately not in plot order
+                rows.append(
+                    {
+                        "robot": robot,
+                        "strategy": strat,
+                        "p": p,
+                        "trust_end": 4.5 + shift + 0.3 * s_i - p,
+                        "efficiency": 1500.0 + 100 * s_i + 200 * p + 50 * shift,
+                        "fatigue_end": 2.0 + s_i - p,
+                        "accuracy": 0.95 - 0.02 * s_i + 0.01 * shift,
+                    }
+                )
     return pd.DataFrame(rows)
 
 
@@ -73,8 +79,7 @@ def test_reruns_are_byte_identical(rendered):
     again = {p.name: p for p in wrapped}
     for name, paths in first.items():
         for a in paths:
-            assert a.read_bytes() == again[a.name].read_bytes(), \
-                f"{name}: {a.name} differs between runs"
+            assert a.read_bytes() == again[a.name].read_bytes(), f"{name}: {a.name} differs between runs"
 
 
 def test_no_pyplot_figures_left_open(rendered):
@@ -98,6 +103,7 @@ def test_wrappers_return_all_paths(rendered):
 
 # ----------------------------------------------------------------- Fig. 6 numbers
 
+
 def _S(x):
     return 1.0 / (1.0 + math.exp(-x))
 
@@ -116,9 +122,16 @@ def test_fig6_continuous_series_matches_the_formula(params):
 
     f40 = work(40, 0, 0.0)
     f70 = f40 * math.exp(-kr * 30)
-    expected = {0: 0.0, 10: work(10, 0, 0.0), 20: work(20, 0, 0.0), 40: f40,
-                50: f40 * math.exp(-kr * 10), 70: f70, 80: work(80, 70, f70),
-                100: work(100, 70, f70)}
+    expected = {
+        0: 0.0,
+        10: work(10, 0, 0.0),
+        20: work(20, 0, 0.0),
+        40: f40,
+        50: f40 * math.exp(-kr * 10),
+        70: f70,
+        80: work(80, 70, f70),
+        100: work(100, 70, f70),
+    }
     for t, v in expected.items():
         assert s["continuous"][t] == pytest.approx(v, abs=1e-12), t
     # continuity at the switches: no jump at t = 40 or 70
@@ -162,6 +175,7 @@ def test_fig6_custom_pattern(params):
 
 # ----------------------------------------------------------------- Fig. 7 / 8 numbers
 
+
 def test_fig7_expected_next_trust(params):
     s = F.trust_series(params)
     assert len(s) == 8
@@ -182,13 +196,14 @@ def test_fig8_cpx_at_trust_5(params):
     assert s["h"][i] == pytest.approx(5.0, abs=1e-12)
     want = 1.0 / (1.0 + math.exp(-(3.65 - 0.9 * 5)))
     assert abs(s["p"][i] - want) < 1e-9
-    assert abs(s["points"][4] - want) < 1e-6          # quantised table at h = 5
+    assert abs(s["points"][4] - want) < 1e-6  # quantised table at h = 5
     fig = F.build_fig8(params)
     ys = [ln.get_ydata() for ln in fig.axes[0].get_lines() if ln.get_color() == "tab:red"]
     assert any(len(y) == len(s["p"]) and np.array_equal(y, s["p"]) for y in ys)
 
 
 # ----------------------------------------------------------------- results
+
 
 def test_mix_labels_and_order(df):
     assert F.mix_label(0.7) == "[0.7, 0.3]"

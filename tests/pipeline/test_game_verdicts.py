@@ -49,10 +49,12 @@ def test_one_round_game_decisions_and_error_rate(tmp_path, forward):
     eff = float(exact["time"])
     trust4 = float(sum(exact["trust_end_dist"][3:]))
     assert 0.1 < trust4 < 0.9 and eff > 0
-    reqs = (("eff_in", f'R{{"time"}}>={eff * 0.9:.6f} [ F "end" ]'),
-            ("eff_out", f'R{{"time"}}>={eff * 1.1:.6f} [ F "end" ]'),
-            ("trust_in", f'P<={trust4 + 0.05:.6f} [ F "end" & trust>=4 ]'),
-            ("trust_out", f'P>={trust4 + 0.05:.6f} [ F "end" & trust>=4 ]'))
+    reqs = (
+        ("eff_in", f'R{{"time"}}>={eff * 0.9:.6f} [ F "end" ]'),
+        ("eff_out", f'R{{"time"}}>={eff * 1.1:.6f} [ F "end" ]'),
+        ("trust_in", f'P<={trust4 + 0.05:.6f} [ F "end" & trust>=4 ]'),
+        ("trust_out", f'P>={trust4 + 0.05:.6f} [ F "end" & trust>=4 ]'),
+    )
     expected = {"eff_in": "PASS", "eff_out": "FAIL", "trust_in": "PASS", "trust_out": "FAIL"}
     wrong = {n: 0 for n in expected}
     right = {n: 0 for n in expected}
@@ -65,13 +67,17 @@ def test_one_round_game_decisions_and_error_rate(tmp_path, forward):
             if e.status == expected[v.requirement]:
                 assert e.lower - 1e-12 <= value <= e.upper + 1e-12 or e.paths < 2000
     assert all(w <= 2 for w in wrong.values()), wrong
-    assert all(r >= 23 for r in right.values()), right     # and it does decide
+    assert all(r >= 23 for r in right.values()), right  # and it does decide
 
 
 def test_tables_are_byte_identical_whatever_the_jobs(tmp_path):
     spec = _spec(tmp_path, 3)
-    reqs = (("acc", 'R{"c_rate"}>=0.9 [ F "end" ]'), ("fat", 'R{"fatigue"}<=0.4 [ F "end" ]'),
-            ("trust", 'P>=0.5 [ F "end" & trust>=4 ]'), ("g", 'P>=0.5 [ G trust>=2 ]'))
+    reqs = (
+        ("acc", 'R{"c_rate"}>=0.9 [ F "end" ]'),
+        ("fat", 'R{"fatigue"}<=0.4 [ F "end" ]'),
+        ("trust", 'P>=0.5 [ F "end" & trust>=4 ]'),
+        ("g", "P>=0.5 [ G trust>=2 ]"),
+    )
     tasks = [GameTask(pt, reqs) for pt in points(spec)]
     params = params_for(spec, tasks[0].point)
     texts = []
@@ -93,6 +99,5 @@ def test_dask_gives_the_same_table(tmp_path):
     tasks = [GameTask(pt, reqs) for pt in points(spec)]
     params = params_for(spec, tasks[0].point)
     local = write_game_tables(game_verdicts(spec, tasks, jobs=1), tmp_path / "l", params)
-    dask = write_game_tables(game_verdicts(spec, tasks, executor="dask", jobs=2),
-                             tmp_path / "d", params)
+    dask = write_game_tables(game_verdicts(spec, tasks, executor="dask", jobs=2), tmp_path / "d", params)
     assert [f.read_bytes() for f in local] == [f.read_bytes() for f in dask]

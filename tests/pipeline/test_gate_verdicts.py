@@ -23,8 +23,7 @@ from generator.cli.main import main
 from generator.engines.base import timed_out_result
 from generator.model.params import DEFAULT_PARAMS
 from generator.pipeline.gate import GatedVerdict
-from generator.pipeline.verdicts import (ACCEPT_FLAG, ApproximationError, approximation_from,
-                                         evaluate)
+from generator.pipeline.verdicts import ACCEPT_FLAG, ApproximationError, approximation_from, evaluate
 from generator.pipeline.verify import verify
 from generator.props.files import read_properties
 from generator.props.layers import GameEvidence
@@ -45,7 +44,7 @@ p = "design_mix"
 {extra}"game.rounds" = [2]
 """
 
-REQ = '''// RATIONALE: accuracy of the test
+REQ = """// RATIONALE: accuracy of the test
 "req_ok": R{"c_rate"}>=0.9 [ F "end" ];
 "req_tight": R{"c_rate"}>=0.999 [ F "end" ];
 "req_syntax": P>=0.5 [ F (fa>=8 ];
@@ -53,19 +52,19 @@ REQ = '''// RATIONALE: accuracy of the test
 "req_reward": R{"nore"}>=0.5 [ F "end" ];
 "req_variable": P>=0.5 [ F zzz>=3 ];
 "req_constant": P>=K [ F "end" ];
-'''
-BROKEN = {"req_syntax": (4, "syntax error: expecting ')', found ']'"),
-          "req_label": (5, 'unknown label "nolabel"'),
-          "req_reward": (6, 'unknown reward structure "nore"'),
-          "req_variable": (7, "unknown identifier 'zzz'"),
-          "req_constant": (8, "the bound 'K' is not a number")}
+"""
+BROKEN = {
+    "req_syntax": (4, "syntax error: expecting ')', found ']'"),
+    "req_label": (5, 'unknown label "nolabel"'),
+    "req_reward": (6, 'unknown reward structure "nore"'),
+    "req_variable": (7, "unknown identifier 'zzz'"),
+    "req_constant": (8, "the bound 'K' is not a number"),
+}
 
 
-def _sweep(tmp: Path, name: str, props: str = '"accuracy.props"', robots: str = '"high"',
-           extra: str = "") -> Path:
+def _sweep(tmp: Path, name: str, props: str = '"accuracy.props"', robots: str = '"high"', extra: str = "") -> Path:
     f = tmp / f"{name}.toml"
-    f.write_text(SWEEP.format(name=name, params=DEFAULT_PARAMS, props=props, robots=robots,
-                              extra=extra))
+    f.write_text(SWEEP.format(name=name, params=DEFAULT_PARAMS, props=props, robots=robots, extra=extra))
     return f
 
 
@@ -74,9 +73,17 @@ def broken(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("gate")
     req = tmp / "requirements.props"
     req.write_text(REQ)
-    res = verify(results=tmp / "results", jobs=1, sweep_file=_sweep(tmp, "tiny"),
-                 requirements_file=req, goldens=False, belief=False, progress=False,
-                 pdf=False, figures=False)
+    res = verify(
+        results=tmp / "results",
+        jobs=1,
+        sweep_file=_sweep(tmp, "tiny"),
+        requirements_file=req,
+        goldens=False,
+        belief=False,
+        progress=False,
+        pdf=False,
+        figures=False,
+    )
     return res, req, tmp / "results"
 
 
@@ -89,7 +96,7 @@ def test_each_broken_requirement_is_one_error_verdict_with_file_line(broken):
         msg = errors[name].message()
         assert msg.startswith(f"ERROR {req}:{line}"), msg
         assert words in msg
-        assert errors[name].point is None       # one verdict, not one per point
+        assert errors[name].point is None  # one verdict, not one per point
     assert res.counts()["ERROR"] == 5
     assert [v.status for v in res.verdicts if v.requirement.name == "req_ok"] == ["PASS"] * 3
 
@@ -100,7 +107,7 @@ def test_the_report_lists_the_errors_first(broken):
     assert md.startswith("# ") and "**FAIL**: 4 passed, 2 failed" in md and ", 5 errors," in md
     errors = md.index("## Errors: what could not be checked")
     assert errors < md.index("## Document control") < md.index("## Requirement verdicts")
-    block = md[errors:md.index("## Document control")]
+    block = md[errors : md.index("## Document control")]
     for name, (line, _) in BROKEN.items():
         assert f"{req}:{line}" in block and name in block
     assert res.report.verdict == "FAIL"
@@ -111,7 +118,7 @@ def test_a_sweep_naming_an_unknown_robot_fails_before_any_point(tmp_path, capsys
     assert main(["sweep", str(sweep), "--results", str(tmp_path / "out"), "--jobs", "1"]) == 2
     err = capsys.readouterr().err
     assert f"{sweep}: key 'grid.robot': unknown robot 'medium'; paper.toml defines high, low" in err
-    assert not list((tmp_path / "out").rglob("*.json"))       # not one point ran
+    assert not list((tmp_path / "out").rglob("*.json"))  # not one point ran
 
 
 def test_an_unknown_parameter_and_a_broken_property_fail_before_any_point(tmp_path, capsys):
@@ -128,8 +135,8 @@ def test_an_unknown_parameter_and_a_broken_property_fail_before_any_point(tmp_pa
 
 
 def test_a_property_that_errors_while_running_fails_the_sweep_and_shows_error(tmp_path, capsys):
-    props = tmp_path / "typed.props"     # parses and names only the model's things, but
-    props.write_text('"eff": R{"time"}=? [ F "end" ];\n"ty": P=? [ F fa ];\n')   # fa is an int
+    props = tmp_path / "typed.props"  # parses and names only the model's things, but
+    props.write_text('"eff": R{"time"}=? [ F "end" ];\n"ty": P=? [ F fa ];\n')  # fa is an int
     sweep = _sweep(tmp_path, "typed", props=f'"{props}"')
     out = tmp_path / "out"
     assert main(["sweep", str(sweep), "--results", str(out), "--jobs", "1"]) == 1
@@ -139,7 +146,7 @@ def test_a_property_that_errors_while_running_fails_the_sweep_and_shows_error(tm
     metrics = pd.read_csv(out / "tables" / "metrics.csv")
     assert list(metrics["ty"]) == ["ERROR"] * 3
     assert metrics["eff"].notna().all()
-    assert len(list((out / "records" / "typed").glob("*.json"))) == 3     # records stay
+    assert len(list((out / "records" / "typed").glob("*.json"))) == 3  # records stay
 
 
 # ---- INCONCLUSIVE -------------------------------------------------------------------------
@@ -149,8 +156,7 @@ def _plain(records):
     """The records as points of the sweep's own parameter file: the approximation table is
     computed at the parameter file's values, so a point with overrides has no measured error
     (approximation_from returns None for it); the 2-round records stand in for such points."""
-    return [dataclasses.replace(r, point=dataclasses.replace(r.point, overrides=()))
-            for r in records]
+    return [dataclasses.replace(r, point=dataclasses.replace(r.point, overrides=())) for r in records]
 
 
 def _ok_requirements(req: Path):
@@ -160,23 +166,34 @@ def _ok_requirements(req: Path):
 def _rows(records, errors: dict[int, float]) -> list[dict]:
     """Approximation-table rows for the metric 'accuracy' at each record's point: the game
     lies errors[x] below the model, with a 95 % half-width of a tenth of that."""
-    return [{"robot": r.point.robot, "strategy": r.point.strategy, "p": r.point.p,
-             "metric": "accuracy", "diff": errors[r.point.x] * 0.9,
-             "ci95": errors[r.point.x] * 0.1} for r in records]
+    return [
+        {
+            "robot": r.point.robot,
+            "strategy": r.point.strategy,
+            "p": r.point.p,
+            "metric": "accuracy",
+            "diff": errors[r.point.x] * 0.9,
+            "ci95": errors[r.point.x] * 0.1,
+        }
+        for r in records
+    ]
 
 
 def test_a_margin_inside_the_measured_error_is_inconclusive_pass_or_fail(broken):
     res, req, _ = broken
     reqs, records = _ok_requirements(req), _plain(res.records)
-    assert evaluate(reqs, res.records, approximation_from(_rows(records, {x: 1.0 for x in range(3)}))
-                    )[0].approximation is None      # overrides: not the table's point
+    assert (
+        evaluate(reqs, res.records, approximation_from(_rows(records, {x: 1.0 for x in range(3)})))[0].approximation
+        is None
+    )  # overrides: not the table's point
     plain = {(v.requirement.name, v.point.x): v for v in evaluate(reqs, records)}
     ok_margin = {x: plain[("req_ok", x)].margin for x in range(3)}
     assert all(m > 0 for m in ok_margin.values())
     # x=0: error 1.5 x the margin (inside); x=1, x=2: half the margin (outside)
     errors = {0: 1.5 * ok_margin[0], 1: 0.5 * ok_margin[1], 2: 0.5 * ok_margin[2]}
-    got = {(v.requirement.name, v.point.x): v
-           for v in evaluate(reqs, records, approximation_from(_rows(records, errors)))}
+    got = {
+        (v.requirement.name, v.point.x): v for v in evaluate(reqs, records, approximation_from(_rows(records, errors)))
+    }
     assert got[("req_ok", 0)].status == "INCONCLUSIVE"
     assert got[("req_ok", 0)].approximation.bound == pytest.approx(errors[0])
     assert "within the measured approximation error of accuracy" in got[("req_ok", 0)].reason
@@ -193,7 +210,7 @@ def test_a_margin_inside_the_measured_error_is_inconclusive_pass_or_fail(broken)
 
 def test_inconclusive_is_accepted_only_explicitly(broken, tmp_path):
     res, req, _ = broken
-    errors = {x: 10.0 for x in range(3)}           # every margin inside
+    errors = {x: 10.0 for x in range(3)}  # every margin inside
     records = _plain(res.records)
     approx = approximation_from(_rows(records, errors))
     flag = evaluate(_ok_requirements(req), records, approx, accept_all=True)
@@ -201,8 +218,9 @@ def test_inconclusive_is_accepted_only_explicitly(broken, tmp_path):
     assert all(v.is_accepted and not v.fails_gate for v in flag)
     assert flag[0].acceptance() == f"accepted by {ACCEPT_FLAG}"
     lined = tmp_path / "req.props"
-    lined.write_text('// ACCEPT_INCONCLUSIVE (x=0): waiting for the game verdict\n'
-                     '"req_ok": R{"c_rate"}>=0.9 [ F "end" ];\n')
+    lined.write_text(
+        '// ACCEPT_INCONCLUSIVE (x=0): waiting for the game verdict\n"req_ok": R{"c_rate"}>=0.9 [ F "end" ];\n'
+    )
     got = {v.point.x: v for v in evaluate(_ok_requirements(lined), records, approx)}
     assert got[0].is_accepted and not got[0].fails_gate
     assert got[0].acceptance() == f"accepted by {lined}:1 (waiting for the game verdict)"
@@ -214,9 +232,12 @@ def test_a_result_out_of_its_time_budget_is_inconclusive(broken):
     rec = res.records[0]
     run = rec.run
     (prop,) = [p for p in read_properties(path=req) if p.name == "req_ok"]
-    timed = dataclasses.replace(run, results=tuple(
-        timed_out_result(prop, 60, "storm on the compact model") if r.name == "req_ok" else r
-        for r in run.results))
+    timed = dataclasses.replace(
+        run,
+        results=tuple(
+            timed_out_result(prop, 60, "storm on the compact model") if r.name == "req_ok" else r for r in run.results
+        ),
+    )
     rec2 = dataclasses.replace(rec, runs=(timed,) + rec.runs[1:])
     (v,) = [v for v in evaluate(_ok_requirements(req), [rec2]) if v.requirement.name == "req_ok"]
     assert v.status == "INCONCLUSIVE" and "time budget" in v.reason and v.fails_gate
@@ -233,9 +254,8 @@ def test_an_inconclusive_finite_verdict_is_decided_by_the_game_or_accepted(broke
     res, _, _ = broken
     records = _plain(res.records)
     lined = tmp_path / "req.props"
-    lined.write_text('// ACCEPT_INCONCLUSIVE (x=0): waiting for more paths\n'
-                     '"req_ok": R{"c_rate"}>=0.9 [ F "end" ];\n')
-    approx = approximation_from(_rows(records, {x: 10.0 for x in range(3)}))   # all inside
+    lined.write_text('// ACCEPT_INCONCLUSIVE (x=0): waiting for more paths\n"req_ok": R{"c_rate"}>=0.9 [ F "end" ];\n')
+    approx = approximation_from(_rows(records, {x: 10.0 for x in range(3)}))  # all inside
     finite = evaluate(_ok_requirements(lined), records, approx)
     assert {v.status for v in finite} == {"INCONCLUSIVE"}
     by_x = {v.point.x: v for v in finite}

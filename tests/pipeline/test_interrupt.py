@@ -54,9 +54,9 @@ def _records(d: Path) -> list[Path]:
     return sorted(d.glob("records/interrupt/*.json")) if d.exists() else []
 
 
-@pytest.mark.parametrize("args", [["--jobs", "1"], ["--jobs", "2"],
-                                  ["--jobs", "2", "--executor", "dask"]],
-                         ids=["1-job", "2-jobs", "dask"])
+@pytest.mark.parametrize(
+    "args", [["--jobs", "1"], ["--jobs", "2"], ["--jobs", "2", "--executor", "dask"]], ids=["1-job", "2-jobs", "dask"]
+)
 def test_sigint_ends_the_sweep_and_keeps_the_records(tmp_path, args):
     if "dask" in args:
         pytest.importorskip("distributed")
@@ -71,24 +71,24 @@ def test_sigint_ends_the_sweep_and_keeps_the_records(tmp_path, args):
     with open(out_f, "w") as fo, open(err_f, "w") as fe:
         # Ctrl-C's disposition as at a terminal: a background job of a non-interactive shell
         # inherits SIGINT ignored, and Python then never raises KeyboardInterrupt
-        proc = subprocess.Popen(cmd, stdout=fo, stderr=fe,
-                                env={**os.environ, "PYTHONUNBUFFERED": "1"},
-                                preexec_fn=_default_sigint)
+        proc = subprocess.Popen(
+            cmd, stdout=fo, stderr=fe, env={**os.environ, "PYTHONUNBUFFERED": "1"}, preexec_fn=_default_sigint
+        )
     ps = psutil.Process(proc.pid)
     deadline = time.monotonic() + 240
     while not _records(results) and time.monotonic() < deadline and proc.poll() is None:
         time.sleep(0.1)
     assert proc.poll() is None, err_f.read_text()
     assert _records(results), "no record within 240 s"
-    time.sleep(0.5)              # let the workers get into their next points
+    time.sleep(0.5)  # let the workers get into their next points
     tree = _tree(ps)
-    assert len(tree) >= 2        # the sweep process and its worker(s)
+    assert len(tree) >= 2  # the sweep process and its worker(s)
     t0 = time.monotonic()
     proc.send_signal(signal.SIGINT)
     gone, alive = psutil.wait_procs(tree, timeout=5)
     elapsed = time.monotonic() - t0
     info = [(p.pid, p.cmdline()[-2:]) for p in alive if p.is_running()]
-    for p in alive:              # do not leave them behind if the assertion fails
+    for p in alive:  # do not leave them behind if the assertion fails
         p.kill()
     assert alive == [], f"still alive after {elapsed:.1f} s: {info}"
     proc.wait(timeout=5)
@@ -100,8 +100,12 @@ def test_sigint_ends_the_sweep_and_keeps_the_records(tmp_path, args):
     kept = _records(results)
     assert kept and all(json.loads(f.read_text())["status"] == "ok" for f in kept)
     # a rerun reuses every kept record and completes the sweep
-    rerun = subprocess.run([str(HRC), "sweep", str(sweep), "--results", str(results),
-                            "--jobs", "2"], capture_output=True, text=True, timeout=600)
+    rerun = subprocess.run(
+        [str(HRC), "sweep", str(sweep), "--results", str(results), "--jobs", "2"],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert rerun.returncode == 0, rerun.stdout + rerun.stderr
     assert "6 points" in rerun.stdout
     cached = int(rerun.stdout.split("points (")[1].split(" cached")[0])
@@ -109,12 +113,11 @@ def test_sigint_ends_the_sweep_and_keeps_the_records(tmp_path, args):
 
 
 # a small sweep (4 points, 5 rounds): a point takes about a second (PRISM: a few JVMs)
-SMALL = SWEEP.replace('"game.rounds" = [30]', '"game.rounds" = [5]').replace(
-    "p = [0.1, 0.5, 0.9]", "p = [0.1, 0.9]")
+SMALL = SWEEP.replace('"game.rounds" = [30]', '"game.rounds" = [5]').replace("p = [0.1, 0.5, 0.9]", "p = [0.1, 0.9]")
 
 
 def _ignore_sigint() -> None:
-    signal.signal(signal.SIGINT, signal.SIG_IGN)     # what `nohup hrc ... &` inherits
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # what `nohup hrc ... &` inherits
 
 
 def _java(tree: list) -> list:
@@ -132,12 +135,16 @@ def _leftover_prism_dirs(tmp: Path) -> list[str]:
     return sorted(p.name for p in tmp.glob("hrc-prism-*"))
 
 
-@pytest.mark.parametrize("sig, engine", [
-    pytest.param(signal.SIGINT, "storm", id="sigint-nohup"),
-    pytest.param(signal.SIGTERM, "storm", id="sigterm"),
-    # a PRISM point takes several JVM starts (~10 s each on a loaded machine)
-    pytest.param(signal.SIGINT, "prism", id="sigint-nohup-prism"),    # prism tier (conftest)
-    pytest.param(signal.SIGTERM, "prism", id="sigterm-prism")])
+@pytest.mark.parametrize(
+    "sig, engine",
+    [
+        pytest.param(signal.SIGINT, "storm", id="sigint-nohup"),
+        pytest.param(signal.SIGTERM, "storm", id="sigterm"),
+        # a PRISM point takes several JVM starts (~10 s each on a loaded machine)
+        pytest.param(signal.SIGINT, "prism", id="sigint-nohup-prism"),  # prism tier (conftest)
+        pytest.param(signal.SIGTERM, "prism", id="sigterm-prism"),
+    ],
+)
 def test_signal_to_a_background_sweep_ends_its_whole_tree(tmp_path, sig, engine):
     if engine == "prism" and not os.environ.get("PRISM"):
         pytest.skip("PRISM not installed: set PRISM=/path/to/bin/prism")
@@ -149,12 +156,10 @@ def test_signal_to_a_background_sweep_ends_its_whole_tree(tmp_path, sig, engine)
     results, tmp = tmp_path / "res", tmp_path / "tmp"
     tmp.mkdir()
     env = {**os.environ, "PYTHONUNBUFFERED": "1", "TMPDIR": str(tmp)}
-    cmd = [str(HRC), "sweep", str(sweep), "--results", str(results), "--jobs", "2",
-           "--engine", engine]
+    cmd = [str(HRC), "sweep", str(sweep), "--results", str(results), "--jobs", "2", "--engine", engine]
     out_f, err_f = tmp_path / "out.txt", tmp_path / "err.txt"
     with open(out_f, "w") as fo, open(err_f, "w") as fe:
-        proc = subprocess.Popen(cmd, stdout=fo, stderr=fe, env=env, preexec_fn=_ignore_sigint,
-                                stdin=subprocess.DEVNULL)
+        proc = subprocess.Popen(cmd, stdout=fo, stderr=fe, env=env, preexec_fn=_ignore_sigint, stdin=subprocess.DEVNULL)
     ps = psutil.Process(proc.pid)
     deadline = time.monotonic() + 240
 
@@ -168,13 +173,16 @@ def test_signal_to_a_background_sweep_ends_its_whole_tree(tmp_path, sig, engine)
                 break
         time.sleep(0.05)
     assert proc.poll() is None, err_f.read_text()
-    assert len(tree) >= 3 + (engine == "prism"), tree   # hrc, its 2 workers (and a JVM)
+    assert len(tree) >= 3 + (engine == "prism"), tree  # hrc, its 2 workers (and a JVM)
     proc.send_signal(sig)
     t0 = time.monotonic()
     gone, alive = psutil.wait_procs(tree, timeout=5)
     elapsed = time.monotonic() - t0
-    late = [p for p in psutil.process_iter(["environ"]) if p.pid != os.getpid()
-            and (p.info["environ"] or {}).get("TMPDIR") == str(tmp)]     # any child of any child
+    late = [
+        p
+        for p in psutil.process_iter(["environ"])
+        if p.pid != os.getpid() and (p.info["environ"] or {}).get("TMPDIR") == str(tmp)
+    ]  # any child of any child
     info = [(p.pid, p.name()) for p in alive + late if p.is_running()]
     for p in alive + late:
         with contextlib.suppress(psutil.Error):
@@ -206,17 +214,22 @@ def test_signal_during_a_prism_call_in_hrc_check_kills_the_jvm(tmp_path, sig):
     tmp.mkdir()
     env = {**os.environ, "TMPDIR": str(tmp)}
     with open(tmp_path / "err.txt", "w") as fe:
-        proc = subprocess.Popen([str(HRC), "check", str(model), str(props), "--engine", "prism",
-                                 "--const", "x=1,p=0.5"], stdout=subprocess.DEVNULL, stderr=fe,
-                                env=env, preexec_fn=_ignore_sigint, stdin=subprocess.DEVNULL)
+        proc = subprocess.Popen(
+            [str(HRC), "check", str(model), str(props), "--engine", "prism", "--const", "x=1,p=0.5"],
+            stdout=subprocess.DEVNULL,
+            stderr=fe,
+            env=env,
+            preexec_fn=_ignore_sigint,
+            stdin=subprocess.DEVNULL,
+        )
     ps = psutil.Process(proc.pid)
     deadline, jvm = time.monotonic() + 120, []
     while not jvm and time.monotonic() < deadline and proc.poll() is None:
         time.sleep(0.05)
-        with contextlib.suppress(psutil.Error):     # the check's JVM, not `prism -version`
+        with contextlib.suppress(psutil.Error):  # the check's JVM, not `prism -version`
             jvm = [p for p in _java(_tree(ps)) if "-exportresults" in p.cmdline()]
     assert jvm and proc.poll() is None, (tmp_path / "err.txt").read_text()
-    assert _leftover_prism_dirs(tmp)            # the call's folder exists while it runs
+    assert _leftover_prism_dirs(tmp)  # the call's folder exists while it runs
     proc.send_signal(sig)
     gone, alive = psutil.wait_procs([ps] + jvm, timeout=5)
     for p in alive:

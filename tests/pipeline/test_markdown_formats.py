@@ -15,10 +15,10 @@ def test_markdown_table_formats():
     lines = text.splitlines()
     assert [c.strip() for c in lines[0].split("|")[1:-1]] == ["p", "v", "name"]
     sep = [c.strip() for c in lines[1].split("|")[1:-1]]
-    assert [c.startswith(":") for c in sep] == [False, False, True]   # text left, numbers right
+    assert [c.startswith(":") for c in sep] == [False, False, True]  # text left, numbers right
     assert [c.endswith(":") for c in sep] == [True, True, False]
     cells = [[c.strip() for c in line.split("|")[1:-1]] for line in lines[2:]]
-    assert cells == [["0.5", "1.23", "a"], ["0.2", "", "b"]]   # 0.25 -> "0.2" (round half to even)
+    assert cells == [["0.5", "1.23", "a"], ["0.2", "", "b"]]  # 0.25 -> "0.2" (round half to even)
     plain = markdown_table(df[["p"]], floatfmt=".3f")
     assert [line.split("|")[1].strip() for line in plain.splitlines()[2:]] == ["0.500", "0.250"]
 

@@ -15,10 +15,10 @@ from generator.pipeline.records import Point, Record
 
 
 def test_bound_is_the_looser_of_ci_and_tolerance():
-    assert me.bound("efficiency", 1500.0, 2.0) == pytest.approx(7.5)     # 0.5 % of 1500
-    assert me.bound("efficiency", 1500.0, 9.0) == 9.0                    # the CI is looser
+    assert me.bound("efficiency", 1500.0, 2.0) == pytest.approx(7.5)  # 0.5 % of 1500
+    assert me.bound("efficiency", 1500.0, 9.0) == 9.0  # the CI is looser
     assert me.bound("accuracy", 0.9, 0.001) == pytest.approx(0.0045)
-    assert me.bound("trust_end", 5.0, 0.02) == 0.05                      # 0.05 levels
+    assert me.bound("trust_end", 5.0, 0.02) == 0.05  # 0.05 levels
     assert me.bound("fatigue_mean", 3.0, 0.08) == 0.08
 
 
@@ -58,7 +58,7 @@ def test_gate_lists_the_selected_rows_outside_their_bound(small, tmp_path):
     rep = me.write_error_tables(p, tmp_path, settings=settings, robots=["high"], mixes=[0.3])
     outside = int((~df[f"{p.fatigue.model}_within"]).sum())
     assert len(rep.outside) == outside and not rep.disagreements
-    assert rep.failures == ()       # only the evaluator vs Storm gates; the game gates the rest
+    assert rep.failures == ()  # only the evaluator vs Storm gates; the game gates the rest
     assert (tmp_path / "tables" / "approximation.md").read_text().startswith("# The finite")
     assert len(rep.report_frame.columns) <= 12
 
@@ -66,11 +66,28 @@ def test_gate_lists_the_selected_rows_outside_their_bound(small, tmp_path):
 def _record(sel, value: float) -> Record:
     from generator.model.vocabulary import STRATEGY_CODE
 
-    res = PropertyResult(name="efficiency", text='R{"time"}=? [ F "end" ]', value=value,
-                         exact=None, lower=None, upper=None, kind="numeric", error=None,
-                         seconds=0.0)
-    run = CheckRun(engine="storm", engine_version="test", constants={}, states=1, transitions=1,
-                   choices=None, observations=None, build_seconds=0.0, results=(res,))
+    res = PropertyResult(
+        name="efficiency",
+        text='R{"time"}=? [ F "end" ]',
+        value=value,
+        exact=None,
+        lower=None,
+        upper=None,
+        kind="numeric",
+        error=None,
+        seconds=0.0,
+    )
+    run = CheckRun(
+        engine="storm",
+        engine_version="test",
+        constants={},
+        states=1,
+        transitions=1,
+        choices=None,
+        observations=None,
+        build_seconds=0.0,
+        results=(res,),
+    )
     pt = Point(sel["robot"], float(sel["p"]), STRATEGY_CODE[sel["strategy"]], float(sel["p"]))
     return Record(sweep="t", point=pt, status="ok", toolkit_version="t", runs=(run,))
 
@@ -88,8 +105,7 @@ def test_convergence_table_one_row_per_grid(params, tmp_path):
     p = params.replace("game.rounds", 5)
     settings = me.ErrorSettings(paths=500, seed=2, cache=tmp_path)
     grids = me.CONVERGENCE_GRIDS[:2]
-    df = me.convergence_table(p, resolutions=(1, 2), grids=grids, strategies=("no-trust",),
-                              settings=settings)
+    df = me.convergence_table(p, resolutions=(1, 2), grids=grids, strategies=("no-trust",), settings=settings)
     assert len(df) == 2 * len(grids)
     assert list(df["estimates"]) == [7, 7, 13, 13]
     assert list(df["fatigue_states"][:2]) == [11, fat_states(p, grids[1][1])]
@@ -112,5 +128,5 @@ def test_the_warmed_cache_gives_the_serial_table(params, tmp_path):
     warm = me.ErrorSettings(paths=200, seed=3, cache=tmp_path / "warm")
     serial = me.ErrorSettings(paths=200, seed=3, cache=tmp_path / "serial")
     warm_approximation(p, 2, warm)
-    assert len(list((tmp_path / "warm").glob("*.json"))) == 2 * 5 * 3 * 3   # 30 games, 60 models
+    assert len(list((tmp_path / "warm").glob("*.json"))) == 2 * 5 * 3 * 3  # 30 games, 60 models
     pd.testing.assert_frame_equal(me.error_table(p, settings=warm), me.error_table(p, settings=serial))

@@ -15,8 +15,7 @@ from generator.engines.prism import PrismEngine
 from generator.errors import RecordError
 from generator.model.params import DEFAULT_PARAMS
 from generator.pipeline.collate import records_frame
-from generator.pipeline.records import (Point, Record, load_records, newest, read_record,
-                                        write_record)
+from generator.pipeline.records import Point, Record, load_records, newest, read_record, write_record
 from generator.pipeline.sweep import load_sweep, run_sweep
 
 SWEEP = f"""
@@ -61,7 +60,7 @@ def test_a_tampered_record_is_refused(tmp_path):
     path.write_text(json.dumps(data))
     with pytest.raises(RecordError, match="checksum"):
         read_record(path)
-    assert load_records(path.parent) == []          # and it is not collated
+    assert load_records(path.parent) == []  # and it is not collated
 
 
 def test_newest_is_by_created_not_mtime(tmp_path):
@@ -71,7 +70,7 @@ def test_newest_is_by_created_not_mtime(tmp_path):
     d = tmp_path / "two"
     write_record(d / "b.json", new)
     write_record(d / "a.json", old)
-    os.utime(d / "b.json", (0, 0))                   # the newer record has the older file
+    os.utime(d / "b.json", (0, 0))  # the newer record has the older file
     assert [r.key for r in load_records(d)] == ["new"]
     assert newest([new, old])[rec.label].key == "new"
 

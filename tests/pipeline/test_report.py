@@ -22,8 +22,7 @@ from generator.pipeline.records import Record, read_records
 
 from report_browser import CHROMIUM, pdf_pages, probe
 
-needs_browser = pytest.mark.skipif(CHROMIUM is None,
-                                   reason="chromium not installed (apt-get install chromium)")
+needs_browser = pytest.mark.skipif(CHROMIUM is None, reason="chromium not installed (apt-get install chromium)")
 
 SWEEP = """
 [sweep]
@@ -54,17 +53,36 @@ REQ = """// RATIONALE: accuracy requirement of the test
 PROPS = '"efficiency.props", "accuracy.props", "fatigue.props", "trust.props"'
 
 
-def _run(tmp: Path, *, bound: float = 0.9, name: str = "tiny", engine: str = "storm",
-         extra: str = "", props: str = PROPS, xs: str = "0, 1, 2", rounds: int = 2,
-         pdf: bool = False, belief: bool = False) -> tuple[int, Path]:
+def _run(
+    tmp: Path,
+    *,
+    bound: float = 0.9,
+    name: str = "tiny",
+    engine: str = "storm",
+    extra: str = "",
+    props: str = PROPS,
+    xs: str = "0, 1, 2",
+    rounds: int = 2,
+    pdf: bool = False,
+    belief: bool = False,
+) -> tuple[int, Path]:
     sweep = tmp / f"{name}.toml"
-    sweep.write_text(SWEEP.format(name=name, engine=engine, params=DEFAULT_PARAMS, props=props,
-                                  extra=extra, xs=xs, rounds=rounds))
+    sweep.write_text(
+        SWEEP.format(name=name, engine=engine, params=DEFAULT_PARAMS, props=props, extra=extra, xs=xs, rounds=rounds)
+    )
     req = tmp / f"req_{name}.props"
     req.write_text(REQ.format(bound=bound))
     results = tmp / f"results_{name}"
-    res = verify(results=results, jobs=1, sweep_file=sweep, requirements_file=req,
-                 goldens=False, belief=belief, progress=False, pdf=pdf)
+    res = verify(
+        results=results,
+        jobs=1,
+        sweep_file=sweep,
+        requirements_file=req,
+        goldens=False,
+        belief=belief,
+        progress=False,
+        pdf=pdf,
+    )
     return res.exit_code, results
 
 
@@ -92,18 +110,17 @@ def _summary(results: Path) -> dict[str, str]:
     """The report.md summary lines (item -> statement)."""
     md = (results / "report" / "report.md").read_text()
     block = md.split("## Document control", 1)[0]
-    return {m.group(1).strip(): m.group(2).strip()
-            for m in re.finditer(r"^\| ([^|]+) \| (.*) \|$", block, re.M)}
+    return {m.group(1).strip(): m.group(2).strip() for m in re.finditer(r"^\| ([^|]+) \| (.*) \|$", block, re.M)}
 
 
 def _provenance(results: Path) -> dict[str, str]:
     md = (results / "report" / "report.md").read_text()
     block = md.split("## Tool confidence", 1)[1].split("\n## ", 1)[0]
-    return {m.group(1).strip(): m.group(2).strip()
-            for m in re.finditer(r"^\| ([^|]+) \| (.*) \|$", block, re.M)}
+    return {m.group(1).strip(): m.group(2).strip() for m in re.finditer(r"^\| ([^|]+) \| (.*) \|$", block, re.M)}
 
 
 # ---- in the browser -----------------------------------------------------------------------
+
 
 @needs_browser
 def test_the_report_reads_in_a_browser_at_1280_px(passing):
@@ -112,15 +129,15 @@ def test_the_report_reads_in_a_browser_at_1280_px(passing):
     page = results / "report" / "report.html"
     r = probe(page, width=1280, height=800)
     assert r["bannerText"] == "PASS" and "pass" in r["bannerClass"].split()
-    assert r["bannerBottom"] <= 800, r            # the verdict is on the first screen
+    assert r["bannerBottom"] <= 800, r  # the verdict is on the first screen
     assert r["innerWidth"] == 1280
     assert r["scrollWidth"] <= r["innerWidth"], r  # no sideways scrolling
     embedded = page.read_text().count('src="data:image/png;base64,')
-    assert embedded >= 7                           # Figs 6, 7, 8, 11-14
+    assert embedded >= 7  # Figs 6, 7, 8, 11-14
     assert len(r["images"]) == embedded
     assert all(w > 0 for _, w in r["images"]), r["images"]
     assert r["internal"] >= 20 and r["broken"] == [], r["broken"]
-    for href in r["other"]:                        # relative links point at files of the run
+    for href in r["other"]:  # relative links point at files of the run
         assert (page.parent / href.split("#")[0]).exists(), href
 
 
@@ -138,20 +155,21 @@ def test_a_failing_requirement_turns_the_banner_fail_and_its_cell_red(failing):
     r = probe(results / "report" / "report.html")
     assert r["bannerText"] == "FAIL" and "fail" in r["bannerClass"].split()
     assert r["bannerBottom"] <= 800
-    order = ["no-trust", "single-round", "multi-round"]       # the matrix's row order
-    acc_cells = r["cells"][:3]                                 # req_acc comes first
+    order = ["no-trust", "single-round", "multi-round"]  # the matrix's row order
+    acc_cells = r["cells"][:3]  # req_acc comes first
     for strategy, (cls, colour, text) in zip(order, acc_cells):
         rgb = tuple(int(v) for v in re.findall(r"\d+", colour)[:3])
         margin = acc[strategy] - bound
-        assert text.split("g:")[0] == f"{margin:+.3g}"   # then "g:<game verdict>"
+        assert text.split("g:")[0] == f"{margin:+.3g}"  # then "g:<game verdict>"
         if acc[strategy] < bound:
             assert "fail" in cls.split()
-            assert rgb[0] >= 200 and rgb[1] <= 90 and rgb[2] <= 90, colour   # red
+            assert rgb[0] >= 200 and rgb[1] <= 90 and rgb[2] <= 90, colour  # red
         else:
-            assert "pass" in cls.split() and rgb[1] > rgb[0], colour        # green
+            assert "pass" in cls.split() and rgb[1] > rgb[0], colour  # green
 
 
 # ---- without a browser --------------------------------------------------------------------
+
 
 def test_the_failing_run_names_the_failure_in_banner_and_matrix(failing):
     _, results, bound, acc = failing
@@ -171,19 +189,23 @@ def test_provenance_follows_the_engine_and_the_arithmetic(tmp_path, passing):
     _, floating = passing
     # one point of one round each: exact arithmetic is slow
     _, exact = _run(tmp_path, name="exact", extra="exact = true", xs="2", rounds=1)
-    _, sim = _run(tmp_path, name="sim", engine="sim", extra="paths = 300\nseed = 5", xs="2",
-                  rounds=1)
+    _, sim = _run(tmp_path, name="sim", engine="sim", extra="paths = 300\nseed = 5", xs="2", rounds=1)
     f, e, s = _provenance(floating), _provenance(exact), _provenance(sim)
     assert f"stormpy {stormpy.__version__}" in f["engines"]
     assert "sound" in f["arithmetic"] and "exact" not in f["arithmetic"]
     # the widest sound interval, read from the record files themselves
-    widths = [r["upper"] - r["lower"] for f_ in (floating / "records" / "tiny").glob("*.json")
-              for run in json.loads(f_.read_text())["runs"] for r in run["results"]
-              if r["kind"] == "sound-bounds" and r["error"] is None
-              and not isinstance(r["value"], bool)]
-    assert widths and (f"widest guaranteed interval {max(widths):.3g}" in f["precision"]
-                       if max(widths) > 0 else
-                       f"coincide for all {len(widths)} values" in f["precision"])
+    widths = [
+        r["upper"] - r["lower"]
+        for f_ in (floating / "records" / "tiny").glob("*.json")
+        for run in json.loads(f_.read_text())["runs"]
+        for r in run["results"]
+        if r["kind"] == "sound-bounds" and r["error"] is None and not isinstance(r["value"], bool)
+    ]
+    assert widths and (
+        f"widest guaranteed interval {max(widths):.3g}" in f["precision"]
+        if max(widths) > 0
+        else f"coincide for all {len(widths)} values" in f["precision"]
+    )
     assert e["arithmetic"].startswith("exact rational arithmetic")
     assert "sound" not in e["arithmetic"] and "exact (no rounding error)" in e["precision"]
     assert s["engines"].startswith("sim (hrc-sim") and "storm" not in s["engines"]
@@ -192,7 +214,7 @@ def test_provenance_follows_the_engine_and_the_arithmetic(tmp_path, passing):
     for p in (f, e, s):
         assert p["PRISM"].startswith("not used")
         assert p["cross-check"].startswith("not run")
-    assert _summary(exact)["arithmetic"] == e["arithmetic"]    # the banner says the same
+    assert _summary(exact)["arithmetic"] == e["arithmetic"]  # the banner says the same
     html_sim = (sim / "report" / "report.html").read_text()
     assert "300 paths, seed 5" in html.unescape(html_sim)
 
@@ -203,58 +225,99 @@ def test_markdown_tables_are_at_most_12_columns_and_csvs_keep_every_column(passi
     for md in mds:
         assert widest_table(md.read_text()) <= MAX_COLUMNS, md.name
     csv = pd.read_csv(results / "tables" / "metrics.csv")
-    assert len(csv.columns) > MAX_COLUMNS          # the CSV was not cut
+    assert len(csv.columns) > MAX_COLUMNS  # the CSV was not cut
     text = (results / "tables" / "metrics.md").read_text()
     for col in csv.columns:
         if col not in ("x",):
-            assert f" {col} " in text, col            # every column is somewhere in the MD
+            assert f" {col} " in text, col  # every column is somewhere in the MD
 
 
 def test_markdown_split_repeats_the_keys_and_keeps_every_value():
-    df = pd.DataFrame({"robot": ["high", "low"], "strategy": ["a", "b"],
-                       **{f"v{i}": [i, i + 0.5] for i in range(25)}, "engine": ["s", "s"]})
+    df = pd.DataFrame(
+        {
+            "robot": ["high", "low"],
+            "strategy": ["a", "b"],
+            **{f"v{i}": [i, i + 0.5] for i in range(25)},
+            "engine": ["s", "s"],
+        }
+    )
     text = markdown_table(df)
     tables = [t for t in text.split("\n\n") if t.startswith("|")]
     assert all(widest_table(t) <= MAX_COLUMNS for t in tables)
     varying = [t for t in tables if "| robot" in t.splitlines()[0]]
-    assert len(varying) == 3                       # 25 values / (12 - 2 keys) columns
+    assert len(varying) == 3  # 25 values / (12 - 2 keys) columns
     for i in range(25):
         assert sum(f" v{i} " in t.splitlines()[0] for t in varying) == 1
     assert "| engine" in text and "value (same in every row)" in text
-    assert markdown_table(df.iloc[:, :5]).count("\n") == 3    # narrow: one plain table
+    assert markdown_table(df.iloc[:, :5]).count("\n") == 3  # narrow: one plain table
 
 
 def test_the_report_id_is_a_hash_of_the_inputs(passing, failing):
     md_p = (passing[1] / "report" / "report.md").read_text()
     md_f = (failing[1] / "report" / "report.md").read_text()
     ids = [re.search(r"\| report id \| ([0-9a-f]{16}) \|", t).group(1) for t in (md_p, md_f)]
-    assert ids[0] != ids[1]                       # another requirement bound, another id
+    assert ids[0] != ids[1]  # another requirement bound, another id
     from generator.pipeline.report import provenance as pv
 
     records = read_records(passing[1] / "records" / "tiny")
-    assert pv.report_id(records, [("x", "1")]) == pv.report_id(list(reversed(records)),
-                                                               [("x", "1")])
+    assert pv.report_id(records, [("x", "1")]) == pv.report_id(list(reversed(records)), [("x", "1")])
     assert pv.report_id(records, [("x", "1")]) != pv.report_id(records, [("x", "2")])
 
 
-def _rec(runs: list[dict], status: str = "ok", error: str | None = None,
-         checks: tuple[str, ...] = ()) -> Record:
-    return Record.from_json({
-        "sweep": "t", "point": {"robot": "high", "design_mix": 0.5, "x": 2,
-                                "strategy": "multi-round", "p": 0.5, "overrides": {}},
-        "status": status, "error": error, "checksum": "c" * 64, "runs": runs,
-        "model": {"path": "m.pm", "sha256": "0" * 64},
-        "cross_check": [{"property": name, "constants": [["x", 2]], "status": st,
-                         "values": [["storm", "0.5"], ["prism", "0.5"]], "reason": ""}
-                        for name, st in (c.split("=") for c in checks)]})
+def _rec(runs: list[dict], status: str = "ok", error: str | None = None, checks: tuple[str, ...] = ()) -> Record:
+    return Record.from_json(
+        {
+            "sweep": "t",
+            "point": {"robot": "high", "design_mix": 0.5, "x": 2, "strategy": "multi-round", "p": 0.5, "overrides": {}},
+            "status": status,
+            "error": error,
+            "checksum": "c" * 64,
+            "runs": runs,
+            "model": {"path": "m.pm", "sha256": "0" * 64},
+            "cross_check": [
+                {
+                    "property": name,
+                    "constants": [["x", 2]],
+                    "status": st,
+                    "values": [["storm", "0.5"], ["prism", "0.5"]],
+                    "reason": "",
+                }
+                for name, st in (c.split("=") for c in checks)
+            ],
+        }
+    )
 
 
 def _engine_run(engine: str, version: str, value: float, kind: str, lo: float, hi: float) -> dict:
-    return {"engine": engine, "engine_version": version, "notes": [], "results": [
-        {"name": "acc", "text": "", "value": value, "lower": lo, "upper": hi, "kind": kind,
-         "error": None, "exact": None, "seconds": 0.1},
-        {"name": "req", "text": "", "value": True, "lower": None, "upper": None,
-         "kind": "numeric", "error": None, "exact": None, "seconds": 0.1}]}
+    return {
+        "engine": engine,
+        "engine_version": version,
+        "notes": [],
+        "results": [
+            {
+                "name": "acc",
+                "text": "",
+                "value": value,
+                "lower": lo,
+                "upper": hi,
+                "kind": kind,
+                "error": None,
+                "exact": None,
+                "seconds": 0.1,
+            },
+            {
+                "name": "req",
+                "text": "",
+                "value": True,
+                "lower": None,
+                "upper": None,
+                "kind": "numeric",
+                "error": None,
+                "exact": None,
+                "seconds": 0.1,
+            },
+        ],
+    }
 
 
 def test_prism_and_the_cross_check_are_read_from_the_records():
@@ -262,11 +325,16 @@ def test_prism_and_the_cross_check_are_read_from_the_records():
 
     storm = _engine_run("storm", "stormpy 9.9 (Storm 9.9)", 0.5, "sound-bounds", 0.4999, 0.5001)
     prism = _engine_run("prism", "PRISM 4.10", 0.5, "numeric", None, None)
-    both = provenance([_rec([storm, prism], checks=("acc=agree", "req=agree")),
-                       _rec([storm, prism], checks=("acc=agree", "req=unsupported"))])
-    assert both.prism == "PRISM 4.10, 2 points"       # version as the record has it
-    assert both.crosscheck.statement.startswith("prism and storm agree on all 2 points: 3 "
-                                                "values agree (|a - b| <= max(1e-06")
+    both = provenance(
+        [
+            _rec([storm, prism], checks=("acc=agree", "req=agree")),
+            _rec([storm, prism], checks=("acc=agree", "req=unsupported")),
+        ]
+    )
+    assert both.prism == "PRISM 4.10, 2 points"  # version as the record has it
+    assert both.crosscheck.statement.startswith(
+        "prism and storm agree on all 2 points: 3 values agree (|a - b| <= max(1e-06"
+    )
     assert both.crosscheck.statement.endswith("1 unsupported by one engine")
     assert both.crosscheck.values_compared == 3
     # widest interval by hand: 0.5001 - 0.4999 = 2e-4, relative to 0.5001
@@ -274,8 +342,14 @@ def test_prism_and_the_cross_check_are_read_from_the_records():
     assert "4 true/false answers" in both.arithmetic
     one = provenance([_rec([storm])])
     assert one.prism.startswith("not used") and one.crosscheck.statement.startswith("not run")
-    bad = provenance([_rec([storm]), _rec([], status="error", error=(
-        "m.pm: engines disagree on acc at x=2: storm=0.5, prism=0.6; differ by 0.1"))])
+    bad = provenance(
+        [
+            _rec([storm]),
+            _rec(
+                [], status="error", error=("m.pm: engines disagree on acc at x=2: storm=0.5, prism=0.6; differ by 0.1")
+            ),
+        ]
+    )
     assert bad.crosscheck.disagreements == 1 and "DISAGREE" in bad.crosscheck.statement
 
 
@@ -287,7 +361,7 @@ def test_a_run_on_both_engines_names_prism_and_the_cross_check(tmp_path):
         pytest.skip(prism.unavailable_reason())
     code, results = _run(tmp_path, name="both", engine="both", xs="2", rounds=1)
     p = _provenance(results)
-    assert p["PRISM"] == f"{prism.version()}, 1 point"     # asked of the PRISM binary itself
+    assert p["PRISM"] == f"{prism.version()}, 1 point"  # asked of the PRISM binary itself
     assert "prism (" in p["engines"] and "storm (" in p["engines"]
     assert p["cross-check"].startswith("prism and storm agree on all 1 point:")
     assert _summary(results)["cross-check"] == p["cross-check"]
@@ -298,8 +372,10 @@ def test_the_assurance_case_has_a_claim_and_evidence_per_requirement(passing):
     svg = page.split('<figure class="gsn">', 1)[1].split("</figure>", 1)[0]
     titles = re.findall(r"<title>([^<]*)</title>", svg)
     goals = [t for t in titles if re.match(r"G\d+[ :]", t)]
-    assert [t.split(":")[1].split()[0] for t in goals if not t.startswith("G0")] == \
-        ["req_acc", "req_fat"]                       # the fixture's two requirements
+    assert [t.split(":")[1].split()[0] for t in goals if not t.startswith("G0")] == [
+        "req_acc",
+        "req_fat",
+    ]  # the fixture's two requirements
     assert sum(t.startswith("Sn") for t in titles) == 2
     # req_fat documents one expected failure, req_acc none: one justification node
     assert [t.split()[0] for t in titles if t.startswith("J")] == ["J2:"]

@@ -13,10 +13,8 @@ from generator.pipeline import error_sources as es
 from generator.pipeline import model_error as me
 from generator.pipeline import representations as rp
 
-LEVELS_R1 = rp.Candidate("levels, r=1", (("fatigue.model", "levels"),
-                                         ("estimator.resolution", 1)))
-SPELLS_R1 = rp.Candidate("spells, r=1", (("fatigue.model", "spells"),
-                                         ("estimator.resolution", 1)))
+LEVELS_R1 = rp.Candidate("levels, r=1", (("fatigue.model", "levels"), ("estimator.resolution", 1)))
+SPELLS_R1 = rp.Candidate("spells, r=1", (("fatigue.model", "spells"), ("estimator.resolution", 1)))
 
 
 @pytest.fixture(scope="module")
@@ -31,8 +29,7 @@ def test_rows_are_the_approximation_tables(small):
     rows = rp.errors(p, LEVELS_R1, settings, robots=["high"], mixes=[0.5])
     table = me.error_table(p, robots=["high"], mixes=[0.5], settings=settings)
     assert len(rows) == len(table) == 3 * len(me.METRICS)
-    merged = rows.rename(columns={"diff": "row_diff"}).merge(
-        table, on=["robot", "strategy", "p", "metric"])
+    merged = rows.rename(columns={"diff": "row_diff"}).merge(table, on=["robot", "strategy", "p", "metric"])
     assert (merged["row_diff"] - merged["levels_diff"]).abs().max() == pytest.approx(0.0, abs=1e-12)
     assert list(merged["within"]) == list(merged["levels_within"])
 
@@ -45,14 +42,13 @@ def test_cost_is_a_storm_build_the_evaluator_reproduces(small):
     ev = evaluate(tabs, strategy(tabs, model, mix), task_mix=mix)
     # Storm on the rendered compact PRISM file vs forward propagation of the tables
     assert cost["efficiency"] == pytest.approx(ev.values["efficiency"], rel=1e-8)
-    assert cost["compact_states"] > 100 * tabs.fatigue_chain.n      # (task, h, e, phase) x spells
+    assert cost["compact_states"] > 100 * tabs.fatigue_chain.n  # (task, h, e, phase) x spells
     assert cost["build_s"] > 0 and cost["property_s"] > 0
 
 
 def test_summary_counts_the_rows(small):
     p, settings = small
-    summary, rows = rp.choice_table(p, candidates=(LEVELS_R1,), settings=settings,
-                                    measure_cost=False)
+    summary, rows = rp.choice_table(p, candidates=(LEVELS_R1,), settings=settings, measure_cost=False)
     inside = int(rows["within"].sum())
     assert summary.loc[0, "within_bound"] == f"{inside}/{len(rows)}"
     worst = rows[rows["metric"] == "fatigue_end"]["diff"].abs().max()
@@ -76,8 +72,9 @@ def test_error_sources_isolate_the_fatigue_representation(params, tmp_path):
     want = work_curve(f, 0.0, 30) / (f.F_max / f.levels)
     got = {}
     for rep in ("spells", "levels"):
-        df = es.error_sources_table(p.replace("fatigue.model", rep), robots=["high"],
-                                    mixes=[0.0], strategies=["no-trust"], settings=settings)
+        df = es.error_sources_table(
+            p.replace("fatigue.model", rep), robots=["high"], mixes=[0.0], strategies=["no-trust"], settings=settings
+        )
         row = df[df["metric"] == "fatigue_end"].iloc[0]
         assert row["game"] == pytest.approx(want, abs=1e-12)
         got[rep] = row
@@ -89,9 +86,15 @@ def test_error_sources_isolate_the_fatigue_representation(params, tmp_path):
     # the belief plays no part when the robot ignores it: those columns are exact too
     assert got["spells"]["estimator_diff"] == pytest.approx(0.0, abs=1e-9)
     assert got["spells"]["read_split_diff"] == pytest.approx(0.0, abs=1e-9)
-    summary = es.error_sources_summary(es.error_sources_table(
-        p.replace("fatigue.model", "spells"), robots=["high"], mixes=[0.0],
-        strategies=["no-trust"], settings=settings))
+    summary = es.error_sources_summary(
+        es.error_sources_table(
+            p.replace("fatigue.model", "spells"),
+            robots=["high"],
+            mixes=[0.0],
+            strategies=["no-trust"],
+            settings=settings,
+        )
+    )
     assert set(summary["error"]) == {"model", "read_split", "estimator", "fatigue_grid"}
 
 
@@ -104,8 +107,9 @@ def test_belief_grid_counts_and_a_point_where_the_belief_plays_no_part(params, t
     strategy reaches all 7; `estimate` needs the estimator's grid (6r + 1 points)."""
     p = params.replace("game.rounds", 20).replace("estimator.resolution", 2)
     settings = me.ErrorSettings(paths=50, seed=3, cache=tmp_path)
-    df = es.belief_grid_table(p, denominators=(1, 5), robots=["high"], mixes=[0.0],
-                              strategies=["no-trust"], settings=settings)
+    df = es.belief_grid_table(
+        p, denominators=(1, 5), robots=["high"], mixes=[0.0], strategies=["no-trust"], settings=settings
+    )
     assert list(df["belief"]) == ["estimate", "simplex D=1", "simplex D=5"]
     assert list(df["beliefs"])[:2] == [13, 7]
     assert df.loc[2, "beliefs"] > 7

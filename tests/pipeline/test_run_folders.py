@@ -30,8 +30,7 @@ def _committed(tmp: Path) -> Path:
 
 def test_the_same_inputs_write_to_the_committed_folder(tmp_path):
     default = _committed(tmp_path)
-    assert results_folder(default, _inputs(DEFAULT_PARAMS), "paper", runs=tmp_path / "runs") \
-        == (default, "")
+    assert results_folder(default, _inputs(DEFAULT_PARAMS), "paper", runs=tmp_path / "runs") == (default, "")
     # a folder without results yet is the default too
     assert results_folder(tmp_path / "new", _inputs(DEFAULT_PARAMS), "paper")[0] == tmp_path / "new"
 
@@ -39,7 +38,7 @@ def test_the_same_inputs_write_to_the_committed_folder(tmp_path):
 def test_a_copy_of_the_parameter_file_writes_to_a_folder_of_its_own(tmp_path):
     default = _committed(tmp_path)
     copy = tmp_path / "COPY.toml"
-    shutil.copy(DEFAULT_PARAMS, copy)          # the same values, another file
+    shutil.copy(DEFAULT_PARAMS, copy)  # the same values, another file
     assert load_params(copy).digest() == load_params(DEFAULT_PARAMS).digest()
     folder, note = results_folder(default, _inputs(copy), "paper", runs=tmp_path / "runs")
     assert folder.parent == tmp_path / "runs" and folder.name.startswith("paper-")
@@ -55,12 +54,13 @@ def test_a_changed_property_file_writes_elsewhere(tmp_path):
     props = tmp_path / "requirements.props"
     props.write_text((PROPERTIES / "requirements.props").read_text() + "\n// a new line\n")
     files = FILES[:2] + (props,)
-    folder, note = results_folder(default, _inputs(DEFAULT_PARAMS, files), "paper",
-                                  runs=tmp_path / "runs")
+    folder, note = results_folder(default, _inputs(DEFAULT_PARAMS, files), "paper", runs=tmp_path / "runs")
     assert folder != default and f"{props} is new" in note and "requirements.props is not read" in note
     recorded = read_inputs(default / "tables")
-    assert dict(recorded.files)["properties/requirements.props"] == \
-        dict(_inputs(DEFAULT_PARAMS).files)["properties/requirements.props"]
+    assert (
+        dict(recorded.files)["properties/requirements.props"]
+        == dict(_inputs(DEFAULT_PARAMS).files)["properties/requirements.props"]
+    )
 
 
 def test_diff_of_a_folder_outside_git_is_against_the_committed_paper_results(tmp_path, capsys):

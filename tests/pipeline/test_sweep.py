@@ -31,24 +31,21 @@ p = {p}
 """
 
 
-def _spec(tmp: Path, *, name="t", props=None, robots='["high"]', xs="[0, 1]", p='[0.0, 0.5]'):
+def _spec(tmp: Path, *, name="t", props=None, robots='["high"]', xs="[0, 1]", p="[0.0, 0.5]"):
     props = props or ["accuracy.props"]
     f = tmp / f"{name}.toml"
-    f.write_text(SWEEP.format(name=name, params=DEFAULT_PARAMS, props=json.dumps(props),
-                              robots=robots, xs=xs, p=p))
+    f.write_text(SWEEP.format(name=name, params=DEFAULT_PARAMS, props=json.dumps(props), robots=robots, xs=xs, p=p))
     return load_sweep(f)
 
 
 def _values(records):
-    return {(r.point.x, r.point.p): {x.name: x.value for x in r.run.results}
-            for r in records if r.ok}
+    return {(r.point.x, r.point.p): {x.name: x.value for x in r.run.results} for r in records if r.ok}
 
 
 def test_a_new_property_file_is_checked_without_code_change(tmp_path):
     extra = tmp_path / "mine.props"
     # no-trust at p=0 quits every round: 2 re-executions in 2 rounds, no check (by hand)
-    extra.write_text('// my question\n"my_rexec": R{"rexec"}=? [ F "end" ];\n'
-                     '"my_checks": R{"checks"}=? [ F "end" ];\n')
+    extra.write_text('// my question\n"my_rexec": R{"rexec"}=? [ F "end" ];\n"my_checks": R{"checks"}=? [ F "end" ];\n')
     spec = _spec(tmp_path, props=[str(extra)], xs="[0]", p="[0.0]")
     recs = run_sweep(spec, results=tmp_path / "res", jobs=1, progress=False)
     vals = _values(recs)[(0, 0.0)]
@@ -67,7 +64,7 @@ def test_failing_point_is_recorded_and_the_others_finish(tmp_path):
     # XFAIL line still sees it (an ERROR verdict, not a gap in coverage)
     assert err.params_file == spec.params_file.name == next(r for r in recs if r.ok).params_file
     files = list((tmp_path / "res" / "records" / "t").glob("*.json"))
-    assert len(files) == 2          # the finished point's record and the error record
+    assert len(files) == 2  # the finished point's record and the error record
 
 
 def test_cache_reuses_and_detects_corruption(tmp_path):
@@ -109,8 +106,14 @@ def test_records_are_self_describing(tmp_path):
     rec = json.loads(path.read_text())
     assert rec == {**typed.to_json(), "checksum": typed.checksum}
     assert rec["status"] == "ok"
-    assert rec["point"] == {"robot": "high", "design_mix": 0.5, "x": 2, "strategy": "multi-round",
-                            "p": 0.5, "overrides": {"game.rounds": 2}}
+    assert rec["point"] == {
+        "robot": "high",
+        "design_mix": 0.5,
+        "x": 2,
+        "strategy": "multi-round",
+        "p": 0.5,
+        "overrides": {"game.rounds": 2},
+    }
     run = rec["runs"][0]
     assert run["engine"] == "storm" and run["engine_version"].startswith("stormpy 2.0.0")
     assert run["states"] > 0 and run["transitions"] > run["states"]
@@ -120,16 +123,16 @@ def test_records_are_self_describing(tmp_path):
 
 def test_bad_sweep_files_fail_with_one_line(tmp_path):
     f = tmp_path / "bad.toml"
-    f.write_text('[sweep]\nname="b"\nproperties=["accuracy.props"]\n[grid]\nrobot=["high"]\n'
-                 'design_mix=[0.5]\nx=[7]\n')
+    f.write_text('[sweep]\nname="b"\nproperties=["accuracy.props"]\n[grid]\nrobot=["high"]\ndesign_mix=[0.5]\nx=[7]\n')
     with pytest.raises(SweepError, match=r"grid\.x"):
         load_sweep(f)
-    f.write_text('[sweep]\nname="b"\nproperties=["nope.props"]\n[grid]\nrobot=["high"]\n'
-                 'design_mix=[0.5]\nx=[0]\n')
+    f.write_text('[sweep]\nname="b"\nproperties=["nope.props"]\n[grid]\nrobot=["high"]\ndesign_mix=[0.5]\nx=[0]\n')
     with pytest.raises(SweepError, match="nope.props"):
         load_sweep(f)
-    f.write_text('[sweep]\nname="b"\nproperties=["accuracy.props"]\nengin="storm"\n[grid]\n'
-                 'robot=["high"]\ndesign_mix=[0.5]\nx=[0]\n')
+    f.write_text(
+        '[sweep]\nname="b"\nproperties=["accuracy.props"]\nengin="storm"\n[grid]\n'
+        'robot=["high"]\ndesign_mix=[0.5]\nx=[0]\n'
+    )
     with pytest.raises(SweepError, match="sweep.engin"):
         load_sweep(f)
 
@@ -137,9 +140,10 @@ def test_bad_sweep_files_fail_with_one_line(tmp_path):
 def test_default_sweep_is_the_papers():
     spec = load_sweep(None)
     pts = points(spec)
-    assert len(pts) == 30    # 5 task mixes x 3 strategies x 2 robots
+    assert len(pts) == 30  # 5 task mixes x 3 strategies x 2 robots
     assert {(p.robot, p.x, p.p) for p in pts} == {
-        (r, x, m) for r in ("high", "low") for x in (0, 1, 2) for m in (0.9, 0.7, 0.5, 0.3, 0.1)}
+        (r, x, m) for r in ("high", "low") for x in (0, 1, 2) for m in (0.9, 0.7, 0.5, 0.3, 0.1)
+    }
 
 
 def test_bound_of():
@@ -153,13 +157,12 @@ def test_paper_comparison_by_hand():
     rows = []
     for p in (0.9, 0.7, 0.5, 0.3, 0.1):
         for s, e in (("no-trust", 100.0), ("single-round", 110.0), ("multi-round", 121.0)):
-            rows.append({"robot": "high", "strategy": s, "p": p, "efficiency": e,
-                         "fatigue_end": 2.0, "accuracy": 0.95})
+            rows.append({"robot": "high", "strategy": s, "p": p, "efficiency": e, "fatigue_end": 2.0, "accuracy": 0.95})
     cmp = paper_comparison(pd.DataFrame(rows))
     eff = cmp[(cmp["metric"] == "efficiency") & (cmp["vs"] == "no-trust")]
-    assert eff["ours_%"].iloc[0] == pytest.approx(21.0)          # (121-100)/100
+    assert eff["ours_%"].iloc[0] == pytest.approx(21.0)  # (121-100)/100
     eff_s = cmp[(cmp["metric"] == "efficiency") & (cmp["vs"] == "single-round")]
-    assert eff_s["ours_%"].iloc[0] == pytest.approx(10.0)        # (121-110)/110
+    assert eff_s["ours_%"].iloc[0] == pytest.approx(10.0)  # (121-110)/110
     agree, total = sign_agreement(cmp)
     # efficiency: ours > 0 everywhere, the paper is negative only at 0.9/0.1 vs no-trust
     # -> 9 of 10 agree; fatigue and accuracy differences are 0 here ("not positive"), so
@@ -170,9 +173,11 @@ def test_paper_comparison_by_hand():
 
 def test_exact_sweep_gives_fractions_equal_to_the_float_values(tmp_path):
     f = tmp_path / "ex.toml"
-    f.write_text(SWEEP.format(name="ex", params=DEFAULT_PARAMS, props='["accuracy.props"]',
-                              robots='["high"]', xs="[0]", p="[0.0]").replace(
-        'engine = "storm"', 'engine = "storm"\nexact = true'))
+    f.write_text(
+        SWEEP.format(
+            name="ex", params=DEFAULT_PARAMS, props='["accuracy.props"]', robots='["high"]', xs="[0]", p="[0.0]"
+        ).replace('engine = "storm"', 'engine = "storm"\nexact = true')
+    )
     rec = run_sweep(load_sweep(f), results=tmp_path / "r", jobs=1, progress=False)[0]
     # no-trust at p=0 quits every round: accuracy exactly 1 and no unchecked error (by hand)
     assert rec.result("accuracy").kind == "exact" and rec.result("accuracy").exact == "1"
@@ -182,7 +187,8 @@ def test_exact_sweep_gives_fractions_equal_to_the_float_values(tmp_path):
 def test_records_of_other_code_are_recomputed(tmp_path, monkeypatch):
     # the code digest is part of the key: a record written by another version of the
     # package (a checkout before a bug fix) is never reused
-    import generator.pipeline.point_key as key_module   # the module whose key is patched
+    import generator.pipeline.point_key as key_module  # the module whose key is patched
+
     spec = _spec(tmp_path)
     res = tmp_path / "res"
     first = run_sweep(spec, results=res, jobs=1, progress=False)

@@ -73,9 +73,14 @@ def user_library(tmp_path: Path) -> Path:
 
 def test_hrc_properties_points_the_library_at_the_copy(user_library):
     # read when generator.paths is imported: only a fresh interpreter shows it
-    out = subprocess.run([sys.executable, "-c", "from generator.paths import PROPERTIES; print(PROPERTIES)"],
-                         env={"HRC_PROPERTIES": str(user_library), "PATH": "/usr/bin:/bin"},
-                         capture_output=True, text=True, cwd=ROOT, check=True).stdout
+    out = subprocess.run(
+        [sys.executable, "-c", "from generator.paths import PROPERTIES; print(PROPERTIES)"],
+        env={"HRC_PROPERTIES": str(user_library), "PATH": "/usr/bin:/bin"},
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+        check=True,
+    ).stdout
     assert out.strip() == str(user_library)
 
 
@@ -97,11 +102,20 @@ def test_verify_answers_the_users_questions(user_library, tmp_path):
     sweep.write_text(SWEEP.format(params=DEFAULT_PARAMS, user=user_library / "newuser.props"))
     req = tmp_path / "req.props"
     req.write_text(REQ)
-    res = verify(results=tmp_path / "res", jobs=1, sweep_file=sweep, requirements_file=req,
-                 goldens=False, belief=False, progress=False, figures=False, pdf=False)
+    res = verify(
+        results=tmp_path / "res",
+        jobs=1,
+        sweep_file=sweep,
+        requirements_file=req,
+        goldens=False,
+        belief=False,
+        progress=False,
+        figures=False,
+        pdf=False,
+    )
     assert res.exit_code == 0, [r.error for r in res.sweep_errors]
     assert len(res.records) == 3 and all(r.status == "ok" for r in res.records)
-    for r in res.records:                     # the user's questions were answered
+    for r in res.records:  # the user's questions were answered
         got = {x.name: x for x in r.runs[0].results}
         assert got["user_errors"].error is None
-        assert 'P=? [ F (r<10 & ah=2 & out=2) ]' in r.properties.values()
+        assert "P=? [ F (r<10 & ah=2 & out=2) ]" in r.properties.values()

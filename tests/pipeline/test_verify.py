@@ -43,8 +43,16 @@ def _run(tmp: Path, bound: float) -> tuple[int, Path, object]:
     req = tmp / f"req_{bound}.props"
     req.write_text(REQ.format(bound=bound))
     results = tmp / f"results_{bound}"
-    res = verify(results=results, jobs=1, sweep_file=sweep, requirements_file=req,
-                 goldens=False, belief=False, progress=False, pdf=False)
+    res = verify(
+        results=results,
+        jobs=1,
+        sweep_file=sweep,
+        requirements_file=req,
+        goldens=False,
+        belief=False,
+        progress=False,
+        pdf=False,
+    )
     return res.exit_code, results, res
 
 
@@ -107,8 +115,8 @@ def test_report_numbers_equal_the_tables(passing):
 def test_report_is_self_contained(passing):
     _, results, _ = passing
     page = (results / "report" / "report.html").read_text()
-    assert page.count("data:image/png;base64,") >= 7      # Figs 6, 7, 8, 11-14
-    assert not re.search(r"(src|href)=[\"']https?://", page)   # nothing fetched from outside
+    assert page.count("data:image/png;base64,") >= 7  # Figs 6, 7, 8, 11-14
+    assert not re.search(r"(src|href)=[\"']https?://", page)  # nothing fetched from outside
 
 
 CORPUS = ROOT / "tests" / "corpus"
@@ -123,8 +131,11 @@ def test_golden_run_counts_the_result_annotations(tmp_path):
     assert (g.passed, g.failed, g.unsupported) == (13, 0, 1)
     # a wrong expected value (E0 = 6 at p=1/2, not 7) is one failure, named in its lines
     bad = tmp_path / "chain3_bad.props"
-    bad.write_text((CORPUS / "chain3.props").read_text().replace(
-        "// RESULT (p=0.5): 6\n// RESULT (p=0.2): 30", "// RESULT (p=0.5): 7\n// RESULT (p=0.2): 30"))
+    bad.write_text(
+        (CORPUS / "chain3.props")
+        .read_text()
+        .replace("// RESULT (p=0.5): 6\n// RESULT (p=0.2): 30", "// RESULT (p=0.5): 7\n// RESULT (p=0.2): 30")
+    )
     g = golden_run(CORPUS / "chain3.pm", bad, constants="p=0.5")
     assert (g.passed, g.failed, g.unsupported) == (12, 1, 1)
     assert any("steps" in line and "expected 7" in line for line in g.lines)
@@ -141,8 +152,11 @@ def test_run_goldens_checks_files_together_and_judges_each_alone(tmp_path):
     again = tmp_path / "chain3_again.props"
     again.write_text((CORPUS / "chain3.props").read_text())
     bad = tmp_path / "chain3_bad.props"
-    bad.write_text((CORPUS / "chain3.props").read_text().replace(
-        "// RESULT (p=0.5): 6\n// RESULT (p=0.2): 30", "// RESULT (p=0.5): 7\n// RESULT (p=0.2): 30"))
+    bad.write_text(
+        (CORPUS / "chain3.props")
+        .read_text()
+        .replace("// RESULT (p=0.5): 6\n// RESULT (p=0.2): 30", "// RESULT (p=0.5): 7\n// RESULT (p=0.2): 30")
+    )
     files = [CORPUS / "chain3.props", CORPUS / "bad_syntax.props", again, bad]
     joint = run_goldens([CORPUS / "chain3.pm"], files, constants="p=0.5")
     alone = [golden_run(CORPUS / "chain3.pm", f, constants="p=0.5") for f in files]
@@ -150,8 +164,11 @@ def test_run_goldens_checks_files_together_and_judges_each_alone(tmp_path):
     two = run_goldens([CORPUS / "chain3.pm", CORPUS / "chain3.pm"], files, constants="p=0.5", jobs=2)
     assert two == joint + joint
     assert [(g.props, g.passed, g.failed, g.unsupported) for g in joint] == [
-        ("chain3.props", 13, 0, 1), ("bad_syntax.props", 0, 1, 0), ("chain3_again.props", 13, 0, 1),
-        ("chain3_bad.props", 12, 1, 1)]
+        ("chain3.props", 13, 0, 1),
+        ("bad_syntax.props", 0, 1, 0),
+        ("chain3_again.props", 13, 0, 1),
+        ("chain3_bad.props", 12, 1, 1),
+    ]
     assert joint == alone
 
 
@@ -160,9 +177,20 @@ def test_the_phases_are_timed_in_the_order_they_ran(passing):
 
     res = passing[2]
     names = [p.name for p in res.phases]
-    order = ["render check", "validate", "sweep", "tables", "goldens", "figures",
-             "approximation", "game", "convergence", "report", "PDF"]
-    assert names == [n for n in order if n in names]           # in the order they ran
+    order = [
+        "render check",
+        "validate",
+        "sweep",
+        "tables",
+        "goldens",
+        "figures",
+        "approximation",
+        "game",
+        "convergence",
+        "report",
+        "PDF",
+    ]
+    assert names == [n for n in order if n in names]  # in the order they ran
     # goldens, approximation and the PDF were not asked for in this run
     assert {"render check", "validate", "sweep", "tables", "figures", "report"} <= set(names)
     assert not {"goldens", "approximation", "PDF"} & set(names)

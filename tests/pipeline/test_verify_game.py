@@ -40,8 +40,17 @@ def test_two_layers_in_verify(tmp_path: Path):
     sweep.write_text(SWEEP)
     req = tmp_path / "req.props"
     req.write_text(REQ)
-    res = verify(results=tmp_path / "res", jobs=1, sweep_file=sweep, requirements_file=req,
-                 goldens=False, belief=False, progress=False, pdf=False, figures=False)
+    res = verify(
+        results=tmp_path / "res",
+        jobs=1,
+        sweep_file=sweep,
+        requirements_file=req,
+        goldens=False,
+        belief=False,
+        progress=False,
+        pdf=False,
+        figures=False,
+    )
     by = {(v.requirement.name, v.point.x): v for v in res.verdicts}
     assert len(by) == 4 and len(res.game) == 4
     acc = by[("req_acc", 0)]

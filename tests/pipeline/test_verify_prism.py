@@ -40,8 +40,18 @@ def _verify(tmp: Path, **kw):
     sweep.write_text(SWEEP.format(props=props))
     req = tmp / "req.props"
     req.write_text(REQ)
-    return verify(results=tmp / "results", jobs=1, sweep_file=sweep, requirements_file=req, goldens=False,
-                  belief=False, progress=False, figures=False, pdf=False, **kw)
+    return verify(
+        results=tmp / "results",
+        jobs=1,
+        sweep_file=sweep,
+        requirements_file=req,
+        goldens=False,
+        belief=False,
+        progress=False,
+        figures=False,
+        pdf=False,
+        **kw,
+    )
 
 
 def test_verify_fails_on_a_prism_mismatch_and_counts_it(tmp_path, fake_prism):
@@ -71,4 +81,3 @@ def test_verify_against_the_real_prism(tmp_path):
     assert res.exit_code == 0, [r.error for r in res.sweep_errors]
     assert res.cross_check.points == 2 and res.cross_check.mismatches == 0
     assert res.cross_check.max_rel_diff <= 1e-9
-

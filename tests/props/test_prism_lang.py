@@ -10,18 +10,29 @@ from fractions import Fraction
 import pytest
 
 from generator.props.args_files import parse_args_line
-from generator.props.prism_lang import (Binary, Filter, Func, PathQuant, PrismSyntaxError, Query, Temporal,
-                                        complemented_query, parse_property, strip_parens, to_text)
+from generator.props.prism_lang import (
+    Binary,
+    Filter,
+    Func,
+    PathQuant,
+    PrismSyntaxError,
+    Query,
+    Temporal,
+    complemented_query,
+    parse_property,
+    strip_parens,
+    to_text,
+)
 from generator.props.prism_ast import Ite
 from generator.props.prism_lang import parse_property_spans
 from generator.props.results import parse_result_value, results_in_comment
 
 
 def test_temporal_operators_bind_loosest() -> None:
-    q = parse_property('P=? [ F s=2|s=4 ]')
+    q = parse_property("P=? [ F s=2|s=4 ]")
     assert isinstance(q, Query) and isinstance(q.path, Temporal) and q.path.op == "F"
     assert isinstance(q.path.right, Binary) and q.path.right.op == "|"  # F (s=2 | s=4)
-    u = parse_property('P=? [ s!=1 U<=8 s=3 ]').path
+    u = parse_property("P=? [ s!=1 U<=8 s=3 ]").path
     assert isinstance(u, Temporal) and u.op == "U" and to_text(u.bound.upper) == "8"
 
 
@@ -44,14 +55,19 @@ def test_implication_groups_to_the_right_and_binds_looser_than_iff() -> None:
 
 
 def test_source_spans_give_each_node_as_written() -> None:
-    q, spans = parse_property_spans('P>= 0.5 [ F<=N-1 (trust = 3 & (x+1)>2) ]')
+    q, spans = parse_property_spans("P>= 0.5 [ F<=N-1 (trust = 3 & (x+1)>2) ]")
     assert isinstance(q, Query) and isinstance(q.path, Temporal) and q.path.bound is not None
     inner = strip_parens(q.path.right)
     assert isinstance(inner, Binary)
-    assert [spans.source(n) for n in (q.bound, q.path.bound.upper, q.path.right, inner.left, inner.right)] == \
-        ["0.5", "N-1", "(trust = 3 & (x+1)>2)", "trust = 3", "(x+1)>2"]
+    assert [spans.source(n) for n in (q.bound, q.path.bound.upper, q.path.right, inner.left, inner.right)] == [
+        "0.5",
+        "N-1",
+        "(trust = 3 & (x+1)>2)",
+        "trust = 3",
+        "(x+1)>2",
+    ]
     assert spans.source(parse_property("trust = 3")) is None  # another parse's node
-    for text in ("a => b", 'filter(max, R{"r"}min=? [ C<=10 {s=0}{max} ], "init")', 'P>=1 [ (F<=3 a) U[2,N] !b ]'):
+    for text in ("a => b", 'filter(max, R{"r"}min=? [ C<=10 {s=0}{max} ], "init")', "P>=1 [ (F<=3 a) U[2,N] !b ]"):
         assert parse_property_spans(text)[0] == parse_property(text)  # the same grammar
     deep = "x=" + "(c ? 1 : " * 70 + "0" + ")" * 70
     node, spans = parse_property_spans(deep)
@@ -61,18 +77,18 @@ def test_source_spans_give_each_node_as_written() -> None:
 def test_queries_filters_and_state_filters() -> None:
     f = parse_property('filter(forall, "init" => P>=1 [ F "stable" ])')
     assert isinstance(f, Filter) and f.op == "forall" and f.states is None
-    q = parse_property('Pmax=? [ F t=1 {s=0&t=0}{min}{max} ]')
+    q = parse_property("Pmax=? [ F t=1 {s=0&t=0}{min}{max} ]")
     assert isinstance(q, Query) and q.rel == "max=?" and q.state_filter is not None
     assert q.state_filter.want_min and q.state_filter.want_max
     r = parse_property('R{"coin"}min=? [ C<=10 ]')
     assert isinstance(r, Query) and r.reward == "coin" and r.rel == "min=?" and r.path.op == "C"
-    i = parse_property('R=? [ I=2.5 ]')
+    i = parse_property("R=? [ I=2.5 ]")
     assert i.path.op == "I" and to_text(i.path.bound.lower) == "2.5"
     assert isinstance(parse_property('E [ G F "a" ]'), PathQuant)
     m = parse_property('multi(Pmax=? [ F "a" ], P>=0.3 [ F "b" ])')
     assert isinstance(m, Func) and m.name == "multi" and len(m.args) == 2
-    assert isinstance(parse_property('P=? [ F<=T (x=1) ]').path.right, object)  # "F<=T (b)": bound T, then (b)
-    assert to_text(parse_property('P=? [ F<=T (x=1) ]').path.bound.upper) == "T"
+    assert isinstance(parse_property("P=? [ F<=T (x=1) ]").path.right, object)  # "F<=T (b)": bound T, then (b)
+    assert to_text(parse_property("P=? [ F<=T (x=1) ]").path.bound.upper) == "T"
 
 
 def test_syntax_errors_have_a_column() -> None:
@@ -87,31 +103,34 @@ def test_complements_of_g_w_r() -> None:
     assert q is not None and q.rel == "max=?" and to_text(q) == "Pmax=? [ F<=4 (!(s < 2)) ]"
     b = complemented_query(parse_property("P>=0.5 [ G s<2 ]"))
     assert b is not None and b.rel == "<=" and to_text(b.bound) == "1 - (0.5)"
-    w = complemented_query(parse_property('P=? [ a W b ]'))  # ¬(¬b U (¬a ∧ ¬b))
+    w = complemented_query(parse_property("P=? [ a W b ]"))  # ¬(¬b U (¬a ∧ ¬b))
     assert to_text(w.path) == "(!(b)) U (!(a) & !(b))"
-    rel = complemented_query(parse_property('P=? [ a R b ]'))  # ¬(¬a U ¬b)
+    rel = complemented_query(parse_property("P=? [ a R b ]"))  # ¬(¬a U ¬b)
     assert to_text(rel.path) == "(!(a)) U (!(b))"
-    assert complemented_query(parse_property('P=? [ F a ]')) is None
+    assert complemented_query(parse_property("P=? [ F a ]")) is None
 
 
 # --- RESULT syntax -----------------------------------------------------------------------------
 
 
-@pytest.mark.parametrize("comment, text, kind", [
-    ("// RESULT: 5/6 = 0.833333", "5/6", "number"),
-    ("// RESULT: 1.2 // = 1+(...)", "1.2", "number"),
-    ("// RESULT: [2.8496,2.8750] (grid resolution 16)", "[2.8496,2.8750]", "interval"),
-    ("// RESULT: 2143152/25054848 ( = 968/3276 * ...)", "2143152/25054848", "number"),
-    ("// RESULT: 3+2/5+7+5/7", "3+2/5+7+5/7", "expression"),
-    ("// RESULT: ~0.1666", "~0.1666", "number"),
-    ("// RESULT: Error:not,observable", "Error:not,observable", "error"),
-    ("// RESULT: Error", "Error", "error"),
-    ("// RESULT: ?", "?", "unknown"),
-    ("// RESULT: Infinity", "Infinity", "infinity"),
-    ("// RESULT: NaN", "NaN", "nan"),
-    ("// RESULT: false", "false", "bool"),
-    ("// expected RESULT (N=2, p=0.5): 1-1/N see above", "1-1/N", "expression"),
-])
+@pytest.mark.parametrize(
+    "comment, text, kind",
+    [
+        ("// RESULT: 5/6 = 0.833333", "5/6", "number"),
+        ("// RESULT: 1.2 // = 1+(...)", "1.2", "number"),
+        ("// RESULT: [2.8496,2.8750] (grid resolution 16)", "[2.8496,2.8750]", "interval"),
+        ("// RESULT: 2143152/25054848 ( = 968/3276 * ...)", "2143152/25054848", "number"),
+        ("// RESULT: 3+2/5+7+5/7", "3+2/5+7+5/7", "expression"),
+        ("// RESULT: ~0.1666", "~0.1666", "number"),
+        ("// RESULT: Error:not,observable", "Error:not,observable", "error"),
+        ("// RESULT: Error", "Error", "error"),
+        ("// RESULT: ?", "?", "unknown"),
+        ("// RESULT: Infinity", "Infinity", "infinity"),
+        ("// RESULT: NaN", "NaN", "nan"),
+        ("// RESULT: false", "false", "bool"),
+        ("// expected RESULT (N=2, p=0.5): 1-1/N see above", "1-1/N", "expression"),
+    ],
+)
 def test_result_token_is_the_first_word_after_the_colon(comment: str, text: str, kind: str) -> None:
     [a] = results_in_comment(comment, line=7)
     assert (a.text, a.kind, a.line) == (text, kind, 7)

@@ -9,7 +9,7 @@ from pathlib import Path
 from generator.props.files import read_properties
 from generator.props.requirements import read_requirement_file
 
-FILE = '''// RATIONALE: accuracy
+FILE = """// RATIONALE: accuracy
 "req_ok": R{"c_rate"}>=0.9 [ F "end" ];
 // RATIONALE: broken on purpose
 "req_broken": P>=0.5 [ F (fa>=8 ];
@@ -17,7 +17,7 @@ FILE = '''// RATIONALE: accuracy
 "req_const": P>=K [ F "end" ];
 "req_range": P>=1.5 [ F "end" ];
 "value_only": R{"time"}=? [ F "end" ];
-'''
+"""
 
 
 def _reqs(tmp_path: Path):
@@ -31,8 +31,7 @@ def test_an_unclosed_bracket_ends_at_its_semicolon(tmp_path):
     f.write_text(FILE)
     props = {p.name: p for p in read_properties(path=f)}
     # on main the open "(" made req_broken swallow every line after it (one property)
-    assert list(props) == ["req_ok", "req_broken", "req_after", "req_const", "req_range",
-                           "value_only"]
+    assert list(props) == ["req_ok", "req_broken", "req_after", "req_const", "req_range", "value_only"]
     assert props["req_broken"].text == "P>=0.5 [ F (fa>=8 ]"
     assert props["req_after"].line == 5
 
@@ -50,19 +49,21 @@ def test_a_syntax_error_is_a_requirement_with_file_line_column(tmp_path):
 
 def test_a_bound_that_is_not_a_number_or_out_of_range_is_an_error(tmp_path):
     f, reqs = _reqs(tmp_path)
-    assert reqs["req_const"].error == (f"{f}:6: req_const: the bound 'K' is not a number "
-                                       f"(an undefined constant?)")
+    assert reqs["req_const"].error == (f"{f}:6: req_const: the bound 'K' is not a number (an undefined constant?)")
     assert reqs["req_range"].error == f"{f}:7: req_range: probability bound 1.5 is outside [0, 1]"
-    assert "value_only" not in reqs         # no bound: not a requirement (as before)
+    assert "value_only" not in reqs  # no bound: not a requirement (as before)
 
 
 def test_accept_inconclusive_lines_are_read_with_their_condition(tmp_path):
     from generator.pipeline.records import Point
+
     f = tmp_path / "r.props"
-    f.write_text('// ACCEPT_INCONCLUSIVE (robot=high,x=2): decided by the game later\n'
-                 '"req_a": R{"c_rate"}>=0.9 [ F "end" ];\n'
-                 '// ACCEPT_INCONCLUSIVE: every point\n'
-                 '"req_b": R{"c_rate"}>=0.9 [ F "end" ];\n')
+    f.write_text(
+        "// ACCEPT_INCONCLUSIVE (robot=high,x=2): decided by the game later\n"
+        '"req_a": R{"c_rate"}>=0.9 [ F "end" ];\n'
+        "// ACCEPT_INCONCLUSIVE: every point\n"
+        '"req_b": R{"c_rate"}>=0.9 [ F "end" ];\n'
+    )
     a, b = read_requirement_file(f).requirements
     assert a.accepted(Point("high", 0.5, 2, 0.5)).reason == "decided by the game later"
     assert a.accepted(Point("high", 0.5, 2, 0.5)).line == 1

@@ -25,6 +25,7 @@ _KIND = {"dtmc": "DTMC", "mdp": "MDP", "pomdp": "POMDP"}
 
 # ---------------------------------------------------------------- helpers
 
+
 def _write(model) -> Path:
     model.path.parent.mkdir(parents=True, exist_ok=True)
     model.path.write_text(model.text)
@@ -42,12 +43,18 @@ def _strategy_table(tables, x: int, design_mix: float):
 
 
 def _props_text(levels: int) -> str:
-    lines = ['"time": R{"time"}=? [ F "end" ]', '"c_rate": R{"c_rate"}=? [ F "end" ]',
-             '"trust_end": R{"trust_end"}=? [ F "end" ]',
-             '"fatigue_end": R{"fatigue_end"}=? [ F "end" ]',
-             '"trust_mean": R{"trust"}=? [ F "end" ]', '"fatigue_mean": R{"fatigue"}=? [ F "end" ]',
-             '"checks": R{"checks"}=? [ F "end" ]', '"rexec": R{"rexec"}=? [ F "end" ]',
-             '"errors": R{"errors"}=? [ F "end" ]', '"terminates": P=? [ F "end" ]']
+    lines = [
+        '"time": R{"time"}=? [ F "end" ]',
+        '"c_rate": R{"c_rate"}=? [ F "end" ]',
+        '"trust_end": R{"trust_end"}=? [ F "end" ]',
+        '"fatigue_end": R{"fatigue_end"}=? [ F "end" ]',
+        '"trust_mean": R{"trust"}=? [ F "end" ]',
+        '"fatigue_mean": R{"fatigue"}=? [ F "end" ]',
+        '"checks": R{"checks"}=? [ F "end" ]',
+        '"rexec": R{"rexec"}=? [ F "end" ]',
+        '"errors": R{"errors"}=? [ F "end" ]',
+        '"terminates": P=? [ F "end" ]',
+    ]
     lines += [f'"trust_{k}": P=? [ F "end" & trust={k} ]' for k in range(1, 8)]
     lines += [f'"fa_{n}": P=? [ F "end" & fa={n} ]' for n in range(levels + 1)]
     return ";\n".join(lines) + ";\n"
@@ -72,8 +79,20 @@ def _check(path: Path, consts: dict, props_text: str, *, exact: bool):
 
 
 def _expected(ref: dict, levels: int) -> dict:
-    out = {k: ref[k] for k in ("time", "c_rate", "trust_end", "fatigue_end", "trust_mean",
-                               "fatigue_mean", "checks", "rexec", "errors")}
+    out = {
+        k: ref[k]
+        for k in (
+            "time",
+            "c_rate",
+            "trust_end",
+            "fatigue_end",
+            "trust_mean",
+            "fatigue_mean",
+            "checks",
+            "rexec",
+            "errors",
+        )
+    }
     out["terminates"] = ref["mass"]
     out.update({f"trust_{k}": ref["trust_end_dist"][k - 1] for k in range(1, 8)})
     out.update({f"fa_{n}": ref["fatigue_end_dist"][n] for n in range(levels + 1)})
@@ -82,6 +101,7 @@ def _expected(ref: dict, levels: int) -> dict:
 
 # ---------------------------------------------------------------- rendering
 
+
 @pytest.fixture(scope="module")
 def fresh(params):
     return render_all(params)
@@ -89,9 +109,12 @@ def fresh(params):
 
 def test_every_template_renders_at_every_grid_point(params, tmp_path):
     models = render_all(params, out_dir=tmp_path)
-    expected = {(form, robot, mix if form == "dtmc" else None)
-                for robot in params.robots for form in FORMS
-                for mix in (params.design_task_mixes if form == "dtmc" else [None])}
+    expected = {
+        (form, robot, mix if form == "dtmc" else None)
+        for robot in params.robots
+        for form in FORMS
+        for mix in (params.design_task_mixes if form == "dtmc" else [None])
+    }
     got = {(m.form, m.robot, m.design_mix) for m in models}
     assert got == expected and len(models) == len(expected) == 2 * (5 + 2)
     for m in models:
@@ -135,6 +158,7 @@ def test_stormpy_parses_every_committed_model(name):
 
 # ---------------------------------------------------------------- state spaces
 
+
 def _derived_counts_all_quit(tables) -> tuple[int, int]:
     """States and transitions of the DTMC at x=0 (no-trust), p=0, derived by reasoning.
 
@@ -174,9 +198,13 @@ def test_trivial_state_count_by_hand(params):
 # (rounds, x, p) -> (states, transitions), high robot, design mix 0.5; recorded from
 # stormpy 2.0.0 (float and exact builds agree). The x=0, p=0 rows are also derived.
 RECORDED = {
-    (1, 0, 0.0): (50, 107), (1, 0, 0.5): (155, 432), (1, 1, 0.5): (99, 226),
+    (1, 0, 0.0): (50, 107),
+    (1, 0, 0.5): (155, 432),
+    (1, 1, 0.5): (99, 226),
     (1, 2, 0.5): (155, 432),
-    (2, 0, 0.0): (169, 430), (2, 0, 0.5): (778, 2807), (2, 1, 0.5): (316, 955),
+    (2, 0, 0.0): (169, 430),
+    (2, 0, 0.5): (778, 2807),
+    (2, 1, 0.5): (316, 955),
     (2, 2, 0.5): (778, 2843),
 }
 
@@ -255,8 +283,7 @@ CONFIGS = {
     "high_r2": ("high", 2, {}),
     "low_r2": ("low", 2, {}),
     # a finer estimate grid (13 points), 5 fatigue levels of 2 units, not rested at start
-    "high_r2_fine": ("high", 2, {"estimator.resolution": 2, "fatigue.levels": 5,
-                                 "fatigue.initial_level": 1}),
+    "high_r2_fine": ("high", 2, {"estimator.resolution": 2, "fatigue.levels": 5, "fatigue.initial_level": 1}),
 }
 
 
@@ -272,6 +299,7 @@ def config_models(params, tmp_path_factory):
                 p = p.replace(k, v)
             cache[name] = _render_dtmc(p, robot, tmp_path_factory.mktemp(name))
         return cache[name]
+
     return get
 
 
@@ -301,8 +329,7 @@ def test_expected_values_are_consistent_with_distributions(config_models, forwar
     """sum_k k*P(trust=k) = E[trust_end] and sum_n n*P(fa=n) = E[fatigue_end] (two
     different reward/label encodings in the model)."""
     tables, path = config_models("high_r2")
-    _, v = _check(path, {"x": 2, "p": 0.5}, _props_text(tables.params.fatigue.levels),
-                  exact=True)
+    _, v = _check(path, {"x": 2, "p": 0.5}, _props_text(tables.params.fatigue.levels), exact=True)
     assert sum(k * v[f"trust_{k}"] for k in range(1, 8)) == v["trust_end"]
     assert sum(n * v[f"fa_{n}"] for n in range(tables.params.fatigue.levels + 1)) == v["fatigue_end"]
     assert sum(v[f"trust_{k}"] for k in range(1, 8)) == 1
@@ -338,10 +365,9 @@ def test_mdp_one_round_optimum_by_hand(params, tmp_path, forward):
     props = stormpy.parse_properties('R{"time"}max=? [ F "end" ]; R{"c_rate"}max=? [ F "end" ]', prog)
     model = stormpy.build_model[stormpy.Rational](prog, props)
     init = model.initial_states[0]
-    vals = [Fraction(str(stormpy.model_checking(model, q, only_initial_states=True).get_value(init)))
-            for q in props]
+    vals = [Fraction(str(stormpy.model_checking(model, q, only_initial_states=True).get_value(init))) for q in props]
     assert vals[0] == best
-    assert vals[1] == 1                  # quitting every round is always correct (Table 2)
+    assert vals[1] == 1  # quitting every round is always correct (Table 2)
     # the full-information optimum bounds every trust-estimate strategy from above
     for x in (0, 1, 2):
         assert forward(tables, _strategy_table(tables, x, 0.5), "0.5")["time"] <= best

@@ -25,20 +25,36 @@ from generator.render.prism import COMPACT, FORMS, horizon_steps, render_model  
 
 stormpy.developer.set_log_level(stormpy.developer.LogLevel.OFF)
 
-QUERIES = ['R{"time"}=? [ F "end" ]', 'R{"c_rate"}=? [ F "end" ]', 'R{"trust"}=? [ F "end" ]',
-           'R{"fatigue"}=? [ F "end" ]', 'R{"trust_end"}=? [ F "end" ]',
-           'R{"fatigue_end"}=? [ F "end" ]', 'R{"checks"}=? [ F "end" ]',
-           'P=? [ F "end" & fa=0 ]', 'P=? [ F "end" & fa=1 ]', 'P=? [ F "end" & fa=2 ]',
-           'P=? [ F "end" & trust=7 ]', 'P=? [ F "end" & fm=1 & fu>=2 ]']
+QUERIES = [
+    'R{"time"}=? [ F "end" ]',
+    'R{"c_rate"}=? [ F "end" ]',
+    'R{"trust"}=? [ F "end" ]',
+    'R{"fatigue"}=? [ F "end" ]',
+    'R{"trust_end"}=? [ F "end" ]',
+    'R{"fatigue_end"}=? [ F "end" ]',
+    'R{"checks"}=? [ F "end" ]',
+    'P=? [ F "end" & fa=0 ]',
+    'P=? [ F "end" & fa=1 ]',
+    'P=? [ F "end" & fa=2 ]',
+    'P=? [ F "end" & trust=7 ]',
+    'P=? [ F "end" & fm=1 & fu>=2 ]',
+]
 
 
 def small_spells(params, rounds: int):
     """A fast-saturating curve on 2 levels: every spell feature, few states."""
     p = params
-    for key, val in (("fatigue.model", "spells"), ("fatigue.levels", 2), ("fatigue.F_max", 2.0),
-                     ("fatigue.t_half", 2.0), ("fatigue.k_work", 1.2), ("fatigue.k_rest", 0.9),
-                     ("fatigue.saturation", 0.25), ("fatigue.lambda", 0.1),
-                     ("game.rounds", rounds)):
+    for key, val in (
+        ("fatigue.model", "spells"),
+        ("fatigue.levels", 2),
+        ("fatigue.F_max", 2.0),
+        ("fatigue.t_half", 2.0),
+        ("fatigue.k_work", 1.2),
+        ("fatigue.k_rest", 0.9),
+        ("fatigue.saturation", 0.25),
+        ("fatigue.lambda", 0.1),
+        ("game.rounds", rounds),
+    ):
         p = p.replace(key, val)
     return p
 
@@ -49,8 +65,7 @@ def _exact_values(path: Path, consts: dict, texts: list[str]) -> list[Fraction]:
     props = stormpy.parse_properties(";\n".join(texts), prog)
     model = stormpy.build_model[stormpy.Rational](prog, props)
     init = model.initial_states[0]
-    return [Fraction(str(stormpy.model_checking(model, p, only_initial_states=True)
-                         .get_value(init))) for p in props]
+    return [Fraction(str(stormpy.model_checking(model, p, only_initial_states=True).get_value(init))) for p in props]
 
 
 def test_compact_spells_equal_the_full_dtmc_exactly(params, tmp_path):
@@ -68,7 +83,7 @@ def test_compact_spells_equal_the_full_dtmc_exactly(params, tmp_path):
         a = _exact_values(full.path, {"x": x, "p": 0.3}, QUERIES)
         b = _exact_values(comp.path, {"x": x, "p": 0.3}, ctexts)
         assert a == b
-        assert sum(a[7:10]) == 1                  # the levels the robot reads cover all mass
+        assert sum(a[7:10]) == 1  # the levels the robot reads cover all mass
 
 
 def test_simulated_spell_chain_covers_the_model(params):
@@ -76,8 +91,7 @@ def test_simulated_spell_chain_covers_the_model(params):
     tables = build_tables(p, "high")
     table = strategy(tables, "no-trust", 0.3)
     ev = evaluate(tables, table, task_mix=0.3)
-    sim = simulate(tables, table, task_mix=0.3, paths=4000, seed=5, belief="finite",
-                   fatigue="spells")
+    sim = simulate(tables, table, task_mix=0.3, paths=4000, seed=5, belief="finite", fatigue="spells")
     for k in ("efficiency", "fatigue_end", "fatigue_mean", "trust_end"):
         assert sim.estimates[k].covers(ev.values[k]), k
 
@@ -96,8 +110,9 @@ def test_prism_parses_every_spell_form_and_agrees_with_stormpy(params, tmp_path)
         if form != "dtmc":
             # the MDP and POMDP forms: PRISM parses and builds them (no property: solving a
             # POMDP in PRISM takes minutes even here)
-            out = subprocess.run([PRISM._resolve(), str(m.path), "-const", "p=0.5"],
-                                 capture_output=True, text=True, timeout=300)
+            out = subprocess.run(
+                [PRISM._resolve(), str(m.path), "-const", "p=0.5"], capture_output=True, text=True, timeout=300
+            )
             assert out.returncode == 0 and "Error" not in out.stdout, out.stdout[-2000:]
             assert "States:" in out.stdout
             continue
@@ -105,5 +120,4 @@ def test_prism_parses_every_spell_form_and_agrees_with_stormpy(params, tmp_path)
             pr = PRISM.check(model=m.path, properties=props, constants={"x": x, "p": 0.5})
             st = StormEngine().check(model=m.path, properties=props, constants={"x": x, "p": 0.5})
             for q in props:
-                assert pr.result(q.name).value == pytest.approx(st.result(q.name).value,
-                                                                rel=1e-6, abs=1e-8), q.text
+                assert pr.result(q.name).value == pytest.approx(st.result(q.name).value, rel=1e-6, abs=1e-8), q.text

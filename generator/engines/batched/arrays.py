@@ -37,12 +37,11 @@ class ModelArrays:
     labels: Mapping[str, np.ndarray]
     step_rewards: Mapping[str, np.ndarray]
     state_rewards: Mapping[str, np.ndarray | None]
-    transposed: sp.csr_matrix      # columns = source states: a forward step is transposed @ d
+    transposed: sp.csr_matrix  # columns = source states: a forward step is transposed @ d
 
     @property
     def states(self) -> int:
         return int(self.matrix.shape[0])
-
 
 
 def _bits(raw: bytes, n: int) -> np.ndarray:
@@ -69,9 +68,9 @@ def _untar(raw: bytes) -> dict[str, bytes]:
     tarfile's member objects cost more than the arrays."""
     files: dict[str, bytes] = {}
     at = 0
-    long_name: str | None = None          # from a pax ("x") or GNU ("L") header: the next name
+    long_name: str | None = None  # from a pax ("x") or GNU ("L") header: the next name
     while at + 512 <= len(raw):
-        head = raw[at:at + 512]
+        head = raw[at : at + 512]
         if not head.strip(b"\0"):
             break
         name = head[:100].split(b"\0", 1)[0].decode()
@@ -79,7 +78,7 @@ def _untar(raw: bytes) -> dict[str, bytes]:
         size = int(head[124:136].split(b"\0", 1)[0].strip() or b"0", 8)
         kind = head[156:157]
         at += 512
-        data = raw[at:at + size]
+        data = raw[at : at + size]
         at += (size + 511) // 512 * 512
         if kind == b"x":
             for record in data.decode().splitlines():

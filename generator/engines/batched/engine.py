@@ -59,7 +59,7 @@ class Explained:
 @dataclass(frozen=True)
 class BatchedStormEngine:
     name: str = "storm"
-    qualitative_by_graph: ClassVar[bool] = True   # bounds of 0 or 1 go to Storm (qualitative.py)
+    qualitative_by_graph: ClassVar[bool] = True  # bounds of 0 or 1 go to Storm (qualitative.py)
     reference: bool = False
     storm: StormEngine = field(default_factory=StormEngine)
 
@@ -72,12 +72,19 @@ class BatchedStormEngine:
     def version(self) -> str:
         return f"{self.storm.version()}; batched"
 
-    def check_sweep(self, *, model: Path, properties: Sequence[NamedProperty],
-                    bindings: Sequence[Mapping[str, object]], exact: bool = False) -> list[CheckRun]:
+    def check_sweep(
+        self,
+        *,
+        model: Path,
+        properties: Sequence[NamedProperty],
+        bindings: Sequence[Mapping[str, object]],
+        exact: bool = False,
+    ) -> list[CheckRun]:
         return [self.check(model=model, properties=properties, constants=b, exact=exact) for b in bindings]
 
-    def check(self, *, model: Path, properties: Sequence[NamedProperty], constants: Mapping[str, object],
-              exact: bool = False) -> CheckRun:
+    def check(
+        self, *, model: Path, properties: Sequence[NamedProperty], constants: Mapping[str, object], exact: bool = False
+    ) -> CheckRun:
         if exact or not properties:
             return self.storm.check(model=model, properties=properties, constants=constants, exact=exact)
         model = Path(model)
@@ -108,10 +115,11 @@ class BatchedStormEngine:
             if isinstance(v, NotBatched):
                 why[name] = str(v)
         rest = [p for p in properties if p.name in why]
-        run_s = (self.storm.check(model=model, properties=rest, constants=constants) if rest else None)
+        run_s = self.storm.check(model=model, properties=rest, constants=constants) if rest else None
         done = [p for p in properties if p.name not in why]
-        run_ref = (self.storm.check(model=model, properties=done, constants=constants)
-                   if self.reference and done else None)
+        run_ref = (
+            self.storm.check(model=model, properties=done, constants=constants) if self.reference and done else None
+        )
         results = []
         for p in properties:
             if p.name in why:
@@ -122,9 +130,18 @@ class BatchedStormEngine:
                 continue
             v = values[p.name]
             bounded = v.lower is not None and not isinstance(v.value, bool)
-            res = PropertyResult(name=p.name, text=p.text, value=v.value, exact=None, lower=v.lower,
-                                 upper=v.upper, kind="sound-bounds" if bounded or isinstance(v.value, bool)
-                                 else "numeric", error=None, seconds=seconds / max(1, len(done)), note=NOTE)
+            res = PropertyResult(
+                name=p.name,
+                text=p.text,
+                value=v.value,
+                exact=None,
+                lower=v.lower,
+                upper=v.upper,
+                kind="sound-bounds" if bounded or isinstance(v.value, bool) else "numeric",
+                error=None,
+                seconds=seconds / max(1, len(done)),
+                note=NOTE,
+            )
             if run_ref is not None:
                 res = _against(res, run_ref.result(p.name))
             results.append(res)
@@ -133,23 +150,35 @@ class BatchedStormEngine:
             transitions = transitions if transitions is not None else run_s.transitions
             run_notes.append(f"{len(rest)} properties checked by Storm per property")
         if run_ref is not None:
-            run_notes.append(f"{len(done)} batched values cross-checked against Storm's per-property check "
-                             f"(BATCHED_REL {BATCHED_REL:g}, BATCHED_ABS {BATCHED_ABS:g})")
+            run_notes.append(
+                f"{len(done)} batched values cross-checked against Storm's per-property check "
+                f"(BATCHED_REL {BATCHED_REL:g}, BATCHED_ABS {BATCHED_ABS:g})"
+            )
         base = run_s or run_ref
-        return CheckRun(engine=self.name, engine_version=self.version(), constants=dict(constants),
-                        states=states, transitions=transitions, choices=None, observations=None,
-                        build_seconds=seconds + (run_s.build_seconds if run_s else 0.0),
-                        results=tuple(results), model_type="DTMC",
-                        notes=(f"{len(done)} properties batched ({NOTE})", *run_notes,
-                               *(base.notes if base else ())),
-                        precision=("batched forward pass on Storm's model: floating point, bounds from "
-                                   "the rounding-error bound of its sums of nonnegative products"
-                                   + (f"; per property: {run_s.precision}" if run_s else "")))
+        return CheckRun(
+            engine=self.name,
+            engine_version=self.version(),
+            constants=dict(constants),
+            states=states,
+            transitions=transitions,
+            choices=None,
+            observations=None,
+            build_seconds=seconds + (run_s.build_seconds if run_s else 0.0),
+            results=tuple(results),
+            model_type="DTMC",
+            notes=(f"{len(done)} properties batched ({NOTE})", *run_notes, *(base.notes if base else ())),
+            precision=(
+                "batched forward pass on Storm's model: floating point, bounds from "
+                "the rounding-error bound of its sums of nonnegative products"
+                + (f"; per property: {run_s.precision}" if run_s else "")
+            ),
+        )
 
     # -- helpers -----------------------------------------------------------------------------
 
-    def _jobs(self, stormpy: Any, prog: Any, properties: Sequence[NamedProperty], ints: Mapping[str, int]
-              ) -> tuple[dict[str, tuple[list[Any], Job]], dict[str, str]]:
+    def _jobs(
+        self, stormpy: Any, prog: Any, properties: Sequence[NamedProperty], ints: Mapping[str, int]
+    ) -> tuple[dict[str, tuple[list[Any], Job]], dict[str, str]]:
         """Each property read into a job, with the Storm properties to build with (parsed in one
         call; one by one only if that call fails, to find the property Storm rejects)."""
         read_: dict[str, tuple[list[str], Any, Any]] = {}
@@ -168,7 +197,7 @@ class BatchedStormEngine:
         i = 0
         for name, (ts, op, frag) in read_.items():
             if flat is not None and len(flat) == len(texts):
-                parsed = list(flat[i:i + len(ts)])
+                parsed = list(flat[i : i + len(ts)])
                 i += len(ts)
             else:
                 try:
@@ -189,15 +218,20 @@ class BatchedStormEngine:
         if len(bad):
             total = float(sums[bad[0]])
             side = "more" if total > 1 else "less"
-            raise validity.InvalidModel(f"{model}: probabilities sum to {side} than one (e.g. {total:.12g}) in row "
-                               f"{int(bad[0])} of the built model, which PRISM rejects")
+            raise validity.InvalidModel(
+                f"{model}: probabilities sum to {side} than one (e.g. {total:.12g}) in row "
+                f"{int(bad[0])} of the built model, which PRISM rejects"
+            )
 
-    def _storm_only(self, model: Path, properties: Sequence[NamedProperty], constants: Mapping[str, object],
-                    reason: str) -> CheckRun:
+    def _storm_only(
+        self, model: Path, properties: Sequence[NamedProperty], constants: Mapping[str, object], reason: str
+    ) -> CheckRun:
         run = self.storm.check(model=model, properties=properties, constants=constants)
         note = f"Storm per property: {reason}"
-        return dataclasses.replace(run, results=tuple(
-            dataclasses.replace(r, note=f"{r.note}; {note}" if r.note else note) for r in run.results))
+        return dataclasses.replace(
+            run,
+            results=tuple(dataclasses.replace(r, note=f"{r.note}; {note}" if r.note else note) for r in run.results),
+        )
 
 
 _PROGRAMS: dict[tuple[str, int, int], Any] = {}
@@ -226,8 +260,9 @@ def _read(p: NamedProperty, ints: Mapping[str, int]) -> tuple[list[str], Any, An
     return [text, *atoms(frag, op.path)], op, frag
 
 
-def explain(engine: BatchedStormEngine, *, model: Path, properties: Sequence[NamedProperty],
-            constants: Mapping[str, object]) -> list[Explained]:
+def explain(
+    engine: BatchedStormEngine, *, model: Path, properties: Sequence[NamedProperty], constants: Mapping[str, object]
+) -> list[Explained]:
     """Per property: batched, or why Storm checks it per property (without building)."""
     prog = instantiate(_program(Path(model)), constants=constants, path=Path(model), properties=properties)
     ints = _ints(prog, constants)
@@ -242,8 +277,11 @@ def explain(engine: BatchedStormEngine, *, model: Path, properties: Sequence[Nam
 
 
 def _ints(prog: Any, constants: Mapping[str, object]) -> dict[str, int]:
-    return {k: v for k, v in {**constant_values(prog), **constants}.items()
-            if isinstance(v, int) and not isinstance(v, bool)}
+    return {
+        k: v
+        for k, v in {**constant_values(prog), **constants}.items()
+        if isinstance(v, int) and not isinstance(v, bool)
+    }
 
 
 def explain_on_fast_path(p: NamedProperty, full_text: str) -> str:
@@ -259,7 +297,7 @@ def explain_on_fast_path(p: NamedProperty, full_text: str) -> str:
     if isinstance(t, str):
         return f"full model, not the compact form: {t}; {_batched_text(p, text, {'N': facts.rounds})}"
     try:
-        value_complement = t.complement and read(t.text, {})[0].bound is None   # a bound is flipped instead
+        value_complement = t.complement and read(t.text, {})[0].bound is None  # a bound is flipped instead
     except Untranslatable:
         value_complement = t.complement
     head = f"compact form as {'1 - ' if value_complement else ''}{t.text} ({t.rule})"
@@ -276,10 +314,17 @@ def _batched_text(p: NamedProperty, text: str, ints: Mapping[str, int]) -> str:
 
 def _against(res: PropertyResult, ref: PropertyResult) -> PropertyResult:
     if ref.error is not None:
-        return error_result(res, f"Storm's per-property check failed where the batched pass gave "
-                                 f"{res.value!r}: {ref.error}")
-    if same_value(res.value, ref.value):     # type: ignore[arg-type]
-        return dataclasses.replace(res, note=f"{res.note}; equals Storm's per-property value "
-                                             f"(BATCHED_REL {BATCHED_REL:g}, BATCHED_ABS {BATCHED_ABS:g})")
-    return error_result(res, f"batched value {res.value!r} differs from Storm's per-property value "
-                             f"{ref.value!r} by more than BATCHED_REL {BATCHED_REL:g} (BATCHED_ABS {BATCHED_ABS:g})")
+        return error_result(
+            res, f"Storm's per-property check failed where the batched pass gave {res.value!r}: {ref.error}"
+        )
+    if same_value(res.value, ref.value):  # type: ignore[arg-type]
+        return dataclasses.replace(
+            res,
+            note=f"{res.note}; equals Storm's per-property value "
+            f"(BATCHED_REL {BATCHED_REL:g}, BATCHED_ABS {BATCHED_ABS:g})",
+        )
+    return error_result(
+        res,
+        f"batched value {res.value!r} differs from Storm's per-property value "
+        f"{ref.value!r} by more than BATCHED_REL {BATCHED_REL:g} (BATCHED_ABS {BATCHED_ABS:g})",
+    )

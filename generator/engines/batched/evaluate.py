@@ -22,8 +22,17 @@ reason: the caller checks such a property with Storm's per-property engine.
 
 from __future__ import annotations
 
-__all__ = ["COMPARE", "Job", "NotBatched", "UNIT_ROUNDOFF", "Value", "atoms", "check_shape", "evaluate",
-           "rounding_bound"]
+__all__ = [
+    "COMPARE",
+    "Job",
+    "NotBatched",
+    "UNIT_ROUNDOFF",
+    "Value",
+    "atoms",
+    "check_shape",
+    "evaluate",
+    "rounding_bound",
+]
 
 import operator
 from dataclasses import dataclass
@@ -39,7 +48,11 @@ from generator.props.prism_ast import Binary, Label, Lit, Node, Query, Temporal,
 from generator.tolerances import THRESHOLD_GUARD
 
 COMPARE: dict[str, Callable[[float, float], bool]] = {
-    ">=": operator.ge, ">": operator.gt, "<=": operator.le, "<": operator.lt}
+    ">=": operator.ge,
+    ">": operator.gt,
+    "<=": operator.le,
+    "<": operator.lt,
+}
 
 
 class NotBatched(Exception):
@@ -53,7 +66,7 @@ class Job:
     name: str
     op: Query
     frag: Fragment
-    labels: Mapping[str, str]          # atom text (as shown) -> Storm's label for it
+    labels: Mapping[str, str]  # atom text (as shown) -> Storm's label for it
 
 
 def atoms(frag: Fragment, n: Node | None) -> list[str]:
@@ -87,13 +100,15 @@ class _Reader:
     def __init__(self, arrays: ModelArrays, job: Job):
         self.a = arrays
         self.job = job
-        self.back = 0                                   # most backward steps of a nested pass
+        self.back = 0  # most backward steps of a nested pass
         self.nested_values: list[tuple[np.ndarray, float]] = []
 
     def close_to_bound(self, gamma: float) -> bool:
         """A nested value within THRESHOLD_GUARD or its rounding bound of its threshold."""
-        return any(bool(np.any(np.abs(v - b) <= THRESHOLD_GUARD * max(1.0, abs(b)) + gamma * np.abs(v)))
-                   for v, b in self.nested_values)
+        return any(
+            bool(np.any(np.abs(v - b) <= THRESHOLD_GUARD * max(1.0, abs(b)) + gamma * np.abs(v)))
+            for v, b in self.nested_values
+        )
 
     def state(self, n: Node) -> np.ndarray:
         a, s = self.a, shape(n)
@@ -111,8 +126,7 @@ class _Reader:
             return ~self.state(n.arg)
         if isinstance(n, Binary) and s == "binop":
             x, y = self.state(n.left), self.state(n.right)
-            return {"&": lambda: x & y, "|": lambda: x | y, "=>": lambda: ~x | y,
-                    "<=>": lambda: x == y}[n.op]()
+            return {"&": lambda: x & y, "|": lambda: x | y, "=>": lambda: ~x | y, "<=>": lambda: x == y}[n.op]()
         if isinstance(n, Query):
             return self.nested(n)
         label = self.job.labels.get(self.job.frag.show(n))
@@ -247,7 +261,7 @@ def _plan(reader: _Reader, batch: Batch) -> _Ask:
     return _Ask("columns", len(batch.columns) - 1, complement)
 
 
-UNIT_ROUNDOFF = 2.0 ** -53
+UNIT_ROUNDOFF = 2.0**-53
 
 
 def rounding_bound(a: ModelArrays, steps: int) -> float:
@@ -277,7 +291,7 @@ def _nonnegative(a: ModelArrays, op: Query) -> bool:
         return True
     name = op.reward
     assert isinstance(name, str)
-    v = a.step_rewards[name] if op.path.op == "C" else a.state_rewards[name]   # type: ignore[union-attr]
+    v = a.step_rewards[name] if op.path.op == "C" else a.state_rewards[name]  # type: ignore[union-attr]
     return v is not None and bool((v >= 0).all())
 
 
@@ -295,8 +309,13 @@ def evaluate(a: ModelArrays, jobs: Sequence[Job]) -> dict[str, Value | NotBatche
         except NotBatched as exc:
             asks[job.name] = exc
     values = forward(a, batch) if any(isinstance(x, _Ask) for x in asks.values()) else {}
-    horizon = max([k for k, _ in batch.points] + [k for k, _ in batch.instant]
-                  + [k for k, _ in batch.cumulative] + [c.hi for c in batch.columns] + [0])
+    horizon = max(
+        [k for k, _ in batch.points]
+        + [k for k, _ in batch.instant]
+        + [k for k, _ in batch.cumulative]
+        + [c.hi for c in batch.columns]
+        + [0]
+    )
     gamma = rounding_bound(a, horizon + max(r.back for r in readers) if readers else horizon)
     out: dict[str, Value | NotBatched] = {}
     for job, reader in zip(jobs, readers):
@@ -317,9 +336,12 @@ def evaluate(a: ModelArrays, jobs: Sequence[Job]) -> dict[str, Value | NotBatche
             continue
         b = _bound(job.op)
         if not sound or abs(v - b) <= THRESHOLD_GUARD * max(1.0, abs(b)) or lo <= b <= hi:
-            out[job.name] = NotBatched(f"the value {v:.12g} lies within {THRESHOLD_GUARD:g} of "
-                                       f"the bound {b:g} or inside its rounding bounds (Storm decides it exactly)"
-                                       if sound else "a bound on a reward with negative entries")
+            out[job.name] = NotBatched(
+                f"the value {v:.12g} lies within {THRESHOLD_GUARD:g} of "
+                f"the bound {b:g} or inside its rounding bounds (Storm decides it exactly)"
+                if sound
+                else "a bound on a reward with negative entries"
+            )
         else:
             out[job.name] = Value(bool(COMPARE[job.op.rel](v, b)))
     return out

@@ -31,9 +31,9 @@ class Column:
 class Batch:
     """What the forward pass computes: point queries, rewards per step, until columns."""
 
-    points: list[tuple[int, np.ndarray]] = field(default_factory=list)   # (step, target)
-    cumulative: list[tuple[int, str]] = field(default_factory=list)      # (k, reward)
-    instant: list[tuple[int, str]] = field(default_factory=list)         # (k, reward)
+    points: list[tuple[int, np.ndarray]] = field(default_factory=list)  # (step, target)
+    cumulative: list[tuple[int, str]] = field(default_factory=list)  # (k, reward)
+    instant: list[tuple[int, str]] = field(default_factory=list)  # (k, reward)
     columns: list[Column] = field(default_factory=list)
 
 
@@ -85,15 +85,20 @@ def layers(a: ModelArrays, horizon: int) -> Layers | None:
         cur = np.flatnonzero(hit)
         position[cur] = np.arange(len(cur))
         block = sp.csr_matrix((m.data[flat], position[targets], ptr), shape=(len(sets[-1]), len(cur)))
-        blocks.append(block.T)             # CSC: a step is block.T @ mass
+        blocks.append(block.T)  # CSC: a step is block.T @ mass
     return Layers(sets, order, blocks)
 
 
 def forward(a: ModelArrays, batch: Batch) -> dict[str, np.ndarray]:
     """One pass from the initial state: the shared distribution and the until columns, each
     step on the states reachable at that step only (:func:`layers`)."""
-    horizon = max([k for k, _ in batch.points] + [k for k, _ in batch.instant]
-                  + [k for k, _ in batch.cumulative] + [c.hi for c in batch.columns] + [0])
+    horizon = max(
+        [k for k, _ in batch.points]
+        + [k for k, _ in batch.instant]
+        + [k for k, _ in batch.cumulative]
+        + [c.hi for c in batch.columns]
+        + [0]
+    )
     q = len(batch.columns)
     lay = layers(a, horizon)
     if lay is None:
@@ -121,15 +126,20 @@ def forward(a: ModelArrays, batch: Batch) -> dict[str, np.ndarray]:
         inst_by_step.setdefault(k, []).append(i)
     # rewards per layer; on a large layer as a sparse (reward x state) matrix: most states
     # collect none in a step (dense is faster below about 50,000 states)
-    layer_rewards = ({j: (sp.csr_matrix(full_rewards[sets[j]].T) if len(sets[j]) > 50_000
-                          else full_rewards[sets[j]]) for j in set(order)}
-                     if full_rewards is not None else {})
+    layer_rewards = (
+        {
+            j: (sp.csr_matrix(full_rewards[sets[j]].T) if len(sets[j]) > 50_000 else full_rewards[sets[j]])
+            for j in set(order)
+        }
+        if full_rewards is not None
+        else {}
+    )
     # a column whose left side is true everywhere carries the distribution itself until its
     # window opens: it joins the pass at lo (a copy of d_lo); every column leaves after hi.
     # Between these events the columns' masks depend on the step's layer only.
     start = [0] + [c.lo if c.left.all() else 0 for c in batch.columns]
     events = sorted({0} | {int(x) for j in range(1, q + 1) for x in (start[j], lo[j], hi[j])})
-    active = [0]                              # column 0: the distribution d_t
+    active = [0]  # column 0: the distribution d_t
     mults: dict[tuple[int, int], tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
     mass = np.zeros((len(sets[order[0]]), 1))
     mass[np.searchsorted(sets[order[0]], a.initial), 0] = 1.0
@@ -150,7 +160,7 @@ def forward(a: ModelArrays, batch: Batch) -> dict[str, np.ndarray]:
             live = ((lo[cols] <= t) & (t <= hi[cols])).astype(float)
             live[0] = 0.0
             live_any = bool(live.any())
-            status = np.where(lo[cols] > t, 0, np.where(t < hi[cols], 1, 2))   # before, in, at the end
+            status = np.where(lo[cols] > t, 0, np.where(t < hi[cols], 1, 2))  # before, in, at the end
             absorbed = np.zeros(len(active))
         d = mass[:, 0]
         for i in by_step.get(t, ()):
@@ -164,13 +174,16 @@ def forward(a: ModelArrays, batch: Batch) -> dict[str, np.ndarray]:
             key = (order[t], epoch)
             if key not in mults:
                 Rs = R[S][:, cols]
-                mults[key] = (Rs, np.where(status == 0, L[S][:, cols], np.where(status == 1, K[S][:, cols], 0.0)),
-                              np.ones(len(S)))
+                mults[key] = (
+                    Rs,
+                    np.where(status == 0, L[S][:, cols], np.where(status == 1, K[S][:, cols], 0.0)),
+                    np.ones(len(S)),
+                )
             Rs, mult, ones = mults[key]
             if live_any:
                 absorbed += live * (ones @ (mass * Rs))
             mass *= mult
-            if (status == 2).any():          # windows that closed at this step leave
+            if (status == 2).any():  # windows that closed at this step leave
                 until[active] += absorbed
                 keep = status != 2
                 active = [j for j, k in zip(active, keep) if k]

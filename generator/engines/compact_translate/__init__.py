@@ -40,5 +40,14 @@ from generator.render.prism import INSTANT_REWARDS, ROUND_VAR
 from generator.engines.compact_translate.facts import ModelFacts, model_facts, reward_blocks
 from generator.engines.compact_translate.translate import Translation, explain_property, translate_property
 
-__all__ = ["INSTANT_REWARDS", "ModelFacts", "ROUND_VAR", "Translation", "Untranslatable",
-           "explain_property", "model_facts", "reward_blocks", "translate_property"]
+__all__ = [
+    "INSTANT_REWARDS",
+    "ModelFacts",
+    "ROUND_VAR",
+    "Translation",
+    "Untranslatable",
+    "explain_property",
+    "model_facts",
+    "reward_blocks",
+    "translate_property",
+]

@@ -12,21 +12,27 @@ from generator.engines.compact_translate.fragment import Untranslatable
 
 # ---------------------------------------------------------------------------- model facts
 
+
 @dataclass(frozen=True)
 class ModelFacts:
     """What the translation needs to know about the full model and its compact form."""
 
     rounds: int
-    idents: frozenset[str]                       # variables, formulas, constants of the model
-    depends: dict[str, frozenset[str]]           # formula/variable -> variables it reads
-    full_rewards: dict[str, str]                 # reward name -> body (full form)
-    compact_rewards: dict[str, str]              # reward name -> body (compact form)
+    idents: frozenset[str]  # variables, formulas, constants of the model
+    depends: dict[str, frozenset[str]]  # formula/variable -> variables it reads
+    full_rewards: dict[str, str]  # reward name -> body (full form)
+    compact_rewards: dict[str, str]  # reward name -> body (compact form)
 
     @property
     def key(self) -> tuple:
         """Everything the translation reads, hashable (translate.explain_property's cache)."""
-        return (self.rounds, self.idents, tuple(sorted(self.depends.items())),
-                tuple(sorted(self.full_rewards.items())), tuple(sorted(self.compact_rewards.items())))
+        return (
+            self.rounds,
+            self.idents,
+            tuple(sorted(self.depends.items())),
+            tuple(sorted(self.full_rewards.items())),
+            tuple(sorted(self.compact_rewards.items())),
+        )
 
     @property
     def horizon(self) -> int:
@@ -45,8 +51,10 @@ def _strip_comments(text: str) -> str:
 
 def reward_blocks(model_text: str) -> dict[str, str]:
     """Reward structure name -> its body (comments removed), from a PRISM model."""
-    return {m.group(1): m.group(2).strip() for m in
-            re.finditer(r'rewards\s+"([^"]+)"(.*?)endrewards', _strip_comments(model_text), re.S)}
+    return {
+        m.group(1): m.group(2).strip()
+        for m in re.finditer(r'rewards\s+"([^"]+)"(.*?)endrewards', _strip_comments(model_text), re.S)
+    }
 
 
 def model_facts(full_text: str, compact_text: str | None = None) -> ModelFacts:
@@ -73,5 +81,10 @@ def model_facts(full_text: str, compact_text: str | None = None) -> ModelFacts:
 
     for f in formulas:
         resolve(f, frozenset())
-    return ModelFacts(int(m.group(1)), frozenset(depends), depends, reward_blocks(full_text),
-                      reward_blocks(compact_text) if compact_text else reward_blocks(full_text))
+    return ModelFacts(
+        int(m.group(1)),
+        frozenset(depends),
+        depends,
+        reward_blocks(full_text),
+        reward_blocks(compact_text) if compact_text else reward_blocks(full_text),
+    )

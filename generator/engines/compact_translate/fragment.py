@@ -17,8 +17,24 @@ expression, a bound that is not a constant integer, ...) raises :class:`Untransl
 
 from __future__ import annotations
 
-__all__ = ["BOOL_OPS", "FALSE", "Fragment", "TRUE", "Untranslatable", "boolean", "cumulative", "globally", "instant",
-           "is_bool", "read", "shape", "state_parts", "steps", "until", "window"]
+__all__ = [
+    "BOOL_OPS",
+    "FALSE",
+    "Fragment",
+    "TRUE",
+    "Untranslatable",
+    "boolean",
+    "cumulative",
+    "globally",
+    "instant",
+    "is_bool",
+    "read",
+    "shape",
+    "state_parts",
+    "steps",
+    "until",
+    "window",
+]
 
 import functools
 import re
@@ -28,8 +44,20 @@ from typing import Mapping
 
 from generator.render.prism import ROUND_VAR
 from generator.props.pctl import split_name
-from generator.props.prism_lang import (Binary, Bound, Ident, Label, Lit, Node, PrismSyntaxError, Query, Temporal,
-                                        Unary, strip_parens, to_text)
+from generator.props.prism_lang import (
+    Binary,
+    Bound,
+    Ident,
+    Label,
+    Lit,
+    Node,
+    PrismSyntaxError,
+    Query,
+    Temporal,
+    Unary,
+    strip_parens,
+    to_text,
+)
 from generator.props.prism_lang import Spans, parse_property_spans
 
 BOOL_OPS = frozenset({"&", "|", "=>", "<=>"})
@@ -65,6 +93,7 @@ def shape(n: Node) -> str:
 
 
 # --- normalised path formulas --------------------------------------------------------------------
+
 
 def _lit(k: int) -> Lit:
     return Lit(k, str(k))
@@ -110,6 +139,7 @@ def state_parts(path: Node) -> list[Node]:
 
 
 # --- reading -------------------------------------------------------------------------------------
+
 
 @dataclass(frozen=True)
 class Fragment:
@@ -261,7 +291,7 @@ class Fragment:
         if isinstance(n, Temporal):
             return self._show_path(n)
         text = self.spans.source(n)
-        assert text is not None, n            # every atom comes from the parse
+        assert text is not None, n  # every atom comes from the parse
         return text if _PLAIN_ATOM.fullmatch(text) else f"({text})"
 
     def _show_path(self, t: Temporal) -> str:

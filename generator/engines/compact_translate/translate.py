@@ -10,22 +10,34 @@ from decimal import Decimal, InvalidOperation
 from fractions import Fraction
 
 from generator.engines.compact_translate.facts import ModelFacts
-from generator.engines.compact_translate.fragment import (FALSE, TRUE, Fragment, boolean, cumulative,
-                                                          instant, is_bool, read, shape, state_parts,
-                                                          steps, until, window)
+from generator.engines.compact_translate.fragment import (
+    FALSE,
+    TRUE,
+    Fragment,
+    boolean,
+    cumulative,
+    instant,
+    is_bool,
+    read,
+    shape,
+    state_parts,
+    steps,
+    until,
+    window,
+)
 from generator.engines.compact_translate.fragment import Untranslatable
 from generator.render.prism import INSTANT_REWARDS, ROUND_VAR
-from generator.props.prism_ast import (Binary, Label, Lit, Node, Query, Temporal, Unary, flip_relation,
-                                       to_text)
+from generator.props.prism_ast import Binary, Label, Lit, Node, Query, Temporal, Unary, flip_relation, to_text
 
 
 # ---------------------------------------------------------------------------- translation
 
+
 @dataclass(frozen=True)
 class Translation:
-    text: str            # the property on the compact model
-    complement: bool     # the full model's value is 1 - this value (G via F)
-    rule: str            # short description for the record's note
+    text: str  # the property on the compact model
+    complement: bool  # the full model's value is 1 - this value (G via F)
+    rule: str  # short description for the record's note
     qualitative_unbounded: bool = False
     """A P bound of 0 or 1 on an unbounded path of the full model: there a graph analysis
     decides it (prob0/prob1), on the compact form the path is step-bounded, so an engine
@@ -116,8 +128,7 @@ class _Translator:
         runs: list[list] = []
         # the formula changes with the round only where an r-atom does: at c and c + 1 of
         # each ``r OP c`` and at the end round, so it is evaluated at those rounds only
-        starts = sorted({0, self.N} | {j for c in self._r_constants(f) for j in (c, c + 1)
-                                        if 0 <= j <= self.N})
+        starts = sorted({0, self.N} | {j for c in self._r_constants(f) for j in (c, c + 1) if 0 <= j <= self.N})
         for i, j in enumerate(starts):
             g = _simplify(self._at_round(f, j))
             key = self.show(g)
@@ -173,7 +184,7 @@ class _Translator:
         for sub in state_parts(op.path):
             if ROUND_VAR in self._vars(sub) or _mentions_end(sub):
                 raise Untranslatable("nested operator on r")
-            self._at_round(sub, 0)            # unknown identifiers, nested-nested checks
+            self._at_round(sub, 0)  # unknown identifiers, nested-nested checks
 
     def _vars(self, f: Node) -> frozenset[str]:
         s = shape(f)
@@ -199,8 +210,7 @@ class _Translator:
             raise Untranslatable("nested operator looks past the end")
 
     # -- path formulas
-    def eventually(self, left: Node, target: Node, lo: int, hi: int | None
-                   ) -> tuple[Temporal, Node]:
+    def eventually(self, left: Node, target: Node, lo: int, hi: int | None) -> tuple[Temporal, Node]:
         runs = self.rounds_split(target)
         if not runs:
             return until(TRUE, FALSE, 0, 0), FALSE
@@ -256,8 +266,7 @@ class _Translator:
         if path.op == "C":
             k = steps(path)
             if kind == "instant":
-                new, rule = (instant(K), "collected at step K-1") if k >= K \
-                    else (zero, "collected at step K-1 only: 0")
+                new, rule = (instant(K), "collected at step K-1") if k >= K else (zero, "collected at step K-1 only: 0")
             elif k <= K:
                 new, rule = path, "same steps"
             elif self._zero_at_end(op.reward):
@@ -267,8 +276,9 @@ class _Translator:
         elif path.op == "I":
             k = steps(path)
             if kind == "instant":
-                new, rule = (instant(K), "collected at step K-1") if k == K - 1 \
-                    else (zero, "collected at step K-1 only: 0")
+                new, rule = (
+                    (instant(K), "collected at step K-1") if k == K - 1 else (zero, "collected at step K-1 only: 0")
+                )
             elif k < K:
                 new, rule = path, "same step"
             elif self._zero_at_end(op.reward):
@@ -284,12 +294,13 @@ class _Translator:
             # do not matter, the reward stops at the first
             runs = self.rounds_split(path.right)
             if not runs or not is_bool(runs[0][2], True):
-                raise Untranslatable("reward to a target that is not reached at one fixed step "
-                                     "on every path (its first round window depends on the state)")
+                raise Untranslatable(
+                    "reward to a target that is not reached at one fixed step "
+                    "on every path (its first round window depends on the state)"
+                )
             s0 = self.steps_of(runs[0][0], runs[0][1])[0]
             if kind == "instant":
-                new, rule = (instant(K), "collected at step K-1") if s0 >= K \
-                    else (zero, "target before step K-1: 0")
+                new, rule = (instant(K), "collected at step K-1") if s0 >= K else (zero, "target before step K-1: 0")
             else:
                 new, rule = cumulative(s0), f"target first holds at step {s0}"
         return Translation(self.show(replace(op, path=new)), False, rule)
@@ -300,13 +311,17 @@ class _Translator:
         if path.op == "G":
             eventually, _ = self.eventually(TRUE, _not(path.right), *window(path))
             bound = None if op.bound is None else _one_minus(to_text(op.bound))
-            return Translation(self.show(replace(op, rel=flip_relation(op.rel), bound=bound,
-                                                 path=eventually)), True, "G as 1 - F !phi",
-                               _qualitative(op) and window(path)[1] is None)
+            return Translation(
+                self.show(replace(op, rel=flip_relation(op.rel), bound=bound, path=eventually)),
+                True,
+                "G as 1 - F !phi",
+                _qualitative(op) and window(path)[1] is None,
+            )
         assert path.left is not None
         eventually, _ = self.eventually(path.left, path.right, *window(path))
-        return Translation(self.show(replace(op, path=eventually)), False, "step window",
-                           _qualitative(op) and window(path)[1] is None)
+        return Translation(
+            self.show(replace(op, path=eventually)), False, "step window", _qualitative(op) and window(path)[1] is None
+        )
 
 
 def _qualitative(op: Query) -> bool:

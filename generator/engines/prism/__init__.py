@@ -25,8 +25,20 @@ from generator.engines.prism.results import (
 from generator.engines.prism.stdout import PrismStdout, parse_prism_stdout
 
 __all__ = [
-    "PRISM_HINT", "PrismEngine", "PrismRunError", "PrismStdout", "PrismValue", "ResultTable",
-    "combine_prism_output", "parse_prism_stdout", "parse_prism_value", "parse_results_comment",
-    "parse_results_csv", "parse_results_dataframe", "parse_results_matrix", "parse_results_text",
-    "prism_const_specs", "write_property_file",
+    "PRISM_HINT",
+    "PrismEngine",
+    "PrismRunError",
+    "PrismStdout",
+    "PrismValue",
+    "ResultTable",
+    "combine_prism_output",
+    "parse_prism_stdout",
+    "parse_prism_value",
+    "parse_results_comment",
+    "parse_results_csv",
+    "parse_results_dataframe",
+    "parse_results_matrix",
+    "parse_results_text",
+    "prism_const_specs",
+    "write_property_file",
 ]

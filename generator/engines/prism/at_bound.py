@@ -30,16 +30,16 @@ from generator.props import pctl
 from generator.props.files import NamedProperty
 from generator.tolerances import THRESHOLD_GUARD
 
-GUARDED_TYPES = frozenset({"DTMC", "CTMC", "MDP", None})   # None: no keyword, PRISM's MDP
+GUARDED_TYPES = frozenset({"DTMC", "CTMC", "MDP", None})  # None: no keyword, PRISM's MDP
 NONDETERMINISTIC = frozenset({"MDP", None})
 COMPANION_NAME = "hrc_value_of_{}"
 
 
 @dataclass(frozen=True)
 class Companion:
-    index: int               # the threshold query's position in the batch
+    index: int  # the threshold query's position in the batch
     bound: float
-    value: NamedProperty     # its value form, checked in the same PRISM call
+    value: NamedProperty  # its value form, checked in the same PRISM call
 
 
 def trivial(text: str) -> bool | None:
@@ -49,8 +49,9 @@ def trivial(text: str) -> bool | None:
     q = pctl.classify(text)
     if q.kind != "P" or q.name is not None or q.threshold_value is None:
         return None
-    return {(">=", 0.0): True, ("<=", 1.0): True, ("<", 0.0): False,
-            (">", 1.0): False}.get((q.comparison or "", q.threshold_value))
+    return {(">=", 0.0): True, ("<=", 1.0): True, ("<", 0.0): False, (">", 1.0): False}.get(
+        (q.comparison or "", q.threshold_value)
+    )
 
 
 def companions(properties: Sequence[NamedProperty], model_type: str | None) -> list[Companion]:
@@ -78,11 +79,10 @@ def companions(properties: Sequence[NamedProperty], model_type: str | None) -> l
         if text is None:
             continue
         name = COMPANION_NAME.format(k)
-        while name in taken:                    # a user's property of that name
+        while name in taken:  # a user's property of that name
             name = f"_{name}"
         taken.add(name)
-        out.append(Companion(k, bound, replace(prop, name=name, text=text, named=True,
-                                               results=())))
+        out.append(Companion(k, bound, replace(prop, name=name, text=text, named=True, results=())))
     return out
 
 
@@ -97,29 +97,47 @@ def at_bound(run: CheckRun, n: int, comps: Sequence[Companion]) -> list[tuple[in
     for comp, value in zip(comps, run.results[n:]):
         verdict = run.results[comp.index]
         v = value.value
-        if (verdict.ok and isinstance(verdict.value, bool) and value.ok
-                and isinstance(v, float) and near(v, comp.bound)):
+        if verdict.ok and isinstance(verdict.value, bool) and value.ok and isinstance(v, float) and near(v, comp.bound):
             out.append((comp.index, v))
     return out
 
 
 def undecided(r: PropertyResult, value: float, bound: float, why: str) -> PropertyResult:
     for prefix in (UNSUPPORTED, "PRISM: "):
-        why = why[len(prefix):] if why.startswith(prefix) else why
+        why = why[len(prefix) :] if why.startswith(prefix) else why
     why = why.rstrip(".")
-    return replace(r, value=None, exact=None, lower=None, upper=None, kind="numeric", note=None,
-                   error=f"{UNSUPPORTED}PRISM: the value {value:.17g} lies within "
-                         f"{THRESHOLD_GUARD:g} of the bound {bound:g}, {AT_BOUND}, and "
-                         f"PRISM's exact engine could not decide it ({why}); --engine storm "
-                         "decides it exactly")
+    return replace(
+        r,
+        value=None,
+        exact=None,
+        lower=None,
+        upper=None,
+        kind="numeric",
+        note=None,
+        error=f"{UNSUPPORTED}PRISM: the value {value:.17g} lies within "
+        f"{THRESHOLD_GUARD:g} of the bound {bound:g}, {AT_BOUND}, and "
+        f"PRISM's exact engine could not decide it ({why}); --engine storm "
+        "decides it exactly",
+    )
 
 
 def decided_trivially(r: PropertyResult, truth: bool) -> PropertyResult:
-    return replace(r, value=truth, exact=None, lower=None, upper=None, kind="exact",
-                   note="a probability lies in [0, 1]: the bound holds or fails whatever "
-                        "the value")
+    return replace(
+        r,
+        value=truth,
+        exact=None,
+        lower=None,
+        upper=None,
+        kind="exact",
+        note="a probability lies in [0, 1]: the bound holds or fails whatever the value",
+    )
 
 
 def decided_exactly(r: PropertyResult, exact: PropertyResult, bound: float) -> PropertyResult:
-    return replace(exact, name=r.name, text=r.text, seconds=r.seconds + exact.seconds,
-                   note=f"the value is at the bound {bound:g}: decided by PRISM's exact engine")
+    return replace(
+        exact,
+        name=r.name,
+        text=r.text,
+        seconds=r.seconds + exact.seconds,
+        note=f"the value is at the bound {bound:g}: decided by PRISM's exact engine",
+    )

@@ -37,15 +37,20 @@ def _constants(constants: Mapping[str, object]) -> list[tuple[str, str]]:
     return sorted((k, format_constant_value(v)) for k, v in constants.items())
 
 
-def run_key(engine: PrismEngine, model: Path, properties: Sequence[NamedProperty],
-            constants: Mapping[str, object], exact: bool) -> str:
+def run_key(
+    engine: PrismEngine, model: Path, properties: Sequence[NamedProperty], constants: Mapping[str, object], exact: bool
+) -> str:
     """Everything a PRISM run depends on: model text, properties (name, text, declarations),
     constants, arithmetic, the engine's settings and PRISM's version."""
     settings = {f.name: repr(getattr(engine, f.name)) for f in dataclasses.fields(engine)}
-    doc = {"model": hashlib.sha256(Path(model).read_bytes()).hexdigest(),
-           "properties": [(p.name, p.text, repr(p.declarations)) for p in properties],
-           "constants": _constants(constants), "exact": exact, "engine": settings,
-           "version": engine.version()}
+    doc = {
+        "model": hashlib.sha256(Path(model).read_bytes()).hexdigest(),
+        "properties": [(p.name, p.text, repr(p.declarations)) for p in properties],
+        "constants": _constants(constants),
+        "exact": exact,
+        "engine": settings,
+        "version": engine.version(),
+    }
     return hashlib.sha256(json.dumps(doc, sort_keys=True).encode()).hexdigest()
 
 
@@ -59,7 +64,7 @@ def stored(folder: Path, key: str) -> CheckRun | None:
     path = _path(folder, key)
     if not path.is_file():
         return None
-    got_key, run = pickle.loads(path.read_bytes())   # our own file, in our own temporary folder
+    got_key, run = pickle.loads(path.read_bytes())  # our own file, in our own temporary folder
     return run if got_key == key and isinstance(run, CheckRun) else None
 
 
@@ -73,9 +78,14 @@ class Request:
     exact: bool
 
 
-def prefetch(folder: Path, model: Path, properties: Sequence[NamedProperty],
-             bindings: Sequence[Mapping[str, object]], exact: bool = False,
-             engine: PrismEngine | None = None) -> int:
+def prefetch(
+    folder: Path,
+    model: Path,
+    properties: Sequence[NamedProperty],
+    bindings: Sequence[Mapping[str, object]],
+    exact: bool = False,
+    engine: PrismEngine | None = None,
+) -> int:
     """Run ``properties`` on ``model`` for every binding not stored yet in ONE PRISM call
     (:meth:`PrismEngine.check_sweep`) and store each run under its key; returns the number of
     runs stored. A PRISM failure of the whole call stores nothing (the sweep then asks PRISM
@@ -85,14 +95,13 @@ def prefetch(folder: Path, model: Path, properties: Sequence[NamedProperty],
     todo = [(b, k) for b, k in zip(bindings, keys) if stored(folder, k) is None]
     if not todo:
         return 0
-    runs = engine.check_sweep(model=model, properties=properties, bindings=[b for b, _ in todo],
-                              exact=exact)
+    runs = engine.check_sweep(model=model, properties=properties, bindings=[b for b, _ in todo], exact=exact)
     by_constants = {tuple(_constants(r.constants)): r for r in runs}
     n = 0
     for b, k in todo:
         run = by_constants.get(tuple(_constants(b)))
         if run is None or any(r.timed_out for r in run.results):
-            continue     # the batch took longer than one point may: the sweep asks for it alone
+            continue  # the batch took longer than one point may: the sweep asks for it alone
         tmp = _path(folder, k).with_suffix(".tmp")
         tmp.write_bytes(pickle.dumps((k, run)))
         tmp.replace(_path(folder, k))
@@ -106,8 +115,9 @@ class PrefetchedPrismEngine(PrismEngine):
     it holds this very call, and runs PRISM otherwise (same name, version and settings, so
     records and their keys are those of PrismEngine)."""
 
-    def check(self, *, model: Path, properties: Sequence[NamedProperty],
-              constants: Mapping[str, object], exact: bool = False) -> CheckRun:
+    def check(
+        self, *, model: Path, properties: Sequence[NamedProperty], constants: Mapping[str, object], exact: bool = False
+    ) -> CheckRun:
         folder = os.environ.get(BATCH_ENV)
         if folder and Path(folder).is_dir():
             run = stored(Path(folder), run_key(self, model, properties, constants, exact))

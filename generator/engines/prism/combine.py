@@ -88,25 +88,53 @@ def combine_prism_output(
     for pos, binding in enumerate(bindings):
         results: list[PropertyResult] = []
         for prop, j in zip(properties, idx):
-            results.append(_one_result(prop, j, pos, binding, by_index.get(j), blocks_of.get(j, []), len(bindings),
-                                       exact=exact, is_pomdp=is_pomdp, fatal=stdout.errors))
+            results.append(
+                _one_result(
+                    prop,
+                    j,
+                    pos,
+                    binding,
+                    by_index.get(j),
+                    blocks_of.get(j, []),
+                    len(bindings),
+                    exact=exact,
+                    is_pomdp=is_pomdp,
+                    fatal=stdout.errors,
+                )
+            )
         info = next((m for m in stdout.models if constants_match(m.model_constants, binding)), None)
         if info is None and len(stdout.models) == 1:
             info = stdout.models[0]
-        runs.append(CheckRun(
-            engine="prism", engine_version=engine_version or f"PRISM {stdout.version or '?'}", constants=dict(binding),
-            states=info.states if info else None, transitions=info.transitions if info else None,
-            choices=info.choices if info else None, observations=info.observations if info else None,
-            build_seconds=info.build_seconds or 0.0 if info else 0.0, results=tuple(results),
-            model_type=(info.type if info and info.type else stdout.model_type),
-            notes=tuple(f"PRISM warning: {w}" for w in stdout.warnings),
-        ))
+        runs.append(
+            CheckRun(
+                engine="prism",
+                engine_version=engine_version or f"PRISM {stdout.version or '?'}",
+                constants=dict(binding),
+                states=info.states if info else None,
+                transitions=info.transitions if info else None,
+                choices=info.choices if info else None,
+                observations=info.observations if info else None,
+                build_seconds=info.build_seconds or 0.0 if info else 0.0,
+                results=tuple(results),
+                model_type=(info.type if info and info.type else stdout.model_type),
+                notes=tuple(f"PRISM warning: {w}" for w in stdout.warnings),
+            )
+        )
     return runs
 
 
 def _one_result(
-    prop: NamedProperty, j: int, pos: int, binding: Mapping[str, object], table: ResultTable | None,
-    blocks: Sequence[StdoutBlock], n_bindings: int, *, exact: bool, is_pomdp: bool, fatal: Sequence[str],
+    prop: NamedProperty,
+    j: int,
+    pos: int,
+    binding: Mapping[str, object],
+    table: ResultTable | None,
+    blocks: Sequence[StdoutBlock],
+    n_bindings: int,
+    *,
+    exact: bool,
+    is_pomdp: bool,
+    fatal: Sequence[str],
 ) -> PropertyResult:
     cell: PrismValue | None = None
     if table is not None:
@@ -130,12 +158,14 @@ def _one_result(
     base = {"name": prop.name, "text": prop.text, "seconds": seconds}
     if error is not None and (pv is None or pv.error is not None):
         error = located(prop, error)
-        return PropertyResult(value=None, exact=None, lower=None, upper=None, kind="numeric",
-                              error=unsupported_message(error), **base)
+        return PropertyResult(
+            value=None, exact=None, lower=None, upper=None, kind="numeric", error=unsupported_message(error), **base
+        )
     if pv is None:
         why = f" ({fatal[0]})" if fatal else ""
-        return PropertyResult(value=None, exact=None, lower=None, upper=None, kind="numeric",
-                              error=f"{NO_RESULT}{why}", **base)
+        return PropertyResult(
+            value=None, exact=None, lower=None, upper=None, kind="numeric", error=f"{NO_RESULT}{why}", **base
+        )
     detail = block.result if block is not None and block.result is not None else pv
     if isinstance(pv.value, bool):
         kind = "estimate" if (block is not None and block.mode == "simulate") else ("exact" if exact else "numeric")
@@ -146,8 +176,16 @@ def _one_result(
         lo = value - hw if value is not None and hw is not None else None
         hi = value + hw if value is not None and hw is not None else None
         conf = f"; confidence {detail.confidence}" if detail.confidence is not None else ""
-        return PropertyResult(value=value, exact=None, lower=lo, upper=hi, kind="estimate", error=None,
-                              note=f"simulation ±{hw}{conf}" if hw is not None else None, **base)
+        return PropertyResult(
+            value=value,
+            exact=None,
+            lower=lo,
+            upper=hi,
+            kind="estimate",
+            error=None,
+            note=f"simulation ±{hw}{conf}" if hw is not None else None,
+            **base,
+        )
     exact_txt = pv.exact or detail.exact
     if exact and exact_txt is not None:
         return PropertyResult(value=value, exact=exact_txt, lower=value, upper=value, kind="exact", error=None, **base)
@@ -155,6 +193,6 @@ def _one_result(
         lo, hi = min(block.bounds), max(block.bounds)
         return PropertyResult(value=value, exact=None, lower=lo, upper=hi, kind="pomdp-bounds", error=None, **base)
     note = f"PRISM error estimate ±{detail.plus_minus}" if detail.plus_minus is not None and detail.estimated else None
-    return PropertyResult(value=value, exact=None, lower=None, upper=None, kind="numeric", error=None, note=note, **base)
-
-
+    return PropertyResult(
+        value=value, exact=None, lower=None, upper=None, kind="numeric", error=None, note=note, **base
+    )

@@ -2,8 +2,14 @@
 
 from __future__ import annotations
 
-__all__ = ["CTMC_EPSILON", "model_type_keyword", "precision_args", "prism_const_specs", "prism_text",
-           "write_property_file"]
+__all__ = [
+    "CTMC_EPSILON",
+    "model_type_keyword",
+    "precision_args",
+    "prism_const_specs",
+    "prism_text",
+    "write_property_file",
+]
 
 import math
 import re
@@ -93,9 +99,8 @@ def write_property_file(path: Path, properties: Sequence[NamedProperty]) -> None
     path.write_text("\n".join(lines) + "\n", encoding="utf-8")
 
 
-
-
 # --- property text, model type, precision ----------------------------------------------------------
+
 
 def prism_text(text: str) -> str:
     """The property as PRISM's parser takes it. PRISM has no bound on an optimising operator
@@ -109,9 +114,22 @@ def prism_text(text: str) -> str:
     return f"{value_text} {q.comparison} {q.threshold}"
 
 
-_KEYWORDS = {"dtmc": "DTMC", "probabilistic": "DTMC", "ctmc": "CTMC", "stochastic": "CTMC", "mdp": "MDP",
-             "nondeterministic": "MDP", "pomdp": "POMDP", "pta": "PTA", "popta": "POPTA", "ctmdp": "CTMDP",
-             "lts": "LTS", "ipomdp": "IPOMDP", "idtmc": "IDTMC", "imdp": "IMDP"}
+_KEYWORDS = {
+    "dtmc": "DTMC",
+    "probabilistic": "DTMC",
+    "ctmc": "CTMC",
+    "stochastic": "CTMC",
+    "mdp": "MDP",
+    "nondeterministic": "MDP",
+    "pomdp": "POMDP",
+    "pta": "PTA",
+    "popta": "POPTA",
+    "ctmdp": "CTMDP",
+    "lts": "LTS",
+    "ipomdp": "IPOMDP",
+    "idtmc": "IDTMC",
+    "imdp": "IMDP",
+}
 
 
 def model_type_keyword(model_text: str) -> str | None:
@@ -135,5 +153,11 @@ def precision_args(engine: object, *, model_type: str | None) -> list[str]:
     eps = float(getattr(engine, "epsilon"))
     if model_type == "CTMC":
         eps = max(eps, CTMC_EPSILON)
-    return [f"-{getattr(engine, 'method')}", "-relative", "-epsilon", repr(eps),
-            "-maxiters", str(getattr(engine, "max_iters"))]
+    return [
+        f"-{getattr(engine, 'method')}",
+        "-relative",
+        "-epsilon",
+        repr(eps),
+        "-maxiters",
+        str(getattr(engine, "max_iters")),
+    ]

@@ -56,7 +56,9 @@ PRISM_HINT = "PRISM CLI not found: install PRISM and put `prism` on PATH or set 
 class PrismRunError(EngineError):
     """PRISM failed or timed out; carries what it did and said."""
 
-    def __init__(self, message: str, *, command: Sequence[str], stdout: str, stderr: str, returncode: int | None) -> None:
+    def __init__(
+        self, message: str, *, command: Sequence[str], stdout: str, stderr: str, returncode: int | None
+    ) -> None:
         super().__init__(message)
         self.command = list(command)
         self.stdout = stdout
@@ -70,8 +72,10 @@ class PrismModelError(PrismRunError, InvalidModel):
 
 # PRISM's messages about the model itself (not one property): probabilities that do not sum
 # to one, negative ones, undeclared identifiers or syntax errors in the model file
-MODEL_FAULT = re.compile(r"^(Probabilities (sum to|in command)|Negative (probability|rate)|"
-                         r"Undeclared identifier|Syntax error)")
+MODEL_FAULT = re.compile(
+    r"^(Probabilities (sum to|in command)|Negative (probability|rate)|"
+    r"Undeclared identifier|Syntax error)"
+)
 
 
 @functools.lru_cache(maxsize=8)
@@ -81,7 +85,9 @@ def _prism_version(executable: str) -> str:
     except (OSError, subprocess.TimeoutExpired) as exc:
         raise EngineError(f"`{executable} -version` failed: {exc}") from None
     m = re.search(r"PRISM version\s+(\S+)", out.stdout) or re.search(r"Version:\s*(\S+)", out.stdout)
-    return f"PRISM {m.group(1)}" if m else f"PRISM ({out.stdout.strip().splitlines()[0] if out.stdout.strip() else '?'})"
+    return (
+        f"PRISM {m.group(1)}" if m else f"PRISM ({out.stdout.strip().splitlines()[0] if out.stdout.strip() else '?'})"
+    )
 
 
 @dataclass(frozen=True)
@@ -92,7 +98,7 @@ class _Proc:
     returncode: int
     parsed: PrismStdout
     csv_text: str | None
-    timed_out_after: float | None = None    # killed at its time budget (seconds)
+    timed_out_after: float | None = None  # killed at its time budget (seconds)
 
 
 def _model_was_read(stdout: str) -> bool:
@@ -149,12 +155,15 @@ class PrismEngine:
         if exact:
             return "exact rational arithmetic (PRISM -exact)"
         if self.simulate:
-            return (f"statistical: {self.sim_samples} paths, confidence interval at confidence "
-                    f"{1 - self.sim_confidence:g} (PRISM -sim -simmethod ci)")
+            return (
+                f"statistical: {self.sim_samples} paths, confidence interval at confidence "
+                f"{1 - self.sim_confidence:g} (PRISM -sim -simmethod ci)"
+            )
         return f"PRISM {' '.join(precision_args(self, model_type=model_type))} (relative criterion, not a sound bound)"
 
-    def command(self, *, model: Path, props_file: Path, spec: str, export: Path, exact: bool,
-                model_type: str | None = None) -> list[str]:
+    def command(
+        self, *, model: Path, props_file: Path, spec: str, export: Path, exact: bool, model_type: str | None = None
+    ) -> list[str]:
         exe = self._resolve()
         if exe is None:
             raise EngineUnavailable(PRISM_HINT)
@@ -165,7 +174,15 @@ class PrismEngine:
         if exact:
             cmd.append("-exact")
         elif self.simulate:
-            cmd += ["-sim", "-simmethod", "ci", "-simsamples", str(self.sim_samples), "-simconf", repr(self.sim_confidence)]
+            cmd += [
+                "-sim",
+                "-simmethod",
+                "ci",
+                "-simsamples",
+                str(self.sim_samples),
+                "-simconf",
+                repr(self.sim_confidence),
+            ]
         else:
             cmd += precision_args(self, model_type=model_type)
         return cmd + list(self.extra_args)
@@ -199,22 +216,34 @@ class PrismEngine:
         for spec, group in prism_const_specs(bindings):
             mine = comps
             try:
-                got = self._isolated(model=model, properties=list(properties) + [c.value for c in comps],
-                                     spec=spec, bindings=group, exact=exact, model_type=mtype)
+                got = self._isolated(
+                    model=model,
+                    properties=list(properties) + [c.value for c in comps],
+                    spec=spec,
+                    bindings=group,
+                    exact=exact,
+                    model_type=mtype,
+                )
             except PrismRunError:
                 if not comps:
                     raise
                 # the batch with its companions failed as a whole: as without them (a single
                 # property that stops PRISM is then that property's error, not the call's)
                 mine = []
-                got = self._isolated(model=model, properties=properties, spec=spec, bindings=group,
-                                     exact=exact, model_type=mtype)
-            runs.extend(self._decide_at_bound(model, run, properties, mine, mtype) if guard else run
-                        for run in got)
+                got = self._isolated(
+                    model=model, properties=properties, spec=spec, bindings=group, exact=exact, model_type=mtype
+                )
+            runs.extend(self._decide_at_bound(model, run, properties, mine, mtype) if guard else run for run in got)
         return runs
 
-    def _decide_at_bound(self, model: Path, run: CheckRun, properties: Sequence[NamedProperty],
-                         comps: Sequence[at_bound.Companion], model_type: str | None) -> CheckRun:
+    def _decide_at_bound(
+        self,
+        model: Path,
+        run: CheckRun,
+        properties: Sequence[NamedProperty],
+        comps: Sequence[at_bound.Companion],
+        model_type: str | None,
+    ) -> CheckRun:
         """The run without the companions: trivial probability bounds decided as such, each
         verdict at its bound decided by PRISM's exact engine or withdrawn (at_bound.py)."""
         n = len(properties)
@@ -227,16 +256,34 @@ class PrismEngine:
         for k, value in at_bound.at_bound(run, n, comps):
             spec, group = prism_const_specs([run.constants])[0]
             try:
-                again = self._isolated(model=model, properties=[properties[k]], spec=spec, bindings=group,
-                                       exact=True, model_type=model_type)[0].results[0]
+                again = self._isolated(
+                    model=model,
+                    properties=[properties[k]],
+                    spec=spec,
+                    bindings=group,
+                    exact=True,
+                    model_type=model_type,
+                )[0].results[0]
             except EngineError as exc:
-                again = PropertyResult(name=properties[k].name, text=properties[k].text, value=None, exact=None,
-                                       lower=None, upper=None, kind="numeric", error=str(exc), seconds=0.0)
+                again = PropertyResult(
+                    name=properties[k].name,
+                    text=properties[k].text,
+                    value=None,
+                    exact=None,
+                    lower=None,
+                    upper=None,
+                    kind="numeric",
+                    error=str(exc),
+                    seconds=0.0,
+                )
             if again.timed_out:
                 results[k] = timed_out_result(
-                    properties[k], self.budget, f"the value {value:.17g} lies at the bound "
+                    properties[k],
+                    self.budget,
+                    f"the value {value:.17g} lies at the bound "
                     f"{bounds[k]:g} and PRISM's exact engine did not decide it in time",
-                    seconds=results[k].seconds + again.seconds)
+                    seconds=results[k].seconds + again.seconds,
+                )
             elif again.ok and isinstance(again.value, bool) and again.kind == "exact":
                 results[k] = at_bound.decided_exactly(results[k], again, bounds[k])
             else:
@@ -246,39 +293,70 @@ class PrismEngine:
 
     # --- running ---------------------------------------------------------------------------------
 
-    def _call(self, *, model: Path, properties: Sequence[NamedProperty], spec: str, exact: bool,
-              model_type: str | None) -> _Proc:
+    def _call(
+        self, *, model: Path, properties: Sequence[NamedProperty], spec: str, exact: bool, model_type: str | None
+    ) -> _Proc:
         # the budget is per property: a call with n properties may take n budgets
         timeout = self.budget * max(1, len(properties))
         what = "PRISM -exact" if exact else f"PRISM -{self.method}"
-        what += f" ({len(properties)} properties)" if len(properties) > 1 else f" {properties[0].name}" \
-            if properties else ""
+        what += (
+            f" ({len(properties)} properties)"
+            if len(properties) > 1
+            else f" {properties[0].name}"
+            if properties
+            else ""
+        )
         with process.call_folder() as tmp:
             props_file = tmp / "props.props"
             export = tmp / "results.csv"
             write_property_file(props_file, [replace(p, text=prism_text(p.text)) for p in properties])
-            cmd = self.command(model=model, props_file=props_file, spec=spec, export=export, exact=exact,
-                               model_type=model_type)
+            cmd = self.command(
+                model=model, props_file=props_file, spec=spec, export=export, exact=exact, model_type=model_type
+            )
             try:
                 proc = process.run(cmd, cwd=tmp, timeout=timeout, what=what, model=model.name)
             except OSError as exc:
                 raise EngineUnavailable(f"{PRISM_HINT} ({exc})") from None
             csv_text = export.read_text(encoding="utf-8") if export.is_file() and not proc.timed_out else None
         code = proc.returncode if proc.returncode is not None else -int(signal.SIGKILL)
-        return _Proc(cmd, proc.stdout, proc.stderr, code,
-                     parse_prism_stdout(proc.stdout, exit_code=code), csv_text,
-                     timeout if proc.timed_out else None)
+        return _Proc(
+            cmd,
+            proc.stdout,
+            proc.stderr,
+            code,
+            parse_prism_stdout(proc.stdout, exit_code=code),
+            csv_text,
+            timeout if proc.timed_out else None,
+        )
 
     def _fatal(self, model: Path, p: _Proc) -> PrismRunError:
         first = p.parsed.errors[0] if p.parsed.errors else (p.stderr.strip().splitlines() or ["no message"])[0]
         if not _model_was_read(p.stdout) and MODEL_FAULT.match(first):
-            return PrismModelError(f"{model}: {first.rstrip('.')}", command=p.command, stdout=p.stdout,
-                                   stderr=p.stderr, returncode=p.returncode)
-        return PrismRunError(f"{model}: PRISM failed (exit {p.returncode}): {first}", command=p.command,
-                             stdout=p.stdout, stderr=p.stderr, returncode=p.returncode)
+            return PrismModelError(
+                f"{model}: {first.rstrip('.')}",
+                command=p.command,
+                stdout=p.stdout,
+                stderr=p.stderr,
+                returncode=p.returncode,
+            )
+        return PrismRunError(
+            f"{model}: PRISM failed (exit {p.returncode}): {first}",
+            command=p.command,
+            stdout=p.stdout,
+            stderr=p.stderr,
+            returncode=p.returncode,
+        )
 
-    def _isolated(self, *, model: Path, properties: Sequence[NamedProperty], spec: str,
-                  bindings: Sequence[Mapping[str, object]], exact: bool, model_type: str | None) -> list[CheckRun]:
+    def _isolated(
+        self,
+        *,
+        model: Path,
+        properties: Sequence[NamedProperty],
+        spec: str,
+        bindings: Sequence[Mapping[str, object]],
+        exact: bool,
+        model_type: str | None,
+    ) -> list[CheckRun]:
         """All properties in one call; after a fatal exit, the unfinished ones one by one."""
         version = self.version()
         p = self._call(model=model, properties=properties, spec=spec, exact=exact, model_type=model_type)
@@ -290,20 +368,29 @@ class PrismEngine:
         runs = self._combine(p, properties, bindings, exact, version)
         fault = _model_fault(runs)
         if fault is not None:
-            raise PrismModelError(f"{model}: {fault}", command=p.command, stdout=p.stdout,
-                                  stderr=p.stderr, returncode=p.returncode)
+            raise PrismModelError(
+                f"{model}: {fault}", command=p.command, stdout=p.stdout, stderr=p.stderr, returncode=p.returncode
+            )
         if not failed:
             return runs
         fatal = p.parsed.errors[0] if p.parsed.errors else f"PRISM exited with code {p.returncode}"
         redo = [k for k, prop in enumerate(properties) if any(not run.results[k].ok for run in runs)]
         if len(properties) == 1:  # this property alone stops PRISM: it is its error
             fatal = located(properties[0], fatal)
-            return [replace(run, results=tuple(self._mark(r, fatal) if not r.ok else r for r in run.results))
-                    for run in runs]
+            return [
+                replace(run, results=tuple(self._mark(r, fatal) if not r.ok else r for r in run.results))
+                for run in runs
+            ]
         results = [list(run.results) for run in runs]
         for k in redo:
-            single = self._isolated(model=model, properties=[properties[k]], spec=spec, bindings=bindings,
-                                    exact=exact, model_type=model_type)
+            single = self._isolated(
+                model=model,
+                properties=[properties[k]],
+                spec=spec,
+                bindings=bindings,
+                exact=exact,
+                model_type=model_type,
+            )
             for pos, run in enumerate(single):
                 results[pos][k] = run.results[0]
         if len(redo) == len(properties) and all(r.error == unsupported_message(fatal) for res in results for r in res):
@@ -311,30 +398,51 @@ class PrismEngine:
         note = f"PRISM stopped on the batch ({fatal}); {len(redo)} property(ies) re-run one by one"
         return [replace(run, results=tuple(res), notes=run.notes + (note,)) for run, res in zip(runs, results)]
 
-    def _timed_out(self, p: _Proc, properties: Sequence[NamedProperty],
-                   bindings: Sequence[Mapping[str, object]], exact: bool, version: str) -> list[CheckRun]:
+    def _timed_out(
+        self,
+        p: _Proc,
+        properties: Sequence[NamedProperty],
+        bindings: Sequence[Mapping[str, object]],
+        exact: bool,
+        version: str,
+    ) -> list[CheckRun]:
         """A call killed at its budget: what PRISM printed before is kept (its log has each
         finished property's result), every property without a result timed out."""
         runs = self._combine(p, properties, bindings, exact, version)
-        why = (f"PRISM was stopped after {p.timed_out_after:g} s "
-               f"({len(properties)} property(ies) in the call)")
+        why = f"PRISM was stopped after {p.timed_out_after:g} s ({len(properties)} property(ies) in the call)"
         out = []
         for run in runs:
-            results = tuple(timed_out_result(prop, self.budget, why, seconds=r.seconds)
-                            if (r.error or "").startswith(NO_RESULT) else r
-                            for r, prop in zip(run.results, properties))
+            results = tuple(
+                timed_out_result(prop, self.budget, why, seconds=r.seconds)
+                if (r.error or "").startswith(NO_RESULT)
+                else r
+                for r, prop in zip(run.results, properties)
+            )
             out.append(replace(run, results=results, notes=run.notes + (why,)))
         return out
 
     @staticmethod
     def _mark(r: PropertyResult, fatal: str) -> PropertyResult:
-        return replace(r, value=None, exact=None, lower=None, upper=None, kind="numeric",
-                       error=unsupported_message(fatal))
+        return replace(
+            r, value=None, exact=None, lower=None, upper=None, kind="numeric", error=unsupported_message(fatal)
+        )
 
-    def _combine(self, p: _Proc, properties: Sequence[NamedProperty], bindings: Sequence[Mapping[str, object]],
-                 exact: bool, version: str) -> list[CheckRun]:
+    def _combine(
+        self,
+        p: _Proc,
+        properties: Sequence[NamedProperty],
+        bindings: Sequence[Mapping[str, object]],
+        exact: bool,
+        version: str,
+    ) -> list[CheckRun]:
         tables = parse_results_csv(p.csv_text) if p.csv_text else []
-        runs = combine_prism_output(properties=properties, bindings=bindings, stdout=p.parsed, tables=tables,
-                                    exact=exact, engine_version=version)
+        runs = combine_prism_output(
+            properties=properties,
+            bindings=bindings,
+            stdout=p.parsed,
+            tables=tables,
+            exact=exact,
+            engine_version=version,
+        )
         prec = self.precision(model_type=runs[0].model_type if runs else None, exact=exact)
         return [replace(run, precision=prec) for run in runs]

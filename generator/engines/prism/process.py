@@ -29,14 +29,14 @@ from generator.engines import activity
 
 TEMP_PREFIX = "hrc-prism-"
 _PR_SET_PDEATHSIG = 1
-_LIVE: dict[int, tuple[subprocess.Popen[str], Path]] = {}   # pid -> (JVM, its folder)
+_LIVE: dict[int, tuple[subprocess.Popen[str], Path]] = {}  # pid -> (JVM, its folder)
 
 
 @dataclass(frozen=True)
 class Finished:
     stdout: str
     stderr: str
-    returncode: int | None       # None: killed at the deadline
+    returncode: int | None  # None: killed at the deadline
     timed_out: bool
 
 
@@ -62,9 +62,16 @@ def _kill_group(proc: subprocess.Popen[str]) -> None:
 
 def run(cmd: Sequence[str], *, cwd: Path, timeout: float, what: str, model: str) -> Finished:
     """Run PRISM; at ``timeout`` seconds its process group is killed (``timed_out``)."""
-    proc = subprocess.Popen(list(cmd), cwd=cwd, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            stdin=subprocess.DEVNULL, text=True, start_new_session=True,
-                            preexec_fn=_die_with_parent)
+    proc = subprocess.Popen(
+        list(cmd),
+        cwd=cwd,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        stdin=subprocess.DEVNULL,
+        text=True,
+        start_new_session=True,
+        preexec_fn=_die_with_parent,
+    )
     _LIVE[proc.pid] = (proc, cwd)
     try:
         with activity.doing("prism", model, what):
@@ -75,7 +82,7 @@ def run(cmd: Sequence[str], *, cwd: Path, timeout: float, what: str, model: str)
                 _kill_group(proc)
                 out, err = proc.communicate()
                 return Finished(out or "", err or "", None, True)
-    except BaseException:        # interrupted (KeyboardInterrupt, SystemExit): the JVM goes too
+    except BaseException:  # interrupted (KeyboardInterrupt, SystemExit): the JVM goes too
         _kill_group(proc)
         with contextlib.suppress(Exception):
             proc.wait(timeout=2)

@@ -4,8 +4,16 @@ Pure functions, tested on recorded PRISM output (tests/engines/test_prism_parser
 
 from __future__ import annotations
 
-__all__ = ["PrismValue", "ResultTable", "parse_prism_value", "parse_results_comment", "parse_results_csv",
-           "parse_results_dataframe", "parse_results_matrix", "parse_results_text"]
+__all__ = [
+    "PrismValue",
+    "ResultTable",
+    "parse_prism_value",
+    "parse_results_comment",
+    "parse_results_csv",
+    "parse_results_dataframe",
+    "parse_results_matrix",
+    "parse_results_text",
+]
 
 import csv
 import io
@@ -77,8 +85,14 @@ def parse_prism_value(text: str) -> PrismValue:
         exact = token if re.fullmatch(r"-?\d+", token) else None
         if exact is None and value is not None and math.isfinite(float(value)):
             exact = str(Fraction(token))
-    return PrismValue(raw=s, value=value, exact=exact if (is_exact or exact is not None) else None,
-                      plus_minus=plus_minus, estimated=estimated, confidence=confidence)
+    return PrismValue(
+        raw=s,
+        value=value,
+        exact=exact if (is_exact or exact is not None) else None,
+        plus_minus=plus_minus,
+        estimated=estimated,
+        confidence=confidence,
+    )
 
 
 # --- result tables (all -exportresults layouts) -------------------------------------------------
@@ -205,4 +219,3 @@ def parse_results_text(text: str) -> list[ResultTable]:
         header = tuple(rows[0])
         tables.append(ResultTable(property=prop, columns=header, rows=tuple(_fit(r, len(header)) for r in rows[1:])))
     return tables
-

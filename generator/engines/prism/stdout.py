@@ -4,8 +4,15 @@ PRISM output."""
 
 from __future__ import annotations
 
-__all__ = ["ModelInfo", "PrismStdout", "StdoutBlock", "constants_close", "constants_match", "normalised_text",
-           "parse_prism_stdout"]
+__all__ = [
+    "ModelInfo",
+    "PrismStdout",
+    "StdoutBlock",
+    "constants_close",
+    "constants_match",
+    "normalised_text",
+    "parse_prism_stdout",
+]
 
 import re
 from collections.abc import Mapping, Sequence
@@ -88,9 +95,18 @@ class _Open:  # mutable while parsing
     def freeze(self) -> StdoutBlock:
         # a block with a header always has known model constants (none printed = none)
         consts = self.model_constants if self.model_constants is not None or self.text is None else ()
-        return StdoutBlock(index=self.index, text=self.text, mode=self.mode, model_constants=consts,
-                           property_constants=self.property_constants, result=self.result, bounds=self.bounds,
-                           error=self.error, seconds=self.seconds, warnings=tuple(self.warnings))
+        return StdoutBlock(
+            index=self.index,
+            text=self.text,
+            mode=self.mode,
+            model_constants=consts,
+            property_constants=self.property_constants,
+            result=self.result,
+            bounds=self.bounds,
+            error=self.error,
+            seconds=self.seconds,
+            warnings=tuple(self.warnings),
+        )
 
 
 @dataclass
@@ -150,12 +166,21 @@ def parse_prism_stdout(text: str, *, exit_code: int = 0) -> PrismStdout:
             in_list = True
         elif s.startswith("Model checking:") or s.startswith("Simulating:"):
             header = s.partition(":")[2].strip()
-            current = _Open(index=find_index(header), text=header,
-                            mode="simulate" if s.startswith("Simulating") else "check", model_constants=None)
+            current = _Open(
+                index=find_index(header),
+                text=header,
+                mode="simulate" if s.startswith("Simulating") else "check",
+                model_constants=None,
+            )
             blocks.append(current)
         elif s.startswith("Model constants:"):
             model_constants = _pairs(s.partition(":")[2])
-            if current is not None and current.result is None and current.error is None and current.model_constants is None:
+            if (
+                current is not None
+                and current.result is None
+                and current.error is None
+                and current.model_constants is None
+            ):
                 current.model_constants = model_constants
         elif s.startswith("Property constants:") and current is not None:
             current.property_constants = _pairs(s.partition(":")[2])
@@ -208,18 +233,40 @@ def parse_prism_stdout(text: str, *, exit_code: int = 0) -> PrismStdout:
             elif properties:
                 index = last_done % len(properties) + 1
                 wrapped = index <= last_done
-                blocks.append(_Open(index=index, text=None, mode=blocks[-1].mode if blocks else "check",
-                                    model_constants=None if wrapped else model_constants, error=msg))
+                blocks.append(
+                    _Open(
+                        index=index,
+                        text=None,
+                        mode=blocks[-1].mode if blocks else "check",
+                        model_constants=None if wrapped else model_constants,
+                        error=msg,
+                    )
+                )
                 last_done = index
             else:
                 errors.append(msg)
-    return PrismStdout(version=version, command=command, model_type=model_type, properties=tuple(properties),
-                       blocks=tuple(b.freeze() for b in blocks),
-                       models=tuple(ModelInfo(model_constants=m.model_constants, type=m.type, states=m.states,
-                                              initial=m.initial, transitions=m.transitions, choices=m.choices,
-                                              observations=m.observations, build_seconds=m.build_seconds)
-                                    for m in models),
-                       errors=tuple(errors), warnings=tuple(warnings))
+    return PrismStdout(
+        version=version,
+        command=command,
+        model_type=model_type,
+        properties=tuple(properties),
+        blocks=tuple(b.freeze() for b in blocks),
+        models=tuple(
+            ModelInfo(
+                model_constants=m.model_constants,
+                type=m.type,
+                states=m.states,
+                initial=m.initial,
+                transitions=m.transitions,
+                choices=m.choices,
+                observations=m.observations,
+                build_seconds=m.build_seconds,
+            )
+            for m in models
+        ),
+        errors=tuple(errors),
+        warnings=tuple(warnings),
+    )
 
 
 # --- constant values as PRISM prints them ---------------------------------------------------

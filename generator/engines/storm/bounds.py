@@ -40,7 +40,10 @@ def bound_problem(node: Node, constants: Mapping[str, object], *, discrete: bool
         shift = 1 if discrete else 0
         if (lo is not None and lo < 0) or (hi is not None and (hi < 0 or (n.bound.upper_strict and hi - shift < 0))):
             return f"Negative bound in {to_text(n)}"
-        if lo is not None and hi is not None and (
-                lo + (shift if n.bound.lower_strict else 0) > hi - (shift if n.bound.upper_strict else 0)):
+        if (
+            lo is not None
+            and hi is not None
+            and (lo + (shift if n.bound.lower_strict else 0) > hi - (shift if n.bound.upper_strict else 0))
+        ):
             return f"Empty bound in {to_text(n)}"
     return None

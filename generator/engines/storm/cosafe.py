@@ -123,7 +123,7 @@ def nnf(node: Node, atoms: dict[str, int], neg: bool = False) -> Formula:
 def check_cosafe(f: Formula, text: str) -> None:
     if f[0] in ("G", "R"):
         raise NotCoSafe(f"the reward formula {text} is not co-safe LTL (PRISM needs co-safe LTL for R)", rejected=True)
-    for part in (f[1] if f[0] in ("and", "or") else f[1:] if f[0] in ("X", "U") else ()):
+    for part in f[1] if f[0] in ("and", "or") else f[1:] if f[0] in ("X", "U") else ():
         check_cosafe(part, text)
 
 
@@ -147,8 +147,15 @@ def progress(f: Formula, letter: tuple[bool, ...]) -> Formula:
     raise NotCoSafe(f"not co-safe: {kind}")
 
 
-def reward_vector(stormpy: Any, built: Any, q: Query, atom_values: Mapping[str, list[bool]], atoms: dict[str, int],
-                  formula: Formula, env: Any) -> list[float]:
+def reward_vector(
+    stormpy: Any,
+    built: Any,
+    q: Query,
+    atom_values: Mapping[str, list[bool]],
+    atoms: dict[str, int],
+    formula: Formula,
+    env: Any,
+) -> list[float]:
     """The value of the co-safe reward query in every state of ``built``."""
     names = list(built.reward_models)
     name = q.reward if isinstance(q.reward, str) else (names[0] if len(names) == 1 else None)
@@ -186,8 +193,18 @@ def reward_vector(stormpy: Any, built: Any, q: Query, atom_values: Mapping[str, 
     return _solve(stormpy, built, rm, kind, q, todo, state, step, env, starts)
 
 
-def _solve(stormpy: Any, built: Any, rm: Any, kind: str, q: Query, todo: list[tuple[int, Formula]], state: Any,
-           step: Any, env: Any, starts: list[int]) -> list[float]:
+def _solve(
+    stormpy: Any,
+    built: Any,
+    rm: Any,
+    kind: str,
+    q: Query,
+    todo: list[tuple[int, Formula]],
+    state: Any,
+    step: Any,
+    env: Any,
+    starts: list[int],
+) -> list[float]:
     m = built.transition_matrix
     nondet = kind == "MDP"
     rows: list[list[tuple[int, float]]] = []
@@ -218,9 +235,14 @@ def _solve(stormpy: Any, built: Any, rm: Any, kind: str, q: Query, todo: list[tu
             state_rewards.append(float(srew[s]) if srew is not None else 0.0)
             exit_rates.append(float(built.exit_rates[s]) if kind == "CTMC" else 0.0)
         i += 1
-    builder = stormpy.datastructures.SparseMatrixBuilder(rows=len(rows), columns=len(todo), entries=sum(len(r) for r in rows),
-                                          force_dimensions=True, has_custom_row_grouping=nondet,
-                                          row_groups=len(todo) if nondet else 0)
+    builder = stormpy.datastructures.SparseMatrixBuilder(
+        rows=len(rows),
+        columns=len(todo),
+        entries=sum(len(r) for r in rows),
+        force_dimensions=True,
+        has_custom_row_grouping=nondet,
+        row_groups=len(todo) if nondet else 0,
+    )
     group_starts = set(groups)
     for r, row in enumerate(rows):
         if nondet and r in group_starts:
@@ -236,15 +258,23 @@ def _solve(stormpy: Any, built: Any, rm: Any, kind: str, q: Query, todo: list[tu
             labels.add_label_to_state("acc", k)
     for k in set(starts):
         labels.add_label_to_state("init", k)
-    reward = stormpy.models.SparseRewardModel(optional_state_reward_vector=state_rewards,
-                                       optional_state_action_reward_vector=action_rewards if arew is not None else None)
-    components = stormpy.models.SparseModelComponents(transition_matrix=matrix, state_labeling=labels,
-                                               reward_models={"r": reward}, rate_transitions=kind == "CTMC")
+    reward = stormpy.models.SparseRewardModel(
+        optional_state_reward_vector=state_rewards,
+        optional_state_action_reward_vector=action_rewards if arew is not None else None,
+    )
+    components = stormpy.models.SparseModelComponents(
+        transition_matrix=matrix, state_labeling=labels, reward_models={"r": reward}, rate_transitions=kind == "CTMC"
+    )
     if kind == "CTMC":
         components.exit_rates = exit_rates
-    product = {"DTMC": stormpy.models.SparseDtmc, "MDP": stormpy.models.SparseMdp, "CTMC": stormpy.models.SparseCtmc}[kind](components)
+    product = {"DTMC": stormpy.models.SparseDtmc, "MDP": stormpy.models.SparseMdp, "CTMC": stormpy.models.SparseCtmc}[
+        kind
+    ](components)
     opt = "min" if q.rel.startswith("min") else "max" if q.rel.startswith("max") else ""
     prop = stormpy.parse_properties(f'R{{"r"}}{opt}=? [ F "acc" ]')[0]
-    res = stormpy.model_checking(product, prop, environment=env) if env is not None else stormpy.model_checking(product, prop)
+    res = (
+        stormpy.model_checking(product, prop, environment=env)
+        if env is not None
+        else stormpy.model_checking(product, prop)
+    )
     return [float(res.get_value(k)) for k in starts]
-

@@ -71,7 +71,9 @@ def _generator(built: Any) -> tuple[Any, float]:
                 rows.append(s)
                 cols.append(int(e.column))
                 vals.append(float(e.value))
-    rates = sp.csr_matrix((np.array(vals), (np.array(rows, dtype=np.int64), np.array(cols, dtype=np.int64))), shape=(n, n))
+    rates = sp.csr_matrix(
+        (np.array(vals), (np.array(rows, dtype=np.int64), np.array(cols, dtype=np.int64))), shape=(n, n)
+    )
     exit_rates = np.asarray(rates.sum(axis=1)).ravel()
     return rates, float(exit_rates.max()) if n else 0.0
 
@@ -89,8 +91,9 @@ def transient_values(rates: Any, q_max: float, r: Any, t: float) -> Any:
     left = int(poisson.ppf(CTMC_TRANSIENT_EPS / 2, lam))
     right = int(poisson.isf(CTMC_TRANSIENT_EPS / 2, lam)) + 1
     if right * max(rates.nnz, 1) > MAX_WORK:
-        raise TransientError(f"q*t = {lam:.4g} needs {right} matrix-vector products on {rates.nnz} rates "
-                             f"(over {MAX_WORK:g} entries)")
+        raise TransientError(
+            f"q*t = {lam:.4g} needs {right} matrix-vector products on {rates.nnz} rates (over {MAX_WORK:g} entries)"
+        )
     exit_rates = np.asarray(rates.sum(axis=1)).ravel()
     p = (rates / q + sp.diags(1.0 - exit_rates / q)).tocsr()
     weights = poisson.pmf(np.arange(left, right + 1), lam)
@@ -125,8 +128,9 @@ def _compare(value: float, rel: str, threshold: float) -> bool:
     return {"<": value < threshold, "<=": value <= threshold, ">": value > threshold, ">=": value >= threshold}[rel]
 
 
-def check_instantaneous(stormpy: Any, built: Any, p: Prepared, prop: Any, *, exact: bool,
-                        constants: Mapping[str, object]) -> PropertyResult:
+def check_instantaneous(
+    stormpy: Any, built: Any, p: Prepared, prop: Any, *, exact: bool, constants: Mapping[str, object]
+) -> PropertyResult:
     if exact:
         return error_result(p.prop, f"{UNSUPPORTED}R[I=t] on a CTMC in exact arithmetic (it needs exp(Qt))")
     text = p.direct or p.text
@@ -144,10 +148,19 @@ def check_instantaneous(stormpy: Any, built: Any, p: Prepared, prop: Any, *, exa
         margin = CTMC_THRESHOLD_MARGIN * max(1.0, abs(threshold))
         close = [values[s] for s in inits if abs(values[s] - threshold) <= margin]
         if close:
-            return error_result(p.prop, f"{UNSUPPORTED}R[I=t] = {close[0]:.12g} is within {margin:g} of the bound "
-                                        f"{threshold:g}: not decided at this precision")
-        return PropertyResult(value=all(_compare(values[s], rel, threshold) for s in inits), exact=None, lower=None,
-                              upper=None, kind="numeric", **base)
+            return error_result(
+                p.prop,
+                f"{UNSUPPORTED}R[I=t] = {close[0]:.12g} is within {margin:g} of the bound "
+                f"{threshold:g}: not decided at this precision",
+            )
+        return PropertyResult(
+            value=all(_compare(values[s], rel, threshold) for s in inits),
+            exact=None,
+            lower=None,
+            upper=None,
+            kind="numeric",
+            **base,
+        )
     at_init = {values[s] for s in inits}
     if len(at_init) != 1:
         return error_result(p.prop, f"the model has {len(inits)} initial states; wrap the property in filter(...)")

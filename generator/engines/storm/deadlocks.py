@@ -51,7 +51,7 @@ def reward_items(text: str) -> dict[str, list[tuple[Node, Node]]]:
     masked = mask_comments_and_strings(text)
     out: dict[str, list[tuple[Node, Node]]] = {}
     for m in re.finditer(r"\brewards\b(\s*\"[^\"]*\")?(.*?)\bendrewards\b", masked, re.S):
-        name = text[m.start(1):m.end(1)].strip().strip('"') if m.group(1) else ""
+        name = text[m.start(1) : m.end(1)].strip().strip('"') if m.group(1) else ""
         try:
             out[name] = [(parse_expression(g), parse_expression(v)) for g, v in _items(m.group(2))]
         except PrismSyntaxError as exc:
@@ -126,12 +126,21 @@ def refusal(built: Any) -> str | None:
     """Why reward values of a build that is not fixed here would be wrong (None: they are not)."""
     if not needs_fix(built):
         return None
-    return (f"{len(deadlock_states(built))} deadlock state(s) with state rewards, which Storm's builder sets "
-            "to 0 (PRISM keeps them); this check path does not restore them")
+    return (
+        f"{len(deadlock_states(built))} deadlock state(s) with state rewards, which Storm's builder sets "
+        "to 0 (PRISM keeps them); this check path does not restore them"
+    )
 
 
-def fix_rewards(stormpy: Any, built: Any, model_text: str, constants: Mapping[str, object], valuations: list[dict[str, object]],
-                *, exact: bool) -> tuple[Any, int]:
+def fix_rewards(
+    stormpy: Any,
+    built: Any,
+    model_text: str,
+    constants: Mapping[str, object],
+    valuations: list[dict[str, object]],
+    *,
+    exact: bool,
+) -> tuple[Any, int]:
     """(the model with PRISM's state rewards in its deadlock states, how many values were set).
 
     Storm's reward models are copies when read from a model, so the model is put together
@@ -159,8 +168,12 @@ def _with_rewards(stormpy: Any, built: Any, rewards: Mapping[str, Any]) -> Any:
     if kind not in ("DTMC", "CTMC", "MDP", "POMDP", "MA"):
         raise DeadlockRewardError(f"a {kind} cannot be put together again here")
     components = stormpy.models.SparseModelComponents(
-        transition_matrix=built.transition_matrix, state_labeling=built.labeling, reward_models=dict(rewards),
-        rate_transitions=kind in ("CTMC", "MA"), markovian_states=built.markovian_states if kind == "MA" else None)
+        transition_matrix=built.transition_matrix,
+        state_labeling=built.labeling,
+        reward_models=dict(rewards),
+        rate_transitions=kind in ("CTMC", "MA"),
+        markovian_states=built.markovian_states if kind == "MA" else None,
+    )
     if kind in ("CTMC", "MA"):
         components.exit_rates = built.exit_rates
     if kind == "POMDP":

@@ -20,8 +20,22 @@ from fractions import Fraction
 from typing import Any, Callable
 
 from generator.engines.storm import cosafe, ctl, ctmc, qualitative
-from generator.props.prism_lang import (Binary, Filter, Func, Ident, Ite, Label, Lit, Node, PathQuant, Query, Unary,
-                                        parse_property, strip_parens, to_text)
+from generator.props.prism_lang import (
+    Binary,
+    Filter,
+    Func,
+    Ident,
+    Ite,
+    Label,
+    Lit,
+    Node,
+    PathQuant,
+    Query,
+    Unary,
+    parse_property,
+    strip_parens,
+    to_text,
+)
 from generator.props.results import apply_binary, apply_function
 
 Values = list  # one value per state (bool, float or Fraction)
@@ -32,9 +46,18 @@ class EvaluationError(Exception):
 
 
 class Evaluator:
-    def __init__(self, *, stormpy: Any, built: Any, leaves: Mapping[str, Any], env: Any, exact: bool,
-                 constants: Mapping[str, object], valuations: list[dict[str, object]] | None,
-                 variable_order: list[str]) -> None:
+    def __init__(
+        self,
+        *,
+        stormpy: Any,
+        built: Any,
+        leaves: Mapping[str, Any],
+        env: Any,
+        exact: bool,
+        constants: Mapping[str, object],
+        valuations: list[dict[str, object]] | None,
+        variable_order: list[str],
+    ) -> None:
         self.stormpy = stormpy
         self.built = built
         self.leaves = leaves  # Storm text -> parsed Storm property
@@ -53,7 +76,7 @@ class Evaluator:
         if text in self._cache:
             return self._cache[text]
         prop = self.leaves[text]
-        by_graph = qualitative.satisfying_states(self.stormpy, self.built, prop)   # a bound of 0 or 1
+        by_graph = qualitative.satisfying_states(self.stormpy, self.built, prop)  # a bound of 0 or 1
         if by_graph is not None:
             self._cache[text] = [bool(v) for v in by_graph[0]]
             return self._cache[text]
@@ -67,8 +90,11 @@ class Evaluator:
             self._cache[text] = vals
             return vals
         env = self.env
-        res = self.stormpy.model_checking(self.built, prop, environment=env) if env is not None else \
-            self.stormpy.model_checking(self.built, prop)
+        res = (
+            self.stormpy.model_checking(self.built, prop, environment=env)
+            if env is not None
+            else self.stormpy.model_checking(self.built, prop)
+        )
         if res is None:
             raise EvaluationError(f"UNSUPPORTED: Storm has no procedure for {text} on a {self.built.model_type}")
         if res.is_qualitative():
@@ -139,7 +165,11 @@ class Evaluator:
             return _map2(lambda x, y: apply_binary(node.op, x, y), self.value(node.left), self.value(node.right))
         if isinstance(node, Ite):
             c, t, o = self.value(node.cond), self.value(node.then), self.value(node.other)
-            return [(_at(t, s) if _at(c, s) else _at(o, s)) for s in range(self.n)] if _any_list(c, t, o) else (t if c else o)
+            return (
+                [(_at(t, s) if _at(c, s) else _at(o, s)) for s in range(self.n)]
+                if _any_list(c, t, o)
+                else (t if c else o)
+            )
         if isinstance(node, Func):
             args = [self.value(a) for a in node.args]
             if not _any_list(*args):
@@ -177,8 +207,10 @@ class Evaluator:
         op = f.op
         if op == "state":
             if len(states) != 1:
-                raise EvaluationError(f"filter should be satisfied in exactly 1 state (but "
-                                      f"\"{to_text(f.states) if f.states else 'true'}\" is true in {len(states)} states)")
+                raise EvaluationError(
+                    f"filter should be satisfied in exactly 1 state (but "
+                    f'"{to_text(f.states) if f.states else "true"}" is true in {len(states)} states)'
+                )
             return picked[0]
         if op in ("forall", "exists"):
             if not boolean:
@@ -220,8 +252,10 @@ class Evaluator:
             return all(values)
         if len(set(values)) == 1:
             return values[0]
-        raise EvaluationError(f"UNSUPPORTED: {len(inits)} initial states with different values "
-                              f"(PRISM reports a range); wrap the property in filter(...) to say which value is wanted")
+        raise EvaluationError(
+            f"UNSUPPORTED: {len(inits)} initial states with different values "
+            f"(PRISM reports a range); wrap the property in filter(...) to say which value is wanted"
+        )
 
 
 def _as_query(text: str) -> str:

@@ -46,6 +46,7 @@ def _value(res: Any, init: int) -> float:
 def pareto_front(vertices: list[tuple[float, ...]], maximise: list[bool]) -> tuple[tuple[float, ...], ...]:
     """The non-dominated vertices (each objective in its direction), duplicates (within
     PARETO_SAME) dropped, sorted: PRISM's "real points" of a Pareto curve."""
+
     def better_eq(a: tuple[float, ...], b: tuple[float, ...]) -> bool:
         return all((x >= y - PARETO_SAME) if up else (x <= y + PARETO_SAME) for x, y, up in zip(a, b, maximise))
 
@@ -58,8 +59,16 @@ def pareto_front(vertices: list[tuple[float, ...]], maximise: list[bool]) -> tup
     return tuple(sorted(front))
 
 
-def check_multi(stormpy: Any, prog: Any, built: Any, p: Prepared, prop: Any, *,
-                constants: Mapping[str, object], precision: float | None = None) -> PropertyResult:
+def check_multi(
+    stormpy: Any,
+    prog: Any,
+    built: Any,
+    p: Prepared,
+    prop: Any,
+    *,
+    constants: Mapping[str, object],
+    precision: float | None = None,
+) -> PropertyResult:
     if not built.is_nondeterministic_model:
         return error_result(p.prop, f"{UNSUPPORTED}multi(...) on a {built.model_type} (Storm: MDPs and MAs only)")
     inits = [int(s) for s in built.initial_states]
@@ -67,8 +76,13 @@ def check_multi(stormpy: Any, prog: Any, built: Any, p: Prepared, prop: Any, *,
         return error_result(p.prop, f"{UNSUPPORTED}multi(...) with {len(inits)} initial states")
     prec = PRECISION if precision is None else Fraction(repr(precision))
     env = _environment(stormpy, prec)
-    base = {"name": p.prop.name, "text": p.prop.text, "error": None, "seconds": 0.0,
-            "note": f"multi-objective (Storm PCAA, precision {float(prec):g})"}
+    base = {
+        "name": p.prop.name,
+        "text": p.prop.text,
+        "error": None,
+        "seconds": 0.0,
+        "note": f"multi-objective (Storm PCAA, precision {float(prec):g})",
+    }
     tree = strip_parens(parse_property(p.direct or p.text))
     assert isinstance(tree, Func) and tree.name == "multi"
     objectives = [strip_parens(a) for a in tree.args]
@@ -79,10 +93,21 @@ def check_multi(stormpy: Any, prog: Any, built: Any, p: Prepared, prop: Any, *,
             return error_result(p.prop, f"{UNSUPPORTED}Storm has no multi-objective procedure for this query")
         if res.is_pareto_curve_check_result():
             maximise = [isinstance(o, Query) and o.rel.startswith("max") for o in objectives]
-            points = pareto_front([tuple(float(x) for x in v) for v in res.get_under_approximation().vertices], maximise)
-            return PropertyResult(value=None, exact=None, lower=None, upper=None, kind="pareto", points=points,
-                                  **{**base, "note": f"Pareto curve: vertices of Storm's under-approximation "
-                                                     f"(precision {float(prec):g})"})
+            points = pareto_front(
+                [tuple(float(x) for x in v) for v in res.get_under_approximation().vertices], maximise
+            )
+            return PropertyResult(
+                value=None,
+                exact=None,
+                lower=None,
+                upper=None,
+                kind="pareto",
+                points=points,
+                **{
+                    **base,
+                    "note": f"Pareto curve: vertices of Storm's under-approximation (precision {float(prec):g})",
+                },
+            )
         if res.is_qualitative():
             return PropertyResult(value=bool(res[inits[0]]), exact=None, lower=None, upper=None, kind="numeric", **base)
         return PropertyResult(value=_value(res, inits[0]), exact=None, lower=None, upper=None, kind="numeric", **base)
@@ -110,8 +135,15 @@ def check_multi(stormpy: Any, prog: Any, built: Any, p: Prepared, prop: Any, *,
         return PropertyResult(value=False, exact=None, lower=None, upper=None, kind="numeric", **base)
     margin = float(prec) * 10 * max(1.0, abs(threshold))
     if abs(best - threshold) <= margin:
-        return error_result(p.prop, f"{UNSUPPORTED}achievability is undecidable at Storm's precision: the optimum of "
-                                    f"{to_text(first.path)} is {best:.12g}, within {margin:g} of the bound {threshold:g}")
+        return error_result(
+            p.prop,
+            f"{UNSUPPORTED}achievability is undecidable at Storm's precision: the optimum of "
+            f"{to_text(first.path)} is {best:.12g}, within {margin:g} of the bound {threshold:g}",
+        )
     strict = first.rel in (">", "<")
-    ok = (best > threshold if strict else best >= threshold) if maximise else (best < threshold if strict else best <= threshold)
+    ok = (
+        (best > threshold if strict else best >= threshold)
+        if maximise
+        else (best < threshold if strict else best <= threshold)
+    )
     return PropertyResult(value=ok, exact=None, lower=None, upper=None, kind="numeric", **base)

@@ -13,14 +13,24 @@ from generator.engines.base import UNSUPPORTED, CheckRun, PropertyResult, error_
 from generator.engines.storm.plain import with_seconds
 from generator.engines.storm import deadlocks
 from generator.engines.storm.plan import Prepared, prepare
-from generator.engines.storm.program import (constant_values, instantiate, load_program, model_kind, program_constants,
-                                             property_error, storm_error_text, stormpy_module)
+from generator.engines.storm.program import (
+    constant_values,
+    instantiate,
+    load_program,
+    model_kind,
+    program_constants,
+    property_error,
+    storm_error_text,
+    stormpy_module,
+)
 from generator.errors import EngineError
 from generator.props.files import NamedProperty, storm_message_location
 
 
 def _prepare_parametric(p: NamedProperty, prog: Any, constants: Mapping[str, object]) -> Prepared:
-    prep = prepare(p, prog, constants, model_type=model_kind(prog), model_constants=constant_values(prog), variables=set())
+    prep = prepare(
+        p, prog, constants, model_type=model_kind(prog), model_constants=constant_values(prog), variables=set()
+    )
     if prep.error is None and prep.direct is None:
         return Prepared(p, prep.text, error=f"{UNSUPPORTED}this property in parametric checks (only single queries)")
     return prep
@@ -69,8 +79,13 @@ def check_parametric(
     inits = list(built.initial_states)
     refused = deadlocks.refusal(built)
     if refused:  # reward values would be wrong: not given
-        errors.update({p.prop.name: f"{UNSUPPORTED}{refused}" for p in prepared
-                       if p.prop.name in parsed and parsed[p.prop.name].get_raw_formula().is_reward_operator_formula})
+        errors.update(
+            {
+                p.prop.name: f"{UNSUPPORTED}{refused}"
+                for p in prepared
+                if p.prop.name in parsed and parsed[p.prop.name].get_raw_formula().is_reward_operator_formula
+            }
+        )
     results: list[PropertyResult] = []
     for p in prepared:
         name = p.prop.name
@@ -88,16 +103,30 @@ def check_parametric(
                 res = error_result(p.prop, f"{UNSUPPORTED}thresholds in parametric checks (use =? and compare)")
             else:
                 fn = res_obj.get_value(inits[0])
-                res = PropertyResult(name=name, text=p.prop.text, value=None, exact=str(fn), lower=None,
-                                     upper=None, kind="parametric", error=None, seconds=0.0)
+                res = PropertyResult(
+                    name=name,
+                    text=p.prop.text,
+                    value=None,
+                    exact=str(fn),
+                    lower=None,
+                    upper=None,
+                    kind="parametric",
+                    error=None,
+                    seconds=0.0,
+                )
         except Exception as exc:
             res = error_result(p.prop, property_error(exc))
         results.append(with_seconds(res, time.perf_counter() - start))
     return CheckRun(
-        engine=engine.name, engine_version=engine.version(), constants=dict(constants),
-        states=int(built.nr_states), transitions=int(built.nr_transitions),
-        choices=int(built.nr_choices) if built.is_nondeterministic_model else None, observations=None,
-        build_seconds=build_seconds, results=tuple(results),
-        model_type=str(built.model_type).split(".")[-1], notes=(f"parameters: {', '.join(parameters)}",),
+        engine=engine.name,
+        engine_version=engine.version(),
+        constants=dict(constants),
+        states=int(built.nr_states),
+        transitions=int(built.nr_transitions),
+        choices=int(built.nr_choices) if built.is_nondeterministic_model else None,
+        observations=None,
+        build_seconds=build_seconds,
+        results=tuple(results),
+        model_type=str(built.model_type).split(".")[-1],
+        notes=(f"parameters: {', '.join(parameters)}",),
     )
-

@@ -32,14 +32,18 @@ def _is_propositional(formula: Any) -> bool:
     return False
 
 
-def check_pomdp(engine: Any, stormpy: Any, built: Any, canonic: Any, p: Prepared, prop: Any, *, exact: bool) -> PropertyResult:
+def check_pomdp(
+    engine: Any, stormpy: Any, built: Any, canonic: Any, p: Prepared, prop: Any, *, exact: bool
+) -> PropertyResult:
     import stormpy.logic as L  # stormpy loads on first use (heavy; program.stormpy_module)
 
     f = prop.get_raw_formula()
     if not (f.is_probability_operator_formula or f.is_reward_operator_formula):
         return error_result(p.prop, f"{UNSUPPORTED}POMDP: only P and R operators (Pmax/Pmin/Rmax/Rmin=? [F ...])")
     if f.has_bound:
-        return error_result(p.prop, f"{UNSUPPORTED}POMDP: thresholds (P>=p, R<r) are not supported; use Pmax=?/Pmin=? and compare")
+        return error_result(
+            p.prop, f"{UNSUPPORTED}POMDP: thresholds (P>=p, R<r) are not supported; use Pmax=?/Pmin=? and compare"
+        )
     if not f.has_optimality_type:
         return error_result(p.prop, f"{UNSUPPORTED}POMDP: say min or max (Pmax=?, Pmin=?, Rmax=?, Rmin=?)")
     path = f.subformula
@@ -57,7 +61,9 @@ def check_pomdp(engine: Any, stormpy: Any, built: Any, canonic: Any, p: Prepared
     for s in range(built.nr_states):
         by_obs.setdefault(int(built.get_observation(s)), set()).add(bool(sat[s]))
     if any(len(v) > 1 for v in by_obs.values()):
-        return error_result(p.prop, f"{UNSUPPORTED}POMDP: target {target} is not observable (it depends on hidden state)")
+        return error_result(
+            p.prop, f"{UNSUPPORTED}POMDP: target {target} is not observable (it depends on hidden state)"
+        )
 
     maximise = f.optimality_type == L.OptimizationDirection.MAXIMIZE
     notes: list[str] = []
@@ -69,7 +75,9 @@ def check_pomdp(engine: Any, stormpy: Any, built: Any, canonic: Any, p: Prepared
         under = r.value
         complete = bool(r.completed_exploration)
         if not complete:
-            notes.append(f"unfolding stopped at the budget ({engine.pomdp_max_beliefs} beliefs/{engine.pomdp_max_seconds} s)")
+            notes.append(
+                f"unfolding stopped at the budget ({engine.pomdp_max_beliefs} beliefs/{engine.pomdp_max_seconds} s)"
+            )
     except Exception as exc:
         complete = False
         notes.append(f"belief unfolding failed: {storm_error_text(exc)}")
@@ -90,17 +98,30 @@ def check_pomdp(engine: Any, stormpy: Any, built: Any, canonic: Any, p: Prepared
         value: float | None = None
         if exact and str(lower_raw) == str(upper_raw):
             exact_txt, value = str(lower_raw), lower
-        elif math.isclose(lower, upper, rel_tol=engine.pomdp_coincide_rel_tol, abs_tol=ROUNDING_GUARD) or lower == upper:
+        elif (
+            math.isclose(lower, upper, rel_tol=engine.pomdp_coincide_rel_tol, abs_tol=ROUNDING_GUARD) or lower == upper
+        ):
             value = (lower + upper) / 2 if math.isfinite(lower) else lower
     else:
         kind = "pomdp-lower" if lower is not None else "pomdp-upper"
         exact_txt, value = None, None
-    return PropertyResult(name=p.prop.name, text=p.prop.text, value=value, exact=exact_txt, lower=lower,
-                          upper=upper, kind=kind, error=None, seconds=0.0, note="; ".join(notes) or None)
+    return PropertyResult(
+        name=p.prop.name,
+        text=p.prop.text,
+        value=value,
+        exact=exact_txt,
+        lower=lower,
+        upper=upper,
+        kind=kind,
+        error=None,
+        seconds=0.0,
+        note="; ".join(notes) or None,
+    )
 
 
-
-def _discretised(engine: Any, stormpy: Any, canonic: Any, prop: Any, under: Any, maximise: bool, notes: list[str]) -> Any:
+def _discretised(
+    engine: Any, stormpy: Any, canonic: Any, prop: Any, under: Any, maximise: bool, notes: list[str]
+) -> Any:
     """The discretisation bound, refined (resolution doubled up to ``pomdp_max_resolution``,
     within ``pomdp_refine_seconds``) while it is farther than the coincide tolerance from the
     unfolding bound; the tightest bound found (every one is sound)."""
@@ -116,8 +137,9 @@ def _discretised(engine: Any, stormpy: Any, canonic: Any, prop: Any, under: Any,
             break
         if best is None or (to_float(v) < to_float(best) if maximise else to_float(v) > to_float(best)):
             best = v
-        close = under is not None and math.isclose(to_float(best), to_float(under), rel_tol=engine.pomdp_coincide_rel_tol,
-                                                   abs_tol=ROUNDING_GUARD)
+        close = under is not None and math.isclose(
+            to_float(best), to_float(under), rel_tol=engine.pomdp_coincide_rel_tol, abs_tol=ROUNDING_GUARD
+        )
         if close or res * 2 > top or time.perf_counter() - start > engine.pomdp_refine_seconds:
             break
         res *= 2
@@ -148,12 +170,18 @@ def _exact_text(v: Any) -> tuple[str, float]:
 def single_init(built: Any) -> int:
     inits = list(built.initial_states)
     if len(inits) != 1:
-        raise EngineError(f"the model has {len(inits)} initial states; wrap the property in filter(...) to say which value is wanted")
+        raise EngineError(
+            f"the model has {len(inits)} initial states; wrap the property in filter(...) to say which value is wanted"
+        )
     return int(inits[0])
 
 
-_COMPARE = {"LESS": lambda v, t: v < t, "LEQ": lambda v, t: v <= t,
-            "GREATER": lambda v, t: v > t, "GEQ": lambda v, t: v >= t}
+_COMPARE = {
+    "LESS": lambda v, t: v < t,
+    "LEQ": lambda v, t: v <= t,
+    "GREATER": lambda v, t: v > t,
+    "GEQ": lambda v, t: v >= t,
+}
 
 
 def check_threshold(stormpy: Any, prog: Any, built: Any, p: Prepared, prop: Any, *, env: Any) -> PropertyResult | None:
@@ -166,8 +194,11 @@ def check_threshold(stormpy: Any, prog: Any, built: Any, p: Prepared, prop: Any,
     f = prop.get_raw_formula()
     if not (f.is_probability_operator_formula or f.is_reward_operator_formula) or not f.has_bound:
         return None
-    threshold = float(Fraction(str(f.threshold_expr.evaluate_as_rational()))) if hasattr(f, "threshold_expr") \
+    threshold = (
+        float(Fraction(str(f.threshold_expr.evaluate_as_rational())))
+        if hasattr(f, "threshold_expr")
         else float(f.threshold)
+    )
     compare = _COMPARE[str(f.comparison_type).split(".")[-1]]
     numeric = f.clone()
     numeric.remove_bound()
@@ -189,23 +220,44 @@ def check_threshold(stormpy: Any, prog: Any, built: Any, p: Prepared, prop: Any,
     exact_model = stormpy.build_model[stormpy.Rational](prog, [prop])
     refused = deadlocks.refusal(exact_model) if prop.get_raw_formula().is_reward_operator_formula else None
     if refused:
-        return error_result(p.prop, f"{UNSUPPORTED}the value is at the bound {threshold:g}; deciding it exactly: {refused}")
+        return error_result(
+            p.prop, f"{UNSUPPORTED}the value is at the bound {threshold:g}; deciding it exactly: {refused}"
+        )
     exact_res = stormpy.model_checking(exact_model, prop, only_initial_states=True)
     if exact_res is None:
-        return error_result(p.prop, f"{UNSUPPORTED}the value is at the bound {threshold:g} and Storm has no exact procedure to decide it")
+        return error_result(
+            p.prop,
+            f"{UNSUPPORTED}the value is at the bound {threshold:g} and Storm has no exact procedure to decide it",
+        )
     truth = all(bool(exact_res[int(s)]) for s in exact_model.initial_states)
-    return PropertyResult(value=truth, exact=None, lower=None, upper=None, kind="exact",
-                          note=f"the value is at the bound {threshold:g}: decided in exact arithmetic", **base)
+    return PropertyResult(
+        value=truth,
+        exact=None,
+        lower=None,
+        upper=None,
+        kind="exact",
+        note=f"the value is at the bound {threshold:g}: decided in exact arithmetic",
+        **base,
+    )
 
 
 def check_plain(stormpy: Any, built: Any, p: Prepared, prop: Any, *, env: Any, exact: bool) -> PropertyResult:
     res = stormpy.model_checking(built, prop, only_initial_states=True, environment=env)
     if res is None:
-        return error_result(p.prop, f"{UNSUPPORTED}Storm has no {'exact ' if exact else ''}procedure for this property on a {built.model_type}")
+        return error_result(
+            p.prop,
+            f"{UNSUPPORTED}Storm has no {'exact ' if exact else ''}procedure for this property on a {built.model_type}",
+        )
     base = {"name": p.prop.name, "text": p.prop.text, "error": None, "seconds": 0.0}
     if res.is_qualitative():  # Boolean: all initial states, as PRISM
-        return PropertyResult(value=all(bool(res[int(s)]) for s in built.initial_states), exact=None, lower=None,
-                              upper=None, kind="exact" if exact else "numeric", **base)
+        return PropertyResult(
+            value=all(bool(res[int(s)]) for s in built.initial_states),
+            exact=None,
+            lower=None,
+            upper=None,
+            kind="exact" if exact else "numeric",
+            **base,
+        )
     init = single_init(built)
     if exact:
         text, value = _exact_text(res.get_value(init))
@@ -213,7 +265,7 @@ def check_plain(stormpy: Any, built: Any, p: Prepared, prop: Any, *, env: Any, e
     bv = res[init]
     value = float(bv.value)
     if bv.has_lower and bv.has_upper:
-        return PropertyResult(value=value, exact=None, lower=float(bv.lower), upper=float(bv.upper), kind="sound-bounds", **base)
+        return PropertyResult(
+            value=value, exact=None, lower=float(bv.lower), upper=float(bv.upper), kind="sound-bounds", **base
+        )
     return PropertyResult(value=value, exact=None, lower=None, upper=None, kind="numeric", **base)
-
-

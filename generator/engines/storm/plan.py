@@ -26,9 +26,26 @@ from generator.engines.storm import cosafe
 from generator.engines.storm.bounds import bound_problem
 from generator.props.files import NamedProperty, expand_property_text
 from generator.props.prism_ast import Bound
-from generator.props.prism_lang import (Binary, Filter, Func, Ident, Ite, Label, Lit, Node, PathQuant,
-                                        PrismSyntaxError, Query, Temporal, Unary, complemented_query,
-                                        is_temporal, parse_property, strip_parens, to_text)
+from generator.props.prism_lang import (
+    Binary,
+    Filter,
+    Func,
+    Ident,
+    Ite,
+    Label,
+    Lit,
+    Node,
+    PathQuant,
+    PrismSyntaxError,
+    Query,
+    Temporal,
+    Unary,
+    complemented_query,
+    is_temporal,
+    parse_property,
+    strip_parens,
+    to_text,
+)
 from generator.props.results import evaluate_constant_expression
 
 BUILTIN_LABELS = ("init", "deadlock")
@@ -69,8 +86,14 @@ def _children(n: Node) -> list[Node]:
 
 
 class _Planner:
-    def __init__(self, program: Any, model_type: str, constants: Mapping[str, object], reward_names: list[str],
-                 variables: set[str]) -> None:
+    def __init__(
+        self,
+        program: Any,
+        model_type: str,
+        constants: Mapping[str, object],
+        reward_names: list[str],
+        variables: set[str],
+    ) -> None:
         self.program = program
         self.discrete = model_type in ("DTMC", "MDP", "POMDP")
         self.model_type = model_type
@@ -109,8 +132,14 @@ class _Planner:
             for _ in range(k):
                 inner = Temporal("X", None, Unary("()", inner), None)
             return inner
-        if (isinstance(p0, Temporal) and p0.op == "U" and p0.bound is not None and p0.bound.lower is not None
-                and not p0.bound.equal and self.discrete):
+        if (
+            isinstance(p0, Temporal)
+            and p0.op == "U"
+            and p0.bound is not None
+            and p0.bound.lower is not None
+            and not p0.bound.equal
+            and self.discrete
+        ):
             return self._lower_until(p0)
         return p
 
@@ -187,12 +216,28 @@ class _Planner:
             if q.bound is not None:
                 op = "forall"
             else:
-                op = "range" if sf.want_min and sf.want_max else "min" if sf.want_min else "max" if sf.want_max else "state"
+                op = (
+                    "range"
+                    if sf.want_min and sf.want_max
+                    else "min"
+                    if sf.want_min
+                    else "max"
+                    if sf.want_max
+                    else "state"
+                )
             return Filter(op, inner, self.state(sf.expr))
         zero = strip_parens(q.path)
-        if (q.kind == "R" and q.bound is None and q.state_filter is None and isinstance(zero, Temporal)
-                and zero.op == "C" and zero.bound is not None and zero.bound.upper is not None
-                and not zero.bound.upper_strict and self._is_zero(zero.bound.upper)):
+        if (
+            q.kind == "R"
+            and q.bound is None
+            and q.state_filter is None
+            and isinstance(zero, Temporal)
+            and zero.op == "C"
+            and zero.bound is not None
+            and zero.bound.upper is not None
+            and not zero.bound.upper_strict
+            and self._is_zero(zero.bound.upper)
+        ):
             return Lit(0, "0")  # R[C<=0] is 0 (PRISM); Storm rejects the bound 0 on CTMCs
         if cosafe.is_cosafe_reward(q):  # R=? [ LTL ]: a DFA product (cosafe.py)
             atoms: dict[str, int] = {}
@@ -247,7 +292,11 @@ class _Planner:
             return Func("__storm__", (n0,))
         if isinstance(n0, (Lit, Ident)):
             return n0
-        if not _has_query(n0) and isinstance(n0, Binary) and n0.op in ("&", "|", "=>", "<=>", "=", "!=", "<", "<=", ">", ">="):
+        if (
+            not _has_query(n0)
+            and isinstance(n0, Binary)
+            and n0.op in ("&", "|", "=>", "<=>", "=", "!=", "<", "<=", ">", ">=")
+        ):
             self.leaves.append(to_text(n0))  # Boolean state formula: Storm evaluates it
             return Func("__storm__", (n0,))
         if isinstance(n0, Unary):
@@ -268,8 +317,12 @@ class _Planner:
             raise _Unsupported(f"CTL path formula {to_text(p)} (only X, F, G, U, W, R over state formulas)")
         if p0.bound is not None:  # as PRISM: "Model checking of bounded CTL operators is not supported"
             raise _Unsupported(f"bounded CTL operators ({to_text(p)}), as in PRISM")
-        return Temporal(p0.op, self.state(p0.left) if p0.left is not None else None,
-                        self.state(p0.right) if p0.right is not None else None, None)
+        return Temporal(
+            p0.op,
+            self.state(p0.left) if p0.left is not None else None,
+            self.state(p0.right) if p0.right is not None else None,
+            None,
+        )
 
 
 class _Unsupported(Exception):
@@ -297,8 +350,11 @@ def _reference_problem(node: Node, program: Any, prop: NamedProperty) -> str | N
                 if isinstance(n.reward, str) and not program.has_reward_model(n.reward):
                     known = ", ".join(f'"{r.name}"' for r in program.reward_models) or "none"
                     return f'unknown reward structure "{n.reward}" (the model has {known})'
-            stack += [n.path] + ([n.bound] if n.bound is not None else []) + (
-                [n.state_filter.expr] if n.state_filter is not None else [])
+            stack += (
+                [n.path]
+                + ([n.bound] if n.bound is not None else [])
+                + ([n.state_filter.expr] if n.state_filter is not None else [])
+            )
         elif isinstance(n, Label):
             if n.name not in BUILTIN_LABELS and not program.has_label(n.name):
                 known = ", ".join(f'"{lab.name}"' for lab in program.labels) or "none"
@@ -314,8 +370,14 @@ def _reference_problem(node: Node, program: Any, prop: NamedProperty) -> str | N
 
 def _zero_cumulative(q: Query) -> bool:
     p = strip_parens(q.path)
-    return (q.kind == "R" and isinstance(p, Temporal) and p.op == "C" and p.bound is not None
-            and isinstance(strip_parens(p.bound.upper), Lit) and strip_parens(p.bound.upper).value == 0)
+    return (
+        q.kind == "R"
+        and isinstance(p, Temporal)
+        and p.op == "C"
+        and p.bound is not None
+        and isinstance(strip_parens(p.bound.upper), Lit)
+        and strip_parens(p.bound.upper).value == 0
+    )
 
 
 def _map_tree(n: Node, fn: Any) -> Node:
@@ -331,12 +393,19 @@ def _map_tree(n: Node, fn: Any) -> Node:
             return n
         n = Func(n.name, tuple(_map_tree(a, fn) for a in n.args))
     elif isinstance(n, Temporal):
-        n = Temporal(n.op, _map_tree(n.left, fn) if n.left is not None else None,
-                     _map_tree(n.right, fn) if n.right is not None else None, n.bound)
+        n = Temporal(
+            n.op,
+            _map_tree(n.left, fn) if n.left is not None else None,
+            _map_tree(n.right, fn) if n.right is not None else None,
+            n.bound,
+        )
     elif isinstance(n, Query):
         sf = n.state_filter
-        n = replace(n, path=_map_tree(n.path, fn),
-                    state_filter=replace(sf, expr=_map_tree(sf.expr, fn)) if sf is not None else None)
+        n = replace(
+            n,
+            path=_map_tree(n.path, fn),
+            state_filter=replace(sf, expr=_map_tree(sf.expr, fn)) if sf is not None else None,
+        )
     elif isinstance(n, Filter):
         n = Filter(n.op, _map_tree(n.expr, fn), _map_tree(n.states, fn) if n.states is not None else None)
     elif isinstance(n, PathQuant):
@@ -352,19 +421,31 @@ def _prism_direction(n: Node) -> Node:
     return n
 
 
-def prepare(prop: NamedProperty, program: Any, constants: Mapping[str, object], *, model_type: str,
-            model_constants: Mapping[str, object], variables: set[str]) -> Prepared:
+def prepare(
+    prop: NamedProperty,
+    program: Any,
+    constants: Mapping[str, object],
+    *,
+    model_type: str,
+    model_constants: Mapping[str, object],
+    variables: set[str],
+) -> Prepared:
     """Plan one property (never raises: problems are the property's ``error``)."""
     missing = [d.name for d in prop.undefined_constants() if d.name not in constants]
     if missing:
-        return Prepared(prop, prop.text, error=f"undefined property constant {', '.join(missing)}: give it with --const {missing[0]}=<value>")
+        return Prepared(
+            prop,
+            prop.text,
+            error=f"undefined property constant {', '.join(missing)}: give it with --const {missing[0]}=<value>",
+        )
     text = expand_property_text(prop, constants=constants)
     try:
         tree = parse_property(text)
     except PrismSyntaxError as exc:  # Storm's grammar is more lenient in places (LTL inside parentheses)
         return Prepared(prop, text, direct=text, syntax_error=f"parse error at column {exc.column + 1}: {exc}")
-    problem = _reference_problem(tree, program, prop) or bound_problem(tree, {**model_constants, **constants},
-                                                                   discrete=model_type in ("DTMC", "MDP", "POMDP"))
+    problem = _reference_problem(tree, program, prop) or bound_problem(
+        tree, {**model_constants, **constants}, discrete=model_type in ("DTMC", "MDP", "POMDP")
+    )
     if problem:
         return Prepared(prop, text, error=problem)
     if model_type in ("MDP", "POMDP", "MA"):
@@ -377,8 +458,12 @@ def prepare(prop: NamedProperty, program: Any, constants: Mapping[str, object], 
     try:
         if isinstance(top, Func) and top.name == "multi":
             return Prepared(prop, text, direct=text)
-        if (isinstance(top, Query) and not cosafe.is_cosafe_reward(top) and not _zero_cumulative(top)
-                and planner.native_query(planner.rewrite_reward(top))):
+        if (
+            isinstance(top, Query)
+            and not cosafe.is_cosafe_reward(top)
+            and not _zero_cumulative(top)
+            and planner.native_query(planner.rewrite_reward(top))
+        ):
             rewritten = planner.rewrite_reward(top)
             return Prepared(prop, text, direct=text if rewritten is top else to_text(rewritten))
         planned = planner.state(top)
@@ -390,5 +475,6 @@ def prepare(prop: NamedProperty, program: Any, constants: Mapping[str, object], 
         return Prepared(prop, text, error=f"{UNSUPPORTED}{exc}")
     if isinstance(planned, Query):  # a rewritten query that is one Storm query again
         return Prepared(prop, text, direct=to_text(planned))
-    return Prepared(prop, text, tree=planned, leaves=tuple(dict.fromkeys(planner.leaves)),
-                    needs_valuations=planner.valuations)
+    return Prepared(
+        prop, text, tree=planned, leaves=tuple(dict.fromkeys(planner.leaves)), needs_valuations=planner.valuations
+    )

@@ -2,8 +2,18 @@
 
 from __future__ import annotations
 
-__all__ = ["ConstantInfo", "constant_values", "instantiate", "load_program", "model_kind", "program_constants",
-           "property_error", "storm_error_text", "stormpy_module", "undefined_constants"]
+__all__ = [
+    "ConstantInfo",
+    "constant_values",
+    "instantiate",
+    "load_program",
+    "model_kind",
+    "program_constants",
+    "property_error",
+    "storm_error_text",
+    "stormpy_module",
+    "undefined_constants",
+]
 
 import re
 import tempfile
@@ -19,8 +29,9 @@ from generator.props.constants import format_binding
 from generator.props.files import NamedProperty
 from generator.render.normalise import ModelTextError, normalise_model_text
 
+
 def stormpy_module() -> Any:
-    try:   # stormpy loads on first use: heavy, kept off hrc's start-up
+    try:  # stormpy loads on first use: heavy, kept off hrc's start-up
         import stormpy
         import stormpy.logic  # noqa: F401
         import stormpy.pomdp  # noqa: F401
@@ -47,10 +58,12 @@ def property_error(exc: BaseException) -> str:
 
 
 # words of PRISM's model language that are not identifiers a model declares
-_KEYWORDS = frozenset("""A bool clock const ctmc ctmdp double dtmc E endinit endinvariant endmodule
+_KEYWORDS = frozenset(
+    """A bool clock const ctmc ctmdp double dtmc E endinit endinvariant endmodule
     endobservables endrewards endsystem false formula filter func global init invariant int label
     max mdp min module nondeterministic observable observables pomdp popta probabilistic prob pta
-    rate rewards stochastic system true floor ceil round pow mod log multi""".split())
+    rate rewards stochastic system true floor ceil round pow mod log multi""".split()
+)
 
 
 def _declared(model_text: str) -> set[str]:
@@ -72,14 +85,14 @@ def undeclared_identifier(model_text: str, line: int, column: int) -> tuple[str,
         return None
     row, col = line, max(1, column)
     while row <= len(lines):
-        rest = lines[row - 1][col - 1:]
+        rest = lines[row - 1][col - 1 :]
         if rest.strip():
             col += len(rest) - len(rest.lstrip())
             break
         row, col = row + 1, 1
     else:
         return None
-    m = re.match(r"[A-Za-z_]\w*", lines[row - 1][col - 1:])
+    m = re.match(r"[A-Za-z_]\w*", lines[row - 1][col - 1 :])
     if m is None or m.group(0) in _KEYWORDS or m.group(0) in _declared(model_text):
         return None
     return m.group(0), row, col
@@ -90,9 +103,8 @@ def _model_error(path: Path, exc: BaseException, model_text: str = "") -> Engine
     m = re.search(r"Parsing error at (\d+):(\d+):\s*(.*)", text)
     if m:
         word = undeclared_identifier(model_text, int(m.group(1)), int(m.group(2)))
-        if word is not None:                 # PRISM's words for it, whatever the engine
-            return InvalidModel(f'{path}: Undeclared identifier ("{word[0]}", line {word[1]}, '
-                                f'column {word[2]})')
+        if word is not None:  # PRISM's words for it, whatever the engine
+            return InvalidModel(f'{path}: Undeclared identifier ("{word[0]}", line {word[1]}, column {word[2]})')
         detail = " ".join(m.group(3).split()).removesuffix(", here:").removesuffix("here:").rstrip(", ")
         return EngineError(f"{path}:{m.group(1)}:{m.group(2)}: {detail} (Storm parse error)")
     if "FileIoException" in text or "Could not open file" in text:
@@ -186,7 +198,11 @@ def _property_constant_names(properties: Sequence[NamedProperty]) -> set[str]:
 
 
 def instantiate(
-    program: Any, *, constants: Mapping[str, object], path: Path, properties: Sequence[NamedProperty] = (),
+    program: Any,
+    *,
+    constants: Mapping[str, object],
+    path: Path,
+    properties: Sequence[NamedProperty] = (),
     leave_open: Sequence[str] = (),
 ) -> Any:
     """Define the model's undefined constants; names that are neither model nor property
@@ -198,7 +214,9 @@ def instantiate(
     for name, value in constants.items():
         if name in infos:
             if infos[name].defined:
-                raise EngineError(f"{path}: constant {name} is already defined in the model; only undefined constants can be set")
+                raise EngineError(
+                    f"{path}: constant {name} is already defined in the model; only undefined constants can be set"
+                )
             model_values[name] = _storm_constant(stormpy, name, infos[name].type, value, path)
         elif name not in prop_consts:
             known = ", ".join(c.name for c in infos.values() if not c.defined) or "none"
@@ -207,19 +225,21 @@ def instantiate(
     if missing:
         names = ", ".join(f"{c.name} ({c.type})" for c in missing)
         example = ",".join(f"{c.name}={'true' if c.type == 'bool' else '1'}" for c in missing)
-        raise EngineError(f"{path}: undefined constant{'s' if len(missing) > 1 else ''} {names}: give values with --const {example}")
+        raise EngineError(
+            f"{path}: undefined constant{'s' if len(missing) > 1 else ''} {names}: give values with --const {example}"
+        )
     if not model_values:
         return program
     try:
         prog, _ = stormpy.instantiate_constants(program, model_values)
     except Exception as exc:
-        raise EngineError(f"{path}: cannot set constants {format_binding(constants)}: {storm_error_text(exc)}") from None
+        raise EngineError(
+            f"{path}: cannot set constants {format_binding(constants)}: {storm_error_text(exc)}"
+        ) from None
     return prog
 
 
 # --- property preparation -------------------------------------------------------------
-
-
 
 
 def constant_values(program: Any) -> dict[str, object]:
@@ -236,13 +256,16 @@ def constant_values(program: Any) -> dict[str, object]:
             elif kind == "int":
                 out[c.name] = int(expr.evaluate_as_int())
             else:
-                out[c.name] = Fraction(str(expr.evaluate_as_rational())) if hasattr(expr, "evaluate_as_rational") \
+                out[c.name] = (
+                    Fraction(str(expr.evaluate_as_rational()))
+                    if hasattr(expr, "evaluate_as_rational")
                     else Fraction(repr(expr.evaluate_as_double()))
+                )
         except Exception:  # noqa: BLE001 - a constant Storm cannot evaluate here is simply not offered
             continue
     return out
 
 
 def model_kind(program: Any) -> str:
-    """"DTMC", "CTMC", "MDP", "POMDP", ... from a PrismProgram."""
+    """ "DTMC", "CTMC", "MDP", "POMDP", ... from a PrismProgram."""
     return str(program.model_type).split(".")[-1]

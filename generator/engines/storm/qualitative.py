@@ -40,8 +40,12 @@ _COMPARISONS = {"GEQ": ">=", "GREATER": ">", "LEQ": "<=", "LESS": "<"}
 _TRIVIAL = {(">=", 0): True, ("<=", 1): True, ("<", 0): False, (">", 1): False}
 """Bounds that every probability meets (or none does)."""
 
-_QUALITATIVE = {(">=", 1): ("one", True), ("<", 1): ("one", False),
-                (">", 0): ("positive", True), ("<=", 0): ("positive", False)}
+_QUALITATIVE = {
+    (">=", 1): ("one", True),
+    ("<", 1): ("one", False),
+    (">", 0): ("positive", True),
+    ("<=", 0): ("positive", False),
+}
 """Bound -> (the graph question, whether the bound holds when its answer is yes)."""
 
 _STEP_BOUNDS = re.compile(r"^U(?:\[(\d+), (\d+)\]|(<=|<)(\d+))$")
@@ -52,8 +56,11 @@ def qualitative_bound(prop: Any) -> tuple[str, Fraction] | None:
     f = prop.get_raw_formula()
     if not f.is_probability_operator_formula or not f.has_bound:
         return None
-    threshold = Fraction(str(f.threshold_expr.evaluate_as_rational())) if hasattr(f, "threshold_expr") \
+    threshold = (
+        Fraction(str(f.threshold_expr.evaluate_as_rational()))
+        if hasattr(f, "threshold_expr")
         else Fraction(repr(float(f.threshold)))
+    )
     cmp = _COMPARISONS.get(str(f.comparison_type).split(".")[-1])
     if cmp is None or threshold not in (0, 1):
         return None
@@ -67,9 +74,18 @@ def decide(stormpy: Any, built: Any, p: Prepared, prop: Any) -> PropertyResult |
     if decided is None:
         return None
     states, how = decided
-    return PropertyResult(name=p.prop.name, text=p.prop.text, error=None, seconds=0.0, exact=None,
-                          lower=None, upper=None, kind="exact", note=how,
-                          value=all(bool(states[int(s)]) for s in built.initial_states))
+    return PropertyResult(
+        name=p.prop.name,
+        text=p.prop.text,
+        error=None,
+        seconds=0.0,
+        exact=None,
+        lower=None,
+        upper=None,
+        kind="exact",
+        note=how,
+        value=all(bool(states[int(s)]) for s in built.initial_states),
+    )
 
 
 def satisfying_states(stormpy: Any, built: Any, prop: Any) -> tuple[np.ndarray, str] | None:
@@ -80,18 +96,20 @@ def satisfying_states(stormpy: Any, built: Any, prop: Any) -> tuple[np.ndarray, 
         return None
     cmp, threshold = bound
     if (cmp, int(threshold)) in _TRIVIAL:
-        return (np.full(built.nr_states, _TRIVIAL[(cmp, int(threshold))]),
-                f"P{cmp}{threshold} holds for every probability or for none: decided without "
-                "computing the value")
+        return (
+            np.full(built.nr_states, _TRIVIAL[(cmp, int(threshold))]),
+            f"P{cmp}{threshold} holds for every probability or for none: decided without computing the value",
+        )
     question, holds_if_yes = _QUALITATIVE[(cmp, int(threshold))]
     answers = _graph_answer(stormpy, built, prop.get_raw_formula(), question)
     if answers is None:
         return None
     states, how = answers
     what = "probability 1" if question == "one" else "positive probability"
-    return (states if holds_if_yes else ~states,
-            f"bound {cmp} {threshold} decided by graph analysis ({what}: {how}), no "
-            "floating-point comparison")
+    return (
+        states if holds_if_yes else ~states,
+        f"bound {cmp} {threshold} decided by graph analysis ({what}: {how}), no floating-point comparison",
+    )
 
 
 def _graph_answer(stormpy: Any, built: Any, f: Any, question: str) -> tuple[np.ndarray, str] | None:
@@ -123,17 +141,16 @@ def _graph_answer(stormpy: Any, built: Any, f: Any, question: str) -> tuple[np.n
         prob01, how = stormpy.developer.perform_prob01, "Storm's prob0/prob1 states"
     else:
         return None
-    if hi is None:                           # unbounded phi U psi
+    if hi is None:  # unbounded phi U psi
         prob0, prob1 = prob01(built, _bitvector(stormpy, phi), _bitvector(stormpy, psi))
-        states = _array(prob1, built.nr_states) if question == "one" \
-            else ~_array(prob0, built.nr_states)
+        states = _array(prob1, built.nr_states) if question == "one" else ~_array(prob0, built.nr_states)
         return states, how
     graph = _graph(built)
     step = _every_successor if question == "one" else _some_successor
-    target = psi.copy()                      # phi U[lo,hi] psi: the last hi - lo steps first
+    target = psi.copy()  # phi U[lo,hi] psi: the last hi - lo steps first
     for _ in range(hi - lo):
         target = psi | (phi & step(graph, target))
-    for _ in range(lo):                      # then lo steps on which phi must hold
+    for _ in range(lo):  # then lo steps on which phi must hold
         target = phi & step(graph, target)
     return target, f"step-bounded induction over steps {lo}..{hi}"
 
@@ -145,7 +162,7 @@ def _steps(path: Any) -> tuple[int, int] | None:
     text, left, right = str(path), str(path.left_subformula), str(path.right_subformula)
     if not (text.startswith(left) and text.endswith(right)):
         return None
-    m = _STEP_BOUNDS.match(text[len(left):len(text) - len(right)].strip())
+    m = _STEP_BOUNDS.match(text[len(left) : len(text) - len(right)].strip())
     if m is None:
         return None
     if m.group(1) is not None:
@@ -182,7 +199,7 @@ def _graph(built: Any) -> sparse.csr_matrix:
     rows, cols = [], []
     for s in range(built.nr_states):
         for e in m.get_row(s):
-            v = e.value() if callable(e.value) else e.value   # a method on float models, a Rational on exact ones
+            v = e.value() if callable(e.value) else e.value  # a method on float models, a Rational on exact ones
             if v != 0:
                 rows.append(s)
                 cols.append(e.column)

@@ -15,8 +15,15 @@ from generator.engines.base import UNSUPPORTED, CheckRun, PropertyResult, error_
 from generator.engines.storm.plain import single_init, to_float, with_seconds
 from generator.engines.storm import deadlocks
 from generator.engines.storm.plan import prepare
-from generator.engines.storm.program import (constant_values, instantiate, load_program, model_kind, property_error,
-                                             storm_error_text, stormpy_module)
+from generator.engines.storm.program import (
+    constant_values,
+    instantiate,
+    load_program,
+    model_kind,
+    property_error,
+    storm_error_text,
+    stormpy_module,
+)
 from generator.errors import EngineError
 from generator.props.files import NamedProperty, storm_message_location
 
@@ -46,13 +53,15 @@ def _float_result(prop: NamedProperty, res: Any, state: int) -> PropertyResult:
     base = {"name": prop.name, "text": prop.text, "error": None, "seconds": 0.0}
     bv = res[state]
     if getattr(bv, "has_lower", False) and bv.has_upper:
-        return PropertyResult(value=float(bv.value), exact=None, lower=float(bv.lower), upper=float(bv.upper),
-                              kind="sound-bounds", **base)
+        return PropertyResult(
+            value=float(bv.value), exact=None, lower=float(bv.lower), upper=float(bv.upper), kind="sound-bounds", **base
+        )
     return PropertyResult(value=float(res.get_value(state)), exact=None, lower=None, upper=None, kind="numeric", **base)
 
 
-def _build_for(stormpy: Any, model: Path, constants: Mapping[str, object],
-               properties: Sequence[NamedProperty]) -> tuple[Any, dict[str, Any], dict[str, str], float]:
+def _build_for(
+    stormpy: Any, model: Path, constants: Mapping[str, object], properties: Sequence[NamedProperty]
+) -> tuple[Any, dict[str, Any], dict[str, str], float]:
     """(model built for ``properties``, parsed formulas by name, errors by name, build seconds);
     only properties that are one Storm query are taken."""
     prog = instantiate(load_program(model), constants=constants, path=model, properties=properties)
@@ -82,8 +91,14 @@ def _build_for(stormpy: Any, model: Path, constants: Mapping[str, object],
     return built, parsed, errors, time.perf_counter() - t0
 
 
-def check_under_scheduler(engine: Any, *, model: Path, constants: Mapping[str, object], optimise: NamedProperty,
-                          evaluate: Sequence[NamedProperty] = ()) -> CheckRun:
+def check_under_scheduler(
+    engine: Any,
+    *,
+    model: Path,
+    constants: Mapping[str, object],
+    optimise: NamedProperty,
+    evaluate: Sequence[NamedProperty] = (),
+) -> CheckRun:
     """See :meth:`StormEngine.check_under_scheduler`."""
     stormpy = stormpy_module()
     model = Path(model)
@@ -106,20 +121,30 @@ def check_under_scheduler(engine: Any, *, model: Path, constants: Mapping[str, o
                 one = error_result(prop, errors[prop.name])
             else:
                 r = stormpy.model_checking(dtmc, parsed[prop.name], only_initial_states=True, environment=env)
-                one = replace(_float_result(prop, r, single_init(dtmc)), note=f"under the optimal scheduler of {optimise.name}")
+                one = replace(
+                    _float_result(prop, r, single_init(dtmc)), note=f"under the optimal scheduler of {optimise.name}"
+                )
         except Exception as exc:  # one failing property must not lose the others
             one = error_result(prop, property_error(exc))
         results.append(with_seconds(one, time.perf_counter() - start))
     return CheckRun(
-        engine=engine.name, engine_version=engine.version(), constants=dict(constants),
-        states=int(built.nr_states), transitions=int(built.nr_transitions), choices=int(built.nr_choices),
-        observations=None, build_seconds=build_seconds, results=tuple(results),
-        model_type=str(built.model_type).split(".")[-1], notes=(),
+        engine=engine.name,
+        engine_version=engine.version(),
+        constants=dict(constants),
+        states=int(built.nr_states),
+        transitions=int(built.nr_transitions),
+        choices=int(built.nr_choices),
+        observations=None,
+        build_seconds=build_seconds,
+        results=tuple(results),
+        model_type=str(built.model_type).split(".")[-1],
+        notes=(),
     )
 
 
-def pomdp_bound(engine: Any, *, model: Path, constants: Mapping[str, object], prop: NamedProperty,
-                method: str) -> PomdpBound:
+def pomdp_bound(
+    engine: Any, *, model: Path, constants: Mapping[str, object], prop: NamedProperty, method: str
+) -> PomdpBound:
     """See :meth:`StormEngine.pomdp_bound`."""
     stormpy = stormpy_module()
     model = Path(model)
@@ -140,8 +165,11 @@ def pomdp_bound(engine: Any, *, model: Path, constants: Mapping[str, object], pr
         canonic = stormpy.pomdp.make_canonic(built)
         if method == "unfolding":
             r = stormpy.pomdp.verify_with_belief_unfolding(
-                canonic, parsed, max_exploration_size=engine.pomdp_max_beliefs,
-                max_exploration_time=engine.pomdp_max_seconds)
+                canonic,
+                parsed,
+                max_exploration_size=engine.pomdp_max_beliefs,
+                max_exploration_time=engine.pomdp_max_seconds,
+            )
             setting = f"unfolding, <= {engine.pomdp_max_beliefs} beliefs / {engine.pomdp_max_seconds} s"
         else:
             r = stormpy.pomdp.verify_with_belief_discretization(canonic, parsed, resolution=engine.pomdp_resolution)
@@ -150,8 +178,16 @@ def pomdp_bound(engine: Any, *, model: Path, constants: Mapping[str, object], pr
         raise EngineError(f"{model}: {prop.name}: {property_error(exc)}") from None
     st = r.statistics
     return PomdpBound(
-        method=method, value=to_float(r.value), bound="lower" if (method == "unfolding") == maximise else "upper",
-        completed=bool(r.completed_exploration), explored_beliefs=int(st.explored_beliefs),
-        discovered_beliefs=int(st.discovered_beliefs), belief_mdp_states=int(st.belief_mdp_states),
-        states=int(canonic.nr_states), observations=int(canonic.nr_observations),
-        build_seconds=build_seconds, seconds=time.perf_counter() - start, setting=setting)
+        method=method,
+        value=to_float(r.value),
+        bound="lower" if (method == "unfolding") == maximise else "upper",
+        completed=bool(r.completed_exploration),
+        explored_beliefs=int(st.explored_beliefs),
+        discovered_beliefs=int(st.discovered_beliefs),
+        belief_mdp_states=int(st.belief_mdp_states),
+        states=int(canonic.nr_states),
+        observations=int(canonic.nr_observations),
+        build_seconds=build_seconds,
+        seconds=time.perf_counter() - start,
+        setting=setting,
+    )

@@ -20,8 +20,16 @@ record in a sweep.
 
 from __future__ import annotations
 
-__all__ = ["CommandCheck", "GRID_LIMIT", "InvalidModel", "ROW_LIMIT", "SUM_TOLERANCE", "check_built_model",
-           "check_commands", "command_positions"]
+__all__ = [
+    "CommandCheck",
+    "GRID_LIMIT",
+    "InvalidModel",
+    "ROW_LIMIT",
+    "SUM_TOLERANCE",
+    "check_built_model",
+    "check_commands",
+    "command_positions",
+]
 
 import re
 from dataclasses import dataclass
@@ -39,7 +47,8 @@ GRID_LIMIT = 2_000_000
 ROW_LIMIT = 200_000
 
 
-InvalidModel = errors.InvalidModel   # (defined in errors.py: the PRISM engine raises it too)
+InvalidModel = errors.InvalidModel  # (defined in errors.py: the PRISM engine raises it too)
+
 
 @dataclass(frozen=True)
 class CommandCheck:
@@ -59,7 +68,7 @@ def command_positions(text: str) -> dict[str, list[tuple[int, int]]]:
     for m in re.finditer(r"\bmodule\s+([A-Za-z_][A-Za-z0-9_]*)(.*?)\bendmodule\b", masked, re.S):
         body_start = m.start(2)
         positions = []
-        for c in re.finditer(r"(?:^|;)\s*(\[)", masked[body_start:m.end(2)]):
+        for c in re.finditer(r"(?:^|;)\s*(\[)", masked[body_start : m.end(2)]):
             pos = body_start + c.start(1)
             line = masked.count("\n", 0, pos) + 1
             col = pos - (masked.rfind("\n", 0, pos) + 1) + 1
@@ -81,8 +90,10 @@ def _where(path: Path, module: str, index: int) -> str:
 
 def _message(path: Path, module: str, index: int, total: float) -> str:
     side = "more" if total > 1 else "less"
-    return (f'{_where(path, module, index)}: Probabilities in command {index + 1} of module "{module}" sum to {side} '
-            f"than one (e.g. {total:.12g}) for some states, which PRISM rejects")
+    return (
+        f'{_where(path, module, index)}: Probabilities in command {index + 1} of module "{module}" sum to {side} '
+        f"than one (e.g. {total:.12g}) for some states, which PRISM rejects"
+    )
 
 
 # --- numpy evaluation of Storm expressions ------------------------------------------------------
@@ -108,9 +119,20 @@ def _np_eval(node: Node, env: dict[str, Any]) -> Any:
         return out
     if isinstance(node, Binary):
         a, b = _np_eval(node.left, env), _np_eval(node.right, env)
-        ops = {"+": np.add, "-": np.subtract, "*": np.multiply, "/": np.divide, "&": np.logical_and,
-               "|": np.logical_or, "=": np.equal, "!=": np.not_equal, "<": np.less, "<=": np.less_equal,
-               ">": np.greater, ">=": np.greater_equal}
+        ops = {
+            "+": np.add,
+            "-": np.subtract,
+            "*": np.multiply,
+            "/": np.divide,
+            "&": np.logical_and,
+            "|": np.logical_or,
+            "=": np.equal,
+            "!=": np.not_equal,
+            "<": np.less,
+            "<=": np.less_equal,
+            ">": np.greater,
+            ">=": np.greater_equal,
+        }
         if node.op == "=>":
             return np.logical_or(np.logical_not(a), b)
         if node.op == "<=>":
@@ -164,7 +186,9 @@ def check_commands(prog: Any, path: Path) -> CommandCheck:
         return CommandCheck()
     flat = prog.substitute_constants()
     domains: dict[str, list[int]] | None = None
-    bool_names = {v.name for v in list(flat.global_boolean_variables) + [v for m in flat.modules for v in m.boolean_variables]}
+    bool_names = {
+        v.name for v in list(flat.global_boolean_variables) + [v for m in flat.modules for v in m.boolean_variables]
+    }
     unchecked: list[tuple[str, int]] = []
     for module in flat.modules:
         for index, command in enumerate(module.commands):
@@ -174,8 +198,10 @@ def check_commands(prog: Any, path: Path) -> CommandCheck:
                 if kind == "CTMC":
                     for term in terms:
                         if term < 0:
-                            raise InvalidModel(f"{_where(path, module.name, index)}: negative rate {float(term):g} in "
-                                               f'command {index + 1} of module "{module.name}"; CTMC rates must be positive')
+                            raise InvalidModel(
+                                f"{_where(path, module.name, index)}: negative rate {float(term):g} in "
+                                f'command {index + 1} of module "{module.name}"; CTMC rates must be positive'
+                            )
                 elif abs(float(sum(terms)) - 1.0) > SUM_TOLERANCE:
                     raise InvalidModel(_message(path, module.name, index, float(sum(terms))))
                 continue
@@ -199,8 +225,10 @@ def check_built_model(built: Any, path: Path, found: CommandCheck) -> tuple[str,
     kind = str(built.model_type).split(".")[-1]
     m = built.transition_matrix
     if int(built.nr_transitions) > ROW_LIMIT:
-        return (f"probability sums of {len(found.unchecked)} variable-dependent command(s) not "
-                f"checked: the model has {int(built.nr_transitions)} transitions (row check limit {ROW_LIMIT})",)
+        return (
+            f"probability sums of {len(found.unchecked)} variable-dependent command(s) not "
+            f"checked: the model has {int(built.nr_transitions)} transitions (row check limit {ROW_LIMIT})",
+        )
     for r in range(m.nr_rows):
         values = [float(e.value) for e in m.get_row(r)]
         if kind == "CTMC":
@@ -210,6 +238,8 @@ def check_built_model(built: Any, path: Path, found: CommandCheck) -> tuple[str,
         total = sum(values)
         if abs(total - 1.0) > SUM_TOLERANCE:
             side = "more" if total > 1 else "less"
-            raise InvalidModel(f"{path}: probabilities sum to {side} than one (e.g. {total:.12g}) in row {r} of the "
-                               "built model, which PRISM rejects")
+            raise InvalidModel(
+                f"{path}: probabilities sum to {side} than one (e.g. {total:.12g}) in row {r} of the "
+                "built model, which PRISM rejects"
+            )
     return ()

@@ -20,24 +20,80 @@ paper's order (0.9 -> 0.1).
 
 from __future__ import annotations
 
-from generator.pipeline.figures.common import (DEFAULT_FATIGUE_PATTERN, METRICS, ROBOT_STYLES,
-                                               STRATEGY_COLOURS, TASK_COLOURS, TASK_NAMES)
-from generator.pipeline.figures.model import (build_fig6, build_fig7, build_fig8, expand_pattern,
-                                              fatigue_series, fig6_fatigue, fig7_trust_matrices,
-                                              fig8_intervention, intervention_series,
-                                              model_figures, trust_series)
-from generator.pipeline.figures.parameter import (PARAMETER_METRICS, build_parameter_figure,
-                                                  parameter_figure, parameter_series)
-from generator.pipeline.figures.results import (build_fig11, build_fig12, build_fig13,
-                                                build_fig14, fig11_trust, fig12_efficiency,
-                                                fig13_fatigue, fig14_accuracy, mix_label,
-                                                pick_robot, result_figures, result_table)
+from generator.pipeline.figures.common import (
+    DEFAULT_FATIGUE_PATTERN,
+    METRICS,
+    ROBOT_STYLES,
+    STRATEGY_COLOURS,
+    TASK_COLOURS,
+    TASK_NAMES,
+)
+from generator.pipeline.figures.model import (
+    build_fig6,
+    build_fig7,
+    build_fig8,
+    expand_pattern,
+    fatigue_series,
+    fig6_fatigue,
+    fig7_trust_matrices,
+    fig8_intervention,
+    intervention_series,
+    model_figures,
+    trust_series,
+)
+from generator.pipeline.figures.parameter import (
+    PARAMETER_METRICS,
+    build_parameter_figure,
+    parameter_figure,
+    parameter_series,
+)
+from generator.pipeline.figures.results import (
+    build_fig11,
+    build_fig12,
+    build_fig13,
+    build_fig14,
+    fig11_trust,
+    fig12_efficiency,
+    fig13_fatigue,
+    fig14_accuracy,
+    mix_label,
+    pick_robot,
+    result_figures,
+    result_table,
+)
 
-__all__ = ["fig6_fatigue", "fig7_trust_matrices", "fig8_intervention", "model_figures",
-           "fig11_trust", "fig12_efficiency", "fig13_fatigue", "fig14_accuracy",
-           "result_figures", "fatigue_series", "trust_series", "intervention_series",
-           "result_table", "pick_robot", "mix_label", "expand_pattern",
-           "build_fig6", "build_fig7", "build_fig8", "build_fig11", "build_fig12",
-           "build_fig13", "build_fig14", "METRICS", "DEFAULT_FATIGUE_PATTERN", "ROBOT_STYLES",
-           "STRATEGY_COLOURS", "TASK_COLOURS", "TASK_NAMES", "parameter_series",
-           "build_parameter_figure", "parameter_figure", "PARAMETER_METRICS"]
+__all__ = [
+    "fig6_fatigue",
+    "fig7_trust_matrices",
+    "fig8_intervention",
+    "model_figures",
+    "fig11_trust",
+    "fig12_efficiency",
+    "fig13_fatigue",
+    "fig14_accuracy",
+    "result_figures",
+    "fatigue_series",
+    "trust_series",
+    "intervention_series",
+    "result_table",
+    "pick_robot",
+    "mix_label",
+    "expand_pattern",
+    "build_fig6",
+    "build_fig7",
+    "build_fig8",
+    "build_fig11",
+    "build_fig12",
+    "build_fig13",
+    "build_fig14",
+    "METRICS",
+    "DEFAULT_FATIGUE_PATTERN",
+    "ROBOT_STYLES",
+    "STRATEGY_COLOURS",
+    "TASK_COLOURS",
+    "TASK_NAMES",
+    "parameter_series",
+    "build_parameter_figure",
+    "parameter_figure",
+    "PARAMETER_METRICS",
+]

@@ -6,18 +6,31 @@ from matplotlib.figure import Figure
 
 from generator.pipeline.plotting import save, style
 
-__all__ = ["DEFAULT_FATIGUE_PATTERN", "KIND_TITLES", "METRICS", "ROBOT_STYLES", "STRATEGY_COLOURS", "TASK_COLOURS",
-           "TASK_NAMES", "new_figure", "save", "style"]
+__all__ = [
+    "DEFAULT_FATIGUE_PATTERN",
+    "KIND_TITLES",
+    "METRICS",
+    "ROBOT_STYLES",
+    "STRATEGY_COLOURS",
+    "TASK_COLOURS",
+    "TASK_NAMES",
+    "new_figure",
+    "save",
+    "style",
+]
 
 DEFAULT_FATIGUE_PATTERN: tuple[tuple[bool, int], ...] = ((True, 40), (False, 30), (True, 30))
 TASK_COLOURS = {"nrm": "tab:blue", "cpx": "tab:red"}
 TASK_NAMES = {"nrm": "normal (nrm)", "cpx": "complex (cpx)"}
-STRATEGY_COLOURS = {"no-trust": "tab:gray", "single-round": "tab:orange",
-                    "multi-round": "tab:green"}
+STRATEGY_COLOURS = {"no-trust": "tab:gray", "single-round": "tab:orange", "multi-round": "tab:green"}
 ROBOT_STYLES = {"high": "-", "low": "--"}
 METRICS: tuple[str, ...] = ("trust_end", "efficiency", "fatigue_end", "accuracy")
-KIND_TITLES = {"unchecked": "executed, unchecked", "check_success": "checked, success",
-                "check_failure": "checked, failure", "quit": "robot quits"}
+KIND_TITLES = {
+    "unchecked": "executed, unchecked",
+    "check_success": "checked, success",
+    "check_failure": "checked, failure",
+    "quit": "robot quits",
+}
 
 
 # --------------------------------------------------------------------------- saving

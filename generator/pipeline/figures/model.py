@@ -2,8 +2,19 @@
 
 from __future__ import annotations
 
-__all__ = ["build_fig6", "build_fig7", "build_fig8", "expand_pattern", "fatigue_series", "fig6_fatigue",
-           "fig7_trust_matrices", "fig8_intervention", "intervention_series", "model_figures", "trust_series"]
+__all__ = [
+    "build_fig6",
+    "build_fig7",
+    "build_fig8",
+    "expand_pattern",
+    "fatigue_series",
+    "fig6_fatigue",
+    "fig7_trust_matrices",
+    "fig8_intervention",
+    "intervention_series",
+    "model_figures",
+    "trust_series",
+]
 
 from pathlib import Path
 from typing import Sequence
@@ -15,8 +26,15 @@ from generator.model import fatigue as fat
 from generator.model.game import build_tables
 from generator.model.human import check_probability
 from generator.model.params import SCENARIO_KINDS, TASKS, TRUST_LEVELS, Params
-from generator.pipeline.figures.common import (DEFAULT_FATIGUE_PATTERN, TASK_COLOURS, TASK_NAMES,
-                                               KIND_TITLES, new_figure, save, style)
+from generator.pipeline.figures.common import (
+    DEFAULT_FATIGUE_PATTERN,
+    TASK_COLOURS,
+    TASK_NAMES,
+    KIND_TITLES,
+    new_figure,
+    save,
+    style,
+)
 
 
 def expand_pattern(spells: Sequence[tuple[bool, int]]) -> list[bool]:
@@ -29,8 +47,7 @@ def expand_pattern(spells: Sequence[tuple[bool, int]]) -> list[bool]:
     return out
 
 
-def fatigue_series(params: Params, pattern: Sequence[bool] | None = None
-                   ) -> dict[str, np.ndarray]:
+def fatigue_series(params: Params, pattern: Sequence[bool] | None = None) -> dict[str, np.ndarray]:
     """The two Fig. 6 series along a work (True) / rest (False) pattern.
 
     ``t``: rounds 0..len(pattern); ``continuous``: the exact curve
@@ -60,11 +77,14 @@ def fatigue_series(params: Params, pattern: Sequence[bool] | None = None
     for work in pat:
         sdist = sdist @ sp.dense("work" if work else "rest")
         spells.append(float(sdist @ vals))
-    return {"t": np.arange(len(pat) + 1, dtype=float), "spells": np.array(spells),
-            "continuous": fat.continuous_curve(f, pat),
-            "chain": chain_level * f.F_max / f.levels,
-            "chain_level": chain_level,
-            "work": np.array(pat, dtype=bool)}
+    return {
+        "t": np.arange(len(pat) + 1, dtype=float),
+        "spells": np.array(spells),
+        "continuous": fat.continuous_curve(f, pat),
+        "chain": chain_level * f.F_max / f.levels,
+        "chain_level": chain_level,
+        "work": np.array(pat, dtype=bool),
+    }
 
 
 def _spells(pattern: np.ndarray) -> list[tuple[bool, int, int]]:
@@ -89,32 +109,40 @@ def build_fig6(params: Params, pattern: Sequence[bool] | None = None) -> Figure:
             if not work:
                 ax.axvspan(a, b, color="0.9", zorder=0, label=rest_label)
                 rest_label = "_nolegend_"
-        ax.plot(s["t"], s["continuous"], color="tab:blue", lw=2,
-                label="continuous model F(t) (eqs. 8-9)")
-        ax.plot(s["t"], s["chain"], color="tab:red", lw=1.5, ls="--",
-                label=f"discretised level chain (fatigue.model=levels): E[level]\u00b7F_max/{f.levels}")
-        ax.plot(s["t"], s["spells"], color="black", lw=1.0, ls=":",
-                label="spell chain (fatigue.model=spells): E[F]")
+        ax.plot(s["t"], s["continuous"], color="tab:blue", lw=2, label="continuous model F(t) (eqs. 8-9)")
+        ax.plot(
+            s["t"],
+            s["chain"],
+            color="tab:red",
+            lw=1.5,
+            ls="--",
+            label=f"discretised level chain (fatigue.model=levels): E[level]\u00b7F_max/{f.levels}",
+        )
+        ax.plot(s["t"], s["spells"], color="black", lw=1.0, ls=":", label="spell chain (fatigue.model=spells): E[F]")
         ax.set_xlim(0, s["t"][-1])
         ax.set_ylim(0, f.F_max * 1.05)
-        ax.set_xlabel("round t (work/rest pattern: " + ", ".join(
-            f"{b - a} {'work' if w else 'rest'}" for w, a, b in _spells(s["work"])) + ")")
+        ax.set_xlabel(
+            "round t (work/rest pattern: "
+            + ", ".join(f"{b - a} {'work' if w else 'rest'}" for w, a, b in _spells(s["work"]))
+            + ")"
+        )
         ax.set_ylabel("fatigue F")
-        ax.set_title(f"Fig. 6: human fatigue (k_work={f.k_work:g}, t_half={f.t_half:g}, "
-                     f"k_rest={f.k_rest:g}, F_max={f.F_max:g})")
+        ax.set_title(
+            f"Fig. 6: human fatigue (k_work={f.k_work:g}, t_half={f.t_half:g}, k_rest={f.k_rest:g}, F_max={f.F_max:g})"
+        )
         ax.grid(alpha=0.3)
         ax.legend(loc="upper right")
         fig.tight_layout()
     return fig
 
 
-def fig6_fatigue(params: Params, out_dir: str | Path,
-                 pattern: Sequence[bool] | None = None) -> list[Path]:
+def fig6_fatigue(params: Params, out_dir: str | Path, pattern: Sequence[bool] | None = None) -> list[Path]:
     """Continuous fatigue curve vs the expected level of the discretised chain."""
     return save(build_fig6(params, pattern), out_dir, "fig6_fatigue")
 
 
 # --------------------------------------------------------------------------- Fig. 7
+
 
 def trust_series(params: Params) -> dict[str, dict[str, np.ndarray]]:
     """Per scenario: ``matrix`` (rows = current trust 1..7, the quantised table) and
@@ -129,8 +157,7 @@ def build_fig7(params: Params) -> Figure:
     lo, hi = TRUST_LEVELS[0], TRUST_LEVELS[-1]
     with style():
         fig = new_figure(figsize=(12.0, 6.4))
-        axes = fig.subplots(len(TASKS), len(SCENARIO_KINDS), sharex=True, sharey=True,
-                            squeeze=False)
+        axes = fig.subplots(len(TASKS), len(SCENARIO_KINDS), sharex=True, sharey=True, squeeze=False)
         image = None
         for i, task in enumerate(TASKS):
             for j, kind in enumerate(SCENARIO_KINDS):
@@ -138,16 +165,23 @@ def build_fig7(params: Params) -> Figure:
                 name = f"{task}_{kind}"
                 s = series[name]
                 # x = initial trust (matrix row), y = next trust (matrix column)
-                image = ax.imshow(s["matrix"].T, origin="lower", cmap="Blues", vmin=0.0,
-                                  vmax=1.0, extent=(lo - 0.5, hi + 0.5, lo - 0.5, hi + 0.5),
-                                  interpolation="nearest")
-                ax.plot(TRUST_LEVELS, s["expected"], color="red", lw=1.8, marker="o", ms=3,
-                        label="expected next trust")
+                image = ax.imshow(
+                    s["matrix"].T,
+                    origin="lower",
+                    cmap="Blues",
+                    vmin=0.0,
+                    vmax=1.0,
+                    extent=(lo - 0.5, hi + 0.5, lo - 0.5, hi + 0.5),
+                    interpolation="nearest",
+                )
+                ax.plot(TRUST_LEVELS, s["expected"], color="red", lw=1.8, marker="o", ms=3, label="expected next trust")
                 ax.plot([lo, hi], [lo, hi], color="0.5", lw=0.6, ls=":", label="h' = h")
                 sc = params.trust.scenarios[name]
-                ax.set_title(f"{task}: {KIND_TITLES.get(kind, kind)}\n"
-                             f"\u03b1={sc.alpha:g}, \u03b2={sc.beta:g}, \u03c3={sc.sigma:g}",
-                             fontsize=8)
+                ax.set_title(
+                    f"{task}: {KIND_TITLES.get(kind, kind)}\n"
+                    f"\u03b1={sc.alpha:g}, \u03b2={sc.beta:g}, \u03c3={sc.sigma:g}",
+                    fontsize=8,
+                )
                 ax.set_xticks(TRUST_LEVELS)
                 ax.set_yticks(TRUST_LEVELS)
                 if i == len(TASKS) - 1:
@@ -155,11 +189,9 @@ def build_fig7(params: Params) -> Figure:
                 if j == 0:
                     ax.set_ylabel("next trust h'")
         axes[0][0].legend(loc="upper left", fontsize=7)
-        fig.suptitle("Fig. 7: trust transition matrices P(h' | h) per scenario "
-                     "(red: expected next trust)")
+        fig.suptitle("Fig. 7: trust transition matrices P(h' | h) per scenario (red: expected next trust)")
         # fixed layout (tight_layout would cost one more full draw of 8 heatmaps)
-        fig.subplots_adjust(left=0.05, right=0.91, bottom=0.08, top=0.87, wspace=0.08,
-                            hspace=0.32)
+        fig.subplots_adjust(left=0.05, right=0.91, bottom=0.08, top=0.87, wspace=0.08, hspace=0.32)
         cax = fig.add_axes((0.925, 0.08, 0.013, 0.79))
         fig.colorbar(image, cax=cax, label="P(h' | h)")
     return fig
@@ -172,6 +204,7 @@ def fig7_trust_matrices(params: Params, out_dir: str | Path) -> list[Path]:
 
 # --------------------------------------------------------------------------- Fig. 8
 
+
 def intervention_series(params: Params, n: int = 601) -> dict[str, dict[str, np.ndarray]]:
     """Per task: continuous ``h``/``p`` = S(c - k h) P0 on [1, 7] (n points; the integer
     levels are on the grid when 6 divides n-1) and the quantised model values
@@ -179,10 +212,15 @@ def intervention_series(params: Params, n: int = 601) -> dict[str, dict[str, np.
     tables = build_tables(params, next(iter(params.robots)))
     h = np.linspace(TRUST_LEVELS[0], TRUST_LEVELS[-1], n)
     levels = np.array(TRUST_LEVELS, dtype=float)
-    return {t: {"h": h, "p": np.asarray(check_probability(params, t, h), dtype=float),
-                "levels": levels,
-                "points": np.array([float(v) for v in tables.check_true[t]])}
-            for t in TASKS}
+    return {
+        t: {
+            "h": h,
+            "p": np.asarray(check_probability(params, t, h), dtype=float),
+            "levels": levels,
+            "points": np.array([float(v) for v in tables.check_true[t]]),
+        }
+        for t in TASKS
+    }
 
 
 def build_fig8(params: Params) -> Figure:
@@ -194,10 +232,23 @@ def build_fig8(params: Params) -> Figure:
         for t in TASKS:
             s = series[t]
             c = TASK_COLOURS.get(t)
-            ax.plot(s["h"], s["p"], color=c, lw=2,
-                    label=f"{TASK_NAMES.get(t, t)}: S({hu.c[t]:g} - {hu.k:g}h)\u00b7{hu.P0[t]:g}")
-            ax.plot(s["levels"], s["points"], ls="none", marker="o", color=c, mfc="white",
-                    mew=1.5, label=f"{t}: model table at h = 1..7")
+            ax.plot(
+                s["h"],
+                s["p"],
+                color=c,
+                lw=2,
+                label=f"{TASK_NAMES.get(t, t)}: S({hu.c[t]:g} - {hu.k:g}h)\u00b7{hu.P0[t]:g}",
+            )
+            ax.plot(
+                s["levels"],
+                s["points"],
+                ls="none",
+                marker="o",
+                color=c,
+                mfc="white",
+                mew=1.5,
+                label=f"{t}: model table at h = 1..7",
+            )
         ax.set_xlim(TRUST_LEVELS[0] - 0.2, TRUST_LEVELS[-1] + 0.2)
         ax.set_ylim(0, 1.02)
         ax.set_xticks(TRUST_LEVELS)
@@ -217,5 +268,4 @@ def fig8_intervention(params: Params, out_dir: str | Path) -> list[Path]:
 
 def model_figures(params: Params, out_dir: str | Path) -> list[Path]:
     """Figs. 6, 7 and 8."""
-    return (fig6_fatigue(params, out_dir) + fig7_trust_matrices(params, out_dir)
-            + fig8_intervention(params, out_dir))
+    return fig6_fatigue(params, out_dir) + fig7_trust_matrices(params, out_dir) + fig8_intervention(params, out_dir)

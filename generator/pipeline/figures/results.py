@@ -2,8 +2,20 @@
 
 from __future__ import annotations
 
-__all__ = ["build_fig11", "build_fig12", "build_fig13", "build_fig14", "fig11_trust", "fig12_efficiency",
-           "fig13_fatigue", "fig14_accuracy", "mix_label", "pick_robot", "result_figures", "result_table"]
+__all__ = [
+    "build_fig11",
+    "build_fig12",
+    "build_fig13",
+    "build_fig14",
+    "fig11_trust",
+    "fig12_efficiency",
+    "fig13_fatigue",
+    "fig14_accuracy",
+    "mix_label",
+    "pick_robot",
+    "result_figures",
+    "result_table",
+]
 
 import math
 from pathlib import Path
@@ -14,8 +26,7 @@ from matplotlib.figure import Figure
 
 from generator.model.params import TRUST_LEVELS
 from generator.model.strategies import MODELS
-from generator.pipeline.figures.common import (ROBOT_STYLES, STRATEGY_COLOURS,
-                                               new_figure, save, style)
+from generator.pipeline.figures.common import ROBOT_STYLES, STRATEGY_COLOURS, new_figure, save, style
 
 
 def mix_label(p: float) -> str:
@@ -25,23 +36,23 @@ def mix_label(p: float) -> str:
 
 def _ordered(values: Sequence[str], preferred: Sequence[str]) -> list[str]:
     present = list(dict.fromkeys(values))
-    return [v for v in preferred if v in present] + sorted(v for v in present
-                                                           if v not in preferred)
+    return [v for v in preferred if v in present] + sorted(v for v in present if v not in preferred)
 
 
 def _check_frame(df, metric: str) -> None:
     missing = [c for c in ("robot", "strategy", "p", metric) if c not in df.columns]
     if missing:
-        raise ValueError(f"result figures: data frame lacks column(s) {missing}; "
-                         f"has {list(df.columns)}")
+        raise ValueError(f"result figures: data frame lacks column(s) {missing}; has {list(df.columns)}")
     if len(df) == 0:
         raise ValueError("result figures: data frame is empty")
     dup = df.duplicated(subset=["robot", "strategy", "p"])
     if dup.any():
         row = df[dup].iloc[0]
-        raise ValueError(f"result figures: several rows for robot={row['robot']!r}, "
-                         f"strategy={row['strategy']!r}, p={row['p']!r}; filter the frame "
-                         f"to one row per (robot, strategy, p)")
+        raise ValueError(
+            f"result figures: several rows for robot={row['robot']!r}, "
+            f"strategy={row['strategy']!r}, p={row['p']!r}; filter the frame "
+            f"to one row per (robot, strategy, p)"
+        )
 
 
 def pick_robot(df) -> str:
@@ -81,14 +92,21 @@ def build_fig11(df) -> Figure:
             mixes, table = result_table(df, "trust_end", robot)
             x = [xpos[m] for m in mixes]
             for strat, vals in table.items():
-                ax.plot(x, vals, ls=ls, marker="o", ms=4, lw=1.6,
-                        color=STRATEGY_COLOURS.get(strat), label=f"{strat}, {robot} robot")
+                ax.plot(
+                    x,
+                    vals,
+                    ls=ls,
+                    marker="o",
+                    ms=4,
+                    lw=1.6,
+                    color=STRATEGY_COLOURS.get(strat),
+                    label=f"{strat}, {robot} robot",
+                )
         ax.set_xticks(range(len(mixes_all)), [mix_label(m) for m in mixes_all])
         ax.set_xlabel("task mix [P(nrm), P(cpx)]")
         ax.set_ylabel("expected final trust")
         ax.set_ylim(TRUST_LEVELS[0] - 0.1, TRUST_LEVELS[-1] + 0.1)
-        ax.set_title("Fig. 11: trust dynamics (solid: high-performance robot, "
-                     "dashed: low-performance)")
+        ax.set_title("Fig. 11: trust dynamics (solid: high-performance robot, dashed: low-performance)")
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7, ncol=len(robots), loc="upper center", bbox_to_anchor=(0.5, -0.14))
         fig.tight_layout()
@@ -100,8 +118,7 @@ def fig11_trust(df, out_dir: str | Path) -> list[Path]:
     return save(build_fig11(df), out_dir, "fig11_trust")
 
 
-def _build_bars(df, metric: str, ylabel: str, title: str, e_p: float | None = None
-                ) -> Figure:
+def _build_bars(df, metric: str, ylabel: str, title: str, e_p: float | None = None) -> Figure:
     robot = pick_robot(df)
     mixes, table = result_table(df, metric, robot)
     n = max(len(table), 1)
@@ -111,13 +128,13 @@ def _build_bars(df, metric: str, ylabel: str, title: str, e_p: float | None = No
         ax = fig.add_subplot()
         x = np.arange(len(mixes), dtype=float)
         for i, (strat, vals) in enumerate(table.items()):
-            ax.bar(x + (i - (n - 1) / 2) * width, vals, width=width * 0.95,
-                   color=STRATEGY_COLOURS.get(strat), label=strat)
+            ax.bar(
+                x + (i - (n - 1) / 2) * width, vals, width=width * 0.95, color=STRATEGY_COLOURS.get(strat), label=strat
+            )
         lo = float(np.nanmin([np.nanmin(v) for v in table.values()]))
         hi = float(np.nanmax([np.nanmax(v) for v in table.values()]))
         if e_p is not None:
-            ax.axhline(e_p, color="black", ls="--", lw=1.4,
-                       label=f"requirement E_P = {e_p:g}")
+            ax.axhline(e_p, color="black", ls="--", lw=1.4, label=f"requirement E_P = {e_p:g}")
             lo, hi = min(lo, e_p), max(hi, e_p)
             span = max(hi - lo, 0.01)
             ax.set_ylim(max(0.0, lo - 0.25 * span), hi + 0.25 * span)
@@ -133,18 +150,17 @@ def _build_bars(df, metric: str, ylabel: str, title: str, e_p: float | None = No
 
 
 def build_fig12(df) -> Figure:
-    return _build_bars(df, "efficiency", "efficiency (expected total time reward)",
-                       "Fig. 12: efficiency")
+    return _build_bars(df, "efficiency", "efficiency (expected total time reward)", "Fig. 12: efficiency")
 
 
 def build_fig13(df) -> Figure:
-    return _build_bars(df, "fatigue_end", "expected final fatigue level",
-                       "Fig. 13: fatigue levels")
+    return _build_bars(df, "fatigue_end", "expected final fatigue level", "Fig. 13: fatigue levels")
 
 
 def build_fig14(df, e_p: float) -> Figure:
-    return _build_bars(df, "accuracy", "accuracy (expected fraction of correct rounds)",
-                       "Fig. 14: accuracy", e_p=float(e_p))
+    return _build_bars(
+        df, "accuracy", "accuracy (expected fraction of correct rounds)", "Fig. 14: accuracy", e_p=float(e_p)
+    )
 
 
 def fig12_efficiency(df, out_dir: str | Path) -> list[Path]:
@@ -164,5 +180,9 @@ def fig14_accuracy(df, out_dir: str | Path, e_p: float) -> list[Path]:
 
 def result_figures(df, out_dir: str | Path, e_p: float) -> list[Path]:
     """Figs. 11-14."""
-    return (fig11_trust(df, out_dir) + fig12_efficiency(df, out_dir)
-            + fig13_fatigue(df, out_dir) + fig14_accuracy(df, out_dir, e_p))
+    return (
+        fig11_trust(df, out_dir)
+        + fig12_efficiency(df, out_dir)
+        + fig13_fatigue(df, out_dir)
+        + fig14_accuracy(df, out_dir, e_p)
+    )

@@ -41,8 +41,8 @@ KIND_WORDS = {
 class EngineUse:
     engine: str
     version: str
-    points: int          # records with a run of this engine
-    values: int          # results it produced without an error (values and true/false)
+    points: int  # records with a run of this engine
+    values: int  # results it produced without an error (values and true/false)
 
 
 @dataclass(frozen=True)
@@ -54,10 +54,10 @@ class KindUse:
 
 @dataclass(frozen=True)
 class CrossCheck:
-    engines: tuple[str, ...]     # engines compared ("" when only one engine ran)
-    compared_points: int         # ok records with two engines' runs (they agreed)
-    disagreements: int           # error records a cross-check mismatch produced
-    values_compared: int         # comparisons with status "agree" in the records
+    engines: tuple[str, ...]  # engines compared ("" when only one engine ran)
+    compared_points: int  # ok records with two engines' runs (they agreed)
+    disagreements: int  # error records a cross-check mismatch produced
+    values_compared: int  # comparisons with status "agree" in the records
     statement: str
 
 
@@ -69,23 +69,30 @@ class Provenance:
     precision: str
     prism: str
     crosscheck: CrossCheck
-    booleans: int            # true/false answers (bounded properties), not counted in kinds
-    compact_points: int      # points whose F "end" properties ran on the compact form
+    booleans: int  # true/false answers (bounded properties), not counted in kinds
+    compact_points: int  # points whose F "end" properties ran on the compact form
     full_points: int
     sim_notes: tuple[str, ...]
 
     def lines(self) -> tuple[tuple[str, str], ...]:
         """(item, statement) pairs: the provenance lines of the report."""
         return (
-            ("engines", "; ".join(f"{e.engine} ({e.version}): {e.values} results on "
-                                  f"{_n(e.points, 'point')}" for e in self.engines)
-             or "none (no point ran)"),
+            (
+                "engines",
+                "; ".join(
+                    f"{e.engine} ({e.version}): {e.values} results on {_n(e.points, 'point')}" for e in self.engines
+                )
+                or "none (no point ran)",
+            ),
             ("arithmetic", self.arithmetic),
             ("precision", self.precision),
             ("PRISM", self.prism),
             ("cross-check", self.crosscheck.statement),
-            ("model form", f"{self.compact_points} points on the compact DTMC form (F \"end\" "
-                           f"properties as step bounds), {self.full_points} on the full DTMC"),
+            (
+                "model form",
+                f'{self.compact_points} points on the compact DTMC form (F "end" '
+                f"properties as step bounds), {self.full_points} on the full DTMC",
+            ),
         )
 
 
@@ -99,8 +106,7 @@ def _ok(records: Sequence[Record]) -> list[Record]:
 
 def _numbers(results: Iterable[PropertyResult]) -> Iterable[PropertyResult]:
     for res in results:
-        if res.error is None and isinstance(res.value, (int, float)) \
-                and not isinstance(res.value, bool):
+        if res.error is None and isinstance(res.value, (int, float)) and not isinstance(res.value, bool):
             yield res
 
 
@@ -145,39 +151,49 @@ def provenance(records: Sequence[Record]) -> Provenance:
                     w = _width(res)
                     if w is not None:
                         seen_width[res.kind] = True
-                        widest[res.kind] = (max(widest[res.kind][0], w[0]),
-                                            max(widest[res.kind][1], w[1]))
-            if run.engine == "sim":   # without the per-point timing
-                sim_notes += [re.sub(r", [0-9.]+ s$", "", n) for n in run.notes
-                              if n.startswith("statistical")]
-    kind_uses = tuple(KindUse(k, KIND_WORDS.get(k, k), n)
-                      for k, n in sorted(kinds.items(), key=lambda kv: -kv[1]))
+                        widest[res.kind] = (max(widest[res.kind][0], w[0]), max(widest[res.kind][1], w[1]))
+            if run.engine == "sim":  # without the per-point timing
+                sim_notes += [re.sub(r", [0-9.]+ s$", "", n) for n in run.notes if n.startswith("statistical")]
+    kind_uses = tuple(KindUse(k, KIND_WORDS.get(k, k), n) for k, n in sorted(kinds.items(), key=lambda kv: -kv[1]))
     total = sum(kinds.values())
-    arithmetic = ("; ".join(f"{u.words} ({u.values} of {total} values)" for u in kind_uses)
-                  if kind_uses else "no numeric values")
+    arithmetic = (
+        "; ".join(f"{u.words} ({u.values} of {total} values)" for u in kind_uses) if kind_uses else "no numeric values"
+    )
     if booleans:
         arithmetic += f"; {booleans} true/false answers of bounded properties"
     precision = _precision_statement(kinds, widest, seen_width)
     prism = [(e, v) for (e, v) in engines if e == "prism"]
-    prism_line = ("; ".join(f"{v}, {_n(engines[(e, v)][0], 'point')}" for e, v in prism) if prism
-                  else "not used in this run (no record has a PRISM run)")
+    prism_line = (
+        "; ".join(f"{v}, {_n(engines[(e, v)][0], 'point')}" for e, v in prism)
+        if prism
+        else "not used in this run (no record has a PRISM run)"
+    )
     return Provenance(
         engines=tuple(EngineUse(e, v, n[0], n[1]) for (e, v), n in sorted(engines.items())),
-        kinds=kind_uses, arithmetic=arithmetic, precision=precision, prism=prism_line,
-        crosscheck=_crosscheck(records), booleans=booleans, compact_points=compact, full_points=full,
-        sim_notes=tuple(dict.fromkeys(sim_notes)))
+        kinds=kind_uses,
+        arithmetic=arithmetic,
+        precision=precision,
+        prism=prism_line,
+        crosscheck=_crosscheck(records),
+        booleans=booleans,
+        compact_points=compact,
+        full_points=full,
+        sim_notes=tuple(dict.fromkeys(sim_notes)),
+    )
 
 
-def _precision_statement(kinds: dict[str, int], widest: dict[str, tuple[float, float]],
-                         seen: dict[str, bool]) -> str:
+def _precision_statement(kinds: dict[str, int], widest: dict[str, tuple[float, float]], seen: dict[str, bool]) -> str:
     parts = []
     if kinds.get("exact"):
         parts.append(f"{kinds['exact']} values exact (no rounding error)")
     if seen["sound-bounds"]:
         w, rel = widest["sound-bounds"]
-        parts.append(f"sound bounds: widest guaranteed interval {w:.3g} (relative {rel:.3g})"
-                     if w else f"sound bounds: lower and upper bound coincide for all "
-                               f"{kinds['sound-bounds']} values (widest interval 0)")
+        parts.append(
+            f"sound bounds: widest guaranteed interval {w:.3g} (relative {rel:.3g})"
+            if w
+            else f"sound bounds: lower and upper bound coincide for all "
+            f"{kinds['sound-bounds']} values (widest interval 0)"
+        )
     if kinds.get("numeric"):
         parts.append(f"{kinds['numeric']} floating-point values without a guaranteed bound")
     if seen["estimate"]:
@@ -195,29 +211,32 @@ def _crosscheck(records: Sequence[Record]) -> CrossCheck:
     status = [c.status for r in both for c in r.cross_check]
     agree, unsupported, both_err = status.count("agree"), status.count("unsupported"), status.count("both-error")
     diffs = [c.rel_diff for r in both for c in r.cross_check if c.status == "agree" and c.rel_diff is not None]
-    tol = (f"|a - b| <= max({CROSS_CHECK_REL:g} * max(|a|, |b|), {CROSS_CHECK_ABS:g}), "
-           f"or overlapping bounds")
+    tol = f"|a - b| <= max({CROSS_CHECK_REL:g} * max(|a|, |b|), {CROSS_CHECK_ABS:g}), or overlapping bounds"
     if not both and not mismatched:
         statement = "not run (one engine per point)"
     elif mismatched:
-        statement = (f"{len(mismatched)} points DISAGREE between engines "
-                     f"({mismatched[0].error}); {len(both)} points agree")
+        statement = (
+            f"{len(mismatched)} points DISAGREE between engines ({mismatched[0].error}); {len(both)} points agree"
+        )
     else:
-        statement = (f"{' and '.join(names)} agree on all {_n(len(both), 'point')}: {agree} values "
-                     f"agree ({tol}; largest relative difference {max(diffs, default=0.0):.2g})"
-                     + (f", {unsupported} unsupported by one engine" if unsupported else "")
-                     + (f", {both_err} errors on both engines" if both_err else ""))
+        statement = (
+            f"{' and '.join(names)} agree on all {_n(len(both), 'point')}: {agree} values "
+            f"agree ({tol}; largest relative difference {max(diffs, default=0.0):.2g})"
+            + (f", {unsupported} unsupported by one engine" if unsupported else "")
+            + (f", {both_err} errors on both engines" if both_err else "")
+        )
     return CrossCheck(names, len(both), len(mismatched), agree, statement)
 
 
 # ---- document control -------------------------------------------------------------------
+
 
 @dataclass(frozen=True)
 class DocumentControl:
     report_id: str
     toolkit: str
     commit: str
-    tree: str            # "clean" | "uncommitted changes" | "not a git checkout"
+    tree: str  # "clean" | "uncommitted changes" | "not a git checkout"
     date: str
     command: str
     params_file: str
@@ -226,22 +245,30 @@ class DocumentControl:
     records: int
 
     def lines(self) -> tuple[tuple[str, str], ...]:
-        return (("report id", self.report_id), ("toolkit", self.toolkit),
-                ("git commit", f"{self.commit} ({self.tree})"), ("date (UTC)", self.date),
-                ("command", self.command),
-                ("parameters", f"{self.params_file} (sha256 {self.params_sha256})"),
-                ("sweep", f"{self.sweep}: {self.records} records"))
+        return (
+            ("report id", self.report_id),
+            ("toolkit", self.toolkit),
+            ("git commit", f"{self.commit} ({self.tree})"),
+            ("date (UTC)", self.date),
+            ("command", self.command),
+            ("parameters", f"{self.params_file} (sha256 {self.params_sha256})"),
+            ("sweep", f"{self.sweep}: {self.records} records"),
+        )
 
 
 def git_state(root: Path = ROOT) -> tuple[str, str]:
     """(commit, "clean" | "uncommitted changes" | "not a git checkout")."""
     try:
-        head = subprocess.run(["git", "rev-parse", "HEAD"], cwd=root, capture_output=True,
-                              text=True, timeout=10)
+        head = subprocess.run(["git", "rev-parse", "HEAD"], cwd=root, capture_output=True, text=True, timeout=10)
         if head.returncode != 0:
             return "unknown", "not a git checkout"
-        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"],
-                               cwd=root, capture_output=True, text=True, timeout=10).stdout
+        dirty = subprocess.run(
+            ["git", "status", "--porcelain", "--untracked-files=no"],
+            cwd=root,
+            capture_output=True,
+            text=True,
+            timeout=10,
+        ).stdout
     except (OSError, subprocess.SubprocessError):
         return "unknown", "not a git checkout"
     return head.stdout.strip(), ("uncommitted changes" if dirty.strip() else "clean")
@@ -264,8 +291,7 @@ def report_id(records: Sequence[Record], inputs: Sequence[tuple[str, str]]) -> s
     goldens, tables of other runs that are included)."""
     h = hashlib.sha256()
     for rec in sorted(records, key=lambda r: json.dumps(r.point.to_json(), sort_keys=True)):
-        h.update(json.dumps([rec.point.to_json(), rec.checksum or rec.error],
-                            sort_keys=True).encode())
+        h.update(json.dumps([rec.point.to_json(), rec.checksum or rec.error], sort_keys=True).encode())
     for name, digest in inputs:
         h.update(f"{name}={digest}".encode())
     return h.hexdigest()[:16]

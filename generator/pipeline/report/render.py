@@ -25,18 +25,29 @@ from generator.paths import TEMPLATES
 from generator.pipeline.markdown import MAX_COLUMNS, markdown_table
 
 REPORT_TEMPLATES = TEMPLATES / "report"
-CHROMIUM_FLAGS = ("--headless", "--no-sandbox", "--disable-gpu", "--no-first-run",
-                  "--disable-background-networking", "--disable-component-update",
-                  "--disable-sync", "--disable-quic")
+CHROMIUM_FLAGS = (
+    "--headless",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--no-first-run",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    "--disable-quic",
+)
 
 
 @functools.lru_cache(maxsize=1)
 def environment() -> jinja2.Environment:
     """One environment per process (compiled templates kept; recompiled when a file changes)."""
-    env = jinja2.Environment(loader=jinja2.FileSystemLoader(REPORT_TEMPLATES),
-                             autoescape=jinja2.select_autoescape(["html.j2", "svg.j2"]),
-                             undefined=jinja2.StrictUndefined, trim_blocks=True,
-                             lstrip_blocks=True, keep_trailing_newline=True)
+    env = jinja2.Environment(
+        loader=jinja2.FileSystemLoader(REPORT_TEMPLATES),
+        autoescape=jinja2.select_autoescape(["html.j2", "svg.j2"]),
+        undefined=jinja2.StrictUndefined,
+        trim_blocks=True,
+        lstrip_blocks=True,
+        keep_trailing_newline=True,
+    )
     env.filters["md_table"] = md_table
     env.filters["md_cell"] = md_cell
     env.filters["status_class"] = lambda s: (s or "none").lower()
@@ -79,7 +90,7 @@ def chromium() -> str | None:
 @dataclass(frozen=True)
 class PdfOutcome:
     path: Path | None
-    message: str       # one line: where the PDF is, or why it was not printed
+    message: str  # one line: where the PDF is, or why it was not printed
 
 
 def print_pdf(html: Path, pdf: Path, *, timeout: float = 180.0) -> PdfOutcome:
@@ -89,10 +100,19 @@ def print_pdf(html: Path, pdf: Path, *, timeout: float = 180.0) -> PdfOutcome:
     pdf.unlink(missing_ok=True)
     with tempfile.TemporaryDirectory() as profile:
         try:
-            proc = subprocess.run([exe, *CHROMIUM_FLAGS, f"--user-data-dir={profile}",
-                                   "--no-pdf-header-footer", f"--print-to-pdf={pdf}",
-                                   html.resolve().as_uri()],
-                                  capture_output=True, text=True, timeout=timeout)
+            proc = subprocess.run(
+                [
+                    exe,
+                    *CHROMIUM_FLAGS,
+                    f"--user-data-dir={profile}",
+                    "--no-pdf-header-footer",
+                    f"--print-to-pdf={pdf}",
+                    html.resolve().as_uri(),
+                ],
+                capture_output=True,
+                text=True,
+                timeout=timeout,
+            )
         except (OSError, subprocess.TimeoutExpired) as exc:
             return PdfOutcome(None, f"PDF skipped: chromium failed ({exc})")
     if not pdf.exists() or pdf.stat().st_size == 0:

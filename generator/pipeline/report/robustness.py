@@ -20,22 +20,25 @@ from generator.pipeline.report.tables import ApproxRow
 @dataclass(frozen=True)
 class Robustness:
     requirement: str
-    metric: str                  # the simulated metric that is the requirement's quantity
-    error: float                 # largest measured |DTMC - exact simulation|
-    points: int                  # points it was measured at
-    robots: str                  # ... for these robots
-    thin: tuple[str, ...]        # evidence anchors: passing verdicts with a smaller margin
+    metric: str  # the simulated metric that is the requirement's quantity
+    error: float  # largest measured |DTMC - exact simulation|
+    points: int  # points it was measured at
+    robots: str  # ... for these robots
+    thin: tuple[str, ...]  # evidence anchors: passing verdicts with a smaller margin
     passing: int
 
     def sentence(self) -> str:
-        return (f"its quantity is the simulated metric '{self.metric}': measured |DTMC − exact| "
-                f"up to {self.error:.3g} ({self.points} points, robot {self.robots or '?'}); "
-                f"{len(self.thin)} of "
-                f"{self.passing} passing margins are smaller than that")
+        return (
+            f"its quantity is the simulated metric '{self.metric}': measured |DTMC − exact| "
+            f"up to {self.error:.3g} ({self.points} points, robot {self.robots or '?'}); "
+            f"{len(self.thin)} of "
+            f"{self.passing} passing margins are smaller than that"
+        )
 
 
-def robustness(views: Sequence[RequirementView], records: Sequence[Record],
-               approx: Sequence[ApproxRow]) -> dict[str, Robustness]:
+def robustness(
+    views: Sequence[RequirementView], records: Sequence[Record], approx: Sequence[ApproxRow]
+) -> dict[str, Robustness]:
     by_metric = {r.metric: r for r in approx}
     out: dict[str, Robustness] = {}
     for view in views:
@@ -44,14 +47,19 @@ def robustness(views: Sequence[RequirementView], records: Sequence[Record],
             continue
         row = by_metric[metric]
         passing = [e for e in view.evidence if e.status == "PASS" and e.margin is not None]
-        out[view.name] = Robustness(view.name, metric, row.max_abs, row.points, row.robots,
-                                    tuple(e.anchor for e in passing if e.margin < row.max_abs),
-                                    len(passing))
+        out[view.name] = Robustness(
+            view.name,
+            metric,
+            row.max_abs,
+            row.points,
+            row.robots,
+            tuple(e.anchor for e in passing if e.margin < row.max_abs),
+            len(passing),
+        )
     return out
 
 
-def _metric_of(requirement: str, records: Sequence[Record],
-               by_metric: dict[str, ApproxRow]) -> str | None:
+def _metric_of(requirement: str, records: Sequence[Record], by_metric: dict[str, ApproxRow]) -> str | None:
     for rec in records:
         if not rec.ok:
             continue

@@ -4,9 +4,21 @@ approximation error, the paper comparison as a sign matrix, and Markdown files o
 
 from __future__ import annotations
 
-__all__ = ["ApproxRow", "Block", "SignCell", "SignMatrix", "SignRow", "Table", "approximation_claim",
-           "approximation_sentence", "approximation_summary", "markdown_blocks", "parameter_frame", "sign_matrix",
-           "table"]
+__all__ = [
+    "ApproxRow",
+    "Block",
+    "SignCell",
+    "SignMatrix",
+    "SignRow",
+    "Table",
+    "approximation_claim",
+    "approximation_sentence",
+    "approximation_summary",
+    "markdown_blocks",
+    "parameter_frame",
+    "sign_matrix",
+    "table",
+]
 
 import math
 import re
@@ -24,7 +36,7 @@ from generator.pipeline.report.requirements_view import fmt
 class Table:
     columns: tuple[str, ...]
     rows: tuple[tuple[str, ...], ...]
-    numeric: tuple[bool, ...]        # right-align these columns
+    numeric: tuple[bool, ...]  # right-align these columns
     caption: str = ""
 
     @property
@@ -35,30 +47,37 @@ class Table:
 def table(df: pd.DataFrame | None, caption: str = "", digits: int = 6) -> Table:
     if df is None or df.empty:
         return Table((), (), (), caption)
-    numeric = tuple(bool(pd.api.types.is_numeric_dtype(df[c]))
-                    and not pd.api.types.is_bool_dtype(df[c]) for c in df.columns)
-    rows = tuple(tuple("" if (isinstance(v, float) and math.isnan(v)) else fmt(v, digits)
-                       for v in rec) for rec in df.itertuples(index=False, name=None))
+    numeric = tuple(
+        bool(pd.api.types.is_numeric_dtype(df[c])) and not pd.api.types.is_bool_dtype(df[c]) for c in df.columns
+    )
+    rows = tuple(
+        tuple("" if (isinstance(v, float) and math.isnan(v)) else fmt(v, digits) for v in rec)
+        for rec in df.itertuples(index=False, name=None)
+    )
     return Table(tuple(str(c) for c in df.columns), rows, numeric, caption)
 
 
 def parameter_frame(source: Path) -> pd.DataFrame:
     """Every key of the parameter file with its value and the source comment."""
-    rows = [{"parameter": key, "value": src.value, "source": src.comment}
-            for key, src in sources(source).items() if not src.entry]
+    rows = [
+        {"parameter": key, "value": src.value, "source": src.comment}
+        for key, src in sources(source).items()
+        if not src.entry
+    ]
     return pd.DataFrame(rows, columns=["parameter", "value", "source"])
 
 
 # ---- approximation error ----------------------------------------------------------------
 
+
 @dataclass(frozen=True)
 class ApproxRow:
     metric: str
     points: int
-    max_abs: float           # largest |DTMC - exact simulation| over the points
-    scale: float             # largest |exact simulation| over the points
+    max_abs: float  # largest |DTMC - exact simulation| over the points
+    scale: float  # largest |exact simulation| over the points
     within_ci: int
-    robots: str = ""         # the robots it was measured for
+    robots: str = ""  # the robots it was measured for
 
     @property
     def pct_of_scale(self) -> float:
@@ -71,33 +90,49 @@ def approximation_summary(belief: pd.DataFrame) -> tuple[ApproxRow, ...]:
     """Per metric: the largest measured |DTMC - exact simulation| over the points."""
     if belief is None or belief.empty:
         return ()
-    return tuple(ApproxRow(str(metric), len(g), float(g["diff"].abs().max()),
-                           float(g["exact_sim"].abs().max()), int(g["within_ci"].sum()),
-                           ", ".join(sorted(g["robot"].unique())) if "robot" in g else "")
-                 for metric, g in belief.groupby("metric", sort=False))
+    return tuple(
+        ApproxRow(
+            str(metric),
+            len(g),
+            float(g["diff"].abs().max()),
+            float(g["exact_sim"].abs().max()),
+            int(g["within_ci"].sum()),
+            ", ".join(sorted(g["robot"].unique())) if "robot" in g else "",
+        )
+        for metric, g in belief.groupby("metric", sort=False)
+    )
 
 
 def approximation_sentence(rows: Sequence[ApproxRow]) -> str:
     if not rows:
-        return ("not measured in this run (the DTMC-vs-exact-filter simulation was not run); "
-                "the verdicts are statements about the finite model only")
+        return (
+            "not measured in this run (the DTMC-vs-exact-filter simulation was not run); "
+            "the verdicts are statements about the finite model only"
+        )
     worst = ", ".join(f"{r.metric} {r.pct_of_scale:.2g} %" for r in rows)
-    return (f"finite model vs exact Bayes filter and continuous fatigue, simulated at "
-            f"{rows[0].points} points: largest |difference| as a share of the metric's largest "
-            f"value: {worst}")
+    return (
+        f"finite model vs exact Bayes filter and continuous fatigue, simulated at "
+        f"{rows[0].points} points: largest |difference| as a share of the metric's largest "
+        f"value: {worst}"
+    )
 
 
 def approximation_claim(rows: Sequence[ApproxRow]) -> str:
     """The assumption node of the assurance case: short, with the largest measured error."""
     if not rows:
-        return ("the finite model stands for the paper's game (estimator and fatigue levels); "
-                "its error was not measured in this run")
+        return (
+            "the finite model stands for the paper's game (estimator and fatigue levels); "
+            "its error was not measured in this run"
+        )
     worst = max(rows, key=lambda r: r.pct_of_scale)
-    return (f"the finite model stands for the exact-belief, continuous-fatigue game; largest "
-            f"measured error {worst.pct_of_scale:.2g} % of scale ({worst.metric})")
+    return (
+        f"the finite model stands for the exact-belief, continuous-fatigue game; largest "
+        f"measured error {worst.pct_of_scale:.2g} % of scale ({worst.metric})"
+    )
 
 
 # ---- paper comparison --------------------------------------------------------------------
+
 
 @dataclass(frozen=True)
 class SignCell:
@@ -110,8 +145,8 @@ class SignCell:
 class SignRow:
     metric: str
     vs: str
-    cells: tuple[SignCell, ...]        # one per task mix
-    means: tuple[SignCell, ...]        # row mean, ratio of means
+    cells: tuple[SignCell, ...]  # one per task mix
+    means: tuple[SignCell, ...]  # row mean, ratio of means
 
 
 @dataclass(frozen=True)
@@ -134,22 +169,34 @@ def sign_matrix(cmp: pd.DataFrame) -> SignMatrix:
     rows = []
     for (metric, vs), g in cmp.groupby(["metric", "vs"], sort=False):
         by = {r["task_mix"]: r for _, r in g.iterrows()}
-        cells = tuple(SignCell(_pct(by[m]["ours_%"]), _pct(by[m]["paper_%"]),
-                               None if by[m]["sign_agrees"] is None
-                               or by[m]["sign_agrees"] != by[m]["sign_agrees"]
-                               else bool(by[m]["sign_agrees"])) for m in mixes)
-        rows.append(SignRow(str(metric), str(vs), cells,
-                            tuple(SignCell(_pct(by[m]["ours_%"]), _pct(by[m]["paper_%"]), None)
-                                  for m in means if m in by)))
+        cells = tuple(
+            SignCell(
+                _pct(by[m]["ours_%"]),
+                _pct(by[m]["paper_%"]),
+                None
+                if by[m]["sign_agrees"] is None or by[m]["sign_agrees"] != by[m]["sign_agrees"]
+                else bool(by[m]["sign_agrees"]),
+            )
+            for m in mixes
+        )
+        rows.append(
+            SignRow(
+                str(metric),
+                str(vs),
+                cells,
+                tuple(SignCell(_pct(by[m]["ours_%"]), _pct(by[m]["paper_%"]), None) for m in means if m in by),
+            )
+        )
     known = [c.agrees for r in rows for c in r.cells if c.agrees is not None]
     return SignMatrix(mixes, tuple(rows), sum(known), len(known))
 
 
 # ---- Markdown of other runs ----------------------------------------------------------------
 
+
 @dataclass(frozen=True)
 class Block:
-    kind: str              # "heading" | "text" | "table"
+    kind: str  # "heading" | "text" | "table"
     text: str = ""
     level: int = 3
     table: Table | None = None
@@ -166,12 +213,9 @@ def markdown_blocks(text: str) -> tuple[Block, ...]:
             blocks.append(Block("text", " ".join(para)))
             para.clear()
         if rows:
-            head, body = rows[0], [r for r in rows[1:] if not all(
-                re.fullmatch(r":?-+:?", c) for c in r)]
-            numeric = tuple(all(_is_number(r[i]) for r in body if i < len(r) and r[i])
-                            for i in range(len(head)))
-            blocks.append(Block("table", table=Table(tuple(head), tuple(tuple(r) for r in body),
-                                                     numeric)))
+            head, body = rows[0], [r for r in rows[1:] if not all(re.fullmatch(r":?-+:?", c) for c in r)]
+            numeric = tuple(all(_is_number(r[i]) for r in body if i < len(r) and r[i]) for i in range(len(head)))
+            blocks.append(Block("table", table=Table(tuple(head), tuple(tuple(r) for r in body), numeric)))
             rows.clear()
 
     for line in text.splitlines():

@@ -17,13 +17,43 @@ from __future__ import annotations
 
 from generator.studies.beyond.common import dtmc_point
 from generator.studies.beyond.exact import RationalFunction
-from generator.studies.beyond.gap import (GAP_MIXES, GAP_POMDP_ENGINE, POMDP_TIMEOUT, derived_gap_columns,
-                                          mdp_optimum, optimality_gap, pomdp_bound, pomdp_bound_isolated)
-from generator.studies.beyond.robustness import (PARAMETRIC_ROUNDS, SWEEP_PS, accuracy_ranges,
-                                                 parametric_functions, parametric_robustness, robustness)
+from generator.studies.beyond.gap import (
+    GAP_MIXES,
+    GAP_POMDP_ENGINE,
+    POMDP_TIMEOUT,
+    derived_gap_columns,
+    mdp_optimum,
+    optimality_gap,
+    pomdp_bound,
+    pomdp_bound_isolated,
+)
+from generator.studies.beyond.robustness import (
+    PARAMETRIC_ROUNDS,
+    SWEEP_PS,
+    accuracy_ranges,
+    parametric_functions,
+    parametric_robustness,
+    robustness,
+)
 from generator.studies.beyond.writers import render_beyond, write_beyond
 
-__all__ = ["GAP_MIXES", "GAP_POMDP_ENGINE", "PARAMETRIC_ROUNDS", "POMDP_TIMEOUT", "SWEEP_PS", "RationalFunction",
-           "accuracy_ranges", "derived_gap_columns", "dtmc_point", "mdp_optimum", "optimality_gap",
-           "parametric_functions", "parametric_robustness", "pomdp_bound", "pomdp_bound_isolated",
-           "render_beyond", "robustness", "write_beyond"]
+__all__ = [
+    "GAP_MIXES",
+    "GAP_POMDP_ENGINE",
+    "PARAMETRIC_ROUNDS",
+    "POMDP_TIMEOUT",
+    "SWEEP_PS",
+    "RationalFunction",
+    "accuracy_ranges",
+    "derived_gap_columns",
+    "dtmc_point",
+    "mdp_optimum",
+    "optimality_gap",
+    "parametric_functions",
+    "parametric_robustness",
+    "pomdp_bound",
+    "pomdp_bound_isolated",
+    "render_beyond",
+    "robustness",
+    "write_beyond",
+]

@@ -18,10 +18,21 @@ from generator.props.files import NamedProperty
 from generator.paths import ROOT
 from generator.render.prism import MODELS, RenderedModel, render_model
 
-__all__ = ["ACCURACY", "EFFICIENCY", "ENGINE", "STRATEGY_COLUMNS", "STRATEGY_NAMES", "dtmc_point", "exact", "named",
-           "record_index", "strategy_values", "study_model"]
+__all__ = [
+    "ACCURACY",
+    "EFFICIENCY",
+    "ENGINE",
+    "STRATEGY_COLUMNS",
+    "STRATEGY_NAMES",
+    "dtmc_point",
+    "exact",
+    "named",
+    "record_index",
+    "strategy_values",
+    "study_model",
+]
 
-STRATEGY_NAMES = dict(enumerate(STRATEGIES))           # x -> strategy name (model/vocabulary)
+STRATEGY_NAMES = dict(enumerate(STRATEGIES))  # x -> strategy name (model/vocabulary)
 STRATEGY_COLUMNS = ((0, "nt"), (1, "sr"), (2, "istsg"))  # x and its column prefix in the gap table
 EFFICIENCY = 'R{"time"}=? [ F "end" ]'
 ACCURACY = 'R{"c_rate"}=? [ F "end" ]'
@@ -45,14 +56,18 @@ def named(texts: Mapping[str, str]) -> list[NamedProperty]:
     return [NamedProperty(name=n, text=t, line=i + 1, named=True) for i, (n, t) in enumerate(texts.items())]
 
 
-def dtmc_point(path: Path | str, constants: Mapping[str, Any],
-               properties: Mapping[str, str] | None = None, *, engine: StormEngine = ENGINE) -> dict[str, Any]:
+def dtmc_point(
+    path: Path | str,
+    constants: Mapping[str, Any],
+    properties: Mapping[str, str] | None = None,
+    *,
+    engine: StormEngine = ENGINE,
+) -> dict[str, Any]:
     """Float build + sound check of ``properties`` (name -> PCTL) at one constant binding:
     ``{name, name_lower, name_upper, states, transitions, build_seconds, check_seconds}``."""
     texts = dict(properties or {"efficiency": EFFICIENCY, "accuracy": ACCURACY})
     run = engine.check(model=Path(path), properties=named(texts), constants=dict(constants))
-    out: dict[str, Any] = {"states": run.states, "transitions": run.transitions,
-                           "build_seconds": run.build_seconds}
+    out: dict[str, Any] = {"states": run.states, "transitions": run.transitions, "build_seconds": run.build_seconds}
     for r in run.results:
         if r.error or r.value is None:
             raise EngineError(f"{path}: {r.name}: {r.error or 'no value'}")
@@ -61,8 +76,9 @@ def dtmc_point(path: Path | str, constants: Mapping[str, Any],
     return out
 
 
-def study_model(params: Params, robot: str, form: str, design_mix: float | None, rounds: int | None,
-                tmp: Path) -> tuple[Path, str, str]:
+def study_model(
+    params: Params, robot: str, form: str, design_mix: float | None, rounds: int | None, tmp: Path
+) -> tuple[Path, str, str]:
     """(path, sha256, where) of the model; models/ is used when it holds exactly this text."""
     p = params if rounds is None or rounds == params.rounds else params.replace("game.rounds", rounds)
     rendered: RenderedModel = render_model(build_tables(p, robot), form, design_mix, MODELS)
@@ -71,8 +87,11 @@ def study_model(params: Params, robot: str, form: str, design_mix: float | None,
     out = tmp / f"N{p.rounds}" / rendered.path.name
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(rendered.text)
-    where = (f"rendered with rounds={p.rounds} (temp)" if p.rounds != params.rounds
-             else "rendered (models/ differs from a fresh render)")
+    where = (
+        f"rendered with rounds={p.rounds} (temp)"
+        if p.rounds != params.rounds
+        else "rendered (models/ differs from a fresh render)"
+    )
     return out, rendered.sha256, f"{rendered.path.name} {where}"
 
 
@@ -84,10 +103,15 @@ def record_index(results_dir: Path) -> dict[tuple[str, int, Fraction], dict[str,
         if not rec.ok or rec.model is None or eff is None or acc is None or eff.error or acc.error:
             continue
         key = (rec.model.sha256, rec.point.x, exact(rec.point.p))
-        index[key] = {"efficiency": eff.value, "accuracy": acc.value,
-                      "efficiency_lower": eff.lower, "efficiency_upper": eff.upper,
-                      "accuracy_lower": acc.lower, "accuracy_upper": acc.upper,
-                      "source": f"record {(rec.key or '')[:16]}"}
+        index[key] = {
+            "efficiency": eff.value,
+            "accuracy": acc.value,
+            "efficiency_lower": eff.lower,
+            "efficiency_upper": eff.upper,
+            "accuracy_lower": acc.lower,
+            "accuracy_upper": acc.upper,
+            "source": f"record {(rec.key or '')[:16]}",
+        }
     return index
 
 

@@ -28,10 +28,14 @@ def _tree(text: str, var: str) -> ast.expr:
     except SyntaxError:
         raise ValueError(f"cannot read the rational function {text!r}") from None
     for node in ast.walk(tree):
-        ok = (isinstance(node, (ast.Add, ast.Sub, ast.Mult, ast.Div, ast.Pow, ast.USub, ast.UAdd,
-                                ast.BinOp, ast.UnaryOp, ast.Load))
-              or (isinstance(node, ast.Constant) and type(node.value) is int)
-              or (isinstance(node, ast.Name) and node.id == var))
+        ok = (
+            isinstance(
+                node,
+                (ast.Add, ast.Sub, ast.Mult, ast.Div, ast.Pow, ast.USub, ast.UAdd, ast.BinOp, ast.UnaryOp, ast.Load),
+            )
+            or (isinstance(node, ast.Constant) and type(node.value) is int)
+            or (isinstance(node, ast.Name) and node.id == var)
+        )
         if isinstance(node, ast.BinOp) and isinstance(node.op, ast.Pow):
             ok = isinstance(node.right, ast.Constant) and type(node.right.value) is int and node.right.value >= 0
         if not ok:
@@ -87,8 +91,15 @@ class RationalFunction:
             return _degree(node.left, self.var), _degree(node.right, self.var)
         return _degree(node, self.var), 0
 
-    def level_set(self, level: float | Fraction, *, grid: int = 1000, tol: Fraction = Fraction(1, 10**10),
-                  lo: Fraction = Fraction(0), hi: Fraction = Fraction(1)) -> list[tuple[float, float]]:
+    def level_set(
+        self,
+        level: float | Fraction,
+        *,
+        grid: int = 1000,
+        tol: Fraction = Fraction(1, 10**10),
+        lo: Fraction = Fraction(0),
+        hi: Fraction = Fraction(1),
+    ) -> list[tuple[float, float]]:
         """Intervals of [lo, hi] where f(p) >= level: sign changes on a grid of ``grid``
         steps, refined by exact bisection to ``tol`` (a double root between two grid points
         with no sign change would be missed)."""

@@ -22,8 +22,18 @@ process with a wall-clock timeout.
 
 from __future__ import annotations
 
-__all__ = ["GAP_MIXES", "GAP_POMDP_ENGINE", "POMDP_TIMEOUT", "SMALL_HORIZON", "derived_gap_columns", "mdp_optimum",
-           "optimality_gap", "pomdp_bound", "pomdp_bound_isolated", "pomdp_limits"]
+__all__ = [
+    "GAP_MIXES",
+    "GAP_POMDP_ENGINE",
+    "POMDP_TIMEOUT",
+    "SMALL_HORIZON",
+    "derived_gap_columns",
+    "mdp_optimum",
+    "optimality_gap",
+    "pomdp_bound",
+    "pomdp_bound_isolated",
+    "pomdp_limits",
+]
 
 import math
 import multiprocessing as mp
@@ -39,25 +49,41 @@ from generator.errors import HrcError
 from generator.model.params import Params, load_params
 from generator.paths import RESULTS
 from generator.props.files import NamedProperty
-from generator.studies.beyond.common import (ENGINE, STRATEGY_COLUMNS, STRATEGY_NAMES, exact, record_index,
-                                             strategy_values, study_model)
+from generator.studies.beyond.common import (
+    ENGINE,
+    STRATEGY_COLUMNS,
+    STRATEGY_NAMES,
+    exact,
+    record_index,
+    strategy_values,
+    study_model,
+)
 
 GAP_MIXES: tuple[float, ...] = (0.9, 0.7, 0.5, 0.3, 0.1)
 # The gap study's POMDP budgets, on StormEngine's own fields (its defaults suit `hrc check`;
 # these were measured to keep each bound under ~60 s at 100 rounds).
 GAP_POMDP_ENGINE = StormEngine(pomdp_max_beliefs=1_000_000, pomdp_max_seconds=45, pomdp_resolution=3)
 POMDP_TIMEOUT = 180.0  # wall clock per child process (either method), seconds
-SMALL_HORIZON = 5      # horizon on which the POMDP unfolding completes (exact optimum)
+SMALL_HORIZON = 5  # horizon on which the POMDP unfolding completes (exact optimum)
 
 
 def pomdp_limits(engine: StormEngine, timeout: float) -> str:
-    return (f"unfolding <= {engine.pomdp_max_beliefs} beliefs / {engine.pomdp_max_seconds} s; "
-            f"discretisation resolution {engine.pomdp_resolution}; child timeout {timeout:g} s")
+    return (
+        f"unfolding <= {engine.pomdp_max_beliefs} beliefs / {engine.pomdp_max_seconds} s; "
+        f"discretisation resolution {engine.pomdp_resolution}; child timeout {timeout:g} s"
+    )
 
 
-def mdp_optimum(path: Path | str, constants: Mapping[str, Any] | None = None, *,
-                reward: str = "time", constraint_reward: str = "c_rate",
-                threshold: float = 0.9, target: str = "end", engine: StormEngine = ENGINE) -> dict[str, Any]:
+def mdp_optimum(
+    path: Path | str,
+    constants: Mapping[str, Any] | None = None,
+    *,
+    reward: str = "time",
+    constraint_reward: str = "c_rate",
+    threshold: float = 0.9,
+    target: str = "end",
+    engine: StormEngine = ENGINE,
+) -> dict[str, Any]:
     """Full-information optimum on an MDP: ``unconstrained`` = ``R{reward}max=? [F target]``
     with ``unconstrained_constraint_value`` (``constraint_reward`` under its optimal scheduler),
     ``constraint_max``, and ``constrained`` = the multi-objective optimum subject to
@@ -65,16 +91,19 @@ def mdp_optimum(path: Path | str, constants: Mapping[str, Any] | None = None, *,
     thr = exact(threshold)
     texts = {
         "max": f'R{{"{reward}"}}max=? [ F "{target}" ]',
-        "multi": (f'multi(R{{"{reward}"}}max=? [ F "{target}" ], '
-                  f'R{{"{constraint_reward}"}}>={thr.numerator}/{thr.denominator} [ F "{target}" ])'),
+        "multi": (
+            f'multi(R{{"{reward}"}}max=? [ F "{target}" ], '
+            f'R{{"{constraint_reward}"}}>={thr.numerator}/{thr.denominator} [ F "{target}" ])'
+        ),
         "constraint": f'R{{"{constraint_reward}"}}=? [ F "{target}" ]',
         "constraint_max": f'R{{"{constraint_reward}"}}max=? [ F "{target}" ]',
     }
     props = {n: NamedProperty(name=n, text=t, line=i + 1) for i, (n, t) in enumerate(texts.items())}
     consts = dict(constants or {})
     t0 = time.perf_counter()
-    sched = engine.check_under_scheduler(model=Path(path), constants=consts, optimise=props["max"],
-                                         evaluate=[props["constraint"]])
+    sched = engine.check_under_scheduler(
+        model=Path(path), constants=consts, optimise=props["max"], evaluate=[props["constraint"]]
+    )
     out: dict[str, Any] = {"build_seconds": sched.build_seconds, "states": sched.states, "choices": sched.choices}
     best, acc = sched.result("max"), sched.result("constraint")
     for r in (best, acc):
@@ -98,16 +127,23 @@ def mdp_optimum(path: Path | str, constants: Mapping[str, Any] | None = None, *,
     return out
 
 
-def pomdp_bound(path: Path | str, constants: Mapping[str, Any] | None, prop_text: str, method: str, *,
-                engine: StormEngine = GAP_POMDP_ENGINE) -> dict[str, Any]:
+def pomdp_bound(
+    path: Path | str,
+    constants: Mapping[str, Any] | None,
+    prop_text: str,
+    method: str,
+    *,
+    engine: StormEngine = GAP_POMDP_ENGINE,
+) -> dict[str, Any]:
     """One belief-based bound (:meth:`StormEngine.pomdp_bound`) as a row dict (error None)."""
     prop = NamedProperty(name="pomdp", text=prop_text, line=1)
     b = engine.pomdp_bound(model=Path(path), constants=dict(constants or {}), prop=prop, method=method)
     return {**{k: getattr(b, k) for k in b.__dataclass_fields__}, "error": None}
 
 
-def _child(send: Any, path: str, constants: dict[str, Any], prop_text: str, method: str,
-           engine: StormEngine) -> None:  # pragma: no cover - runs in the child process
+def _child(
+    send: Any, path: str, constants: dict[str, Any], prop_text: str, method: str, engine: StormEngine
+) -> None:  # pragma: no cover - runs in the child process
     try:
         out = pomdp_bound(path, constants, prop_text, method, engine=engine)
     except Exception as exc:  # noqa: BLE001 - reported to the parent
@@ -117,14 +153,22 @@ def _child(send: Any, path: str, constants: dict[str, Any], prop_text: str, meth
     send.close()
 
 
-def pomdp_bound_isolated(path: Path | str, constants: Mapping[str, Any] | None, prop_text: str, method: str, *,
-                         engine: StormEngine = GAP_POMDP_ENGINE, timeout: float = POMDP_TIMEOUT) -> dict[str, Any]:
+def pomdp_bound_isolated(
+    path: Path | str,
+    constants: Mapping[str, Any] | None,
+    prop_text: str,
+    method: str,
+    *,
+    engine: StormEngine = GAP_POMDP_ENGINE,
+    timeout: float = POMDP_TIMEOUT,
+) -> dict[str, Any]:
     """:func:`pomdp_bound` in a child process, killed after ``timeout`` seconds (belief
     discretisation has no exploration limit). Errors come back in ``"error"``."""
     ctx = mp.get_context("spawn")
     recv, send = ctx.Pipe(duplex=False)
-    proc = ctx.Process(target=_child, args=(send, str(path), dict(constants or {}), prop_text, method, engine),
-                       daemon=True)
+    proc = ctx.Process(
+        target=_child, args=(send, str(path), dict(constants or {}), prop_text, method, engine), daemon=True
+    )
     t0 = time.perf_counter()
     proc.start()
     send.close()
@@ -173,7 +217,7 @@ def derived_gap_columns(row: Mapping[str, Any], threshold: float) -> dict[str, A
     out["pomdp_lower_best"], out["pomdp_lower_best_source"] = max(cands, key=lambda c: c[0])
     done = row.get("pomdp_lower_completed")
     exact_value = _num(row.get("pomdp_lower")) if isinstance(done, (bool, int)) and bool(done) else None
-    out["pomdp_optimum"] = exact_value     # the unfolding completed: its value is the POMDP optimum
+    out["pomdp_optimum"] = exact_value  # the unfolding completed: its value is the POMDP optimum
     pomdp_up = exact_value if exact_value is not None else _num(row.get("pomdp_upper"))
     ups = [v for v in (_num(row.get("mdp_constrained")), pomdp_up) if v is not None]
     out["obs_constrained_upper"] = min(ups) if ups else None
@@ -185,11 +229,18 @@ def derived_gap_columns(row: Mapping[str, Any], threshold: float) -> dict[str, A
     return out
 
 
-def optimality_gap(params: Params | None = None, *, robot: str = "high",
-                   mixes: Sequence[float] = GAP_MIXES, rounds: int | None = None,
-                   pomdp_engine: StormEngine = GAP_POMDP_ENGINE, timeout: float = POMDP_TIMEOUT,
-                   results_dir: Path = RESULTS, use_records: bool = True,
-                   progress: Callable[[str], None] | None = None) -> pd.DataFrame:
+def optimality_gap(
+    params: Params | None = None,
+    *,
+    robot: str = "high",
+    mixes: Sequence[float] = GAP_MIXES,
+    rounds: int | None = None,
+    pomdp_engine: StormEngine = GAP_POMDP_ENGINE,
+    timeout: float = POMDP_TIMEOUT,
+    results_dir: Path = RESULTS,
+    use_records: bool = True,
+    progress: Callable[[str], None] | None = None,
+) -> pd.DataFrame:
     """One row per task mix p: the paper's strategies (DTMC at its design mix p), the MDP
     optima and the POMDP bounds. ``rounds=None`` uses the parameter file's horizon and the
     committed models; another value renders all three forms with that horizon (temp dir)."""
@@ -214,34 +265,57 @@ def optimality_gap(params: Params | None = None, *, robot: str = "high",
                 sources.append(f"x={x}: {v['source']}")
             say(f"N={n} p={p:g}: strategies {row['nt_eff']:.2f} / {row['sr_eff']:.2f} / {row['istsg_eff']:.2f}")
             m = mdp_optimum(mdp_path, {"p": p}, threshold=thr)
-            row.update({"mdp_unconstrained": m["unconstrained"], "mdp_unconstrained_acc": m["unconstrained_constraint_value"],
-                        "mdp_constrained": m["constrained"], "mdp_max_acc": m["constraint_max"],
-                        "mdp_build_s": m["build_seconds"], "mdp_unconstrained_s": m["unconstrained_seconds"],
-                        "mdp_multi_s": m["constrained_seconds"]})
-            say(f"N={n} p={p:g}: MDP max {m['unconstrained']:.2f} (acc {m['unconstrained_constraint_value']:.4f}), "
-                f"constrained {m['constrained']}, {m['build_seconds'] + m['unconstrained_seconds'] + m['constrained_seconds']:.1f} s")
+            row.update(
+                {
+                    "mdp_unconstrained": m["unconstrained"],
+                    "mdp_unconstrained_acc": m["unconstrained_constraint_value"],
+                    "mdp_constrained": m["constrained"],
+                    "mdp_max_acc": m["constraint_max"],
+                    "mdp_build_s": m["build_seconds"],
+                    "mdp_unconstrained_s": m["unconstrained_seconds"],
+                    "mdp_multi_s": m["constrained_seconds"],
+                }
+            )
+            say(
+                f"N={n} p={p:g}: MDP max {m['unconstrained']:.2f} (acc {m['unconstrained_constraint_value']:.4f}), "
+                f"constrained {m['constrained']}, {m['build_seconds'] + m['unconstrained_seconds'] + m['constrained_seconds']:.1f} s"
+            )
             prop = 'R{"time"}max=? [ F "end" ]'
             lo = pomdp_bound_isolated(pomdp_path, {"p": p}, prop, "unfolding", engine=pomdp_engine, timeout=timeout)
-            up = pomdp_bound_isolated(pomdp_path, {"p": p}, prop, "discretization", engine=pomdp_engine, timeout=timeout)
+            up = pomdp_bound_isolated(
+                pomdp_path, {"p": p}, prop, "discretization", engine=pomdp_engine, timeout=timeout
+            )
             for tag, r in (("lower", lo), ("upper", up)):
                 row[f"pomdp_{tag}"] = r.get("value")
                 row[f"pomdp_{tag}_completed"] = r.get("completed")
                 row[f"pomdp_{tag}_beliefs"] = r.get("explored_beliefs")
                 row[f"pomdp_{tag}_s"] = r.get("wall_seconds")
                 row[f"pomdp_{tag}_error"] = r.get("error")
-            say(f"N={n} p={p:g}: POMDP [{lo.get('value')}, {up.get('value')}] "
+            say(
+                f"N={n} p={p:g}: POMDP [{lo.get('value')}, {up.get('value')}] "
                 f"(unfolding completed={lo.get('completed')} {lo.get('wall_seconds', 0):.1f} s, "
-                f"discretisation {up.get('wall_seconds', 0):.1f} s) {lo.get('error') or ''}{up.get('error') or ''}")
+                f"discretisation {up.get('wall_seconds', 0):.1f} s) {lo.get('error') or ''}{up.get('error') or ''}"
+            )
             row.update(derived_gap_columns(row, thr))
-            row.update({
-                "dtmc_model": dtmc_where, "dtmc_sha256": dtmc_sha, "mdp_model": mdp_where, "mdp_sha256": mdp_sha,
-                "pomdp_model": pomdp_where, "pomdp_sha256": pomdp_sha, "engine": version,
-                "strategy_source": "; ".join(sources),
-                "bound_types": ("strategies: sound VI (DTMC); mdp_unconstrained: sound VI; "
-                                f"mdp_constrained: multi-objective PCAA, abs. precision {ENGINE.multi_precision:g}; "
-                                "pomdp_lower: belief unfolding = lower bound for max (exact iff completed); "
-                                "pomdp_upper: belief discretisation = upper bound for max; both unconstrained"),
-                "pomdp_limits": pomdp_limits(pomdp_engine, timeout), "accuracy_requirement": thr,
-            })
+            row.update(
+                {
+                    "dtmc_model": dtmc_where,
+                    "dtmc_sha256": dtmc_sha,
+                    "mdp_model": mdp_where,
+                    "mdp_sha256": mdp_sha,
+                    "pomdp_model": pomdp_where,
+                    "pomdp_sha256": pomdp_sha,
+                    "engine": version,
+                    "strategy_source": "; ".join(sources),
+                    "bound_types": (
+                        "strategies: sound VI (DTMC); mdp_unconstrained: sound VI; "
+                        f"mdp_constrained: multi-objective PCAA, abs. precision {ENGINE.multi_precision:g}; "
+                        "pomdp_lower: belief unfolding = lower bound for max (exact iff completed); "
+                        "pomdp_upper: belief discretisation = upper bound for max; both unconstrained"
+                    ),
+                    "pomdp_limits": pomdp_limits(pomdp_engine, timeout),
+                    "accuracy_requirement": thr,
+                }
+            )
             rows.append(row)
     return pd.DataFrame(rows)

@@ -29,11 +29,9 @@ from generator.model.belief import nearest_index
 from generator.model.game import build_tables
 from generator.model.params import Params
 from generator.model.strategies import single_round
-from generator.tolerances import (ROUNDING_GUARD, WORKED_EXAMPLE_CHECK_TOL,
-                                  WORKED_EXAMPLE_EXEC_TOL)
+from generator.tolerances import ROUNDING_GUARD, WORKED_EXAMPLE_CHECK_TOL, WORKED_EXAMPLE_EXEC_TOL
 
-WORKED_EXAMPLE = {"robot": "high", "task": "cpx", "level": 2,
-                  "exec": {5: 0.71, 1: 0.0}, "check": {5: 0.30, 1: 0.94}}
+WORKED_EXAMPLE = {"robot": "high", "task": "cpx", "level": 2, "exec": {5: 0.71, 1: 0.0}, "check": {5: 0.30, 1: 0.94}}
 """Paper Sec. 5.2: estimate -> P(exec) and predicted P(check) at fatigue level 2."""
 
 
@@ -80,14 +78,14 @@ def check_admissible(params: Params) -> list[str]:
         i = nearest_index(float(est), tables.grid)
         got = float(sr.p_exec(we["task"], i, we["level"]))
         if abs(got - want) > WORKED_EXAMPLE_EXEC_TOL:
-            out.append(f"worked example: P(exec | estimate {est}, fatigue {we['level']}) = "
-                       f"{got:.2f}, the paper has {want:.2f}")
+            out.append(
+                f"worked example: P(exec | estimate {est}, fatigue {we['level']}) = {got:.2f}, the paper has {want:.2f}"
+            )
     for est, want in we["check"].items():
         i = nearest_index(float(est), tables.grid)
         got = float(tables.check_pred[we["task"]][i])
         if abs(got - want) > WORKED_EXAMPLE_CHECK_TOL:
-            out.append(f"worked example: predicted P(check | estimate {est}) = {got:.3f}, "
-                       f"the paper has {want:.2f}")
+            out.append(f"worked example: predicted P(check | estimate {est}) = {got:.3f}, the paper has {want:.2f}")
     out += fatigue_monotone(params, tables.fatigue)
     return out
 
@@ -110,13 +108,13 @@ def fatigue_monotone(params: Params, tables: Any) -> list[str]:
         if any(b < a - ROUNDING_GUARD for a, b in zip(nxt, nxt[1:])):
             out.append(f"fatigue {mode} table: expected next level decreases with the level")
     if "work" in tables and tables["work"] and set(tables["work"][0]) == {0}:
-        out.append("fatigue never rises: one round of work from level 0 stays at level 0 "
-                   "(the first increment rounds to 0)")
+        out.append(
+            "fatigue never rises: one round of work from level 0 stays at level 0 (the first increment rounds to 0)"
+        )
     return out
 
 
-def admissibility(base: Params, overrides: Sequence[tuple[str, Any]]) -> tuple[Params | None,
-                                                                                 list[str]]:
+def admissibility(base: Params, overrides: Sequence[tuple[str, Any]]) -> tuple[Params | None, list[str]]:
     """The candidate's parameters and the reasons it is inadmissible (empty: admissible);
     a value the parameter file rejects is one reason (its one-line message)."""
     try:
@@ -129,5 +127,4 @@ def admissibility(base: Params, overrides: Sequence[tuple[str, Any]]) -> tuple[P
         return params, [f"{type(exc).__name__}: {exc}"]
 
 
-__all__ = ["WORKED_EXAMPLE", "admissibility", "apply", "check_admissible", "fatigue_monotone",
-           "math"]
+__all__ = ["WORKED_EXAMPLE", "admissibility", "apply", "check_admissible", "fatigue_monotone", "math"]

@@ -27,15 +27,15 @@ from generator.studies.calibrate.search import Evaluation
 
 @dataclass(frozen=True)
 class ConstraintRow:
-    constraint: tuple[Cell, ...]     # cells required to agree
-    satisfied_by: int                # evaluations where they all agree
+    constraint: tuple[Cell, ...]  # cells required to agree
+    satisfied_by: int  # evaluations where they all agree
     best_signs: int | None
     best_magnitude: float | None
     best_index: int | None
     still_disagree: tuple[Cell, ...]
-    never_with: tuple[Cell, ...] = ()   # cells that disagree in every satisfying evaluation
+    never_with: tuple[Cell, ...] = ()  # cells that disagree in every satisfying evaluation
     closest: tuple[float, int] | None = None  # one cell: its value nearest the paper's side
-                                               # over all evaluations, and which one
+    # over all evaluations, and which one
 
     @property
     def label(self) -> str:
@@ -59,12 +59,10 @@ def contested_cells(evals: Sequence[Evaluation], best: Evaluation) -> list[Cell]
 
 def _closest(evals: Sequence[Evaluation], cell: Cell) -> tuple[float, int] | None:
     """The cell's value furthest towards the paper's sign over the scored evaluations."""
-    vals = [(s.ours, e.index) for e in evals if e.ok for s in e.score.cells
-            if s.cell == cell and math.isfinite(s.ours)]
+    vals = [(s.ours, e.index) for e in evals if e.ok for s in e.score.cells if s.cell == cell and math.isfinite(s.ours)]
     if not vals:
         return None
-    sign = 1.0 if next(s.paper for e in evals if e.ok for s in e.score.cells
-                       if s.cell == cell) > 0 else -1.0
+    sign = 1.0 if next(s.paper for e in evals if e.ok for s in e.score.cells if s.cell == cell) > 0 else -1.0
     return max(vals, key=lambda v: (sign * v[0], -v[1]))
 
 
@@ -77,8 +75,16 @@ def constraint_row(evals: Sequence[Evaluation], constraint: tuple[Cell, ...]) ->
     assert b.score is not None
     cells = list(agreement(b))
     never = tuple(c for c in cells if all(not agreement(e)[c] for e in ok))
-    return ConstraintRow(constraint, len(ok), b.score.signs, b.score.magnitude, b.index,
-                         tuple(c for c, a in agreement(b).items() if not a), never, closest)
+    return ConstraintRow(
+        constraint,
+        len(ok),
+        b.score.signs,
+        b.score.magnitude,
+        b.index,
+        tuple(c for c, a in agreement(b).items() if not a),
+        never,
+        closest,
+    )
 
 
 def conflicts(evals: Sequence[Evaluation], best: Evaluation) -> list[ConstraintRow]:
@@ -95,16 +101,17 @@ def conflicts(evals: Sequence[Evaluation], best: Evaluation) -> list[ConstraintR
 @dataclass(frozen=True)
 class Influence:
     parameter: str
-    rho_signs: float          # Spearman rank correlation with the sign count (search evals)
-    rho_magnitude: float      # ... with the magnitude term
-    step: float | None        # the one-step move at the optimum (parameter units)
-    d_signs: int | None       # change of the sign count for that step
-    d_magnitude: float | None # change of the magnitude term
-    flips: tuple[str, ...]    # cells whose agreement changes
+    rho_signs: float  # Spearman rank correlation with the sign count (search evals)
+    rho_magnitude: float  # ... with the magnitude term
+    step: float | None  # the one-step move at the optimum (parameter units)
+    d_signs: int | None  # change of the sign count for that step
+    d_magnitude: float | None  # change of the magnitude term
+    flips: tuple[str, ...]  # cells whose agreement changes
 
 
-def influences(evals: Sequence[Evaluation], keys: Sequence[str], best: Evaluation,
-               defaults: dict[str, float]) -> list[Influence]:
+def influences(
+    evals: Sequence[Evaluation], keys: Sequence[str], best: Evaluation, defaults: dict[str, float]
+) -> list[Influence]:
     scored = [e for e in evals if e.ok and e.phase in ("screen", "local")]
     out = []
     for k in keys:
@@ -117,8 +124,7 @@ def influences(evals: Sequence[Evaluation], keys: Sequence[str], best: Evaluatio
             rm = float(spearmanr(xs, mg).statistic) if len(set(mg)) > 1 else 0.0
         step = ds = dm = None
         flips: tuple[str, ...] = ()
-        sens = [e for e in evals if e.phase == "sensitivity"
-                and _differs_only_in(e.values, best.values, k, defaults)]
+        sens = [e for e in evals if e.phase == "sensitivity" and _differs_only_in(e.values, best.values, k, defaults)]
         if sens and best.ok:
             e = sens[0]
             step = float(dict(e.values)[k]) - float(dict(best.values).get(k, defaults[k]))
@@ -143,13 +149,30 @@ def cells_table(default: Evaluation, best: Evaluation, eps: float) -> list[dict[
     eps_rows = []
     for d, c in zip(default.score.cells, best.score.cells):
         m, o, mix = d.cell
-        eps_rows.append({"metric": m, "vs": o, "task_mix": f"{mix:g}/{1 - mix:.1g}",
-                         "paper_%": d.paper, "default_%": d.ours, "calibrated_%": c.ours,
-                         "default_sign": d.agrees, "calibrated_sign": c.agrees,
-                         "default_abs_log": abs(log_ratio(d.ours, d.paper, eps)),
-                         "calibrated_abs_log": abs(log_ratio(c.ours, c.paper, eps))})
+        eps_rows.append(
+            {
+                "metric": m,
+                "vs": o,
+                "task_mix": f"{mix:g}/{1 - mix:.1g}",
+                "paper_%": d.paper,
+                "default_%": d.ours,
+                "calibrated_%": c.ours,
+                "default_sign": d.agrees,
+                "calibrated_sign": c.agrees,
+                "default_abs_log": abs(log_ratio(d.ours, d.paper, eps)),
+                "calibrated_abs_log": abs(log_ratio(c.ours, c.paper, eps)),
+            }
+        )
     return eps_rows
 
 
-__all__ = ["ConstraintRow", "Influence", "agreement", "cells_table", "conflicts",
-           "constraint_row", "contested_cells", "influences"]
+__all__ = [
+    "ConstraintRow",
+    "Influence",
+    "agreement",
+    "cells_table",
+    "conflicts",
+    "constraint_row",
+    "contested_cells",
+    "influences",
+]

@@ -25,8 +25,17 @@ square weighs a few far-off cells most; the median ignores how far off the worst
 
 from __future__ import annotations
 
-__all__ = ["Cell", "CellScore", "Score", "cell_name", "log_ratio", "ours_from_comparison", "paper_value", "score",
-           "score_cell"]
+__all__ = [
+    "Cell",
+    "CellScore",
+    "Score",
+    "cell_name",
+    "log_ratio",
+    "ours_from_comparison",
+    "paper_value",
+    "score",
+    "score_cell",
+]
 
 import math
 import statistics
@@ -38,7 +47,7 @@ import pandas as pd
 from generator.pipeline.collate import PAPER, PAPER_MIXES
 from generator.studies.calibrate.config import Objective
 
-Cell = tuple[str, str, float]        # (metric, vs, mix)
+Cell = tuple[str, str, float]  # (metric, vs, mix)
 
 
 def cell_name(cell: Cell) -> str:
@@ -105,8 +114,7 @@ def score(ours: Mapping[Cell, float], cells: Sequence[Cell], obj: Objective) -> 
     signs = sum(s.agrees for s in scored)
     w = [obj.weights.get(s.cell[0], 1.0) for s in scored]
     total_w = sum(w)
-    magnitude = (sum(wi * s.term for wi, s in zip(w, scored)) / total_w if total_w
-                 else math.inf)
+    magnitude = sum(wi * s.term for wi, s in zip(w, scored)) / total_w if total_w else math.inf
     if not math.isfinite(magnitude):
         return Score(scored, signs, math.inf, math.inf, math.inf)
     med = statistics.median(abs(log_ratio(s.ours, s.paper, obj.near_zero)) for s in scored)

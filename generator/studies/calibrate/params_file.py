@@ -23,9 +23,12 @@ TEMPLATE_DIR = TEMPLATES / "calibration"
 
 
 def environment() -> jinja2.Environment:
-    return jinja2.Environment(loader=jinja2.FileSystemLoader(str(TEMPLATE_DIR)),
-                              keep_trailing_newline=True, undefined=jinja2.StrictUndefined,
-                              autoescape=False)
+    return jinja2.Environment(
+        loader=jinja2.FileSystemLoader(str(TEMPLATE_DIR)),
+        keep_trailing_newline=True,
+        undefined=jinja2.StrictUndefined,
+        autoescape=False,
+    )
 
 
 def toml_value(v: Any) -> str:
@@ -64,20 +67,29 @@ def set_value(text: str, dotted: str, value: Any, note: str) -> str:
             if len(rest) == 1:
                 body = toml_value(value)
             else:
-                body, n = re.subn(rf"(\b{re.escape(rest[1])}\s*=\s*)([^,}}\s]+)",
-                                  lambda mm: mm.group(1) + toml_value(value), m.group(2))
+                body, n = re.subn(
+                    rf"(\b{re.escape(rest[1])}\s*=\s*)([^,}}\s]+)",
+                    lambda mm: mm.group(1) + toml_value(value),
+                    m.group(2),
+                )
                 if n != 1:
                     break
             comment = f"# {note}" + (f" | was: {old_comment}" if old_comment else "")
             lines[i] = f"{m.group(1)}{body}   {comment}"
             return "\n".join(lines)
-    raise CalibrationError(f"cannot write '{dotted}' into the parameter file text (not a "
-                           f"key of a [table] or of an inline table in it)")
+    raise CalibrationError(
+        f"cannot write '{dotted}' into the parameter file text (not a key of a [table] or of an inline table in it)"
+    )
 
 
-def write_calibrated(base_file: Path, out: Path, fitted: Sequence[tuple[str, Any]],
-                     fixed: Sequence[tuple[str, Any]], notes: Mapping[str, str],
-                     header: Mapping[str, Any]) -> Path:
+def write_calibrated(
+    base_file: Path,
+    out: Path,
+    fitted: Sequence[tuple[str, Any]],
+    fixed: Sequence[tuple[str, Any]],
+    notes: Mapping[str, str],
+    header: Mapping[str, Any],
+) -> Path:
     text = base_file.read_text()
     for k, v in fixed:
         text = set_value(text, k, v, "[calibration: fixed] set for every evaluation")
@@ -89,8 +101,7 @@ def write_calibrated(base_file: Path, out: Path, fitted: Sequence[tuple[str, Any
     want = apply(load_params(base_file), tuple(fixed) + tuple(fitted))
     got = load_params(out)
     if got.digest() != want.digest():
-        raise CalibrationError(f"{out}: the written file does not load to the calibrated "
-                               f"parameters (digest differs)")
+        raise CalibrationError(f"{out}: the written file does not load to the calibrated parameters (digest differs)")
     reasons = check_admissible(got)
     if reasons:
         raise CalibrationError(f"{out}: not admissible: {reasons[0]}")

@@ -39,20 +39,19 @@ from generator.pipeline.records import Point, Record
 from generator.pipeline.sweep import SweepSpec, run_point
 from generator.studies.calibrate.admissible import admissibility
 from generator.studies.calibrate.config import CalibrationConfig
-from generator.studies.calibrate.objective import (Score, cell_name, ours_from_comparison,
-                                                   score)
+from generator.studies.calibrate.objective import Score, cell_name, ours_from_comparison, score
 
-STAND_IN = 1e9   # what the local optimiser sees for an infinite objective (it needs numbers)
+STAND_IN = 1e9  # what the local optimiser sees for an infinite objective (it needs numbers)
 
-Values = tuple[tuple[str, Any], ...]     # a candidate: sorted (dotted key, value) pairs
+Values = tuple[tuple[str, Any], ...]  # a candidate: sorted (dotted key, value) pairs
 
 
 @dataclass(frozen=True)
 class Evaluation:
     index: int
     phase: str
-    values: Values                 # the free parameters' values ((): the file's defaults)
-    reasons: tuple[str, ...]       # why inadmissible or failed (empty: scored)
+    values: Values  # the free parameters' values ((): the file's defaults)
+    reasons: tuple[str, ...]  # why inadmissible or failed (empty: scored)
     score: Score | None
     seconds: float
     points_cached: int = 0
@@ -69,7 +68,7 @@ class Evaluation:
 @dataclass
 class Search:
     config: CalibrationConfig
-    out_dir: Any                   # the records directory
+    out_dir: Any  # the records directory
     jobs: int = 1
     executor: str = "local"
     scheduler: str | None = None
@@ -77,21 +76,21 @@ class Search:
     progress: bool = True
     point_fn: Callable[..., Record] = run_point
     evaluations: list[Evaluation] = field(default_factory=list)
-    points_run: int = 0            # sweep points checked (this run)
-    points_cached: int = 0         # sweep points whose record came from the cache
+    points_run: int = 0  # sweep points checked (this run)
+    points_cached: int = 0  # sweep points whose record came from the cache
     _memo: dict[Values, Evaluation] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         c = self.config
         self.base: Params = load_params(c.params_file)
-        self.spec = SweepSpec(c.name, c.source, c.engine, c.params_file, (c.properties,),
-                              (c.robot,), c.mixes, (0, 1, 2), None, ())
+        self.spec = SweepSpec(
+            c.name, c.source, c.engine, c.params_file, (c.properties,), (c.robot,), c.mixes, (0, 1, 2), None, ()
+        )
         self.defaults = {p.key: _lookup(self.base, p.key) for p in c.free}
 
     # ------------------------------------------------------------------ candidates
     def values_at(self, u: Sequence[float]) -> Values:
-        return tuple(sorted((p.key, p.value(float(ui), self.config.digits))
-                            for p, ui in zip(self.config.free, u)))
+        return tuple(sorted((p.key, p.value(float(ui), self.config.digits)) for p, ui in zip(self.config.free, u)))
 
     def position(self, values: Values) -> np.ndarray:
         d = dict(values) or self.defaults
@@ -106,16 +105,33 @@ class Search:
         t0 = time.perf_counter()
         fresh = [v for v in dict.fromkeys(candidates) if v not in self._memo]
         checked = {v: admissibility(self.base, self.overrides(v)) for v in fresh}
-        pts = [Point(self.config.robot, mix, x, mix, self.overrides(v))
-               for v in fresh if not checked[v][1] for mix in self.config.mixes for x in (0, 1, 2)]
+        pts = [
+            Point(self.config.robot, mix, x, mix, self.overrides(v))
+            for v in fresh
+            if not checked[v][1]
+            for mix in self.config.mixes
+            for x in (0, 1, 2)
+        ]
         by_over: dict[tuple, list[Record]] = {}
         failures: dict[tuple, list[str]] = {}
-        bar = tqdm(total=len(pts), desc=f"calibrate {phase} ({len(fresh)} candidates)",
-                   unit="pt", disable=not self.progress or not pts)
+        bar = tqdm(
+            total=len(pts),
+            desc=f"calibrate {phase} ({len(fresh)} candidates)",
+            unit="pt",
+            disable=not self.progress or not pts,
+        )
         try:
-            for out in execute(self.executor, self.point_fn, self.spec, pts, self.out_dir,
-                               self.force, jobs=self.jobs, scheduler=self.scheduler,
-                               retries=DEFAULT_RETRIES):
+            for out in execute(
+                self.executor,
+                self.point_fn,
+                self.spec,
+                pts,
+                self.out_dir,
+                self.force,
+                jobs=self.jobs,
+                scheduler=self.scheduler,
+                retries=DEFAULT_RETRIES,
+            ):
                 key = out.point.overrides
                 if out.record is not None and out.record.cached:
                     self.points_cached += 1
@@ -143,9 +159,11 @@ class Search:
                 cmp = paper_comparison(records_frame(recs), robot=self.config.robot)
                 sc = score(ours_from_comparison(cmp), self.config.cells(), self.config.objective)
                 if not math.isfinite(sc.objective):
-                    reasons = [f"cell {cell_name(c.cell)}: ours = {c.ours!r} (a relative "
-                               f"difference to 0)" for c in sc.cells
-                               if not math.isfinite(c.term)][:3]
+                    reasons = [
+                        f"cell {cell_name(c.cell)}: ours = {c.ours!r} (a relative difference to 0)"
+                        for c in sc.cells
+                        if not math.isfinite(c.term)
+                    ][:3]
             ev = Evaluation(len(self.evaluations), phase, v, tuple(reasons), sc, seconds, cached)
             self.evaluations.append(ev)
             self._memo[v] = ev
@@ -185,9 +203,18 @@ class Search:
             ev = self.evaluate([self.values_at(u)], "local")[0]
             return ev.objective if ev.ok else STAND_IN
 
-        minimize(f, x0, method="Nelder-Mead", bounds=[(0.0, 1.0)] * d,
-                 options={"maxfev": maxfev, "initial_simplex": np.array(simplex),
-                          "xatol": 10.0 ** -self.config.digits, "fatol": 1e-6})
+        minimize(
+            f,
+            x0,
+            method="Nelder-Mead",
+            bounds=[(0.0, 1.0)] * d,
+            options={
+                "maxfev": maxfev,
+                "initial_simplex": np.array(simplex),
+                "xatol": 10.0**-self.config.digits,
+                "fatol": 1e-6,
+            },
+        )
 
     def search_optimum(self) -> Evaluation:
         """The best candidate of the search proper (default, screen, local): the point the
