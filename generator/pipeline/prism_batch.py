@@ -23,12 +23,11 @@ from pathlib import Path
 from typing import Any
 
 from generator.engines.prism.batch import PrefetchedPrismEngine, prefetch
-from generator.engines.registry import FastPathChecker, PointModel, point_checkers
+from generator.engines.registry import FastPathChecker, point_checkers
 from generator.errors import HrcError
-from generator.model.game import build_tables
-from generator.pipeline.point_key import cached_record, record_key
-from generator.pipeline.sweep import SweepSpec, compact_model_for, model_text_for, params_for, points, value_properties
-from generator.props.files import NamedProperty, read_properties
+from generator.pipeline.point_key import cached_record
+from generator.pipeline.sweep import SweepSpec, points, prepare_point
+from generator.props.files import NamedProperty
 
 
 class _Noted(Exception):
@@ -78,34 +77,13 @@ def plan(spec: SweepSpec, out_dir: Path, force: bool = False) -> Plan:
     n = 0
     for point in points(spec):
         try:
-            params = params_for(spec, point)
-            tables = build_tables(params, point.robot)
-            path, text = model_text_for(spec, point, tables)
-            props = [p for f in spec.property_files for p in read_properties(path=f)]
-            props += value_properties(props)
-            constants = {"x": point.x, "p": point.p}
-            compact = compact_model_for(point, tables) if any(c.uses_compact for c in checkers) else None
-            key = record_key(spec, text, compact, props, checkers, constants)
+            prep = prepare_point(spec, point, checkers)
         except HrcError:
             continue  # the sweep reports it as that point's error
-        if not force and cached_record(out_dir / f"{key[:24]}.json", key) is not None:
+        if not force and cached_record(out_dir / f"{prep.key[:24]}.json", prep.key) is not None:
             continue
         n += 1
-        task = PointModel(
-            model=path,
-            model_text=text,
-            properties=tuple(props),
-            constants=constants,
-            exact=spec.exact,
-            tables=tables,
-            strategy=point.strategy,
-            design_mix=point.design_mix,
-            task_mix=point.p,
-            compact=compact,
-            sim_paths=spec.sim_paths,
-            sim_seed=spec.sim_seed,
-            budget=spec.budget,
-        )
+        task = prep.task
         noting = _NotingPrism()
         try:
             FastPathChecker(noting).check_point(task)

@@ -29,6 +29,7 @@ __all__ = [
     "parameter_defaults",
     "params_for",
     "points",
+    "prepare_point",
     "run_point",
     "run_sweep",
     "value_properties",
@@ -315,42 +316,61 @@ def value_properties(props: Sequence[Any]) -> list[Any]:
     return out
 
 
+@dataclass(frozen=True)
+class PreparedPoint:
+    """What checking one point needs: its parameters, model, properties and record key."""
+
+    params: Any
+    path: Path
+    text: str
+    props: tuple[Any, ...]
+    key: str
+    task: PointModel
+
+
+def prepare_point(spec: SweepSpec, point: Point, checkers: Sequence[Any]) -> PreparedPoint:
+    """The point as ``checkers`` see it (for run_point and pipeline/prism_batch.py's plan)."""
+    params = params_for(spec, point)
+    tables = build_tables(params, point.robot)
+    path, text = model_text_for(spec, point, tables)
+    props = [p for f in spec.property_files for p in read_properties(path=f)]
+    props += value_properties(props)
+    constants = {"x": point.x, "p": point.p}
+    # storm and prism both check the compact form (the runner's model; the translation is
+    # exact and tested on its own), so that a cross-check compares engines on one model
+    compact = compact_model_for(point, tables) if any(c.uses_compact for c in checkers) else None
+    key = record_key(spec, text, compact, props, checkers, constants)
+    task = PointModel(
+        model=path,
+        model_text=text,
+        properties=tuple(props),
+        constants=constants,
+        exact=spec.exact,
+        tables=tables,
+        strategy=point.strategy,
+        design_mix=point.design_mix,
+        task_mix=point.p,
+        compact=compact,
+        sim_paths=spec.sim_paths,
+        sim_seed=spec.sim_seed,
+        budget=spec.budget,
+    )
+    return PreparedPoint(params, path, text, tuple(props), key, task)
+
+
 def run_point(spec: SweepSpec, point: Point, out_dir: Path, force: bool = False) -> Record:
     """Check one point (or reuse its cached record) and write its record."""
     t0 = time.perf_counter()
     try:
-        params = params_for(spec, point)
-        tables = build_tables(params, point.robot)
-        path, text = model_text_for(spec, point, tables)
-        props = [p for f in spec.property_files for p in read_properties(path=f)]
-        props += value_properties(props)
         checkers = point_checkers(spec.engine)
-        constants = {"x": point.x, "p": point.p}
-        # storm and prism both check the compact form (the runner's model; the translation is
-        # exact and tested on its own), so that a cross-check compares engines on one model
-        compact = compact_model_for(point, tables) if any(c.uses_compact for c in checkers) else None
-        key = record_key(spec, text, compact, props, checkers, constants)
+        prep = prepare_point(spec, point, checkers)
+        params, path, text, props, key, task = prep.params, prep.path, prep.text, prep.props, prep.key, prep.task
         rec_path = out_dir / f"{key[:24]}.json"
         old = None if force else cached_record(rec_path, key)
         if old is not None:
             # same answers; the record now belongs to this sweep's parameter file
             # (a copy with equal values has the same key but another name)
             return dataclasses.replace(old, cached=True, params_file=str(spec.params_file.name))
-        task = PointModel(
-            model=path,
-            model_text=text,
-            properties=tuple(props),
-            constants=constants,
-            exact=spec.exact,
-            tables=tables,
-            strategy=point.strategy,
-            design_mix=point.design_mix,
-            task_mix=point.p,
-            compact=compact,
-            sim_paths=spec.sim_paths,
-            sim_seed=spec.sim_seed,
-            budget=spec.budget,
-        )
         with reporting(out_dir, point.label()):
             runs = tuple(c.check_point(task) for c in checkers)
         # every other engine against the primary; both runs and the comparisons stay in the
