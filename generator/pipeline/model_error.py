@@ -349,16 +349,19 @@ class ErrorReport:
         return self.table[[c for c in REPORT_COLUMNS if c in self.table.columns]]
 
 
-def storm_disagreements(df: pd.DataFrame, records: Sequence[Record], selected: str) -> list[str]:
+def storm_disagreements(
+    df: pd.DataFrame, records: Sequence[Record], selected: str, overrides: tuple[tuple[str, Any], ...] = ()
+) -> list[str]:
     """The evaluator's numbers for the selected representation against the sweep's Storm
-    records of the same points (they are the same chain, so they must agree)."""
+    records of the same points (they are the same chain, so they must agree). ``overrides``:
+    the ones the table's parameters carry (records with others are other chains)."""
     out = []
     index = {
         (r["robot"], r["strategy"], round(float(r["p"]), 9), r["metric"]): r[selected] for r in df.to_dict("records")
     }
     for rec in records:
         pt = rec.point
-        if not rec.ok or pt.overrides or pt.p != pt.design_mix or not rec.runs:
+        if not rec.ok or pt.overrides != overrides or pt.p != pt.design_mix or not rec.runs:
             continue
         vals = {r.name: r.value for r in rec.run.results}
         for metric, prop in RECORD_PROPERTY.items():
@@ -380,8 +383,10 @@ def write_error_tables(
     settings: ErrorSettings = ErrorSettings(),
     robots: Sequence[str] | None = None,
     mixes: Sequence[float] | None = None,
+    overrides: tuple[tuple[str, Any], ...] = (),
 ) -> ErrorReport:
-    """results/tables/approximation{,_summary}.{csv,md}; failures gate `make verify`."""
+    """results/tables/approximation{,_summary}.{csv,md}; failures gate `make verify`.
+    ``overrides``: those ``params`` carries over the sweep's file (the records compared)."""
     df = error_table(params, settings=settings, robots=robots, mixes=mixes)
     summ = summary(df)
     selected = params.fatigue.model
@@ -392,7 +397,7 @@ def write_error_tables(
         for r in df.to_dict("records")
         if not r[f"{selected}_within"]
     ]
-    disagree = storm_disagreements(df, records, selected)
+    disagree = storm_disagreements(df, records, selected, overrides)
     out = results / "tables"
     out.mkdir(parents=True, exist_ok=True)
     head = (

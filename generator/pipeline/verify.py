@@ -12,7 +12,16 @@ the metrics with a baseline (what moved).
 
 from __future__ import annotations
 
-__all__ = ["CrossCheckSummary", "VerifyResult", "cross_check_summary", "verify", "verify_spec", "warm_approximation"]
+__all__ = [
+    "CrossCheckSummary",
+    "VerifyResult",
+    "cross_check_summary",
+    "verify",
+    "verify_spec",
+    "warm_approximation",
+    "ApproximationScope",
+    "approximation_scope",
+]
 
 import concurrent.futures as cf
 import contextlib
@@ -23,6 +32,7 @@ import time
 from collections.abc import Iterator
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 from pathlib import Path
 
 import pandas as pd
@@ -69,7 +79,7 @@ from generator.pipeline.records import Record, property_errors
 from generator.pipeline.validate import validate_sweep
 from generator.pipeline.verdicts import approximation_from, evaluate
 from generator.pipeline.verdicts import counts as verdict_counts
-from generator.pipeline.sweep import SweepSpec, load_sweep, run_sweep, with_engine
+from generator.pipeline.sweep import SweepSpec, load_sweep, params_for, run_sweep, with_engine
 from generator.pipeline.timing import Clock, Phase
 from generator.props.coverage import Coverage, coverage
 from generator.props.layers import read_layers
@@ -217,12 +227,38 @@ def _approximation_cell(params: Params, robot: str, mix: float, settings: ErrorS
     error_table(params, robots=[robot], mixes=[mix], settings=settings)  # fills the cache
 
 
-def warm_approximation(params: Params, jobs: int, settings: ErrorSettings = ErrorSettings()) -> None:
+@dataclass(frozen=True)
+class ApproximationScope:
+    """The points the approximation table measures: the sweep's own parameters (the file
+    with the one set of overrides every record shares), robots and task mixes."""
+
+    params: Params
+    robots: tuple[str, ...]
+    mixes: tuple[float, ...]
+    overrides: tuple[tuple[str, Any], ...] = ()
+
+
+def approximation_scope(spec: SweepSpec, records: Sequence[Record]) -> ApproximationScope | None:
+    """The sweep's points for the approximation table, or None when the records do not share
+    one parameter set (a swept parameter: the table is one value per (robot, strategy, p))."""
+    points = [r.point for r in records]
+    if not points or len({pt.overrides for pt in points}) != 1:
+        return None
+    return ApproximationScope(
+        params=params_for(spec, points[0]),
+        robots=tuple(sorted({pt.robot for pt in points})),
+        mixes=tuple(sorted({pt.p for pt in points})),
+        overrides=points[0].overrides,
+    )
+
+
+def warm_approximation(scope: ApproximationScope, jobs: int, settings: ErrorSettings = ErrorSettings()) -> None:
     """The approximation table's game simulations and model evaluations (one process did all
     30 points), one (robot, design mix) per process and ``jobs`` at a time: each computes
     its cells through error_table itself, which caches them (pipeline/model_error.py), so
     the table that follows is read from the cache."""
-    cells = [(robot, mix) for robot in params.robots for mix in params.design_task_mixes]
+    params = scope.params
+    cells = [(robot, mix) for robot in scope.robots for mix in scope.mixes]
     if jobs <= 1 or len(cells) <= 1 or settings.cache is None:
         return
     with cf.ProcessPoolExecutor(max_workers=jobs) as pool:
@@ -373,9 +409,16 @@ def verify(
         not df.empty and not swept_parameters(df) and "design_mix" not in dimension_columns(df)
     )  # Tables 3-5: one value per (strategy, p)
     cmp = paper_comparison(df) if one_per_mix else pd.DataFrame()
-    if belief and one_per_mix and executor == "local":
-        warm_approximation(params, jobs)
-    approx: ErrorReport | None = write_error_tables(params, results, records) if belief and one_per_mix else None
+    scope = approximation_scope(spec, records) if belief and one_per_mix else None
+    if scope is not None and executor == "local":
+        warm_approximation(scope, jobs)
+    approx: ErrorReport | None = (
+        write_error_tables(
+            scope.params, results, records, robots=scope.robots, mixes=scope.mixes, overrides=scope.overrides
+        )
+        if scope is not None
+        else None
+    )
     berr = approx.report_frame if approx is not None else pd.DataFrame()
     clock.lap("approximation", approx is not None)
     finite = evaluate(

@@ -122,11 +122,11 @@ def fat_states(p, changes):
 def test_the_warmed_cache_gives_the_serial_table(params, tmp_path):
     """verify computes the table's cells one (robot, mix) per process first (each caches
     them), then reads the table: the same table as computed in one process."""
-    from generator.pipeline.verify import warm_approximation
+    from generator.pipeline.verify import ApproximationScope, warm_approximation
 
     p = params.replace("game.rounds", 2)
     warm = me.ErrorSettings(paths=200, seed=3, cache=tmp_path / "warm")
     serial = me.ErrorSettings(paths=200, seed=3, cache=tmp_path / "serial")
-    warm_approximation(p, 2, warm)
+    warm_approximation(ApproximationScope(p, tuple(p.robots), tuple(p.design_task_mixes)), 2, warm)
     assert len(list((tmp_path / "warm").glob("*.json"))) == 2 * 5 * 3 * 3  # 30 games, 60 models
     pd.testing.assert_frame_equal(me.error_table(p, settings=warm), me.error_table(p, settings=serial))
