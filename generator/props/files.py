@@ -21,6 +21,7 @@ error when it is checked, never the file's (a property with an unclosed bracket 
 
 from __future__ import annotations
 
+import functools
 import re
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -255,7 +256,13 @@ def read_property_file(*, path: Path | str) -> PropertyFile:
         raise PropertyFileError(f"{path}: property file not found") from None
     except (OSError, UnicodeDecodeError) as exc:
         raise PropertyFileError(f"{path}: cannot read property file: {exc}") from None
+    return _parse_property_file(path, content)
 
+
+@functools.lru_cache(maxsize=256)
+def _parse_property_file(path: Path, content: str) -> PropertyFile:
+    """A property file's text read (memoised on path and text: a sweep reads the same files at
+    every point; a PropertyFile is immutable, and errors are not cached)."""
     declarations: list[Declaration] = []
     raw_props: list[tuple[str | None, str, int, int, list[ResultAnnotation], list[str]]] = []
     notes: list[str] = []

@@ -19,6 +19,7 @@ arguments. Anything else is kind ``other`` (state formulas, arithmetic over quer
 
 from __future__ import annotations
 
+import functools
 import re
 from collections.abc import Collection, Iterator
 from dataclasses import dataclass, field
@@ -270,8 +271,11 @@ def bound_of(text: str) -> tuple[str, float, str] | None:
 # --- the classifier --------------------------------------------------------------------
 
 
+@functools.lru_cache(maxsize=4096)
 def classify(text: str) -> Query:
-    """The shape of a property (``"name":`` prefix allowed); never raises."""
+    """The shape of a property (``"name":`` prefix allowed); never raises. Memoised: a sweep
+    classifies the same texts at every point, and a :class:`Query` is immutable (frozen
+    dataclasses and tuples all the way down)."""
     name, body, _ = split_name(text)
     try:
         node, spans = parse_property_spans(body)
