@@ -52,24 +52,24 @@ class Normalised:
     changes: tuple[str, ...]  # what was rewritten, one phrase each (empty: unchanged)
 
 
+_COMMENT_OR_STRING = re.compile(r'//[^\n]*|"[^"]*"?')
+
+
+def _masked(m: re.Match[str]) -> str:
+    s = m.group(0)
+    if s.startswith("//"):
+        return " " * len(s)
+    if len(s) < 2:  # a quote that ends the text
+        return s
+    # a string's inside is blanked (newlines too); one left open keeps the text's last character
+    return '"' + " " * (len(s) - 2) + s[-1]
+
+
 def mask_comments_and_strings(text: str) -> str:
-    """The text with comments and string literals blanked (same length, newlines kept)."""
-    out = list(text)
-    i, n = 0, len(text)
-    while i < n:
-        if text.startswith("//", i):
-            j = text.find("\n", i)
-            j = n if j < 0 else j
-            out[i:j] = " " * (j - i)
-            i = j
-        elif text[i] == '"':
-            j = text.find('"', i + 1)
-            j = n - 1 if j < 0 else j
-            out[i + 1 : j] = " " * (j - i - 1)
-            i = j + 1
-        else:
-            i += 1
-    return "".join(out)
+    """The text with comments and string literals blanked (same length; newlines outside
+    strings kept). One regular-expression scan, left to right: a ``//`` inside a string is
+    not a comment, a quote inside a comment opens no string."""
+    return _COMMENT_OR_STRING.sub(_masked, text)
 
 
 def _line_of(text: str, pos: int) -> int:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from generator.render.normalise import ModelTextError, normalise_model_text
+from generator.render.normalise import ModelTextError, mask_comments_and_strings, normalise_model_text
 
 MODULE = "module m\n  x : [0..1] init 0;\n  [] true -> true;\nendmodule\n"
 
@@ -35,3 +35,19 @@ def test_observables_move_before_the_first_module_and_type_override() -> None:
     n = normalise_model_text(text)
     assert n.text.index("observables") < n.text.index("module") and n.text.count("\n") == text.count("\n")
     assert normalise_model_text("dtmc\n" + MODULE, model_type="ctmc").text.split()[0] == "ctmc"
+
+
+@pytest.mark.parametrize(
+    "text,masked",
+    [
+        ('x // a "q\ny', "x " + " " * 7 + "\ny"),  # a quote inside a comment opens no string
+        ('"a // b" // c', '"' + " " * 6 + '"' + " " * 5),  # // inside a string is no comment
+        ('p "s\nt" q', 'p "' + " " * 3 + '" q'),  # a string's newline is blanked too
+        ('a "open', 'a "   n'),  # a string left open keeps the last character
+        ('a "', 'a "'),
+        ("", ""),
+        ('"" //', '""   '),
+    ],
+)
+def test_mask_comments_and_strings(text: str, masked: str) -> None:
+    assert mask_comments_and_strings(text) == masked and len(masked) == len(text)
