@@ -14,7 +14,7 @@ from generator.cli.common import report_missing, run_folder
 from generator.model.params import load_params
 from generator.pipeline.executors import EXECUTORS
 from generator.pipeline.records import property_error_line, property_errors
-from generator.pipeline.sweep import ENGINES, load_sweep, run_sweep, with_engine
+from generator.pipeline.sweep import ENGINES, REFERENCE_MODES, load_sweep, run_sweep, with_engine
 from generator.pipeline.validate import validate_sweep
 from generator.tolerances import ENGINE_TIME_BUDGET
 
@@ -58,6 +58,15 @@ def add_sweep_arguments(s: argparse.ArgumentParser) -> None:
         "--params", type=Path, default=None, help="parameter file (default: the sweep file's [sweep] params)"
     )
     budget_arg(s)
+    s.add_argument(
+        "--reference",
+        choices=list(REFERENCE_MODES),
+        default=None,
+        help="batched values Storm's per-property engine checks again on the same model: none, "
+        f"sample (1 in {REFERENCE_MODES['sample']} of each point's, rotating over the points) or all "
+        "(default: the sweep file's [sweep] reference, else sample for engine both and hrc verify, "
+        "none otherwise)",
+    )
 
 
 def budget_arg(s: argparse.ArgumentParser) -> None:
@@ -112,6 +121,8 @@ def run(args: argparse.Namespace) -> int:
         spec = dataclasses.replace(spec, params_file=args.params.resolve())
     if args.budget is not None:  # --budget SECONDS
         spec = dataclasses.replace(spec, budget=args.budget)
+    if args.reference is not None:  # --reference none|sample|all
+        spec = dataclasses.replace(spec, reference=args.reference)
     params = load_params(spec.params_file)  # a bad file fails before the sweep
     validate_sweep(spec)  # robots, overrides, every property: before the first point
     results, note = run_folder(spec, args.results)

@@ -87,6 +87,7 @@ def run(args: argparse.Namespace) -> int:
         prism_cross_check=not args.no_prism_cross_check,
         convergence=args.convergence,
         budget=args.budget,
+        reference=args.reference,
         accept_inconclusive=args.accept_inconclusive,
     )
     for p in res.stale:
@@ -140,6 +141,7 @@ def run(args: argparse.Namespace) -> int:
     for name, where in errored.items():
         print(f"  ERROR property {name} at {len(where)} point(s), e.g. {where[0][0]}: {where[0][1]}")
     print(res.cross_check.line())
+    print(res.reference.line())
     print(
         f"report: {res.report.html} and {res.report.md} ({res.wall_seconds:.0f} s): "
         f"{res.report.verdict}, report id {res.report.report_id}"

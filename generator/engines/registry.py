@@ -8,8 +8,8 @@ checked by each.
 * :func:`point_checkers` -- the same choice for a sweep point (:class:`PointModel`): storm
   checks the compact form where a property translates exactly (the fast path,
   :mod:`generator.engines.compact`), every query of the batched fragment of a model in one
-  pass on Storm's build (:mod:`generator.engines.batched`; with ``both`` each batched value
-  is also checked against Storm's per-property engine), and so does prism (the same model files and
+  pass on Storm's build (:mod:`generator.engines.batched`; ``reference``: batched values
+  checked again by Storm's per-property engine), and so does prism (the same model files and
   properties as storm, so that ``both`` compares the engines; the translation itself is
   tested against the full model in tests/engines/test_compact.py), sim simulates the game,
   forward propagates the finite chain's distribution (the library's end-of-game shapes,
@@ -27,6 +27,7 @@ __all__ = [
     "FullModelChecker",
     "PointChecker",
     "PointModel",
+    "REFERENCE_MODES",
     "engines_for",
     "get_engine",
     "point_checkers",
@@ -40,6 +41,7 @@ from typing import Any, Callable, Mapping, Protocol, Sequence
 
 from generator.engines.base import CheckRun, Engine
 from generator.engines.batched import BatchedStormEngine
+from generator.engines.batched.engine import REFERENCE_SAMPLE
 from generator.engines.compact import check_with_compact
 from generator.engines.forward import ForwardEngine
 from generator.engines.prism import PrismEngine
@@ -219,13 +221,20 @@ def engines_for(choice: str) -> list[Engine]:
     return engines
 
 
-def point_checkers(choice: str) -> list[PointChecker]:
-    """The checkers of a sweep's ``engine`` choice, first = primary, each available here."""
+REFERENCE_MODES: dict[str, int] = {"none": 0, "sample": REFERENCE_SAMPLE, "all": 1}
+"""``reference`` (``[sweep] reference``, ``--reference``): which batched values Storm's
+per-property engine checks again on the same model -- none, 1 in REFERENCE_SAMPLE of each
+point's (rotating over the points; ``hrc verify``'s default), or all of them."""
+
+
+def point_checkers(choice: str, reference: str = "none") -> list[PointChecker]:
+    """The checkers of a sweep's ``engine`` choice, first = primary, each available here;
+    ``reference`` (REFERENCE_MODES): Storm per property again on the batched values."""
     names = _names(choice)
+    if reference not in REFERENCE_MODES:
+        raise UnknownEngine(f"reference {reference!r}: expected one of {', '.join(REFERENCE_MODES)}")
     checkers = [_POINT_CHECKERS[n]() for n in names]
-    if len(names) > 1 and names[0] == "storm":
-        # a cross-checked sweep (``both``, hrc verify) also checks every batched value
-        # against Storm's per-property engine on the same model (engines/batched/engine.py)
-        checkers[0] = FastPathChecker(BatchedStormEngine(reference=True))
+    if names[0] == "storm" and REFERENCE_MODES[reference]:
+        checkers[0] = FastPathChecker(BatchedStormEngine(reference=REFERENCE_MODES[reference]))
     _available(checkers, choice)
     return checkers

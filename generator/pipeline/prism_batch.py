@@ -26,7 +26,7 @@ from generator.engines.prism.batch import PrefetchedPrismEngine, prefetch
 from generator.engines.registry import FastPathChecker, point_checkers
 from generator.errors import HrcError
 from generator.pipeline.point_key import cached_record
-from generator.pipeline.sweep import SweepSpec, points, prepare_point
+from generator.pipeline.sweep import SweepSpec, points, prepare_point, reference_mode
 from generator.props.files import NamedProperty
 
 
@@ -70,7 +70,7 @@ class Plan:
 
 def plan(spec: SweepSpec, out_dir: Path, force: bool = False) -> Plan:
     """The first PRISM call of every point of ``spec`` that has no cached record in ``out_dir``."""
-    checkers = point_checkers(spec.engine)
+    checkers = point_checkers(spec.engine, reference_mode(spec))
     if not any(c.name == "prism" for c in checkers):
         return Plan((), 0)
     groups: dict[tuple[Any, ...], tuple[_Call, list[Mapping[str, object]]]] = {}

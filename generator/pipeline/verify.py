@@ -37,7 +37,6 @@ from pathlib import Path
 
 import pandas as pd
 
-from generator.tolerances import CROSS_CHECK_ABS
 from generator.engines.prism import PrismEngine
 from generator.engines.prism.batch import BATCH_ENV
 from generator.model.params import Params, load_params
@@ -81,55 +80,11 @@ from generator.pipeline.verdicts import approximation_from, evaluate
 from generator.pipeline.verdicts import counts as verdict_counts
 from generator.pipeline.sweep import SweepSpec, load_sweep, params_for, run_sweep, with_engine
 from generator.pipeline.timing import Clock, Phase
+from generator.pipeline.cross_checks import CrossCheckSummary, ReferenceSummary, cross_check_summary, reference_summary
 from generator.props.coverage import Coverage, coverage
 from generator.props.layers import read_layers
 from generator.props.requirements import read_requirement_file
 from generator.render.prism import render_all, stale
-
-
-@dataclass(frozen=True)
-class CrossCheckSummary:
-    """The cross-check over a sweep's records (their ``cross_check`` fields)."""
-
-    points: int  # records that carry a cross-check (both engines ran)
-    properties: int  # distinct properties compared
-    max_rel_diff: float  # largest relative difference among agreeing values
-    mismatches: int  # (point, property) pairs that disagree
-    unsupported: int  # (point, property) pairs one engine declared unsupported
-    failed_points: int  # points with an engine run missing (an engine failed outright)
-    engines: tuple[str, ...]
-
-    def line(self) -> str:
-        if not self.points and not self.failed_points:
-            return "cross-check: not run (one engine per point" + (
-                "; PRISM not found: install it or set PRISM=/path/to/bin/prism)"
-                if not PrismEngine().available()
-                else ")"
-            )
-        extra = f", {self.unsupported} unsupported" if self.unsupported else ""
-        extra += f", {self.failed_points} points without both runs" if self.failed_points else ""
-        return (
-            f"cross-check: {self.points} points, {self.properties} properties, max rel. diff "
-            f"{self.max_rel_diff:.2g} (values above {CROSS_CHECK_ABS:g} in magnitude), "
-            f"{self.mismatches} mismatches{extra} ({' vs '.join(self.engines)})"
-        )
-
-
-def cross_check_summary(records: Sequence[Record], engine: str = "") -> CrossCheckSummary:
-    """Over the records' cross-check comparisons; with ``engine`` "both", a point that has
-    no second run (an engine failed outright) is counted as well."""
-    checked = [r for r in records if r.cross_check]
-    failed = [r for r in records if engine == "both" and not r.cross_check and not r.ok]
-    comps = [c for r in checked for c in r.cross_check]
-    return CrossCheckSummary(
-        points=len(checked),
-        properties=len({c.property for c in comps}),
-        max_rel_diff=max((c.rel_diff for c in comps if c.status == "agree" and c.rel_diff is not None), default=0.0),
-        mismatches=sum(1 for c in comps if c.status == "mismatch"),
-        unsupported=sum(1 for c in comps if c.status == "unsupported"),
-        failed_points=len(failed),
-        engines=tuple(dict.fromkeys(e for c in comps for e, _ in c.values)),
-    )
 
 
 @dataclass(frozen=True)
@@ -168,6 +123,11 @@ class VerifyResult:
     @property
     def cross_check(self) -> CrossCheckSummary:
         return cross_check_summary(self.records, self.engine)
+
+    @property
+    def reference(self) -> ReferenceSummary:
+        """Batched values checked again by Storm per property (engines/batched/engine.py)."""
+        return reference_summary(self.records)
 
     def counts(self) -> dict[str, int]:
         """Requirement verdicts by status (PASS, FAIL, XFAIL, XPASS, ERROR, INCONCLUSIVE)
@@ -319,6 +279,7 @@ def verify(
     figures: bool = True,
     pdf: bool = True,
     prism_cross_check: bool = False,
+    reference: str | None = None,
     convergence: bool = False,
     budget: float | None = None,
     smc: bool = True,
@@ -342,6 +303,9 @@ def verify(
     spec, req_file = verify_spec(sweep_file, params_file, requirements_file)
     if budget is not None:  # --budget: seconds per property
         spec = dataclasses.replace(spec, budget=budget)
+    # Storm per property again on batched values: --reference, else the sweep file's, else
+    # a sample of every point's (1 in REFERENCE_SAMPLE, rotating over the points)
+    spec = dataclasses.replace(spec, reference=reference or spec.reference or "sample")
     params = load_params(spec.params_file)
     if engine is not None:
         spec = with_engine(spec, engine)

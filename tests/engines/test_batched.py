@@ -248,3 +248,53 @@ def test_same_value_has_the_absolute_floor_of_a_sum_over_a_distribution():
     assert not same_value(5.4e-05, 5.4e-05 + 1e-12)
     assert not same_value(0.5, 0.5 * (1 + 1e-11))
     assert same_value(0.5, 0.5 * (1 + 1e-13))
+
+
+def test_a_reference_sample_partitions_the_properties_over_the_points():
+    """reference_sample with every=4: each point's subset is one residue class of the sorted
+    names (so the subsets of two points are equal or disjoint), of size 2 or 3 for 10
+    names, and over many points every name is compared somewhere."""
+    from generator.engines.batched.engine import reference_sample
+
+    names = [f"q{i}" for i in range(10)]
+    subsets = {frozenset(reference_sample(names, 4, f"hrc_high_p0.{i}.pm|x={i % 3}")) for i in range(40)}
+    assert set().union(*subsets) == set(names)
+    assert all(len(s) in (2, 3) for s in subsets)
+    assert all(a == b or not (a & b) for a in subsets for b in subsets)
+    ordered = sorted(names)
+    for s in subsets:  # a residue class: every 4th of the sorted names
+        idx = sorted(ordered.index(n) for n in s)
+        assert all(b - a == 4 for a, b in zip(idx, idx[1:]))
+    assert reference_sample(names, 1, "any") == set(names)
+    assert reference_sample(names, 4, "same") == reference_sample(list(reversed(names)), 4, "same")
+
+
+def test_a_sampled_reference_compares_only_its_sample(params, tmp_path, monkeypatch):
+    """reference=4: the sampled quarter of a point's batched values carry Storm's
+    confirmation, the rest the batched note alone; a wrong batched value is an error where it
+    is compared and, undetected, a value elsewhere (what the sample does not see)."""
+    from generator.engines.batched.engine import REFERENCE_DIFFERS, REFERENCE_NOTE
+
+    full, comp, k = _render(params, tmp_path, 3, "levels")
+    props = [NamedProperty(f"c{i}", f'R{{"checks"}}=? [ C<={i} ]', 1, named=True) for i in range(1, 9)]
+    consts = {"x": 2, "p": 0.5}
+    run = BatchedStormEngine(reference=4).check(model=comp.path, properties=props, constants=consts)
+    sample = {r.name for r in run.results if REFERENCE_NOTE in r.note}
+    assert len(sample) == 2  # 8 properties, 1 in 4: one residue class of the sorted names
+    first, second = sorted(int(n[1:]) for n in sample)
+    assert second - first == 4
+    assert all(r.error is None for r in run.results)
+    assert "1 in 4 values" in BatchedStormEngine(reference=4).version()
+    import generator.engines.batched.engine as eng  # noqa: PLC0415 - the module to patch
+
+    real = eng.evaluate
+    monkeypatch.setattr(
+        eng,
+        "evaluate",
+        lambda a, jobs: {k: dataclasses.replace(v, value=v.value * 2) for k, v in real(a, jobs).items()},
+    )
+    bad = BatchedStormEngine(reference=4).check(model=comp.path, properties=props, constants=consts)
+    nonzero = {r.name for r in run.results if r.value != 0}  # doubling a 0 changes nothing
+    assert len(sample & nonzero) >= 1
+    assert {r.name for r in bad.results if r.error and r.error.startswith(REFERENCE_DIFFERS)} == sample & nonzero
+    assert all(r.error is None for r in bad.results if r.name not in sample)

@@ -222,7 +222,7 @@ def test_one_at_a_time_design(tmp_path):
 
 
 def test_the_sensitivity_sweep_file():
-    from generator.pipeline.sweep import DEFAULT_SWEEP
+    from generator.paths import DEFAULT_SWEEP
 
     spec = load_sweep(DEFAULT_SWEEP.parent / "sweep_sensitivity.toml")
     pts = points(spec)

@@ -197,3 +197,26 @@ def test_records_of_other_code_are_recomputed(tmp_path, monkeypatch):
     other = run_sweep(spec, results=res, jobs=1, progress=False)
     assert not any(r.cached for r in other)
     assert _values(other) == _values(first)
+
+
+def test_sweep_reference_key(tmp_path):
+    """[sweep] reference: none, sample or all; unset, sample for engine both and none
+    otherwise; anything else is an error naming the key."""
+    from generator.errors import SweepError
+    from generator.pipeline.sweep import load_sweep, reference_mode, with_engine
+
+    def spec(extra: str):
+        f = tmp_path / "s.toml"
+        f.write_text(
+            f'[sweep]\nname = "s"\nproperties = ["trust.props"]\n{extra}\n[grid]\nrobot = ["high"]\ndesign_mix = [0.5]\nx = [0]\n'
+        )
+        return load_sweep(f)
+
+    assert reference_mode(spec("")) == "none"
+    assert reference_mode(with_engine(spec(""), "both")) == "sample"
+    assert reference_mode(with_engine(spec('reference = "all"'), "both")) == "all"
+    assert reference_mode(spec('reference = "none"')) == "none"
+    with pytest.raises(
+        SweepError, match=r"s\.toml: key 'sweep\.reference': expected one of 'none', 'sample', 'all', got 'some'"
+    ):
+        spec('reference = "some"')

@@ -199,3 +199,23 @@ def test_the_phases_are_timed_in_the_order_they_ran(passing):
     assert sum(p.seconds for p in res.phases) == pytest.approx(res.wall_seconds, abs=0.05)
     line = phase_line(res.phases, res.wall_seconds)
     assert line.startswith("time: render check ") and ", sweep " in line and line.endswith(" s")
+
+
+def test_verify_checks_a_rotating_sample_of_batched_values_against_storm(passing):
+    """verify's default reference: at every point about 1 in 4 of the batched values are
+    checked again by Storm per property (floor or ceiling of a quarter of each point's
+    batched properties), none differs, and the summary counts exactly those."""
+    from generator.engines.batched.engine import NOTE, REFERENCE_NOTE
+
+    _, _, res = passing
+    summary = res.reference
+    per_point = []
+    for rec in res.records:
+        batched = [r for r in rec.run.results if NOTE in (r.note or "")]
+        compared = [r for r in batched if REFERENCE_NOTE in r.note]
+        assert len(compared) in (len(batched) // 4, -(-len(batched) // 4)), rec.label
+        per_point.append(len(compared))
+    assert summary.compared == sum(per_point) and summary.points == sum(1 for n in per_point if n)
+    assert summary.points == 3 and summary.differences == 0
+    assert 0 < summary.covered <= summary.batched
+    assert f"{summary.compared} values at 3 points" in summary.line()

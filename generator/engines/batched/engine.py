@@ -7,16 +7,31 @@ reward vectors (:mod:`.arrays`) and answers every query of the batched fragment
 exact run, which Storm's exact engine answers in fractions -- is checked by Storm's own
 per-property engine (:class:`generator.engines.storm.StormEngine`), and its note says why.
 
-With ``reference=True`` Storm's per-property check runs as well on every batched property
-and each batched value must equal Storm's within BATCHED_REL (a threshold: the same
-verdict); a difference makes that property an error naming both values (``hrc verify``).
+With ``reference`` Storm's per-property check runs as well on the batched properties --
+every one (``reference=1``, ``--reference all``) or every k-th of them in name order from an
+offset read from the point (``reference=k``, :func:`reference_sample`; ``hrc verify``'s
+default, k = REFERENCE_SAMPLE, so that over a sweep's points every property is compared
+somewhere) -- and each compared value must equal Storm's within BATCHED_REL (a threshold:
+the same verdict); a difference makes that property an error naming both values.
 """
 
 from __future__ import annotations
 
-__all__ = ["BatchedStormEngine", "Explained", "NOTE", "explain", "explain_on_fast_path", "same_value"]
+__all__ = [
+    "BatchedStormEngine",
+    "Explained",
+    "NOTE",
+    "REFERENCE_DIFFERS",
+    "REFERENCE_NOTE",
+    "REFERENCE_SAMPLE",
+    "explain",
+    "explain_on_fast_path",
+    "reference_sample",
+    "same_value",
+]
 
 import dataclasses
+import hashlib
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -37,6 +52,20 @@ from generator.props.files import NamedProperty, expand_property_text
 from generator.tolerances import BATCHED_ABS, BATCHED_REL
 
 NOTE = "batched: one forward pass on Storm's built model (floating point)"
+REFERENCE_NOTE = "equals Storm's per-property value"
+REFERENCE_DIFFERS = "batched vs Storm per property: "
+REFERENCE_SAMPLE = 4
+"""``hrc verify``'s reference: Storm per property on every 4th batched property of each point."""
+
+
+def reference_sample(names: Sequence[str], every: int, salt: str) -> set[str]:
+    """The batched properties Storm checks again at one point: all of them (``every`` <= 1),
+    else every ``every``-th in name order from an offset read from ``salt`` (the model file
+    and the constants), so that the points of a sweep compare different ones."""
+    if every <= 1:
+        return set(names)
+    offset = int(hashlib.sha256(salt.encode()).hexdigest(), 16) % every
+    return {n for i, n in enumerate(sorted(names)) if i % every == offset}
 
 
 def same_value(a: float | bool, b: float | bool | None) -> bool:
@@ -60,7 +89,7 @@ class Explained:
 class BatchedStormEngine:
     name: str = "storm"
     qualitative_by_graph: ClassVar[bool] = True  # bounds of 0 or 1 go to Storm (qualitative.py)
-    reference: bool = False
+    reference: int = 0  # 0: none; 1: every batched property; k: every k-th (reference_sample)
     storm: StormEngine = field(default_factory=StormEngine)
 
     def available(self) -> bool:
@@ -70,7 +99,10 @@ class BatchedStormEngine:
         return self.storm.unavailable_reason()
 
     def version(self) -> str:
-        return f"{self.storm.version()}; batched"
+        ref = {0: "", 1: ", every value also by Storm per property"}.get(
+            int(self.reference), f", 1 in {int(self.reference)} values also by Storm per property"
+        )
+        return f"{self.storm.version()}; batched{ref}"
 
     def check_sweep(
         self,
@@ -117,9 +149,10 @@ class BatchedStormEngine:
         rest = [p for p in properties if p.name in why]
         run_s = self.storm.check(model=model, properties=rest, constants=constants) if rest else None
         done = [p for p in properties if p.name not in why]
-        run_ref = (
-            self.storm.check(model=model, properties=done, constants=constants) if self.reference and done else None
-        )
+        salt = f"{model.name}|{sorted((str(k), str(v)) for k, v in constants.items())}"
+        compared = reference_sample([p.name for p in done], int(self.reference), salt) if self.reference else set()
+        again = [p for p in done if p.name in compared]
+        run_ref = self.storm.check(model=model, properties=again, constants=constants) if again else None
         results = []
         for p in properties:
             if p.name in why:
@@ -142,7 +175,7 @@ class BatchedStormEngine:
                 seconds=seconds / max(1, len(done)),
                 note=NOTE,
             )
-            if run_ref is not None:
+            if run_ref is not None and p.name in compared:
                 res = _against(res, run_ref.result(p.name))
             results.append(res)
         if run_s is not None:
@@ -151,7 +184,7 @@ class BatchedStormEngine:
             run_notes.append(f"{len(rest)} properties checked by Storm per property")
         if run_ref is not None:
             run_notes.append(
-                f"{len(done)} batched values cross-checked against Storm's per-property check "
+                f"{len(again)} of {len(done)} batched values cross-checked against Storm's per-property check "
                 f"(BATCHED_REL {BATCHED_REL:g}, BATCHED_ABS {BATCHED_ABS:g})"
             )
         base = run_s or run_ref
@@ -315,16 +348,17 @@ def _batched_text(p: NamedProperty, text: str, ints: Mapping[str, int]) -> str:
 def _against(res: PropertyResult, ref: PropertyResult) -> PropertyResult:
     if ref.error is not None:
         return error_result(
-            res, f"Storm's per-property check failed where the batched pass gave {res.value!r}: {ref.error}"
+            res,
+            f"{REFERENCE_DIFFERS}Storm's per-property check failed where the batched pass gave "
+            f"{res.value!r}: {ref.error}",
         )
     if same_value(res.value, ref.value):  # type: ignore[arg-type]
         return dataclasses.replace(
             res,
-            note=f"{res.note}; equals Storm's per-property value "
-            f"(BATCHED_REL {BATCHED_REL:g}, BATCHED_ABS {BATCHED_ABS:g})",
+            note=f"{res.note}; {REFERENCE_NOTE} (BATCHED_REL {BATCHED_REL:g}, BATCHED_ABS {BATCHED_ABS:g})",
         )
     return error_result(
         res,
-        f"batched value {res.value!r} differs from Storm's per-property value "
+        f"{REFERENCE_DIFFERS}batched value {res.value!r} differs from Storm's per-property value "
         f"{ref.value!r} by more than BATCHED_REL {BATCHED_REL:g} (BATCHED_ABS {BATCHED_ABS:g})",
     )
