@@ -93,16 +93,26 @@ def _evaluate(
     D = np.zeros((2, 7, tables.n_est, ch.n))
     D[:, :, tables.initial_estimate, ch.initial] = mix[:, None] * b0[None, :]
     tot = dict.fromkeys(METRICS, 0.0)
+    ne = tables.n_est
+    # the trust and estimate updates of a (task, scenario kind) as one (h e) x (h' e') matrix:
+    # W'[h', e', s] = sum_{h, e} T[h, h'] E[e, e'] W[h, e, s] is kron(T, E).T @ W[(h e), s]
+    kron = {
+        (task, kind): np.kron(tables.trust_np[f"{task}_{kind}"], tables.estimator_np[(task, kind)]).T.copy()
+        for task in TASKS
+        for kind in {scenario_kind(ws) for ws in PLAYED}
+    }
     for _ in range(n_rounds):
-        acc = {"work": np.zeros((7 * tables.n_est, ch.n)), "rest": np.zeros((7 * tables.n_est, ch.n))}
+        acc = {"work": np.zeros((7 * ne, ch.n)), "rest": np.zeros((7 * ne, ch.n))}
         for ti, task in enumerate(TASKS):
             pe = strat[ti][None, :, :]  # (1, e, s)
             qq = q[ti][:, None, None]  # (h, 1, 1)
             probs = tables.ws_probabilities(task, pe, qq)
             r0 = p.time_rewards[task]
+            grouped: dict[tuple[str, str], np.ndarray] = {}  # (kind, work or rest) -> mass
             for ws in PLAYED:
                 W = D[ti] * probs[ws]
-                mass = W.sum()
+                fs = W.sum((0, 1))  # mass per fatigue state
+                mass = float(fs.sum())
                 if mass == 0.0:
                     continue
                 base = {
@@ -112,21 +122,20 @@ def _evaluate(
                     "unchecked_failure": r0.exec_quit,
                     "quit": r0.quit_rexec,
                 }[ws]
+                at_val = float(fs @ val)
                 if human_works(ws):
-                    tot["efficiency"] += base * (mass - f.lam * unit * float(W.sum((0, 1)) @ val))
+                    tot["efficiency"] += base * (mass - f.lam * unit * at_val)
                 else:
                     tot["efficiency"] += base * mass
                 tot["accuracy"] += tables.accuracy_reward(ws) * mass / n_rounds
-                tot["fatigue_mean"] += float(W.sum((0, 1)) @ val) / n_rounds
+                tot["fatigue_mean"] += at_val / n_rounds
                 if ws in _COUNTS:
                     tot[_COUNTS[ws]] += mass
-                kind = scenario_kind(ws)
-                T = tables.trust_np[f"{task}_{kind}"]
-                E = tables.estimator_np[(task, kind)]
-                W = np.tensordot(T, W, axes=(0, 0))  # (h', e, s)
-                W = np.tensordot(E, W, axes=(0, 1))  # (e', h', s)
-                acc["work" if human_works(ws) else "rest"] += W.transpose(1, 0, 2).reshape(7 * tables.n_est, ch.n)
-        new = sum((mats[m] @ acc[m].T).T for m in acc).reshape(7, tables.n_est, ch.n)
+                key = (scenario_kind(ws), "work" if human_works(ws) else "rest")
+                grouped[key] = grouped[key] + W if key in grouped else W
+            for (kind, m), W in grouped.items():
+                acc[m] += kron[(task, kind)] @ W.reshape(7 * ne, ch.n)
+        new = sum((mats[m] @ acc[m].T).T for m in acc).reshape(7, ne, ch.n)
         D = mix[:, None, None, None] * new[None]
         tot["trust_mean"] += float(new.sum((1, 2)) @ LEVELS) / n_rounds
     last = D.sum(axis=0)

@@ -31,6 +31,7 @@ __all__ = [
     "write_game_tables",
 ]
 
+import dataclasses
 import hashlib
 import json
 from dataclasses import dataclass
@@ -49,6 +50,7 @@ from generator.model.params import Params
 from generator.model.simulate import simulate_paths
 from generator.model.strategies import strategy
 from generator.pipeline.executors import execute
+from generator.pipeline.json_cache import cached_json
 from generator.pipeline.markdown import markdown_table
 from generator.pipeline.records import Point, Record
 from generator.pipeline.sweep import SweepSpec, params_for
@@ -137,7 +139,15 @@ def check_point(
         )
     out = []
     for name, text in task.requirements:
-        out.append(GameVerdict(name, text, pt, _check(params, tables, table, pt, name, text, task.seed)))
+        ev = cached_json(  # by everything the paths and the test depend on (json_cache.py)
+            "game",
+            [params.digest(), pt.robot, pt.strategy, pt.design_mix, pt.p, name, text, task.seed],
+            lambda: _check(params, tables, table, pt, name, text, task.seed),
+            dump=dataclasses.asdict,
+            load=lambda d: GameEvidence(**d),
+            keep=lambda e: e.status != "ERROR",
+        )
+        out.append(GameVerdict(name, text, pt, ev))
     return tuple(out)
 
 

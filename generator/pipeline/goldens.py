@@ -17,6 +17,7 @@ from generator.engines.storm import StormEngine, load_program, program_constants
 from generator.errors import HrcError
 from generator.paths import PROPERTIES
 from generator.pipeline.check import FAIL, PASS, UNSUPPORTED_STATUS, run_tests
+from generator.pipeline.json_cache import cached_json
 from generator.props.constants import parse_constant_spec
 from generator.props.files import NamedProperty, read_property_file
 from generator.tolerances import RESULT_REL_TOL
@@ -102,6 +103,24 @@ def run_goldens(
 
 
 def _model_goldens(model: Path, prop_files: list[Path], constants: str, tol: float) -> list[GoldenRun]:
+    """One model's golden runs; kept in results/cache/goldens/ when every one passed (by the
+    model's and the files' texts, constants, tolerance and Storm's version)."""
+    try:
+        texts = [model.read_text(), [(f.name, f.read_text()) for f in prop_files]]
+    except (OSError, UnicodeDecodeError):  # a file that cannot be read: its error, not cached
+        return _model_goldens_now(model, prop_files, constants, tol)
+    parts = [*texts, constants, tol, StormEngine().version()]
+    return cached_json(
+        "goldens",
+        parts,
+        lambda: _model_goldens_now(model, prop_files, constants, tol),
+        dump=lambda runs: [dataclasses.asdict(g) for g in runs],
+        load=lambda rows: [GoldenRun(**{**r, "lines": tuple(r["lines"])}) for r in rows],
+        keep=lambda runs: all(g.failed == 0 for g in runs),
+    )
+
+
+def _model_goldens_now(model: Path, prop_files: list[Path], constants: str, tol: float) -> list[GoldenRun]:
     files: list[tuple[Path, list[NamedProperty]]] = []
     unread: dict[Path, str] = {}
     for f in prop_files:

@@ -206,8 +206,8 @@ def approximation_scope(spec: SweepSpec, records: Sequence[Record]) -> Approxima
         return None
     return ApproximationScope(
         params=params_for(spec, points[0]),
-        robots=tuple(sorted({pt.robot for pt in points})),
-        mixes=tuple(sorted({pt.p for pt in points})),
+        robots=tuple(dict.fromkeys(pt.robot for pt in points)),  # in the sweep's grid order
+        mixes=tuple(dict.fromkeys(pt.p for pt in points)),
         overrides=points[0].overrides,
     )
 
