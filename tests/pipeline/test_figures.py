@@ -246,3 +246,30 @@ def test_bad_frames_are_one_line_errors(df):
         F.build_fig12(df.drop(columns=["efficiency"]))
     with pytest.raises(ValueError, match="several rows"):
         F.build_fig12(pd.concat([df, df.iloc[:1]]))
+
+
+def test_model_figures_are_drawn_once_per_parameter_set(params, tmp_path, monkeypatch):
+    """Figs. 6-8 depend on the parameters alone: the second call copies the kept files
+    (byte-identical to the first), a kept folder missing a file is drawn again, and another
+    parameter set is drawn on its own."""
+    cache = tmp_path / "cache"
+    first = F.model_figures(params, tmp_path / "a", cache=cache)
+    draws: list[int] = []
+    import generator.pipeline.figures.model as M  # the module whose drawing is counted
+
+    real = M._draw_model_figures
+
+    def counted(p, out):
+        draws.append(1)
+        return real(p, out)
+
+    monkeypatch.setattr(M, "_draw_model_figures", counted)
+    second = F.model_figures(params, tmp_path / "b", cache=cache)
+    assert draws == [] and [p.name for p in second] == [p.name for p in first]
+    assert all(a.read_bytes() == b.read_bytes() for a, b in zip(first, second))
+    (kept,) = [d for d in cache.iterdir() if not d.name.startswith(".")]
+    (kept / "fig7_trust_matrices.svg").unlink()
+    F.model_figures(params, tmp_path / "c", cache=cache)
+    assert draws == [1] and (kept / "fig7_trust_matrices.svg").is_file()
+    F.model_figures(params.replace("fatigue.t_half", 30.0), tmp_path / "d", cache=cache)
+    assert draws == [1, 1] and len([d for d in cache.iterdir() if not d.name.startswith(".")]) == 2

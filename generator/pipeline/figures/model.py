@@ -16,9 +16,12 @@ __all__ = [
     "trust_series",
 ]
 
+import shutil
+import tempfile
 from pathlib import Path
 from typing import Sequence
 
+import matplotlib
 import numpy as np
 from matplotlib.figure import Figure
 
@@ -26,6 +29,8 @@ from generator.model import fatigue as fat
 from generator.model.game import build_tables
 from generator.model.human import check_probability
 from generator.model.params import SCENARIO_KINDS, TASKS, TRUST_LEVELS, Params
+from generator.paths import CACHE
+from generator.pipeline.json_cache import json_key
 from generator.pipeline.figures.common import (
     DEFAULT_FATIGUE_PATTERN,
     TASK_COLOURS,
@@ -74,8 +79,9 @@ def fatigue_series(params: Params, pattern: Sequence[bool] | None = None) -> dic
     sdist = np.zeros(sp.n)
     sdist[sp.initial] = 1.0
     spells = [float(sdist @ vals)]
+    step = {m: sp.dense(m) for m in ("work", "rest")}  # once: a 1,254 x 1,254 table from fractions
     for work in pat:
-        sdist = sdist @ sp.dense("work" if work else "rest")
+        sdist = sdist @ step["work" if work else "rest"]
         spells.append(float(sdist @ vals))
     return {
         "t": np.arange(len(pat) + 1, dtype=float),
@@ -266,6 +272,40 @@ def fig8_intervention(params: Params, out_dir: str | Path) -> list[Path]:
     return save(build_fig8(params), out_dir, "fig8_intervention")
 
 
-def model_figures(params: Params, out_dir: str | Path) -> list[Path]:
-    """Figs. 6, 7 and 8."""
+def model_figures(params: Params, out_dir: str | Path, cache: Path | None = CACHE / "figures") -> list[Path]:
+    """Figs. 6, 7 and 8. They depend on the parameters alone: drawn once per parameter set,
+    code and matplotlib version into ``cache`` (results/cache/figures/<key>/), copied from
+    there after (a folder missing a file is drawn again)."""
+    names = [f"{n}.{ext}" for n in ("fig6_fatigue", "fig7_trust_matrices", "fig8_intervention") for ext in _FORMATS]
+    out = Path(out_dir)
+    if cache is None:
+        return _draw_model_figures(params, out)
+    cache.mkdir(parents=True, exist_ok=True)
+    kept = cache / json_key("figures", [params.digest(), matplotlib.__version__, _FORMATS])
+
+    def complete() -> bool:
+        return all((kept / n).is_file() for n in names)
+
+    if not complete():
+        tmp = Path(tempfile.mkdtemp(dir=cache, prefix=".drawing-"))
+        drawn = sorted(p.name for p in _draw_model_figures(params, tmp))
+        if drawn != sorted(names):
+            raise ValueError(f"model figures: drew {drawn}, expected {sorted(names)}")
+        shutil.rmtree(kept, ignore_errors=True)
+        try:
+            tmp.replace(kept)
+        except OSError:  # another process kept the same figures first
+            shutil.rmtree(tmp, ignore_errors=True)
+        if not complete():
+            return _draw_model_figures(params, out)
+    out.mkdir(parents=True, exist_ok=True)
+    for n in names:
+        shutil.copyfile(kept / n, out / n)
+    return [out / n for n in names]
+
+
+_FORMATS = ("png", "svg")  # what save() writes
+
+
+def _draw_model_figures(params: Params, out_dir: Path) -> list[Path]:
     return fig6_fatigue(params, out_dir) + fig7_trust_matrices(params, out_dir) + fig8_intervention(params, out_dir)
