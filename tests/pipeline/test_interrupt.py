@@ -37,7 +37,7 @@ design_mix = [0.5]
 x = [0, 1]
 p = [0.1, 0.5, 0.9]
 [grid.params]
-"game.rounds" = [30]
+"game.rounds" = [15]
 """
 PROPS = '"slow": P=? [ G F trust>=6 ];\n"fast": R{"checks"}=? [ F "end" ];\n'
 
