@@ -294,7 +294,9 @@ def run_sweep(
         ):
             for out in outcomes:
                 records.append(
-                    out.record if out.record is not None else _missing_record(spec, out.point, out.failure or "unknown")
+                    out.record
+                    or _written_record(spec, out.point, out_dir)
+                    or _missing_record(spec, out.point, out.failure or "unknown")
                 )
                 bar.update()
     finally:
@@ -302,6 +304,16 @@ def run_sweep(
     order = {pt.label(): i for i, pt in enumerate(pts)}
     records.sort(key=lambda r: order.get(r.label, 1 << 30))
     return records
+
+
+def _written_record(spec: SweepSpec, pt: Point, out_dir: Path) -> Record | None:
+    """The record of a point whose task did not come back although its worker wrote it
+    (a pool broken by another worker's death), if it is on disk and verifies."""
+    try:
+        prep = prepare_point(spec, pt, point_checkers(spec.engine, reference_mode(spec)))
+    except HrcError:
+        return None
+    return cached_record(out_dir / f"{prep.key[:24]}.json", prep.key)
 
 
 def _missing_record(spec: SweepSpec, pt: Point, reason: str) -> Record:

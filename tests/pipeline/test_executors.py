@@ -158,6 +158,28 @@ def test_local_pool_keeps_finished_records_when_a_worker_dies(spec, local, tmp_p
     assert all(_values(ref)[k] == v for k, v in _values(ok).items())
 
 
+def _write_then_die(spec, point, out_dir, force=False, *, victim):
+    """run_point, and the worker that checked ``victim`` dies after writing its record."""
+    rec = run_point(spec, point, out_dir, force)
+    if point.label() == victim:
+        os._exit(3)
+    return rec
+
+
+def test_a_record_written_before_its_worker_died_is_kept(spec, local, tmp_path):
+    """A worker that wrote its point's record and died before returning it breaks the local
+    pool: the record on disk (it verifies) is returned as the point's, not reported missing."""
+    _, ref = local
+    pts = points(spec)
+    victim = pts[0].label()
+    fn = functools.partial(_write_then_die, victim=victim)
+    recs = run_sweep(spec, results=tmp_path / "res", jobs=1, progress=False, point_fn=fn)
+    by_label = {r.label: r for r in recs}
+    assert by_label[victim].ok and not by_label[victim].missing
+    assert _values([by_label[victim]]) == _values([r for r in ref if r.label == victim])
+    assert len(_files(tmp_path / "res")) == sum(r.ok for r in recs)
+
+
 def test_executor_options(spec, tmp_path):
     with pytest.raises(SweepError, match="--scheduler"):
         run_sweep(spec, results=tmp_path, scheduler="tcp://127.0.0.1:1", progress=False)
