@@ -28,6 +28,7 @@ __all__ = [
 ]
 
 import dataclasses
+import functools
 import hashlib
 import json
 import math
@@ -152,10 +153,15 @@ class Params:
         return _plain(dataclasses.asdict(self))
 
     def digest(self) -> str:
-        """SHA-256 of the canonical JSON of every value (not of the file's comments)."""
-        d = self.to_dict()
-        d.pop("source", None)
-        return hashlib.sha256(json.dumps(d, sort_keys=True).encode()).hexdigest()
+        """SHA-256 of the canonical JSON of every value (not of the file's comments); kept on
+        the instance once computed (a sweep asks for it several times per point)."""
+        known = self.__dict__.get("_digest")
+        if known is None:
+            d = self.to_dict()
+            d.pop("source", None)
+            known = hashlib.sha256(json.dumps(d, sort_keys=True).encode()).hexdigest()
+            object.__setattr__(self, "_digest", known)  # not a field: no part of eq, asdict or replace
+        return known
 
     def replace(self, dotted: str, value: Any) -> "Params":
         """A copy with one value changed, e.g. ``replace("fatigue.k_work", 0.2)``.
@@ -190,11 +196,19 @@ def load_params(path: str | Path | None = None) -> Params:
         text = p.read_text(encoding="utf-8")
     except OSError as exc:
         raise ParameterError(f"{p}: cannot read parameter file ({exc.strerror})") from None
+    return _parse_file(str(p), text)
+
+
+@functools.lru_cache(maxsize=64)
+def _parse_file(source: str, text: str) -> Params:
+    """A parameter file's text parsed and validated (memoised on path and text: a sweep
+    loads the same file at every point; Params is frozen and nothing mutates its tables;
+    errors are raised, not cached)."""
     try:
         raw = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
-        raise ParameterError(f"{p}: TOML syntax error: {exc}") from None
-    return parse_params(raw, source=str(p))
+        raise ParameterError(f"{source}: TOML syntax error: {exc}") from None
+    return parse_params(raw, source=source)
 
 
 class _Reader:

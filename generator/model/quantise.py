@@ -12,6 +12,7 @@ from __future__ import annotations
 __all__ = ["fmt", "quantise_prob", "quantise_row", "split_between"]
 
 from generator.tolerances import QUANTISE_GUARD, ROUNDING_GUARD
+import functools
 from decimal import Decimal, localcontext
 from fractions import Fraction
 from typing import Sequence
@@ -57,8 +58,10 @@ def split_between(value: float, lo: float, hi: float, denominator: int) -> Fract
     return quantise_prob((value - lo) / (hi - lo), denominator)
 
 
+@functools.lru_cache(maxsize=65536, typed=True)
 def fmt(q: Fraction) -> str:
-    """Exact decimal text of a Fraction with a terminating expansion, else "a/b"."""
+    """Exact decimal text of a Fraction with a terminating expansion, else "a/b" (memoised:
+    a model's tables repeat the same few multiples of 1/denominator thousands of times)."""
     d = q.denominator
     for f in (2, 5):
         while d % f == 0:

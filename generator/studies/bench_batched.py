@@ -9,7 +9,9 @@ measured in this run, every point recomputed:
 * the paper sweep with ``fatigue.model = "spells"`` and the paper's own property files (no
   questions), 2 jobs.
 
-Measurements only, nothing asserted.
+Each row has the wall seconds, the CPU seconds (this process and the sweep's worker
+processes: load-independent, so their ratios are the ones to compare on a shared machine)
+and the 1-minute load average when the row finished. Measurements only, nothing asserted.
 """
 
 from __future__ import annotations
@@ -17,6 +19,8 @@ from __future__ import annotations
 __all__ = ["HELD_OUT", "PAPER_FILES", "batched_cost"]
 
 import dataclasses
+import os
+import resource
 import tempfile
 import time
 from pathlib import Path
@@ -42,40 +46,50 @@ HELD_OUT = PROPERTIES / "held_out" / "safety.props"
 PAPER_FILES = ("trust.props", "efficiency.props", "fatigue.props", "accuracy.props", "requirements.props")
 
 
-def _bare_build(spec: SweepSpec) -> float:
-    """Seconds to parse, instantiate and build every point's compact model with stormpy,
-    with the point's translated properties (so that Storm builds their labels and rewards)."""
+def _cpu() -> float:
+    """CPU seconds of this process and of its finished (waited-for) child processes."""
+    own, kids = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
+    return own.ru_utime + own.ru_stime + kids.ru_utime + kids.ru_stime
+
+
+def _bare_build(spec: SweepSpec) -> dict[str, float]:
+    """Wall and CPU seconds to parse, instantiate and build every point's compact model with
+    stormpy, with the point's translated properties (so that Storm builds their labels and
+    rewards)."""
     # stormpy: heavy, and only this measurement needs it directly
     import stormpy
 
     stormpy.developer.set_log_level(stormpy.developer.LogLevel.OFF)
     props = [p for f in spec.property_files for p in read_properties(path=f)]
     texts = [p.text for p in props + value_properties(props)]
-    total = 0.0
+    total = cpu = 0.0
     for pt in points(spec):
         tables = build_tables(params_for(spec, pt), pt.robot)
         _, full_text = model_text_for(spec, pt, tables)
         compact = compact_model_for(pt, tables)
         ctexts = [compact_text(t, compact.horizon, full_text) for t in texts]
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), _cpu()
         prog = stormpy.parse_prism_program(str(compact.path))
         prog, _ = stormpy.instantiate_constants(prog, f"x={pt.x},p={pt.p}")
         stormpy.build_model(prog, stormpy.parse_properties(";\n".join(ctexts), prog))
         total += time.perf_counter() - t0
-    return total
+        cpu += _cpu() - c0
+    return {"seconds": total, "cpu_seconds": cpu, "load_1min": os.getloadavg()[0]}
 
 
 def _sweep(spec: SweepSpec, jobs: int) -> dict[str, float]:
     with tempfile.TemporaryDirectory() as d:
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), _cpu()
         recs = run_sweep(spec, results=Path(d), jobs=jobs, force=True, progress=False)
-        seconds = time.perf_counter() - t0
+        seconds, cpu = time.perf_counter() - t0, _cpu() - c0
     runs = [r.run for r in recs if r.ok]
     results = [x for run in runs for x in run.results]
     return {
         "points": len(recs),
         "jobs": jobs,
         "seconds": seconds,
+        "cpu_seconds": cpu,
+        "load_1min": os.getloadavg()[0],
         "properties": len(runs[0].results) if runs else 0,
         "errors": sum(not r.ok for r in recs) + sum(x.error is not None for x in results),
         "batched": sum("batched" in (x.note or "") and "per property" not in (x.note or "") for x in results),
@@ -93,7 +107,7 @@ def batched_cost(*, quick: bool = False, spells: bool = True) -> pd.DataFrame:
             "run": "bare stormpy build (compact models)",
             "points": len(points(spec)),
             "jobs": 1,
-            "seconds": _bare_build(spec),
+            **_bare_build(spec),
         }
     ]
     rows.append({"run": "paper sweep (levels)", **_sweep(spec, 1)})
@@ -108,4 +122,6 @@ def batched_cost(*, quick: bool = False, spells: bool = True) -> pd.DataFrame:
     df = pd.DataFrame(rows)
     df["ratio_to_bare_build"] = df["seconds"] / df["seconds"].iloc[0]
     df["ratio_to_paper_sweep"] = df["seconds"] / df["seconds"].iloc[1]
+    df["cpu_ratio_to_bare_build"] = df["cpu_seconds"] / df["cpu_seconds"].iloc[0]
+    df["cpu_ratio_to_paper_sweep"] = df["cpu_seconds"] / df["cpu_seconds"].iloc[1]
     return df

@@ -140,3 +140,19 @@ def test_layers_are_shared_by_one_sparsity_pattern():
     assert la.sets[1] is lb.sets[1]  # the cached pattern
     for sa, sb in zip(la.steps, lb.steps):
         np.testing.assert_array_equal(sb.data, sa.data * 0.5)
+
+
+def test_public_scipy_path_gives_the_same_values(monkeypatch):
+    """Without scipy's private kernels (another scipy layout) the public operators run:
+    the same products, the same values."""
+    import generator.engines.batched.layers as lay_mod  # noqa: PLC0415 - the module to patch
+
+    a = _chain(60, 3, 0)
+    batch = _batch(a, 40)
+    fast = forward(a, batch)
+    monkeypatch.setattr(lay_mod, "_csr_matvecs", None)
+    monkeypatch.setattr(lay_mod, "_csr_tocsc", None)
+    monkeypatch.setattr(lay_mod, "_PATTERNS", type(lay_mod._PATTERNS)())
+    slow = forward(a, batch)
+    for k in fast:
+        np.testing.assert_array_equal(fast[k], slow[k], err_msg=k)

@@ -11,14 +11,12 @@ from __future__ import annotations
 
 __all__ = ["Batch", "Column", "Layers", "MAX_LAYERS", "Step", "forward", "layers"]
 
-import hashlib
-from collections import OrderedDict
 from dataclasses import dataclass, field
 
 import numpy as np
-import scipy.sparse as sp
 
 from generator.engines.batched.arrays import ModelArrays
+from generator.engines.batched.layers import MAX_LAYERS, Layers, Step, layers
 
 
 @dataclass
@@ -39,149 +37,16 @@ class Batch:
     columns: list[Column] = field(default_factory=list)
 
 
-MAX_LAYERS = 64
-"""Distinct step layers tracked before the pass falls back to the whole matrix per step."""
-
-
-try:  # scipy's own CSR x dense kernel (what ``csr_matrix @ array`` runs), called directly:
-    # on layers of a few thousand states the operator's checks cost a fifth of the product
-    from scipy.sparse._sparsetools import csr_matvecs as _csr_matvecs
-except ImportError:  # another scipy layout: the public operator
-    _csr_matvecs = None
-
-
-@dataclass(frozen=True)
-class Step:
-    """One step's matrix in CSR (rows: the next layer's states, columns: this layer's)."""
-
-    data: np.ndarray
-    indices: np.ndarray
-    indptr: np.ndarray
-    shape: tuple[int, int]
-
-    @classmethod
-    def of(cls, m: sp.csr_matrix) -> "Step":
-        dtype = np.int32 if max(m.nnz, *m.shape) < 2**31 else np.int64
-        return cls(m.data, m.indices.astype(dtype), m.indptr.astype(dtype), m.shape)
-
-    def __matmul__(self, x: np.ndarray) -> np.ndarray:
-        """The step applied to the columns of x (a C-ordered float matrix)."""
-        if _csr_matvecs is None:
-            return sp.csr_matrix((self.data, self.indices, self.indptr), shape=self.shape) @ x
-        y = np.zeros((self.shape[0], x.shape[1]))
-        x = np.ascontiguousarray(x, dtype=float)
-        _csr_matvecs(self.shape[0], self.shape[1], x.shape[1], self.indptr, self.indices, self.data, x, y)
-        return y
-
-
-@dataclass(frozen=True)
-class Layers:
-    """The states reachable at exactly step t, as a cycle of sets: step t is in set
-    ``order[t]``, and ``steps[j]`` maps a vector on set j to one on the next set
-    (transposed rows of the matrix, columns renumbered into the next set; CSR, rows = the
-    next set's states). The sets repeat with a period once one recurs, since step t + 1's
-    set is the successors of step t's."""
-
-    sets: list[np.ndarray]
-    order: list[int]
-    steps: list[Step]
-
-
-@dataclass(frozen=True)
-class _Pattern:
-    """:class:`Layers` without the probabilities: each step's block as the positions of its
-    entries in the model's matrix, with the block's own (read-only) column indices and row
-    starts. Models with one sparsity pattern share it (a sweep's strategies)."""
-
-    sets: list[np.ndarray]
-    order: list[int]
-    blocks: list[tuple[np.ndarray, np.ndarray, np.ndarray, tuple[int, int]]]  # entries, indices, indptr, shape
-
-
-_PATTERNS: OrderedDict[bytes, _Pattern | None] = OrderedDict()
-PATTERN_CACHE_ENTRIES = 2_000_000
-"""Matrix entries of the patterns kept per process (least recently used ones go first)."""
-
-
-def layers(a: ModelArrays, horizon: int) -> Layers | None:
-    """:class:`Layers` up to ``horizon`` (None: more than MAX_LAYERS distinct sets)."""
-    m = a.matrix
-    key = hashlib.blake2b(
-        np.array([a.states, a.initial, horizon], dtype=np.int64).tobytes()
-        + np.ascontiguousarray(m.indptr, dtype=np.int64).tobytes()
-        + np.ascontiguousarray(m.indices, dtype=np.int64).tobytes(),
-        digest_size=16,
-    ).digest()
-    if key in _PATTERNS:
-        _PATTERNS.move_to_end(key)
-        pattern = _PATTERNS[key]
-    else:
-        pattern = _pattern(a, horizon)
-        _PATTERNS[key] = pattern
-        while (
-            sum(0 if p is None else sum(len(e) for e, *_ in p.blocks) for p in _PATTERNS.values())
-            > (PATTERN_CACHE_ENTRIES)
-            and len(_PATTERNS) > 1
-        ):
-            _PATTERNS.popitem(last=False)
-    if pattern is None:
-        return None
-    data = m.data
-    return Layers(pattern.sets, pattern.order, [Step(data[e], i, p, shape) for e, i, p, shape in pattern.blocks])
-
-
-def _pattern(a: ModelArrays, horizon: int) -> _Pattern | None:
-    m = a.matrix
-    sets: list[np.ndarray] = []
-    blocks: list[tuple[np.ndarray, np.ndarray, np.ndarray, tuple[int, int]]] = []
-    seen: dict[bytes, int] = {}
-    order: list[int] = []
-    cur = np.array([a.initial])
-    hit = np.zeros(a.states, dtype=bool)
-    position = np.empty(a.states, dtype=np.int64)
-
-    def frozen(x: np.ndarray) -> np.ndarray:
-        x.setflags(write=False)  # shared by every model of the pattern
-        return x
-
-    for t in range(horizon + 1):
-        key = cur.tobytes()
-        if key in seen:
-            first = seen[key]
-            period = len(sets) - first
-            order += [first + (i % period) for i in range(horizon + 1 - t)]
-            break
-        if len(sets) >= MAX_LAYERS:
-            return None
-        seen[key] = len(sets)
-        sets.append(frozen(cur))
-        order.append(len(sets) - 1)
-        # the rows of the layer (CSR slicing by hand: scipy's fancy indexing costs more)
-        first, lens = m.indptr[cur], m.indptr[cur + 1] - m.indptr[cur]
-        ptr = np.concatenate([[0], np.cumsum(lens)])
-        flat = np.arange(ptr[-1]) - np.repeat(ptr[:-1] - first, lens)
-        targets = m.indices[flat]
-        hit[:] = False
-        hit[targets] = True
-        cur = np.flatnonzero(hit)
-        position[cur] = np.arange(len(cur))
-        # the block's transpose in CSR, its entries numbered by their place in the matrix
-        block = sp.csr_matrix((np.arange(len(flat)), position[targets], ptr), shape=(len(sets[-1]), len(cur)))
-        step = Step.of(block.T.tocsr())
-        blocks.append((frozen(flat[step.data]), frozen(step.indices), frozen(step.indptr), step.shape))
-    return _Pattern(sets, order, blocks)
-
-
 @dataclass(frozen=True)
 class _Groups:
     """The distinct until columns (same left, right and lo; they differ in ``hi`` only) as
     columns 1.. of state x column masks, column 0 being the distribution itself (left true,
-    right false). Group g joins the pass at ``start[g]``, its window opens at ``lo[g]`` and
-    it leaves after ``end[g]``, its last step whose layer meets its right side (later
-    steps absorb nothing); ``member[i]`` is column i's group."""
+    right false), kept as each layer's rows. Group g joins the pass at ``start[g]``, its
+    window opens at ``lo[g]`` and it leaves after ``end[g]``, its last step whose layer
+    meets its right side (later steps absorb nothing); ``member[i]`` is column i's group."""
 
-    left: np.ndarray
-    right: np.ndarray
+    left: list[np.ndarray]  # per layer: its states x groups
+    right: list[np.ndarray]
     lo: np.ndarray
     start: np.ndarray
     end: np.ndarray
@@ -207,10 +72,13 @@ def _groups(a: ModelArrays, lay: Layers, columns: list[Column]) -> _Groups:
         hi[g - 1] = max(hi[g - 1], c.hi)
         member.append(g)
     n = a.states
-    left = np.column_stack([np.ones(n, dtype=bool)] + [c.left for c in first])
-    right = np.column_stack([np.zeros(n, dtype=bool)] + [c.right for c in first])
-    meets = np.array([np.take(right, s, axis=0).any(axis=0) for s in lay.sets])
-    full = np.array([np.take(left, s, axis=0).all(axis=0) for s in lay.sets])
+    # every layer's rows in one gather (np.take: faster than fancy indexing), then per layer
+    at = np.concatenate([[0], np.cumsum([len(s) for s in lay.sets])])
+    states = np.concatenate(lay.sets)
+    left = np.take(np.column_stack([np.ones(n, dtype=bool)] + [c.left for c in first]), states, axis=0)
+    right = np.take(np.column_stack([np.zeros(n, dtype=bool)] + [c.right for c in first]), states, axis=0)
+    meets = np.logical_or.reduceat(right, at[:-1], axis=0)
+    full = np.logical_and.reduceat(left, at[:-1], axis=0)
     lo = np.array([0] + [c.lo for c in first])
     start = np.zeros(len(lo), dtype=np.int64)
     end = np.full(len(lo), len(lay.order) - 1)
@@ -222,41 +90,36 @@ def _groups(a: ModelArrays, lay: Layers, columns: list[Column]) -> _Groups:
         else:
             start[g] = useful[0] if c.left.all() else 0
             end[g] = useful[-1]
-    return _Groups(left, right, lo, start, end, member, meets, full)
+    rows = list(zip(at[:-1], at[1:]))
+    return _Groups([left[i:k] for i, k in rows], [right[i:k] for i, k in rows], lo, start, end, member, meets, full)
 
 
 @dataclass
 class _Config:
-    """The columns of the pass and which are inside their window, with the groups' masks
-    for them over all states (float, C order: numpy multiplies mixed layouts several times
-    slower); per layer, their rows (``rows``), computed when a step first needs them."""
+    """The columns of the pass and which are inside their window; per layer (``rows``,
+    computed when a step first needs them) where each absorbs (its right side, inside its
+    window) and what survives the step (before the window: left; inside: left and not
+    right), None where that is nothing / everything. Float, C order: numpy multiplies mixed
+    layouts several times slower."""
 
     cols: np.ndarray
     inwin: np.ndarray
-    absorb: np.ndarray  # states x cols: right, inside the window
-    keep: np.ndarray  # states x cols: before the window left, inside left and not right
     rows: dict[int, tuple[np.ndarray | None, np.ndarray | None]] = field(default_factory=dict)
 
-
-def _config(g: _Groups, cols: np.ndarray, t: int) -> _Config:
-    inwin = g.lo[cols] <= t
-    absorb = g.right[:, cols] & inwin
-    keep = g.left[:, cols] & ~absorb
-    return _Config(cols, inwin, absorb.astype(float, order="C"), keep.astype(float, order="C"))
-
-
-def _rows(c: _Config, g: _Groups, j: int, S: np.ndarray) -> tuple[np.ndarray | None, np.ndarray | None]:
-    """Layer j's rows of the configuration's masks: where each column absorbs and what
-    survives the step; None where that is nothing / everything (read from the groups'
-    per-layer summaries, without looking at the rows)."""
-    if j not in c.rows:
-        absorbs = bool((g.meets[j, c.cols] & c.inwin).any())
-        whole = bool(np.where(c.inwin, g.meets[j, c.cols] == 0, True).all() and g.full[j, c.cols].all())
-        c.rows[j] = (
-            np.take(c.absorb, S, axis=0) if absorbs else None,
-            None if whole else np.take(c.keep, S, axis=0),
-        )
-    return c.rows[j]
+    def masks(self, g: _Groups, j: int) -> tuple[np.ndarray | None, np.ndarray | None]:
+        if j not in self.rows:
+            absorbs = bool((g.meets[j, self.cols] & self.inwin).any())
+            absorb = np.take(g.right[j], self.cols, axis=1) & self.inwin if absorbs else None
+            keep = None
+            if absorbs or not g.full[j, self.cols].all():
+                keep = np.take(g.left[j], self.cols, axis=1)
+                if absorb is not None:
+                    keep &= ~absorb
+            self.rows[j] = (
+                None if absorb is None else absorb.astype(float),
+                None if keep is None else keep.astype(float),
+            )
+        return self.rows[j]
 
 
 def forward(a: ModelArrays, batch: Batch) -> dict[str, np.ndarray]:
@@ -302,22 +165,26 @@ def forward(a: ModelArrays, batch: Batch) -> dict[str, np.ndarray]:
     absorbed = np.zeros((len(bounds), len(g.lo)))  # [epoch, group]
     collected = np.zeros((len(bounds), len(names)))  # [epoch, reward]
     cols = np.zeros(1, dtype=np.int64)  # the groups in the pass; column 0: the distribution
-    config = _config(g, cols, 0)
+    config = _Config(cols, g.lo[cols] <= 0)
     # layer -> its mass summed over the epoch's steps (the distribution's column only where
     # no column absorbs on the layer: within an epoch that holds at every visit)
     sums: dict[int, np.ndarray] = {}
     reward_rows: dict[int, np.ndarray] = {}
 
+    ones: dict[int, np.ndarray] = {}
+
     def close(e: int) -> None:
         """The epoch's absorbed mass per column and rewards collected, from its sums."""
         for j, acc in sums.items():
-            if names:
+            if names and bounds[e] < last_k:
                 if j not in reward_rows:
                     reward_rows[j] = np.take(rewards, sets[j], axis=0)
                 collected[e] += (acc[:, 0] if acc.ndim == 2 else acc) @ reward_rows[j]
             absorb = config.rows[j][0]
             if absorb is not None:
-                absorbed[e, cols] += np.ones(len(acc)) @ (acc * absorb)
+                if j not in ones:
+                    ones[j] = np.ones(len(acc))
+                absorbed[e, cols] += ones[j] @ (acc * absorb)
         sums.clear()
 
     mass = np.zeros((len(sets[order[0]]), 1))
@@ -338,14 +205,14 @@ def forward(a: ModelArrays, batch: Batch) -> dict[str, np.ndarray]:
                 mass = np.hstack([mass] + [mass[:, :1]] * len(joining))
                 cols = np.concatenate([cols, joining])
             if not np.array_equal(cols, config.cols) or not np.array_equal(config.inwin, g.lo[cols] <= t):
-                config = _config(g, cols, t)
+                config = _Config(cols, g.lo[cols] <= t)
             epoch += 1
         d = mass[:, 0]
         for i in by_step.get(t, ()):
             points[i] = d[batch.points[i][1][S]].sum()
         for i in inst_by_step.get(t, ()):
             instant[i] = d @ a.state_rewards[batch.instant[i][1]][S]
-        absorb, keep = _rows(config, g, j, S)
+        absorb, keep = config.masks(g, j)
         if absorb is not None:
             if j in sums:
                 sums[j] += mass

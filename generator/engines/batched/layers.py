@@ -1,0 +1,172 @@
+"""The step layers of the batched forward pass: the states reachable at exactly step t and
+each step's matrix between consecutive layers, read from Storm's matrix.
+
+For the compact DTMC, whose phase advances with the step, a layer is about a third of the
+states, and the layers repeat with the round's period after a few dozen steps. Points of a
+sweep with one sparsity pattern (the same model at several strategies' constants, or
+design mixes that give the same graph) share the layers' index arrays; only each model's
+probabilities are gathered into them.
+"""
+
+from __future__ import annotations
+
+__all__ = ["Layers", "MAX_LAYERS", "PATTERN_CACHE_ENTRIES", "Step", "layers"]
+
+import hashlib
+from collections import OrderedDict
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+
+from generator.engines.batched.arrays import ModelArrays
+
+try:  # scipy's own kernels (what ``csr_matrix @ array`` and ``.tocsc()`` run), called
+    # directly: on layers of a few thousand states the public operators' checks cost a fifth
+    # of the product and two thirds of the transposition
+    from scipy.sparse._sparsetools import csr_matvecs as _csr_matvecs
+    from scipy.sparse._sparsetools import csr_tocsc as _csr_tocsc
+except ImportError:  # another scipy layout: the public operators
+    _csr_matvecs = _csr_tocsc = None
+
+MAX_LAYERS = 64
+"""Distinct step layers tracked before the pass falls back to the whole matrix per step."""
+
+
+@dataclass(frozen=True)
+class Step:
+    """One step's matrix in CSR (rows: the next layer's states, columns: this layer's)."""
+
+    data: np.ndarray
+    indices: np.ndarray
+    indptr: np.ndarray
+    shape: tuple[int, int]
+
+    @classmethod
+    def of(cls, m: sp.csr_matrix) -> "Step":
+        dtype = np.int32 if max(m.nnz, *m.shape) < 2**31 else np.int64
+        return cls(m.data, m.indices.astype(dtype), m.indptr.astype(dtype), m.shape)
+
+    def __matmul__(self, x: np.ndarray) -> np.ndarray:
+        """The step applied to the columns of x (a C-ordered float matrix)."""
+        if _csr_matvecs is None:
+            return sp.csr_matrix((self.data, self.indices, self.indptr), shape=self.shape) @ x
+        y = np.zeros((self.shape[0], x.shape[1]))
+        x = np.ascontiguousarray(x, dtype=float)
+        _csr_matvecs(self.shape[0], self.shape[1], x.shape[1], self.indptr, self.indices, self.data, x, y)
+        return y
+
+
+@dataclass(frozen=True)
+class Layers:
+    """The states reachable at exactly step t, as a cycle of sets: step t is in set
+    ``order[t]``, and ``steps[j]`` maps a vector on set j to one on the next set
+    (transposed rows of the matrix, columns renumbered into the next set; CSR, rows = the
+    next set's states). The sets repeat with a period once one recurs, since step t + 1's
+    set is the successors of step t's."""
+
+    sets: list[np.ndarray]
+    order: list[int]
+    steps: list[Step]
+
+
+@dataclass(frozen=True)
+class _Pattern:
+    """:class:`Layers` without the probabilities: each step's block as the positions of its
+    entries in the model's matrix, with the block's own (read-only) column indices and row
+    starts. Models with one sparsity pattern share it (a sweep's strategies)."""
+
+    sets: list[np.ndarray]
+    order: list[int]
+    blocks: list[tuple[np.ndarray, np.ndarray, np.ndarray, tuple[int, int]]]  # entries, indices, indptr, shape
+
+
+_PATTERNS: OrderedDict[bytes, _Pattern | None] = OrderedDict()
+PATTERN_CACHE_ENTRIES = 2_000_000
+"""Matrix entries of the patterns kept per process (least recently used ones go first)."""
+
+
+def layers(a: ModelArrays, horizon: int) -> Layers | None:
+    """:class:`Layers` up to ``horizon`` (None: more than MAX_LAYERS distinct sets)."""
+    m = a.matrix
+    key = hashlib.blake2b(
+        np.array([a.states, a.initial, horizon], dtype=np.int64).tobytes()
+        + np.ascontiguousarray(m.indptr, dtype=np.int64).tobytes()
+        + np.ascontiguousarray(m.indices, dtype=np.int64).tobytes(),
+        digest_size=16,
+    ).digest()
+    if key in _PATTERNS:
+        _PATTERNS.move_to_end(key)
+        pattern = _PATTERNS[key]
+    else:
+        pattern = _pattern(a, horizon)
+        _PATTERNS[key] = pattern
+        while (
+            sum(0 if p is None else sum(len(e) for e, *_ in p.blocks) for p in _PATTERNS.values())
+            > (PATTERN_CACHE_ENTRIES)
+            and len(_PATTERNS) > 1
+        ):
+            _PATTERNS.popitem(last=False)
+    if pattern is None:
+        return None
+    data = m.data
+    return Layers(pattern.sets, pattern.order, [Step(data[e], i, p, shape) for e, i, p, shape in pattern.blocks])
+
+
+def _pattern(a: ModelArrays, horizon: int) -> _Pattern | None:
+    m = a.matrix
+    sets: list[np.ndarray] = []
+    blocks: list[tuple[np.ndarray, np.ndarray, np.ndarray, tuple[int, int]]] = []
+    seen: dict[bytes, int] = {}
+    order: list[int] = []
+    cur = np.array([a.initial])
+    hit = np.zeros(a.states, dtype=bool)
+    position = np.empty(a.states, dtype=np.int64)
+
+    def frozen(x: np.ndarray) -> np.ndarray:
+        x.setflags(write=False)  # shared by every model of the pattern
+        return x
+
+    for t in range(horizon + 1):
+        key = cur.tobytes()
+        if key in seen:
+            first = seen[key]
+            period = len(sets) - first
+            order += [first + (i % period) for i in range(horizon + 1 - t)]
+            break
+        if len(sets) >= MAX_LAYERS:
+            return None
+        seen[key] = len(sets)
+        sets.append(frozen(cur))
+        order.append(len(sets) - 1)
+        # the rows of the layer (CSR slicing by hand: scipy's fancy indexing costs more)
+        first, lens = m.indptr[cur], m.indptr[cur + 1] - m.indptr[cur]
+        ptr = np.concatenate([[0], np.cumsum(lens)])
+        flat = np.arange(ptr[-1]) - np.repeat(ptr[:-1] - first, lens)
+        targets = m.indices[flat]
+        hit[:] = False
+        hit[targets] = True
+        cur = np.flatnonzero(hit)
+        position[cur] = np.arange(len(cur))
+        # the block's transpose in CSR (rows: the next layer), its entries numbered by their
+        # place in the matrix
+        entries, indices, indptr = _transpose(ptr, position[targets], len(cur))
+        blocks.append((frozen(flat[entries]), frozen(indices), frozen(indptr), (len(cur), len(sets[-1]))))
+    return _Pattern(sets, order, blocks)
+
+
+def _transpose(ptr: np.ndarray, cols: np.ndarray, n_cols: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The transpose of the CSR pattern (ptr, cols) with ``n_cols`` columns: for each entry
+    of the transpose, in its row order, the entry's number in the original, and the
+    transpose's column indices and row starts (int32 where they fit)."""
+    n_rows, nnz = len(ptr) - 1, len(cols)
+    dtype = np.int32 if max(nnz, n_rows, n_cols) < 2**31 else np.int64
+    numbers = np.arange(nnz, dtype=np.int64)
+    if _csr_tocsc is None:
+        t = sp.csr_matrix((numbers, cols, ptr), shape=(n_rows, n_cols)).T.tocsr()
+        return t.data, t.indices.astype(dtype), t.indptr.astype(dtype)
+    entries = np.empty(nnz, dtype=np.int64)
+    indices = np.empty(nnz, dtype=dtype)
+    indptr = np.empty(n_cols + 1, dtype=dtype)
+    _csr_tocsc(n_rows, n_cols, ptr.astype(dtype), cols.astype(dtype), numbers, indptr, indices, entries)
+    return entries, indices, indptr
