@@ -30,18 +30,8 @@ from generator.model.game import PLAYED, GameTables, human_works, scenario_kind
 from generator.model.params import TASKS
 from generator.model.strategies import StrategyTable
 from generator.model.trust import LEVELS
+from generator.model.vocabulary import METRICS
 
-METRICS = (
-    "efficiency",
-    "accuracy",
-    "trust_end",
-    "trust_mean",
-    "fatigue_end",
-    "fatigue_mean",
-    "checks",
-    "rexec",
-    "errors",
-)
 _COUNTS = {
     "check_success": "checks",
     "check_failure": "checks",

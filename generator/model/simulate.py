@@ -55,20 +55,10 @@ from generator.model.game import PLAYED, GameTables, human_works, scenario_kind
 from generator.model.params import TASKS
 from generator.model.strategies import StrategyTable
 from generator.model.trust import LEVELS
+from generator.model.vocabulary import METRICS
 
 BELIEF_MODES = ("finite", "exact", "exact-split", "simplex")
 FATIGUE_MODES = ("levels", "spells", "continuous")
-METRICS = (
-    "efficiency",
-    "accuracy",
-    "trust_end",
-    "trust_mean",
-    "fatigue_end",
-    "fatigue_mean",
-    "checks",
-    "rexec",
-    "errors",
-)
 
 
 @dataclass(frozen=True)

@@ -7,7 +7,16 @@ re-export them: params, game, strategies).
 
 from __future__ import annotations
 
-__all__ = ["SCENARIO_KINDS", "STRATEGIES", "STRATEGY_CODE", "TASKS", "TRUST_LEVELS", "WORK_STATES", "strategy_name"]
+__all__ = [
+    "METRICS",
+    "SCENARIO_KINDS",
+    "STRATEGIES",
+    "STRATEGY_CODE",
+    "TASKS",
+    "TRUST_LEVELS",
+    "WORK_STATES",
+    "strategy_name",
+]
 
 TASKS: tuple[str, ...] = ("nrm", "cpx")
 """Task types: normal and complex."""
@@ -35,6 +44,20 @@ STRATEGIES: tuple[str, ...] = ("no-trust", "single-round", "multi-round")
 
 STRATEGY_CODE: dict[str, int] = {name: x for x, name in enumerate(STRATEGIES)}
 """Strategy name -> ``x``."""
+
+METRICS: tuple[str, ...] = (
+    "efficiency",
+    "accuracy",
+    "trust_end",
+    "trust_mean",
+    "fatigue_end",
+    "fatigue_mean",
+    "checks",
+    "rexec",
+    "errors",
+)
+"""The per-game quantities the evaluator (model/evaluate.py) computes exactly and the
+simulator (model/simulate.py) estimates, as the properties define them."""
 
 
 def strategy_name(x: int) -> str:
