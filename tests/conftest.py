@@ -247,6 +247,9 @@ SLOW_TIER: dict[str, str] = {
     "tests/render/test_spells.py::test_compact_spells_equal_the_full_dtmc_exactly": "slow",
     "tests/engines/test_qualitative_bounds.py::test_a_reward_bound_at_the_value_is_decided_exactly_on_the_compact_path": "slow",
     "tests/engines/test_qualitative_bounds.py::test_compact_path_gives_the_full_models_answer[True]": "slow",
+    # the issue-30 case at 1e-7 (the corpus test of peer2peer.csl checks the same CTMC and
+    # query at the corpus tolerance in the fast tier)
+    "tests/engines/test_ctmc_instantaneous.py::test_peer2peer_is_prisms_value": "slow",
     # the spells fatigue chain (1,252 fatigue states) through two engines; levels stays fast
     "tests/engines/test_forward.py::test_forward_gives_storms_values[spells]": "slow",
     # the approximation table of 30 points twice (2 rounds), once from verify's warmed cache

@@ -71,11 +71,13 @@ def _verify(
     xs="[0, 1, 2]",
     params: Path = DEFAULT_PARAMS,
     results: Path | None = None,
+    sweep_name: str | None = None,
     **kw,
 ) -> tuple[int, str, Path]:
-    """verify on a tiny sweep: (exit code, the summary lines it prints, results folder)."""
+    """verify on a tiny sweep: (exit code, the summary lines it prints, results folder).
+    ``sweep_name`` and ``results`` of an earlier call: its records are reused."""
     sweep = tmp / f"{name}.toml"
-    sweep.write_text(SWEEP.format(name=name, params=params, robots=robots, xs=xs))
+    sweep.write_text(SWEEP.format(name=sweep_name or name, params=params, robots=robots, xs=xs))
     req_file = tmp / f"{name}.props"
     req_file.write_text(req)
     results = results or tmp / f"results_{name}"
@@ -120,7 +122,9 @@ def test_a_robot_no_scope_covers_fails_verify_naming_its_configurations(tmp_path
     assert "UNCOVERED" in _md_block(results, "Requirement coverage")
 
     declared = REQ + "\n// OUT_OF_SCOPE robot=medium: prototype robot, certified separately\n"
-    code, out, results = _verify(tmp_path, "cov_oos", declared, robots='["high", "medium"]', params=params)
+    code, out, results = _verify(
+        tmp_path, "cov_oos", declared, robots='["high", "medium"]', params=params, sweep_name="cov", results=results
+    )
     assert code == 0
     notes = [l.strip() for l in out.splitlines() if l.strip().startswith("OUT_OF_SCOPE")]
     assert len(notes) == 3

@@ -249,27 +249,37 @@ def test_bad_frames_are_one_line_errors(df):
 
 
 def test_model_figures_are_drawn_once_per_parameter_set(params, tmp_path, monkeypatch):
-    """Figs. 6-8 depend on the parameters alone: the second call copies the kept files
-    (byte-identical to the first), a kept folder missing a file is drawn again, and another
-    parameter set is drawn on its own."""
+    """Figs. 6-8 depend on the parameters alone: the second call copies the kept files, a
+    kept folder missing a file is drawn again, and another parameter set is drawn on its
+    own. (A stand-in drawer writes each file's name and the parameter digest; that the kept
+    files equal a direct drawing byte for byte is test_reruns_are_byte_identical.)"""
+    import generator.pipeline.figures.model as M  # the module whose drawing is replaced
+
+    draws: list[str] = []
+
+    def drawer(p, out):
+        draws.append(p.digest())
+        out.mkdir(parents=True, exist_ok=True)
+        paths = []
+        for stem in ("fig6_fatigue", "fig7_trust_matrices", "fig8_intervention"):
+            for ext in ("png", "svg"):
+                (out / f"{stem}.{ext}").write_text(f"{stem}.{ext} {p.digest()}")
+                paths.append(out / f"{stem}.{ext}")
+        return paths
+
+    monkeypatch.setattr(M, "_draw_model_figures", drawer)
     cache = tmp_path / "cache"
     first = F.model_figures(params, tmp_path / "a", cache=cache)
-    draws: list[int] = []
-    import generator.pipeline.figures.model as M  # the module whose drawing is counted
-
-    real = M._draw_model_figures
-
-    def counted(p, out):
-        draws.append(1)
-        return real(p, out)
-
-    monkeypatch.setattr(M, "_draw_model_figures", counted)
     second = F.model_figures(params, tmp_path / "b", cache=cache)
-    assert draws == [] and [p.name for p in second] == [p.name for p in first]
-    assert all(a.read_bytes() == b.read_bytes() for a, b in zip(first, second))
+    assert len(draws) == 1 and [p.name for p in second] == [p.name for p in first]
+    assert [p.read_text() for p in second] == [f"{p.name} {params.digest()}" for p in first]
     (kept,) = [d for d in cache.iterdir() if not d.name.startswith(".")]
     (kept / "fig7_trust_matrices.svg").unlink()
     F.model_figures(params, tmp_path / "c", cache=cache)
-    assert draws == [1] and (kept / "fig7_trust_matrices.svg").is_file()
-    F.model_figures(params.replace("fatigue.t_half", 30.0), tmp_path / "d", cache=cache)
-    assert draws == [1, 1] and len([d for d in cache.iterdir() if not d.name.startswith(".")]) == 2
+    assert len(draws) == 2 and (kept / "fig7_trust_matrices.svg").is_file()
+    other = params.replace("fatigue.t_half", 30.0)
+    F.model_figures(other, tmp_path / "d", cache=cache)
+    assert draws[-1] == other.digest() != params.digest()
+    assert len([d for d in cache.iterdir() if not d.name.startswith(".")]) == 2
+    assert F.model_figures(params, tmp_path / "e", cache=None)[0].read_text().endswith(params.digest())
+    assert len(draws) == 4  # cache=None: drawn, nothing kept

@@ -194,6 +194,8 @@ def test_signal_to_a_background_sweep_ends_its_whole_tree(tmp_path, sig, engine)
     assert _leftover_prism_dirs(tmp) == []
     kept = _records(results)
     assert kept and all(json.loads(f.read_text())["status"] == "ok" for f in kept)
+    if engine != "prism":
+        return  # a rerun's reuse of the kept records: test_sigint_ends_the_sweep_and_keeps_the_records
     rerun = subprocess.run(cmd, capture_output=True, text=True, timeout=600, env=env)
     assert rerun.returncode == 0, rerun.stdout + rerun.stderr
     assert "4 points" in rerun.stdout
