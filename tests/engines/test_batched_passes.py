@@ -152,7 +152,7 @@ def test_public_scipy_path_gives_the_same_values(monkeypatch):
     fast = forward(a, batch)
     monkeypatch.setattr(lay_mod, "_csr_matvecs", None)
     monkeypatch.setattr(lay_mod, "_csr_tocsc", None)
-    monkeypatch.setattr(lay_mod, "_PATTERNS", type(lay_mod._PATTERNS)())
+    monkeypatch.setattr(lay_mod, "_PATTERNS", [])
     slow = forward(a, batch)
     for k in fast:
         np.testing.assert_array_equal(fast[k], slow[k], err_msg=k)

@@ -12,8 +12,6 @@ from __future__ import annotations
 
 __all__ = ["Layers", "MAX_LAYERS", "PATTERN_CACHE_ENTRIES", "Step", "layers"]
 
-import hashlib
-from collections import OrderedDict
 from dataclasses import dataclass
 
 import numpy as np
@@ -81,32 +79,39 @@ class _Pattern:
     blocks: list[tuple[np.ndarray, np.ndarray, np.ndarray, tuple[int, int]]]  # entries, indices, indptr, shape
 
 
-_PATTERNS: OrderedDict[bytes, _Pattern | None] = OrderedDict()
-PATTERN_CACHE_ENTRIES = 2_000_000
+@dataclass(frozen=True)
+class _Cached:
+    size: tuple[int, int, int, int]  # states, entries, initial state, horizon
+    indptr: np.ndarray
+    indices: np.ndarray
+    pattern: _Pattern | None
+
+    def matches(self, size: tuple[int, int, int, int], m: sp.csr_matrix) -> bool:
+        return size == self.size and np.array_equal(m.indptr, self.indptr) and np.array_equal(m.indices, self.indices)
+
+    @property
+    def entries(self) -> int:
+        return len(self.indices) + (0 if self.pattern is None else sum(len(e) for e, *_ in self.pattern.blocks))
+
+
+_PATTERNS: list[_Cached] = []  # most recently used last
+PATTERN_CACHE_ENTRIES = 4_000_000
 """Matrix entries of the patterns kept per process (least recently used ones go first)."""
 
 
 def layers(a: ModelArrays, horizon: int) -> Layers | None:
     """:class:`Layers` up to ``horizon`` (None: more than MAX_LAYERS distinct sets)."""
     m = a.matrix
-    key = hashlib.blake2b(
-        np.array([a.states, a.initial, horizon], dtype=np.int64).tobytes()
-        + np.ascontiguousarray(m.indptr, dtype=np.int64).tobytes()
-        + np.ascontiguousarray(m.indices, dtype=np.int64).tobytes(),
-        digest_size=16,
-    ).digest()
-    if key in _PATTERNS:
-        _PATTERNS.move_to_end(key)
-        pattern = _PATTERNS[key]
+    size = (a.states, m.nnz, a.initial, horizon)
+    hit = next((c for c in _PATTERNS if c.matches(size, m)), None)
+    if hit is not None:
+        _PATTERNS.remove(hit)
     else:
-        pattern = _pattern(a, horizon)
-        _PATTERNS[key] = pattern
-        while (
-            sum(0 if p is None else sum(len(e) for e, *_ in p.blocks) for p in _PATTERNS.values())
-            > (PATTERN_CACHE_ENTRIES)
-            and len(_PATTERNS) > 1
-        ):
-            _PATTERNS.popitem(last=False)
+        hit = _Cached(size, m.indptr.copy(), m.indices.copy(), _pattern(a, horizon))
+        while _PATTERNS and sum(c.entries for c in _PATTERNS) + hit.entries > PATTERN_CACHE_ENTRIES:
+            _PATTERNS.pop(0)
+    _PATTERNS.append(hit)
+    pattern = hit.pattern
     if pattern is None:
         return None
     data = m.data

@@ -321,6 +321,14 @@ def read(text: str, constants: Mapping[str, int]) -> tuple[Query, Fragment]:
     """The normalised top-level P or R operator of a property (``"name":`` allowed), and its
     fragment (Untranslatable otherwise)."""
     _, body, _ = split_name(text)
+    return _read(body, tuple(sorted(constants.items())))
+
+
+@functools.lru_cache(maxsize=4096)
+def _read(body: str, constants: tuple[tuple[str, int], ...]) -> tuple[Query, Fragment]:
+    """:func:`read`, memoised on the body and the constants (a sweep reads the same texts
+    with the same constants at every point; the nodes are frozen and nothing writes to a
+    fragment; Untranslatable is raised, not cached)."""
     try:
         node, spans = _parsed(body)
     except PrismSyntaxError as e:
