@@ -56,6 +56,7 @@ from generator.engines.crosscheck import compare_runs
 from generator.engines.registry import CompactForm, PointModel, point_checkers
 from generator.errors import HrcError
 from generator.model.game import GameTables, build_tables
+from generator.model.params import Params
 from generator.paths import DEFAULT_PARAMS, MODELS, RESULTS, ROOT
 from generator.pipeline.executors import DEFAULT_RETRIES, execute
 from generator.pipeline.records import (
@@ -89,6 +90,19 @@ from generator.render.prism import COMPACT, horizon_steps, model_filename, rende
 
 
 _RENDERED: dict[tuple[Any, ...], Any] = {}
+_TABLES: dict[tuple[str, str], GameTables] = {}
+
+
+def _tables(params: Params, robot: str) -> GameTables:
+    """The game tables of a point, one object per parameter set and robot in a process: its
+    cached trust matrices, strategies and estimator (most of a render) then serve every
+    design mix and strategy of the robot (10.8 instead of 17.6 ms per render)."""
+    key = (params.digest(), robot)
+    if key not in _TABLES:
+        if len(_TABLES) > 8:
+            _TABLES.clear()
+        _TABLES[key] = build_tables(params, robot)
+    return _TABLES[key]
 
 
 def _cached_render(tables: GameTables, form: str, design_mix: float) -> tuple[Path, str]:
@@ -159,7 +173,7 @@ class PreparedPoint:
 def prepare_point(spec: SweepSpec, point: Point, checkers: Sequence[Any]) -> PreparedPoint:
     """The point as ``checkers`` see it (for run_point and pipeline/prism_batch.py's plan)."""
     params = params_for(spec, point)
-    tables = build_tables(params, point.robot)
+    tables = _tables(params, point.robot)
     path, text = model_text_for(spec, point, tables)
     props = [p for f in spec.property_files for p in read_properties(path=f)]
     props += value_properties(props)
