@@ -53,6 +53,14 @@ class _Groups:
     member: list[int]
     meets: np.ndarray  # layer x group: the right side meets the layer
     full: np.ndarray  # layer x group: the left side holds on the whole layer
+    floats: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = field(default_factory=dict)
+
+    def as_float(self, j: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Layer j's right side, left side and left-and-not-right, as floats (once)."""
+        if j not in self.floats:
+            left, right = self.left[j], self.right[j]
+            self.floats[j] = (right.astype(float), left.astype(float), (left & ~right).astype(float))
+        return self.floats[j]
 
 
 def _groups(a: ModelArrays, lay: Layers, columns: list[Column]) -> _Groups:
@@ -109,16 +117,18 @@ class _Config:
     def masks(self, g: _Groups, j: int) -> tuple[np.ndarray | None, np.ndarray | None]:
         if j not in self.rows:
             absorbs = bool((g.meets[j, self.cols] & self.inwin).any())
-            absorb = np.take(g.right[j], self.cols, axis=1) & self.inwin if absorbs else None
-            keep = None
+            absorb = keep = None
             if absorbs or not g.full[j, self.cols].all():
-                keep = np.take(g.left[j], self.cols, axis=1)
-                if absorb is not None:
-                    keep &= ~absorb
-            self.rows[j] = (
-                None if absorb is None else absorb.astype(float),
-                None if keep is None else keep.astype(float),
-            )
+                right, left, left_not_right = g.as_float(j)
+                inside = bool(self.inwin.all())
+                if absorbs:
+                    absorb = np.take(right, self.cols, axis=1)
+                    if not inside:
+                        absorb *= self.inwin
+                keep = np.take(left_not_right, self.cols, axis=1)
+                if not inside:
+                    keep = np.where(self.inwin, keep, np.take(left, self.cols, axis=1))
+            self.rows[j] = (absorb, keep)
         return self.rows[j]
 
 
