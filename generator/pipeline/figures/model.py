@@ -288,14 +288,16 @@ def model_figures(params: Params, out_dir: str | Path, cache: Path | None = CACH
 
     if not complete():
         tmp = Path(tempfile.mkdtemp(dir=cache, prefix=".drawing-"))
-        drawn = sorted(p.name for p in _draw_model_figures(params, tmp))
-        if drawn != sorted(names):
-            raise ValueError(f"model figures: drew {drawn}, expected {sorted(names)}")
-        shutil.rmtree(kept, ignore_errors=True)
         try:
+            drawn = sorted(p.name for p in _draw_model_figures(params, tmp))
+            if drawn != sorted(names):
+                raise ValueError(f"model figures: drew {drawn}, expected {sorted(names)}")
+            shutil.rmtree(kept, ignore_errors=True)
             tmp.replace(kept)
         except OSError:  # another process kept the same figures first
-            shutil.rmtree(tmp, ignore_errors=True)
+            pass
+        finally:
+            shutil.rmtree(tmp, ignore_errors=True)  # gone already when it became `kept`
         if not complete():
             return _draw_model_figures(params, out)
     out.mkdir(parents=True, exist_ok=True)
