@@ -65,6 +65,7 @@ def _run(
     rounds: int = 2,
     pdf: bool = False,
     belief: bool = False,
+    figures: bool = True,
 ) -> tuple[int, Path]:
     sweep = tmp / f"{name}.toml"
     sweep.write_text(
@@ -82,6 +83,7 @@ def _run(
         belief=belief,
         progress=False,
         pdf=pdf,
+        figures=figures,
     )
     return res.exit_code, results
 
@@ -97,7 +99,7 @@ def failing(tmp_path_factory, passing):
     # from the passing run's CSV) makes the strategies below it fail
     acc = _accuracy(passing[1])
     bound = round((min(acc.values()) + max(acc.values())) / 2, 6)
-    code, results = _run(tmp_path_factory.mktemp("report_fail"), bound=bound, name="tight")
+    code, results = _run(tmp_path_factory.mktemp("report_fail"), bound=bound, name="tight", figures=False)
     return code, results, bound, acc
 
 
@@ -188,8 +190,8 @@ def test_provenance_follows_the_engine_and_the_arithmetic(tmp_path, passing):
 
     _, floating = passing
     # one point of one round each: exact arithmetic is slow
-    _, exact = _run(tmp_path, name="exact", extra="exact = true", xs="2", rounds=1)
-    _, sim = _run(tmp_path, name="sim", engine="sim", extra="paths = 300\nseed = 5", xs="2", rounds=1)
+    _, exact = _run(tmp_path, name="exact", extra="exact = true", xs="2", rounds=1, figures=False)
+    _, sim = _run(tmp_path, name="sim", engine="sim", extra="paths = 300\nseed = 5", xs="2", rounds=1, figures=False)
     f, e, s = _provenance(floating), _provenance(exact), _provenance(sim)
     assert f"stormpy {stormpy.__version__}" in f["engines"]
     assert "sound" in f["arithmetic"] and "exact" not in f["arithmetic"]
