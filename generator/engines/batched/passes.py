@@ -37,6 +37,10 @@ class Batch:
     columns: list[Column] = field(default_factory=list)
 
 
+FLOAT_ROWS_KEPT = 1_000_000
+"""Largest layer x groups mask kept as floats between configurations (8 MB per array)."""
+
+
 @dataclass(frozen=True)
 class _Groups:
     """The distinct until columns (same left, right and lo; they differ in ``hi`` only) as
@@ -56,11 +60,16 @@ class _Groups:
     floats: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = field(default_factory=dict)
 
     def as_float(self, j: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Layer j's right side, left side and left-and-not-right, as floats (once)."""
-        if j not in self.floats:
-            left, right = self.left[j], self.right[j]
-            self.floats[j] = (right.astype(float), left.astype(float), (left & ~right).astype(float))
-        return self.floats[j]
+        """Layer j's right side, left side and left-and-not-right, as floats (kept for the
+        layer's next configurations unless the layer is large: a spells layer of 10^5 states
+        would keep tens of MB per layer)."""
+        if j in self.floats:
+            return self.floats[j]
+        left, right = self.left[j], self.right[j]
+        out = (right.astype(float), left.astype(float), (left & ~right).astype(float))
+        if left.size <= FLOAT_ROWS_KEPT:
+            self.floats[j] = out
+        return out
 
 
 def _groups(a: ModelArrays, lay: Layers, columns: list[Column]) -> _Groups:
@@ -187,9 +196,12 @@ def forward(a: ModelArrays, batch: Batch) -> dict[str, np.ndarray]:
         """The epoch's absorbed mass per column and rewards collected, from its sums."""
         for j, acc in sums.items():
             if names and bounds[e] < last_k:
-                if j not in reward_rows:
-                    reward_rows[j] = np.take(rewards, sets[j], axis=0)
-                collected[e] += (acc[:, 0] if acc.ndim == 2 else acc) @ reward_rows[j]
+                rows = reward_rows.get(j)
+                if rows is None:
+                    rows = np.take(rewards, sets[j], axis=0)
+                    if rows.size <= FLOAT_ROWS_KEPT:  # large layers: taken again when needed
+                        reward_rows[j] = rows
+                collected[e] += (acc[:, 0] if acc.ndim == 2 else acc) @ rows
             absorb = config.rows[j][0]
             if absorb is not None:
                 if j not in ones:
