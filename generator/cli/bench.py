@@ -64,8 +64,9 @@ def run(args: argparse.Namespace) -> int:
         )
         print(
             f"   {r['run']:40s} {int(r['points'])} points, {int(r['jobs'])} jobs: {r['seconds']:.1f} s "
-            f"(x{r['ratio_to_bare_build']:.2f} bare build, x{r['ratio_to_paper_sweep']:.2f} paper sweep)"
-            f"{extra}"
+            f"(x{r['ratio_to_bare_build']:.2f} bare build, x{r['ratio_to_paper_sweep']:.2f} paper sweep); "
+            f"CPU {r['cpu_seconds']:.1f} s (x{r['cpu_ratio_to_bare_build']:.2f}, "
+            f"x{r['cpu_ratio_to_paper_sweep']:.2f}), load {r['load_1min']:.1f}{extra}"
         )
     print("2. PRISM (ratio = PRISM time / runner time, measured in this run):")
     for line in prism_lines(frames["prism"]):
