@@ -244,6 +244,7 @@ SLOW_TIER: dict[str, str] = {
     # exact arithmetic on 4-round models, beyond the one point per rule of the fast tier
     "tests/engines/test_compact.py::test_compact_equals_full_exactly": "slow",
     "tests/engines/test_compact.py::test_every_rule_equals_the_full_model_exactly_other_points": "slow",
+    "tests/engines/test_compact.py::test_every_question_equals_the_full_model_exactly[0-7/10]": "slow",
     "tests/render/test_spells.py::test_compact_spells_equal_the_full_dtmc_exactly": "slow",
     "tests/engines/test_qualitative_bounds.py::test_a_reward_bound_at_the_value_is_decided_exactly_on_the_compact_path": "slow",
     "tests/engines/test_qualitative_bounds.py::test_compact_path_gives_the_full_models_answer[True]": "slow",
@@ -291,6 +292,8 @@ SLOW_TIER: dict[str, str] = {
     # headless Chromium
     "tests/pipeline/test_report.py::test_the_report_reads_in_a_browser_at_1280_px": "browser",
     "tests/pipeline/test_report.py::test_a_pdf_of_at_least_three_pages_is_printed_beside_the_html": "browser",
+    # (the fast tier reads the same banner and cells from the HTML: ..._names_the_failure_...)
+    "tests/pipeline/test_report.py::test_a_failing_requirement_turns_the_banner_fail_and_its_cell_red": "browser",
 }
 """Node id -> marker. A key names one test (with its ``[parameters]``), a test with all its
 parameters (no ``[...]``), or a whole module (a path ending in ``.py``)."""

@@ -176,7 +176,8 @@ def test_outside_the_fragment_goes_to_the_full_model(tiny, text):
     assert plan(text, full.text, comp.text) is None
 
 
-def test_every_question_equals_the_full_model_exactly(tiny):
+@pytest.mark.parametrize("x,p", [(2, "1/2"), (0, "7/10")])
+def test_every_question_equals_the_full_model_exactly(tiny, x, p):
     """properties/questions.props at N = 4: those that translate at this horizon are equal
     exactly (the others ask about rounds 50..99 or look 30 steps ahead of round 89: at
     N = 4 they go to the full model; at N = 100 all of them translate, test below)."""
@@ -185,9 +186,7 @@ def test_every_question_equals_the_full_model_exactly(tiny):
     assert len(qs) >= 10
     texts = [q.text for q in qs if plan(q.text, full.text, comp.text) is not None]
     assert len(texts) >= 10
-    _assert_equal_exactly(
-        full, comp, texts, [{"x": 2, "p": stormpy.Rational("1/2")}, {"x": 0, "p": stormpy.Rational("7/10")}]
-    )
+    _assert_equal_exactly(full, comp, texts, [{"x": x, "p": stormpy.Rational(p)}])
 
 
 def test_every_shipped_property_translates_at_the_paper_horizon():

@@ -113,7 +113,8 @@ def test_sigint_ends_the_sweep_and_keeps_the_records(tmp_path, args):
 
 
 # a small sweep (4 points, 5 rounds): a point takes about a second (PRISM: a few JVMs)
-SMALL = SWEEP.replace('"game.rounds" = [30]', '"game.rounds" = [5]').replace("p = [0.1, 0.5, 0.9]", "p = [0.1, 0.9]")
+SMALL = SWEEP.replace('"game.rounds" = [15]', '"game.rounds" = [5]').replace("p = [0.1, 0.5, 0.9]", "p = [0.1, 0.9]")
+assert "[5]" in SMALL and "p = [0.1, 0.9]" in SMALL  # the replacements above matched
 
 
 def _ignore_sigint() -> None:

@@ -90,7 +90,13 @@ def _run(
 
 @pytest.fixture(scope="module")
 def passing(tmp_path_factory):
-    return _run(tmp_path_factory.mktemp("report"), pdf=True, belief=True)
+    return _run(tmp_path_factory.mktemp("report"), belief=True)
+
+
+@pytest.fixture(scope="module")
+def printed(tmp_path_factory):
+    """The passing run with its PDF printed (the browser tests: slow tier)."""
+    return _run(tmp_path_factory.mktemp("report_pdf"), pdf=True, belief=True)
 
 
 @pytest.fixture(scope="module")
@@ -125,8 +131,8 @@ def _provenance(results: Path) -> dict[str, str]:
 
 
 @needs_browser
-def test_the_report_reads_in_a_browser_at_1280_px(passing):
-    code, results = passing
+def test_the_report_reads_in_a_browser_at_1280_px(printed):
+    code, results = printed
     assert code == 0
     page = results / "report" / "report.html"
     r = probe(page, width=1280, height=800)
@@ -144,8 +150,8 @@ def test_the_report_reads_in_a_browser_at_1280_px(passing):
 
 
 @needs_browser
-def test_a_pdf_of_at_least_three_pages_is_printed_beside_the_html(passing):
-    pdf = passing[1] / "report" / "report.pdf"
+def test_a_pdf_of_at_least_three_pages_is_printed_beside_the_html(printed):
+    pdf = printed[1] / "report" / "report.pdf"
     assert pdf.read_bytes()[:5] == b"%PDF-"
     assert pdf_pages(pdf) >= 3
 
