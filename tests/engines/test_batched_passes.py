@@ -156,3 +156,18 @@ def test_public_scipy_path_gives_the_same_values(monkeypatch):
     slow = forward(a, batch)
     for k in fast:
         np.testing.assert_array_equal(fast[k], slow[k], err_msg=k)
+
+
+def test_two_patterns_of_one_size_are_kept_apart():
+    """Two models with equal sizes (states, entries, initial state, horizon) and different
+    graphs: each gets its own layers, and reusing one while the other is cached works (the
+    sensitivity sweep's 20-round points once failed here: cache entries were compared as
+    arrays)."""
+    a = _chain(60, 3, 0)
+    coo = a.matrix.tocoo()
+    m2 = sp.csr_matrix((coo.data, (coo.row, (coo.col + 3) % 60)), shape=a.matrix.shape)  # same phases
+    b = ModelArrays(m2, a.initial, a.labels, a.step_rewards, a.state_rewards, m2.T.tocsr())
+    assert m2.nnz == a.matrix.nnz and (m2 != a.matrix).nnz > 0
+    lb, la, la2 = layers(b, 20), layers(a, 20), layers(a, 20)
+    assert la is not None and lb is not None and la2 is not None
+    assert la2.sets[1] is la.sets[1] and not np.array_equal(la.sets[2], lb.sets[2])

@@ -68,7 +68,7 @@ class Layers:
     steps: list[Step]
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)  # identity: its fields are arrays
 class _Pattern:
     """:class:`Layers` without the probabilities: each step's block as the positions of its
     entries in the model's matrix, with the block's own (read-only) column indices and row
@@ -79,7 +79,7 @@ class _Pattern:
     blocks: list[tuple[np.ndarray, np.ndarray, np.ndarray, tuple[int, int]]]  # entries, indices, indptr, shape
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)  # identity (list.remove below): its fields are arrays
 class _Cached:
     size: tuple[int, int, int, int]  # states, entries, initial state, horizon
     indptr: np.ndarray
