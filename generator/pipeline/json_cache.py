@@ -9,7 +9,7 @@ recomputed; ``force`` recomputes and overwrites; ``keep`` says whether an answer
 
 from __future__ import annotations
 
-__all__ = ["cached_json", "json_key"]
+__all__ = ["cached_at", "cached_json", "json_key"]
 
 import hashlib
 import json
@@ -42,6 +42,20 @@ def cached_json(
     if folder is None:
         return compute()
     path = folder / kind / f"{json_key(kind, parts)}.json"
+    return cached_at(path, compute, dump=dump, load=load, keep=keep, force=force)
+
+
+def cached_at(
+    path: Path,
+    compute: Callable[[], T],
+    *,
+    dump: Callable[[T], Any],
+    load: Callable[[Any], T],
+    keep: Callable[[T], bool] = lambda _: True,
+    force: bool = False,
+) -> T:
+    """``compute()`` kept in the JSON file ``path`` (written atomically), read back from it
+    when it is there and loads; for callers that name their files themselves."""
     if not force and path.exists():
         try:
             return load(json.loads(path.read_text()))

@@ -42,7 +42,6 @@ __all__ = [
 ]
 
 import hashlib
-import json
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable, Sequence
@@ -51,6 +50,7 @@ import pandas as pd
 
 from generator import __version__, code_digest
 from generator.pipeline.collate import paper_comparison, sign_agreement
+from generator.pipeline.json_cache import cached_at, json_key
 from generator.pipeline.markdown import markdown_table
 from generator.pipeline.records import Record
 from generator.model.evaluate import evaluate
@@ -82,23 +82,13 @@ class ErrorSettings:
 
 
 def _key(*parts: Any) -> str:
-    return hashlib.sha256(
-        json.dumps([_VERSION, code_digest(), *parts], sort_keys=True, default=str).encode()
-    ).hexdigest()[:24]
+    return json_key(_VERSION, parts)
 
 
 def _cached(settings: ErrorSettings, key: str, compute: Callable[[], dict[str, Any]]) -> dict[str, Any]:
     if settings.cache is None:
         return compute()
-    path = settings.cache / f"{key}.json"
-    if path.exists():
-        return json.loads(path.read_text())
-    out = compute()
-    settings.cache.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_suffix(".tmp")
-    tmp.write_text(json.dumps(out, sort_keys=True))
-    tmp.replace(path)
-    return out
+    return cached_at(settings.cache / f"{key}.json", compute, dump=lambda d: d, load=lambda d: d)
 
 
 def _table_id(table: StrategyTable) -> str:
