@@ -270,6 +270,7 @@ SLOW_TIER: dict[str, str] = {
     "tests/engines/test_qualitative_bounds.py::test_prism_agrees_on_the_reward_bounds_at_the_value": "prism",
     "tests/engines/test_qualitative_bounds.py::test_prism_on_the_compact_path_at_the_bound_asks_the_full_model": "prism",
     "tests/engines/test_prism_isolation.py::test_real_prism_syntax_error_in_one_property_keeps_the_others": "prism",
+    "tests/engines/test_prism_server.py::test_a_warm_server_answers_as_prism_does_with_each_question_asked_once": "prism",
     "tests/render/test_spells.py::test_prism_parses_every_spell_form_and_agrees_with_stormpy": "prism",
     "tests/pipeline/test_records.py::test_both_engines_reach_the_record_and_the_tables": "prism",
     "tests/pipeline/test_report.py::test_a_run_on_both_engines_names_prism_and_the_cross_check": "prism",

@@ -17,12 +17,14 @@ __all__ = ["Plan", "Prefetched", "plan", "prefetch_sweep"]
 
 import concurrent.futures as cf
 import dataclasses
+import queue
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from generator.engines.prism.batch import PrefetchedPrismEngine, prefetch
+from generator.engines.prism.server import PrismServer, servers
 from generator.engines.registry import FastPathChecker, point_checkers
 from generator.errors import HrcError
 from generator.pipeline.point_key import cached_record
@@ -123,19 +125,49 @@ class Prefetched:
     calls: int  # PRISM calls made (one per model file and properties)
     runs: int  # point runs stored for the sweep
     points: int  # points the sweep will compute
+    servers: int = 0  # warm PRISM JVMs the calls ran on (engines/prism/server.py)
+    server_calls: int = 0  # PRISM runs made on them (the others started their own JVM)
 
     def line(self) -> str:
-        return f"PRISM ahead of the sweep: {self.calls} calls for {self.points} points ({self.runs} runs stored)"
+        on = (
+            f", {self.server_calls} of them on {self.servers} PRISM server(s)"
+            if self.servers
+            else ", each its own JVM"
+            if self.calls
+            else ""
+        )
+        return f"PRISM ahead of the sweep: {self.calls} calls for {self.points} points ({self.runs} runs stored{on})"
 
 
 def prefetch_sweep(spec: SweepSpec, folder: Path, out_dir: Path, *, jobs: int = 1, force: bool = False) -> Prefetched:
-    """Plan the sweep's PRISM calls and run them, ``jobs`` model files at a time, into ``folder``."""
+    """Plan the sweep's PRISM calls and run them, ``jobs`` model files at a time, into ``folder``:
+    on ``jobs`` warm PRISM servers when this PRISM has its server mode (each server serves one
+    call at a time), else one JVM per call."""
     p = plan(spec, out_dir, force)
     if not p.groups:
         return Prefetched(0, 0, p.points)
-    if jobs <= 1 or len(p.groups) == 1:
-        runs = [_run_group(folder, *g) for g in p.groups]
-    else:
-        with cf.ThreadPoolExecutor(max_workers=jobs) as pool:  # each call is its own JVM
-            runs = list(pool.map(lambda g: _run_group(folder, *g), p.groups))
-    return Prefetched(len(p.groups), sum(runs), p.points)
+    exes = {g[0]._resolve() for g in p.groups}
+    n = min(max(1, jobs), len(p.groups))
+    with servers(exes.pop() if len(exes) == 1 else None, n) as ready:
+        idle: queue.SimpleQueue[PrismServer] = queue.SimpleQueue()
+        for s in ready:
+            idle.put(s)
+
+        def run(group: Any) -> int:
+            try:
+                srv: PrismServer | None = idle.get_nowait()
+            except queue.Empty:
+                srv = None
+            try:
+                return _run_group(folder, dataclasses.replace(group[0], server=srv), *group[1:])
+            finally:
+                if srv is not None:
+                    idle.put(srv)
+
+        if n == 1:
+            runs = [run(g) for g in p.groups]
+        else:
+            with cf.ThreadPoolExecutor(max_workers=n) as pool:  # each call is its own JVM or server
+                runs = list(pool.map(run, p.groups))
+        on_servers = sum(s.calls for s in ready)
+    return Prefetched(len(p.groups), sum(runs), p.points, len(ready), on_servers)

@@ -13,6 +13,7 @@ import pytest
 from generator.engines.base import CheckRun, PropertyResult
 from generator.engines.prism import PrismEngine
 from generator.engines.prism.batch import BATCH_ENV, PrefetchedPrismEngine, prefetch
+from generator.engines.prism.server import SERVER_ENV
 from generator.props.files import NamedProperty
 
 PROPS = (NamedProperty(name="reach", text='P=? [ F "goal" ]', line=1),)
@@ -121,8 +122,10 @@ def test_verify_asks_prism_once_per_model_file(tmp_path, monkeypatch):
     wrapper.write_text(f'#!/bin/sh\necho "$@" >> {log}\nexec {real._resolve()} "$@"\n')
     wrapper.chmod(0o755)
     monkeypatch.setenv("PRISM", str(wrapper))
+    monkeypatch.setenv(SERVER_ENV, "0")  # a JVM per call, so that the wrapper sees each call
     res = vp._verify(tmp_path / "v", prism_cross_check=True)
-    assert res.exit_code == 0 and "PRISM ahead of the sweep: 1 calls for 2 points (2 runs stored)" in res.notes
+    line = "PRISM ahead of the sweep: 1 calls for 2 points (2 runs stored, each its own JVM)"
+    assert res.exit_code == 0 and line in res.notes
     calls = [line for line in log.read_text().splitlines() if line != "-version"]
     assert len(calls) == 1 and "-const x=0:2:2,p=0.5" in calls[0], calls
     spec = load_sweep(tmp_path / "v" / "xcheck.toml")

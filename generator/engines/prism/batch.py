@@ -42,7 +42,7 @@ def run_key(
 ) -> str:
     """Everything a PRISM run depends on: model text, properties (name, text, declarations),
     constants, arithmetic, the engine's settings and PRISM's version."""
-    settings = {f.name: repr(getattr(engine, f.name)) for f in dataclasses.fields(engine)}
+    settings = {f.name: repr(getattr(engine, f.name)) for f in dataclasses.fields(engine) if f.compare}
     doc = {
         "model": hashlib.sha256(Path(model).read_bytes()).hexdigest(),
         "properties": [(p.name, p.text, repr(p.declarations)) for p in properties],

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 __all__ = [
+    "distinct",
     "CTMC_EPSILON",
     "model_type_keyword",
     "precision_args",
@@ -89,6 +90,23 @@ def _used_declarations(properties: Sequence[NamedProperty]) -> list[Declaration]
                 needed.add(key)
                 changed = True
     return [d for key, d in decls.items() if key in needed]
+
+
+def distinct(properties: Sequence[NamedProperty]) -> tuple[list[NamedProperty], list[int]]:
+    """Each property once (same text, same declarations: the same question) and, per
+    property, PRISM's 1-based number of its question in that list. A sweep's files ask some
+    questions twice (a requirement's value beside the metric it bounds; the value PRISM
+    checks beside a threshold query): PRISM is asked once."""
+    first: dict[tuple[str, str], int] = {}
+    unique: list[NamedProperty] = []
+    numbers: list[int] = []
+    for p in properties:
+        key = (p.text, repr(p.declarations))
+        if key not in first:
+            unique.append(p)
+            first[key] = len(unique)
+        numbers.append(first[key])
+    return unique, numbers
 
 
 def write_property_file(path: Path, properties: Sequence[NamedProperty]) -> None:

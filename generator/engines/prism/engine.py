@@ -30,7 +30,7 @@ import shutil
 import signal
 import subprocess
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import ClassVar
 
@@ -38,6 +38,7 @@ from generator.engines.base import CheckRun, PropertyResult, timed_out_result
 from generator.engines.prism import at_bound, process
 from generator.engines.prism.combine import NO_RESULT, combine_prism_output, located, unsupported_message
 from generator.engines.prism.commands import (
+    distinct,
     model_type_keyword,
     precision_args,
     prism_const_specs,
@@ -45,6 +46,7 @@ from generator.engines.prism.commands import (
     write_property_file,
 )
 from generator.engines.prism.results import parse_results_csv
+from generator.engines.prism.server import PrismServer, ServerLost
 from generator.engines.prism.stdout import PrismStdout, parse_prism_stdout
 from generator.errors import EngineError, EngineUnavailable, InvalidModel
 from generator.props.files import NamedProperty
@@ -128,6 +130,8 @@ class PrismEngine:
     sim_samples: int = 10_000
     sim_confidence: float = 0.01
     extra_args: tuple[str, ...] = ()
+    # a warm JVM to run the calls on (server.py); not a setting: the answer is prism's own
+    server: PrismServer | None = field(default=None, compare=False, repr=False)
 
     def _resolve(self) -> str | None:
         for cand in (self.executable, os.environ.get("PRISM"), "prism"):
@@ -314,7 +318,7 @@ class PrismEngine:
                 model=model, props_file=props_file, spec=spec, export=export, exact=exact, model_type=model_type
             )
             try:
-                proc = process.run(cmd, cwd=tmp, timeout=timeout, what=what, model=model.name)
+                proc = self._run(cmd, cwd=tmp, timeout=timeout, what=what, model=model.name)
             except OSError as exc:
                 raise EngineUnavailable(f"{PRISM_HINT} ({exc})") from None
             csv_text = export.read_text(encoding="utf-8") if export.is_file() and not proc.timed_out else None
@@ -328,6 +332,17 @@ class PrismEngine:
             csv_text,
             timeout if proc.timed_out else None,
         )
+
+    def _run(self, cmd: list[str], *, cwd: Path, timeout: float, what: str, model: str) -> process.Finished:
+        """On the server when there is one for this executable (and no extra arguments, which
+        may name files relative to a working directory), else as its own process."""
+        srv = self.server
+        if srv is not None and srv.alive and not self.extra_args and cmd[0] == srv.executable:
+            try:
+                return srv.run(cmd, cwd=cwd, timeout=timeout, what=what, model=model)
+            except ServerLost:
+                pass  # nothing was said about this call: run it as its own process
+        return process.run(cmd, cwd=cwd, timeout=timeout, what=what, model=model)
 
     def _fatal(self, model: Path, p: _Proc) -> PrismRunError:
         first = p.parsed.errors[0] if p.parsed.errors else (p.stderr.strip().splitlines() or ["no message"])[0]
@@ -359,13 +374,14 @@ class PrismEngine:
     ) -> list[CheckRun]:
         """All properties in one call; after a fatal exit, the unfinished ones one by one."""
         version = self.version()
-        p = self._call(model=model, properties=properties, spec=spec, exact=exact, model_type=model_type)
+        unique, numbers = distinct(properties)
+        p = self._call(model=model, properties=unique, spec=spec, exact=exact, model_type=model_type)
         if p.timed_out_after is not None:
-            return self._timed_out(p, properties, bindings, exact, version)
+            return self._timed_out(p, properties, bindings, exact, version, numbers)
         failed = p.returncode != 0 or (p.parsed.errors and not p.parsed.blocks)
         if failed and not (_model_was_read(p.stdout) and properties):
             raise self._fatal(model, p)
-        runs = self._combine(p, properties, bindings, exact, version)
+        runs = self._combine(p, properties, bindings, exact, version, numbers)
         fault = _model_fault(runs)
         if fault is not None:
             raise PrismModelError(
@@ -405,10 +421,11 @@ class PrismEngine:
         bindings: Sequence[Mapping[str, object]],
         exact: bool,
         version: str,
+        numbers: Sequence[int],
     ) -> list[CheckRun]:
         """A call killed at its budget: what PRISM printed before is kept (its log has each
         finished property's result), every property without a result timed out."""
-        runs = self._combine(p, properties, bindings, exact, version)
+        runs = self._combine(p, properties, bindings, exact, version, numbers)
         why = f"PRISM was stopped after {p.timed_out_after:g} s ({len(properties)} property(ies) in the call)"
         out = []
         for run in runs:
@@ -434,11 +451,13 @@ class PrismEngine:
         bindings: Sequence[Mapping[str, object]],
         exact: bool,
         version: str,
+        numbers: Sequence[int],
     ) -> list[CheckRun]:
         tables = parse_results_csv(p.csv_text) if p.csv_text else []
         runs = combine_prism_output(
             properties=properties,
             bindings=bindings,
+            indices=numbers,
             stdout=p.parsed,
             tables=tables,
             exact=exact,

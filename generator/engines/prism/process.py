@@ -23,7 +23,7 @@ import sys
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Iterator, Sequence
+from typing import IO, Iterator, Sequence
 
 from generator.engines import activity
 
@@ -89,6 +89,33 @@ def run(cmd: Sequence[str], *, cwd: Path, timeout: float, what: str, model: str)
         raise
     finally:
         _LIVE.pop(proc.pid, None)
+
+
+def start(cmd: Sequence[str], *, cwd: Path, env: dict[str, str], log: IO[str]) -> subprocess.Popen[str]:
+    """Start a long-lived PRISM JVM (a server: :mod:`.server`) in its own process group,
+    its output into ``log``; it is killed by :func:`stop`, :func:`kill_all` or the death of
+    the thread that started it, like every call's JVM."""
+    proc = subprocess.Popen(
+        list(cmd),
+        cwd=cwd,
+        env=env,
+        stdout=log,
+        stderr=subprocess.STDOUT,
+        stdin=subprocess.DEVNULL,
+        text=True,
+        start_new_session=True,
+        preexec_fn=_die_with_parent,
+    )
+    _LIVE[proc.pid] = (proc, cwd)
+    return proc
+
+
+def stop(proc: subprocess.Popen[str]) -> None:
+    """Kill a JVM started by :func:`start` (its whole group) and wait for it."""
+    _kill_group(proc)
+    with contextlib.suppress(Exception):
+        proc.wait(timeout=5)
+    _LIVE.pop(proc.pid, None)
 
 
 def kill_all() -> None:
