@@ -435,8 +435,13 @@ def _room_to_recurse() -> Iterator[None]:
                 sys.setrecursionlimit(_limit_saved)
 
 
+@functools.lru_cache(maxsize=4096)
 def parse_property(text: str) -> Node:
-    """Parse one PRISM property (without its ``"name":`` prefix)."""
+    """Parse one PRISM property (without its ``"name":`` prefix). Memoised on the text: the
+    tree is immutable (frozen nodes), and a sweep reads the same texts at every point (the
+    validity check parses a model's command expressions once per point: 0.12 CPU s of each
+    paper point, 63 % of them texts it had read before). A text that does not parse raises
+    each time."""
     return _parse(_Parser(text))
 
 
