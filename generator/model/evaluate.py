@@ -26,7 +26,7 @@ from scipy import sparse
 from threadpoolctl import threadpool_limits
 
 from generator.model.fatigue import FatigueChain
-from generator.model.game import PLAYED, GameTables, human_works, scenario_kind
+from generator.model.game import GameTables, human_works
 from generator.model.params import TASKS
 from generator.model.strategies import StrategyTable
 from generator.model.trust import LEVELS
@@ -75,44 +75,79 @@ def _evaluate(
     unit = f.F_max / f.levels
     val = np.array([float(v) for v in ch.value]) / unit  # in levels
     lvl = np.array(ch.level)
-    mats = {m: sparse.csr_matrix(ch.dense(m)).T.tocsr() for m in ("work", "rest")}  # (s', s)
-    strat = table.as_float()[:, :, lvl]  # (task, est, s)
-    q = np.array([tables.check_true[t] for t in TASKS], dtype=float)  # (task, h)
+    ne, n = tables.n_est, ch.n
+    # (s', s): the fatigue step as mats[m] @ Z.T (Z: (h e) x s)
+    mats = {m: sparse.csr_matrix(ch.dense(m)).T.tocsr() for m in ("work", "rest")}
+    strat = table.as_float()[:, :, lvl]  # (task, est, s): P(exec)
+    q = np.array([tables.check_true[t] for t in TASKS], dtype=float)  # (task, h): P(check)
     mix = np.array([task_mix, 1.0 - task_mix])
     b0 = np.array(tables.b0, dtype=float)
-    D = np.zeros((2, 7, tables.n_est, ch.n))
-    D[:, :, tables.initial_estimate, ch.initial] = mix[:, None] * b0[None, :]
+    # The distribution after a round, before the next task is drawn: X[h, e, s]; the
+    # chain's state in a round of task t has probability mix[t] * X (the task is drawn
+    # independently of the rest).
+    X = np.zeros((7, ne, n))
+    X[:, tables.initial_estimate, ch.initial] = b0
     tot = dict.fromkeys(METRICS, 0.0)
-    ne = tables.n_est
-    # the trust and estimate updates of a (task, scenario kind) as one (h e) x (h' e') matrix:
-    # W'[h', e', s] = sum_{h, e} T[h, h'] E[e, e'] W[h, e, s] is kron(T, E).T @ W[(h e), s]
-    kron = {
-        (task, kind): np.kron(tables.trust_np[f"{task}_{kind}"], tables.estimator_np[(task, kind)]).T.copy()
-        for task in TASKS
-        for kind in {scenario_kind(ws) for ws in PLAYED}
-    }
+    # The round's probability of (task, work state) factors as mix[t] * a(h) * b(e, s):
+    # a = P(check | t, h) or its complement (times P_succ or not), b = P(exec) or
+    # P(quit); the trust update T and the estimator update E of a (task, scenario kind)
+    # act on h and e alone. So a round is, per (task, kind) group g of the same fatigue
+    # move (work or rest), Z[h', e', s] = sum_e E_g[e, e'] b_g[e, s] sum_h a_g[h]
+    # T_g[h, h'] X[h, e, s]: one product over h for all groups, the factor b, one product
+    # over (g, e) per fatigue move, then the fatigue step (all terms are non-negative, so
+    # the order of the sums moves the values by rounding only).
+    groups: list[tuple[int, str, str]] = []  # (task index, kind, fatigue move)
+    for move in ("work", "rest"):
+        for ti in range(len(TASKS)):
+            for kind in ("check_success", "check_failure", "quit", "unchecked"):
+                if (kind != "unchecked") == (move == "work"):
+                    groups.append((ti, kind, move))
+    lhs = np.zeros((7, len(groups), 7))  # [h', g, h] = mix * a_g[h] * T_g[h, h']
+    bfac = np.empty((len(groups), ne, n))  # b_g[e, s]
+    est: dict[str, list[np.ndarray]] = {"work": [], "rest": []}  # E_g per move, in group order
+    for gi, (ti, kind, move) in enumerate(groups):
+        task = TASKS[ti]
+        ps = float(tables.p_success[task])
+        a = {
+            "check_success": q[ti] * ps,
+            "check_failure": q[ti] * (1 - ps),
+            "unchecked": 1 - q[ti],  # unchecked success and failure: one scenario
+            "quit": np.ones(7),
+        }[kind]
+        lhs[:, gi, :] = (mix[ti] * a[:, None] * tables.trust_np[f"{task}_{kind}"]).T
+        bfac[gi] = 1 - strat[ti] if kind == "quit" else strat[ti]
+        est[move].append(tables.estimator_np[(task, kind)])
+    lhs = lhs.reshape(7 * len(groups), 7)
+    n_work = len(est["work"])
+    e_work = np.vstack(est["work"]).T.copy()  # (e', (g e))
+    e_rest = np.vstack(est["rest"]).T.copy()
+    # the expected rewards read the masses of every work state per fatigue state:
+    # sum_{h, e} a(h) b(e, s) X[h, e, s] for a in (q, 1 - q, 1) and b in (x, 1 - x)
+    weights = np.vstack([np.vstack([q[ti], 1 - q[ti], np.ones(7)]) for ti in range(len(TASKS))])
+    bmass = np.stack([b for ti in range(len(TASKS)) for b in (strat[ti], strat[ti], 1 - strat[ti])])
+    rewards = []  # per task: (work state, row of its mass, factor on it, base time reward)
+    for ti, task in enumerate(TASKS):
+        ps = float(tables.p_success[task])
+        r0 = p.time_rewards[task]
+        rewards.append(
+            (
+                ("check_success", 0, ps, r0.exec_check),
+                ("check_failure", 0, 1 - ps, r0.exec_check),
+                ("unchecked_success", 1, ps, r0.exec_quit),
+                ("unchecked_failure", 1, 1 - ps, r0.exec_quit),
+                ("quit", 2, 1.0, r0.quit_rexec),
+            )
+        )
     for _ in range(n_rounds):
-        acc = {"work": np.zeros((7 * ne, ch.n)), "rest": np.zeros((7 * ne, ch.n))}
-        for ti, task in enumerate(TASKS):
-            pe = strat[ti][None, :, :]  # (1, e, s)
-            qq = q[ti][:, None, None]  # (h, 1, 1)
-            probs = tables.ws_probabilities(task, pe, qq)
-            r0 = p.time_rewards[task]
-            grouped: dict[tuple[str, str], np.ndarray] = {}  # (kind, work or rest) -> mass
-            for ws in PLAYED:
-                W = D[ti] * probs[ws]
-                fs = W.sum((0, 1))  # mass per fatigue state
-                mass = float(fs.sum())
-                if mass == 0.0:
-                    continue
-                base = {
-                    "check_success": r0.exec_check,
-                    "check_failure": r0.exec_check,
-                    "unchecked_success": r0.exec_quit,
-                    "unchecked_failure": r0.exec_quit,
-                    "quit": r0.quit_rexec,
-                }[ws]
-                at_val = float(fs @ val)
+        flat = X.reshape(7, ne * n)
+        fs = ((weights @ flat).reshape(-1, ne, n) * bmass).sum(axis=1)  # (task x 3, s)
+        masses = fs.sum(axis=1)
+        at_vals = fs @ val
+        for ti, rows in enumerate(rewards):
+            for ws, row, factor, base in rows:
+                scale = mix[ti] * factor
+                mass = float(scale * masses[3 * ti + row])
+                at_val = float(scale * at_vals[3 * ti + row])
                 if human_works(ws):
                     tot["efficiency"] += base * (mass - f.lam * unit * at_val)
                 else:
@@ -121,13 +156,15 @@ def _evaluate(
                 tot["fatigue_mean"] += at_val / n_rounds
                 if ws in _COUNTS:
                     tot[_COUNTS[ws]] += mass
-                key = (scenario_kind(ws), "work" if human_works(ws) else "rest")
-                grouped[key] = grouped[key] + W if key in grouped else W
-            for (kind, m), W in grouped.items():
-                acc[m] += kron[(task, kind)] @ W.reshape(7 * ne, ch.n)
-        new = sum((mats[m] @ acc[m].T).T for m in acc).reshape(7, ne, ch.n)
-        D = mix[:, None, None, None] * new[None]
-        tot["trust_mean"] += float(new.sum((1, 2)) @ LEVELS) / n_rounds
+        R = (lhs @ flat).reshape(7, len(groups), ne, n)
+        R *= bfac[None]
+        R = R.reshape(7, len(groups) * ne, n)
+        z_work = np.matmul(e_work, R[:, : n_work * ne])  # (h', e', s)
+        z_rest = np.matmul(e_rest, R[:, n_work * ne :])
+        X = (mats["work"] @ z_work.reshape(7 * ne, n).T + mats["rest"] @ z_rest.reshape(7 * ne, n).T).T
+        X = X.reshape(7, ne, n)
+        tot["trust_mean"] += float(X.sum((1, 2)) @ LEVELS) / n_rounds
+    D = mix[:, None, None, None] * X[None]
     last = D.sum(axis=0)
     tot["trust_end"] = float(last.sum((1, 2)) @ LEVELS)
     fs = last.sum((0, 1))
