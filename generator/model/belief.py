@@ -29,6 +29,7 @@ __all__ = [
     "estimator_table",
     "likelihood",
     "nearest_index",
+    "posterior",
     "project",
 ]
 
@@ -75,12 +76,20 @@ def likelihood(check_true: np.ndarray, kind: str) -> np.ndarray:
     raise ValueError(f"unknown observation kind {kind!r}")
 
 
+def posterior(belief: np.ndarray, lik: np.ndarray) -> np.ndarray:
+    """The normalised b(h) * L(h) (the belief itself where that is 0); ``lik`` broadcasts
+    against ``belief`` (one likelihood, or one per row of a batch)."""
+    post = belief * lik
+    norm = post.sum(axis=-1, keepdims=True)
+    ok = norm > 0
+    if ok.all():  # (the usual case: np.where over a batch costs more than the rest)
+        return post / norm
+    return np.where(ok, post / np.where(ok, norm, 1), belief)
+
+
 def bayes_update(belief: np.ndarray, check_true: np.ndarray, kind: str, matrix: np.ndarray) -> np.ndarray:
     """Exact one-round filter step; works on a single belief (7,) or a batch (n, 7)."""
-    post = belief * likelihood(check_true, kind)
-    norm = post.sum(axis=-1, keepdims=True)
-    post = np.where(norm > 0, post / np.where(norm > 0, norm, 1), belief)
-    return post @ matrix
+    return posterior(belief, likelihood(check_true, kind)) @ matrix
 
 
 def estimator_table(

@@ -49,7 +49,7 @@ import numpy as np
 
 from generator.model import fatigue as fat
 from generator.model import simplex as sx
-from generator.model.belief import bayes_update
+from generator.model.belief import likelihood, posterior
 from generator.errors import ParameterError
 from generator.model.game import PLAYED, GameTables, human_works, scenario_kind
 from generator.model.params import TASKS
@@ -111,6 +111,26 @@ def _sample_rows(rng: np.random.Generator, cum: np.ndarray) -> np.ndarray:
     """Sample one column index per row of a cumulative-probability matrix."""
     u = rng.random(cum.shape[0])[:, None]
     return np.minimum((u >= cum).sum(axis=1), cum.shape[1] - 1)
+
+
+def _sample_by(u: np.ndarray, cum: np.ndarray, rows: np.ndarray) -> np.ndarray:
+    """:func:`_sample_rows` of the rows ``cum[rows]`` with the uniform numbers ``u`` given:
+    the number of the first n - 1 cumulative probabilities at most u (the rows do not
+    decrease, so this is the column count of _sample_rows, capped at n - 1), one column at
+    a time (a sum over the rows' short axis costs more than the comparisons)."""
+    cols = cum.reshape(-1, cum.shape[-1]).T
+    k = np.zeros(len(u), dtype=np.intp)
+    for col in cols[:-1]:
+        k += u >= col[rows]
+    return k
+
+
+def _nearest(grid: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """The index of the grid point nearest to each x, the lower one on a tie: the first
+    argmin of |grid - x| (grid ascending; its distances fall up to x and rise after it)."""
+    hi = np.clip(np.searchsorted(grid, x), 1, len(grid) - 1)
+    lo = hi - 1
+    return np.where(np.abs(grid[lo] - x) <= np.abs(grid[hi] - x), lo, hi)
 
 
 def _split_read(rng: np.random.Generator, grid: np.ndarray, h_pre: np.ndarray) -> np.ndarray:
@@ -231,6 +251,7 @@ def simulate_paths(
     h = _sample_rows(rng, np.tile(np.cumsum(b0), (M, 1)))  # trust index 0..6
     est = np.full(M, tables.initial_estimate)
     bel = np.tile(b0, (M, 1))
+    post_next = np.empty_like(bel)  # the next beliefs in group order (belief != "finite")
     if simplex_denominator is not None:
         bel = sx.sample(rng, bel, simplex_denominator)
     state = np.full(M, chain.initial if chain is not None else 0)
@@ -238,13 +259,25 @@ def simulate_paths(
     anchor, since, mode = F.copy(), np.zeros(M), np.full(M, -1)
     base_w = fat._s(-f.k_work * f.t_half)
 
+    # per (task, work state) group g = task * len(PLAYED) + ws: the base time reward, its
+    # fatigue penalty coefficient, the scenario (trust, estimator and likelihood tables)
+    n_ws, n_groups = len(PLAYED), len(TASKS) * len(PLAYED)
+    base_tab = np.array([tables.time_reward(t, name, 0) for t in TASKS for name in PLAYED])
+    coef_tab = np.array([tables.time_reward(t, name, 0) * f.lam for t in TASKS for name in PLAYED])
+    works_ws = np.array([human_works(name) for name in PLAYED])
+    acc_tab = np.array([tables.accuracy_reward(name) for name in PLAYED])
+    keys = [(t, scenario_kind(name)) for t in TASKS for name in PLAYED]
+    trust_cum_all = np.stack([trust_cum[f"{t}_{kind}"] for t, kind in keys])
+    trust_all = np.stack([tables.trust_np[f"{t}_{kind}"] for t, kind in keys])
+    est_cum_all = np.stack([est_cum[key] for key in keys])
+    n_est = est_cum_all.shape[1]
+    lik_all = np.stack([likelihood(check_true[TASKS.index(t)], kind) for t, kind in keys])
     tot = {
         k: np.zeros(M) for k in ("efficiency", "accuracy", "trust_mean", "fatigue_mean", "checks", "rexec", "errors")
     }
     for _ in range(n_rounds):
         if belief in ("exact", "simplex"):
-            h_pre = bel @ LEVELS
-            e_idx = np.abs(tables.grid[None, :] - h_pre[:, None]).argmin(axis=1)
+            e_idx = _nearest(tables.grid, bel @ LEVELS)
         elif belief == "exact-split":
             e_idx = _split_read(rng, tables.grid, bel @ LEVELS)
         else:
@@ -259,40 +292,42 @@ def simulate_paths(
         chk = ex & (rng.random(M) < check_true[task, h])
         ok = rng.random(M) < ps[task]
         ws = np.where(~ex, 4, np.where(chk, np.where(ok, 0, 1), np.where(ok, 2, 3)))
-        # rewards for this round
-        Fval = F
-        for wi, name in enumerate(PLAYED):
-            sel = ws == wi
-            if not sel.any():
-                continue
-            for ti, t in enumerate(TASKS):
-                s2 = sel & (task == ti)
-                if not s2.any():
-                    continue
-                base = tables.time_reward(t, name, 0)
-                pen = base * f.lam * Fval[s2] if human_works(name) else 0.0
-                tot["efficiency"][s2] += base - pen
-            tot["accuracy"][sel] += tables.accuracy_reward(name)  # divided by N at the end
+        # rewards for this round, per path from its (task, work state) group
+        grp = task * n_ws + ws  # group index, task-major as the draws below take them
+        tot["efficiency"] += base_tab[grp] - np.where(works_ws[ws], coef_tab[grp] * F, 0.0)
+        tot["accuracy"] += acc_tab[ws]  # divided by N at the end
         tot["fatigue_mean"] += F / unit / n_rounds
         tot["checks"] += chk
         tot["rexec"] += ~ex
         tot["errors"] += ex & ~chk & ~ok
-        # trust, estimate / belief, fatigue updates, grouped by scenario
+        # trust, estimate / belief, fatigue updates, grouped by (task, work state) in that
+        # order, each group's paths in index order: the random numbers are drawn as one
+        # call per group would draw them (Generator.random(a + b) continues as
+        # random(a), random(b)), so the paths do not depend on the grouping
         works = (ws == 0) | (ws == 1) | (ws == 4)
-        new_h = h.copy()
-        new_est = est.copy()
-        for ti, t in enumerate(TASKS):
-            for wi, name in enumerate(PLAYED):
-                sel = (task == ti) & (ws == wi)
-                if not sel.any():
-                    continue
-                kind = scenario_kind(name)  # unchecked success/failure share a scenario
-                key = f"{t}_{kind}"
-                new_h[sel] = _sample_rows(rng, trust_cum[key][h[sel]])
-                if belief != "finite":
-                    bel[sel] = bayes_update(bel[sel], check_true[ti], kind, tables.trust_np[key])
-                else:
-                    new_est[sel] = _sample_rows(rng, est_cum[(t, kind)][est[sel]])
+        order = np.argsort(grp.astype(np.int8), kind="stable")
+        counts = np.bincount(grp, minlength=n_groups)
+        starts = np.concatenate(([0], np.cumsum(counts)[:-1]))
+        new_est = est
+        if belief != "finite":
+            u_trust = np.empty(M)
+            u_trust[order] = rng.random(M)
+        else:  # per group its trust draws, then its estimate draws
+            sorted_grp = grp[order]
+            u = rng.random(2 * M)
+            at = starts[sorted_grp] + np.arange(M)
+            u_trust, u_est = np.empty(M), np.empty(M)
+            u_trust[order] = u[at]
+            u_est[order] = u[at + counts[sorted_grp]]
+            new_est = _sample_by(u_est, est_cum_all, grp * n_est + est)
+        new_h = _sample_by(u_trust, trust_cum_all, grp * 7 + h)
+        if belief != "finite":
+            # bayes_update per group: the posteriors in group order, one product per group
+            post = posterior(bel[order], np.take(lik_all, grp[order], axis=0))
+            for gi in np.flatnonzero(counts):
+                block = slice(starts[gi], starts[gi] + counts[gi])
+                np.matmul(post[block], trust_all[gi], out=post_next[block])
+            bel[order] = post_next
         if simplex_denominator is not None:
             bel = sx.sample(rng, bel, simplex_denominator)
         h, est = new_h, new_est

@@ -3,11 +3,12 @@ of ("finite", "levels") with an exact forward propagation of the same finite gam
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
 from generator.errors import ParameterError
 from generator.model.game import build_tables
-from generator.model.simulate import METRICS, simulate
+from generator.model.simulate import METRICS, _nearest, _sample_by, _sample_rows, simulate
 from generator.model.strategies import multi_round, no_trust, single_round
 
 
@@ -148,3 +149,31 @@ def test_split_read_draws_the_two_neighbours_with_mean_preserving_weights(params
     # binomial standard error sqrt(0.3 * 0.7 / 20000) = 0.0032; allow 5 of them
     assert e.mean == pytest.approx(0.3, abs=0.017)
     assert e.half_width == pytest.approx(1.96 * (0.21 / 20000) ** 0.5, rel=0.05)
+
+
+def test_nearest_is_the_first_argmin_of_the_distance(params):
+    """The grid read of the exact filter (simulate._nearest) is argmin |grid - h_pre|,
+    the lower point on a tie, also outside the grid and on its points."""
+    for r in (1, 2, 4):
+        grid = build_tables(params.replace("estimator.resolution", r), "high").grid
+        mids = (grid[:-1] + grid[1:]) / 2
+        x = np.concatenate([grid, mids, [0.0, 0.5, 7.5, 9.0], np.random.default_rng(r).uniform(0, 8, 2000)])
+        expected = np.abs(grid[None, :] - x[:, None]).argmin(axis=1)
+        assert np.array_equal(_nearest(grid, x), expected)
+
+
+def test_grouped_draws_are_the_draws_of_one_call_per_group():
+    """simulate draws a round's numbers for all groups in one call and hands them out in
+    group order: that is what one call per group draws (Generator.random continues), and
+    _sample_by with those numbers is _sample_rows."""
+    rng = np.random.default_rng(5)
+    cum = np.cumsum(rng.dirichlet(np.ones(7), size=(3, 7)), axis=2)  # 3 tables of 7 rows
+    rows = rng.integers(0, 21, 500)
+    sizes = (120, 0, 300, 80)
+    a, b = np.random.default_rng(9), np.random.default_rng(9)
+    one = a.random(sum(sizes))
+    per_group = np.concatenate([b.random(k) for k in sizes])
+    assert np.array_equal(one, per_group)
+    ref = _sample_rows(np.random.default_rng(3), cum.reshape(-1, 7)[rows])
+    ours = _sample_by(np.random.default_rng(3).random(len(rows)), cum, rows)
+    assert np.array_equal(ours, ref)
