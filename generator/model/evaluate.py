@@ -23,6 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy import sparse
+from scipy.sparse import csgraph
 from threadpoolctl import threadpool_limits
 
 from generator.model.fatigue import FatigueChain
@@ -73,11 +74,16 @@ def _evaluate(
     ch = chain or tables.fatigue_chain
     f = p.fatigue
     unit = f.F_max / f.levels
-    val = np.array([float(v) for v in ch.value]) / unit  # in levels
-    lvl = np.array(ch.level)
-    ne, n = tables.n_est, ch.n
-    # (s', s): the fatigue step as mats[m] @ Z.T (Z: (h e) x s)
-    mats = {m: sparse.csr_matrix(ch.dense(m)).T.tocsr() for m in ("work", "rest")}
+    order, mats = _fatigue_steps(ch)
+    first = order.first  # the first round that reaches each state, in state order
+
+    def reach(r: int) -> int:  # the states the distribution after r rounds lives on
+        return int(np.searchsorted(first, r, side="right"))
+
+    val = (np.array([float(v) for v in ch.value]) / unit)[order.states]  # in levels
+    lvl = np.array(ch.level)[order.states]
+    ne, n = tables.n_est, len(order.states)
+    steps: dict[tuple[int, int], tuple[sparse.csr_matrix, sparse.csr_matrix]] = {}
     strat = table.as_float()[:, :, lvl]  # (task, est, s): P(exec)
     q = np.array([tables.check_true[t] for t in TASKS], dtype=float)  # (task, h): P(check)
     mix = np.array([task_mix, 1.0 - task_mix])
@@ -85,8 +91,8 @@ def _evaluate(
     # The distribution after a round, before the next task is drawn: X[h, e, s]; the
     # chain's state in a round of task t has probability mix[t] * X (the task is drawn
     # independently of the rest).
-    X = np.zeros((7, ne, n))
-    X[:, tables.initial_estimate, ch.initial] = b0
+    X = np.zeros((7, ne, reach(0)))
+    X[:, tables.initial_estimate, 0] = b0  # the initial state is the first
     tot = dict.fromkeys(METRICS, 0.0)
     # The round's probability of (task, work state) factors as mix[t] * a(h) * b(e, s):
     # a = P(check | t, h) or its complement (times P_succ or not), b = P(exec) or
@@ -138,11 +144,12 @@ def _evaluate(
                 ("quit", 2, 1.0, r0.quit_rexec),
             )
         )
-    for _ in range(n_rounds):
-        flat = X.reshape(7, ne * n)
-        fs = ((weights @ flat).reshape(-1, ne, n) * bmass).sum(axis=1)  # (task x 3, s)
+    for r in range(n_rounds):
+        k, k_next = reach(r), reach(r + 1)  # the states X lives on, and after this round
+        flat = X.reshape(7, ne * k)
+        fs = ((weights @ flat).reshape(-1, ne, k) * bmass[:, :, :k]).sum(axis=1)  # (task x 3, s)
         masses = fs.sum(axis=1)
-        at_vals = fs @ val
+        at_vals = fs @ val[:k]
         for ti, rows in enumerate(rewards):
             for ws, row, factor, base in rows:
                 scale = mix[ti] * factor
@@ -156,20 +163,23 @@ def _evaluate(
                 tot["fatigue_mean"] += at_val / n_rounds
                 if ws in _COUNTS:
                     tot[_COUNTS[ws]] += mass
-        R = (lhs @ flat).reshape(7, len(groups), ne, n)
-        R *= bfac[None]
-        R = R.reshape(7, len(groups) * ne, n)
+        R = (lhs @ flat).reshape(7, len(groups), ne, k)
+        R *= bfac[None, :, :, :k]
+        R = R.reshape(7, len(groups) * ne, k)
         z_work = np.matmul(e_work, R[:, : n_work * ne])  # (h', e', s)
         z_rest = np.matmul(e_rest, R[:, n_work * ne :])
-        X = (mats["work"] @ z_work.reshape(7 * ne, n).T + mats["rest"] @ z_rest.reshape(7 * ne, n).T).T
-        X = X.reshape(7, ne, n)
+        if (k, k_next) not in steps:
+            steps[(k, k_next)] = (mats["work"][:k_next, :k], mats["rest"][:k_next, :k])
+        m_work, m_rest = steps[(k, k_next)]
+        X = (m_work @ z_work.reshape(7 * ne, k).T + m_rest @ z_rest.reshape(7 * ne, k).T).T
+        X = X.reshape(7, ne, k_next)
         tot["trust_mean"] += float(X.sum((1, 2)) @ LEVELS) / n_rounds
     D = mix[:, None, None, None] * X[None]
     last = D.sum(axis=0)
     tot["trust_end"] = float(last.sum((1, 2)) @ LEVELS)
-    fs = last.sum((0, 1))
-    tot["fatigue_end"] = float(fs @ val)
-    fdist = np.bincount(lvl, weights=fs, minlength=f.levels + 1)
+    fs = last.sum((0, 1))  # on the states reached by the last round
+    tot["fatigue_end"] = float(fs @ val[: len(fs)])
+    fdist = np.bincount(lvl[: len(fs)], weights=fs, minlength=f.levels + 1)
     return Evaluation(
         task_mix,
         ch.model,
@@ -178,3 +188,37 @@ def _evaluate(
         tuple(float(v) for v in last.sum((1, 2))),
         tuple(float(v) for v in fdist),
     )
+
+
+@dataclass(frozen=True)
+class _Reach:
+    states: np.ndarray  # the chain's reachable states, by the first round that reaches them
+    first: np.ndarray  # that round, per state in this order (ascending)
+
+
+def _fatigue_steps(ch: FatigueChain) -> tuple[_Reach, dict[str, sparse.csr_matrix]]:
+    """The fatigue states in the order of the first round that can reach them (by the
+    chain's structure, from its initial state; unreachable ones left out), and the work and
+    rest steps on them as (s', s) matrices (the step is mats[m] @ Z.T for Z: (h e) x s).
+    The distribution after r rounds lives on the states reached by round r, a prefix of
+    this order, so a round computes on that prefix alone (the rest holds exact zeros)."""
+    entries = {
+        m: [(i, j, float(pr)) for i, row in enumerate(rows) for j, pr in row.items()]
+        for m, rows in (("work", ch.work), ("rest", ch.rest))
+    }
+    both = entries["work"] + entries["rest"]
+    graph = sparse.csr_matrix(
+        (np.ones(len(both)), ([i for i, _, _ in both], [j for _, j, _ in both])), shape=(ch.n, ch.n)
+    )
+    dist = csgraph.shortest_path(graph, indices=ch.initial, unweighted=True)
+    states = np.argsort(dist, kind="stable")[: int(np.isfinite(dist).sum())]
+    pos = np.full(ch.n, -1)
+    pos[states] = np.arange(len(states))
+    mats = {}
+    for m, es in entries.items():
+        es = [(i, j, v) for i, j, v in es if pos[i] >= 0]  # a reachable state reaches only those
+        mats[m] = sparse.csr_matrix(
+            ([v for _, _, v in es], ([pos[j] for _, j, _ in es], [pos[i] for i, _, _ in es])),
+            shape=(len(states), len(states)),
+        )
+    return _Reach(states, dist[states]), mats
