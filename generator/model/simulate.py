@@ -118,10 +118,10 @@ def _sample_by(u: np.ndarray, cum: np.ndarray, rows: np.ndarray) -> np.ndarray:
     the number of the first n - 1 cumulative probabilities at most u (the rows do not
     decrease, so this is the column count of _sample_rows, capped at n - 1), one column at
     a time (a sum over the rows' short axis costs more than the comparisons)."""
-    cols = cum.reshape(-1, cum.shape[-1]).T
+    cols = np.ascontiguousarray(cum.reshape(-1, cum.shape[-1]).T)
     k = np.zeros(len(u), dtype=np.intp)
     for col in cols[:-1]:
-        k += u >= col[rows]
+        k += u >= np.take(col, rows)
     return k
 
 
@@ -313,7 +313,7 @@ def simulate_paths(
             u_trust = np.empty(M)
             u_trust[order] = rng.random(M)
         else:  # per group its trust draws, then its estimate draws
-            sorted_grp = grp[order]
+            sorted_grp = np.take(grp, order)
             u = rng.random(2 * M)
             at = starts[sorted_grp] + np.arange(M)
             u_trust, u_est = np.empty(M), np.empty(M)
@@ -323,11 +323,15 @@ def simulate_paths(
         new_h = _sample_by(u_trust, trust_cum_all, grp * 7 + h)
         if belief != "finite":
             # bayes_update per group: the posteriors in group order, one product per group
-            post = posterior(bel[order], np.take(lik_all, grp[order], axis=0))
+            # (np.take: row gathers by index cost a fifth of fancy indexing)
+            sorted_grp = np.take(grp, order)
+            post = posterior(np.take(bel, order, axis=0), np.take(lik_all, sorted_grp, axis=0))
             for gi in np.flatnonzero(counts):
                 block = slice(starts[gi], starts[gi] + counts[gi])
                 np.matmul(post[block], trust_all[gi], out=post_next[block])
-            bel[order] = post_next
+            back = np.empty_like(order)
+            back[order] = np.arange(M)
+            bel = np.take(post_next, back, axis=0)
         if simplex_denominator is not None:
             bel = sx.sample(rng, bel, simplex_denominator)
         h, est = new_h, new_est
