@@ -137,6 +137,31 @@ def test_threshold_at_bound_goes_to_storm(params, tmp_path):
     assert not ex["one"].batched and ex["plain"].batched
 
 
+def test_subformula_labels_and_the_build_with_atoms(params, tmp_path, monkeypatch):
+    """The pass reads a subformula of atoms from the label Storm builds for it (one build with
+    the queries alone); an atom without a label of its own there (``trust>=4`` beside a
+    literal, which Storm keeps in one expression) takes a second build with every atom. Both
+    are batched and equal Storm's per-property values."""
+    full, comp, k = _render(params, tmp_path, 3, "levels")
+    props = [
+        NamedProperty("whole", "P=? [ F<=7 (trust>=4 & ah=1) ]", 1, named=True),
+        NamedProperty("literal", "P=? [ F<=7 (trust>=4 & !false) ]", 2, named=True),
+    ]
+    consts = {"x": 2, "p": 0.5}
+    builds = []
+    real = stormpy.build_model
+    monkeypatch.setattr(
+        stormpy, "build_model", lambda prog, formulas: builds.append(len(formulas)) or real(prog, formulas)
+    )
+    run = BatchedStormEngine().check(model=comp.path, properties=props[:1], constants=consts)
+    assert builds == [1]  # the query alone: its label ((trust >= 4) & (ah = 1)) serves
+    both = BatchedStormEngine().check(model=comp.path, properties=props, constants=consts)
+    assert builds[1:] == [2, 5]  # then the queries, and the queries with their three atoms
+    storm = StormEngine().check(model=comp.path, properties=props, constants=consts)
+    for b, s in zip((*run.results, *both.results[1:]), storm.results):
+        assert "per property" not in b.note and same_value(b.value, s.value), (b.name, b.value, s.value, b.note)
+
+
 def test_reference_mode_flags_a_difference(params, tmp_path, monkeypatch):
     """With reference=True each batched value is compared with Storm's: a wrong batched value
     (here: the forward pass's reward vector doubled) is an error naming both values."""

@@ -30,6 +30,7 @@ __all__ = [
     "same_value",
 ]
 
+import contextlib
 import dataclasses
 import hashlib
 import time
@@ -42,7 +43,7 @@ import numpy as np
 from generator.engines import activity
 from generator.engines.base import CheckRun, PropertyResult, error_result
 from generator.engines.batched.arrays import ModelFormatError, from_storm
-from generator.engines.batched.evaluate import Job, NotBatched, atoms, check_shape, evaluate
+from generator.engines.batched.evaluate import Job, MissingLabel, NotBatched, atoms, check_shape, evaluate, parts
 from generator.engines.compact_translate import Untranslatable, explain_property, model_facts
 from generator.engines.compact_translate.fragment import read
 from generator.engines.storm import StormEngine, instantiate, load_program
@@ -133,15 +134,22 @@ class BatchedStormEngine:
         if jobs:
             # one step for the progress line (and for the budget: it cannot be split)
             with activity.doing(self.name, model.name, f"batched pass ({len(jobs)} properties)"):
-                built = stormpy.build_model(prog, [x for j, _ in jobs.values() for x in j])
-                states, transitions = int(built.nr_states), int(built.nr_transitions)
-                activity.sized(states)
-                try:
-                    arrays = from_storm(stormpy, built)
-                except ModelFormatError as exc:
-                    return self._storm_only(model, properties, constants, str(exc))
-                self._check_rows(prog, model, arrays)
-                values = evaluate(arrays, [job for _, job in jobs.values()])
+                # the queries alone: Storm labels each maximal subformula of atoms, which
+                # the pass reads (evaluate.parts); an atom left without one (rare) is built
+                # in a second build with every atom of the queries
+                queries = [q for q, _, _ in jobs.values()]
+                for formulas in (queries, queries + [x for _, xs, _ in jobs.values() for x in xs]):
+                    built = stormpy.build_model(prog, formulas)
+                    states, transitions = int(built.nr_states), int(built.nr_transitions)
+                    activity.sized(states)
+                    try:
+                        arrays = from_storm(stormpy, built)
+                    except ModelFormatError as exc:
+                        return self._storm_only(model, properties, constants, str(exc))
+                    self._check_rows(prog, model, arrays)
+                    values = evaluate(arrays, [job for _, _, job in jobs.values()])
+                    if not any(isinstance(v, MissingLabel) for v in values.values()):
+                        break
         seconds = time.perf_counter() - t0
         for name, v in values.items():
             if isinstance(v, NotBatched):
@@ -211,35 +219,41 @@ class BatchedStormEngine:
 
     def _jobs(
         self, stormpy: Any, prog: Any, properties: Sequence[NamedProperty], ints: Mapping[str, int]
-    ) -> tuple[dict[str, tuple[list[Any], Job]], dict[str, str]]:
-        """Each property read into a job, with the Storm properties to build with (parsed in one
-        call; one by one only if that call fails, to find the property Storm rejects)."""
-        read_: dict[str, tuple[list[str], Any, Any]] = {}
+    ) -> tuple[dict[str, tuple[Any, list[Any], Job]], dict[str, str]]:
+        """Each property read into a job, with its Storm query and the Storm formulas of its
+        atoms (parsed in one call with the texts of its subformulas, whose Storm names the
+        job's labels map; one by one only if that call fails, to find the property Storm
+        rejects)."""
+        read_: dict[str, tuple[list[str], list[str], Any, Any]] = {}
         why: dict[str, str] = {}
         for p in properties:
             try:
                 read_[p.name] = _read(p, ints)
             except (Untranslatable, NotBatched) as exc:
                 why[p.name] = str(exc)
-        texts = [t for ts, _, _ in read_.values() for t in ts]
+        texts = [t for ts, _, _, _ in read_.values() for t in ts]
         try:
             flat = stormpy.parse_properties(";\n".join(texts), prog) if texts else []
         except Exception:  # noqa: BLE001 - one text Storm rejects: parse them one by one below
             flat = None
-        jobs: dict[str, tuple[list[Any], Job]] = {}
+        jobs: dict[str, tuple[Any, list[Any], Job]] = {}
         i = 0
-        for name, (ts, op, frag) in read_.items():
+        for name, (ts, atom_texts, op, frag) in read_.items():
             if flat is not None and len(flat) == len(texts):
-                parsed = list(flat[i : i + len(ts)])
+                parsed = dict(zip(ts, flat[i : i + len(ts)]))
                 i += len(ts)
             else:
                 try:
-                    parsed = [stormpy.parse_properties(t, prog)[0] for t in ts]
+                    parsed = {t: stormpy.parse_properties(t, prog)[0] for t in [ts[0], *atom_texts]}
                 except Exception as exc:  # noqa: BLE001 - Storm's per-property check reports it
                     why[name] = f"Storm does not parse it: {str(exc).splitlines()[0]}"
                     continue
-            labels = {t: str(q.get_raw_formula()) for t, q in zip(ts[1:], parsed[1:])}
-            jobs[name] = (parsed, Job(name, op, frag, labels))
+                for t in ts[1:]:
+                    if t not in parsed:
+                        with contextlib.suppress(Exception):  # a subformula Storm does not read alone: its atoms serve
+                            parsed[t] = stormpy.parse_properties(t, prog)[0]
+            labels = {t: str(q.get_raw_formula()) for t, q in parsed.items() if t != ts[0]}
+            jobs[name] = (parsed[ts[0]], [parsed[t] for t in atom_texts], Job(name, op, frag, labels))
         return jobs, why
 
     def _check_rows(self, prog: Any, model: Path, arrays: Any) -> None:
@@ -282,15 +296,17 @@ def _program(path: Path) -> Any:
     return _PROGRAMS[key]
 
 
-def _read(p: NamedProperty, ints: Mapping[str, int]) -> tuple[list[str], Any, Any]:
-    """The texts to build with (the query and its atoms), the operator and its fragment."""
+def _read(p: NamedProperty, ints: Mapping[str, int]) -> tuple[list[str], list[str], Any, Any]:
+    """The query's text and the texts of its subformulas of atoms (evaluate.parts), the texts
+    of its atoms (a subset of those), the operator and its fragment."""
     text = expand_property_text(p, constants={}) if p.declarations else p.text
     try:
         op, frag = read(text, ints)
         check_shape(op)
     except Untranslatable as exc:
         raise NotBatched(str(exc)) from None
-    return [text, *atoms(frag, op.path)], op, frag
+    subs = list(dict.fromkeys(parts(frag, op.path)))
+    return [text, *subs], list(dict.fromkeys(atoms(frag, op.path))), op, frag
 
 
 def explain(

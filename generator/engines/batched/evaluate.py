@@ -25,12 +25,14 @@ from __future__ import annotations
 __all__ = [
     "COMPARE",
     "Job",
+    "MissingLabel",
     "NotBatched",
     "UNIT_ROUNDOFF",
     "Value",
     "atoms",
     "check_shape",
     "evaluate",
+    "parts",
     "rounding_bound",
 ]
 
@@ -59,6 +61,11 @@ class NotBatched(Exception):
     """The query is outside the batched fragment (the message says why)."""
 
 
+class MissingLabel(NotBatched):
+    """An atom of the query has no label in the built model (a build with every atom of the
+    queries gives it one)."""
+
+
 @dataclass(frozen=True)
 class Job:
     """One top-level query: its operator as read, and the atoms' Storm label names."""
@@ -66,7 +73,7 @@ class Job:
     name: str
     op: Query
     frag: Fragment
-    labels: Mapping[str, str]  # atom text (as shown) -> Storm's label for it
+    labels: Mapping[str, str]  # atom or subformula text (as shown) -> Storm's label for it
 
 
 def atoms(frag: Fragment, n: Node | None) -> list[str]:
@@ -83,6 +90,38 @@ def atoms(frag: Fragment, n: Node | None) -> list[str]:
     if isinstance(n, Temporal):
         return atoms(frag, n.left) + atoms(frag, n.right)
     return [frag.show(n)]
+
+
+def parts(frag: Fragment, n: Node | None) -> list[str]:
+    """The texts of the state subformulas made of atoms only (no label, literal or operator;
+    atoms included): Storm names the label of such an expression by its text, and builds one
+    for each such maximal subformula of a query, so :class:`_Reader` reads them from the
+    model without a label per atom."""
+    out: list[str] = []
+
+    def walk(n: Node | None) -> bool:
+        if n is None or is_bool(n) or isinstance(n, Label):
+            return False
+        s = shape(n)
+        if isinstance(n, Query):
+            walk(n.path)
+            return False
+        if isinstance(n, Temporal):
+            walk(n.left)
+            walk(n.right)
+            return False
+        if isinstance(n, Unary) and s == "not":
+            pure = walk(n.arg)
+        elif isinstance(n, Binary) and s == "binop":
+            pure = walk(n.left) & walk(n.right)  # both sides walked
+        else:
+            pure = True
+        if pure:
+            out.append(frag.show(n))
+        return pure
+
+    walk(n)
+    return out
 
 
 def _bound(op: Query) -> float:
@@ -122,6 +161,11 @@ class _Reader:
             if n.name not in a.labels:
                 raise NotBatched(f'label "{n.name}" not in the built model')
             return a.labels[n.name]
+        if s in ("not", "binop"):
+            # a subformula of atoms only that Storm built a label for (the same expression)
+            whole = self.job.labels.get(self.job.frag.show(n))
+            if whole is not None and whole in a.labels:
+                return a.labels[whole]
         if isinstance(n, Unary) and s == "not":
             return ~self.state(n.arg)
         if isinstance(n, Binary) and s == "binop":
@@ -131,7 +175,7 @@ class _Reader:
             return self.nested(n)
         label = self.job.labels.get(self.job.frag.show(n))
         if label is None or label not in a.labels:
-            raise NotBatched(f"atom {self.job.frag.show(n)!r} has no label in the built model")
+            raise MissingLabel(f"atom {self.job.frag.show(n)!r} has no label in the built model")
         return a.labels[label]
 
     def nested(self, op: Query) -> np.ndarray:
