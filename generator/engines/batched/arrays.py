@@ -9,9 +9,10 @@ at a million transitions. What is read is exactly the model Storm checks.
 
 from __future__ import annotations
 
-__all__ = ["ModelArrays", "ModelFormatError", "from_storm"]
+__all__ = ["ModelArrays", "ModelFormatError", "SCRATCH", "from_storm"]
 
 import json
+import os
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
@@ -50,9 +51,15 @@ def _bits(raw: bytes, n: int) -> np.ndarray:
     return np.unpackbits(words.view(np.uint8), bitorder="little")[:n].astype(bool)
 
 
+SCRATCH = "/dev/shm" if os.path.isdir("/dev/shm") and os.access("/dev/shm", os.W_OK) else None
+"""Where the export is written and read back at once: memory where the system has it (on a
+disk the archive's write and the folder's removal cost several ms a point), else the
+default temporary folder."""
+
+
 def from_storm(stormpy: Any, model: Any) -> ModelArrays:
     """The arrays of a built (float) Storm DTMC."""
-    with tempfile.TemporaryDirectory(prefix="hrc-umb-") as d:
+    with tempfile.TemporaryDirectory(prefix="hrc-umb-", dir=SCRATCH) as d:
         path = Path(d) / "model.umb"
         opts = stormpy.developer.storage._storage.UmbExportOptions()
         opts.compression = stormpy.developer.storage._storage.CompressionMode.NO_COMPRESSION
