@@ -143,7 +143,28 @@ def _strategy_expr(table: StrategyTable) -> str:
     return _cond("task", per_task)
 
 
+_FIXED: dict[tuple[int, str], tuple[GameTables, dict[str, Any]]] = {}
+
+
 def context(tables: GameTables, form: str, design_mix: float | None) -> dict[str, Any]:
+    """The template's values: those of the tables and form (computed once per tables object,
+    which a sweep shares across a robot's design mixes) and the design mix's strategy."""
+    key = (id(tables), form)
+    hit = _FIXED.get(key)
+    if hit is None or hit[0] is not tables:
+        if len(_FIXED) > 8:
+            _FIXED.clear()
+        hit = _FIXED[key] = (tables, _fixed_context(tables, form))
+    ctx = {**hit[1], "design_mix": design_mix}
+    fixed_pe = ctx.pop("pe_fixed")
+    if ctx["dtmc"]:
+        if design_mix is None:
+            raise ModelError(f"{form} form needs the design task mix of its ISTSG table")
+        ctx["pe"] = {**fixed_pe, "mr": _strategy_expr(multi_round(tables, design_mix))}
+    return ctx
+
+
+def _fixed_context(tables: GameTables, form: str) -> dict[str, Any]:
     p: Params = tables.params
     f = p.fatigue
     fat_unit = Fraction(repr(f.F_max)) / f.levels
@@ -159,7 +180,6 @@ def context(tables: GameTables, form: str, design_mix: float | None) -> dict[str
         "params_source": Path(p.source).name,
         "params_digest": p.digest(),
         "robot": tables.robot,
-        "design_mix": design_mix,
         "rounds": p.rounds,
         "n_fat": tables.n_fat,
         "n_est": tables.n_est,
@@ -240,14 +260,9 @@ def context(tables: GameTables, form: str, design_mix: float | None) -> dict[str
         )
         if credit
     ]
-    if dtmc:
-        if design_mix is None:
-            raise ModelError(f"{form} form needs the design task mix of its ISTSG table")
-        ctx["pe"] = {
-            "nt": _strategy_expr(no_trust(tables)),
-            "sr": _strategy_expr(single_round(tables)),
-            "mr": _strategy_expr(multi_round(tables, design_mix)),
-        }
+    ctx["pe_fixed"] = (
+        {"nt": _strategy_expr(no_trust(tables)), "sr": _strategy_expr(single_round(tables))} if dtmc else {}
+    )
     return ctx
 
 
