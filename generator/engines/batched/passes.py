@@ -38,7 +38,7 @@ class Batch:
 
 
 FLOAT_ROWS_KEPT = 1_000_000
-"""Largest layer x groups mask kept as floats between configurations (8 MB per array)."""
+"""Largest layer x rewards block kept as floats between epochs (8 MB per array)."""
 
 
 @dataclass(frozen=True)
@@ -57,19 +57,6 @@ class _Groups:
     member: list[int]
     meets: np.ndarray  # layer x group: the right side meets the layer
     full: np.ndarray  # layer x group: the left side holds on the whole layer
-    floats: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = field(default_factory=dict)
-
-    def as_float(self, j: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Layer j's right side, left side and left-and-not-right, as floats (kept for the
-        layer's next configurations unless the layer is large: a spells layer of 10^5 states
-        would keep tens of MB per layer)."""
-        if j in self.floats:
-            return self.floats[j]
-        left, right = self.left[j], self.right[j]
-        out = (right.astype(float), left.astype(float), (left & ~right).astype(float))
-        if left.size <= FLOAT_ROWS_KEPT:
-            self.floats[j] = out
-        return out
 
 
 def _groups(a: ModelArrays, lay: Layers, columns: list[Column]) -> _Groups:
@@ -124,19 +111,23 @@ class _Config:
     rows: dict[int, tuple[np.ndarray | None, np.ndarray | None]] = field(default_factory=dict)
 
     def masks(self, g: _Groups, j: int) -> tuple[np.ndarray | None, np.ndarray | None]:
+        """Layer j's rows: where a column absorbs (its right side, inside its window) and what
+        survives (left, and not absorbed), taken and combined as booleans (an eighth of the
+        bytes of floats), then 0/1 floats."""
         if j not in self.rows:
             absorbs = bool((g.meets[j, self.cols] & self.inwin).any())
             absorb = keep = None
             if absorbs or not g.full[j, self.cols].all():
-                right, left, left_not_right = g.as_float(j)
-                inside = bool(self.inwin.all())
+                left = np.take(g.left[j], self.cols, axis=1)
                 if absorbs:
-                    absorb = np.take(right, self.cols, axis=1)
-                    if not inside:
-                        absorb *= self.inwin
-                keep = np.take(left_not_right, self.cols, axis=1)
-                if not inside:
-                    keep = np.where(self.inwin, keep, np.take(left, self.cols, axis=1))
+                    right = np.take(g.right[j], self.cols, axis=1)
+                    if not self.inwin.all():
+                        right &= self.inwin
+                    absorb = right.astype(float)
+                    left &= ~right
+                # a column that absorbs nothing on this layer (before its window, or its right
+                # side does not meet the layer) keeps its left side
+                keep = left.astype(float)
             self.rows[j] = (absorb, keep)
         return self.rows[j]
 
