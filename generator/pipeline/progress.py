@@ -1,9 +1,9 @@
 """The sweep's progress line says what a long engine call is doing.
 
 A worker checking a point writes the engine's current step (:mod:`generator.engines.activity`)
-to ``<results>/cache/activity/<sweep>/<pid>.json``; a thread of the sweep process reads
-those files every second and puts the longest-running step that has run for more than
-``activity.QUIET_SECONDS`` on the tqdm bar:
+to ``<results>/cache/activity/<sweep>/<pid>.json`` when that folder exists (the progress line
+makes it); a thread of the sweep process reads those files every second and puts the
+longest-running step that has run for more than ``activity.QUIET_SECONDS`` on the tqdm bar:
 
     sweep paper:  40%|####      | 12/30 [01:02<01:30] high x=2 p=0.5: prism: PRISM -exact hrc_req, 611,024 states, hrc_high_p0.5.pm, 42 s
 
@@ -36,8 +36,13 @@ def activity_folder(out_dir: Path) -> Path:
 
 @contextlib.contextmanager
 def reporting(out_dir: Path, label: str) -> Iterator[None]:
-    """Within the block, this process's engine steps are written for the progress line."""
+    """Within the block, this process's engine steps are written for the progress line --
+    if a progress line watches this sweep (:func:`watching` made its folder): without one
+    the steps would only cost file writes (three a point, several ms on a slow disk)."""
     folder = activity_folder(out_dir)
+    if not folder.is_dir():
+        yield
+        return
     path = folder / f"{os.getpid()}.json"
 
     def sink(act: activity.Activity | None) -> None:
@@ -103,6 +108,7 @@ def watching(out_dir: Path, bar: Any, *, every: float = 1.0) -> Iterator[None]:
     """A thread that shows the workers' long steps on ``bar`` while the block runs."""
     folder = activity_folder(out_dir)
     shutil.rmtree(folder, ignore_errors=True)  # steps of an earlier, killed sweep
+    folder.mkdir(parents=True, exist_ok=True)  # the workers write their steps only into it
     stop = threading.Event()
     tty = sys.stderr.isatty()
 

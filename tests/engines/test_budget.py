@@ -83,6 +83,10 @@ def test_prism_is_killed_at_its_budget_and_leaves_nothing(tmp_path, monkeypatch)
 
 def test_progress_line_names_point_engine_size_and_elapsed(tmp_path):
     out_dir = tmp_path / "records" / "s"
+    with reporting(out_dir, "high x=1 p=0.5"):  # no progress line watches: nothing written
+        with activity.doing("prism", "hrc_high.pm", "PRISM -exact req_trust", states=611_024):
+            assert not activity_folder(out_dir).exists()
+    activity_folder(out_dir).mkdir(parents=True)  # what watching() makes
     with reporting(out_dir, "high x=1 p=0.5"):
         with activity.doing("prism", "hrc_high.pm", "PRISM -exact req_trust", states=611_024):
             f = activity_folder(out_dir) / f"{os.getpid()}.json"
