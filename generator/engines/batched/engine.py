@@ -32,6 +32,7 @@ __all__ = [
 
 import contextlib
 import dataclasses
+import functools
 import hashlib
 import time
 from dataclasses import dataclass, field
@@ -300,8 +301,16 @@ def _read(p: NamedProperty, ints: Mapping[str, int]) -> tuple[list[str], list[st
     """The query's text and the texts of its subformulas of atoms (evaluate.parts), the texts
     of its atoms (a subset of those), the operator and its fragment."""
     text = expand_property_text(p, constants={}) if p.declarations else p.text
+    return _read_text(text, tuple(sorted(ints.items())))
+
+
+@functools.lru_cache(maxsize=4096)
+def _read_text(text: str, ints: tuple[tuple[str, int], ...]) -> tuple[list[str], list[str], Any, Any]:
+    """:func:`_read` of a text, memoised (a sweep reads the same texts with the same
+    constants at every point; the fragment reading is memoised too, its nodes are frozen and
+    the lists returned are only read; NotBatched is raised, not cached)."""
     try:
-        op, frag = read(text, ints)
+        op, frag = read(text, dict(ints))
         check_shape(op)
     except Untranslatable as exc:
         raise NotBatched(str(exc)) from None
