@@ -83,7 +83,9 @@ def _evaluate(
     val = (np.array([float(v) for v in ch.value]) / unit)[order.states]  # in levels
     lvl = np.array(ch.level)[order.states]
     ne, n = tables.n_est, len(order.states)
-    steps: dict[tuple[int, int], tuple[sparse.csr_matrix, sparse.csr_matrix]] = {}
+    # the round's work and rest parts before the fatigue step, on all states: the states a
+    # round does not reach keep their zeros, so the step reads the full matrices
+    z_work, z_rest = np.zeros((7, ne, n)), np.zeros((7, ne, n))
     strat = table.as_float()[:, :, lvl]  # (task, est, s): P(exec)
     q = np.array([tables.check_true[t] for t in TASKS], dtype=float)  # (task, h): P(check)
     mix = np.array([task_mix, 1.0 - task_mix])
@@ -166,14 +168,11 @@ def _evaluate(
         R = (lhs @ flat).reshape(7, len(groups), ne, k)
         R *= bfac[None, :, :, :k]
         R = R.reshape(7, len(groups) * ne, k)
-        z_work = np.matmul(e_work, R[:, : n_work * ne])  # (h', e', s)
-        z_rest = np.matmul(e_rest, R[:, n_work * ne :])
-        if (k, k_next) not in steps:
-            steps[(k, k_next)] = (mats["work"][:k_next, :k], mats["rest"][:k_next, :k])
-        m_work, m_rest = steps[(k, k_next)]
-        X = (m_work @ z_work.reshape(7 * ne, k).T + m_rest @ z_rest.reshape(7 * ne, k).T).T
-        X = X.reshape(7, ne, k_next)
-        tot["trust_mean"] += float(X.sum((1, 2)) @ LEVELS) / n_rounds
+        np.matmul(e_work, R[:, : n_work * ne], out=z_work[:, :, :k])  # (h', e', s)
+        np.matmul(e_rest, R[:, n_work * ne :], out=z_rest[:, :, :k])
+        step = mats["work"] @ z_work.reshape(7 * ne, n).T + mats["rest"] @ z_rest.reshape(7 * ne, n).T
+        X = step[:k_next].T.reshape(7, ne, k_next)
+        tot["trust_mean"] += float(X.reshape(7, -1).sum(axis=1) @ LEVELS) / n_rounds
     D = mix[:, None, None, None] * X[None]
     last = D.sum(axis=0)
     tot["trust_end"] = float(last.sum((1, 2)) @ LEVELS)
