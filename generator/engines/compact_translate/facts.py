@@ -4,6 +4,7 @@ from __future__ import annotations
 
 __all__ = ["ModelFacts", "model_facts", "reward_blocks"]
 
+import functools
 import re
 from dataclasses import dataclass
 
@@ -23,9 +24,10 @@ class ModelFacts:
     full_rewards: dict[str, str]  # reward name -> body (full form)
     compact_rewards: dict[str, str]  # reward name -> body (compact form)
 
-    @property
+    @functools.cached_property
     def key(self) -> tuple:
-        """Everything the translation reads, hashable (translate.explain_property's cache)."""
+        """Everything the translation reads, hashable (translate.explain_property's cache;
+        computed once: the facts are not changed after model_facts made them)."""
         return (
             self.rounds,
             self.idents,
@@ -58,6 +60,14 @@ def reward_blocks(model_text: str) -> dict[str, str]:
 
 
 def model_facts(full_text: str, compact_text: str | None = None) -> ModelFacts:
+    """The facts of a full model text and its compact form's text, memoised on both texts (a
+    sweep asks them of the same two texts at each strategy; nobody changes the facts;
+    Untranslatable is raised, not cached)."""
+    return _model_facts(full_text, compact_text)
+
+
+@functools.lru_cache(maxsize=32)
+def _model_facts(full_text: str, compact_text: str | None) -> ModelFacts:
     text = _strip_comments(full_text)
     m = re.search(r"const\s+int\s+N\s*=\s*(\d+)\s*;", text)
     if not m:
