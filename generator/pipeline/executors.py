@@ -12,7 +12,8 @@ it as missing; every finished record is kept.
 ``local``: ``max(1, jobs)`` processes of a :class:`concurrent.futures.ProcessPoolExecutor`
 (worker processes even for one job, so that Ctrl-C can stop a long stormpy call). A worker
 that dies breaks the pool: the points that had not finished are reported missing, the
-finished ones are kept.
+finished ones are kept. A local worker keeps freed memory in its heap
+(:func:`keep_freed_memory`; ``HRC_NO_HEAP_TUNING`` set in the environment turns it off).
 
 Ctrl-C and SIGTERM (``hrc`` raises :class:`generator.errors.Interrupted` for both, whatever
 disposition it inherited): the workers ignore SIGINT and the caller terminates them at once
@@ -40,7 +41,19 @@ raises is retried ``retries`` times (``submit(..., retries=)``).
 
 from __future__ import annotations
 
-__all__ = ["DEFAULT_RETRIES", "EXECUTORS", "Outcome", "PointFn", "dask_client", "execute", "run_dask", "run_local"]
+__all__ = [
+    "DEFAULT_RETRIES",
+    "EXECUTORS",
+    "HEAP_BLOCK",
+    "HEAP_KEPT",
+    "Outcome",
+    "PointFn",
+    "dask_client",
+    "execute",
+    "keep_freed_memory",
+    "run_dask",
+    "run_local",
+]
 
 import asyncio
 import concurrent.futures as cf
@@ -64,6 +77,13 @@ DEFAULT_RETRIES = 2
 PointFn = Callable[..., Record]
 STOP_GRACE = 1.5  # seconds a terminated worker has to clean up before SIGKILL
 _PR_SET_PDEATHSIG = 1
+# glibc mallopt parameters: keep freed memory in the heap instead of returning it to the kernel
+_M_TRIM_THRESHOLD, _M_TOP_PAD, _M_MMAP_THRESHOLD = -1, -2, -3
+HEAP_KEPT = 64 << 20
+"""Freed heap a worker keeps (glibc M_TRIM_THRESHOLD) instead of returning it to the kernel."""
+HEAP_BLOCK = 16 << 20
+"""Allocations below this come from the heap (M_MMAP_THRESHOLD), and the heap grows by at
+least this much (M_TOP_PAD)."""
 
 
 @dataclass(frozen=True)
@@ -108,6 +128,23 @@ def _worker_init(parent: int) -> None:
             ctypes.CDLL(None, use_errno=True).prctl(_PR_SET_PDEATHSIG, signal.SIGTERM)
     if os.getppid() != parent:  # the parent died before the line above
         os._exit(128 + int(signal.SIGTERM))
+    if os.environ.get("HRC_NO_HEAP_TUNING") is None:
+        keep_freed_memory()
+
+
+def keep_freed_memory() -> None:
+    """Tune glibc's allocator for a sweep worker: a point allocates and frees tens of MB of
+    arrays (Storm's build, the pass's step vectors), and with glibc's defaults the heap is
+    trimmed after the pass and faulted in again by the next build: 4,300 page faults a
+    point of the paper sweep (about 0.2 s of its 4.5 s). With up to HEAP_KEPT of freed heap
+    kept, the worker faults in its memory once. Linux with glibc only; elsewhere nothing."""
+    if not sys.platform.startswith("linux"):
+        return
+    with contextlib.suppress(OSError, AttributeError):
+        libc = ctypes.CDLL(None)
+        libc.mallopt(_M_MMAP_THRESHOLD, HEAP_BLOCK)
+        libc.mallopt(_M_TRIM_THRESHOLD, HEAP_KEPT)
+        libc.mallopt(_M_TOP_PAD, HEAP_BLOCK)
 
 
 def _worker_stop(signum: int, frame: object) -> None:
