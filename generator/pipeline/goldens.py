@@ -4,11 +4,12 @@ file on the command line)."""
 
 from __future__ import annotations
 
-__all__ = ["GOLDEN_CONSTANTS", "GoldenRun", "golden_files", "golden_run", "run_goldens"]
+__all__ = ["GOLDEN_CONSTANTS", "GoldenRun", "golden_files", "golden_run", "goldens_started", "run_goldens"]
 
 import concurrent.futures as cf
+import contextlib
 import dataclasses
-from collections.abc import Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -100,6 +101,27 @@ def run_goldens(
     else:
         per_model = [_model_goldens(m, prop_files, constants, tol) for m in models]
     return [g for runs in per_model for g in runs]
+
+
+@contextlib.contextmanager
+def goldens_started(
+    models: list[Path],
+    prop_files: list[Path],
+    *,
+    jobs: int,
+    constants: str = GOLDEN_CONSTANTS,
+    tol: float = RESULT_REL_TOL,
+) -> Iterator[Callable[[], list[GoldenRun]]]:
+    """:func:`run_goldens` started now in ``jobs`` processes (one model each), to run beside
+    the caller's next step (verify: beside PRISM's JVMs, which leave a core idle while they
+    warm up); yields the function that waits for the runs. The processes are forked here,
+    before that step starts any thread. Leaving the block stops whatever still runs."""
+    pool = cf.ProcessPoolExecutor(max_workers=max(1, min(jobs, len(models))))
+    try:
+        futures = [pool.submit(_model_goldens, m, prop_files, constants, tol) for m in models]
+        yield lambda: [g for f in futures for g in f.result()]
+    finally:
+        pool.shutdown(wait=True, cancel_futures=True)
 
 
 def _model_goldens(model: Path, prop_files: list[Path], constants: str, tol: float) -> list[GoldenRun]:

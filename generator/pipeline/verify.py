@@ -53,7 +53,7 @@ from generator.pipeline.collate import (
 from generator.errors import DiffError
 from generator.pipeline.diff import Diff, compare, read_metrics, resolve_baseline
 from generator.pipeline.evidence import Inputs, SectionEvidence, check_folder, run_inputs, write_inputs
-from generator.pipeline.goldens import GoldenRun, golden_files, run_goldens
+from generator.pipeline.goldens import GoldenRun, golden_files, goldens_started, run_goldens
 from generator.pipeline.prism_batch import Prefetched, prefetch_sweep
 from generator.pipeline.figures import model_figures, parameter_figure, result_figures
 from generator.pipeline.game_verdicts import (
@@ -225,13 +225,17 @@ def warm_approximation(scope: ApproximationScope, jobs: int, settings: ErrorSett
         list(pool.map(_approximation_cell, [params] * len(cells), *zip(*cells), [settings] * len(cells)))
 
 
+def _asks_prism(spec: SweepSpec) -> bool:
+    return spec.engine in ("both", "prism")
+
+
 @contextlib.contextmanager
 def _prism_ahead(spec: SweepSpec, results: Path, jobs: int, force: bool, executor: str) -> Iterator[Prefetched | None]:
     """For a sweep with PRISM in it (``both``: the cross-check), PRISM's runs of every point
     to compute, one call per model file and ``jobs`` at a time, in a folder the sweep's
     workers read for the length of the sweep (engines/prism/batch.py). Not for a remote
     Dask cluster (its workers do not see this machine's temporary folder)."""
-    if spec.engine not in ("both", "prism") or executor != "local":
+    if not _asks_prism(spec) or executor != "local":
         yield None
         return
     with tempfile.TemporaryDirectory(prefix="hrc-prism-ahead-") as folder:
@@ -328,11 +332,18 @@ def verify(
     metrics_csv = results / "tables" / "metrics.csv"
     base_label, base_df = _baseline(baseline, metrics_csv)
     clock.lap("validate")
-    with _prism_ahead(spec, results, jobs, force, executor) as ahead:
-        clock.lap("cross-check", ahead is not None)  # PRISM, one call per model file
-        records = run_sweep(
-            spec, results=results, jobs=jobs, force=force, progress=progress, executor=executor, scheduler=scheduler
-        )
+    gold_models = sorted(MODELS.glob("hrc_*_p0.5.pm"))
+    gold_runs: list[GoldenRun] | None = None
+    beside = goldens and executor == "local" and _asks_prism(spec)
+    with goldens_started(gold_models, golden_files(), jobs=jobs) if beside else contextlib.nullcontext() as gold:
+        with _prism_ahead(spec, results, jobs, force, executor) as ahead:
+            clock.lap("cross-check", ahead is not None)  # PRISM, one call per model file
+            if gold is not None:  # the goldens ran beside PRISM: the wait that is left
+                gold_runs = gold()
+                clock.lap("goldens (beside the cross-check)")
+            records = run_sweep(
+                spec, results=results, jobs=jobs, force=force, progress=progress, executor=executor, scheduler=scheduler
+            )
     clock.lap("sweep")
     defaults = sweep_defaults(spec)
     write_tables(records, results, defaults)
@@ -347,12 +358,9 @@ def verify(
     )
     cover = coverage(req_doc, records)
     clock.lap("tables")
-    gold_runs = (
-        run_goldens(sorted(MODELS.glob("hrc_*_p0.5.pm")), golden_files(), jobs=jobs if executor == "local" else 1)
-        if goldens
-        else []
-    )
-    clock.lap("goldens", goldens)
+    if gold_runs is None:
+        gold_runs = run_goldens(gold_models, golden_files(), jobs=jobs if executor == "local" else 1) if goldens else []
+        clock.lap("goldens", goldens)
     notes: list[str] = [ahead.line()] if ahead is not None else []
     figs = model_figures(params, results / "figures") if figures else []
     if figures and not df.empty:
