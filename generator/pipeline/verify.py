@@ -335,11 +335,13 @@ def verify(
     gold_models = sorted(MODELS.glob("hrc_*_p0.5.pm"))
     gold_runs: list[GoldenRun] | None = None
     beside = goldens and executor == "local" and _asks_prism(spec)
-    with goldens_started(gold_models, golden_files(), jobs=jobs) if beside else contextlib.nullcontext() as gold:
+    with contextlib.ExitStack() as early:
+        gold = early.enter_context(goldens_started(gold_models, golden_files(), jobs=jobs)) if beside else None
         with _prism_ahead(spec, results, jobs, force, executor) as ahead:
             clock.lap("cross-check", ahead is not None)  # PRISM, one call per model file
             if gold is not None:  # the goldens ran beside PRISM: the wait that is left
                 gold_runs = gold()
+                early.close()  # their processes end before the sweep starts its own
                 clock.lap("goldens (beside the cross-check)")
             records = run_sweep(
                 spec, results=results, jobs=jobs, force=force, progress=progress, executor=executor, scheduler=scheduler
