@@ -147,7 +147,7 @@ def test_golden_run_counts_the_result_annotations(tmp_path):
 def test_run_goldens_checks_files_together_and_judges_each_alone(tmp_path):
     """The files' properties are checked in one build (same names in two files), and each
     file keeps its own counts: as golden_run of each file alone."""
-    from generator.pipeline.goldens import golden_run, run_goldens
+    from generator.pipeline.goldens import golden_run, goldens_started, run_goldens
 
     again = tmp_path / "chain3_again.props"
     again.write_text((CORPUS / "chain3.props").read_text())
@@ -163,6 +163,9 @@ def test_run_goldens_checks_files_together_and_judges_each_alone(tmp_path):
     # two models in two processes: each model's runs, in order
     two = run_goldens([CORPUS / "chain3.pm", CORPUS / "chain3.pm"], files, constants="p=0.5", jobs=2)
     assert two == joint + joint
+    # started ahead (verify: beside PRISM's cross-check), collected later: the same runs
+    with goldens_started([CORPUS / "chain3.pm"] * 2, files, jobs=2, constants="p=0.5") as wait:
+        assert wait() == joint + joint
     assert [(g.props, g.passed, g.failed, g.unsupported) for g in joint] == [
         ("chain3.props", 13, 0, 1),
         ("bad_syntax.props", 0, 1, 0),
