@@ -17,7 +17,9 @@ from generator.model.quantise import quantise_prob
 
 
 def sigmoid(x: np.ndarray | float) -> np.ndarray | float:
-    return 1.0 / (1.0 + np.exp(-np.asarray(x, dtype=float)))
+    # exp(-x) overflows to inf for x below about -709, and 1 / (1 + inf) is the limit 0
+    with np.errstate(over="ignore"):
+        return 1.0 / (1.0 + np.exp(-np.asarray(x, dtype=float)))
 
 
 def check_probability(params: Params, task: str, h: np.ndarray | float) -> np.ndarray | float:
