@@ -271,6 +271,10 @@ SLOW_TIER: dict[str, str] = {
     "tests/engines/test_qualitative_bounds.py::test_prism_on_the_compact_path_at_the_bound_asks_the_full_model": "prism",
     "tests/engines/test_prism_isolation.py::test_real_prism_syntax_error_in_one_property_keeps_the_others": "prism",
     "tests/engines/test_prism_server.py::test_a_warm_server_answers_as_prism_does_with_each_question_asked_once": "prism",
+    **{
+        f"tests/pipeline/test_interrupt.py::test_signal_during_verifys_cross_check_ends_its_prism_servers_and_goldens[{i}]": "prism"
+        for i in ("sigint-nohup", "sigterm")
+    },
     "tests/render/test_spells.py::test_prism_parses_every_spell_form_and_agrees_with_stormpy": "prism",
     "tests/pipeline/test_records.py::test_both_engines_reach_the_record_and_the_tables": "prism",
     "tests/pipeline/test_report.py::test_a_run_on_both_engines_names_prism_and_the_cross_check": "prism",

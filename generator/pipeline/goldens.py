@@ -9,6 +9,8 @@ __all__ = ["GOLDEN_CONSTANTS", "GoldenRun", "golden_files", "golden_run", "golde
 import concurrent.futures as cf
 import contextlib
 import dataclasses
+import multiprocessing
+import signal
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -103,6 +105,12 @@ def run_goldens(
     return [g for runs in per_model for g in runs]
 
 
+def _worker_signals() -> None:
+    """A goldens worker leaves Ctrl-C to its parent, which terminates it (SIGTERM: default)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+
+
 @contextlib.contextmanager
 def goldens_started(
     models: list[Path],
@@ -115,13 +123,18 @@ def goldens_started(
     """:func:`run_goldens` started now in ``jobs`` processes (one model each), to run beside
     the caller's next step (verify: beside PRISM's JVMs, which leave a core idle while they
     warm up); yields the function that waits for the runs. The processes are forked here,
-    before that step starts any thread. Leaving the block stops whatever still runs."""
-    pool = cf.ProcessPoolExecutor(max_workers=max(1, min(jobs, len(models))))
+    before that step starts any thread. Leaving the block on an exception terminates them."""
+    pool = multiprocessing.get_context("fork").Pool(max(1, min(jobs, len(models))), initializer=_worker_signals)
     try:
-        futures = [pool.submit(_model_goldens, m, prop_files, constants, tol) for m in models]
-        yield lambda: [g for f in futures for g in f.result()]
+        pending = [pool.apply_async(_model_goldens, (m, prop_files, constants, tol)) for m in models]
+        yield lambda: [g for r in pending for g in r.get()]
+    except BaseException:  # interrupted: the builds in flight end with the run
+        pool.terminate()
+        raise
+    else:
+        pool.close()
     finally:
-        pool.shutdown(wait=True, cancel_futures=True)
+        pool.join()
 
 
 def _model_goldens(model: Path, prop_files: list[Path], constants: str, tol: float) -> list[GoldenRun]:

@@ -23,6 +23,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from generator.engines.prism import process
 from generator.engines.prism.batch import PrefetchedPrismEngine, prefetch
 from generator.engines.prism.server import PrismServer, servers
 from generator.engines.registry import FastPathChecker, point_checkers
@@ -167,7 +168,20 @@ def prefetch_sweep(spec: SweepSpec, folder: Path, out_dir: Path, *, jobs: int = 
         if n == 1:
             runs = [run(g) for g in p.groups]
         else:
-            with cf.ThreadPoolExecutor(max_workers=n) as pool:  # each call is its own JVM or server
-                runs = list(pool.map(run, p.groups))
+            pool = cf.ThreadPoolExecutor(max_workers=n)  # each call is its own JVM or server
+            futures = [pool.submit(run, g) for g in p.groups]
+            try:
+                runs = [f.result() for f in futures]
+            except BaseException:  # interrupted: nothing more starts, nothing keeps running
+                for f in futures:
+                    f.cancel()
+                for s in ready:
+                    s.close()  # a call in flight on a server ends (ServerStopped), none runs instead
+                while not all(f.done() for f in futures):  # a call's own JVM dies until its thread ends
+                    process.kill_all()
+                    cf.wait(futures, timeout=0.2)
+                raise
+            finally:
+                pool.shutdown(wait=False)
         on_servers = sum(s.calls for s in ready)
     return Prefetched(len(p.groups), sum(runs), p.points, len(ready), on_servers)

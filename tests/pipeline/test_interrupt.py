@@ -241,3 +241,52 @@ def test_signal_during_a_prism_call_in_hrc_check_kills_the_jvm(tmp_path, sig):
     # psutil reaped hrc: its exit code is on the psutil object
     assert next(p.returncode for p in gone if p.pid == proc.pid) == 128 + sig
     assert _leftover_prism_dirs(tmp) == []
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["sigint-nohup", "sigterm"])
+def test_signal_during_verifys_cross_check_ends_its_prism_servers_and_goldens(tmp_path, sig):
+    """`hrc verify` with PRISM: the cross-check's warm PRISM servers (engines/prism/server.py)
+    and the goldens' processes beside them go with hrc, and no PRISM call starts afterwards
+    (a call whose server was stopped does not fall back to a JVM of its own)."""
+    if not os.environ.get("PRISM"):
+        pytest.skip("PRISM not installed: set PRISM=/path/to/bin/prism")
+    tmp = tmp_path / "tmp"
+    tmp.mkdir()
+    env = {**os.environ, "TMPDIR": str(tmp)}
+    with open(tmp_path / "err.txt", "w") as fe:
+        proc = subprocess.Popen(
+            [str(HRC), "verify", "--force", "--results", str(tmp_path / "res")],
+            stdout=subprocess.DEVNULL,
+            stderr=fe,
+            env=env,
+            preexec_fn=_ignore_sigint,
+            stdin=subprocess.DEVNULL,
+        )
+    ps = psutil.Process(proc.pid)
+    deadline, tree = time.monotonic() + 120, []
+    while time.monotonic() < deadline and proc.poll() is None:
+        time.sleep(0.05)
+        with contextlib.suppress(psutil.Error):
+            tree = _tree(ps)
+            calls = [p for p in _java(tree) if "-exportresults" in p.cmdline()]
+            servers = [p for p in _java(tree) if any("NGServer" in a for a in p.cmdline())]
+            # both servers listening and the goldens' 2 workers running; no call of its own JVM
+            if len(servers) == 2 and not calls and len(tree) >= 5:
+                break
+    assert proc.poll() is None and len(servers) == 2, (tmp_path / "err.txt").read_text()
+    proc.send_signal(sig)
+    gone, alive = psutil.wait_procs(tree, timeout=5)
+    time.sleep(1)  # a call that would start after the signal
+    late = [
+        p
+        for p in psutil.process_iter(["environ"])
+        if p.pid != os.getpid() and (p.info["environ"] or {}).get("TMPDIR") == str(tmp)
+    ]
+    info = [(p.pid, p.name()) for p in alive + late if p.is_running()]
+    for p in alive + late:
+        with contextlib.suppress(psutil.Error):
+            p.kill()
+    assert alive == [] and late == [], f"still alive after 5 s: {info}"
+    assert next(p.returncode for p in gone if p.pid == proc.pid) == 128 + sig
+    assert "interrupted" in (tmp_path / "err.txt").read_text()
+    assert _leftover_prism_dirs(tmp) == []

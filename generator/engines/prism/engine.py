@@ -46,7 +46,7 @@ from generator.engines.prism.commands import (
     write_property_file,
 )
 from generator.engines.prism.results import parse_results_csv
-from generator.engines.prism.server import PrismServer, ServerLost
+from generator.engines.prism.server import PrismServer, ServerLost, ServerStopped
 from generator.engines.prism.stdout import PrismStdout, parse_prism_stdout
 from generator.errors import EngineError, EngineUnavailable, InvalidModel
 from generator.props.files import NamedProperty
@@ -337,6 +337,8 @@ class PrismEngine:
         """On the server when there is one for this executable (and no extra arguments, which
         may name files relative to a working directory), else as its own process."""
         srv = self.server
+        if srv is not None and srv.stopped:
+            raise ServerStopped(f"{model}: not run, the PRISM server was stopped (the run is ending)")
         if srv is not None and srv.alive and not self.extra_args and cmd[0] == srv.executable:
             try:
                 return srv.run(cmd, cwd=cwd, timeout=timeout, what=what, model=model)

@@ -26,7 +26,7 @@ server that cannot start, or is lost mid-call, makes the caller run ``prism`` it
 
 from __future__ import annotations
 
-__all__ = ["SERVER_ENV", "PrismServer", "ServerLost", "servers"]
+__all__ = ["SERVER_ENV", "PrismServer", "ServerLost", "ServerStopped", "servers"]
 
 import contextlib
 import os
@@ -53,7 +53,13 @@ _START_WAIT = 60.0  # seconds a JVM may take to start listening
 
 
 class ServerLost(EngineError):
-    """The server could not be reached or broke the protocol before the call's exit code."""
+    """The server could not be reached or broke the protocol before the call's exit code
+    (the caller runs ``prism`` itself)."""
+
+
+class ServerStopped(EngineError):
+    """Its owner stopped the server (an interrupted run): the call ends, and nothing runs
+    in its place."""
 
 
 def _free_port() -> int:
@@ -92,6 +98,7 @@ class PrismServer:
         self._folder = Path(tempfile.mkdtemp(prefix=f"{process.TEMP_PREFIX}{os.getpid()}-server-"))
         self._lock = threading.Lock()
         self.calls = 0
+        self.stopped = False  # by its owner (close), not by a failure
         self.port = _free_port()
         env = {**os.environ, "PRISM_MAINCLASS": _NAILGUN_SERVER}
         self._log = self._folder / "server.log"
@@ -108,7 +115,7 @@ class PrismServer:
             if self._proc.poll() is not None:
                 break
             time.sleep(0.05)
-        self.close()
+        self._kill()
         return False
 
     def _accepts(self) -> bool:
@@ -127,6 +134,8 @@ class PrismServer:
         """``cmd`` (``[prism, args...]``) on this server; at ``timeout`` seconds the server is
         killed and the call is ``timed_out``. Raises :class:`ServerLost` when nothing can be
         said about the call (the caller then runs ``prism`` itself)."""
+        if self.stopped:
+            raise ServerStopped("the PRISM server was stopped")
         if not self.alive:
             raise ServerLost("the PRISM server is not running")
         with self._lock, activity.doing("prism", model, what + " (server)"):
@@ -155,16 +164,26 @@ class PrismServer:
                         else:
                             raise ServerLost(f"the PRISM server sent an unknown chunk {kind!r}")
             except TimeoutError:
-                self.close()  # the JVM is still computing: it goes, as a killed `prism` would
+                self._kill()  # the JVM is still computing: it goes, as a killed `prism` would
                 return process.Finished(_text(out), _text(err), None, True)
+            except ServerLost:
+                self._kill()
+                raise
             except (OSError, struct.error, ValueError) as exc:
-                self.close()
+                if self.stopped:
+                    raise ServerStopped("the PRISM server was stopped during the call") from None
+                self._kill()
                 raise ServerLost(f"the PRISM server failed: {exc}") from None
             except BaseException:  # interrupted: the JVM goes with the call
                 self.close()
                 raise
 
     def close(self) -> None:
+        """Stop the server for good: a call in flight ends with :class:`ServerStopped`."""
+        self.stopped = True
+        self._kill()
+
+    def _kill(self) -> None:
         process.stop(self._proc)
         with contextlib.suppress(OSError):
             for f in self._folder.iterdir():
