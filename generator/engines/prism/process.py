@@ -60,19 +60,30 @@ def _kill_group(proc: subprocess.Popen[str]) -> None:
         proc.kill()
 
 
-def run(cmd: Sequence[str], *, cwd: Path, timeout: float, what: str, model: str) -> Finished:
-    """Run PRISM; at ``timeout`` seconds its process group is killed (``timed_out``)."""
+def start(
+    cmd: Sequence[str], *, cwd: Path, env: dict[str, str] | None = None, log: IO[str] | None = None
+) -> subprocess.Popen[str]:
+    """Start a PRISM JVM in its own process group, its output piped (or, for a long-lived
+    server of :mod:`.server`, into ``log``); it is killed by :func:`stop`, :func:`kill_all`
+    or the death of the thread that started it."""
     proc = subprocess.Popen(
         list(cmd),
         cwd=cwd,
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
+        env=env,
+        stdout=log if log is not None else subprocess.PIPE,
+        stderr=subprocess.STDOUT if log is not None else subprocess.PIPE,
         stdin=subprocess.DEVNULL,
         text=True,
         start_new_session=True,
         preexec_fn=_die_with_parent,
     )
     _LIVE[proc.pid] = (proc, cwd)
+    return proc
+
+
+def run(cmd: Sequence[str], *, cwd: Path, timeout: float, what: str, model: str) -> Finished:
+    """Run PRISM; at ``timeout`` seconds its process group is killed (``timed_out``)."""
+    proc = start(cmd, cwd=cwd)
     try:
         with activity.doing("prism", model, what):
             try:
@@ -89,25 +100,6 @@ def run(cmd: Sequence[str], *, cwd: Path, timeout: float, what: str, model: str)
         raise
     finally:
         _LIVE.pop(proc.pid, None)
-
-
-def start(cmd: Sequence[str], *, cwd: Path, env: dict[str, str], log: IO[str]) -> subprocess.Popen[str]:
-    """Start a long-lived PRISM JVM (a server: :mod:`.server`) in its own process group,
-    its output into ``log``; it is killed by :func:`stop`, :func:`kill_all` or the death of
-    the thread that started it, like every call's JVM."""
-    proc = subprocess.Popen(
-        list(cmd),
-        cwd=cwd,
-        env=env,
-        stdout=log,
-        stderr=subprocess.STDOUT,
-        stdin=subprocess.DEVNULL,
-        text=True,
-        start_new_session=True,
-        preexec_fn=_die_with_parent,
-    )
-    _LIVE[proc.pid] = (proc, cwd)
-    return proc
 
 
 def stop(proc: subprocess.Popen[str]) -> None:
