@@ -5,13 +5,16 @@ as a process of its own."""
 from __future__ import annotations
 
 import dataclasses
+import re
 import sys
 import time
+from pathlib import Path
 
 import pytest
 
 from generator.engines.prism import PrismEngine, process
 from generator.engines.prism.server import SERVER_ENV, PrismServer, ServerLost, servers
+from generator.errors import EngineError
 from generator.props.files import NamedProperty
 
 # A stand-in Nailgun server: `fake-ng 127.0.0.1:PORT` listens like NGServer (its line is
@@ -110,6 +113,10 @@ def test_no_server_when_switched_off_or_when_the_executable_has_no_server_mode(t
     monkeypatch.setenv(SERVER_ENV, "0")
     with servers(sys.executable, 2) as ready:
         assert ready == []
+    monkeypatch.setenv(SERVER_ENV, "off")  # a value that is neither: said, not guessed
+    with pytest.raises(EngineError, match=r"HRC_PRISM_SERVER='off': expected 0 .* or 1"):
+        with servers(sys.executable, 2):
+            pass
     monkeypatch.delenv(SERVER_ENV)
     not_prism = tmp_path / "not-prism"
     not_prism.write_text("#!/bin/sh\necho 'Error: File 127.0.0.1 not found'\nexit 1\n")
@@ -119,22 +126,7 @@ def test_no_server_when_switched_off_or_when_the_executable_has_no_server_mode(t
     assert not any(p.poll() is None for p, _ in process._LIVE.values())
 
 
-_DIE = """dtmc
-const int k;
-module die
-  s : [0..7] init 0;
-  d : [0..6] init 0;
-  [] s=0 -> 0.5 : (s'=1) + 0.5 : (s'=2);
-  [] s=1 -> 0.5 : (s'=3) + 0.5 : (s'=4);
-  [] s=2 -> 0.5 : (s'=5) + 0.5 : (s'=6);
-  [] s=3 -> 0.5 : (s'=1) + 0.5 : (s'=7) & (d'=1);
-  [] s=4 -> 0.5 : (s'=7) & (d'=2) + 0.5 : (s'=7) & (d'=3);
-  [] s=5 -> 0.5 : (s'=7) & (d'=4) + 0.5 : (s'=7) & (d'=5);
-  [] s=6 -> 0.5 : (s'=2) + 0.5 : (s'=7) & (d'=6);
-  [] s=7 -> (s'=7);
-endmodule
-rewards "coin" s<7 : 1; endrewards
-"""
+CORPUS = Path(__file__).resolve().parents[1] / "corpus"
 
 
 def test_a_warm_server_answers_as_prism_does_with_each_question_asked_once(tmp_path):
@@ -144,13 +136,13 @@ def test_a_warm_server_answers_as_prism_does_with_each_question_asked_once(tmp_p
     real = PrismEngine()
     if not real.available():
         pytest.skip(real.unavailable_reason())
-    model = tmp_path / "die.pm"
-    model.write_text(_DIE)
+    model = tmp_path / "die.pm"  # the corpus's die, with a model constant to sweep
+    model.write_text(re.sub(r"^dtmc$", "dtmc\nconst int k;", (CORPUS / "die.pm").read_text(), count=1, flags=re.M))
     props = [
         NamedProperty(name="one", text="P=? [ F s=7 & d=k ]", line=1),
-        NamedProperty(name="flips", text='R{"coin"}=? [ F s=7 ]', line=2),
+        NamedProperty(name="flips", text='R{"coin_flips"}=? [ F s=7 ]', line=2),
         NamedProperty(name="bad", text="P=? [ F nosuchvar=1 ]", line=3),
-        NamedProperty(name="flips_again", text='R{"coin"}=? [ F s=7 ]', line=4),
+        NamedProperty(name="flips_again", text='R{"coin_flips"}=? [ F s=7 ]', line=4),
     ]
     bindings = [{"k": 1}, {"k": 6}]
     alone = real.check_sweep(model=model, properties=props, bindings=bindings)

@@ -196,7 +196,11 @@ def _text(parts: list[bytes]) -> str:
 
 
 def enabled() -> bool:
-    return os.environ.get(SERVER_ENV, "1").strip() not in {"0", "no", "false", "off"}
+    """:data:`SERVER_ENV` unset, empty or ``1``: servers; ``0``: a JVM per call."""
+    value = os.environ.get(SERVER_ENV, "").strip()
+    if value not in {"", "0", "1"}:
+        raise EngineError(f"{SERVER_ENV}={value!r}: expected 0 (a JVM per PRISM call) or 1 (warm PRISM servers)")
+    return value != "0"
 
 
 @contextlib.contextmanager
