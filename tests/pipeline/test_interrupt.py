@@ -136,6 +136,37 @@ def _leftover_prism_dirs(tmp: Path) -> list[str]:
     return sorted(p.name for p in tmp.glob("hrc-prism-*"))
 
 
+def _stragglers(alive: list, tmp: Path) -> list[tuple[int, str]]:
+    """(pid, name) of ``alive`` and of any process started with TMPDIR=tmp (any child of any
+    child), each killed: empty when the tree is gone."""
+    late = [
+        p
+        for p in psutil.process_iter(["environ"])
+        if p.pid != os.getpid() and (p.info["environ"] or {}).get("TMPDIR") == str(tmp)
+    ]
+    info = []
+    for p in alive + late:
+        try:
+            info.append((p.pid, p.name()))
+            p.kill()
+        except psutil.Error:
+            info.append((p.pid, "(gone while killed)"))
+    return info
+
+
+def _hrc_in_background(args: list[str], tmp: Path, err: Path) -> subprocess.Popen:
+    """``hrc ARGS`` as `nohup hrc ... &` starts it (SIGINT ignored), TMPDIR=tmp, stderr to err."""
+    with open(err, "w") as fe:
+        return subprocess.Popen(
+            [str(HRC), *args],
+            stdout=subprocess.DEVNULL,
+            stderr=fe,
+            env={**os.environ, "TMPDIR": str(tmp)},
+            preexec_fn=_ignore_sigint,
+            stdin=subprocess.DEVNULL,
+        )
+
+
 @pytest.mark.parametrize(
     "sig, engine",
     [
@@ -179,16 +210,8 @@ def test_signal_to_a_background_sweep_ends_its_whole_tree(tmp_path, sig, engine)
     t0 = time.monotonic()
     gone, alive = psutil.wait_procs(tree, timeout=5)
     elapsed = time.monotonic() - t0
-    late = [
-        p
-        for p in psutil.process_iter(["environ"])
-        if p.pid != os.getpid() and (p.info["environ"] or {}).get("TMPDIR") == str(tmp)
-    ]  # any child of any child
-    info = [(p.pid, p.name()) for p in alive + late if p.is_running()]
-    for p in alive + late:
-        with contextlib.suppress(psutil.Error):
-            p.kill()
-    assert alive == [] and late == [], f"still alive after {elapsed:.1f} s: {info}"
+    info = _stragglers(alive, tmp)
+    assert info == [], f"still alive after {elapsed:.1f} s: {info}"
     code = next(p.returncode for p in gone if p.pid == proc.pid)
     assert code == 128 + sig, (out_f.read_text(), err_f.read_text())
     assert "interrupted" in err_f.read_text()
@@ -215,16 +238,8 @@ def test_signal_during_a_prism_call_in_hrc_check_kills_the_jvm(tmp_path, sig):
     props.write_text('R{"checks"}=? [ F "end" ]\n')
     tmp = tmp_path / "tmp"
     tmp.mkdir()
-    env = {**os.environ, "TMPDIR": str(tmp)}
-    with open(tmp_path / "err.txt", "w") as fe:
-        proc = subprocess.Popen(
-            [str(HRC), "check", str(model), str(props), "--engine", "prism", "--const", "x=1,p=0.5"],
-            stdout=subprocess.DEVNULL,
-            stderr=fe,
-            env=env,
-            preexec_fn=_ignore_sigint,
-            stdin=subprocess.DEVNULL,
-        )
+    args = ["check", str(model), str(props), "--engine", "prism", "--const", "x=1,p=0.5"]
+    proc = _hrc_in_background(args, tmp, tmp_path / "err.txt")
     ps = psutil.Process(proc.pid)
     deadline, jvm = time.monotonic() + 120, []
     while not jvm and time.monotonic() < deadline and proc.poll() is None:
@@ -252,16 +267,7 @@ def test_signal_during_verifys_cross_check_ends_its_prism_servers_and_goldens(tm
         pytest.skip("PRISM not installed: set PRISM=/path/to/bin/prism")
     tmp = tmp_path / "tmp"
     tmp.mkdir()
-    env = {**os.environ, "TMPDIR": str(tmp)}
-    with open(tmp_path / "err.txt", "w") as fe:
-        proc = subprocess.Popen(
-            [str(HRC), "verify", "--force", "--results", str(tmp_path / "res")],
-            stdout=subprocess.DEVNULL,
-            stderr=fe,
-            env=env,
-            preexec_fn=_ignore_sigint,
-            stdin=subprocess.DEVNULL,
-        )
+    proc = _hrc_in_background(["verify", "--force", "--results", str(tmp_path / "res")], tmp, tmp_path / "err.txt")
     ps = psutil.Process(proc.pid)
     deadline, tree = time.monotonic() + 120, []
     while time.monotonic() < deadline and proc.poll() is None:
@@ -277,16 +283,8 @@ def test_signal_during_verifys_cross_check_ends_its_prism_servers_and_goldens(tm
     proc.send_signal(sig)
     gone, alive = psutil.wait_procs(tree, timeout=5)
     time.sleep(1)  # a call that would start after the signal
-    late = [
-        p
-        for p in psutil.process_iter(["environ"])
-        if p.pid != os.getpid() and (p.info["environ"] or {}).get("TMPDIR") == str(tmp)
-    ]
-    info = [(p.pid, p.name()) for p in alive + late if p.is_running()]
-    for p in alive + late:
-        with contextlib.suppress(psutil.Error):
-            p.kill()
-    assert alive == [] and late == [], f"still alive after 5 s: {info}"
+    info = _stragglers(alive, tmp)
+    assert info == [], f"still alive after 5 s: {info}"
     assert next(p.returncode for p in gone if p.pid == proc.pid) == 128 + sig
     assert "interrupted" in (tmp_path / "err.txt").read_text()
     assert _leftover_prism_dirs(tmp) == []
