@@ -236,6 +236,7 @@ SLOW_TIER: dict[str, str] = {
     # full 100-round models (and the spells' 655k-state compact model)
     "tests/engines/test_storm_validity.py::test_the_project_models_are_valid": "slow",
     "tests/engines/test_batched.py::test_batched_equals_storm_at_100_rounds": "slow",
+    "tests/engines/test_direct_build.py::test_the_paper_spells_model": "slow",
     # every runnable block of README.md and docs/ (seconds each, minutes together)
     "tests/test_docs.py::test_every_runnable_block_runs": "slow",
     "tests/pipeline/test_representations.py::test_cost_is_a_storm_build_the_evaluator_reproduces": "slow",

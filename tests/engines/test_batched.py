@@ -54,7 +54,7 @@ def _render(params, d: Path, rounds: int, fatigue: str, robot: str = "high", mix
     return full, comp, horizon_steps(rounds)
 
 
-def _both(full, comp, horizon, props, consts):
+def _both(full, comp, horizon, props, consts, engine=None):
     kw = dict(
         full_path=full.path,
         full_text=full.text,
@@ -63,7 +63,7 @@ def _both(full, comp, horizon, props, consts):
         properties=props,
         constants=consts,
     )
-    return check_with_compact(BatchedStormEngine(), **kw), check_with_compact(StormEngine(), **kw)
+    return check_with_compact(engine or BatchedStormEngine(), **kw), check_with_compact(StormEngine(), **kw)
 
 
 def _assert_same(batched, storm, props, *, all_batched: bool = True):
@@ -78,15 +78,20 @@ def _assert_same(batched, storm, props, *, all_batched: bool = True):
             assert "per property" not in (b.note or ""), (b.name, b.note)
 
 
-@pytest.mark.parametrize("fatigue,x", [("levels", 0), ("levels", 2), ("spells", 2)])
-def test_batched_equals_storm_per_property(params, tmp_path, fatigue, x):
+@pytest.mark.parametrize(
+    "fatigue,x,direct_from", [("levels", 0, None), ("levels", 2, None), ("spells", 2, None), ("spells", 1, 0)]
+)
+def test_batched_equals_storm_per_property(params, tmp_path, fatigue, x, direct_from):
     """Every property of the sweep (5 rounds: r-windows, nested look-ahead and the end all
-    inside the horizon or cut by it), batched vs Storm per property."""
+    inside the horizon or cut by it), batched vs Storm per property; on Storm's build and on
+    direct.py's (direct_from=0: at any size)."""
     full, comp, k = _render(params, tmp_path, 5, fatigue, small=True)
     props = _props(*(PROPERTIES / f for f in SWEEP_FILES))
-    b, s = _both(full, comp, k, props, {"x": x, "p": 0.5})
+    b, s = _both(full, comp, k, props, {"x": x, "p": 0.5}, BatchedStormEngine(direct_from=direct_from))
     _assert_same(b, s, props)
     assert any("properties batched" in n for n in b.notes)
+    builder = "direct.py" if direct_from == 0 else "Storm"
+    assert all(f"built by {builder}" in r.note for r in b.results if "compact form" in (r.note or "")), builder
 
 
 def test_held_out_questions_batched(params, tmp_path):
@@ -181,6 +186,31 @@ def test_reference_mode_flags_a_difference(params, tmp_path, monkeypatch):
     bad = BatchedStormEngine(reference=True).check(model=comp.path, properties=props, constants=consts)
     assert bad.results[0].error is not None and "differs from Storm" in bad.results[0].error
     assert f"{BATCHED_REL:g}" in bad.results[0].error
+
+
+def test_cyclic_layers_after_the_exact_ones(params, tmp_path, monkeypatch):
+    """Past MAX_LAYERS exact layers the pass steps through the chain's cyclic classes (the
+    compact model's three phases): each step's support lies in its set, and every sweep
+    property still equals Storm per property."""
+    from generator.engines.batched import layers as layers_module
+
+    monkeypatch.setattr(layers_module, "MAX_LAYERS", 5)
+    monkeypatch.setattr(layers_module, "_PATTERNS", [])  # no pattern of another test's exact layers
+    full, comp, k = _render(params, tmp_path, 5, "spells", small=True)
+    prog = stormpy.parse_prism_program(str(comp.path))
+    prog, _ = stormpy.instantiate_constants(prog, "x=2,p=0.5")
+    a = from_storm(stormpy, stormpy.build_model(prog))
+    lay = layers(a, 40)
+    assert lay is not None and len(lay.sets) == 5 + 3
+    assert lay.order[:5] == [0, 1, 2, 3, 4] and set(lay.order[5:]) == {5, 6, 7}
+    d = np.zeros(a.states)
+    d[a.initial] = 1.0
+    for t in range(41):
+        assert set(np.flatnonzero(d)) <= set(lay.sets[lay.order[t]].tolist())
+        d = a.transposed @ d
+    props = _props(*(PROPERTIES / f for f in SWEEP_FILES))
+    b, s = _both(full, comp, k, props, {"x": 2, "p": 0.5})
+    _assert_same(b, s, props)
 
 
 @pytest.mark.parametrize("fatigue", ["levels", "spells"])

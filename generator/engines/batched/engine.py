@@ -43,6 +43,7 @@ import numpy as np
 
 from generator.engines import activity
 from generator.engines.base import CheckRun, PropertyResult, error_result
+from generator.engines.batched import direct
 from generator.engines.batched.arrays import ModelFormatError, from_storm
 from generator.engines.batched.evaluate import Job, MissingLabel, NotBatched, atoms, check_shape, evaluate, parts
 from generator.engines.compact_translate import Untranslatable, explain_property, model_facts
@@ -53,7 +54,7 @@ from generator.engines.storm.program import constant_values, model_kind, stormpy
 from generator.props.files import NamedProperty, expand_property_text
 from generator.tolerances import BATCHED_ABS, BATCHED_REL
 
-NOTE = "batched: one forward pass on Storm's built model (floating point)"
+NOTE = "batched: one forward pass on the built model (floating point)"
 REFERENCE_NOTE = "equals Storm's per-property value"
 REFERENCE_DIFFERS = "batched vs Storm per property: "
 REFERENCE_SAMPLE = 4
@@ -93,6 +94,7 @@ class BatchedStormEngine:
     qualitative_by_graph: ClassVar[bool] = True  # bounds of 0 or 1 go to Storm (qualitative.py)
     reference: int = 0  # 0: none; 1: every batched property; k: every k-th (reference_sample)
     storm: StormEngine = field(default_factory=StormEngine)
+    direct_from: int | None = direct.DIRECT_FROM  # valuations from which direct.py builds (None: never)
 
     def available(self) -> bool:
         return self.storm.available()
@@ -127,12 +129,28 @@ class BatchedStormEngine:
         if model_kind(prog) != "DTMC":
             return self._storm_only(model, properties, constants, "not a DTMC")
         ints = _ints(prog, constants)
-        jobs, why = self._jobs(stormpy, prog, properties, ints)
+        jobs, why, exprs = self._jobs(stormpy, prog, properties, ints)
         t0 = time.perf_counter()
         values: dict[str, Any] = {}
         run_notes: list[str] = []
+        builder = "Storm"
         states = transitions = None
-        if jobs:
+        if jobs and self.direct_from is not None and direct.worthwhile(prog, self.direct_from):
+            with activity.doing(self.name, model.name, f"direct build and batched pass ({len(jobs)} properties)"):
+                try:
+                    arrays = _direct(stormpy, prog, model, exprs)
+                except direct.NotBuilt as exc:
+                    run_notes.append(f"built by Storm: {exc}")
+                else:
+                    states, transitions = arrays.states, int(arrays.matrix.nnz)
+                    activity.sized(states)
+                    self._check_rows(prog, model, arrays)
+                    values = evaluate(arrays, [job for _, _, job in jobs.values()])
+                    if any(isinstance(v, MissingLabel) for v in values.values()):
+                        values = {}
+                    else:
+                        builder = BUILT_DIRECT
+        if jobs and not values:
             # one step for the progress line (and for the budget: it cannot be split)
             with activity.doing(self.name, model.name, f"batched pass ({len(jobs)} properties)"):
                 # the queries alone: Storm labels each maximal subformula of atoms, which
@@ -182,7 +200,7 @@ class BatchedStormEngine:
                 kind="sound-bounds" if bounded or isinstance(v.value, bool) else "numeric",
                 error=None,
                 seconds=seconds / max(1, len(done)),
-                note=NOTE,
+                note=f"{NOTE}; built by {builder}",
             )
             if run_ref is not None and p.name in compared:
                 res = _against(res, run_ref.result(p.name))
@@ -208,9 +226,13 @@ class BatchedStormEngine:
             build_seconds=seconds + (run_s.build_seconds if run_s else 0.0),
             results=tuple(results),
             model_type="DTMC",
-            notes=(f"{len(done)} properties batched ({NOTE})", *run_notes, *(base.notes if base else ())),
+            notes=(
+                f"{len(done)} properties batched ({NOTE}; built by {builder})",
+                *run_notes,
+                *(base.notes if base else ()),
+            ),
             precision=(
-                "batched forward pass on Storm's model: floating point, bounds from "
+                f"batched forward pass on the model built by {builder}: floating point, bounds from "
                 "the rounding-error bound of its sums of nonnegative products"
                 + (f"; per property: {run_s.precision}" if run_s else "")
             ),
@@ -220,11 +242,11 @@ class BatchedStormEngine:
 
     def _jobs(
         self, stormpy: Any, prog: Any, properties: Sequence[NamedProperty], ints: Mapping[str, int]
-    ) -> tuple[dict[str, tuple[Any, list[Any], Job]], dict[str, str]]:
+    ) -> tuple[dict[str, tuple[Any, list[Any], Job]], dict[str, str], dict[str, Any]]:
         """Each property read into a job, with its Storm query and the Storm formulas of its
         atoms (parsed in one call with the texts of its subformulas, whose Storm names the
         job's labels map; one by one only if that call fails, to find the property Storm
-        rejects)."""
+        rejects); and Storm's expression of each label name (for direct.py)."""
         read_: dict[str, tuple[list[str], list[str], Any, Any]] = {}
         why: dict[str, str] = {}
         for p in properties:
@@ -238,6 +260,7 @@ class BatchedStormEngine:
         except Exception:  # noqa: BLE001 - one text Storm rejects: parse them one by one below
             flat = None
         jobs: dict[str, tuple[Any, list[Any], Job]] = {}
+        exprs: dict[str, Any] = {}
         i = 0
         for name, (ts, atom_texts, op, frag) in read_.items():
             if flat is not None and len(flat) == len(texts):
@@ -254,8 +277,12 @@ class BatchedStormEngine:
                         with contextlib.suppress(Exception):  # a subformula Storm does not read alone: its atoms serve
                             parsed[t] = stormpy.parse_properties(t, prog)[0]
             labels = {t: str(q.get_raw_formula()) for t, q in parsed.items() if t != ts[0]}
+            for t, q in parsed.items():
+                raw = q.get_raw_formula()
+                if t != ts[0] and hasattr(raw, "get_expression"):  # an atomic expression, not a label
+                    exprs[str(raw)] = raw.get_expression()
             jobs[name] = (parsed[ts[0]], [parsed[t] for t in atom_texts], Job(name, op, frag, labels))
-        return jobs, why
+        return jobs, why, exprs
 
     def _check_rows(self, prog: Any, model: Path, arrays: Any) -> None:
         """PRISM's probability-sum check (validity.py) on every row of the built model: a
@@ -283,6 +310,21 @@ class BatchedStormEngine:
 
 
 _PROGRAMS: dict[tuple[str, int, int], Any] = {}
+_TEXTS: dict[tuple[str, int, int], str] = {}
+
+BUILT_DIRECT = "direct.py (Storm's program explored with numpy)"
+
+
+def _direct(stormpy: Any, prog: Any, model: Path, exprs: Mapping[str, Any]) -> Any:
+    """The arrays of the instantiated program from direct.py (NotBuilt: Storm builds it)."""
+    st = model.stat()
+    key = (str(model.resolve()), st.st_mtime_ns, st.st_size)
+    if key not in _TEXTS:
+        if len(_TEXTS) > 8:
+            _TEXTS.clear()
+        _TEXTS[key] = model.read_text()
+    plain = prog.substitute_formulas().substitute_constants()
+    return direct.build(stormpy, plain, exprs, direct.reward_items(stormpy, plain, _TEXTS[key]))
 
 
 def _program(path: Path) -> Any:

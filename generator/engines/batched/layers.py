@@ -140,7 +140,7 @@ def _pattern(a: ModelArrays, horizon: int) -> _Pattern | None:
             order += [first + (i % period) for i in range(horizon + 1 - t)]
             break
         if len(sets) >= MAX_LAYERS:
-            return None
+            return _then_cyclic(a, horizon, sets, order, blocks)
         seen[key] = len(sets)
         sets.append(frozen(cur))
         order.append(len(sets) - 1)
@@ -157,6 +157,78 @@ def _pattern(a: ModelArrays, horizon: int) -> _Pattern | None:
         # place in the matrix
         entries, indices, indptr = _transpose(ptr, position[targets], len(cur))
         blocks.append((frozen(flat[entries]), frozen(indices), frozen(indptr), (len(cur), len(sets[-1]))))
+    return _Pattern(sets, order, blocks)
+
+
+def _then_cyclic(
+    a: ModelArrays,
+    horizon: int,
+    sets: list[np.ndarray],
+    order: list[int],
+    blocks: list[tuple[np.ndarray, np.ndarray, np.ndarray, tuple[int, int]]],
+) -> _Pattern | None:
+    """The exact layers found so far, then the cyclic classes (:func:`_cyclic`): the last
+    exact layer's block maps into the class of the next step (which holds its successors)."""
+    cyc = _cyclic(a, horizon)
+    if cyc is None:
+        return None
+    t, n = len(order), len(sets)
+    m = a.matrix
+    nxt = cyc.order[t]
+    position = np.empty(a.states, dtype=np.int64)
+    position[cyc.sets[nxt]] = np.arange(len(cyc.sets[nxt]))
+    cur = sets[-1]
+    first, lens = m.indptr[cur], m.indptr[cur + 1] - m.indptr[cur]
+    ptr = np.concatenate([[0], np.cumsum(lens)])
+    flat = np.arange(ptr[-1]) - np.repeat(ptr[:-1] - first, lens)
+    entries, indices, indptr = _transpose(ptr, position[m.indices[flat]], len(cyc.sets[nxt]))
+    blocks[-1] = (flat[entries], indices, indptr, (len(cyc.sets[nxt]), len(cur)))
+    return _Pattern(
+        sets + cyc.sets,
+        order + [n + j for j in cyc.order[t:]],
+        blocks + cyc.blocks,
+    )
+
+
+def _cyclic(a: ModelArrays, horizon: int) -> _Pattern | None:
+    """The chain's cyclic classes as the layers (None: the chain is aperiodic): with d the
+    gcd of level(u) + 1 - level(v) over its edges (level: the breadth-first distance from
+    the initial state), every path to a state has a length congruent to its level modulo d,
+    so the mass at step t lies on the states whose level is t mod d, and each step maps class
+    j into class j + 1 (mod d). The compact DTMC's phases make d = 3 whatever the fatigue
+    state (the spells' exact layers grow for 200 steps, past MAX_LAYERS)."""
+    m = a.matrix
+    level = np.full(a.states, -1, dtype=np.int64)
+    cur = np.array([a.initial])
+    level[cur] = 0
+    t = 0
+    while len(cur):
+        t += 1
+        first, lens = m.indptr[cur], m.indptr[cur + 1] - m.indptr[cur]
+        ptr = np.concatenate([[0], np.cumsum(lens)])
+        targets = m.indices[np.arange(ptr[-1]) - np.repeat(ptr[:-1] - first, lens)]
+        cur = np.unique(targets[level[targets] < 0])
+        level[cur] = t
+    sources = np.repeat(np.arange(a.states), np.diff(m.indptr))
+    d = int(np.gcd.reduce(np.abs(level[sources] + 1 - level[m.indices]))) if m.nnz else 0
+    if d <= 1 or np.any(level < 0):
+        return None
+    cls = level % d
+    sets = [np.flatnonzero(cls == j) for j in range(d)]
+    position = np.empty(a.states, dtype=np.int64)
+    for s_ in sets:
+        position[s_] = np.arange(len(s_))
+    blocks = []
+    for j, cur in enumerate(sets):
+        first, lens = m.indptr[cur], m.indptr[cur + 1] - m.indptr[cur]
+        ptr = np.concatenate([[0], np.cumsum(lens)])
+        flat = np.arange(ptr[-1]) - np.repeat(ptr[:-1] - first, lens)
+        nxt = sets[(j + 1) % d]
+        entries, indices, indptr = _transpose(ptr, position[m.indices[flat]], len(nxt))
+        blocks.append((flat[entries], indices, indptr, (len(nxt), len(cur))))
+    for s_ in sets:
+        s_.setflags(write=False)
+    order = [(int(cls[a.initial]) + t) % d for t in range(horizon + 1)]
     return _Pattern(sets, order, blocks)
 
 
