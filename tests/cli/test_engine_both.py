@@ -81,7 +81,7 @@ def test_sweep_both_agreeing_keeps_both_runs_and_the_outcome(tmp_path, capsys, f
     assert rec.ok and rec.engines == ("storm", "prism")
     assert rec.run_of("prism").engine_version == "PRISM 4.10.2-dev"
     assert rec.run_of("prism").precision.startswith("PRISM -explicit -relative -epsilon 1e-10")
-    assert rec.run_of("storm").precision.startswith("batched forward pass on Storm's model")
+    assert rec.run_of("storm").precision.startswith("batched forward pass on the model built by Storm:")
     assert [c.status for c in rec.cross_check] == ["agree", "agree"]
     assert max(c.rel_diff or 0.0 for c in rec.cross_check) <= 1e-12  # Storm: 1 - 1e-16 for "terminates"
 

@@ -44,7 +44,7 @@ from typing import Callable, Mapping, Sequence
 import numpy as np
 
 from generator.engines.batched.arrays import ModelArrays
-from generator.engines.batched.passes import MAX_LAYERS, Batch, Column, forward
+from generator.engines.batched.passes import MAX_SETS, Batch, Column, forward
 from generator.engines.compact_translate.fragment import Fragment, is_bool, shape, steps, window
 from generator.props.prism_ast import Binary, Label, Lit, Node, Query, Temporal, Unary
 from generator.tolerances import THRESHOLD_GUARD
@@ -311,14 +311,14 @@ UNIT_ROUNDOFF = 2.0**-53
 def rounding_bound(a: ModelArrays, steps: int) -> float:
     """Relative error bound of every value of a pass of ``steps`` steps: all terms are
     nonnegative (probabilities, 0/1 masks, nonnegative rewards), so each result is a sum of
-    products computed with at most m = steps * (c + 1) + n + steps + MAX_LAYERS + 4
+    products computed with at most m = steps * (c + 1) + n + steps + MAX_SETS + 4
     roundings on any term (c: most entries in a row or column, n: states; the pass sums a
     layer's mass over an epoch's steps, dots it with a mask or reward vector, adds up the
-    layers of the epoch and then the epochs: at most steps + 1, n, MAX_LAYERS and 1 more),
+    layers of the epoch and then the epochs: at most steps + 1, n, MAX_SETS and 1 more),
     and |computed - exact| <= gamma_m * exact with gamma_m = m u / (1 - m u) (Higham,
     Accuracy and Stability of Numerical Algorithms, sec. 3.1; u = 2^-53)."""
     c = max(int(np.diff(a.matrix.indptr).max(initial=0)), int(np.diff(a.transposed.indptr).max(initial=0)))
-    m = steps * (c + 1) + a.states + steps + MAX_LAYERS + 4
+    m = steps * (c + 1) + a.states + steps + MAX_SETS + 4
     return m * UNIT_ROUNDOFF / (1 - m * UNIT_ROUNDOFF)
 
 

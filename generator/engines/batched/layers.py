@@ -10,7 +10,7 @@ probabilities are gathered into them.
 
 from __future__ import annotations
 
-__all__ = ["Layers", "MAX_LAYERS", "PATTERN_CACHE_ENTRIES", "Step", "layers"]
+__all__ = ["Layers", "MAX_LAYERS", "MAX_SETS", "PATTERN_CACHE_ENTRIES", "Step", "layers"]
 
 from dataclasses import dataclass
 
@@ -28,7 +28,11 @@ except ImportError:  # another scipy layout: the public operators
     _csr_matvecs = _csr_tocsc = None
 
 MAX_LAYERS = 64
-"""Distinct step layers tracked before the pass falls back to the whole matrix per step."""
+"""Distinct step layers tracked before the pass steps through the chain's cyclic classes
+(at most MAX_LAYERS of them, :func:`_cyclic`), or else the whole matrix, per step."""
+
+MAX_SETS = 2 * MAX_LAYERS
+"""Most state sets a pass steps through: the exact layers, then the cyclic classes."""
 
 
 @dataclass(frozen=True)
@@ -211,7 +215,7 @@ def _cyclic(a: ModelArrays, horizon: int) -> _Pattern | None:
         level[cur] = t
     sources = np.repeat(np.arange(a.states), np.diff(m.indptr))
     d = int(np.gcd.reduce(np.abs(level[sources] + 1 - level[m.indices]))) if m.nnz else 0
-    if d <= 1 or np.any(level < 0):
+    if d <= 1 or d > MAX_LAYERS or np.any(level < 0):
         return None
     cls = level % d
     sets = [np.flatnonzero(cls == j) for j in range(d)]

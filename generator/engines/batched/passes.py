@@ -9,14 +9,14 @@ with the step, that is about a third of the matrix per step.
 
 from __future__ import annotations
 
-__all__ = ["Batch", "Column", "Layers", "MAX_LAYERS", "Step", "forward", "layers"]
+__all__ = ["Batch", "Column", "Layers", "MAX_LAYERS", "MAX_SETS", "Step", "forward", "layers"]
 
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from generator.engines.batched.arrays import ModelArrays
-from generator.engines.batched.layers import MAX_LAYERS, Layers, Step, layers
+from generator.engines.batched.layers import MAX_LAYERS, MAX_SETS, Layers, Step, layers
 
 
 @dataclass
