@@ -7,7 +7,9 @@ measured in this run, every point recomputed:
 * the same sweep with a held-out property file added (properties/held_out/safety.props),
   1 job: the cost of a user's questions;
 * the paper sweep with ``fatigue.model = "spells"`` and the paper's own property files (no
-  questions), 2 jobs.
+  questions), 2 jobs;
+* one spells point's compact model (656k states) built by Storm and by engines/batched/
+  direct.py, no properties: what the spells sweep's builds cost either way.
 
 Each row has the wall seconds, the CPU seconds (this process and the sweep's worker
 processes: load-independent, so their ratios are the ones to compare on a shared machine)
@@ -24,6 +26,7 @@ import resource
 import tempfile
 import time
 from pathlib import Path
+from typing import Any
 
 import pandas as pd
 
@@ -77,6 +80,48 @@ def _bare_build(spec: SweepSpec) -> dict[str, float]:
     return {"seconds": total, "cpu_seconds": cpu, "load_1min": os.getloadavg()[0]}
 
 
+def _spells_builds(spec: SweepSpec) -> list[dict[str, Any]]:
+    """Storm's build and direct.py's of the first point's compact model (no properties)."""
+    # stormpy and the builder: heavy, and only this measurement calls them directly
+    import stormpy
+
+    from generator.engines.batched import direct
+
+    pt = points(spec)[0]
+    compact = compact_model_for(pt, build_tables(params_for(spec, pt), pt.robot))
+    prog = stormpy.parse_prism_program(str(compact.path))
+    prog, _ = stormpy.instantiate_constants(prog, f"x={pt.x},p={pt.p}")
+    out = []
+    for run, build in (
+        ("spells point: Storm's build", lambda: stormpy.build_model(prog).nr_states),
+        (
+            "spells point: direct.py's build",
+            lambda: (
+                direct.build(
+                    stormpy,
+                    plain := prog.substitute_formulas().substitute_constants(),
+                    {},
+                    direct.reward_items(stormpy, plain, compact.text),
+                ).states
+            ),
+        ),
+    ):
+        t0, c0 = time.perf_counter(), _cpu()
+        states = build()
+        out.append(
+            {
+                "run": run,
+                "points": 1,
+                "jobs": 1,
+                "seconds": time.perf_counter() - t0,
+                "cpu_seconds": _cpu() - c0,
+                "load_1min": os.getloadavg()[0],
+                "states": states,
+            }
+        )
+    return out
+
+
 def _sweep(spec: SweepSpec, jobs: int) -> dict[str, float]:
     with tempfile.TemporaryDirectory() as d:
         t0, c0 = time.perf_counter(), _cpu()
@@ -119,6 +164,7 @@ def batched_cost(*, quick: bool = False, spells: bool = True) -> pd.DataFrame:
             overrides=spec.overrides + (("fatigue.model", ("spells",)),),
         )
         rows.append({"run": "paper sweep (spells, paper properties)", **_sweep(sp, 2)})
+        rows += _spells_builds(sp)
     df = pd.DataFrame(rows)
     df["ratio_to_bare_build"] = df["seconds"] / df["seconds"].iloc[0]
     df["ratio_to_paper_sweep"] = df["seconds"] / df["seconds"].iloc[1]
