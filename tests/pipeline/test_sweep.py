@@ -146,6 +146,18 @@ def test_default_sweep_is_the_papers():
     }
 
 
+def test_the_spells_sweep_is_the_papers_on_the_spell_chain():
+    """sweep_spells.toml: the paper sweep's points and property files, fatigue.model spells."""
+    paper = load_sweep(None)
+    spells = load_sweep(Path(DEFAULT_PARAMS).parent / "sweep_spells.toml")
+    assert spells.name == "spells" and spells.engine == "storm"
+    assert spells.property_files == paper.property_files
+    assert [(p.robot, p.design_mix, p.x, p.p) for p in points(spells)] == [
+        (p.robot, p.design_mix, p.x, p.p) for p in points(paper)
+    ]
+    assert {p.overrides for p in points(spells)} == {(("fatigue.model", "spells"),)}
+
+
 def test_bound_of():
     assert bound_of('R{"c_rate"}>=0.9 [ F "end" ]') == (">=", 0.9, 'R{"c_rate"}=? [ F "end" ]')
     assert bound_of('P<0.25 [ F "end" & trust=1 ]') == ("<", 0.25, 'P=? [ F "end" & trust=1 ]')
