@@ -253,3 +253,14 @@ def test_the_engine_builds_directly_from_its_threshold(tmp_path):
         assert b.value == pytest.approx(c.value, rel=1e-12, abs=1e-15)
     assert all("built by direct.py" in r.note for r in on.results)
     assert all("built by Storm" in r.note for r in off.results)
+
+
+def test_an_atom_may_name_a_constant_and_a_negative_probability_is_left_to_storm(tmp_path):
+    path = tmp_path / "sync.pm"
+    path.write_text(SYNC)
+    assert_same_model(path, atoms=("x>=K-1 & !y",))
+    bad = tmp_path / "neg.pm"
+    # sums to 1, so the row-sum check alone would pass it; Storm's parser does not see it
+    bad.write_text("dtmc\nmodule m\n x : [0..1] init 1;\n [] true -> (x+2)/2 : (x'=0) + -x/2 : (x'=1);\nendmodule\n")
+    with pytest.raises(direct.NotBuilt, match="outside"):
+        _direct(stormpy.parse_prism_program(str(bad)), bad.read_text(), [])

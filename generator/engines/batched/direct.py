@@ -360,9 +360,12 @@ def build(
         start += len(frontier)
         frontier = fresh
     r = np.concatenate(rows)  # sorted: each level's sources in order, levels in order
+    data = np.concatenate(probs)
+    if not np.all(np.isfinite(data) & (data > 0) & (data <= 1)):
+        raise NotBuilt("a probability outside (0, 1] or not a number")
     indptr = np.zeros(count + 1, dtype=np.int64)
     np.cumsum(np.bincount(r, minlength=count), out=indptr[1:])
-    matrix = sp.csr_matrix((np.concatenate(probs), np.concatenate(cols), indptr), shape=(count, count))
+    matrix = sp.csr_matrix((data, np.concatenate(cols), indptr), shape=(count, count))
     matrix.sum_duplicates()  # sorts each row's columns too
     every = np.concatenate(states)
     env = {name: every[:, i] for i, name in enumerate(names)}
@@ -370,8 +373,10 @@ def build(
     labels: dict[str, np.ndarray] = {"deadlock": np.zeros(count, dtype=bool)}
     for lab in prog.labels:
         labels[lab.name] = np.asarray(ev(lab.expression, env, count), dtype=bool)
+    # a property's atom may name the program's constants (trust >= K): their values
+    consts = {c.expression_variable: c.definition for c in prog.constants if c.defined}
     for name, e in atoms.items():
-        labels[name] = np.asarray(ev(e, env, count), dtype=bool)
+        labels[name] = np.asarray(ev(e.substitute(consts) if consts else e, env, count), dtype=bool)
     action_names = np.array([a for a, _ in choices] + [None], dtype=object)
     step: dict[str, np.ndarray] = {}
     state: dict[str, np.ndarray | None] = {}
