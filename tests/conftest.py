@@ -239,7 +239,7 @@ SLOW_TIER: dict[str, str] = {
     "tests/engines/test_direct_build.py::test_the_paper_spells_model": "slow",
     # every runnable block of README.md and docs/ (seconds each, minutes together)
     "tests/test_docs.py::test_every_runnable_block_runs": "slow",
-    "tests/pipeline/test_representations.py::test_cost_is_a_storm_build_the_evaluator_reproduces": "slow",
+    "tests/pipeline/test_representations.py::test_cost_is_a_sweep_check_the_evaluator_reproduces": "slow",
     "tests/engines/test_compact.py::test_compact_equals_full_at_100_rounds": "slow",
     "tests/pipeline/test_check.py::test_check_test_passes_on_every_property_file": "slow",
     # exact arithmetic on 4-round models, beyond the one point per rule of the fast tier

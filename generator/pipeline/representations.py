@@ -31,6 +31,7 @@ __all__ = [
 ]
 
 import tempfile
+import time
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Sequence
@@ -39,7 +40,8 @@ import pandas as pd
 
 from generator import __version__, code_digest
 
-from generator.engines.storm import StormEngine
+from generator.engines.batched import BatchedStormEngine
+from generator.engines.compact import check_with_compact
 from generator.model.game import build_tables
 from generator.model.params import Params
 from generator.model.vocabulary import STRATEGY_CODE
@@ -51,7 +53,8 @@ from generator.pipeline.error_sources import (
     error_sources_table,
 )
 from generator.pipeline.model_error import METRICS, ErrorSettings, error_table
-from generator.props.files import NamedProperty
+from generator.pipeline.sweep import load_sweep, value_properties
+from generator.props.files import NamedProperty, read_properties
 from generator.render.prism import COMPACT, horizon_steps, render_model
 
 
@@ -113,24 +116,43 @@ def errors(
     )
 
 
-def storm_cost(params: Params, candidate: Candidate, engine: StormEngine | None = None) -> dict[str, Any]:
-    """Build the candidate's compact model at COST_POINT and time one C<=K reward."""
+def storm_cost(params: Params, candidate: Candidate, engine: Any = None) -> dict[str, Any]:
+    """The candidate's compact model at COST_POINT checked as the paper sweep checks a point:
+    every property of the sweep's files (and their values) on the compact form, one build
+    and one batched pass (engines/batched/; its build by Storm or by direct.py, as the
+    engine chooses), timed whole."""
     robot, mix, model = COST_POINT
     p = candidate.apply(params)
-    rendered = render_model(build_tables(p, robot), COMPACT, mix)
-    k = horizon_steps(p.rounds)
-    prop = NamedProperty("efficiency", f'R{{"time"}}=? [ C<={k} ]', 1)
-    eng = engine or StormEngine()
+    tables = build_tables(p, robot)
+    spec = load_sweep(None)
+    props = [q for f in spec.property_files for q in read_properties(path=f)]
+    props = [*props, *value_properties(props), NamedProperty("cost_efficiency", 'R{"time"}=? [ F "end" ]', 1)]
+    eng = engine or BatchedStormEngine()
     with tempfile.TemporaryDirectory() as tmp:
-        path = Path(tmp) / rendered.path.name
-        path.write_text(rendered.text)
-        run = eng.check(model=path, properties=[prop], constants={"p": mix, "x": STRATEGY_CODE[model]})
-    res = run.result("efficiency")
+        full, comp = (render_model(tables, form, mix, Path(tmp)) for form in ("dtmc", COMPACT))
+        for m in (full, comp):
+            m.path.write_text(m.text)
+        t0 = time.perf_counter()
+        run = check_with_compact(
+            eng,
+            full_path=full.path,
+            full_text=full.text,
+            compact_path=comp.path,
+            horizon=horizon_steps(p.rounds),
+            properties=props,
+            constants={"p": mix, "x": STRATEGY_CODE[model]},
+            compact_text=comp.text,
+        )
+        seconds = time.perf_counter() - t0
+    res = run.result("cost_efficiency")
+    notes = " ".join(r.note or "" for r in run.results)
     return {
         "compact_states": run.states,
         "compact_transitions": run.transitions,
-        "build_s": run.build_seconds,
-        "property_s": res.seconds,
+        "builder": "direct.py" if "built by direct.py" in notes else "Storm",
+        "point_s": seconds,
+        "properties": len(props),
+        "errors": sum(r.error is not None for r in run.results),
         "efficiency": res.value,
     }
 
@@ -140,7 +162,6 @@ def choice_table(
     *,
     candidates: Sequence[Candidate] = CANDIDATES,
     settings: ErrorSettings = ErrorSettings(),
-    n_properties: int = 49,
     jobs: int = 2,
     measure_cost: bool = True,
 ) -> tuple[pd.DataFrame, pd.DataFrame]:
@@ -157,9 +178,9 @@ def choice_table(
         row["estimates"] = int(df["estimates"].iloc[0])
         if measure_cost:
             cost = storm_cost(params, cand)
-            row.update({k: cost[k] for k in ("compact_states", "compact_transitions", "build_s", "property_s")})
+            row.update({k: cost[k] for k in ("compact_states", "compact_transitions", "builder", "point_s")})
             n_points = len(df) // len(METRICS)
-            row["sweep_s_estimate"] = n_points * (cost["build_s"] + n_properties * cost["property_s"]) / jobs
+            row["sweep_s_estimate"] = n_points * cost["point_s"] / jobs
         summary.append(row)
     return pd.DataFrame(summary), pd.concat(frames, ignore_index=True)
 
@@ -173,20 +194,20 @@ def write_choice_table(
     out.mkdir(parents=True, exist_ok=True)
     robot, mix, model = COST_POINT
     head = (
-        "# Candidate finite models: error against the paper's game and cost to Storm\n\n"
+        "# Candidate finite models: error against the paper's game and cost to the Storm sweep\n\n"
         f"Error: all points of the paper's sweep x {len(METRICS)} metrics, finite model "
         f"(exact, forward propagation) vs the game (exact Bayes filter, continuous curves, "
         f"{settings.paths} paths, seed {settings.seed}); bound as in approximation.md. "
-        f"Cost: the compact model of {robot}, P(nrm) = {mix:g}, {model}, built by Storm "
-        '(states, transitions, build seconds) and one `R{"time"}=? [ C<=K ]` (seconds); '
-        "`sweep_s_estimate` = points x (build + 49 properties x that time) / 2 jobs: an "
-        "extrapolation from those two measurements, not a measured sweep, and a lower "
-        "bound (it leaves out rendering, process start-up and the full-model builds of "
-        "untranslated questions; `make bench` measures the real sweep of the committed "
-        "default). Measured on the machine that ran `hrc verify --convergence`.\n\n"
+        f"Cost: the compact model of {robot}, P(nrm) = {mix:g}, {model}, checked as the "
+        "paper sweep checks a point (every property of its files, one build -- by Storm or, "
+        "from 2^21 valuations, by engines/batched/direct.py: `builder` -- and one batched "
+        "pass; `point_s`, wall seconds); `sweep_s_estimate` = points x point_s / 2 jobs: an "
+        "extrapolation from one point, not a measured sweep (it leaves out rendering and "
+        "process start-up; `make bench` measures the paper sweep and the spells sweep). "
+        "Measured on the machine that ran `hrc verify --convergence`.\n\n"
         f"Provenance: parameters {Path(params.source).name} (digest "
         f"{params.digest()[:16]}), each candidate = those with the changes its label "
-        f"names; engine {StormEngine().version()}; toolkit {__version__}, code digest "
+        f"names; engine {BatchedStormEngine().version()}; toolkit {__version__}, code digest "
         f"{code_digest()}; regenerate with `hrc verify --convergence`.\n\n"
     )
     return _write(out, head, {"representations": summary, "representations_rows": rows})

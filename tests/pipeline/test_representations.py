@@ -1,6 +1,6 @@
 """The representation-choice table: its rows are the approximation table's (same game, same
-finite model), its cost column is measured on a real Storm build whose value the forward
-evaluator reproduces, and the summary counts what the rows say."""
+finite model), its cost column is measured on a real check of the sweep's properties whose value the
+forward evaluator reproduces, and the summary counts what the rows say."""
 
 from __future__ import annotations
 
@@ -34,16 +34,17 @@ def test_rows_are_the_approximation_tables(small):
     assert list(merged["within"]) == list(merged["levels_within"])
 
 
-def test_cost_is_a_storm_build_the_evaluator_reproduces(small):
+def test_cost_is_a_sweep_check_the_evaluator_reproduces(small):
     p, _ = small
     cost = rp.storm_cost(p, SPELLS_R1)
     robot, mix, model = rp.COST_POINT
     tabs = build_tables(SPELLS_R1.apply(p), robot)
     ev = evaluate(tabs, strategy(tabs, model, mix), task_mix=mix)
-    # Storm on the rendered compact PRISM file vs forward propagation of the tables
+    # the batched check of the rendered compact PRISM file vs forward propagation of the tables
     assert cost["efficiency"] == pytest.approx(ev.values["efficiency"], rel=1e-8)
     assert cost["compact_states"] > 100 * tabs.fatigue_chain.n  # (task, h, e, phase) x spells
-    assert cost["build_s"] > 0 and cost["property_s"] > 0
+    assert cost["builder"] == "direct.py"  # 22 M valuations: past DIRECT_FROM
+    assert cost["errors"] == 0 and cost["properties"] > 40 and cost["point_s"] > 0
 
 
 def test_summary_counts_the_rows(small):

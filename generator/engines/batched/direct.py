@@ -12,8 +12,9 @@ per state, so a level costs a few hundred array operations whatever its size.
 
 Semantics are Storm's (and PRISM's for the DTMCs it accepts): synchronised commands
 multiply their probabilities in module order, branches of probability zero are not taken
-(Storm does not explore them), equal successors are summed, states are numbered in the
-order Storm's breadth-first search meets them. Anything outside what is read here -- a state
+(Storm does not explore them), equal successors are summed. States are numbered in the
+order this search meets them (Storm's numbering may differ: the tests match states by their
+valuations; values do not depend on it beyond the order of float sums). Anything outside what is read here -- a state
 with no or several enabled choices, an update out of its variable's range, an ``init``
 block, an operator not listed, a grid too large to index -- raises :class:`NotBuilt` and
 the caller builds with Storm. tests/engines/test_direct_build.py compares the result with
@@ -52,7 +53,7 @@ KEY_LIMIT = 1 << 26
 DIRECT_FROM = 1 << 21
 """Programs whose variables span fewer valuations are left to Storm: its build of the compact
 levels model (155k valuations, 7k states) takes 0.07 s, this builder's set-up alone 0.2 s;
-the compact spells model spans 22 M valuations (656k states: Storm 6-7 s, this 2 s)."""
+the compact spells model spans 22 M valuations (656k states: Storm 5-7.5 s, this 1-1.6 s)."""
 
 
 @dataclass(frozen=True)
@@ -302,7 +303,9 @@ def _state_actions(rows: np.ndarray, acts: np.ndarray, n: int) -> np.ndarray:
 
 def worthwhile(prog: Any, least: int = DIRECT_FROM) -> bool:
     """Whether the program's variables span at least ``least`` valuations (DIRECT_FROM: where
-    this builder beats Storm's)."""
+    this builder beats Storm's). Read before constants are substituted (a few ms less per
+    point than substituting first): a range that names a constant (``r : [0..N]``) counts
+    as not worthwhile, and Storm builds that model."""
     try:
         return math.prod(v.size for v in program_variables(prog, literal)) >= least
     except (NotBuilt, RuntimeError):
