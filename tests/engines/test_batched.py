@@ -208,9 +208,18 @@ def test_cyclic_layers_after_the_exact_ones(params, tmp_path, monkeypatch):
     for t in range(41):
         assert set(np.flatnonzero(d)) <= set(lay.sets[lay.order[t]].tolist())
         d = a.transposed @ d
+    # the values on the cyclic classes equal those on the exact layers (which
+    # test_batched_equals_storm_per_property compares with Storm), to the rounding bound
     props = _props(*(PROPERTIES / f for f in SWEEP_FILES))
-    b, s = _both(full, comp, k, props, {"x": 2, "p": 0.5})
-    _assert_same(b, s, props)
+    kw = dict(full_path=full.path, full_text=full.text, compact_path=comp.path, horizon=k, properties=props)
+    cyclic = check_with_compact(BatchedStormEngine(), constants={"x": 2, "p": 0.5}, **kw)
+    monkeypatch.setattr(layers_module, "MAX_LAYERS", 64)
+    monkeypatch.setattr(layers_module, "_PATTERNS", [])
+    exact = check_with_compact(BatchedStormEngine(), constants={"x": 2, "p": 0.5}, **kw)
+    assert len(cyclic.results) == len(props)
+    for c, e in zip(cyclic.results, exact.results):
+        assert c.error is None and e.error is None, (c.name, c.error, e.error)
+        assert same_value(c.value, e.value), (c.name, c.value, e.value)
 
 
 @pytest.mark.parametrize("fatigue", ["levels", "spells"])
