@@ -55,19 +55,8 @@ def run(args: argparse.Namespace) -> int:
     print(
         "1e. the batched Storm engine (1 job unless said; same run; ratios to the bare build and to the paper sweep):"
     )
-    for _, r in frames["batched"].iterrows():
-        extra = (
-            ""
-            if r["run"].startswith("bare")
-            else f", {int(r['properties'])} properties, {int(r['batched'])} batched, "
-            f"{int(r['full_model_builds'])} full-model builds, {int(r['errors'])} errors"
-        )
-        print(
-            f"   {r['run']:40s} {int(r['points'])} points, {int(r['jobs'])} jobs: {r['seconds']:.1f} s "
-            f"(x{r['ratio_to_bare_build']:.2f} bare build, x{r['ratio_to_paper_sweep']:.2f} paper sweep); "
-            f"CPU {r['cpu_seconds']:.1f} s (x{r['cpu_ratio_to_bare_build']:.2f}, "
-            f"x{r['cpu_ratio_to_paper_sweep']:.2f}), load {r['load_1min']:.1f}{extra}"
-        )
+    for line in batched_lines(frames["batched"]):
+        print(line)
     print("2. PRISM (ratio = PRISM time / runner time, measured in this run):")
     for line in prism_lines(frames["prism"]):
         print(line)
@@ -94,3 +83,31 @@ def run(args: argparse.Namespace) -> int:
         print(line)
     print(f"written to {out_dir}")
     return 0
+
+
+def batched_lines(df: Any) -> list[str]:
+    """Section 1e's lines: each sweep row with its ratios, then the spells point's two
+    builds (Storm's, direct.py's) with the ratio to Storm's."""
+    out: list[str] = []
+    builds = df[df["run"].str.startswith("spells point")]
+    for _, r in df.drop(builds.index).iterrows():
+        extra = (
+            ""
+            if r["run"].startswith("bare")
+            else f", {int(r['properties'])} properties, {int(r['batched'])} batched, "
+            f"{int(r['full_model_builds'])} full-model builds, {int(r['errors'])} errors"
+        )
+        out.append(
+            f"   {r['run']:40s} {int(r['points'])} points, {int(r['jobs'])} jobs: {r['seconds']:.1f} s "
+            f"(x{r['ratio_to_bare_build']:.2f} bare build, x{r['ratio_to_paper_sweep']:.2f} paper sweep); "
+            f"CPU {r['cpu_seconds']:.1f} s (x{r['cpu_ratio_to_bare_build']:.2f}, "
+            f"x{r['cpu_ratio_to_paper_sweep']:.2f}), load {r['load_1min']:.1f}{extra}"
+        )
+    storm_s = None
+    for _, r in builds.iterrows():  # one spells point's compact model, no properties
+        storm_s = storm_s or r["seconds"]
+        out.append(
+            f"   {r['run']:40s} {int(r['states']):,} states: {r['seconds']:.2f} s, CPU "
+            f"{r['cpu_seconds']:.2f} s (x{r['seconds'] / storm_s:.2f} Storm's), load {r['load_1min']:.1f}"
+        )
+    return out
