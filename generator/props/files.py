@@ -21,6 +21,8 @@ error when it is checked, never the file's (a property with an unclosed bracket 
 
 from __future__ import annotations
 
+import dataclasses
+
 import functools
 import re
 from collections.abc import Mapping, Sequence
@@ -40,6 +42,7 @@ __all__ = [
     "RESULT_KINDS",
     "ResultAnnotation",
     "expand_property_text",
+    "inline_formulas",
     "parse_result_value",
     "read_properties",
     "read_property_file",
@@ -209,6 +212,29 @@ def expand_property_text(prop: NamedProperty, *, constants: Mapping[str, object]
     for _ in range(len(consts)):
         consts = {k: _substitute(v, {}, {kk: vv for kk, vv in consts.items() if kk != k}) for k, v in consts.items()}
     return _substitute(prop.text, labels, consts)
+
+
+def inline_formulas(prop: NamedProperty) -> NamedProperty:
+    """The property with its file's ``formula`` declarations substituted into its text and
+    into the labels' expressions, and dropped (PRISM 4.10 has no formula declaration in a
+    property file: ``Error: Syntax error ("formula", line 1, column 1)``); its constants and
+    labels stay declared. A formula is inlined in parentheses, as PRISM expands a model's."""
+    formulas = {d.name: d.value for d in prop.declarations if d.kind == "formula" and d.value}
+    if not formulas:
+        return prop
+    for _ in range(len(formulas)):  # formulas defined in terms of other formulas
+        formulas = {
+            k: _substitute(v, {}, {kk: vv for kk, vv in formulas.items() if kk != k}) for k, v in formulas.items()
+        }
+    decls = []
+    for d in prop.declarations:
+        if d.kind == "formula":
+            continue
+        if d.kind == "label" and d.value:
+            value = _substitute(d.value, {}, formulas)
+            d = dataclasses.replace(d, value=value, raw=f'label "{d.name}" = {value};')
+        decls.append(d)
+    return dataclasses.replace(prop, text=_substitute(prop.text, {}, formulas), declarations=tuple(decls))
 
 
 # --- Storm messages ---------------------------------------------------------------------

@@ -22,6 +22,7 @@ SUMMARY = re.compile(r"^(\d+) passed, (\d+) failed, (\d+) unsupported$")
 MODEL_OF = {
     "chain3.props": "chain3.pm",
     "chain3_decl.props": "chain3.pm",
+    "chain3_formula.props": "chain3.pm",
     "bad_syntax.props": "chain3.pm",
     "unknown_label.props": "chain3.pm",
     "unknown_reward.props": "chain3.pm",
@@ -38,6 +39,7 @@ MODEL_OF = {
 EXPECTED = {
     "chain3.props": (35, 4),
     "chain3_decl.props": (6, 0),
+    "chain3_formula.props": (2, 0),
     "choice.props": (13, 0),
     "doors.props": (4, 0),
     "doors_unsupported.props": (0, 5),

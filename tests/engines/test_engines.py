@@ -122,6 +122,15 @@ def test_property_file_constants_and_labels(engine: Engine) -> None:
     assert by_name(runs[0])["prop3"].value is True
 
 
+def test_property_file_formulas(engine: Engine) -> None:
+    """A formula declaration in the property file, used in a property and in a label: PRISM
+    4.10 rejects the declaration itself, so the PRISM engine inlines it (p and p^2 by hand)."""
+    ps = props("chain3_formula.props", "chain3.pm")
+    r = by_name(engine.check(model=CORPUS / "chain3.pm", properties=ps, constants={"p": Fraction(1, 2)}))
+    assert value(r["moved"]) == pytest.approx(0.5, abs=1e-12)
+    assert value(r["done"]) == pytest.approx(0.25, abs=1e-12)
+
+
 def test_ctmc_rates(engine: Engine) -> None:
     run = engine.check(model=CORPUS / "repair.sm", properties=props("repair.props"), constants={"lam": 2})
     r = by_name(run)

@@ -21,7 +21,7 @@ from pathlib import Path
 from generator.engines.prism.stdout import constants_close
 from generator.props import pctl
 from generator.props.constants import format_constant_value
-from generator.props.files import Declaration, NamedProperty
+from generator.props.files import Declaration, NamedProperty, inline_formulas
 from generator.props.prism_lexer import identifiers
 
 # --- constants → -const ----------------------------------------------------------------------------
@@ -111,6 +111,7 @@ def distinct(properties: Sequence[NamedProperty]) -> tuple[list[NamedProperty], 
 
 def write_property_file(path: Path, properties: Sequence[NamedProperty]) -> None:
     """The properties (with the const/label declarations they use) in PRISM syntax."""
+    properties = [inline_formulas(p) for p in properties]
     lines = [d.raw for d in _used_declarations(properties)]
     for p in properties:
         lines.append(f'"{p.name}": {p.text}' if p.named else p.text)
