@@ -148,10 +148,7 @@ def _pattern(a: ModelArrays, horizon: int) -> _Pattern | None:
         seen[key] = len(sets)
         sets.append(frozen(cur))
         order.append(len(sets) - 1)
-        # the rows of the layer (CSR slicing by hand: scipy's fancy indexing costs more)
-        first, lens = m.indptr[cur], m.indptr[cur + 1] - m.indptr[cur]
-        ptr = np.concatenate([[0], np.cumsum(lens)])
-        flat = np.arange(ptr[-1]) - np.repeat(ptr[:-1] - first, lens)
+        ptr, flat = _rows(m, cur)
         targets = m.indices[flat]
         hit[:] = False
         hit[targets] = True
@@ -182,9 +179,7 @@ def _then_cyclic(
     position = np.empty(a.states, dtype=np.int64)
     position[cyc.sets[nxt]] = np.arange(len(cyc.sets[nxt]))
     cur = sets[-1]
-    first, lens = m.indptr[cur], m.indptr[cur + 1] - m.indptr[cur]
-    ptr = np.concatenate([[0], np.cumsum(lens)])
-    flat = np.arange(ptr[-1]) - np.repeat(ptr[:-1] - first, lens)
+    ptr, flat = _rows(m, cur)
     entries, indices, indptr = _transpose(ptr, position[m.indices[flat]], len(cyc.sets[nxt]))
     blocks[-1] = (flat[entries], indices, indptr, (len(cyc.sets[nxt]), len(cur)))
     return _Pattern(
@@ -208,9 +203,7 @@ def _cyclic(a: ModelArrays, horizon: int) -> _Pattern | None:
     t = 0
     while len(cur):
         t += 1
-        first, lens = m.indptr[cur], m.indptr[cur + 1] - m.indptr[cur]
-        ptr = np.concatenate([[0], np.cumsum(lens)])
-        targets = m.indices[np.arange(ptr[-1]) - np.repeat(ptr[:-1] - first, lens)]
+        targets = m.indices[_rows(m, cur)[1]]
         cur = np.unique(targets[level[targets] < 0])
         level[cur] = t
     sources = np.repeat(np.arange(a.states), np.diff(m.indptr))
@@ -224,9 +217,7 @@ def _cyclic(a: ModelArrays, horizon: int) -> _Pattern | None:
         position[s_] = np.arange(len(s_))
     blocks = []
     for j, cur in enumerate(sets):
-        first, lens = m.indptr[cur], m.indptr[cur + 1] - m.indptr[cur]
-        ptr = np.concatenate([[0], np.cumsum(lens)])
-        flat = np.arange(ptr[-1]) - np.repeat(ptr[:-1] - first, lens)
+        ptr, flat = _rows(m, cur)
         nxt = sets[(j + 1) % d]
         entries, indices, indptr = _transpose(ptr, position[m.indices[flat]], len(nxt))
         blocks.append((flat[entries], indices, indptr, (len(nxt), len(cur))))
@@ -234,6 +225,14 @@ def _cyclic(a: ModelArrays, horizon: int) -> _Pattern | None:
         s_.setflags(write=False)
     order = [(int(cls[a.initial]) + t) % d for t in range(horizon + 1)]
     return _Pattern(sets, order, blocks)
+
+
+def _rows(m: sp.csr_matrix, cur: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The rows ``cur`` of a CSR matrix (CSR slicing by hand: scipy's fancy indexing costs
+    more): their row starts in the slice, and each slice entry's position in the matrix."""
+    first, lens = m.indptr[cur], m.indptr[cur + 1] - m.indptr[cur]
+    ptr = np.concatenate([[0], np.cumsum(lens)])
+    return ptr, np.arange(ptr[-1]) - np.repeat(ptr[:-1] - first, lens)
 
 
 def _transpose(ptr: np.ndarray, cols: np.ndarray, n_cols: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
