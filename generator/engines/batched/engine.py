@@ -129,13 +129,14 @@ class BatchedStormEngine:
         if model_kind(prog) != "DTMC":
             return self._storm_only(model, properties, constants, "not a DTMC")
         ints = _ints(prog, constants)
-        jobs, why, exprs = self._jobs(stormpy, prog, properties, ints)
+        use_direct = self.direct_from is not None and direct.worthwhile(prog, self.direct_from)
+        jobs, why, exprs = self._jobs(stormpy, prog, properties, ints, want_exprs=use_direct)
         t0 = time.perf_counter()
         values: dict[str, Any] = {}
         run_notes: list[str] = []
         builder = "Storm"
         states = transitions = None
-        if jobs and self.direct_from is not None and direct.worthwhile(prog, self.direct_from):
+        if jobs and use_direct:
             with activity.doing(self.name, model.name, f"direct build and batched pass ({len(jobs)} properties)"):
                 try:
                     arrays = _direct(stormpy, prog, model, exprs)
@@ -241,12 +242,18 @@ class BatchedStormEngine:
     # -- helpers -----------------------------------------------------------------------------
 
     def _jobs(
-        self, stormpy: Any, prog: Any, properties: Sequence[NamedProperty], ints: Mapping[str, int]
+        self,
+        stormpy: Any,
+        prog: Any,
+        properties: Sequence[NamedProperty],
+        ints: Mapping[str, int],
+        *,
+        want_exprs: bool = False,
     ) -> tuple[dict[str, tuple[Any, list[Any], Job]], dict[str, str], dict[str, Any]]:
         """Each property read into a job, with its Storm query and the Storm formulas of its
         atoms (parsed in one call with the texts of its subformulas, whose Storm names the
         job's labels map; one by one only if that call fails, to find the property Storm
-        rejects); and Storm's expression of each label name (for direct.py)."""
+        rejects); with ``want_exprs``, Storm's expression of each label name (for direct.py)."""
         read_: dict[str, tuple[list[str], list[str], Any, Any]] = {}
         why: dict[str, str] = {}
         for p in properties:
@@ -276,11 +283,14 @@ class BatchedStormEngine:
                     if t not in parsed:
                         with contextlib.suppress(Exception):  # a subformula Storm does not read alone: its atoms serve
                             parsed[t] = stormpy.parse_properties(t, prog)[0]
-            labels = {t: str(q.get_raw_formula()) for t, q in parsed.items() if t != ts[0]}
+            labels = {}
             for t, q in parsed.items():
+                if t == ts[0]:
+                    continue
                 raw = q.get_raw_formula()
-                if t != ts[0] and hasattr(raw, "get_expression"):  # an atomic expression, not a label
-                    exprs[str(raw)] = raw.get_expression()
+                labels[t] = str(raw)
+                if want_exprs and hasattr(raw, "get_expression"):  # an atomic expression, not a label
+                    exprs[labels[t]] = raw.get_expression()
             jobs[name] = (parsed[ts[0]], [parsed[t] for t in atom_texts], Job(name, op, frag, labels))
         return jobs, why, exprs
 
