@@ -226,6 +226,7 @@ _PRISM_PARAMS = (
     "dtmc_exact_fractions",
     "sweep_returns_one_run_per_binding",
     "property_file_constants_and_labels",
+    "property_file_formulas",
     "ctmc_rates",
     "mdp_optimum",
     "pomdp_gives_bounds_not_the_mdp_relaxation",

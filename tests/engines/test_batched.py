@@ -79,12 +79,13 @@ def _assert_same(batched, storm, props, *, all_batched: bool = True):
 
 
 @pytest.mark.parametrize(
-    "fatigue,x,direct_from", [("levels", 0, None), ("levels", 2, None), ("spells", 2, None), ("spells", 1, 0)]
+    "fatigue,x,direct_from", [("levels", 0, None), ("levels", 2, None), ("spells", 2, 0)]
 )
 def test_batched_equals_storm_per_property(params, tmp_path, fatigue, x, direct_from):
     """Every property of the sweep (5 rounds: r-windows, nested look-ahead and the end all
-    inside the horizon or cut by it), batched vs Storm per property; on Storm's build and on
-    direct.py's (direct_from=0: at any size)."""
+    inside the horizon or cut by it), batched vs Storm per property; levels on Storm's build,
+    the short spell chain on direct.py's (direct_from=0: at any size; the cyclic-class test
+    below passes it through Storm's build)."""
     full, comp, k = _render(params, tmp_path, 5, fatigue, small=True)
     props = _props(*(PROPERTIES / f for f in SWEEP_FILES))
     b, s = _both(full, comp, k, props, {"x": x, "p": 0.5}, BatchedStormEngine(direct_from=direct_from))
