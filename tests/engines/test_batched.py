@@ -78,9 +78,7 @@ def _assert_same(batched, storm, props, *, all_batched: bool = True):
             assert "per property" not in (b.note or ""), (b.name, b.note)
 
 
-@pytest.mark.parametrize(
-    "fatigue,x,direct_from", [("levels", 0, None), ("levels", 2, None), ("spells", 2, 0)]
-)
+@pytest.mark.parametrize("fatigue,x,direct_from", [("levels", 0, None), ("levels", 2, None), ("spells", 2, 0)])
 def test_batched_equals_storm_per_property(params, tmp_path, fatigue, x, direct_from):
     """Every property of the sweep (5 rounds: r-windows, nested look-ahead and the end all
     inside the horizon or cut by it), batched vs Storm per property; levels on Storm's build,
