@@ -262,6 +262,12 @@ SLOW_TIER: dict[str, str] = {
     # the real PRISM CLI (test_dtmc_closed_forms[prism] stays in the fast tier)
     **{f"tests/engines/test_engines.py::test_{name}[prism]": "prism" for name in _PRISM_PARAMS},
     "tests/engines/test_engines.py::test_cross_check_storm_against_prism_on_the_corpus": "prism",
+    # PRISM's own words for each error (several JVMs each); the Storm side of the same
+    # contract stays in the fast tier
+    "tests/cli/test_error_contract.py::test_prism_says_what_the_tests_expect": "prism",
+    "tests/cli/test_error_contract.py::test_unknown_label_in_prisms_words_and_a_test_failure[prism]": "prism",
+    "tests/cli/test_error_contract.py::test_invalid_model_exits_2_in_prisms_words_with_any_engine[prism]": "prism",
+    "tests/cli/test_error_contract.py::test_invalid_model_exits_2_in_prisms_words_with_any_engine[both]": "prism",
     "tests/engines/test_prism_at_bound.py::test_a_verdict_at_the_bound_is_decided_exactly": "prism",
     "tests/engines/test_prism_at_bound.py::test_a_verdict_at_the_bound_prism_cannot_decide_exactly_is_withdrawn": "prism",
     "tests/engines/test_prism_at_bound.py::test_an_mdp_bound_is_judged_on_every_scheduler": "prism",
