@@ -192,6 +192,15 @@ def _substitute(text: str, labels: Mapping[str, str], consts: Mapping[str, str])
     return "".join(out) + text[pos:]
 
 
+def _closed(defs: Mapping[str, str]) -> dict[str, str]:
+    """Definitions with the other definitions they name substituted, until none is left (as
+    many rounds as there are definitions: enough for any chain without a cycle)."""
+    out = dict(defs)
+    for _ in range(len(out)):
+        out = {k: _substitute(v, {}, {kk: vv for kk, vv in out.items() if kk != k}) for k, v in out.items()}
+    return out
+
+
 def expand_property_text(prop: NamedProperty, *, constants: Mapping[str, object] | None = None) -> str:
     """The property text with the file's labels and constants inlined (for engines without
     property-file declarations). Undefined property constants take their value from
@@ -208,9 +217,7 @@ def expand_property_text(prop: NamedProperty, *, constants: Mapping[str, object]
             consts[d.name] = format_constant_value(given[d.name])
         elif d.value is not None:
             consts[d.name] = d.value
-    # constants defined in terms of other constants
-    for _ in range(len(consts)):
-        consts = {k: _substitute(v, {}, {kk: vv for kk, vv in consts.items() if kk != k}) for k, v in consts.items()}
+    consts = _closed(consts)  # constants defined in terms of other constants
     return _substitute(prop.text, labels, consts)
 
 
@@ -222,10 +229,7 @@ def inline_formulas(prop: NamedProperty) -> NamedProperty:
     formulas = {d.name: d.value for d in prop.declarations if d.kind == "formula" and d.value}
     if not formulas:
         return prop
-    for _ in range(len(formulas)):  # formulas defined in terms of other formulas
-        formulas = {
-            k: _substitute(v, {}, {kk: vv for kk, vv in formulas.items() if kk != k}) for k, v in formulas.items()
-        }
+    formulas = _closed(formulas)  # formulas defined in terms of other formulas
     decls = []
     for d in prop.declarations:
         if d.kind == "formula":

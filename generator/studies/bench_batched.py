@@ -94,17 +94,7 @@ def _spells_builds(spec: SweepSpec) -> list[dict[str, Any]]:
     out = []
     for run, build in (
         ("spells point: Storm's build", lambda: stormpy.build_model(prog).nr_states),
-        (
-            "spells point: direct.py's build",
-            lambda: (
-                direct.build(
-                    stormpy,
-                    plain := prog.substitute_formulas().substitute_constants(),
-                    {},
-                    direct.reward_items(stormpy, plain, compact.text),
-                ).states
-            ),
-        ),
+        ("spells point: direct.py's build", lambda: direct.build_program(stormpy, prog, compact.text, {}).states),
     ):
         t0, c0 = time.perf_counter(), _cpu()
         states = build()

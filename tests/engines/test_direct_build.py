@@ -77,8 +77,7 @@ def _direct(prog, text: str, atoms: list[str]):
         str(p.get_raw_formula().subformula.subformula): p.get_raw_formula().subformula.subformula.get_expression()
         for p in props
     }
-    plain = prog.substitute_formulas().substitute_constants()
-    return direct.build(stormpy, plain, exprs, direct.reward_items(stormpy, plain, text))
+    return direct.build_program(stormpy, prog, text, exprs)
 
 
 def assert_same_model(path: Path, constants: dict | None = None, atoms: tuple[str, ...] = ()) -> tuple[int, int]:

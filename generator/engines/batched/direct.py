@@ -24,7 +24,7 @@ fatigue representations and on small programs for each of those cases.
 
 from __future__ import annotations
 
-__all__ = ["DIRECT_FROM", "NotBuilt", "build", "reward_items", "worthwhile"]
+__all__ = ["DIRECT_FROM", "NotBuilt", "build", "build_program", "reward_items", "worthwhile"]
 
 import dataclasses
 import math
@@ -170,18 +170,16 @@ def _table(ev: Evaluator, commands: list[Any], variables: Sequence[Var], space: 
     probs = np.zeros((slots, fsize))
     dkeys = np.zeros((slots, fsize), dtype=np.int64)
     overflow = np.zeros(fsize, dtype=bool)
-    one = np.zeros(fsize, dtype=np.int64)
-    for guard, _ in ups:
-        one += np.asarray(ev(guard, fgrid, fsize), dtype=bool)
-    for guard, us in ups:
-        g = np.asarray(ev(guard, fgrid, fsize), dtype=bool)
+    guards = [np.asarray(ev(guard, fgrid, fsize), dtype=bool) for guard, _ in ups]
+    one = np.sum(guards, axis=0) == 1  # exactly one command enabled
+    for g, (_, us) in zip(guards, ups):
         for j, (pe, asg) in enumerate(us):
             pr = np.where(g, ev(pe, fgrid, fsize), 0.0)
             probs[j] += pr
             for var, e in asg:
                 c = col[var]
                 v = np.asarray(ev(e, fgrid, fsize))
-                overflow |= g & (one == 1) & (pr != 0) & ((v < space.lo[c]) | (v > space.hi[c]))
+                overflow |= g & one & (pr != 0) & ((v < space.lo[c]) | (v > space.hi[c]))
                 dkeys[j] += np.where(g, (v - fgrid[var]) * space.strides[c], 0)
     full = tuple((col[v.name], st) for v, st in zip(fvs, fstrides))
     return dataclasses.replace(base, full=full, probs=probs, dkeys=dkeys, overflow=overflow if overflow.any() else None)
@@ -310,6 +308,13 @@ def worthwhile(prog: Any, least: int = DIRECT_FROM) -> bool:
         return math.prod(v.size for v in program_variables(prog, literal)) >= least
     except (NotBuilt, RuntimeError):
         return False
+
+
+def build_program(stormpy: Any, prog: Any, text: str, atoms: Mapping[str, Any]) -> ModelArrays:
+    """:func:`build` of an instantiated program as parsed from ``text`` (its model file):
+    formulas and constants substituted, reward items read from the text."""
+    plain = prog.substitute_formulas().substitute_constants()
+    return build(stormpy, plain, atoms, reward_items(stormpy, plain, text))
 
 
 def build(

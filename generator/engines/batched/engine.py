@@ -325,23 +325,26 @@ _TEXTS: dict[tuple[str, int, int], str] = {}
 BUILT_DIRECT = "direct.py (Storm's program explored with numpy)"
 
 
+def _version(path: Path) -> tuple[str, int, int]:
+    """A model file's version: path, modification time, size (the caches' key)."""
+    st = path.stat()
+    return (str(path.resolve()), st.st_mtime_ns, st.st_size)
+
+
 def _direct(stormpy: Any, prog: Any, model: Path, exprs: Mapping[str, Any]) -> Any:
     """The arrays of the instantiated program from direct.py (NotBuilt: Storm builds it)."""
-    st = model.stat()
-    key = (str(model.resolve()), st.st_mtime_ns, st.st_size)
+    key = _version(model)
     if key not in _TEXTS:
         if len(_TEXTS) > 8:
             _TEXTS.clear()
         _TEXTS[key] = model.read_text()
-    plain = prog.substitute_formulas().substitute_constants()
-    return direct.build(stormpy, plain, exprs, direct.reward_items(stormpy, plain, _TEXTS[key]))
+    return direct.build_program(stormpy, prog, _TEXTS[key], exprs)
 
 
 def _program(path: Path) -> Any:
     """The parsed program of a model file, once per file version (a sweep checks each compact
     model at three strategies)."""
-    st = path.stat()
-    key = (str(path.resolve()), st.st_mtime_ns, st.st_size)
+    key = _version(path)
     if key not in _PROGRAMS:
         if len(_PROGRAMS) > 8:
             _PROGRAMS.clear()
